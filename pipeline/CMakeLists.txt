@@ -1,0 +1,20 @@
+# metamer::pipeline — the library. One folder per stage; sources are picked up per folder so a
+# new file in a stage needs no edit here. Dependencies between stages run one way (DESIGN §2).
+set(METAMER_STAGES core io voxelize)
+set(sources)
+foreach(stage IN LISTS METAMER_STAGES)
+    file(GLOB stage_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${stage}/*.cc)
+    list(APPEND sources ${stage_sources})
+endforeach()
+
+configure_file(core/Version.h.in ${CMAKE_CURRENT_BINARY_DIR}/include/metamer/core/Version.h @ONLY)
+
+add_library(metamer_pipeline STATIC ${sources})
+add_library(metamer::pipeline ALIAS metamer_pipeline)
+target_include_directories(metamer_pipeline PUBLIC
+    ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_BINARY_DIR}/include)
+target_link_libraries(metamer_pipeline
+    PUBLIC OpenVDB::openvdb TBB::tbb glm::glm
+    PRIVATE OpenMeshCore PkgConfig::OIIO PkgConfig::LCMS2 nlohmann_json::nlohmann_json
+            Threads::Threads metamer_warnings)
+target_compile_definitions(metamer_pipeline PRIVATE _USE_MATH_DEFINES)

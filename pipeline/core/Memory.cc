@@ -1,0 +1,28 @@
+#include <metamer/core/Memory.h>
+
+#include <fstream>
+#include <string>
+
+namespace metamer {
+
+namespace {
+uint64_t readKb(const char* file, const std::string& key) {
+    std::ifstream in(file);
+    std::string name;
+    uint64_t kb = 0;
+    std::string unit;
+    while (in >> name) {
+        if (name == key) {
+            in >> kb;
+            return kb * 1024;
+        }
+        std::getline(in, unit);
+    }
+    return 0;
+}
+} // namespace
+
+uint64_t peakRssBytes() { return readKb("/proc/self/status", "VmHWM:"); }
+uint64_t availableMemoryBytes() { return readKb("/proc/meminfo", "MemAvailable:"); }
+
+} // namespace metamer

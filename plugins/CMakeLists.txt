@@ -1,0 +1,7 @@
+# Built-in plugins: one folder per implementation under plugins/<kind>/<name>/, each registering
+# itself by name with the registry (core/Registry.h). An OBJECT library, so every registration
+# object is linked into whatever uses the plugins.
+file(GLOB plugin_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*/*.cc)
+add_library(metamer_plugins OBJECT ${plugin_sources})
+add_library(metamer::plugins ALIAS metamer_plugins)
+target_link_libraries(metamer_plugins PUBLIC metamer::pipeline PRIVATE metamer_warnings)

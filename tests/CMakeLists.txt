@@ -1,0 +1,13 @@
+find_package(GTest CONFIG REQUIRED)
+include(GoogleTest)
+# One test binary; test files mirror pipeline/ (tests/<stage>/TestX.cc) plus CLI tests.
+file(GLOB_RECURSE test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/Test*.cc)
+add_executable(metamer_tests ${test_sources})
+target_link_libraries(metamer_tests PRIVATE metamer::pipeline metamer::plugins GTest::gtest_main
+                      OpenMeshCore PkgConfig::OIIO nlohmann_json::nlohmann_json metamer_warnings)
+target_compile_definitions(metamer_tests PRIVATE
+    METAMER_BINARY="$<TARGET_FILE:metamer>"
+    METAMER_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
+    METAMER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(metamer_tests metamer)
+gtest_discover_tests(metamer_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
