@@ -1,0 +1,70 @@
+/// @file SurfaceVolume.h
+/// @brief surface.vdb: the voxelizer's output and the distance stage's input (DESIGN §3).
+///
+/// Grids, all sharing one anisotropic linear transform (index (0,0,0) is the voxel at the print's
+/// minimum corner; world units are mm; a voxel's centre is origin + (i + 0.5) * voxelSize):
+///  - `object`  Int32, the owner's ID on every owned voxel (interior as tiles), background 0;
+///  - `surface` Bool, true on surface voxels: owned voxels with a face neighbour that lies
+///              geometrically outside the owner's solid (one voxel thick, 6-separating);
+///  - `color`   Vec3s, sRGB 0..1 on surface voxels;
+///  - `alpha`   Float, translucency 0..1 on surface voxels;
+///  - `solid.<ID>` Bool, for each object whose solid is partly owned by higher-priority objects:
+///              true on every voxel geometrically inside that object's solid (interior as tiles).
+///              The distance stage needs it to keep tracks by geometric membership; for an
+///              object without such a grid, solid = owned voxels.
+/// File metadata (all prefixed "metamer:"): format ("surface"), version, command_line,
+/// voxel_size_mm, origin_mm, dims, objects (JSON array of ObjectInfo).
+#pragma once
+
+#include <openvdb/openvdb.h>
+
+#include <glm/vec3.hpp>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace metamer {
+
+/// One printed object.
+struct ObjectInfo {
+    int32_t id = 0;               ///< 1, 2, ... (0 is empty)
+    std::string name;
+    int priority = 0;             ///< higher wins where solids overlap
+    std::string source;           ///< mesh file (and part)
+    uint64_t ownedVoxels = 0;
+    uint64_t surfaceVoxels = 0;
+    bool hasSolidGrid = false;    ///< whether a solid.<id> grid is stored
+};
+
+struct SurfaceVolume {
+    glm::dvec3 voxelSize{0.0};    ///< mm
+    glm::dvec3 originMm{0.0};     ///< minimum corner of voxel (0,0,0), mm
+    glm::ivec3 dims{0};           ///< W, H, D voxels of the print's bounding box
+    std::vector<ObjectInfo> objects;
+
+    openvdb::math::Transform::Ptr transform;
+    openvdb::Int32Grid::Ptr object;
+    openvdb::BoolGrid::Ptr surface;
+    openvdb::Vec3SGrid::Ptr color;
+    openvdb::FloatGrid::Ptr alpha;
+    std::vector<openvdb::BoolGrid::Ptr> solids; ///< named "solid.<id>"
+};
+
+/// The transform of a print grid: scale voxelSize, voxel centres at origin + (i + 0.5) * size.
+openvdb::math::Transform::Ptr printTransform(const glm::dvec3& voxelSize,
+                                             const glm::dvec3& originMm);
+
+/// Writes surface.vdb atomically; the file's UUID is derived from its content so equal inputs
+/// give equal bytes. commandLine is recorded in the metadata.
+void writeSurfaceVolume(const std::string& path, const SurfaceVolume& volume,
+                        const std::string& commandLine);
+
+/// Reads a surface.vdb; throws InputError if the file is not one (missing grids, mismatched
+/// transforms, missing metadata).
+SurfaceVolume readSurfaceVolume(const std::string& path);
+
+/// Makes the content-derived UUID of an OpenVDB file written by openvdb::io::File (in place).
+void makeVdbUuidDeterministic(const std::string& path);
+
+} // namespace metamer

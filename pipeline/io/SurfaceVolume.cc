@@ -1,0 +1,188 @@
+#include <metamer/core/AtomicOutput.h>
+#include <metamer/core/Error.h>
+#include <metamer/core/Version.h>
+#include <metamer/io/SurfaceVolume.h>
+
+#include <nlohmann/json.hpp>
+#include <openvdb/io/File.h>
+
+#include <cstdio>
+#include <fstream>
+#include <mutex>
+
+namespace metamer {
+
+namespace {
+
+std::once_flag sInitOnce;
+
+void initVdb() {
+    std::call_once(sInitOnce, [] { openvdb::initialize(); });
+}
+
+// OpenVDB's header: magic (8), file version (4), library version (8), has-offsets flag (1), then
+// the file's UUID as 36 ASCII characters.
+constexpr std::streamoff kUuidOffset = 21;
+constexpr size_t kUuidLength = 36;
+
+uint64_t fnv1a(const std::string& bytes, uint64_t h) {
+    for (unsigned char c : bytes) h = (h ^ c) * 0x100000001b3ull;
+    return h;
+}
+
+} // namespace
+
+openvdb::math::Transform::Ptr printTransform(const glm::dvec3& voxelSize,
+                                             const glm::dvec3& originMm) {
+    openvdb::math::Mat4d m = openvdb::math::Mat4d::identity();
+    m.preScale(openvdb::Vec3d(voxelSize.x, voxelSize.y, voxelSize.z));
+    m.postTranslate(openvdb::Vec3d(originMm.x + 0.5 * voxelSize.x, originMm.y + 0.5 * voxelSize.y,
+                                   originMm.z + 0.5 * voxelSize.z));
+    return openvdb::math::Transform::createLinearTransform(m);
+}
+
+void makeVdbUuidDeterministic(const std::string& path) {
+    std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    if (bytes.size() < size_t(kUuidOffset) + kUuidLength || bytes[size_t(kUuidOffset) + 8] != '-')
+        throw Error("write " + path + ": unexpected OpenVDB header layout");
+    const std::string body = bytes.substr(size_t(kUuidOffset) + kUuidLength);
+    const uint64_t a = fnv1a(body, 0xcbf29ce484222325ull);
+    const uint64_t b = fnv1a(body, a ^ 0x9e3779b97f4a7c15ull);
+    char uuid[40];
+    // Version-8 (custom) UUID layout: 8-4-4-4-12 hex digits.
+    std::snprintf(uuid, sizeof uuid, "%08x-%04x-8%03x-%04x-%012llx", unsigned(a >> 32),
+                  unsigned((a >> 16) & 0xffff), unsigned(a & 0xfff),
+                  unsigned(0x8000 | ((b >> 48) & 0x3fff)),
+                  static_cast<unsigned long long>(b & 0xffffffffffffull));
+    f.clear();
+    f.seekp(kUuidOffset);
+    f.write(uuid, kUuidLength);
+    if (!f) throw Error("write " + path + ": cannot finish the file header");
+}
+
+void writeSurfaceVolume(const std::string& path, const SurfaceVolume& volume,
+                        const std::string& commandLine) {
+    initVdb();
+    openvdb::GridPtrVec grids{volume.object, volume.surface, volume.color, volume.alpha};
+    for (const auto& g : volume.solids) grids.push_back(g);
+
+    openvdb::MetaMap meta;
+    meta.insertMeta("metamer:format", openvdb::StringMetadata("surface"));
+    meta.insertMeta("metamer:version", openvdb::StringMetadata(kVersion));
+    meta.insertMeta("metamer:command_line", openvdb::StringMetadata(commandLine));
+    meta.insertMeta("metamer:units", openvdb::StringMetadata("mm"));
+    meta.insertMeta("metamer:voxel_size_mm",
+                    openvdb::Vec3DMetadata(openvdb::Vec3d(volume.voxelSize.x, volume.voxelSize.y,
+                                                          volume.voxelSize.z)));
+    meta.insertMeta("metamer:origin_mm",
+                    openvdb::Vec3DMetadata(openvdb::Vec3d(volume.originMm.x, volume.originMm.y,
+                                                          volume.originMm.z)));
+    meta.insertMeta("metamer:dims", openvdb::Vec3IMetadata(openvdb::Vec3i(
+                                        volume.dims.x, volume.dims.y, volume.dims.z)));
+    nlohmann::ordered_json objects = nlohmann::ordered_json::array();
+    for (const auto& o : volume.objects)
+        objects.push_back({{"id", o.id},
+                           {"name", o.name},
+                           {"priority", o.priority},
+                           {"source", o.source},
+                           {"owned_voxels", o.ownedVoxels},
+                           {"surface_voxels", o.surfaceVoxels},
+                           {"solid_grid", o.hasSolidGrid}});
+    meta.insertMeta("metamer:objects", openvdb::StringMetadata(objects.dump()));
+
+    AtomicOutput out(path);
+    try {
+        openvdb::io::File file(out.tempPath());
+        file.write(grids, meta);
+        file.close();
+    } catch (const openvdb::Exception& e) {
+        throw InputError("write " + path + ": " + e.what());
+    }
+    makeVdbUuidDeterministic(out.tempPath());
+    out.commit();
+}
+
+namespace {
+
+template <typename GridT>
+typename GridT::Ptr requireGrid(openvdb::io::File& file, const std::string& path,
+                                const std::string& name, const char* type) {
+    if (!file.hasGrid(name))
+        throw InputError("read " + path + ": not a surface.vdb: it has no '" + name + "' grid");
+    auto base = file.readGrid(name);
+    auto grid = openvdb::gridPtrCast<GridT>(base);
+    if (!grid)
+        throw InputError("read " + path + ": grid '" + name + "' is " + base->valueType() +
+                         ", expected " + type);
+    return grid;
+}
+
+} // namespace
+
+SurfaceVolume readSurfaceVolume(const std::string& path) {
+    initVdb();
+    SurfaceVolume v;
+    try {
+        openvdb::io::File file(path);
+        file.open(/*delayLoad=*/false);
+        const openvdb::MetaMap::Ptr meta = file.getMetadata();
+        const auto format = meta->getMetadata<openvdb::StringMetadata>("metamer:format");
+        if (!format || format->value() != "surface")
+            throw InputError("read " + path + ": not a Metamer surface.vdb (no "
+                             "metamer:format = surface metadata)");
+        const auto voxel = meta->getMetadata<openvdb::Vec3DMetadata>("metamer:voxel_size_mm");
+        const auto origin = meta->getMetadata<openvdb::Vec3DMetadata>("metamer:origin_mm");
+        const auto dims = meta->getMetadata<openvdb::Vec3IMetadata>("metamer:dims");
+        const auto objects = meta->getMetadata<openvdb::StringMetadata>("metamer:objects");
+        if (!voxel || !origin || !dims || !objects)
+            throw InputError("read " + path + ": surface.vdb metadata is incomplete");
+        for (int a = 0; a < 3; ++a) {
+            v.voxelSize[a] = voxel->value()[a];
+            v.originMm[a] = origin->value()[a];
+            v.dims[a] = dims->value()[a];
+            if (!(v.voxelSize[a] > 0) || v.dims[a] <= 0)
+                throw InputError("read " + path + ": invalid voxel size or dimensions");
+        }
+        nlohmann::json list;
+        try {
+            list = nlohmann::json::parse(objects->value());
+            for (const auto& o : list) {
+                ObjectInfo info;
+                info.id = o.at("id").get<int32_t>();
+                info.name = o.at("name").get<std::string>();
+                info.priority = o.at("priority").get<int>();
+                info.source = o.at("source").get<std::string>();
+                info.ownedVoxels = o.at("owned_voxels").get<uint64_t>();
+                info.surfaceVoxels = o.at("surface_voxels").get<uint64_t>();
+                info.hasSolidGrid = o.at("solid_grid").get<bool>();
+                v.objects.push_back(info);
+            }
+        } catch (const nlohmann::json::exception& e) {
+            throw InputError("read " + path + ": metamer:objects metadata is malformed: " +
+                             e.what());
+        }
+        v.object = requireGrid<openvdb::Int32Grid>(file, path, "object", "int32");
+        v.surface = requireGrid<openvdb::BoolGrid>(file, path, "surface", "bool");
+        v.color = requireGrid<openvdb::Vec3SGrid>(file, path, "color", "vec3s");
+        v.alpha = requireGrid<openvdb::FloatGrid>(file, path, "alpha", "float");
+        for (const auto& o : v.objects)
+            if (o.hasSolidGrid)
+                v.solids.push_back(requireGrid<openvdb::BoolGrid>(
+                    file, path, "solid." + std::to_string(o.id), "bool"));
+        file.close();
+    } catch (const openvdb::Exception& e) {
+        throw InputError("read " + path + ": not a readable OpenVDB file: " + e.what());
+    }
+    v.transform = printTransform(v.voxelSize, v.originMm);
+    std::vector<openvdb::GridBase::Ptr> all{v.object, v.surface, v.color, v.alpha};
+    all.insert(all.end(), v.solids.begin(), v.solids.end());
+    for (const auto& g : all)
+        if (!(g->transform() == *v.transform))
+            throw InputError("read " + path + ": grid '" + g->getName() +
+                             "' has a transform that does not match the file's voxel size and "
+                             "origin");
+    return v;
+}
+
+} // namespace metamer

@@ -1,0 +1,587 @@
+#include <metamer/core/Error.h>
+#include <metamer/core/Log.h>
+#include <metamer/core/Memory.h>
+#include <metamer/core/Progress.h>
+#include <metamer/core/RunReport.h>
+#include <metamer/io/TextureSampler.h>
+#include <metamer/voxelize/MeshRepair.h>
+#include <metamer/voxelize/Voxelize.h>
+
+#include "ColumnIntervals.h"
+#include "SurfaceColor.h"
+#include "TriangleBvh.h"
+
+#include <openvdb/tools/Prune.h>
+
+#include <glm/common.hpp>
+#include <glm/geometric.hpp>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <numeric>
+
+namespace metamer {
+
+using detail::ColumnIntervals;
+using detail::PrintGrid;
+using detail::ZRun;
+
+namespace {
+
+constexpr int kLeaf = 8; // OpenVDB leaf edge; blocks of 8 × 8 columns build whole leaves
+
+// ---- run algebra on sorted, disjoint z-runs -------------------------------------------------
+
+using Runs = std::vector<ZRun>;
+
+Runs runsOf(const ColumnIntervals& ci, int32_t i, int32_t j) {
+    Runs out;
+    const auto [b, e] = ci.column(i, j);
+    for (auto r = b; r != e; ++r) out.push_back({r->k0, r->k1});
+    return out;
+}
+
+Runs intersect(const Runs& a, const Runs& b) {
+    Runs out;
+    size_t p = 0, q = 0;
+    while (p < a.size() && q < b.size()) {
+        const int32_t lo = std::max(a[p].k0, b[q].k0), hi = std::min(a[p].k1, b[q].k1);
+        if (lo < hi) out.push_back({lo, hi});
+        if (a[p].k1 < b[q].k1) ++p; else ++q;
+    }
+    return out;
+}
+
+Runs subtract(const Runs& a, const Runs& b) {
+    Runs out;
+    size_t q = 0;
+    for (const ZRun& r : a) {
+        int32_t start = r.k0;
+        while (q < b.size() && b[q].k1 <= start) ++q;
+        size_t s = q;
+        while (s < b.size() && b[s].k0 < r.k1) {
+            if (b[s].k0 > start) out.push_back({start, b[s].k0});
+            start = std::max(start, b[s].k1);
+            ++s;
+        }
+        if (start < r.k1) out.push_back({start, r.k1});
+    }
+    return out;
+}
+
+Runs unite(const Runs& a, const Runs& b) {
+    Runs all(a);
+    all.insert(all.end(), b.begin(), b.end());
+    std::sort(all.begin(), all.end(), [](const ZRun& x, const ZRun& y) { return x.k0 < y.k0; });
+    Runs out;
+    for (const ZRun& r : all) {
+        if (!out.empty() && r.k0 <= out.back().k1) out.back().k1 = std::max(out.back().k1, r.k1);
+        else out.push_back(r);
+    }
+    return out;
+}
+
+/// Voxels of s whose z-neighbours are both in s.
+Runs erodeZ(const Runs& s) {
+    Runs out;
+    for (const ZRun& r : s)
+        if (r.k1 - r.k0 > 2) out.push_back({r.k0 + 1, r.k1 - 1});
+    return out;
+}
+
+// ---- per-block output ------------------------------------------------------------------------
+
+template <typename ValueT>
+struct ValueRun {
+    int32_t k0, k1;
+    ValueT value;
+};
+
+template <typename TreeT>
+struct TreePieces {
+    using LeafT = typename TreeT::LeafNodeType;
+    using ValueT = typename TreeT::ValueType;
+    std::vector<LeafT*> leaves;
+    std::vector<std::pair<openvdb::Coord, ValueT>> tiles; // leaf-sized tiles
+
+    void insertInto(TreeT& tree) {
+        for (auto& [xyz, value] : tiles) tree.addTile(/*level=*/1, xyz, value, /*active=*/true);
+        for (LeafT* leaf : leaves) tree.addLeaf(leaf);
+        leaves.clear();
+        tiles.clear();
+    }
+    ~TreePieces() {
+        for (LeafT* leaf : leaves) delete leaf;
+    }
+};
+
+/// Emits the runs of the 64 columns of block (bi, bj) as leaf-sized tiles where a whole 8³
+/// chunk has one value, and as leaves elsewhere.
+template <typename TreeT>
+void emitRuns(const std::vector<ValueRun<typename TreeT::ValueType>> (&columns)[kLeaf * kLeaf],
+              int32_t bi, int32_t bj, bool allowTiles, TreePieces<TreeT>& out) {
+    using ValueT = typename TreeT::ValueType;
+    using LeafT = typename TreeT::LeafNodeType;
+    int32_t zmin = INT32_MAX, zmax = INT32_MIN;
+    bool full = true;
+    for (const auto& col : columns) {
+        if (col.empty()) full = false;
+        for (const auto& r : col) {
+            zmin = std::min(zmin, r.k0);
+            zmax = std::max(zmax, r.k1);
+        }
+    }
+    if (zmin >= zmax) return;
+    size_t cursor[kLeaf * kLeaf] = {};
+    for (int32_t cz = zmin / kLeaf; cz * kLeaf < zmax; ++cz) {
+        const int32_t z0 = cz * kLeaf, z1 = z0 + kLeaf;
+        bool uniform = allowTiles && full;
+        bool any = false;
+        ValueT tileValue{};
+        for (int c = 0; c < kLeaf * kLeaf; ++c) {
+            const auto& col = columns[c];
+            size_t& p = cursor[c];
+            while (p < col.size() && col[p].k1 <= z0) ++p;
+            if (p < col.size() && col[p].k0 < z1) any = true;
+            if (uniform) {
+                if (p >= col.size() || col[p].k0 > z0 || col[p].k1 < z1) uniform = false;
+                else if (c == 0) tileValue = col[p].value;
+                else if (!(col[p].value == tileValue)) uniform = false;
+            }
+        }
+        if (!any) continue;
+        const openvdb::Coord origin(bi * kLeaf, bj * kLeaf, z0);
+        if (uniform) {
+            out.tiles.emplace_back(origin, tileValue);
+            continue;
+        }
+        auto* leaf = new LeafT(origin, ValueT(0), /*active=*/false);
+        for (int c = 0; c < kLeaf * kLeaf; ++c) {
+            const auto& col = columns[c];
+            for (size_t p = cursor[c]; p < col.size() && col[p].k0 < z1; ++p) {
+                const int32_t a = std::max(col[p].k0, z0), b = std::min(col[p].k1, z1);
+                for (int32_t k = a; k < b; ++k)
+                    leaf->setValueOn(openvdb::Index((c << 3) | (k - z0)), col[p].value);
+            }
+        }
+        out.leaves.push_back(leaf);
+    }
+}
+
+// Column c of a block is (x, y) = (c >> 3, c & 7): the leaf offset is (x << 6) | (y << 3) | z,
+// so (c << 3) | z addresses voxel z of column c directly — hence the index order above.
+
+struct SurfaceVoxel {
+    openvdb::Coord ijk;
+    int32_t object; // index into objects
+};
+
+struct BlockResult {
+    TreePieces<openvdb::Int32Tree> object;
+    std::vector<TreePieces<openvdb::BoolTree>> solids; // per object with a solid grid
+    TreePieces<openvdb::BoolTree> surface;
+    TreePieces<openvdb::Vec3STree> color;
+    TreePieces<openvdb::FloatTree> alpha;
+    std::vector<uint64_t> owned, surfaceCount;
+};
+
+struct ObjectContext {
+    const VoxelizeObject* object = nullptr;
+    ColumnIntervals inside;
+    std::unique_ptr<detail::TriangleBvh> bvh;
+    std::unique_ptr<detail::SurfaceColor> color;
+    int solidSlot = -1; // index into BlockResult::solids, -1 without a solid grid
+};
+
+double boxVolume(const MeshPart& mesh) {
+    glm::dvec3 lo(1e300), hi(-1e300);
+    for (const auto& p : mesh.positions) {
+        lo = glm::min(lo, p);
+        hi = glm::max(hi, p);
+    }
+    const glm::dvec3 e = hi - lo;
+    return e.x * e.y * e.z;
+}
+
+std::string formatBytes(double bytes) {
+    char buf[64];
+    if (bytes >= 1e9) std::snprintf(buf, sizeof buf, "%.1f GB", bytes / 1e9);
+    else std::snprintf(buf, sizeof buf, "%.0f MB", bytes / 1e6);
+    return buf;
+}
+
+} // namespace
+
+VoxelizePlan planVoxelization(const std::vector<VoxelizeObject>& objects,
+                              const VoxelizeSettings& settings) {
+    const glm::dvec3 v = settings.voxelSize;
+    if (!(v.x > 0 && v.y > 0 && v.z > 0) || !std::isfinite(v.x + v.y + v.z))
+        throw InputError("voxelize: the voxel size must be positive and finite");
+    if (objects.empty()) throw InputError("voxelize: nothing to voxelize (no objects)");
+    glm::dvec3 lo(1e300), hi(-1e300);
+    double surfaceEstimate = 0, meshBytes = 0;
+    for (const auto& o : objects) {
+        const MeshPart& m = o.mesh;
+        for (const auto& p : m.positions) {
+            lo = glm::min(lo, p);
+            hi = glm::max(hi, p);
+        }
+        for (const auto& t : m.triangles) {
+            // Area projected on each axis over the voxel face it pierces: about the number of
+            // surface voxels this triangle makes.
+            const glm::dvec3 n = 0.5 * glm::cross(m.positions[t[1]] - m.positions[t[0]],
+                                                  m.positions[t[2]] - m.positions[t[0]]);
+            surfaceEstimate += std::abs(n.x) / (v.y * v.z) + std::abs(n.y) / (v.x * v.z) +
+                               std::abs(n.z) / (v.x * v.y);
+        }
+        meshBytes += double(m.positions.size()) * 48 + double(m.triangles.size()) * 80;
+    }
+    VoxelizePlan plan;
+    plan.originMm = lo;
+    const glm::dvec3 extent = (hi - lo) / v;
+    for (int a = 0; a < 3; ++a) {
+        const double n = std::max(1.0, std::ceil(extent[a] - 1e-9));
+        if (n > double(1 << 28))
+            throw InputError("voxelize: the print is " + std::to_string(hi[a] - lo[a]) +
+                             " mm along " + "xyz"[a] + ", more than 2^28 voxels; use a larger "
+                             "voxel or check --scale / --size");
+        plan.dims[a] = int(n);
+    }
+    plan.boundingBoxVoxels = double(plan.dims.x) * plan.dims.y * plan.dims.z;
+    plan.estimatedSurfaceVoxels = surfaceEstimate;
+    // Per surface voxel: its share of dense leaves in five grids (~8 voxels per leaf column),
+    // crossings and working copies; calibrated on the bunny and armadillo (docs/benchmarks.md).
+    plan.estimatedBytes = surfaceEstimate * 160.0 + meshBytes + 64e6;
+    const double limit = settings.memoryLimitBytes
+                             ? double(settings.memoryLimitBytes)
+                             : 0.8 * double(availableMemoryBytes());
+    if (plan.estimatedBytes > limit) {
+        const double factor = std::sqrt(plan.estimatedBytes / limit) * 1.1;
+        char size[128];
+        std::snprintf(size, sizeof size, "%.4g,%.4g,%.4g", v.x * factor, v.y * factor,
+                      v.z * factor);
+        throw InputError("voxelize: the print needs about " + formatBytes(plan.estimatedBytes) +
+                         " (" + std::to_string(uint64_t(surfaceEstimate)) +
+                         " surface voxels), more than the " + formatBytes(limit) +
+                         " available; a voxel of about --voxel " + size + " would fit");
+    }
+    return plan;
+}
+
+SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSettings& settings,
+                       TextureSampler& textures) {
+    const VoxelizePlan plan = planVoxelization(objects, settings);
+    const PrintGrid grid{plan.originMm, settings.voxelSize, plan.dims};
+    const size_t n = objects.size();
+    std::vector<ObjectContext> ctx(n);
+
+    {
+        StageTimer timer("repair");
+        for (size_t o = 0; o < n; ++o) {
+            VoxelizeObject& obj = objects[o];
+            ctx[o].object = &obj;
+            const MeshRepairReport r = repairForVoxelization(obj.mesh);
+            if (r.trianglesFlipped || r.componentsInverted || r.holesClosed)
+                logWarning(obj.source + ": repaired: " + std::to_string(r.trianglesFlipped) +
+                           " faces flipped, " + std::to_string(r.componentsInverted) +
+                           " shells turned outward, " + std::to_string(r.holesClosed) +
+                           " holes closed (" + std::to_string(r.boundaryEdges) +
+                           " open edges)");
+            if (!r.closedAndOriented)
+                logWarning(obj.source + ": not a closed, consistently oriented surface even "
+                           "after repair; classifying inside/outside by the even-odd rule");
+            ctx[o].solidSlot = r.closedAndOriented ? -1 : -2; // -2: remember even-odd
+        }
+    }
+    {
+        StageTimer timer("classify");
+        Progress progress("classify", n);
+        for (size_t o = 0; o < n; ++o) {
+            detail::ClassificationStats stats;
+            const bool evenOdd = ctx[o].solidSlot == -2;
+            ctx[o].solidSlot = -1;
+            ctx[o].inside = detail::classifyColumns(objects[o].mesh, grid, evenOdd, &stats);
+            if (stats.leakingColumns)
+                logWarning(objects[o].source + ": " + std::to_string(stats.leakingColumns) +
+                           " voxel columns cross the surface an odd number of times; the "
+                           "mesh is not closed there and those columns may be wrong");
+            if (ctx[o].inside.mRuns.empty())
+                logWarning(objects[o].source + ": encloses no voxel centre at this voxel size "
+                           "(open or thinner than a voxel); it is left out");
+            progress.advance();
+        }
+    }
+
+    // Priority order: higher priority first; ties go to the smaller bounding box (the paper's
+    // default), then to the earlier object.
+    std::vector<size_t> order(n);
+    std::iota(order.begin(), order.end(), size_t(0));
+    std::vector<double> volume(n);
+    for (size_t o = 0; o < n; ++o) volume[o] = boxVolume(objects[o].mesh);
+    std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+        if (objects[a].priority != objects[b].priority)
+            return objects[a].priority > objects[b].priority;
+        return volume[a] < volume[b];
+    });
+
+    // Blocks of 8 × 8 columns that hold any inside voxel.
+    std::vector<uint64_t> blocks;
+    for (const auto& c : ctx)
+        for (const auto& r : c.inside.mRuns)
+            blocks.push_back((uint64_t(uint32_t(r.j / kLeaf)) << 32) | uint32_t(r.i / kLeaf));
+    std::sort(blocks.begin(), blocks.end());
+    blocks.erase(std::unique(blocks.begin(), blocks.end()), blocks.end());
+
+    auto columnRuns = [&](size_t o, int32_t i, int32_t j) {
+        if (i < 0 || j < 0 || i >= grid.dims.x || j >= grid.dims.y) return Runs{};
+        return runsOf(ctx[o].inside, i, j);
+    };
+
+    // Which objects lose voxels to higher-priority ones: those get a solid grid.
+    {
+        StageTimer timer("overlap");
+        std::vector<char> overlapped(n, 0);
+        tbb::enumerable_thread_specific<std::vector<char>> local(std::vector<char>(n, 0));
+        tbb::parallel_for(size_t(0), blocks.size(), [&](size_t b) {
+            auto& lost = local.local();
+            const int32_t bi = int32_t(blocks[b] & 0xffffffffu), bj = int32_t(blocks[b] >> 32);
+            for (int c = 0; c < kLeaf * kLeaf; ++c) {
+                const int32_t i = bi * kLeaf + (c >> 3), j = bj * kLeaf + (c & 7);
+                Runs covered;
+                for (const size_t o : order) {
+                    const Runs s = columnRuns(o, i, j);
+                    if (s.empty()) continue;
+                    if (!lost[o] && !intersect(s, covered).empty()) lost[o] = 1;
+                    covered = unite(covered, s);
+                }
+            }
+        });
+        for (const auto& l : local)
+            for (size_t o = 0; o < n; ++o) overlapped[o] |= l[o];
+        int slots = 0;
+        for (size_t o = 0; o < n; ++o)
+            if (overlapped[o]) ctx[o].solidSlot = slots++;
+    }
+
+    {
+        StageTimer timer("prepare");
+        for (size_t o = 0; o < n; ++o) {
+            ctx[o].bvh = std::make_unique<detail::TriangleBvh>(objects[o].mesh);
+            ctx[o].color = std::make_unique<detail::SurfaceColor>(objects[o].mesh, textures);
+        }
+    }
+
+    const glm::dvec3 vs = settings.voxelSize;
+    const double reach = std::max({vs.x, vs.y, vs.z}) * (1.0 + 1e-6);
+    const glm::dvec3 printLo = plan.originMm;
+    const glm::dvec3 printSize = glm::dvec3(plan.dims) * vs;
+    int solidSlots = 0;
+    for (const auto& c : ctx) solidSlots += c.solidSlot >= 0;
+
+    std::vector<BlockResult> results(blocks.size());
+    {
+        StageTimer timer("surface");
+        Progress progress("voxelize", blocks.size());
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, blocks.size(), 4),
+                          [&](const tbb::blocked_range<size_t>& range) {
+            std::vector<uint32_t> candidates;
+            std::vector<ShadeSample> samples;
+            for (size_t b = range.begin(); b != range.end(); ++b) {
+                BlockResult& res = results[b];
+                res.solids.resize(size_t(solidSlots));
+                res.owned.assign(n, 0);
+                res.surfaceCount.assign(n, 0);
+                const int32_t bi = int32_t(blocks[b] & 0xffffffffu);
+                const int32_t bj = int32_t(blocks[b] >> 32);
+
+                std::vector<ValueRun<int32_t>> ownerCols[kLeaf * kLeaf];
+                std::vector<std::vector<ValueRun<bool>>> solidCols(size_t(solidSlots) *
+                                                                   kLeaf * kLeaf);
+                std::vector<SurfaceVoxel> surfaceVoxels;
+                for (int c = 0; c < kLeaf * kLeaf; ++c) {
+                    const int32_t i = bi * kLeaf + (c >> 3), j = bj * kLeaf + (c & 7);
+                    if (i >= grid.dims.x || j >= grid.dims.y) continue;
+                    Runs covered;
+                    for (const size_t o : order) {
+                        const Runs s = columnRuns(o, i, j);
+                        if (s.empty()) continue;
+                        const Runs owned = subtract(s, covered);
+                        covered = unite(covered, s);
+                        if (ctx[o].solidSlot >= 0)
+                            for (const ZRun& r : s)
+                                solidCols[size_t(ctx[o].solidSlot) * 64 + size_t(c)].push_back(
+                                    {r.k0, r.k1, true});
+                        if (owned.empty()) continue;
+                        Runs interior = erodeZ(s);
+                        interior = intersect(interior, columnRuns(o, i - 1, j));
+                        interior = intersect(interior, columnRuns(o, i + 1, j));
+                        interior = intersect(interior, columnRuns(o, i, j - 1));
+                        interior = intersect(interior, columnRuns(o, i, j + 1));
+                        for (const ZRun& r : owned) {
+                            ownerCols[c].push_back({r.k0, r.k1, int32_t(o + 1)});
+                            res.owned[o] += uint64_t(r.k1 - r.k0);
+                        }
+                        for (const ZRun& r : subtract(owned, interior))
+                            for (int32_t k = r.k0; k < r.k1; ++k)
+                                surfaceVoxels.push_back({openvdb::Coord(i, j, k), int32_t(o)});
+                    }
+                    std::sort(ownerCols[c].begin(), ownerCols[c].end(),
+                              [](const auto& x, const auto& y) { return x.k0 < y.k0; });
+                }
+                emitRuns(ownerCols, bi, bj, /*allowTiles=*/true, res.object);
+                for (int s = 0; s < solidSlots; ++s) {
+                    std::vector<ValueRun<bool>> cols[kLeaf * kLeaf];
+                    for (int c = 0; c < kLeaf * kLeaf; ++c)
+                        cols[c] = std::move(solidCols[size_t(s) * 64 + size_t(c)]);
+                    emitRuns(cols, bi, bj, /*allowTiles=*/true, res.solids[size_t(s)]);
+                }
+
+                // RGBA of the nearest surface point, per object present in the block.
+                std::stable_sort(surfaceVoxels.begin(), surfaceVoxels.end(),
+                                 [](const SurfaceVoxel& x, const SurfaceVoxel& y) {
+                                     return x.object < y.object;
+                                 });
+                std::vector<glm::vec4> rgba(surfaceVoxels.size());
+                for (size_t s = 0; s < surfaceVoxels.size();) {
+                    size_t e = s;
+                    const int32_t o = surfaceVoxels[s].object;
+                    detail::Box box;
+                    while (e < surfaceVoxels.size() && surfaceVoxels[e].object == o) {
+                        const openvdb::Coord& q = surfaceVoxels[e].ijk;
+                        box.extend(printLo + (glm::dvec3(q.x(), q.y(), q.z()) + 0.5) * vs);
+                        ++e;
+                    }
+                    box.lo -= glm::dvec3(reach);
+                    box.hi += glm::dvec3(reach);
+                    candidates.clear();
+                    ctx[size_t(o)].bvh->query(box, candidates);
+                    const MeshPart& mesh = objects[size_t(o)].mesh;
+                    samples.resize(e - s);
+                    for (size_t v = s; v < e; ++v) {
+                        const openvdb::Coord& q = surfaceVoxels[v].ijk;
+                        const glm::dvec3 p =
+                            printLo + (glm::dvec3(q.x(), q.y(), q.z()) + 0.5) * vs;
+                        double best = 1e300;
+                        uint32_t bestFace = 0;
+                        glm::dvec3 bestW(1, 0, 0);
+                        for (const uint32_t f : candidates) {
+                            const glm::uvec3 t = mesh.triangles[f];
+                            const glm::dvec3& a = mesh.positions[t[0]];
+                            const glm::dvec3& bb = mesh.positions[t[1]];
+                            const glm::dvec3& cc = mesh.positions[t[2]];
+                            const glm::dvec3 w = detail::closestPointBarycentric(p, a, bb, cc);
+                            const glm::dvec3 d = p - (w.x * a + w.y * bb + w.z * cc);
+                            const double d2 = glm::dot(d, d);
+                            if (d2 < best) {
+                                best = d2;
+                                bestFace = f;
+                                bestW = w;
+                            }
+                        }
+                        glm::vec4 c = candidates.empty()
+                                          ? glm::vec4(1.0f)
+                                          : ctx[size_t(o)].color->at(bestFace, bestW);
+                        const VoxelizeObject& obj = objects[size_t(o)];
+                        if (obj.rgba) c = *obj.rgba;
+                        if (obj.alpha) c.a = *obj.alpha;
+                        samples[v - s] = {p, (p - printLo) / printSize, c};
+                    }
+                    if (objects[size_t(o)].shader)
+                        objects[size_t(o)].shader->shade(samples.data(), samples.size());
+                    for (size_t v = s; v < e; ++v) {
+                        rgba[v] = glm::clamp(samples[v - s].rgba, glm::vec4(0.0f),
+                                             glm::vec4(1.0f));
+                        res.surfaceCount[size_t(o)]++;
+                    }
+                    s = e;
+                }
+
+                // Surface, colour and alpha leaves, one per 8³ chunk that holds surface voxels.
+                std::vector<std::pair<int32_t, size_t>> chunkOf; // (chunk z, voxel index)
+                chunkOf.reserve(surfaceVoxels.size());
+                for (size_t v = 0; v < surfaceVoxels.size(); ++v)
+                    chunkOf.emplace_back(surfaceVoxels[v].ijk.z() / kLeaf, v);
+                std::sort(chunkOf.begin(), chunkOf.end());
+                for (size_t s = 0; s < chunkOf.size();) {
+                    const int32_t cz = chunkOf[s].first;
+                    const openvdb::Coord origin(bi * kLeaf, bj * kLeaf, cz * kLeaf);
+                    auto* sl = new openvdb::BoolTree::LeafNodeType(origin, false, false);
+                    auto* cl = new openvdb::Vec3STree::LeafNodeType(
+                        origin, openvdb::Vec3s(0.0f), false);
+                    auto* al = new openvdb::FloatTree::LeafNodeType(origin, 0.0f, false);
+                    for (; s < chunkOf.size() && chunkOf[s].first == cz; ++s) {
+                        const size_t v = chunkOf[s].second;
+                        const openvdb::Coord& q = surfaceVoxels[v].ijk;
+                        const openvdb::Index off = sl->coordToOffset(q);
+                        sl->setValueOn(off, true);
+                        cl->setValueOn(off, openvdb::Vec3s(rgba[v].r, rgba[v].g, rgba[v].b));
+                        al->setValueOn(off, rgba[v].a);
+                    }
+                    res.surface.leaves.push_back(sl);
+                    res.color.leaves.push_back(cl);
+                    res.alpha.leaves.push_back(al);
+                }
+                progress.advance();
+            }
+        });
+    }
+
+    SurfaceVolume out;
+    out.voxelSize = settings.voxelSize;
+    out.originMm = plan.originMm;
+    out.dims = plan.dims;
+    out.transform = printTransform(out.voxelSize, out.originMm);
+    out.object = openvdb::Int32Grid::create(0);
+    out.surface = openvdb::BoolGrid::create(false);
+    out.color = openvdb::Vec3SGrid::create(openvdb::Vec3s(0.0f));
+    out.alpha = openvdb::FloatGrid::create(0.0f);
+    {
+        StageTimer timer("assemble");
+        for (size_t o = 0; o < n; ++o) {
+            if (ctx[o].solidSlot < 0) continue;
+            auto g = openvdb::BoolGrid::create(false);
+            g->setName("solid." + std::to_string(o + 1));
+            out.solids.push_back(g);
+        }
+        for (size_t o = 0; o < n; ++o) {
+            ObjectInfo info;
+            info.id = int32_t(o + 1);
+            info.name = objects[o].name;
+            info.priority = objects[o].priority;
+            info.source = objects[o].source;
+            info.hasSolidGrid = ctx[o].solidSlot >= 0;
+            out.objects.push_back(info);
+        }
+        for (BlockResult& r : results) {
+            r.object.insertInto(out.object->tree());
+            r.surface.insertInto(out.surface->tree());
+            r.color.insertInto(out.color->tree());
+            r.alpha.insertInto(out.alpha->tree());
+            for (size_t s = 0; s < r.solids.size(); ++s)
+                r.solids[s].insertInto(out.solids[s]->tree());
+            for (size_t o = 0; o < n; ++o) {
+                out.objects[o].ownedVoxels += r.owned[o];
+                out.objects[o].surfaceVoxels += r.surfaceCount[o];
+            }
+        }
+        results.clear();
+        openvdb::tools::prune(out.object->tree());
+        for (auto& g : out.solids) openvdb::tools::prune(g->tree());
+    }
+    out.object->setName("object");
+    out.surface->setName("surface");
+    out.color->setName("color");
+    out.alpha->setName("alpha");
+    for (openvdb::GridBase::Ptr g :
+         std::initializer_list<openvdb::GridBase::Ptr>{out.object, out.surface, out.color,
+                                                       out.alpha})
+        g->setTransform(out.transform);
+    for (auto& g : out.solids) g->setTransform(out.transform);
+    out.object->setGridClass(openvdb::GRID_UNKNOWN);
+    return out;
+}
+
+} // namespace metamer

@@ -1,0 +1,302 @@
+// Oracles for the voxelizer: analytic solids, brute-force surface definition, OpenVDB's
+// meshToVolume sign, analytic colours, determinism across thread counts.
+#include "VoxelizeTestUtil.h"
+
+#include <metamer/core/Error.h>
+#include <metamer/io/TextureSampler.h>
+#include <metamer/voxelize/Voxelize.h>
+
+#include <openvdb/tools/MeshToVolume.h>
+#include <tbb/global_control.h>
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+using namespace metamer;
+using namespace metamer::test;
+
+namespace {
+
+VoxelizeObject object(const std::string& name, MeshPart mesh, int priority = 0) {
+    VoxelizeObject o;
+    o.name = name;
+    o.source = name;
+    o.priority = priority;
+    o.mesh = std::move(mesh);
+    return o;
+}
+
+SurfaceVolume run(std::vector<VoxelizeObject> objects, glm::dvec3 voxel) {
+    VoxelizeSettings s;
+    s.voxelSize = voxel;
+    TextureSampler textures;
+    return voxelize(objects, s, textures);
+}
+
+glm::dvec3 centre(const SurfaceVolume& v, const openvdb::Coord& c) {
+    return v.originMm + (glm::dvec3(c.x(), c.y(), c.z()) + 0.5) * v.voxelSize;
+}
+
+const glm::dvec3 kVoxel(0.0423, 0.0847, 0.027);
+
+} // namespace
+
+TEST(Voxelize, BoxOwnsExactlyTheVoxelCentresInside) {
+    const glm::dvec3 lo(0.013, 0.027, 0.0041), hi(1.2345, 2.0101, 0.9009);
+    const SurfaceVolume v = run({object("box", makeBox(lo, hi))}, kVoxel);
+    ASSERT_EQ(v.objects.size(), 1u);
+    uint64_t expected = 0;
+    for (int k = 0; k < v.dims.z; ++k)
+        for (int j = 0; j < v.dims.y; ++j)
+            for (int i = 0; i < v.dims.x; ++i) {
+                const glm::dvec3 p = centre(v, openvdb::Coord(i, j, k));
+                const bool inside = p.x > lo.x && p.x < hi.x && p.y > lo.y && p.y < hi.y &&
+                                    p.z > lo.z && p.z < hi.z;
+                expected += inside;
+                ASSERT_EQ(v.object->tree().getValue(openvdb::Coord(i, j, k)), inside ? 1 : 0)
+                    << i << " " << j << " " << k;
+            }
+    EXPECT_EQ(v.objects[0].ownedVoxels, expected);
+    EXPECT_EQ(uint64_t(v.object->activeVoxelCount()), expected);
+    // The interior is stored as tiles, not voxels.
+    EXPECT_GT(v.object->tree().activeTileCount(), 0u);
+}
+
+TEST(Voxelize, SurfaceIsOwnedVoxelsWithAFaceNeighbourOutside) {
+    const SurfaceVolume v =
+        run({object("sphere", makeSphere({1, 1, 1}, 0.8, 4))}, kVoxel);
+    const auto& obj = v.object->tree();
+    uint64_t expected = 0;
+    for (auto it = v.object->cbeginValueOn(); it; ++it) {
+        openvdb::CoordBBox box;
+        it.getBoundingBox(box);
+        for (auto c = box.begin(); c; ++c) {
+            const openvdb::Coord q = *c;
+            bool surface = false;
+            for (int a = 0; a < 3; ++a)
+                for (int s = -1; s <= 1; s += 2) {
+                    openvdb::Coord n = q;
+                    n[a] += s;
+                    surface = surface || obj.getValue(n) == 0;
+                }
+            expected += surface;
+            ASSERT_EQ(v.surface->tree().isValueOn(q), surface) << q;
+        }
+    }
+    EXPECT_EQ(uint64_t(v.surface->activeVoxelCount()), expected);
+    EXPECT_EQ(v.objects[0].surfaceVoxels, expected);
+    EXPECT_EQ(v.color->activeVoxelCount(), v.surface->activeVoxelCount());
+    EXPECT_EQ(v.alpha->activeVoxelCount(), v.surface->activeVoxelCount());
+}
+
+TEST(Voxelize, SphereMatchesAnalyticInsideAwayFromTheFacets) {
+    const glm::dvec3 c(0.61, 0.52, 0.47);
+    const double r = 0.45;
+    const SurfaceVolume v = run({object("sphere", makeSphere(c, r, 5))}, kVoxel);
+    // An icosphere of level 5 lies between r·cos(edge angle) and r: within 0.1 % of r.
+    for (int k = 0; k < v.dims.z; ++k)
+        for (int j = 0; j < v.dims.y; ++j)
+            for (int i = 0; i < v.dims.x; ++i) {
+                const double d = glm::length(centre(v, openvdb::Coord(i, j, k)) - c);
+                if (std::abs(d - r) < 0.002 * r) continue;
+                ASSERT_EQ(v.object->tree().getValue(openvdb::Coord(i, j, k)), d < r ? 1 : 0);
+            }
+}
+
+TEST(Voxelize, AgreesWithOpenVdbMeshToVolumeSign) {
+    // A lumpy, non-convex closed mesh: a sphere with radial bumps, plus a second sphere that
+    // intersects it (self-intersecting union in one mesh).
+    MeshPart m = makeSphere({1, 1, 1}, 0.7, 5);
+    for (auto& p : m.positions) {
+        const glm::dvec3 d = p - glm::dvec3(1, 1, 1);
+        p = glm::dvec3(1, 1, 1) + d * (1.0 + 0.25 * std::sin(7 * d.x) * std::cos(5 * d.y));
+    }
+    MeshPart s = makeSphere({1.5, 1.2, 1.4}, 0.4, 4);
+    const unsigned base = unsigned(m.positions.size());
+    m.positions.insert(m.positions.end(), s.positions.begin(), s.positions.end());
+    for (auto t : s.triangles) m.triangles.push_back(t + glm::uvec3(base));
+    const glm::dvec3 voxel(0.02, 0.03, 0.015);
+    const SurfaceVolume v = run({object("lumpy", m)}, voxel);
+
+    // OpenVDB, in our index space (voxel centres at integer coordinates).
+    std::vector<openvdb::Vec3s> points;
+    for (const auto& p : m.positions) {
+        const glm::dvec3 q = (p - v.originMm) / voxel - 0.5;
+        points.emplace_back(float(q.x), float(q.y), float(q.z));
+    }
+    std::vector<openvdb::Vec3I> tris;
+    for (const auto& t : m.triangles) tris.emplace_back(t[0], t[1], t[2]);
+    const auto xform = openvdb::math::Transform::createLinearTransform(1.0);
+    const auto sdf = openvdb::tools::meshToSignedDistanceField<openvdb::FloatGrid>(
+        *xform, points, tris, {}, /*exBandWidth=*/3.0f, /*inBandWidth=*/3.0f);
+    uint64_t compared = 0, agree = 0;
+    const auto acc = sdf->getConstAccessor();
+    for (int k = 0; k < v.dims.z; ++k)
+        for (int j = 0; j < v.dims.y; ++j)
+            for (int i = 0; i < v.dims.x; ++i) {
+                const openvdb::Coord q(i, j, k);
+                const float d = acc.getValue(q);
+                if (std::abs(d) < 1.0f) continue; // the one-voxel band
+                ++compared;
+                agree += (d < 0) == (v.object->tree().getValue(q) != 0);
+            }
+    ASSERT_GT(compared, 100000u);
+    EXPECT_GE(double(agree) / double(compared), 0.999) << agree << " of " << compared;
+}
+
+TEST(Voxelize, NestedObjectWinsByDefaultAndTheShellKeepsItsSolid) {
+    const glm::dvec3 lo(0.0, 0.0, 0.0), hi(1.0, 1.0, 1.0);
+    const SurfaceVolume v =
+        run({object("shell", makeBox(lo, hi)), object("core", makeSphere({0.5, 0.5, 0.5}, 0.3, 4))},
+            glm::dvec3(0.02, 0.025, 0.015));
+    ASSERT_EQ(v.objects.size(), 2u);
+    EXPECT_TRUE(v.objects[0].hasSolidGrid);  // the shell loses voxels to the core
+    EXPECT_FALSE(v.objects[1].hasSolidGrid);
+    ASSERT_EQ(v.solids.size(), 1u);
+    EXPECT_EQ(v.solids[0]->getName(), "solid.1");
+    const openvdb::Coord middle = v.transform->worldToIndexCellCentered(openvdb::Vec3d(0.5, 0.5, 0.5));
+    EXPECT_EQ(v.object->tree().getValue(middle), 2);
+    EXPECT_TRUE(v.solids[0]->tree().getValue(middle));
+    // The shell's surface is its outside only: no shell surface voxel touches the core.
+    for (auto it = v.surface->cbeginValueOn(); it; ++it) {
+        const openvdb::Coord q = it.getCoord();
+        if (v.object->tree().getValue(q) != 1) continue;
+        const glm::dvec3 p = centre(v, q);
+        EXPECT_TRUE(p.x < 0.03 || p.x > 0.97 || p.y < 0.03 || p.y > 0.97 || p.z < 0.03 ||
+                    p.z > 0.97)
+            << q;
+    }
+    // Solid of the shell = its owned voxels plus the core's.
+    EXPECT_EQ(uint64_t(v.solids[0]->activeVoxelCount()),
+              v.objects[0].ownedVoxels + v.objects[1].ownedVoxels);
+    // A given priority overrides the default.
+    const SurfaceVolume w = run({object("shell", makeBox(lo, hi), /*priority=*/5),
+                                 object("core", makeSphere({0.5, 0.5, 0.5}, 0.3, 4))},
+                                glm::dvec3(0.02, 0.025, 0.015));
+    EXPECT_EQ(w.object->tree().getValue(middle), 1);
+    EXPECT_EQ(w.objects[1].ownedVoxels, 0u);
+}
+
+TEST(Voxelize, VertexColoursAreThoseOfTheNearestSurfacePoint) {
+    // Colour linear in position: barycentric interpolation reproduces it exactly on every face,
+    // so a surface voxel's colour must equal f(nearest point of the box).
+    const glm::dvec3 lo(0.05, 0.07, 0.03), hi(0.95, 0.81, 0.66);
+    MeshPart box = makeBox(lo, hi);
+    auto f = [&](const glm::dvec3& p) {
+        return glm::vec4(glm::vec3((p - lo) / (hi - lo)), float(0.2 + 0.5 * (p.x - lo.x)));
+    };
+    for (const auto& p : box.positions) box.vertexColors.push_back(f(p));
+    const SurfaceVolume v = run({object("box", box)}, kVoxel);
+    ASSERT_GT(v.surface->activeVoxelCount(), 1000u);
+    for (auto it = v.color->cbeginValueOn(); it; ++it) {
+        const glm::dvec3 p = centre(v, it.getCoord());
+        // Nearest point on the box surface from an inside point: push the coordinate with the
+        // smallest distance to its face onto it.
+        glm::dvec3 q = p;
+        double best = 1e9;
+        int axis = 0;
+        bool high = false;
+        for (int a = 0; a < 3; ++a) {
+            if (p[a] - lo[a] < best) { best = p[a] - lo[a]; axis = a; high = false; }
+            if (hi[a] - p[a] < best) { best = hi[a] - p[a]; axis = a; high = true; }
+        }
+        q[axis] = high ? hi[axis] : lo[axis];
+        const glm::vec4 expected = f(q);
+        const openvdb::Vec3s c = *it;
+        ASSERT_NEAR(c.x(), expected.r, 1e-5);
+        ASSERT_NEAR(c.y(), expected.g, 1e-5);
+        ASSERT_NEAR(c.z(), expected.b, 1e-5);
+        ASSERT_NEAR(v.alpha->tree().getValue(it.getCoord()), expected.a, 1e-5);
+    }
+}
+
+TEST(Voxelize, OverridesReplaceTheMeshColours) {
+    VoxelizeObject o = object("box", makeBox({0, 0, 0}, {0.5, 0.5, 0.5}));
+    o.rgba = glm::vec4(0.1f, 0.2f, 0.3f, 0.9f);
+    o.alpha = 0.25f;
+    const SurfaceVolume v = run({o}, kVoxel);
+    for (auto it = v.color->cbeginValueOn(); it; ++it) {
+        ASSERT_EQ(*it, openvdb::Vec3s(0.1f, 0.2f, 0.3f));
+        ASSERT_EQ(v.alpha->tree().getValue(it.getCoord()), 0.25f);
+    }
+}
+
+TEST(Voxelize, AHoleIsClosedAndGivesTheClosedResult) {
+    const glm::dvec3 lo(0.011, 0.023, 0.017), hi(0.51, 0.43, 0.37);
+    MeshPart open = makeBox(lo, hi);
+    open.triangles.erase(open.triangles.begin() + 2, open.triangles.begin() + 4); // a side face
+    const SurfaceVolume a = run({object("closed", makeBox(lo, hi))}, kVoxel);
+    const SurfaceVolume b = run({object("open", open)}, kVoxel);
+    EXPECT_EQ(a.objects[0].ownedVoxels, b.objects[0].ownedVoxels);
+    EXPECT_EQ(a.objects[0].surfaceVoxels, b.objects[0].surfaceVoxels);
+}
+
+TEST(Voxelize, RefusesWorkBeyondTheMemoryLimitAndSaysWhatWouldFit) {
+    std::vector<VoxelizeObject> objects{object("box", makeBox({0, 0, 0}, {100, 100, 100}))};
+    VoxelizeSettings s;
+    s.memoryLimitBytes = 100u << 20;
+    try {
+        planVoxelization(objects, s);
+        FAIL() << "expected a refusal";
+    } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("--voxel"), std::string::npos) << e.what();
+    }
+}
+
+TEST(Voxelize, SameBytesForOneAndTwoThreads) {
+    const auto dir = std::filesystem::temp_directory_path() / "metamer-test-threads";
+    std::filesystem::create_directories(dir);
+    std::string bytes[2];
+    for (int t = 1; t <= 2; ++t) {
+        const tbb::global_control limit(tbb::global_control::max_allowed_parallelism, size_t(t));
+        MeshPart m = makeSphere({0.5, 0.5, 0.5}, 0.45, 4);
+        for (const auto& p : m.positions) m.vertexColors.push_back(glm::vec4(glm::vec3(p), 1.0f));
+        const SurfaceVolume v = run({object("a", m), object("b", makeBox({0.2, 0.2, 0.2}, {0.4, 0.4, 0.9}))},
+                                    kVoxel);
+        const std::string path = (dir / ("t" + std::to_string(t) + ".vdb")).string();
+        writeSurfaceVolume(path, v, "test");
+        std::ifstream in(path, std::ios::binary);
+        bytes[t - 1].assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    }
+    ASSERT_GT(bytes[0].size(), 1000u);
+    EXPECT_TRUE(bytes[0] == bytes[1]);
+    std::filesystem::remove_all(dir);
+}
+
+TEST(SurfaceVolume, RoundTripsThroughAFile) {
+    const SurfaceVolume v = run({object("shell", makeBox({0, 0, 0}, {0.6, 0.6, 0.6})),
+                                 object("core", makeSphere({0.3, 0.3, 0.3}, 0.2, 3))},
+                                kVoxel);
+    const auto path = std::filesystem::temp_directory_path() / "metamer-roundtrip.vdb";
+    writeSurfaceVolume(path.string(), v, "metamer voxelize test");
+    const SurfaceVolume r = readSurfaceVolume(path.string());
+    EXPECT_EQ(r.dims, v.dims);
+    EXPECT_EQ(r.voxelSize, v.voxelSize);
+    ASSERT_EQ(r.objects.size(), 2u);
+    EXPECT_EQ(r.objects[1].name, "core");
+    EXPECT_EQ(r.objects[0].ownedVoxels, v.objects[0].ownedVoxels);
+    EXPECT_EQ(r.object->activeVoxelCount(), v.object->activeVoxelCount());
+    EXPECT_EQ(r.surface->activeVoxelCount(), v.surface->activeVoxelCount());
+    ASSERT_EQ(r.solids.size(), 1u);
+    EXPECT_EQ(r.solids[0]->activeVoxelCount(), v.solids[0]->activeVoxelCount());
+    // Voxel centre (0,0,0) sits half a voxel inside the print's minimum corner.
+    const openvdb::Vec3d w = r.transform->indexToWorld(openvdb::Vec3d(0, 0, 0));
+    EXPECT_NEAR(w.x(), v.originMm.x + 0.5 * kVoxel.x, 1e-12);
+    std::filesystem::remove(path);
+}
+
+TEST(SurfaceVolume, RefusesFilesThatAreNotSurfaceVolumes) {
+    const auto path = std::filesystem::temp_directory_path() / "metamer-not-surface.vdb";
+    openvdb::initialize();
+    auto g = openvdb::FloatGrid::create();
+    g->setName("density");
+    openvdb::io::File(path.string()).write({g});
+    EXPECT_THROW(readSurfaceVolume(path.string()), InputError);
+    std::ofstream(path.string()) << "garbage";
+    EXPECT_THROW(readSurfaceVolume(path.string()), InputError);
+    std::filesystem::remove(path);
+}

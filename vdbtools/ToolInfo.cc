@@ -1,0 +1,86 @@
+// metamer info: what a VDB file holds — objects, grids, voxel counts, bounding box, memory.
+#include "Tools.h"
+
+#include <metamer/core/Error.h>
+#include <metamer/core/RunReport.h>
+
+#include <openvdb/io/File.h>
+
+#include <cstdio>
+#include <filesystem>
+
+namespace metamer {
+namespace cli {
+
+namespace {
+
+int runInfo(const Args& args) {
+    const std::string path = args.positional()[0];
+    if (!std::filesystem::exists(path)) throw InputError("info: " + path + ": no such file");
+    RunReport::current().addInput(path);
+    openvdb::initialize();
+    openvdb::GridPtrVecPtr grids;
+    openvdb::MetaMap::Ptr meta;
+    try {
+        openvdb::io::File file(path);
+        file.open(/*delayLoad=*/false);
+        meta = file.getMetadata();
+        grids = file.getGrids();
+        file.close();
+    } catch (const openvdb::Exception& e) {
+        throw InputError("info: " + path + ": not a readable OpenVDB file: " + e.what());
+    }
+    std::string out = path + "\n";
+    const auto format = meta->getMetadata<openvdb::StringMetadata>("metamer:format");
+    if (format && format->value() == "surface") {
+        const SurfaceVolume v = readSurfaceVolume(path);
+        out += "format: Metamer surface.vdb\n" + volumeSummary(v);
+        reportVolumeCounts(v);
+    } else if (format) {
+        out += "format: Metamer " + format->value() + "\n";
+    }
+    if (const auto cmd = meta->getMetadata<openvdb::StringMetadata>("metamer:command_line"))
+        out += "made by: " + cmd->value() + "\n";
+    out += "grids:\n";
+    char buf[512];
+    uint64_t memory = 0;
+    for (const auto& g : *grids) {
+        const openvdb::CoordBBox box = g->evalActiveVoxelBoundingBox();
+        const openvdb::Vec3d lo = g->indexToWorld(box.min().asVec3d() - openvdb::Vec3d(0.5));
+        const openvdb::Vec3d hi = g->indexToWorld(box.max().asVec3d() + openvdb::Vec3d(0.5));
+        std::snprintf(buf, sizeof buf,
+                      "  %-12s %-6s %14llu active voxels  index [%d,%d,%d]..[%d,%d,%d]  "
+                      "world (%.3f, %.3f, %.3f)..(%.3f, %.3f, %.3f) mm  %.1f MB in memory\n",
+                      g->getName().c_str(), g->valueType().c_str(),
+                      static_cast<unsigned long long>(g->activeVoxelCount()), box.min().x(),
+                      box.min().y(), box.min().z(), box.max().x(), box.max().y(), box.max().z(),
+                      lo.x(), lo.y(), lo.z(), hi.x(), hi.y(), hi.z(), g->memUsage() / 1e6);
+        out += buf;
+        memory += g->memUsage();
+    }
+    std::snprintf(buf, sizeof buf, "memory: %.1f MB for all grids\n", memory / 1e6);
+    out += buf;
+    std::fputs(out.c_str(), stdout);
+    return 0;
+}
+
+} // namespace
+
+ToolSpec infoTool() {
+    ToolSpec t;
+    t.name = "info";
+    t.summary = "describe a VDB file: objects, grids, voxel counts, bounding box, memory";
+    t.synopsis = "[options] FILE.vdb";
+    t.description =
+        "Prints, on standard output, the objects of a Metamer surface.vdb (ID, name, priority, "
+        "owned and surface voxels), the print's size in mm and voxels, and for every grid of any "
+        "OpenVDB file its type, active voxel count, bounding box in index space and in mm, and "
+        "memory when loaded.";
+    t.minPositional = 1;
+    t.maxPositional = 1;
+    t.run = runInfo;
+    return t;
+}
+
+} // namespace cli
+} // namespace metamer

@@ -1,0 +1,29 @@
+/// @file Tools.h
+/// @brief The tools of the metamer command and the option groups they share.
+#pragma once
+
+#include "Cli.h"
+
+#include <metamer/io/Scene.h>
+#include <metamer/io/SurfaceVolume.h>
+#include <metamer/voxelize/SceneObjects.h>
+
+namespace metamer {
+namespace cli {
+
+ToolSpec voxelizeTool();
+ToolSpec infoTool();
+
+/// --voxel, --scale, --size, --merge-parts, --missing-texture.
+std::vector<OptionSpec> sceneOptions();
+SceneOverrides sceneOverrides(const Args& args);
+/// One scene file, or one object per mesh file.
+Scene sceneFromInputs(const std::vector<std::string>& inputs);
+
+std::string planSummary(const VoxelizePlan& plan, const glm::dvec3& voxel);
+/// Objects, voxel counts, bounding box in mm and voxels (for voxelize and info).
+std::string volumeSummary(const SurfaceVolume& volume);
+void reportVolumeCounts(const SurfaceVolume& volume);
+
+} // namespace cli
+} // namespace metamer
