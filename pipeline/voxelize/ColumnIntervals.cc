@@ -105,22 +105,20 @@ void collectCrossings(const MeshPart& mesh, const PrintGrid& grid, size_t f,
 
 } // namespace
 
-std::pair<const ColumnIntervals::Run*, const ColumnIntervals::Run*>
-ColumnIntervals::column(int32_t i, int32_t j) const {
+std::pair<const ZRun*, const ZRun*> ColumnIntervals::column(int32_t i, int32_t j) const {
     const int32_t r = j - mRowBegin;
     if (r < 0 || r + 1 >= int32_t(mRowOffset.size())) return {nullptr, nullptr};
-    const Run* begin = mRuns.data() + mRowOffset[r];
-    const Run* end = mRuns.data() + mRowOffset[r + 1];
-    const Run* first =
-        std::lower_bound(begin, end, i, [](const Run& run, int32_t x) { return run.i < x; });
-    const Run* last = first;
-    while (last != end && last->i == i) ++last;
-    return {first, last};
+    const int32_t* begin = mI.data() + mRowOffset[size_t(r)];
+    const int32_t* end = mI.data() + mRowOffset[size_t(r) + 1];
+    const int32_t* first = std::lower_bound(begin, end, i);
+    const int32_t* last = first;
+    while (last != end && *last == i) ++last;
+    return {mZ.data() + (first - mI.data()), mZ.data() + (last - mI.data())};
 }
 
 uint64_t ColumnIntervals::insideVoxels() const {
     uint64_t n = 0;
-    for (const Run& r : mRuns) n += uint64_t(r.k1 - r.k0);
+    for (const ZRun& r : mZ) n += uint64_t(r.k1 - r.k0);
     return n;
 }
 
@@ -153,7 +151,7 @@ ColumnIntervals classifyColumns(const MeshPart& mesh, const PrintGrid& grid, boo
     }
     tbb::parallel_sort(crossings.begin(), crossings.end());
 
-    ColumnIntervals result;
+    std::vector<ColumnIntervals::Run> runs;
     uint64_t leaking = 0;
     const uint64_t W = uint64_t(grid.dims.x);
     for (size_t s = 0; s < crossings.size();) {
@@ -167,7 +165,6 @@ ColumnIntervals classifyColumns(const MeshPart& mesh, const PrintGrid& grid, boo
             const int32_t k0 = c == s ? 0 : crossings[c - 1].boundary;
             const int32_t k1 = crossings[c].boundary;
             if (insideBefore && k1 > k0) {
-                auto& runs = result.mRuns;
                 if (!runs.empty() && runs.back().i == i && runs.back().j == j &&
                     runs.back().k1 == k0)
                     runs.back().k1 = k1;
@@ -180,18 +177,27 @@ ColumnIntervals classifyColumns(const MeshPart& mesh, const PrintGrid& grid, boo
         s = e;
     }
 
-    if (!result.mRuns.empty()) {
-        result.mRowBegin = result.mRuns.front().j;
-        const int32_t rowEnd = result.mRuns.back().j + 1;
+    std::vector<Crossing>().swap(crossings);
+
+    ColumnIntervals result;
+    if (!runs.empty()) {
+        result.mRowBegin = runs.front().j;
+        const int32_t rowEnd = runs.back().j + 1;
         result.mRowOffset.assign(size_t(rowEnd - result.mRowBegin + 1), 0);
         size_t r = 0;
         for (int32_t j = result.mRowBegin; j <= rowEnd; ++j) {
-            while (r < result.mRuns.size() && result.mRuns[r].j < j) ++r;
+            while (r < runs.size() && runs[r].j < j) ++r;
             result.mRowOffset[size_t(j - result.mRowBegin)] = uint32_t(r);
+        }
+        result.mZ.reserve(runs.size());
+        result.mI.reserve(runs.size());
+        for (const auto& run : runs) {
+            result.mZ.push_back({run.k0, run.k1});
+            result.mI.push_back(run.i);
         }
     }
     if (stats) {
-        stats->crossings = crossings.size();
+        stats->crossings = total;
         stats->leakingColumns = leaking;
     }
     return result;

@@ -33,12 +33,20 @@ public:
         int32_t k0, k1;
     };
 
-    /// Runs of column (i, j), ascending in z; empty if none.
-    std::pair<const Run*, const Run*> column(int32_t i, int32_t j) const;
-    const std::vector<Run>& runs() const { return mRuns; }
+    /// Runs of column (i, j), ascending in z; empty if none. No copy: a view into the table.
+    std::pair<const ZRun*, const ZRun*> column(int32_t i, int32_t j) const;
     uint64_t insideVoxels() const;
+    bool empty() const { return mZ.empty(); }
+    /// Calls f(i, j) for the column of every run, in (j, i) order.
+    template <typename F>
+    void forEachRunColumn(F&& f) const {
+        for (size_t r = 0; r + 1 < mRowOffset.size(); ++r)
+            for (uint32_t k = mRowOffset[r]; k < mRowOffset[r + 1]; ++k)
+                f(mI[k], mRowBegin + int32_t(r));
+    }
 
-    std::vector<Run> mRuns;            ///< sorted by (j, i, k0), disjoint, non-adjacent
+    std::vector<ZRun> mZ;              ///< sorted by (j, i, k0), disjoint, non-adjacent
+    std::vector<int32_t> mI;           ///< column i of each run
     int32_t mRowBegin = 0;             ///< first row j with runs
     std::vector<uint32_t> mRowOffset;  ///< runs of row j start at mRowOffset[j - mRowBegin]
 };

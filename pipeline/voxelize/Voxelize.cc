@@ -34,62 +34,61 @@ namespace {
 constexpr int kLeaf = 8; // OpenVDB leaf edge; blocks of 8 × 8 columns build whole leaves
 
 // ---- run algebra on sorted, disjoint z-runs -------------------------------------------------
+// Inputs are views (pointer pairs), outputs go to caller-owned buffers: the per-column work
+// allocates nothing once the buffers have grown.
 
 using Runs = std::vector<ZRun>;
 
-Runs runsOf(const ColumnIntervals& ci, int32_t i, int32_t j) {
-    Runs out;
-    const auto [b, e] = ci.column(i, j);
-    for (auto r = b; r != e; ++r) out.push_back({r->k0, r->k1});
-    return out;
-}
+struct RunSpan {
+    const ZRun* b = nullptr;
+    const ZRun* e = nullptr;
+    RunSpan() = default;
+    RunSpan(const ZRun* begin, const ZRun* end) : b(begin), e(end) {}
+    RunSpan(const Runs& r) : b(r.data()), e(r.data() + r.size()) {} // NOLINT: a view of a buffer
+    bool empty() const { return b == e; }
+    const ZRun* begin() const { return b; }
+    const ZRun* end() const { return e; }
+};
 
-Runs intersect(const Runs& a, const Runs& b) {
-    Runs out;
-    size_t p = 0, q = 0;
-    while (p < a.size() && q < b.size()) {
-        const int32_t lo = std::max(a[p].k0, b[q].k0), hi = std::min(a[p].k1, b[q].k1);
+void intersect(RunSpan a, RunSpan c, Runs& out) {
+    out.clear();
+    const ZRun *p = a.b, *q = c.b;
+    while (p != a.e && q != c.e) {
+        const int32_t lo = std::max(p->k0, q->k0), hi = std::min(p->k1, q->k1);
         if (lo < hi) out.push_back({lo, hi});
-        if (a[p].k1 < b[q].k1) ++p; else ++q;
+        if (p->k1 < q->k1) ++p; else ++q;
     }
-    return out;
 }
 
-Runs subtract(const Runs& a, const Runs& b) {
-    Runs out;
-    size_t q = 0;
+void subtract(RunSpan a, RunSpan c, Runs& out) {
+    out.clear();
+    const ZRun* q = c.b;
     for (const ZRun& r : a) {
         int32_t start = r.k0;
-        while (q < b.size() && b[q].k1 <= start) ++q;
-        size_t s = q;
-        while (s < b.size() && b[s].k0 < r.k1) {
-            if (b[s].k0 > start) out.push_back({start, b[s].k0});
-            start = std::max(start, b[s].k1);
-            ++s;
+        while (q != c.e && q->k1 <= start) ++q;
+        for (const ZRun* t = q; t != c.e && t->k0 < r.k1; ++t) {
+            if (t->k0 > start) out.push_back({start, t->k0});
+            start = std::max(start, t->k1);
         }
         if (start < r.k1) out.push_back({start, r.k1});
     }
-    return out;
 }
 
-Runs unite(const Runs& a, const Runs& b) {
-    Runs all(a);
-    all.insert(all.end(), b.begin(), b.end());
-    std::sort(all.begin(), all.end(), [](const ZRun& x, const ZRun& y) { return x.k0 < y.k0; });
-    Runs out;
-    for (const ZRun& r : all) {
+void unite(RunSpan a, RunSpan c, Runs& out) {
+    out.clear();
+    const ZRun *p = a.b, *q = c.b;
+    while (p != a.e || q != c.e) {
+        const ZRun& r = (q == c.e || (p != a.e && p->k0 <= q->k0)) ? *p++ : *q++;
         if (!out.empty() && r.k0 <= out.back().k1) out.back().k1 = std::max(out.back().k1, r.k1);
         else out.push_back(r);
     }
-    return out;
 }
 
 /// Voxels of s whose z-neighbours are both in s.
-Runs erodeZ(const Runs& s) {
-    Runs out;
+void erodeZ(RunSpan s, Runs& out) {
+    out.clear();
     for (const ZRun& r : s)
         if (r.k1 - r.k0 > 2) out.push_back({r.k0 + 1, r.k1 - 1});
-    return out;
 }
 
 // ---- per-block output ------------------------------------------------------------------------
@@ -308,7 +307,7 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
                 logWarning(objects[o].source + ": " + std::to_string(stats.leakingColumns) +
                            " voxel columns cross the surface an odd number of times; the "
                            "mesh is not closed there and those columns may be wrong");
-            if (ctx[o].inside.mRuns.empty())
+            if (ctx[o].inside.empty())
                 logWarning(objects[o].source + ": encloses no voxel centre at this voxel size "
                            "(open or thinner than a voxel); it is left out");
             progress.advance();
@@ -330,14 +329,16 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
     // Blocks of 8 × 8 columns that hold any inside voxel.
     std::vector<uint64_t> blocks;
     for (const auto& c : ctx)
-        for (const auto& r : c.inside.mRuns)
-            blocks.push_back((uint64_t(uint32_t(r.j / kLeaf)) << 32) | uint32_t(r.i / kLeaf));
+        c.inside.forEachRunColumn([&](int32_t i, int32_t j) {
+            blocks.push_back((uint64_t(uint32_t(j / kLeaf)) << 32) | uint32_t(i / kLeaf));
+        });
     std::sort(blocks.begin(), blocks.end());
     blocks.erase(std::unique(blocks.begin(), blocks.end()), blocks.end());
 
     auto columnRuns = [&](size_t o, int32_t i, int32_t j) {
-        if (i < 0 || j < 0 || i >= grid.dims.x || j >= grid.dims.y) return Runs{};
-        return runsOf(ctx[o].inside, i, j);
+        if (i < 0 || j < 0 || i >= grid.dims.x || j >= grid.dims.y) return RunSpan{};
+        const auto [b, e] = ctx[o].inside.column(i, j);
+        return RunSpan(b, e);
     };
 
     // Which objects lose voxels to higher-priority ones: those get a solid grid.
@@ -347,15 +348,20 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
         tbb::enumerable_thread_specific<std::vector<char>> local(std::vector<char>(n, 0));
         tbb::parallel_for(size_t(0), blocks.size(), [&](size_t b) {
             auto& lost = local.local();
+            Runs covered, next, common;
             const int32_t bi = int32_t(blocks[b] & 0xffffffffu), bj = int32_t(blocks[b] >> 32);
             for (int c = 0; c < kLeaf * kLeaf; ++c) {
                 const int32_t i = bi * kLeaf + (c >> 3), j = bj * kLeaf + (c & 7);
-                Runs covered;
+                covered.clear();
                 for (const size_t o : order) {
-                    const Runs s = columnRuns(o, i, j);
+                    const RunSpan s = columnRuns(o, i, j);
                     if (s.empty()) continue;
-                    if (!lost[o] && !intersect(s, covered).empty()) lost[o] = 1;
-                    covered = unite(covered, s);
+                    if (!lost[o]) {
+                        intersect(s, covered, common);
+                        if (!common.empty()) lost[o] = 1;
+                    }
+                    unite(covered, s, next);
+                    covered.swap(next);
                 }
             }
         });
@@ -388,6 +394,8 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
         tbb::parallel_for(tbb::blocked_range<size_t>(0, blocks.size(), 4),
                           [&](const tbb::blocked_range<size_t>& range) {
             std::vector<uint32_t> candidates;
+            std::vector<detail::Box> candidateBoxes;
+            Runs covered, next, owned, interior;
             std::vector<ShadeSample> samples;
             for (size_t b = range.begin(); b != range.end(); ++b) {
                 BlockResult& res = results[b];
@@ -404,27 +412,30 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
                 for (int c = 0; c < kLeaf * kLeaf; ++c) {
                     const int32_t i = bi * kLeaf + (c >> 3), j = bj * kLeaf + (c & 7);
                     if (i >= grid.dims.x || j >= grid.dims.y) continue;
-                    Runs covered;
+                    covered.clear();
                     for (const size_t o : order) {
-                        const Runs s = columnRuns(o, i, j);
+                        const RunSpan s = columnRuns(o, i, j);
                         if (s.empty()) continue;
-                        const Runs owned = subtract(s, covered);
-                        covered = unite(covered, s);
+                        subtract(s, covered, owned);
+                        unite(covered, s, next);
+                        covered.swap(next);
                         if (ctx[o].solidSlot >= 0)
                             for (const ZRun& r : s)
                                 solidCols[size_t(ctx[o].solidSlot) * 64 + size_t(c)].push_back(
                                     {r.k0, r.k1, true});
                         if (owned.empty()) continue;
-                        Runs interior = erodeZ(s);
-                        interior = intersect(interior, columnRuns(o, i - 1, j));
-                        interior = intersect(interior, columnRuns(o, i + 1, j));
-                        interior = intersect(interior, columnRuns(o, i, j - 1));
-                        interior = intersect(interior, columnRuns(o, i, j + 1));
+                        erodeZ(s, interior);
+                        const int32_t di[4] = {-1, 1, 0, 0}, dj[4] = {0, 0, -1, 1};
+                        for (int n4 = 0; n4 < 4 && !interior.empty(); ++n4) {
+                            intersect(interior, columnRuns(o, i + di[n4], j + dj[n4]), next);
+                            interior.swap(next);
+                        }
                         for (const ZRun& r : owned) {
                             ownerCols[c].push_back({r.k0, r.k1, int32_t(o + 1)});
                             res.owned[o] += uint64_t(r.k1 - r.k0);
                         }
-                        for (const ZRun& r : subtract(owned, interior))
+                        subtract(owned, interior, next);
+                        for (const ZRun& r : next)
                             for (int32_t k = r.k0; k < r.k1; ++k)
                                 surfaceVoxels.push_back({openvdb::Coord(i, j, k), int32_t(o)});
                     }
@@ -439,17 +450,21 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
                     emitRuns(cols, bi, bj, /*allowTiles=*/true, res.solids[size_t(s)]);
                 }
 
-                // RGBA of the nearest surface point, per object present in the block.
+                // RGBA of the nearest surface point, per object and 8³ chunk: the candidate
+                // triangles of a chunk are few, and any closer than the reach bound can win.
                 std::stable_sort(surfaceVoxels.begin(), surfaceVoxels.end(),
                                  [](const SurfaceVoxel& x, const SurfaceVoxel& y) {
-                                     return x.object < y.object;
+                                     if (x.object != y.object) return x.object < y.object;
+                                     return x.ijk.z() / kLeaf < y.ijk.z() / kLeaf;
                                  });
                 std::vector<glm::vec4> rgba(surfaceVoxels.size());
                 for (size_t s = 0; s < surfaceVoxels.size();) {
                     size_t e = s;
                     const int32_t o = surfaceVoxels[s].object;
+                    const int32_t chunk = surfaceVoxels[s].ijk.z() / kLeaf;
                     detail::Box box;
-                    while (e < surfaceVoxels.size() && surfaceVoxels[e].object == o) {
+                    while (e < surfaceVoxels.size() && surfaceVoxels[e].object == o &&
+                           surfaceVoxels[e].ijk.z() / kLeaf == chunk) {
                         const openvdb::Coord& q = surfaceVoxels[e].ijk;
                         box.extend(printLo + (glm::dvec3(q.x(), q.y(), q.z()) + 0.5) * vs);
                         ++e;
@@ -459,15 +474,30 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
                     candidates.clear();
                     ctx[size_t(o)].bvh->query(box, candidates);
                     const MeshPart& mesh = objects[size_t(o)].mesh;
+                    candidateBoxes.resize(candidates.size());
+                    for (size_t k = 0; k < candidates.size(); ++k) {
+                        detail::Box tb;
+                        for (int corner = 0; corner < 3; ++corner)
+                            tb.extend(mesh.positions[mesh.triangles[candidates[k]][corner]]);
+                        candidateBoxes[k] = tb;
+                    }
                     samples.resize(e - s);
                     for (size_t v = s; v < e; ++v) {
                         const openvdb::Coord& q = surfaceVoxels[v].ijk;
                         const glm::dvec3 p =
                             printLo + (glm::dvec3(q.x(), q.y(), q.z()) + 0.5) * vs;
-                        double best = 1e300;
+                        // Start from the bound: the surface crosses the segment to the outside
+                        // neighbour, so the nearest point is closer than one voxel step.
+                        double best = reach * reach;
                         uint32_t bestFace = 0;
                         glm::dvec3 bestW(1, 0, 0);
-                        for (const uint32_t f : candidates) {
+                        bool found = false;
+                        for (size_t k = 0; k < candidates.size(); ++k) {
+                            const detail::Box& tb = candidateBoxes[k];
+                            const glm::dvec3 gap =
+                                glm::max(glm::dvec3(0.0), glm::max(tb.lo - p, p - tb.hi));
+                            if (glm::dot(gap, gap) > best) continue;
+                            const uint32_t f = candidates[k];
                             const glm::uvec3 t = mesh.triangles[f];
                             const glm::dvec3& a = mesh.positions[t[0]];
                             const glm::dvec3& bb = mesh.positions[t[1]];
@@ -475,15 +505,15 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
                             const glm::dvec3 w = detail::closestPointBarycentric(p, a, bb, cc);
                             const glm::dvec3 d = p - (w.x * a + w.y * bb + w.z * cc);
                             const double d2 = glm::dot(d, d);
-                            if (d2 < best) {
+                            if (d2 < best || (d2 == best && !found)) {
                                 best = d2;
                                 bestFace = f;
                                 bestW = w;
+                                found = true;
                             }
                         }
-                        glm::vec4 c = candidates.empty()
-                                          ? glm::vec4(1.0f)
-                                          : ctx[size_t(o)].color->at(bestFace, bestW);
+                        glm::vec4 c = found ? ctx[size_t(o)].color->at(bestFace, bestW)
+                                            : glm::vec4(1.0f);
                         const VoxelizeObject& obj = objects[size_t(o)];
                         if (obj.rgba) c = *obj.rgba;
                         if (obj.alpha) c.a = *obj.alpha;
