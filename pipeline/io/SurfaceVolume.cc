@@ -88,7 +88,8 @@ void writeSurfaceVolume(const std::string& path, const SurfaceVolume& volume,
                            {"source", o.source},
                            {"owned_voxels", o.ownedVoxels},
                            {"surface_voxels", o.surfaceVoxels},
-                           {"solid_grid", o.hasSolidGrid}});
+                           {"solid_grid", o.hasSolidGrid},
+                           {"boundary_shared", o.boundaryShared}});
     meta.insertMeta("metamer:objects", openvdb::StringMetadata(objects.dump()));
 
     AtomicOutput out(path);
@@ -156,6 +157,7 @@ SurfaceVolume readSurfaceVolume(const std::string& path) {
                 info.ownedVoxels = o.at("owned_voxels").get<uint64_t>();
                 info.surfaceVoxels = o.at("surface_voxels").get<uint64_t>();
                 info.hasSolidGrid = o.at("solid_grid").get<bool>();
+                info.boundaryShared = o.value("boundary_shared", false);
                 v.objects.push_back(info);
             }
         } catch (const nlohmann::json::exception& e) {

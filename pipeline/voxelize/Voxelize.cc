@@ -185,6 +185,7 @@ struct BlockResult {
     TreePieces<openvdb::Vec3STree> color;
     TreePieces<openvdb::FloatTree> alpha;
     std::vector<uint64_t> owned, surfaceCount;
+    std::vector<char> boundaryShared;
 };
 
 struct ObjectContext {
@@ -395,13 +396,14 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
                           [&](const tbb::blocked_range<size_t>& range) {
             std::vector<uint32_t> candidates;
             std::vector<detail::Box> candidateBoxes;
-            Runs covered, next, owned, interior;
+            Runs covered, next, owned, interior, boundary;
             std::vector<ShadeSample> samples;
             for (size_t b = range.begin(); b != range.end(); ++b) {
                 BlockResult& res = results[b];
                 res.solids.resize(size_t(solidSlots));
                 res.owned.assign(n, 0);
                 res.surfaceCount.assign(n, 0);
+                res.boundaryShared.assign(n, 0);
                 const int32_t bi = int32_t(blocks[b] & 0xffffffffu);
                 const int32_t bj = int32_t(blocks[b] >> 32);
 
@@ -423,13 +425,19 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
                             for (const ZRun& r : s)
                                 solidCols[size_t(ctx[o].solidSlot) * 64 + size_t(c)].push_back(
                                     {r.k0, r.k1, true});
-                        if (owned.empty()) continue;
                         erodeZ(s, interior);
                         const int32_t di[4] = {-1, 1, 0, 0}, dj[4] = {0, 0, -1, 1};
                         for (int n4 = 0; n4 < 4 && !interior.empty(); ++n4) {
                             intersect(interior, columnRuns(o, i + di[n4], j + dj[n4]), next);
                             interior.swap(next);
                         }
+                        if (!res.boundaryShared[o]) {
+                            // The solid's boundary layer minus what o owns: owned by others.
+                            subtract(s, interior, next);
+                            subtract(next, owned, boundary);
+                            if (!boundary.empty()) res.boundaryShared[o] = 1;
+                        }
+                        if (owned.empty()) continue;
                         for (const ZRun& r : owned) {
                             ownerCols[c].push_back({r.k0, r.k1, int32_t(o + 1)});
                             res.owned[o] += uint64_t(r.k1 - r.k0);
@@ -595,6 +603,7 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
             for (size_t o = 0; o < n; ++o) {
                 out.objects[o].ownedVoxels += r.owned[o];
                 out.objects[o].surfaceVoxels += r.surfaceCount[o];
+                out.objects[o].boundaryShared = out.objects[o].boundaryShared || r.boundaryShared[o];
             }
         }
         results.clear();

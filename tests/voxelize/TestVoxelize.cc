@@ -300,3 +300,19 @@ TEST(SurfaceVolume, RefusesFilesThatAreNotSurfaceVolumes) {
     EXPECT_THROW(readSurfaceVolume(path.string()), InputError);
     std::filesystem::remove(path);
 }
+
+TEST(Voxelize, FlagsObjectsWhoseSolidBoundaryIsOwnedByOthers) {
+    // Nested strictly inside: the shell's boundary is all its own.
+    const glm::dvec3 voxel(0.02, 0.025, 0.015);
+    const SurfaceVolume nested = run({object("shell", makeBox({0, 0, 0}, {1, 1, 1})),
+                                      object("core", makeSphere({0.5, 0.5, 0.5}, 0.3, 3))},
+                                     voxel);
+    EXPECT_FALSE(nested.objects[0].boundaryShared);
+    EXPECT_FALSE(nested.objects[1].boundaryShared);
+    // A rod (small box, wins by bounding box) piercing the shell's wall.
+    const SurfaceVolume pierced = run({object("shell", makeBox({0, 0, 0}, {1, 1, 1})),
+                                       object("rod", makeBox({0.4, 0.4, 0.5}, {0.6, 0.6, 1.3}))},
+                                      voxel);
+    EXPECT_TRUE(pierced.objects[0].boundaryShared);
+    EXPECT_FALSE(pierced.objects[1].boundaryShared);
+}

@@ -13,7 +13,8 @@
 ///              The distance stage needs it to keep tracks by geometric membership; for an
 ///              object without such a grid, solid = owned voxels.
 /// File metadata (all prefixed "metamer:"): format ("surface"), version, command_line,
-/// voxel_size_mm, origin_mm, dims, objects (JSON array of ObjectInfo).
+/// voxel_size_mm, origin_mm, dims, objects (JSON array of ObjectInfo: id, name, priority,
+/// source, owned_voxels, surface_voxels, solid_grid, boundary_shared).
 #pragma once
 
 #include <openvdb/openvdb.h>
@@ -35,6 +36,11 @@ struct ObjectInfo {
     uint64_t ownedVoxels = 0;
     uint64_t surfaceVoxels = 0;
     bool hasSolidGrid = false;    ///< whether a solid.<id> grid is stored
+    /// Part of the solid's boundary layer (its voxels with a face neighbour outside the solid)
+    /// is owned by higher-priority objects, so that stretch of the boundary has no surface
+    /// voxels of this object. Distances by tracks restricted to the solid are then not provably
+    /// exact (DESIGN §5's argument needs the boundary to be this object's surface).
+    bool boundaryShared = false;
 };
 
 struct SurfaceVolume {

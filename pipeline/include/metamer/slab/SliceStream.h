@@ -1,0 +1,77 @@
+/// @file SliceStream.h
+/// @brief The spine of the toolkit: the streaming slab reader and the multi-track distance
+/// transform (paper §4.1, DESIGN §5 "Distance and RGBA transfer").
+///
+/// From a surface volume, yields the print slice by slice in ascending z. For every owned voxel
+/// of a slice: its owner, the exact Euclidean distance in mm (anisotropic voxels) to the nearest
+/// surface voxel of its own object, and that surface voxel's index in the payload table (the
+/// discrete Voronoi / feature transform). Later stages map payloads once per surface voxel and
+/// look them up per voxel by index.
+///
+/// Memory: O(W·H) per slice plus O(N) for the per-column surface lists and the payload table
+/// (N = surface voxels) — never O(W·H·D). Time: amortised O(1) per voxel for the nearest-z step,
+/// O(1) per voxel for the separable transform; rows and columns run in parallel. The result is
+/// identical for any thread count and for any z range (--slices A:B gives the same values as
+/// the same slices of a full run).
+#pragma once
+
+#include <metamer/io/SurfaceVolume.h>
+
+#include <glm/vec4.hpp>
+
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <vector>
+
+namespace metamer {
+
+/// Payload index of voxels that have none (empty voxels).
+inline constexpr uint32_t kNoPayload = std::numeric_limits<uint32_t>::max();
+
+/// One entry per surface voxel, in a fixed order (ascending z, then y, then x).
+struct PayloadTable {
+    std::vector<openvdb::Coord> voxel; ///< index coordinates of the surface voxel
+    std::vector<int32_t> object;       ///< its object ID
+    std::vector<glm::vec4> rgba;       ///< sRGB + translucency, 0..1
+    size_t size() const { return voxel.size(); }
+};
+
+/// One z-slice of the print's bounding box, W × H voxels, x fastest: index = y * W + x.
+struct Slice {
+    int32_t z = 0;
+    int32_t width = 0, height = 0;
+    std::vector<int32_t> object;    ///< owner ID, 0 = empty
+    std::vector<float> distance;    ///< mm to the nearest surface voxel of the owner; 0 if empty
+    std::vector<uint32_t> payload;  ///< index into the PayloadTable; kNoPayload if empty
+};
+
+struct SliceStreamOptions {
+    int32_t zBegin = 0;                 ///< first slice
+    int32_t zEnd = INT32_MAX;           ///< one past the last slice (clamped to the depth)
+};
+
+/// Pulls slices in ascending z. Not thread-safe itself; it parallelises internally.
+class SliceStream {
+public:
+    /// Builds the per-column surface lists and the payload table (the whole surface pass,
+    /// which must precede the first slice because a nearest surface voxel may lie above it).
+    SliceStream(const SurfaceVolume& volume, const SliceStreamOptions& options = {});
+    ~SliceStream();
+    SliceStream(const SliceStream&) = delete;
+    SliceStream& operator=(const SliceStream&) = delete;
+
+    const PayloadTable& payloads() const;
+    int32_t zBegin() const;
+    int32_t zEnd() const;
+
+    /// Fills out with the next slice; returns false after the last one. out's buffers are
+    /// reused between calls.
+    bool next(Slice& out);
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> mImpl;
+};
+
+} // namespace metamer
