@@ -14,7 +14,7 @@ add_library(metamer::pipeline ALIAS metamer_pipeline)
 target_include_directories(metamer_pipeline PUBLIC
     ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_BINARY_DIR}/include)
 target_link_libraries(metamer_pipeline
-    PUBLIC OpenVDB::openvdb TBB::tbb glm::glm
-    PRIVATE OpenMeshCore PkgConfig::OIIO PkgConfig::LCMS2 nlohmann_json::nlohmann_json
+    PUBLIC OpenVDB::openvdb TBB::tbb glm::glm nlohmann_json::nlohmann_json
+    PRIVATE OpenMeshCore PkgConfig::OIIO PkgConfig::LCMS2
             Threads::Threads metamer_warnings)
 target_compile_definitions(metamer_pipeline PRIVATE _USE_MATH_DEFINES)

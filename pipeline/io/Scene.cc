@@ -6,7 +6,7 @@
 
 #include <metamer/core/Error.h>
 #include <metamer/core/Registry.h>
-#include <metamer/voxelize/SurfaceShader.h>
+#include <metamer/io/SurfaceShader.h>
 
 #include <algorithm>
 #include <cctype>

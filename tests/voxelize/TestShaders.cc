@@ -2,7 +2,7 @@
 // statistical properties of the noise, and every parameter error with its location.
 #include <metamer/core/Error.h>
 #include <metamer/core/Hash.h>
-#include <metamer/voxelize/SurfaceShader.h>
+#include <metamer/io/SurfaceShader.h>
 
 #include <glm/geometric.hpp>
 #include <gtest/gtest.h>

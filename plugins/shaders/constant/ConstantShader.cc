@@ -3,8 +3,8 @@
 //   {"type": "constant", "rgba": [r, g, b, a]}    replaces all four channels
 //   {"type": "constant", "rgb": [r, g, b]}        replaces the colour, keeps the mesh's A
 //   {"type": "constant", "alpha": a}              replaces A, keeps the mesh's colour
-#include <metamer/voxelize/SurfaceShader.h>
-#include <metamer/voxelize/ShaderParams.h>
+#include <metamer/io/SurfaceShader.h>
+#include <metamer/io/ShaderParams.h>
 
 namespace metamer {
 namespace {

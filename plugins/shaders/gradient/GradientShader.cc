@@ -14,8 +14,8 @@
 // With t = clamp((c − from) / (to − from), 0, 1) for the voxel's coordinate c, A becomes
 // mix(alpha_from, alpha_to, t) and, when given, RGB becomes mix(rgb_from, rgb_to, t); without
 // rgb_from/rgb_to the mesh's colour is kept (the paper: "the skin color is not altered").
-#include <metamer/voxelize/ShaderParams.h>
-#include <metamer/voxelize/SurfaceShader.h>
+#include <metamer/io/ShaderParams.h>
+#include <metamer/io/SurfaceShader.h>
 
 #include <algorithm>
 

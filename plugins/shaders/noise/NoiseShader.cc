@@ -28,8 +28,8 @@
 // is bias, and about 2w of the surface shows a blend between the two materials.
 // Everything is a pure function of (positionMm, parameters): deterministic for any threading.
 #include <metamer/core/Hash.h>
-#include <metamer/voxelize/ShaderParams.h>
-#include <metamer/voxelize/SurfaceShader.h>
+#include <metamer/io/ShaderParams.h>
+#include <metamer/io/SurfaceShader.h>
 
 #include <algorithm>
 #include <array>

@@ -16,8 +16,8 @@
 //   rgb       [r, g, b] in [0, 1]: colour given to the voxels on that side
 //   alpha     number in [0, 1]: A given to the voxels on that side
 // At least one of rgb and alpha is required. Voxels on the other side keep the mesh's RGBA.
-#include <metamer/voxelize/ShaderParams.h>
-#include <metamer/voxelize/SurfaceShader.h>
+#include <metamer/io/ShaderParams.h>
+#include <metamer/io/SurfaceShader.h>
 
 #include <glm/geometric.hpp>
 

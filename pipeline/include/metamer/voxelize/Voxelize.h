@@ -14,7 +14,7 @@
 
 #include <metamer/io/Mesh.h>
 #include <metamer/io/SurfaceVolume.h>
-#include <metamer/voxelize/SurfaceShader.h>
+#include <metamer/io/SurfaceShader.h>
 
 #include <glm/vec3.hpp>
 #include <glm/vec4.hpp>

@@ -1,4 +1,4 @@
-#include <metamer/voxelize/ShaderParams.h>
+#include <metamer/io/ShaderParams.h>
 
 #include <cmath>
 

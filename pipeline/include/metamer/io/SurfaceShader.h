@@ -1,5 +1,7 @@
 /// @file SurfaceShader.h
-/// @brief Procedural surface shaders (the paper's GLSL examples, §6.2) as plugins.
+/// @brief Procedural surface shaders (the paper's GLSL examples, §6.2) as plugins: procedural
+/// textures, beside the image textures of TextureSampler.h, so that the scene layer (io) can
+/// check them when a scene is read.
 ///
 /// A shader rewrites the RGBA of surface voxels after the mesh colours are sampled. It is called
 /// once per batch of surface voxels (never per voxel through a virtual call), may be called from
