@@ -17,7 +17,8 @@ class SurfaceColor {
 public:
     /// Opens every texture of mesh in sampler (throws InputError naming mesh and texture).
     SurfaceColor(const MeshPart& mesh, TextureSampler& sampler);
-    /// RGBA at barycentric weights w of triangle f.
+    /// RGBA at barycentric weights w of triangle f: the Mesh.h product, clamped to 0..1, with
+    /// the face material's alpha mode applied to A.
     glm::vec4 at(uint32_t f, const glm::dvec3& w) const;
 
 private:

@@ -3,9 +3,12 @@
 #include "VoxelizeTestUtil.h"
 
 #include <metamer/core/Error.h>
+#include <metamer/io/MeshReader.h>
 #include <metamer/io/TextureSampler.h>
 #include <metamer/voxelize/Voxelize.h>
 
+#include <OpenImageIO/imageio.h>
+#include <openvdb/io/File.h>
 #include <openvdb/tools/MeshToVolume.h>
 #include <tbb/global_control.h>
 
@@ -315,4 +318,105 @@ TEST(Voxelize, FlagsObjectsWhoseSolidBoundaryIsOwnedByOthers) {
                                       voxel);
     EXPECT_TRUE(pierced.objects[0].boundaryShared);
     EXPECT_FALSE(pierced.objects[1].boundaryShared);
+}
+
+namespace {
+/// A 16-bit RGBA PNG whose channels are linear in the texel centre coordinates, so that a
+/// bilinear lookup returns the same linear function at any (u, v) inside the centre range.
+void writeLinearTexture(const std::string& path, int w, int h) {
+    std::vector<uint16_t> pixels(size_t(w) * h * 4);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const double u = (x + 0.5) / w, t = (y + 0.5) / h; // t: from the top row
+            const double rgba[4] = {u, t, 0.5, 0.2 + 0.6 * u};
+            for (int c = 0; c < 4; ++c)
+                pixels[(size_t(y) * w + x) * 4 + c] = uint16_t(std::lround(rgba[c] * 65535.0));
+        }
+    auto out = OIIO::ImageOutput::create(path);
+    ASSERT_TRUE(out);
+    OIIO::ImageSpec spec(w, h, 4, OIIO::TypeDesc::UINT16);
+    spec.attribute("oiio:UnassociatedAlpha", 1);
+    ASSERT_TRUE(out->open(path, spec));
+    ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT16, pixels.data()));
+    ASSERT_TRUE(out->close());
+}
+} // namespace
+
+TEST(Voxelize, TextureColoursAreThoseOfTheNearestSurfacePoint) {
+    const auto dir = std::filesystem::temp_directory_path() / "metamer-test-texture";
+    std::filesystem::create_directories(dir);
+    const std::string png = (dir / "linear.png").string();
+    const int W = 64, H = 32;
+    writeLinearTexture(png, W, H);
+    const glm::dvec3 lo(0.03, 0.05, 0.02), hi(0.83, 0.71, 0.56);
+    MeshPart box = makeBox(lo, hi);
+    // u, v linear in x, y over the whole box and inside the texel-centre range, so every face
+    // interpolates them exactly. OBJ convention: v = 0 is the bottom row.
+    auto uvOf = [&](const glm::dvec3& p) {
+        return glm::dvec2(0.1 + 0.8 * (p.x - lo.x) / (hi.x - lo.x),
+                          0.1 + 0.8 * (p.y - lo.y) / (hi.y - lo.y));
+    };
+    for (const auto& t : box.triangles)
+        for (int k = 0; k < 3; ++k) box.cornerTexcoords.push_back(glm::vec2(uvOf(box.positions[t[k]])));
+    box.materials.push_back({"linear", glm::vec4(1.0f), /*texture=*/0});
+    box.textures.push_back({png, TextureWrap::ClampToEdge, TextureWrap::ClampToEdge, false});
+    box.faceMaterial.assign(box.triangles.size(), 0);
+    const SurfaceVolume v = run({object("textured", box)}, kVoxel);
+    ASSERT_GT(v.color->activeVoxelCount(), 1000u);
+    double worst = 0;
+    for (auto it = v.color->cbeginValueOn(); it; ++it) {
+        const glm::dvec3 p = centre(v, it.getCoord());
+        glm::dvec3 q = p;
+        double best = 1e9;
+        int axis = 0;
+        bool high = false;
+        for (int a = 0; a < 3; ++a) {
+            if (p[a] - lo[a] < best) { best = p[a] - lo[a]; axis = a; high = false; }
+            if (hi[a] - p[a] < best) { best = hi[a] - p[a]; axis = a; high = true; }
+        }
+        q[axis] = high ? hi[axis] : lo[axis];
+        const glm::dvec2 uv = uvOf(q);
+        const double expected[4] = {uv.x, 1.0 - uv.y, 0.5, 0.2 + 0.6 * uv.x};
+        const openvdb::Vec3s c = *it;
+        const double got[4] = {c.x(), c.y(), c.z(), v.alpha->tree().getValue(it.getCoord())};
+        for (int k = 0; k < 4; ++k) worst = std::max(worst, std::abs(got[k] - expected[k]));
+    }
+    // 16-bit texels: the only error is quantisation (and float arithmetic).
+    EXPECT_LT(worst, 2e-4);
+    std::filesystem::remove_all(dir);
+}
+
+TEST(Voxelize, AgreesWithMeshToVolumeOnARealClosedMesh) {
+    // Keenan Crane's Spot (public domain, tests/data/meshes/textured/spot): a real, closed, textured mesh.
+    const std::string path = std::string(METAMER_TEST_DATA) + "/meshes/textured/spot/spot_triangulated.obj";
+    if (!std::filesystem::exists(path)) GTEST_SKIP() << path;
+    std::vector<MeshPart> parts = readMesh(path);
+    ASSERT_EQ(parts.size(), 1u);
+    MeshPart m = parts[0];
+    for (auto& p : m.positions) p *= 20.0; // about 20 mm long
+    const glm::dvec3 voxel(0.05, 0.08, 0.04);
+    const SurfaceVolume v = run({object("spot", m)}, voxel);
+    std::vector<openvdb::Vec3s> points;
+    for (const auto& p : m.positions) {
+        const glm::dvec3 q = (p - v.originMm) / voxel - 0.5;
+        points.emplace_back(float(q.x), float(q.y), float(q.z));
+    }
+    std::vector<openvdb::Vec3I> tris;
+    for (const auto& t : m.triangles) tris.emplace_back(t[0], t[1], t[2]);
+    const auto xform = openvdb::math::Transform::createLinearTransform(1.0);
+    const auto sdf = openvdb::tools::meshToSignedDistanceField<openvdb::FloatGrid>(
+        *xform, points, tris, {}, 3.0f, 3.0f);
+    const auto acc = sdf->getConstAccessor();
+    uint64_t compared = 0, agree = 0;
+    for (int k = 0; k < v.dims.z; ++k)
+        for (int j = 0; j < v.dims.y; ++j)
+            for (int i = 0; i < v.dims.x; ++i) {
+                const openvdb::Coord q(i, j, k);
+                const float d = acc.getValue(q);
+                if (std::abs(d) < 1.0f) continue;
+                ++compared;
+                agree += (d < 0) == (v.object->tree().getValue(q) != 0);
+            }
+    ASSERT_GT(compared, 500000u);
+    EXPECT_GE(double(agree) / double(compared), 0.999) << agree << " of " << compared;
 }
