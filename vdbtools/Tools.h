@@ -13,6 +13,7 @@ namespace cli {
 
 ToolSpec voxelizeTool();
 ToolSpec infoTool();
+ToolSpec distanceTool();
 
 /// --voxel, --scale, --size, --merge-parts, --missing-texture.
 std::vector<OptionSpec> sceneOptions();

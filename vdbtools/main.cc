@@ -19,7 +19,7 @@ namespace metamer {
 namespace cli {
 
 const std::vector<ToolSpec>& tools() {
-    static const std::vector<ToolSpec> sTools = {voxelizeTool(), infoTool()};
+    static const std::vector<ToolSpec> sTools = {voxelizeTool(), distanceTool(), infoTool()};
     return sTools;
 }
 

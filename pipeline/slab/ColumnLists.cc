@@ -1,0 +1,279 @@
+// The surface pass: one walk over the surface grid's leaves gives the payload table in
+// (z, y, x) order and the per-column lists, without voxel-by-voxel lookups in empty space.
+#include "ColumnLists.h"
+
+#include <metamer/core/Error.h>
+
+#include <openvdb/tree/ValueAccessor.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <bitset>
+#include <memory>
+#include <numeric>
+#include <string>
+
+namespace metamer {
+namespace detail {
+namespace {
+
+using SurfaceLeaf = openvdb::BoolTree::LeafNodeType;
+
+// OpenVDB's leaf offset is (x << 6) | (y << 3) | z, so the value mask's word x holds the column
+// bits of that x: byte y of it is the column (x, y), bit z of the byte is voxel z.
+inline uint64_t maskWord(const SurfaceLeaf& leaf, int x) {
+    return leaf.getValueMask().getWord<uint64_t>(openvdb::Index(x));
+}
+
+inline int popcount(uint64_t w) { return int(std::bitset<64>(w).count()); }
+
+std::string coordText(const openvdb::Coord& c) {
+    return "(" + std::to_string(c.x()) + ", " + std::to_string(c.y()) + ", " +
+           std::to_string(c.z()) + ")";
+}
+
+// Ranges [begin, end) of consecutive items with the same key.
+template <typename KeyFn>
+std::vector<size_t> runStarts(size_t n, KeyFn key) {
+    std::vector<size_t> starts;
+    for (size_t i = 0; i < n; ++i)
+        if (i == 0 || key(i) != key(i - 1)) starts.push_back(i);
+    starts.push_back(n);
+    return starts;
+}
+
+} // namespace
+
+void buildColumnLists(const SurfaceVolume& volume, const std::vector<int32_t>& slotOfId,
+                      PayloadTable& payloads, ColumnLists& lists) {
+    const int32_t W = volume.dims.x, H = volume.dims.y, D = volume.dims.z;
+    lists.width = W;
+    lists.height = H;
+
+    // Every surface voxel in a leaf: a hand-edited file may hold active tiles.
+    const openvdb::BoolTree* surfaceTree = &volume.surface->tree();
+    std::unique_ptr<openvdb::BoolTree> voxelized;
+    if (surfaceTree->hasActiveTiles()) {
+        voxelized = std::make_unique<openvdb::BoolTree>(*surfaceTree);
+        voxelized->voxelizeActiveTiles();
+        surfaceTree = voxelized.get();
+    }
+
+    std::vector<const SurfaceLeaf*> leaves;
+    leaves.reserve(surfaceTree->leafCount());
+    for (auto it = surfaceTree->cbeginLeaf(); it; ++it)
+        if (!it->isEmpty()) leaves.push_back(it.getLeaf());
+    for (const SurfaceLeaf* leaf : leaves) {
+        const openvdb::Coord o = leaf->origin();
+        if (o.x() >= 0 && o.y() >= 0 && o.z() >= 0 && o.x() + 8 <= W && o.y() + 8 <= H &&
+            o.z() + 8 <= D)
+            continue;
+        for (auto v = leaf->cbeginValueOn(); v; ++v) {
+            const openvdb::Coord c = v.getCoord();
+            if (c.x() < 0 || c.y() < 0 || c.z() < 0 || c.x() >= W || c.y() >= H || c.z() >= D)
+                throw InputError("distance: surface voxel " + coordText(c) +
+                                 " lies outside the print's " + std::to_string(W) + " × " +
+                                 std::to_string(H) + " × " + std::to_string(D) +
+                                 " bounding box");
+        }
+    }
+    const size_t L = leaves.size();
+
+    // --- Payload table, ascending (z, y, x): per leaf layer (equal origin z) and plane z.
+    std::sort(leaves.begin(), leaves.end(), [](const SurfaceLeaf* a, const SurfaceLeaf* b) {
+        const openvdb::Coord &p = a->origin(), &q = b->origin();
+        if (p.z() != q.z()) return p.z() < q.z();
+        if (p.y() != q.y()) return p.y() < q.y();
+        return p.x() < q.x();
+    });
+    const std::vector<size_t> layers = runStarts(L, [&](size_t i) { return leaves[i]->origin().z(); });
+    const size_t layerCount = layers.size() - 1;
+    constexpr uint64_t kPlane = 0x0101010101010101ull; // bit z of every byte: plane z
+
+    std::vector<uint64_t> planeBase(layerCount * 8 + 1, 0);
+    tbb::parallel_for(size_t(0), layerCount, [&](size_t l) {
+        for (size_t i = layers[l]; i < layers[l + 1]; ++i)
+            for (int x = 0; x < 8; ++x) {
+                const uint64_t w = maskWord(*leaves[i], x);
+                if (!w) continue;
+                for (int z = 0; z < 8; ++z) planeBase[l * 8 + size_t(z) + 1] += popcount(w & (kPlane << z));
+            }
+    });
+    std::partial_sum(planeBase.begin(), planeBase.end(), planeBase.begin());
+    const uint64_t N = planeBase.back();
+    if (N >= uint64_t(kNoPayload))
+        throw InputError("distance: the surface has " + std::to_string(N) +
+                         " voxels, more than the 2^32 − 1 a payload index holds; use a larger "
+                         "voxel or split the print");
+
+    payloads.voxel.resize(N);
+    payloads.object.resize(N);
+    payloads.rgba.resize(N);
+    // Payload index of the first voxel of each (leaf, z, y) row, so the column pass below can
+    // rank a voxel without searching.
+    std::vector<uint32_t> rowBase(L * 64);
+    const openvdb::Int32Tree& objectTree = volume.object->tree();
+    const openvdb::Vec3STree& colorTree = volume.color->tree();
+    const openvdb::FloatTree& alphaTree = volume.alpha->tree();
+    auto ownerOf = [&](openvdb::tree::ValueAccessor<const openvdb::Int32Tree>& acc,
+                       const openvdb::Coord& c) {
+        int32_t id = 0;
+        const bool on = acc.probeValue(c, id);
+        if (!on || id <= 0 || size_t(id) >= slotOfId.size() || slotOfId[size_t(id)] < 0)
+            throw InputError("distance: surface voxel " + coordText(c) +
+                             (on && id != 0 ? " belongs to object " + std::to_string(id) +
+                                                  ", which the object table lacks"
+                                            : " is not owned by any object"));
+        return id;
+    };
+    tbb::parallel_for(size_t(0), layerCount, [&](size_t l) {
+        openvdb::tree::ValueAccessor<const openvdb::Int32Tree> objects(objectTree);
+        openvdb::tree::ValueAccessor<const openvdb::Vec3STree> colors(colorTree);
+        openvdb::tree::ValueAccessor<const openvdb::FloatTree> alphas(alphaTree);
+        const std::vector<size_t> rows = runStarts(layers[l + 1] - layers[l], [&](size_t i) {
+            return leaves[layers[l] + i]->origin().y();
+        });
+        for (int z = 0; z < 8; ++z) {
+            uint64_t next = planeBase[l * 8 + size_t(z)];
+            for (size_t r = 0; r + 1 < rows.size(); ++r)
+                for (int y = 0; y < 8; ++y)
+                    for (size_t i = layers[l] + rows[r]; i < layers[l] + rows[r + 1]; ++i) {
+                        rowBase[i * 64 + size_t(z * 8 + y)] = uint32_t(next);
+                        const int bit = (y << 3) | z;
+                        for (int x = 0; x < 8; ++x) {
+                            if (!((maskWord(*leaves[i], x) >> bit) & 1)) continue;
+                            const openvdb::Coord c = leaves[i]->origin().offsetBy(x, y, z);
+                            const openvdb::Vec3s rgb = colors.getValue(c);
+                            payloads.voxel[next] = c;
+                            payloads.object[next] = ownerOf(objects, c);
+                            payloads.rgba[next] = glm::vec4(rgb.x(), rgb.y(), rgb.z(),
+                                                            alphas.getValue(c));
+                            ++next;
+                        }
+                    }
+        }
+    });
+
+    // --- Column lists: per leaf column (equal origin x, y), its leaves in ascending z.
+    std::vector<uint32_t> byColumn(L);
+    std::iota(byColumn.begin(), byColumn.end(), 0u);
+    std::sort(byColumn.begin(), byColumn.end(), [&](uint32_t a, uint32_t b) {
+        const openvdb::Coord &p = leaves[a]->origin(), &q = leaves[b]->origin();
+        if (p.y() != q.y()) return p.y() < q.y();
+        if (p.x() != q.x()) return p.x() < q.x();
+        return p.z() < q.z();
+    });
+    const std::vector<size_t> leafColumns = runStarts(L, [&](size_t i) {
+        const openvdb::Coord& o = leaves[byColumn[i]]->origin();
+        return (uint64_t(uint32_t(o.y())) << 32) | uint32_t(o.x());
+    });
+    const size_t columnCount = size_t(W) * size_t(H);
+    std::vector<uint32_t> entryStart(columnCount + 1, 0);
+    std::vector<uint32_t> groupCount(columnCount + 1, 0);
+    tbb::parallel_for(size_t(0), leafColumns.size() - 1, [&](size_t k) {
+        for (size_t i = leafColumns[k]; i < leafColumns[k + 1]; ++i) {
+            const SurfaceLeaf& leaf = *leaves[byColumn[i]];
+            const openvdb::Coord o = leaf.origin();
+            for (int x = 0; x < 8; ++x) {
+                const uint64_t w = maskWord(leaf, x);
+                for (int y = 0; y < 8 && w; ++y)
+                    entryStart[size_t(o.y() + y) * size_t(W) + size_t(o.x() + x) + 1] +=
+                        uint32_t(popcount((w >> (8 * y)) & 0xff));
+            }
+        }
+    });
+    std::partial_sum(entryStart.begin(), entryStart.end(), entryStart.begin());
+
+    lists.entryZ.resize(N);
+    lists.entryPayload.resize(N);
+    std::vector<int32_t> entryObject(N);
+    tbb::parallel_for(size_t(0), leafColumns.size() - 1, [&](size_t k) {
+        openvdb::tree::ValueAccessor<const openvdb::Int32Tree> objects(objectTree);
+        const openvdb::Coord o0 = leaves[byColumn[leafColumns[k]]]->origin();
+        uint32_t cursor[64];
+        for (int c = 0; c < 64; ++c) {
+            const int x = c >> 3, y = c & 7;
+            cursor[c] = (o0.x() + x < W && o0.y() + y < H)
+                            ? entryStart[size_t(o0.y() + y) * size_t(W) + size_t(o0.x() + x)]
+                            : 0;
+        }
+        for (size_t i = leafColumns[k]; i < leafColumns[k + 1]; ++i) {
+            const uint32_t li = byColumn[i];
+            const SurfaceLeaf& leaf = *leaves[li];
+            const openvdb::Coord o = leaf.origin();
+            const openvdb::Int32Tree::LeafNodeType* ownerLeaf = objects.probeConstLeaf(o);
+            uint64_t words[8];
+            for (int x = 0; x < 8; ++x) words[x] = maskWord(leaf, x);
+            for (int x = 0; x < 8; ++x) {
+                for (int y = 0; y < 8; ++y) {
+                    unsigned bits = unsigned(words[x] >> (8 * y)) & 0xffu;
+                    while (bits) {
+                        const int z = __builtin_ctz(bits);
+                        bits &= bits - 1;
+                        const int bit = (y << 3) | z;
+                        uint32_t rank = rowBase[size_t(li) * 64 + size_t(z * 8 + y)];
+                        for (int xx = 0; xx < x; ++xx) rank += uint32_t((words[xx] >> bit) & 1);
+                        const openvdb::Coord c = o.offsetBy(x, y, z);
+                        const uint32_t e = cursor[x * 8 + y]++;
+                        lists.entryZ[e] = c.z();
+                        lists.entryPayload[e] = rank;
+                        entryObject[e] = ownerLeaf ? ownerLeaf->getValue(c) : objects.getValue(c);
+                    }
+                }
+            }
+        }
+        // Group each column by object (ascending ID, z order kept); most columns hold one.
+        std::vector<std::pair<int32_t, uint32_t>> mixed;
+        for (int c = 0; c < 64; ++c) {
+            const int x = c >> 3, y = c & 7;
+            if (o0.x() + x >= W || o0.y() + y >= H) continue;
+            const size_t col = size_t(o0.y() + y) * size_t(W) + size_t(o0.x() + x);
+            const uint32_t b = entryStart[col], e = entryStart[col + 1];
+            if (b == e) continue;
+            bool sorted = true;
+            for (uint32_t j = b + 1; j < e && sorted; ++j)
+                sorted = entryObject[j] >= entryObject[j - 1];
+            if (!sorted) {
+                mixed.clear();
+                for (uint32_t j = b; j < e; ++j) mixed.emplace_back(entryObject[j], j - b);
+                std::stable_sort(mixed.begin(), mixed.end(),
+                                 [](const auto& p, const auto& q) { return p.first < q.first; });
+                std::vector<int32_t> zs(lists.entryZ.begin() + b, lists.entryZ.begin() + e);
+                std::vector<uint32_t> ps(lists.entryPayload.begin() + b,
+                                         lists.entryPayload.begin() + e);
+                for (uint32_t j = 0; j < e - b; ++j) {
+                    entryObject[b + j] = mixed[j].first;
+                    lists.entryZ[b + j] = zs[mixed[j].second];
+                    lists.entryPayload[b + j] = ps[mixed[j].second];
+                }
+            }
+            uint32_t groups = 1;
+            for (uint32_t j = b + 1; j < e; ++j) groups += entryObject[j] != entryObject[j - 1];
+            groupCount[col + 1] = groups;
+        }
+    });
+    std::partial_sum(groupCount.begin(), groupCount.end(), groupCount.begin());
+    const uint32_t G = groupCount.back();
+    lists.groupObject.resize(G);
+    lists.groupBegin.resize(size_t(G) + 1);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, columnCount, 4096),
+                      [&](const tbb::blocked_range<size_t>& range) {
+                          for (size_t col = range.begin(); col != range.end(); ++col) {
+                              uint32_t g = groupCount[col];
+                              for (uint32_t j = entryStart[col]; j < entryStart[col + 1]; ++j) {
+                                  if (j > entryStart[col] && entryObject[j] == entryObject[j - 1])
+                                      continue;
+                                  lists.groupObject[g] = entryObject[j];
+                                  lists.groupBegin[g] = j;
+                                  ++g;
+                              }
+                          }
+                      });
+    lists.groupBegin[G] = uint32_t(N);
+    lists.groupNearest.assign(lists.groupBegin.begin(), lists.groupBegin.end() - 1);
+    lists.columnGroups = std::move(groupCount);
+}
+
+} // namespace detail
+} // namespace metamer

@@ -1,0 +1,518 @@
+// Oracles for the slice stream: every voxel's distance against a brute force over all surface
+// voxels of its object, payloads that are such voxels at exactly that distance, the payload
+// table against the grids, and byte-identical slices across thread counts and z ranges.
+#include "../voxelize/VoxelizeTestUtil.h"
+
+#include <metamer/core/Error.h>
+#include <metamer/io/TextureSampler.h>
+#include <metamer/slab/SliceStream.h>
+#include <metamer/voxelize/Voxelize.h>
+
+#include <openvdb/tools/Prune.h>
+#include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <functional>
+#include <map>
+#include <random>
+
+using namespace metamer;
+using namespace metamer::test;
+
+namespace {
+
+constexpr double kTolMm = 1e-5;
+
+// The J750 voxel scaled down so that scenes of about 1 mm stay 40–80 voxels along each axis.
+const glm::dvec3 kVoxel = glm::dvec3(kJ750VoxelMm[0], kJ750VoxelMm[1], kJ750VoxelMm[2]) * 0.45;
+
+VoxelizeObject object(const std::string& name, MeshPart mesh, int priority, glm::vec4 rgba) {
+    VoxelizeObject o;
+    o.name = name;
+    o.source = name;
+    o.priority = priority;
+    o.mesh = std::move(mesh);
+    o.rgba = rgba;
+    return o;
+}
+
+SurfaceVolume run(std::vector<VoxelizeObject> objects, glm::dvec3 voxel = kVoxel) {
+    VoxelizeSettings s;
+    s.voxelSize = voxel;
+    TextureSampler textures;
+    return voxelize(objects, s, textures);
+}
+
+std::vector<Slice> streamAll(const SurfaceVolume& v, SliceStreamOptions options = {}) {
+    SliceStream stream(v, options);
+    std::vector<Slice> slices;
+    Slice s;
+    while (stream.next(s)) slices.push_back(s);
+    return slices;
+}
+
+// What the brute force needs: per object its surface voxels, and the owner of every voxel.
+struct Oracle {
+    const SurfaceVolume& v;
+    std::map<int32_t, std::vector<openvdb::Coord>> surface;
+
+    explicit Oracle(const SurfaceVolume& volume) : v(volume) {
+        for (auto it = v.surface->cbeginValueOn(); it; ++it)
+            surface[v.object->tree().getValue(it.getCoord())].push_back(it.getCoord());
+    }
+    double dist(const openvdb::Coord& p, const openvdb::Coord& q) const {
+        const glm::dvec3 d = glm::dvec3(p.x() - q.x(), p.y() - q.y(), p.z() - q.z()) * v.voxelSize;
+        return std::sqrt(glm::dot(d, d));
+    }
+    double nearest(const openvdb::Coord& p, int32_t id) const {
+        const auto it = surface.find(id);
+        if (it == surface.end()) return std::numeric_limits<double>::infinity();
+        double best = std::numeric_limits<double>::infinity();
+        const glm::dvec3 s2 = v.voxelSize * v.voxelSize;
+        for (const openvdb::Coord& q : it->second) {
+            const double dx = p.x() - q.x(), dy = p.y() - q.y(), dz = p.z() - q.z();
+            best = std::min(best, dx * dx * s2.x + dy * dy * s2.y + dz * dz * s2.z);
+        }
+        return std::sqrt(best);
+    }
+};
+
+// Checks every voxel of the slices (all of them, in z order from zBegin) against the oracle;
+// returns the number of owned voxels checked.
+uint64_t checkAgainstBruteForce(const SurfaceVolume& v, const PayloadTable& table,
+                                const std::vector<Slice>& slices) {
+    const Oracle oracle(v);
+    std::atomic<uint64_t> owned{0}, failures{0};
+    for (const Slice& s : slices) {
+        EXPECT_EQ(s.width, v.dims.x);
+        EXPECT_EQ(s.height, v.dims.y);
+        tbb::parallel_for(0, s.height, [&](int32_t y) {
+            openvdb::tree::ValueAccessor<const openvdb::Int32Tree> objects(v.object->tree());
+            openvdb::tree::ValueAccessor<const openvdb::BoolTree> surf(v.surface->tree());
+            for (int32_t x = 0; x < s.width; ++x) {
+                const size_t c = size_t(y) * size_t(s.width) + size_t(x);
+                const openvdb::Coord p(x, y, s.z);
+                const int32_t id = objects.getValue(p);
+                bool ok = s.object[c] == id;
+                if (id == 0) {
+                    ok = ok && s.distance[c] == 0.0f && s.payload[c] == kNoPayload;
+                } else {
+                    ++owned;
+                    const double expected = oracle.nearest(p, id);
+                    ok = ok && std::abs(s.distance[c] - expected) <= kTolMm &&
+                         s.payload[c] < table.size();
+                    if (ok) {
+                        const openvdb::Coord q = table.voxel[s.payload[c]];
+                        ok = table.object[s.payload[c]] == id && surf.isValueOn(q) &&
+                             objects.getValue(q) == id &&
+                             std::abs(oracle.dist(p, q) - expected) <= kTolMm;
+                    }
+                }
+                if (!ok && failures++ < 10)
+                    ADD_FAILURE() << "voxel " << p << " of object " << id << ": object "
+                                  << s.object[c] << ", distance " << s.distance[c]
+                                  << " mm (brute force "
+                                  << (id ? oracle.nearest(p, id) : 0.0) << "), payload "
+                                  << s.payload[c];
+            }
+        });
+    }
+    EXPECT_EQ(failures.load(), 0u);
+    return owned;
+}
+
+void checkPayloadTable(const SurfaceVolume& v, const PayloadTable& t) {
+    ASSERT_EQ(t.size(), size_t(v.surface->activeVoxelCount()));
+    ASSERT_EQ(t.object.size(), t.size());
+    ASSERT_EQ(t.rgba.size(), t.size());
+    for (size_t i = 0; i < t.size(); ++i) {
+        const openvdb::Coord& q = t.voxel[i];
+        if (i > 0) {
+            const openvdb::Coord& p = t.voxel[i - 1];
+            ASSERT_TRUE(p.z() < q.z() || (p.z() == q.z() && (p.y() < q.y() ||
+                                                              (p.y() == q.y() && p.x() < q.x()))))
+                << "entry " << i << ": " << p << " then " << q;
+        }
+        ASSERT_TRUE(v.surface->tree().isValueOn(q)) << q;
+        ASSERT_EQ(t.object[i], v.object->tree().getValue(q)) << q;
+        const openvdb::Vec3s rgb = v.color->tree().getValue(q);
+        ASSERT_EQ(t.rgba[i], glm::vec4(rgb.x(), rgb.y(), rgb.z(), v.alpha->tree().getValue(q)));
+    }
+}
+
+bool sameBytes(const Slice& a, const Slice& b) {
+    return a.z == b.z && a.width == b.width && a.height == b.height && a.object == b.object &&
+           a.payload == b.payload && a.distance.size() == b.distance.size() &&
+           std::memcmp(a.distance.data(), b.distance.data(), a.distance.size() * 4) == 0;
+}
+
+// A random scene in [0, 0.8]³ mm around one theme, plus random extra boxes and spheres.
+std::vector<VoxelizeObject> randomScene(uint32_t seed) {
+    std::mt19937 rng(seed);
+    auto u = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(rng); };
+    auto colour = [&] { return glm::vec4(float(u(0, 1)), float(u(0, 1)), float(u(0, 1)), float(u(0, 1))); };
+    std::vector<VoxelizeObject> objects;
+    const glm::dvec3 lo(0.0), hi(0.8);
+    switch (seed % 4) {
+    case 0: { // nested: a sphere inside a box, the sphere wins
+        const glm::dvec3 a(u(0.0, 0.1), u(0.0, 0.1), u(0.0, 0.1)), b(u(0.7, 0.8), u(0.7, 0.8), u(0.7, 0.8));
+        objects.push_back(object("box", makeBox(a, b), 0, colour()));
+        const glm::dvec3 c(u(0.3, 0.5), u(0.3, 0.5), u(0.3, 0.5));
+        objects.push_back(object("sphere", makeSphere(c, u(0.1, 0.2), 3), 1, colour()));
+        break;
+    }
+    case 1: { // two overlapping spheres
+        const glm::dvec3 c(u(0.25, 0.4), u(0.25, 0.4), u(0.25, 0.4));
+        const double r = u(0.15, 0.25);
+        objects.push_back(object("s1", makeSphere(c, r, 3), int(rng() % 2), colour()));
+        const glm::dvec3 d = c + glm::dvec3(u(0.1, 0.3), u(-0.1, 0.2), u(0.05, 0.3));
+        objects.push_back(object("s2", makeSphere(d, u(0.12, 0.25), 3), int(rng() % 2), colour()));
+        break;
+    }
+    case 2: { // a rod through a wall (a slab) and through a sphere, the rod wins
+        const double x0 = u(0.3, 0.4);
+        objects.push_back(object("wall", makeBox({x0, 0.05, 0.05}, {x0 + u(0.08, 0.15), 0.75, 0.75}), 0, colour()));
+        const glm::dvec3 c(u(0.55, 0.65), u(0.35, 0.45), u(0.35, 0.45));
+        objects.push_back(object("ball", makeSphere(c, u(0.1, 0.15), 3), 0, colour()));
+        const double y = u(0.3, 0.4), z = u(0.3, 0.45), w = u(0.05, 0.12);
+        objects.push_back(object("rod", makeBox({0.1, y, z}, {0.8, y + w, z + w}), 2, colour()));
+        break;
+    }
+    default: { // thin parts: a plate one or two voxels thick, a thin bar, a sphere
+        const double t = kVoxel.z * u(1.05, 2.2);
+        const double z0 = u(0.2, 0.5);
+        objects.push_back(object("plate", makeBox({0.05, 0.05, z0}, {0.75, 0.7, z0 + t}), 0, colour()));
+        const double tx = kVoxel.x * u(1.05, 2.2);
+        objects.push_back(object("bar", makeBox({0.4, 0.1, 0.0}, {0.4 + tx, 0.5, 0.8}), int(rng() % 3), colour()));
+        objects.push_back(object("sphere", makeSphere({u(0.2, 0.6), u(0.2, 0.6), u(0.2, 0.6)}, u(0.1, 0.2), 3), int(rng() % 3), colour()));
+        break;
+    }
+    }
+    const int extra = int(rng() % 3);
+    for (int e = 0; e < extra; ++e) {
+        if (rng() % 2) {
+            glm::dvec3 a(u(lo.x, 0.6), u(lo.y, 0.6), u(lo.z, 0.6));
+            glm::dvec3 b = a + glm::dvec3(u(0.05, 0.3), u(0.05, 0.3), u(0.05, 0.3));
+            objects.push_back(object("xbox", makeBox(a, glm::min(b, hi)), int(rng() % 3), colour()));
+        } else {
+            const glm::dvec3 c(u(0.15, 0.65), u(0.15, 0.65), u(0.15, 0.65));
+            objects.push_back(object("xsphere", makeSphere(c, u(0.05, 0.15), 3), int(rng() % 3), colour()));
+        }
+    }
+    return objects;
+}
+
+} // namespace
+
+TEST(SliceStream, RandomScenesMatchBruteForce) {
+    int shared = 0, solid = 0, objects = 0;
+    for (uint32_t seed = 1; seed <= 12; ++seed) {
+        SCOPED_TRACE("seed " + std::to_string(seed));
+        // Half the seeds use a coarser, differently anisotropic voxel.
+        const glm::dvec3 voxel = seed % 2 ? kVoxel : glm::dvec3(0.031, 0.017, 0.023);
+        const SurfaceVolume v = run(randomScene(seed), voxel);
+        for (const ObjectInfo& o : v.objects) {
+            shared += o.boundaryShared;
+            solid += o.hasSolidGrid;
+            objects += o.ownedVoxels > 0;
+        }
+        SliceStream stream(v);
+        checkPayloadTable(v, stream.payloads());
+        std::vector<Slice> slices;
+        Slice s;
+        while (stream.next(s)) slices.push_back(s);
+        ASSERT_EQ(int(slices.size()), v.dims.z);
+        const uint64_t owned = checkAgainstBruteForce(v, stream.payloads(), slices);
+        uint64_t expected = 0;
+        for (const ObjectInfo& o : v.objects) expected += o.ownedVoxels;
+        EXPECT_EQ(owned, expected);
+    }
+    // The scenes exercise both kinds of track: solids owned in part by others, and solids
+    // whose boundary others own.
+    EXPECT_GE(shared, 4);
+    EXPECT_GE(solid, 8);
+    EXPECT_GE(objects, 30);
+}
+
+TEST(SliceStream, SubRangeEqualsTheSameSlicesOfAFullRun) {
+    const SurfaceVolume v = run(randomScene(2));
+    const std::vector<Slice> full = streamAll(v);
+    const int32_t D = v.dims.z;
+    for (const auto& range : {std::pair<int32_t, int32_t>{D / 3, D / 3 + 5}, {0, 1},
+                              {D - 4, INT32_MAX}, {D / 2, D / 2 + 1}}) {
+        SliceStreamOptions o;
+        o.zBegin = range.first;
+        o.zEnd = range.second;
+        SliceStream stream(v, o);
+        EXPECT_EQ(stream.zBegin(), range.first);
+        EXPECT_EQ(stream.zEnd(), std::min(range.second, D));
+        Slice s;
+        int32_t z = range.first;
+        while (stream.next(s)) {
+            ASSERT_LT(z, D);
+            EXPECT_TRUE(sameBytes(s, full[size_t(z)])) << "slice " << z;
+            ++z;
+        }
+        EXPECT_EQ(z, std::min(range.second, D));
+    }
+}
+
+TEST(SliceStream, SameBytesForOneAndTwoThreads) {
+    for (uint32_t seed : {3u, 6u}) {
+        const SurfaceVolume v = run(randomScene(seed));
+        std::vector<Slice> one, two;
+        {
+            const tbb::global_control limit(tbb::global_control::max_allowed_parallelism, 1);
+            one = streamAll(v);
+        }
+        {
+            const tbb::global_control limit(tbb::global_control::max_allowed_parallelism, 2);
+            two = streamAll(v);
+        }
+        ASSERT_EQ(one.size(), two.size());
+        for (size_t z = 0; z < one.size(); ++z) EXPECT_TRUE(sameBytes(one[z], two[z])) << z;
+    }
+}
+
+TEST(SliceStream, ThinRodOfOneSurfaceColumnAndEmptySlicesBetweenObjects) {
+    // A rod one voxel wide in x and y: one column, all of it surface. Two boxes far apart in z
+    // leave empty slices between them; every object touches the grid boundary somewhere.
+    const glm::dvec3 h = kVoxel * 0.5;
+    std::vector<VoxelizeObject> objects;
+    objects.push_back(object("rod", makeBox({0.5 - h.x, 0.3 - h.y, 0.0}, {0.5 + h.x, 0.3 + h.y, 0.6}), 0, glm::vec4(1, 0, 0, 1)));
+    objects.push_back(object("low", makeBox({0.0, 0.0, 0.0}, {0.3, 0.4, 0.2}), 0, glm::vec4(0, 1, 0, 1)));
+    objects.push_back(object("high", makeBox({0.1, 0.1, 0.45}, {0.4, 0.5, 0.6}), 0, glm::vec4(0, 0, 1, 0.5f)));
+    const SurfaceVolume v = run(std::move(objects));
+    ASSERT_EQ(v.objects.size(), 3u);
+    EXPECT_EQ(v.objects[0].surfaceVoxels, v.objects[0].ownedVoxels); // every rod voxel is surface
+    SliceStream stream(v);
+    checkPayloadTable(v, stream.payloads());
+    std::vector<Slice> slices;
+    Slice s;
+    int emptyWithRodOnly = 0;
+    while (stream.next(s)) {
+        slices.push_back(s);
+        int owners = 0;
+        for (size_t c = 0; c < s.object.size(); ++c) owners += s.object[c] != 0;
+        emptyWithRodOnly += owners == 1; // the rod's single voxel, between the boxes
+    }
+    EXPECT_GT(emptyWithRodOnly, 5);
+    checkAgainstBruteForce(v, stream.payloads(), slices);
+}
+
+TEST(SliceStream, EmptySlicesAreEmpty) {
+    // Two objects separated along z: the slices between them hold nothing.
+    std::vector<VoxelizeObject> objects;
+    objects.push_back(object("a", makeSphere({0.3, 0.3, 0.2}, 0.2, 3), 0, glm::vec4(1)));
+    objects.push_back(object("b", makeBox({0.1, 0.1, 0.6}, {0.5, 0.5, 0.8}), 0, glm::vec4(1)));
+    const SurfaceVolume v = run(std::move(objects));
+    const std::vector<Slice> slices = streamAll(v);
+    int empty = 0;
+    for (const Slice& s : slices) {
+        bool none = true;
+        for (size_t c = 0; c < s.object.size(); ++c)
+            none = none && s.object[c] == 0 && s.distance[c] == 0.0f && s.payload[c] == kNoPayload;
+        empty += none;
+    }
+    EXPECT_GT(empty, 5);
+    SliceStream stream(v);
+    checkAgainstBruteForce(v, stream.payloads(), slices);
+}
+
+namespace {
+
+// A surface volume made by hand from solids given as predicates on voxel indices, following
+// docs/formats.md: owner = the highest-priority solid, surface = owned voxels with a face
+// neighbour outside the owner's solid (outside the grid counts as outside), solid.<ID> grids
+// where others own part of a solid. Interior leaves are pruned into tiles as the voxelizer
+// does.
+struct HandSolid {
+    int priority;
+    std::function<bool(int, int, int)> inside;
+};
+
+SurfaceVolume handMade(glm::ivec3 dims, glm::dvec3 voxel, const std::vector<HandSolid>& solids) {
+    SurfaceVolume v;
+    v.voxelSize = voxel;
+    v.dims = dims;
+    v.transform = printTransform(voxel, v.originMm);
+    v.object = openvdb::Int32Grid::create(0);
+    v.surface = openvdb::BoolGrid::create(false);
+    v.color = openvdb::Vec3SGrid::create(openvdb::Vec3s(0.0f));
+    v.alpha = openvdb::FloatGrid::create(0.0f);
+    const int n = int(solids.size());
+    std::vector<openvdb::BoolGrid::Ptr> solidGrids(static_cast<size_t>(n));
+    for (int i = 0; i < n; ++i) {
+        ObjectInfo o;
+        o.id = i + 1;
+        o.name = "hand" + std::to_string(i + 1);
+        o.priority = solids[size_t(i)].priority;
+        v.objects.push_back(o);
+        solidGrids[size_t(i)] = openvdb::BoolGrid::create(false);
+        solidGrids[size_t(i)]->setName("solid." + std::to_string(i + 1));
+    }
+    auto in = [&](int i, int x, int y, int z) {
+        return x >= 0 && y >= 0 && z >= 0 && x < dims.x && y < dims.y && z < dims.z &&
+               solids[size_t(i)].inside(x, y, z);
+    };
+    auto owner = [&](int x, int y, int z) {
+        int best = -1;
+        for (int i = 0; i < n; ++i)
+            if (in(i, x, y, z) && (best < 0 || solids[size_t(i)].priority > solids[size_t(best)].priority))
+                best = i;
+        return best;
+    };
+    std::mt19937 rng(7);
+    for (int z = 0; z < dims.z; ++z)
+        for (int y = 0; y < dims.y; ++y)
+            for (int x = 0; x < dims.x; ++x) {
+                const int o = owner(x, y, z);
+                const openvdb::Coord c(x, y, z);
+                for (int i = 0; i < n; ++i) {
+                    if (!in(i, x, y, z)) continue;
+                    solidGrids[size_t(i)]->tree().setValueOn(c, true);
+                    bool boundary = false;
+                    for (int a = 0; a < 3; ++a)
+                        for (int sgn = -1; sgn <= 1; sgn += 2) {
+                            int q[3] = {x, y, z};
+                            q[a] += sgn;
+                            boundary = boundary || !in(i, q[0], q[1], q[2]);
+                        }
+                    if (i != o) {
+                        v.objects[size_t(i)].hasSolidGrid = true;
+                        v.objects[size_t(i)].boundaryShared |= boundary;
+                        continue;
+                    }
+                    v.object->tree().setValueOn(c, i + 1);
+                    v.objects[size_t(i)].ownedVoxels++;
+                    if (!boundary) continue;
+                    v.surface->tree().setValueOn(c, true);
+                    v.color->tree().setValueOn(c, openvdb::Vec3s(float(rng() % 256) / 255, 0.5f, 0.25f));
+                    v.alpha->tree().setValueOn(c, float(rng() % 256) / 255);
+                    v.objects[size_t(i)].surfaceVoxels++;
+                }
+            }
+    openvdb::tools::prune(v.object->tree());
+    for (int i = 0; i < n; ++i)
+        if (v.objects[size_t(i)].hasSolidGrid) {
+            openvdb::tools::prune(solidGrids[size_t(i)]->tree());
+            v.solids.push_back(solidGrids[size_t(i)]);
+        }
+    return v;
+}
+
+} // namespace
+
+TEST(SliceStream, SingleVoxelThickShellAndWhatItHolds) {
+    // A spherical shell one voxel thick (every voxel of it is surface) around a ball of its own,
+    // and a block that fills a corner of the grid (tiles in the object grid, touching three
+    // faces of the bounding box).
+    const glm::ivec3 dims(48, 40, 56);
+    const glm::dvec3 voxel(0.0423, 0.0847, 0.027);
+    const glm::dvec3 centre = glm::dvec3(24, 20, 28) * voxel;
+    auto r = [=](int x, int y, int z) {
+        return glm::length(glm::dvec3(x, y, z) * voxel - centre);
+    };
+    const double R = 0.7;
+    const double t = voxel.z * 0.6; // thinner than any voxel: the shell is one voxel thick
+    const SurfaceVolume v = handMade(
+        dims, voxel,
+        {{0, [=](int x, int y, int z) { return std::abs(r(x, y, z) - R) < t; }},
+         {0, [=](int x, int y, int z) { return r(x, y, z) < 0.45; }},
+         {0, [=](int x, int y, int z) { return x >= 32 && y >= 28 && z >= 40; }}});
+    // One voxel thick: no shell voxel is interior, so all of them are surface.
+    EXPECT_EQ(v.objects[0].surfaceVoxels, v.objects[0].ownedVoxels);
+    EXPECT_GT(v.objects[0].ownedVoxels, 1000u);
+    EXPECT_GT(v.object->tree().activeTileCount(), 0u);
+    SliceStream stream(v);
+    checkPayloadTable(v, stream.payloads());
+    std::vector<Slice> slices;
+    Slice s;
+    while (stream.next(s)) slices.push_back(s);
+    checkAgainstBruteForce(v, stream.payloads(), slices);
+}
+
+TEST(SliceStream, NestedObjectsDoNotBlockTheirHostsTrack) {
+    // A ball full of small higher-priority blocks that stay clear of its boundary. The ball's
+    // track follows its solid, through the blocks: tracks by owner alone would route some
+    // voxels' paths around the blocks and overestimate their distance.
+    const glm::ivec3 dims(48, 40, 56);
+    const glm::dvec3 voxel(0.0423, 0.0847, 0.027);
+    const glm::dvec3 centre = glm::dvec3(24, 20, 28) * voxel;
+    const double R = 0.7;
+    auto r = [=](int x, int y, int z) { return glm::length(glm::dvec3(x, y, z) * voxel - centre); };
+    const SurfaceVolume v = handMade(
+        dims, voxel,
+        {{0, [=](int x, int y, int z) { return r(x, y, z) < R; }},
+         {1, [=](int x, int y, int z) {
+              return r(x, y, z) < R - 0.26 && (x / 2 + y / 2 + z / 2) % 3 == 0;
+          }}});
+    ASSERT_TRUE(v.objects[0].hasSolidGrid);
+    ASSERT_FALSE(v.objects[0].boundaryShared);
+    SliceStream stream(v);
+    std::vector<Slice> slices;
+    Slice s;
+    while (stream.next(s)) slices.push_back(s);
+    checkAgainstBruteForce(v, stream.payloads(), slices);
+}
+
+TEST(SliceStream, SharedBoundaryWhereTheNearestSurfaceLiesAcrossAGap) {
+    // A U of two prongs on a base; a higher-priority plug fills the gap and owns the prongs'
+    // inner walls. A voxel in a prong near the base is nearest to the base's top inside the
+    // gap: the straight path there leaves the U's solid, so tracks limited to the solid would
+    // miss it. The U's boundary is shared, and its distances must still be exact.
+    const glm::ivec3 dims(32, 30, 32);
+    const glm::dvec3 voxel(0.05, 0.03, 0.02);
+    const SurfaceVolume v = handMade(
+        dims, voxel,
+        {{0, [](int x, int y, int z) {
+              return (x < 12 || x >= 20 || z < 5) && x >= 2 && x < 30 && y >= 2 && y < 28;
+          }},
+         {1, [](int x, int, int z) { return x >= 11 && x < 21 && z >= 5; }}});
+    ASSERT_TRUE(v.objects[0].boundaryShared);
+    ASSERT_TRUE(v.objects[0].hasSolidGrid);
+    const Oracle oracle(v);
+    // Through the gap (√((2·0.05)² + (2·0.02)²) ≈ 0.108 mm), not to the outer wall (0.4 mm).
+    EXPECT_LT(oracle.nearest(openvdb::Coord(10, 15, 6), 1), 0.11);
+    SliceStream stream(v);
+    checkPayloadTable(v, stream.payloads());
+    std::vector<Slice> slices;
+    Slice s;
+    while (stream.next(s)) slices.push_back(s);
+    checkAgainstBruteForce(v, stream.payloads(), slices);
+}
+
+TEST(SliceStream, ReportsBrokenInputs) {
+    SurfaceVolume v = run({object("ball", makeSphere({0.2, 0.2, 0.2}, 0.2, 2), 0, glm::vec4(1))});
+    SliceStreamOptions o;
+    o.zBegin = v.dims.z;
+    EXPECT_THROW(SliceStream(v, o), InputError);
+    o.zBegin = -1;
+    EXPECT_THROW(SliceStream(v, o), InputError);
+    o.zBegin = 3;
+    o.zEnd = 3;
+    EXPECT_THROW(SliceStream(v, o), InputError);
+    // A surface voxel that no object owns.
+    SurfaceVolume orphan = v;
+    orphan.surface = v.surface->deepCopy();
+    orphan.surface->tree().setValueOn(openvdb::Coord(v.dims.x - 1, v.dims.y - 1, v.dims.z - 1), true);
+    EXPECT_THROW(SliceStream{orphan}, InputError);
+    // A surface voxel outside the bounding box.
+    SurfaceVolume outside = v;
+    outside.surface = v.surface->deepCopy();
+    outside.surface->tree().setValueOn(openvdb::Coord(0, 0, v.dims.z + 3), true);
+    try {
+        SliceStream stream(outside);
+        ADD_FAILURE() << "no error";
+    } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("outside"), std::string::npos) << e.what();
+    }
+    // An object said to have a solid grid that is missing.
+    SurfaceVolume noSolid = v;
+    noSolid.objects[0].hasSolidGrid = true;
+    EXPECT_THROW(SliceStream{noSolid}, InputError);
+}

@@ -1,0 +1,308 @@
+// metamer distance: surface.vdb → per-voxel distance to the own object's surface and the RGBA
+// of the nearest surface voxel, as a volume.vdb or a slice stack.
+#include "Tools.h"
+
+#include <metamer/core/Error.h>
+#include <metamer/core/Log.h>
+#include <metamer/core/Progress.h>
+#include <metamer/core/RunReport.h>
+#include <metamer/io/SliceStackWriter.h>
+#include <metamer/slab/SliceStream.h>
+
+#include <openvdb/io/File.h>
+#include <tbb/parallel_for.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+
+namespace metamer {
+namespace cli {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+/// "A:B" → [A, B) slices; either side may be empty.
+std::pair<int32_t, int32_t> parseSlices(const std::string& text) {
+    const size_t colon = text.find(':');
+    if (colon == std::string::npos)
+        throw UsageError("--slices " + text + ": expected A:B (first slice, one past the last)");
+    auto part = [&](const std::string& s, int32_t fallback) {
+        if (s.empty()) return fallback;
+        char* end = nullptr;
+        const long v = std::strtol(s.c_str(), &end, 10);
+        if (end != s.c_str() + s.size() || v < 0 || v > INT32_MAX)
+            throw UsageError("--slices " + text + ": '" + s + "' is not a slice number");
+        return int32_t(v);
+    };
+    const int32_t a = part(text.substr(0, colon), 0);
+    const int32_t b = part(text.substr(colon + 1), INT32_MAX);
+    if (b <= a) throw UsageError("--slices " + text + ": the range is empty");
+    return {a, b};
+}
+
+bool isFolderOutput(const std::string& output) {
+    return (!output.empty() && output.back() == '/') || fs::is_directory(output);
+}
+
+/// Collects slices into the four grids of volume.vdb, 8 slices (one leaf layer) at a time.
+class VolumeBuilder {
+public:
+    VolumeBuilder(const SurfaceVolume& v, const PayloadTable& payloads)
+        : mVolume(v), mPayloads(payloads) {
+        mDistance = openvdb::FloatGrid::create(0.0f);
+        mObject = openvdb::Int32Grid::create(0);
+        mColor = openvdb::Vec3SGrid::create(openvdb::Vec3s(0.0f));
+        mAlpha = openvdb::FloatGrid::create(0.0f);
+    }
+
+    void add(const Slice& s) {
+        const size_t n = size_t(s.width) * size_t(s.height);
+        if (mSlab.empty()) {
+            mSlab.assign(8, Slice());
+            mSlabZ0 = s.z - (s.z & 7);
+        }
+        if (s.z - mSlabZ0 >= 8) flush();
+        Slice& dst = mSlab[size_t(s.z - mSlabZ0)];
+        dst.z = s.z;
+        dst.width = s.width;
+        dst.height = s.height;
+        dst.object.assign(s.object.begin(), s.object.begin() + long(n));
+        dst.distance.assign(s.distance.begin(), s.distance.begin() + long(n));
+        dst.payload.assign(s.payload.begin(), s.payload.begin() + long(n));
+        mFilled = true;
+    }
+
+    void flush() {
+        if (!mFilled) {
+            mSlabZ0 += 8;
+            return;
+        }
+        const int32_t W = mVolume.dims.x, H = mVolume.dims.y;
+        const int32_t bw = (W + 7) / 8, bh = (H + 7) / 8;
+        struct Leaves {
+            openvdb::FloatTree::LeafNodeType* distance = nullptr;
+            openvdb::Int32Tree::LeafNodeType* object = nullptr;
+            openvdb::Vec3STree::LeafNodeType* color = nullptr;
+            openvdb::FloatTree::LeafNodeType* alpha = nullptr;
+        };
+        std::vector<Leaves> leaves(size_t(bw) * size_t(bh));
+        tbb::parallel_for(0, bw * bh, [&](int b) {
+            const int32_t bx = b % bw, by = b / bw;
+            const openvdb::Coord origin(bx * 8, by * 8, mSlabZ0);
+            Leaves& l = leaves[size_t(b)];
+            for (int dz = 0; dz < 8; ++dz) {
+                const Slice& s = mSlab[size_t(dz)];
+                if (s.object.empty() || s.z != mSlabZ0 + dz) continue;
+                for (int y = by * 8; y < std::min(H, by * 8 + 8); ++y)
+                    for (int x = bx * 8; x < std::min(W, bx * 8 + 8); ++x) {
+                        const size_t p = size_t(y) * size_t(W) + size_t(x);
+                        if (!s.object[p]) continue;
+                        if (!l.object) {
+                            l.distance = new openvdb::FloatTree::LeafNodeType(origin, 0.0f);
+                            l.object = new openvdb::Int32Tree::LeafNodeType(origin, 0);
+                            l.color = new openvdb::Vec3STree::LeafNodeType(
+                                origin, openvdb::Vec3s(0.0f));
+                            l.alpha = new openvdb::FloatTree::LeafNodeType(origin, 0.0f);
+                        }
+                        const openvdb::Index off =
+                            openvdb::Index(((x & 7) << 6) | ((y & 7) << 3) | dz);
+                        const glm::vec4& c = mPayloads.rgba[s.payload[p]];
+                        l.distance->setValueOn(off, s.distance[p]);
+                        l.object->setValueOn(off, s.object[p]);
+                        l.color->setValueOn(off, openvdb::Vec3s(c.r, c.g, c.b));
+                        l.alpha->setValueOn(off, c.a);
+                    }
+            }
+        });
+        for (Leaves& l : leaves) {
+            if (!l.object) continue;
+            mDistance->tree().addLeaf(l.distance);
+            mObject->tree().addLeaf(l.object);
+            mColor->tree().addLeaf(l.color);
+            mAlpha->tree().addLeaf(l.alpha);
+        }
+        for (Slice& s : mSlab) s.object.clear();
+        mFilled = false;
+        mSlabZ0 += 8;
+    }
+
+    void write(const std::string& path, const std::string& commandLine) {
+        flush();
+        openvdb::GridPtrVec grids;
+        const std::pair<openvdb::GridBase::Ptr, const char*> named[] = {
+            {mDistance, "distance"}, {mObject, "object"}, {mColor, "color"}, {mAlpha, "alpha"}};
+        for (const auto& [g, name] : named) {
+            g->setName(name);
+            g->setTransform(mVolume.transform);
+            grids.push_back(g);
+        }
+        mDistance->insertMeta("units", openvdb::StringMetadata("mm"));
+        openvdb::MetaMap meta;
+        meta.insertMeta("metamer:format", openvdb::StringMetadata("volume"));
+        meta.insertMeta("metamer:command_line", openvdb::StringMetadata(commandLine));
+        meta.insertMeta("metamer:voxel_size_mm",
+                        openvdb::Vec3DMetadata(openvdb::Vec3d(mVolume.voxelSize.x,
+                                                              mVolume.voxelSize.y,
+                                                              mVolume.voxelSize.z)));
+        meta.insertMeta("metamer:origin_mm",
+                        openvdb::Vec3DMetadata(openvdb::Vec3d(mVolume.originMm.x,
+                                                              mVolume.originMm.y,
+                                                              mVolume.originMm.z)));
+        meta.insertMeta("metamer:dims", openvdb::Vec3IMetadata(openvdb::Vec3i(
+                                            mVolume.dims.x, mVolume.dims.y, mVolume.dims.z)));
+        AtomicOutput out(path);
+        {
+            openvdb::io::File file(out.tempPath());
+            file.write(grids, meta);
+            file.close();
+        }
+        makeVdbUuidDeterministic(out.tempPath());
+        out.commit();
+        RunReport::current().setCount("volume_vdb_memory_bytes",
+                                      mDistance->memUsage() + mObject->memUsage() +
+                                          mColor->memUsage() + mAlpha->memUsage());
+    }
+
+private:
+    const SurfaceVolume& mVolume;
+    const PayloadTable& mPayloads;
+    openvdb::FloatGrid::Ptr mDistance, mAlpha;
+    openvdb::Int32Grid::Ptr mObject;
+    openvdb::Vec3SGrid::Ptr mColor;
+    std::vector<Slice> mSlab;
+    int32_t mSlabZ0 = 0;
+    bool mFilled = false;
+};
+
+int runDistance(const Args& args) {
+    const std::string input = args.positional()[0];
+    const std::string output = args.get("output");
+    SliceStreamOptions options;
+    if (args.has("slices")) std::tie(options.zBegin, options.zEnd) = parseSlices(args.get("slices"));
+    const bool toStack = isFolderOutput(output);
+
+    SurfaceVolume volume;
+    {
+        StageTimer timer("read");
+        volume = readSurfaceVolume(input);
+    }
+    RunReport::current().addInput(input);
+    if (options.zBegin >= volume.dims.z)
+        throw InputError("distance: --slices starts at " + std::to_string(options.zBegin) +
+                         ", but " + input + " has " + std::to_string(volume.dims.z) + " slices");
+
+    double distanceSeconds = 0;
+    auto t0 = std::chrono::steady_clock::now();
+    SliceStream stream(volume, options);
+    distanceSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const PayloadTable& payloads = stream.payloads();
+
+    std::unique_ptr<SliceStackWriter> stack;
+    std::unique_ptr<VolumeBuilder> builder;
+    if (toStack)
+        stack = std::make_unique<SliceStackWriter>(
+            output, volume.dims, volume.voxelSize, volume.originMm,
+            std::vector<SliceChannel>{{"object", true}, {"distance", false}, {"R", false},
+                                      {"G", false}, {"B", false}, {"A", false}},
+            args.outputCommandLine());
+    else
+        builder = std::make_unique<VolumeBuilder>(volume, payloads);
+
+    Progress progress("distance", uint64_t(stream.zEnd() - stream.zBegin()));
+    Slice slice;
+    std::vector<float> r, g, b, a;
+    double outputSeconds = 0;
+    uint64_t owned = 0;
+    while (true) {
+        t0 = std::chrono::steady_clock::now();
+        const bool more = stream.next(slice);
+        const auto t1 = std::chrono::steady_clock::now();
+        distanceSeconds += std::chrono::duration<double>(t1 - t0).count();
+        if (!more) break;
+        const size_t n = size_t(slice.width) * size_t(slice.height);
+        for (size_t p = 0; p < n; ++p) owned += slice.object[p] != 0;
+        if (stack) {
+            r.assign(n, 0.0f);
+            g.assign(n, 0.0f);
+            b.assign(n, 0.0f);
+            a.assign(n, 0.0f);
+            for (size_t p = 0; p < n; ++p) {
+                if (slice.payload[p] == kNoPayload) continue;
+                const glm::vec4& c = payloads.rgba[slice.payload[p]];
+                r[p] = c.r;
+                g[p] = c.g;
+                b[p] = c.b;
+                a[p] = c.a;
+            }
+            stack->writeSlice(slice.z, {slice.object.data(), slice.distance.data(), r.data(),
+                                        g.data(), b.data(), a.data()});
+        } else {
+            builder->add(slice);
+        }
+        outputSeconds +=
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+        progress.advance();
+    }
+    progress.finish();
+    const auto t2 = std::chrono::steady_clock::now();
+    if (stack) stack->finish();
+    else builder->write(output, args.outputCommandLine());
+    outputSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t2).count();
+
+    auto& report = RunReport::current();
+    report.addStageSeconds("distance", distanceSeconds);
+    report.addStageSeconds("write", outputSeconds);
+    report.addOutput(output);
+    const uint64_t slices = uint64_t(stream.zEnd() - stream.zBegin());
+    report.setCount("slices", slices);
+    report.setCount("bounding_box_voxels",
+                    uint64_t(volume.dims.x) * uint64_t(volume.dims.y) * slices);
+    report.setCount("owned_voxels", owned);
+    report.setCount("surface_voxels", payloads.size());
+    char line[256];
+    std::snprintf(line, sizeof line,
+                  "distance: %llu slices, %llu owned voxels, %llu surface voxels; %.2f s "
+                  "distance (%.2f ns per bounding-box voxel), %.2f s output",
+                  static_cast<unsigned long long>(slices),
+                  static_cast<unsigned long long>(owned),
+                  static_cast<unsigned long long>(payloads.size()), distanceSeconds,
+                  1e9 * distanceSeconds /
+                      double(uint64_t(volume.dims.x) * uint64_t(volume.dims.y) * slices),
+                  outputSeconds);
+    logInfo(line);
+    return 0;
+}
+
+} // namespace
+
+ToolSpec distanceTool() {
+    ToolSpec t;
+    t.name = "distance";
+    t.summary = "distance to the own object's surface and RGBA transfer, slice by slice";
+    t.synopsis = "[options] surface.vdb -o volume.vdb|DIR/";
+    t.description =
+        "Streams the print slice by slice in ascending z (the paper's §4.1): every owned voxel "
+        "gets the exact Euclidean distance in mm to the nearest surface voxel of its own object "
+        "(anisotropic voxels), and the RGBA of that surface voxel (a discrete Voronoi transfer).\n"
+        "\n"
+        "With -o FILE.vdb, writes grids distance (Float, mm), object (Int32), color (Vec3s) and "
+        "alpha (Float) on every owned voxel; that file holds the whole volume in memory while it "
+        "is built. With -o DIR/ (a trailing slash or an existing folder), writes a slice stack: "
+        "manifest.json and one OpenEXR per slice with channels object (uint32), distance, R, G, "
+        "B, A, in bounded memory.";
+    t.options = {
+        {"output", 'o', "FILE.vdb|DIR/", "Where to write (atomically)."},
+        {"slices", 0, "A:B", "Only slices A to B-1 (either may be left out); the values equal "
+                             "those of the same slices of a full run."},
+    };
+    t.minPositional = 1;
+    t.maxPositional = 1;
+    t.run = runDistance;
+    return t;
+}
+
+} // namespace cli
+} // namespace metamer
