@@ -141,21 +141,21 @@ Args parse(const ToolSpec& spec, const std::vector<std::string>& argv) {
             }
             opt = findLong(spec, name);
             if (!opt)
-                throw UsageError("metamer " + spec.name + ": unknown option --" + name +
+                throw UsageError(spec.name + ": unknown option --" + name +
                                  didYouMean("--" + name, allNames(spec)) +
                                  "; see 'metamer help " + spec.name + "'");
         } else {
             if (token.size() != 2)
-                throw UsageError("metamer " + spec.name + ": unknown option " + token +
+                throw UsageError(spec.name + ": unknown option " + token +
                                  " (short options take one letter; long ones need --)");
             opt = findShort(spec, token[1]);
             if (!opt)
-                throw UsageError("metamer " + spec.name + ": unknown option " + token +
+                throw UsageError(spec.name + ": unknown option " + token +
                                  "; see 'metamer help " + spec.name + "'");
         }
         if (opt->argument.empty()) {
             if (hasInlineValue)
-                throw UsageError("metamer " + spec.name + ": --" + opt->name +
+                throw UsageError(spec.name + ": --" + opt->name +
                                  " takes no value");
             args.mValues[opt->name].push_back("");
             args.mTokens.emplace_back(token, affectsOutput(opt->name));
@@ -163,7 +163,7 @@ Args parse(const ToolSpec& spec, const std::vector<std::string>& argv) {
         }
         if (!hasInlineValue) {
             if (k + 1 >= argv.size())
-                throw UsageError("metamer " + spec.name + ": --" + opt->name + " needs " +
+                throw UsageError(spec.name + ": --" + opt->name + " needs " +
                                  opt->argument);
             value = argv[++k];
             args.mCommandLine.push_back(value);
@@ -174,10 +174,10 @@ Args parse(const ToolSpec& spec, const std::vector<std::string>& argv) {
     }
     if (args.has("help")) return args;
     if (args.mPositional.size() < spec.minPositional)
-        throw UsageError("metamer " + spec.name + ": missing input; usage: metamer " +
+        throw UsageError(spec.name + ": missing input; usage: metamer " +
                          spec.name + " " + spec.synopsis);
     if (args.mPositional.size() > spec.maxPositional)
-        throw UsageError("metamer " + spec.name + ": too many inputs (" +
+        throw UsageError(spec.name + ": too many inputs (" +
                          std::to_string(args.mPositional.size()) + "); usage: metamer " +
                          spec.name + " " + spec.synopsis);
     return args;

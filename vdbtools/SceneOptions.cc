@@ -4,6 +4,7 @@
 #include <metamer/core/RunReport.h>
 
 #include <cstdio>
+#include <filesystem>
 
 namespace metamer {
 namespace cli {
@@ -59,6 +60,23 @@ Scene sceneFromInputs(const std::vector<std::string>& inputs) {
         return readScene(inputs[0]);
     }
     return sceneFromMeshFiles(inputs);
+}
+
+void checkOutputPath(const std::string& output, const std::vector<std::string>& inputs,
+                     const std::string& option) {
+    namespace fs = std::filesystem;
+    if (output == "-")
+        throw UsageError(option + " -: this output cannot go to standard output; name a file");
+    fs::path p(output);
+    if (!p.has_filename()) p = p.parent_path(); // "DIR/"
+    const fs::path parent = p.has_parent_path() ? p.parent_path() : fs::path(".");
+    std::error_code ec;
+    if (!fs::is_directory(parent, ec))
+        throw InputError(option + " " + output + ": folder " + parent.string() +
+                         " does not exist");
+    for (const auto& in : inputs)
+        if (fs::exists(in, ec) && fs::exists(p, ec) && fs::equivalent(in, p, ec))
+            throw UsageError(option + " " + output + ": is an input; refusing to overwrite it");
 }
 
 std::string planSummary(const VoxelizePlan& plan, const glm::dvec3& voxel) {

@@ -180,6 +180,7 @@ private:
 int runDistance(const Args& args) {
     const std::string input = args.positional()[0];
     const std::string output = args.get("output");
+    checkOutputPath(output, args.positional());
     SliceStreamOptions options;
     if (args.has("slices")) std::tie(options.zBegin, options.zEnd) = parseSlices(args.get("slices"));
     const bool toStack = isFolderOutput(output);

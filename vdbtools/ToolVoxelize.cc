@@ -18,8 +18,12 @@ namespace {
 int runVoxelize(const Args& args) {
     // Phase 1: everything the command line says is checked before any work starts.
     const std::string output = args.get("output");
+    checkOutputPath(output, args.positional());
     SceneOverrides overrides = sceneOverrides(args);
     const Scene scene = sceneFromInputs(args.positional());
+    std::vector<std::string> meshes;
+    for (const auto& o : scene.objects) meshes.push_back(o.mesh);
+    checkOutputPath(output, meshes);
 
     // Phase 2: the work.
     LoadedScene loaded;

@@ -21,6 +21,11 @@ SceneOverrides sceneOverrides(const Args& args);
 /// One scene file, or one object per mesh file.
 Scene sceneFromInputs(const std::vector<std::string>& inputs);
 
+/// Phase-1 checks of an output path, before any work: its folder exists, it is not "-" (VDB and
+/// slice-stack outputs need a seekable file or a folder), and it is none of the inputs.
+void checkOutputPath(const std::string& output, const std::vector<std::string>& inputs,
+                     const std::string& option = "--output");
+
 std::string planSummary(const VoxelizePlan& plan, const glm::dvec3& voxel);
 /// Objects, voxel counts, bounding box in mm and voxels (for voxelize and info).
 std::string volumeSummary(const SurfaceVolume& volume);

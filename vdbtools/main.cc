@@ -64,6 +64,8 @@ int runTool(const ToolSpec& tool, const std::vector<std::string>& argv) {
         threads = std::make_unique<tbb::global_control>(
             tbb::global_control::max_allowed_parallelism, size_t(n));
     }
+    if (const auto report = args.optional("report"))
+        checkOutputPath(*report, args.positional(), "--report");
     RunReport::current().setTool(tool.name, args.commandLine());
     const int status = tool.run(args);
     if (const auto report = args.optional("report")) RunReport::current().write(*report);

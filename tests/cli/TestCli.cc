@@ -136,9 +136,7 @@ TEST_F(CliTest, UnknownOptionSuggestsTheNearestOne) {
                   {"--voxle", "did you mean", "'--voxel'", "metamer help voxelize"});
 }
 
-// BUG: usage errors print "metamer: metamer voxelize: ..." (the prefix twice; Cli.cc's messages
-// start with "metamer <tool>: " and main.cc prepends "metamer: ").
-TEST_F(CliTest, DISABLED_UsageMessagesHaveOnePrefix) {
+TEST_F(CliTest, UsageMessagesHaveOnePrefix) {
     sandbox.write("cube.obj", cubeObj());
     const CliResult r =
         expectFailure({"voxelize", "--voxle", kVoxel, "cube.obj", "-o", "out.vdb"}, 2, {"--voxle"});
@@ -243,6 +241,16 @@ TEST_F(CliTest, ManPage) {
         if (!line.empty() && line[0] == '\'') {
             ADD_FAILURE() << "stray roff control: " << line;
         }
+    // groff parses it without a warning (-k: UTF-8 input, as man(1) gives it).
+    if (fs::exists("/usr/bin/groff")) {
+        sandbox.write("metamer-voxelize.1", r.out);
+        const std::string log = (sandbox.dir() / "groff.txt").string();
+        const std::string cmd = "/usr/bin/groff -k -man -Tutf8 -ww -z '" +
+                                sandbox.path("metamer-voxelize.1").string() + "' > '" + log +
+                                "' 2>&1";
+        EXPECT_EQ(std::system(cmd.c_str()), 0);
+        EXPECT_EQ(readFileText(log), "");
+    }
 }
 
 // ---- Bad input: exit 1, the message names the file and the problem ----
@@ -420,18 +428,14 @@ TEST_F(CliTest, OutputIsAFolder) {
     expectFailure({"voxelize", "--voxel", kVoxel, "cube.obj", "-o", "out"}, 1, {"out"});
 }
 
-// BUG: -o into a folder that does not exist is found only when writing, after the whole
-// voxelization (phase 1 does not check the output's folder).
-TEST_F(CliTest, DISABLED_OutputFolderMissingIsRefusedBeforeWork) {
+TEST_F(CliTest, OutputFolderMissingIsRefusedBeforeWork) {
     sandbox.write("cube.obj", cubeObj());
     const CliResult r = expectFailure(
         {"voxelize", "-v", "--voxel", kVoxel, "cube.obj", "-o", "nodir/out.vdb"}, 1, {"nodir"});
     EXPECT_NOT_CONTAINS(r.err, "classify"); // -v prints each stage that ran
 }
 
-// BUG: --report into a missing folder fails (exit 1) only after out.vdb was written, so a failed
-// run leaves its output behind.
-TEST_F(CliTest, DISABLED_ReportFolderMissingLeavesNoOutput) {
+TEST_F(CliTest, ReportFolderMissingLeavesNoOutput) {
     sandbox.write("cube.obj", cubeObj());
     const CliResult r = expectFailure(
         {"voxelize", "--voxel", kVoxel, "cube.obj", "-o", "out.vdb", "--report", "nodir/r.json"}, 1,
@@ -439,8 +443,7 @@ TEST_F(CliTest, DISABLED_ReportFolderMissingLeavesNoOutput) {
     EXPECT_FALSE(sandbox.exists("out.vdb"));
 }
 
-// BUG: -o naming an input overwrites the input mesh with the VDB (exit 0).
-TEST_F(CliTest, DISABLED_OutputOverInputIsRefused) {
+TEST_F(CliTest, OutputOverInputIsRefused) {
     sandbox.write("cube.obj", cubeObj());
     const auto before = sandbox.read("cube.obj");
     const CliResult r = sandbox.run({"voxelize", "--voxel", kVoxel, "cube.obj", "-o", "cube.obj"});
@@ -449,9 +452,7 @@ TEST_F(CliTest, DISABLED_OutputOverInputIsRefused) {
     EXPECT_TRUE(sandbox.read("cube.obj") == before) << "cube.obj was overwritten";
 }
 
-// BUG: -o - writes a file named "-" instead of the VDB on stdout (STYLE: data on stdout when
-// writing to -), or refusing.
-TEST_F(CliTest, DISABLED_OutputDashIsStdoutOrRefused) {
+TEST_F(CliTest, OutputDashIsStdoutOrRefused) {
     sandbox.write("cube.obj", cubeObj());
     const CliResult r = sandbox.run({"voxelize", "--voxel", kVoxel, "cube.obj", "-o", "-"});
     EXPECT_FALSE(sandbox.exists("-")) << "wrote a file named '-'";
