@@ -28,7 +28,8 @@ int runInfo(const Args& args) {
         grids = file.getGrids();
         file.close();
     } catch (const openvdb::Exception& e) {
-        throw InputError("info: " + path + ": not a readable OpenVDB file: " + e.what());
+        throw InputError("info: " + path + ": cannot read it as an OpenVDB file; it is damaged, "
+                         "truncated or not a VDB (OpenVDB: " + std::string(e.what()) + ")");
     }
     std::string out = path + "\n";
     const auto format = meta->getMetadata<openvdb::StringMetadata>("metamer:format");

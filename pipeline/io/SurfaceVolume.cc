@@ -174,7 +174,8 @@ SurfaceVolume readSurfaceVolume(const std::string& path) {
                     file, path, "solid." + std::to_string(o.id), "bool"));
         file.close();
     } catch (const openvdb::Exception& e) {
-        throw InputError("read " + path + ": not a readable OpenVDB file: " + e.what());
+        throw InputError("read " + path + ": cannot read it as an OpenVDB file; it is damaged, "
+                         "truncated or not a VDB (OpenVDB: " + std::string(e.what()) + ")");
     }
     v.transform = printTransform(v.voxelSize, v.originMm);
     std::vector<openvdb::GridBase::Ptr> all{v.object, v.surface, v.color, v.alpha};
