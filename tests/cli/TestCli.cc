@@ -422,6 +422,22 @@ TEST_F(CliTest, InfoOnNonVdbFile) {
     expectFailure({"info", "cube.obj"}, 1, {"cube.obj", "VDB"});
 }
 
+/// Writes cut.vdb: the first half of a real surface.vdb.
+void writeTruncatedVdb(CliSandbox& sandbox) {
+    sandbox.write("cube.obj", cubeObj());
+    const CliResult r =
+        sandbox.run({"voxelize", "-q", "--voxel", kVoxel, "cube.obj", "-o", "whole.vdb"});
+    ASSERT_TRUE(r.exited && r.exitCode == 0) << r.describe();
+    const std::string whole = sandbox.read("whole.vdb");
+    sandbox.write("cut.vdb", whole.substr(0, whole.size() / 2));
+}
+
+TEST_F(CliTest, InfoOnTruncatedVdb) {
+    ASSERT_NO_FATAL_FAILURE(writeTruncatedVdb(sandbox));
+    const CliResult r = expectFailure({"info", "cut.vdb"}, 1, {"cut.vdb"});
+    EXPECT_TRUE(contains(r.err, "truncated") || contains(r.err, "damaged")) << r.err;
+}
+
 TEST_F(CliTest, OutputIsAFolder) {
     sandbox.write("cube.obj", cubeObj());
     fs::create_directory(sandbox.path("out"));
