@@ -11,6 +11,7 @@ set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 option(METAMER_WERROR "Treat warnings as errors" OFF)
+option(METAMER_BENCHMARKS "Build the benchmark programs under bench/" ON)
 
 # Debian 12: TBB's config must come before OpenVDB's Find module, or TBB::tbb is defined twice.
 find_package(TBB CONFIG REQUIRED)
@@ -32,6 +33,9 @@ target_compile_options(metamer_warnings INTERFACE -Wall -Wextra -Wno-deprecated-
 add_subdirectory(pipeline)
 add_subdirectory(plugins)
 add_subdirectory(vdbtools)
+if(METAMER_BENCHMARKS)
+    add_subdirectory(bench/distance)
+endif()
 
 if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR)
     include(CTest)

@@ -26,7 +26,9 @@ inline uint64_t maskWord(const SurfaceLeaf& leaf, int x) {
     return leaf.getValueMask().getWord<uint64_t>(openvdb::Index(x));
 }
 
-inline int popcount(uint64_t w) { return int(std::bitset<64>(w).count()); }
+inline int popcount(uint64_t w) {
+    return int(std::bitset<64>(w).count());
+}
 
 std::string coordText(const openvdb::Coord& c) {
     return "(" + std::to_string(c.x()) + ", " + std::to_string(c.y()) + ", " +
@@ -34,8 +36,7 @@ std::string coordText(const openvdb::Coord& c) {
 }
 
 // Ranges [begin, end) of consecutive items with the same key.
-template <typename KeyFn>
-std::vector<size_t> runStarts(size_t n, KeyFn key) {
+template <typename KeyFn> std::vector<size_t> runStarts(size_t n, KeyFn key) {
     std::vector<size_t> starts;
     for (size_t i = 0; i < n; ++i)
         if (i == 0 || key(i) != key(i - 1)) starts.push_back(i);
@@ -74,8 +75,7 @@ void buildColumnLists(const SurfaceVolume& volume, const std::vector<int32_t>& s
             if (c.x() < 0 || c.y() < 0 || c.z() < 0 || c.x() >= W || c.y() >= H || c.z() >= D)
                 throw InputError("distance: surface voxel " + coordText(c) +
                                  " lies outside the print's " + std::to_string(W) + " × " +
-                                 std::to_string(H) + " × " + std::to_string(D) +
-                                 " bounding box");
+                                 std::to_string(H) + " × " + std::to_string(D) + " bounding box");
         }
     }
     const size_t L = leaves.size();
@@ -87,7 +87,8 @@ void buildColumnLists(const SurfaceVolume& volume, const std::vector<int32_t>& s
         if (p.y() != q.y()) return p.y() < q.y();
         return p.x() < q.x();
     });
-    const std::vector<size_t> layers = runStarts(L, [&](size_t i) { return leaves[i]->origin().z(); });
+    const std::vector<size_t> layers =
+        runStarts(L, [&](size_t i) { return leaves[i]->origin().z(); });
     const size_t layerCount = layers.size() - 1;
     constexpr uint64_t kPlane = 0x0101010101010101ull; // bit z of every byte: plane z
 
@@ -97,7 +98,8 @@ void buildColumnLists(const SurfaceVolume& volume, const std::vector<int32_t>& s
             for (int x = 0; x < 8; ++x) {
                 const uint64_t w = maskWord(*leaves[i], x);
                 if (!w) continue;
-                for (int z = 0; z < 8; ++z) planeBase[l * 8 + size_t(z) + 1] += popcount(w & (kPlane << z));
+                for (int z = 0; z < 8; ++z)
+                    planeBase[l * 8 + size_t(z) + 1] += popcount(w & (kPlane << z));
             }
     });
     std::partial_sum(planeBase.begin(), planeBase.end(), planeBase.begin());
@@ -147,8 +149,8 @@ void buildColumnLists(const SurfaceVolume& volume, const std::vector<int32_t>& s
                             const openvdb::Vec3s rgb = colors.getValue(c);
                             payloads.voxel[next] = c;
                             payloads.object[next] = ownerOf(objects, c);
-                            payloads.rgba[next] = glm::vec4(rgb.x(), rgb.y(), rgb.z(),
-                                                            alphas.getValue(c));
+                            payloads.rgba[next] =
+                                glm::vec4(rgb.x(), rgb.y(), rgb.z(), alphas.getValue(c));
                             ++next;
                         }
                     }
@@ -204,7 +206,8 @@ void buildColumnLists(const SurfaceVolume& volume, const std::vector<int32_t>& s
             const openvdb::Coord o = leaf.origin();
             const openvdb::Int32Tree::LeafNodeType* ownerLeaf = objects.probeConstLeaf(o);
             uint64_t words[8];
-            for (int x = 0; x < 8; ++x) words[x] = maskWord(leaf, x);
+            for (int x = 0; x < 8; ++x)
+                words[x] = maskWord(leaf, x);
             for (int x = 0; x < 8; ++x) {
                 for (int y = 0; y < 8; ++y) {
                     unsigned bits = unsigned(words[x] >> (8 * y)) & 0xffu;
@@ -213,7 +216,8 @@ void buildColumnLists(const SurfaceVolume& volume, const std::vector<int32_t>& s
                         bits &= bits - 1;
                         const int bit = (y << 3) | z;
                         uint32_t rank = rowBase[size_t(li) * 64 + size_t(z * 8 + y)];
-                        for (int xx = 0; xx < x; ++xx) rank += uint32_t((words[xx] >> bit) & 1);
+                        for (int xx = 0; xx < x; ++xx)
+                            rank += uint32_t((words[xx] >> bit) & 1);
                         const openvdb::Coord c = o.offsetBy(x, y, z);
                         const uint32_t e = cursor[x * 8 + y]++;
                         lists.entryZ[e] = c.z();
@@ -236,7 +240,8 @@ void buildColumnLists(const SurfaceVolume& volume, const std::vector<int32_t>& s
                 sorted = entryObject[j] >= entryObject[j - 1];
             if (!sorted) {
                 mixed.clear();
-                for (uint32_t j = b; j < e; ++j) mixed.emplace_back(entryObject[j], j - b);
+                for (uint32_t j = b; j < e; ++j)
+                    mixed.emplace_back(entryObject[j], j - b);
                 std::stable_sort(mixed.begin(), mixed.end(),
                                  [](const auto& p, const auto& q) { return p.first < q.first; });
                 std::vector<int32_t> zs(lists.entryZ.begin() + b, lists.entryZ.begin() + e);
@@ -249,14 +254,16 @@ void buildColumnLists(const SurfaceVolume& volume, const std::vector<int32_t>& s
                 }
             }
             uint32_t groups = 1;
-            for (uint32_t j = b + 1; j < e; ++j) groups += entryObject[j] != entryObject[j - 1];
+            for (uint32_t j = b + 1; j < e; ++j)
+                groups += entryObject[j] != entryObject[j - 1];
             groupCount[col + 1] = groups;
         }
     });
     std::partial_sum(groupCount.begin(), groupCount.end(), groupCount.begin());
     const uint32_t G = groupCount.back();
-    lists.groupObject.resize(G);
+    lists.groups.resize(G);
     lists.groupBegin.resize(size_t(G) + 1);
+    lists.groupBegin[G] = uint32_t(N);
     tbb::parallel_for(tbb::blocked_range<size_t>(0, columnCount, 4096),
                       [&](const tbb::blocked_range<size_t>& range) {
                           for (size_t col = range.begin(); col != range.end(); ++col) {
@@ -264,14 +271,20 @@ void buildColumnLists(const SurfaceVolume& volume, const std::vector<int32_t>& s
                               for (uint32_t j = entryStart[col]; j < entryStart[col + 1]; ++j) {
                                   if (j > entryStart[col] && entryObject[j] == entryObject[j - 1])
                                       continue;
-                                  lists.groupObject[g] = entryObject[j];
                                   lists.groupBegin[g] = j;
                                   ++g;
                               }
                           }
                       });
-    lists.groupBegin[G] = uint32_t(N);
-    lists.groupNearest.assign(lists.groupBegin.begin(), lists.groupBegin.end() - 1);
+    tbb::parallel_for(
+        tbb::blocked_range<uint32_t>(0, G, 4096), [&](const tbb::blocked_range<uint32_t>& range) {
+            for (uint32_t g = range.begin(); g != range.end(); ++g) {
+                const uint32_t b = lists.groupBegin[g];
+                lists.groups[g] = {entryObject[b], b, lists.entryZ[b],
+                                   b + 1 < lists.groupBegin[g + 1] ? lists.entryZ[b + 1]
+                                                                   : ColumnLists::kFar};
+            }
+        });
     lists.columnGroups = std::move(groupCount);
 }
 

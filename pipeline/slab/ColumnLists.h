@@ -18,18 +18,28 @@ namespace detail {
 /// surface voxels in that column, in ascending object ID; group g holds entries
 /// [groupBegin[g], groupBegin[g + 1]) in ascending z.
 struct ColumnLists {
+    /// A column's surface voxels of one object, with a pointer to the one nearest the last
+    /// slice asked for; its z and the next entry's z are kept beside it so that the per-slice
+    /// step reads one 16-byte record.
+    struct Group {
+        int32_t object;  ///< object ID
+        uint32_t cursor; ///< entry nearest the last slice asked for
+        int32_t z;       ///< entryZ[cursor]
+        int32_t zNext;   ///< entryZ[cursor + 1], or kFar past the last entry
+    };
+    static constexpr int32_t kFar = INT32_MAX / 2;
+
     int32_t width = 0, height = 0;
     std::vector<uint32_t> columnGroups; ///< W·H + 1
-    std::vector<int32_t> groupObject;   ///< object ID per group
+    std::vector<Group> groups;
     std::vector<uint32_t> groupBegin;   ///< groups + 1
-    std::vector<uint32_t> groupNearest; ///< per group: entry nearest the last slice asked for
     std::vector<int32_t> entryZ;        ///< per surface voxel, grouped as above
     std::vector<uint32_t> entryPayload; ///< its index in the payload table
 
     /// The group of object id in column c, or UINT32_MAX.
     uint32_t findGroup(size_t c, int32_t id) const {
         for (uint32_t g = columnGroups[c], e = columnGroups[c + 1]; g < e; ++g)
-            if (groupObject[g] == id) return g;
+            if (groups[g].object == id) return g;
         return UINT32_MAX;
     }
 
@@ -38,12 +48,14 @@ struct ColumnLists {
     /// the nearest entry for zs is the last minimiser of the unimodal |Z[k] − zs|, so the result
     /// depends on zs alone (not on which slices were asked for before) and the total work over
     /// all slices is at most the number of entries.
-    uint32_t advance(uint32_t g, int32_t zs) {
-        uint32_t k = groupNearest[g];
-        const uint32_t last = groupBegin[g + 1] - 1;
-        while (k < last && std::abs(entryZ[k + 1] - zs) <= std::abs(entryZ[k] - zs)) ++k;
-        groupNearest[g] = k;
-        return k;
+    const Group& advance(uint32_t g, int32_t zs) {
+        Group& r = groups[g];
+        while (std::abs(r.zNext - zs) <= std::abs(r.z - zs)) {
+            ++r.cursor;
+            r.z = r.zNext;
+            r.zNext = r.cursor + 1 < groupBegin[g + 1] ? entryZ[r.cursor + 1] : kFar;
+        }
+        return r;
     }
 };
 

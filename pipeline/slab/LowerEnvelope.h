@@ -1,15 +1,22 @@
 /// @file LowerEnvelope.h
 /// @brief The 1D squared Euclidean distance transform with a feature index: Felzenszwalb &
-/// Huttenlocher's lower envelope of parabolas (ALGORITHMS.md §2), in physical units.
+/// Huttenlocher's lower envelope of parabolas (ALGORITHMS.md §2), in physical units (detail).
 ///
-/// Sites are lattice positions pos[j] (strictly ascending) with finite values f[j]; the
-/// transform at a lattice position x is min_j ((x − pos[j])·spacing)² + f[j], and the feature
-/// is the minimising site. Only finite sites may be given: an infinite one would make the
-/// intersection ∞ − ∞. Ties are resolved by the fixed scan order (the envelope keeps the
-/// earlier site where two parabolas meet exactly at a query), so equal inputs give equal
-/// outputs whatever the thread count.
+/// Sites are lattice positions x (pushed in strictly ascending order) with finite values f and
+/// a feature (payload index); the transform at lattice position x is
+/// min over sites ((x − x_j)·spacing)² + f_j, and its feature is the minimising site's.
+/// Only finite sites may be pushed: an infinite one would make an intersection ∞ − ∞.
+///
+/// Division-free building: segment k of the envelope starts where its parabola meets that of
+/// segment k − 1, at s_k = (h_k − h_{k−1}) / (2 (p_k − p_{k−1})) with h = f + p², and the pop
+/// test (the new intersection is at or before s_k) and the query step (x lies beyond s_{k+1})
+/// compare such fractions by cross-multiplication (all denominators are > 0). Ties: a query
+/// exactly at s_{k+1} keeps segment k (the smaller position), and a new parabola meeting the
+/// top at exactly s_k replaces it. Rows are independent, so equal inputs give equal outputs
+/// whatever the thread count.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <vector>
@@ -17,71 +24,96 @@
 namespace metamer {
 namespace detail {
 
-/// Scratch for one 1D transform, sized once per thread for the longest row or column.
+/// One envelope: begin(), push() in ascending x, then either fill() over a range or finish()
+/// and query() in ascending x.
 class LowerEnvelope {
 public:
+    /// Room for n sites.
     void reserve(size_t n) {
-        if (mSite.size() < n) {
-            mSite.resize(n);
-            mFrom.resize(n + 1);
-            mPos.resize(n);
-            mH.resize(n);
+        if (mCapacity >= n) return;
+        mCapacity = n;
+        mStore.assign(3 * (n + 2), 0.0);
+        mFeatureStore.assign(n + 2, 0u);
+        mP = mStore.data();
+        mH = mP + (n + 2);
+        mF = mH + (n + 2);
+        mFeature = mFeatureStore.data();
+    }
+
+    /// Starts an empty envelope; spacing is the voxel size along the axis (mm).
+    void begin(double spacing) {
+        mSpacing = spacing;
+        mTop = -1;
+    }
+
+    bool empty() const { return mTop < 0; }
+
+    /// Adds the parabola ((· − x)·spacing)² + f; x above every x pushed so far, f finite (mm²).
+    void push(int32_t x, double f, uint32_t feature) {
+        const double p = double(x) * mSpacing, h = f + p * p;
+        int k = mTop;
+        // Pop segment k while the new parabola is lowest from where k starts: s(k, new) ≤ s_k.
+        while (k > 0 && (h - mH[k]) * (mP[k] - mP[k - 1]) <= (mH[k] - mH[k - 1]) * (p - mP[k]))
+            --k;
+        ++k;
+        mP[k] = p;
+        mH[k] = h;
+        mF[k] = f;
+        mFeature[k] = feature;
+        mTop = k;
+    }
+
+    /// Calls out(x, transform (mm²), feature) for every lattice position x in [x0, x1] in
+    /// ascending order, segment by segment: best where segments are long (few, low sites).
+    template <typename Out> void fill(int32_t x0, int32_t x1, Out&& out) const {
+        int32_t x = x0;
+        for (int k = 0; k <= mTop && x <= x1; ++k) {
+            int32_t end = x1;
+            if (k < mTop) {
+                // s_{k+1} in lattice units; segment k covers the x up to it (ties included).
+                const double t = (mH[k + 1] - mH[k]) / (2.0 * mSpacing * (mP[k + 1] - mP[k]));
+                if (t < double(x)) continue;
+                if (t < double(x1)) end = int32_t(std::floor(t));
+            }
+            const double p = mP[k], f = mF[k];
+            const uint32_t feature = mFeature[k];
+            for (; x <= end; ++x) {
+                const double d = double(x) * mSpacing - p;
+                out(x, d * d + f, feature);
+            }
         }
     }
 
-    /// Builds the envelope of n ≥ 1 sites: positions in lattice units (ascending), their values
-    /// f (mm², finite), spacing in mm. The arrays must stay valid until the queries are done.
-    void build(const int32_t* pos, const double* f, int n, double spacing) {
-        reserve(size_t(n));
-        mSpacing = spacing;
-        mF = f;
-        constexpr double kInf = std::numeric_limits<double>::infinity();
-        // h = f + P² turns the intersection of two parabolas into one subtraction.
-        for (int j = 0; j < n; ++j) {
-            const double p = double(pos[j]) * spacing;
-            mPos[size_t(j)] = p;
-            mH[size_t(j)] = f[j] + p * p;
-        }
-        int k = 0;
-        mSite[0] = 0;
-        mFrom[0] = -kInf;
-        for (int q = 1; q < n; ++q) {
-            const double pq = mPos[size_t(q)], hq = mH[size_t(q)];
-            double s;
-            for (;;) {
-                const int r = mSite[size_t(k)];
-                s = (hq - mH[size_t(r)]) / (2.0 * (pq - mPos[size_t(r)]));
-                // mFrom[0] = −∞ ends the loop: s is finite for finite sites.
-                if (s > mFrom[size_t(k)]) break;
-                --k;
-            }
-            ++k;
-            mSite[size_t(k)] = q;
-            mFrom[size_t(k)] = s;
-        }
-        mSegments = k + 1;
-        mFrom[size_t(mSegments)] = kInf;
+    /// Ends the pushes before query(): a sentinel segment that no query passes.
+    void finish() {
+        mP[mTop + 1] = mP[mTop] + 1.0;
+        mH[mTop + 1] = std::numeric_limits<double>::infinity();
         mCursor = 0;
     }
 
-    /// The transform at lattice position x (mm²) and the index of its site; queries must come in
-    /// ascending x after build().
-    double query(int32_t x, int& site) {
+    /// The transform at lattice position x (mm²) and its feature; x ascending between calls:
+    /// best where segments are short and the queries few.
+    double query(int32_t x, uint32_t& feature) {
         const double p = double(x) * mSpacing;
-        while (mFrom[size_t(mCursor) + 1] < p) ++mCursor;
-        site = mSite[size_t(mCursor)];
-        const double d = p - mPos[size_t(site)];
-        return d * d + mF[site];
+        int c = mCursor;
+        while (mH[c + 1] - mH[c] < 2.0 * p * (mP[c + 1] - mP[c]))
+            ++c;
+        mCursor = c;
+        feature = mFeature[c];
+        const double d = p - mP[c];
+        return d * d + mF[c];
     }
 
 private:
-    std::vector<int> mSite;     // envelope segment → site index
-    std::vector<double> mFrom;  // where segment k starts to be the lowest (mm); mFrom[0] = −∞
-    std::vector<double> mPos;   // site positions (mm)
-    std::vector<double> mH;     // f + pos²
-    const double* mF = nullptr;
+    std::vector<double> mStore; // P, H, F: n + 2 each (the top's sentinel)
+    std::vector<uint32_t> mFeatureStore;
+    size_t mCapacity = 0;
+    double* mP = nullptr; // segment's site position (mm)
+    double* mH = nullptr; // f + p²
+    double* mF = nullptr; // f (mm²)
+    uint32_t* mFeature = nullptr;
     double mSpacing = 1.0;
-    int mSegments = 0;
+    int mTop = -1; // last segment
     int mCursor = 0;
 };
 

@@ -25,10 +25,10 @@
 
 #include "ColumnLists.h"
 #include "LowerEnvelope.h"
+#include "PlaneReader.h"
 
 #include <metamer/core/Error.h>
 
-#include <openvdb/tools/Dense.h>
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
@@ -36,6 +36,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstring>
 #include <string>
 
 namespace metamer {
@@ -43,63 +44,63 @@ namespace metamer {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr int kColumnBlock = 16; // columns gathered together in pass 2 (cache lines of rows)
+constexpr int kColumnBlock = 16; // neighbouring columns one task transforms in pass 2
 
 /// Inclusive index rectangle of a slice; empty when x0 > x1.
 struct Rect {
     int32_t x0 = INT32_MAX, x1 = INT32_MIN, y0 = INT32_MAX, y1 = INT32_MIN;
     bool empty() const { return x0 > x1; }
-    void add(int32_t xa, int32_t xb, int32_t y) {
+    void add(int32_t xa, int32_t xb, int32_t ya, int32_t yb) {
         x0 = std::min(x0, xa);
         x1 = std::max(x1, xb);
-        y0 = std::min(y0, y);
-        y1 = std::max(y1, y);
+        y0 = std::min(y0, ya);
+        y1 = std::max(y1, yb);
     }
     void add(const Rect& r) {
-        if (r.empty()) return;
-        add(r.x0, r.x1, r.y0);
-        y1 = std::max(y1, r.y1);
+        if (!r.empty()) add(r.x0, r.x1, r.y0, r.y1);
     }
 };
 
 /// One object's track: what its domain is and, for a shared boundary, its sites by row.
 struct Track {
     int32_t id = 0;
-    bool shared = false;                  // boundaryShared: the full-footprint domain
-    openvdb::BoolGrid::ConstPtr solid;    // solid.<id>, or null: the domain is the owned voxels
-    openvdb::CoordBBox solidBox;          // the solid's active bounding box
+    bool shared = false;               // boundaryShared: the full-footprint domain
+    openvdb::BoolGrid::ConstPtr solid; // solid.<id>, or null: the domain is the owned voxels
+    openvdb::CoordBBox solidBox;       // the solid's active bounding box
     // Shared boundary only: the object's surface columns in (y, x) order.
-    std::vector<uint32_t> rowStart;       // H + 1, into siteX / siteGroup
+    std::vector<uint32_t> rowStart; // H + 1, into siteX / siteGroup
     std::vector<int32_t> siteX;
     std::vector<uint32_t> siteGroup;
-    std::vector<int32_t> siteRows;        // rows that hold any site
-    std::vector<char> rowHasSites;        // H
+    std::vector<int32_t> siteRows; // rows that hold any site
+    std::vector<char> rowHasSites; // H
 };
 
-/// Per-thread scratch, sized for the longest row or column.
+constexpr int kRowBlock = 8; // rows pass 1 transposes together: 8 doubles = one cache line
+
+/// Per-thread scratch: the envelopes of a row and of a column, and the blocks that pass 1 and
+/// pass 2 fill in cache before writing them out whole (transposes through L1 instead of one
+/// strided store per voxel).
 struct Scratch {
-    detail::LowerEnvelope envelope;
-    std::vector<int32_t> pos, query;
-    std::vector<double> f;
-    std::vector<uint32_t> feature;
-    // Pass 2: kColumnBlock columns gathered at once.
-    std::vector<int32_t> blockPos, blockQuery;
-    std::vector<double> blockF;
-    std::vector<uint32_t> blockFeature;
+    detail::LowerEnvelope row, column;
+    std::vector<double> rowValue; // kRowBlock × W, row-major
+    std::vector<uint32_t> rowFeature;
+    std::vector<uint8_t> rowKind;
+    std::vector<float> colDistance; // H × kColumnBlock, row-major
+    std::vector<uint32_t> colPayload;
+    std::vector<uint8_t> colQuery;
+    bool ready = false;
 
     void reserve(int32_t width, int32_t height) {
-        const size_t n = size_t(std::max(width, height));
-        if (pos.size() >= n) return;
-        envelope.reserve(n);
-        pos.resize(n);
-        query.resize(n);
-        f.resize(n);
-        feature.resize(n);
-        const size_t b = size_t(kColumnBlock) * size_t(height);
-        blockPos.resize(b);
-        blockQuery.resize(b);
-        blockF.resize(b);
-        blockFeature.resize(b);
+        if (ready) return;
+        row.reserve(size_t(width));
+        column.reserve(size_t(height));
+        rowValue.resize(size_t(kRowBlock) * size_t(width));
+        rowFeature.resize(rowValue.size());
+        rowKind.resize(rowValue.size());
+        colDistance.resize(size_t(kColumnBlock) * size_t(height));
+        colPayload.resize(colDistance.size());
+        colQuery.resize(colDistance.size());
+        ready = true;
     }
 };
 
@@ -115,11 +116,17 @@ struct SliceStream::Impl {
     std::vector<int32_t> slotOfId; // object ID → index into tracks, −1 unknown
     std::vector<Track> tracks;
 
-    // Per-slice buffers, W·H, reused.
-    std::vector<double> value;     // pass 1: squared distance (mm²) of the current track
-    std::vector<uint32_t> feature; // pass 1: its payload index
+    // Per-slice buffers, reused: W·H planes, per-row extents, node lists.
+    // Pass 1's results for the current track, transposed (index x·Hp + y) for pass 2.
+    std::vector<double> valueT;     // squared distance (mm²)
+    std::vector<uint32_t> featureT; // its payload index
+    std::vector<uint8_t> kindT;     // 0 outside the domain, 1 in the solid only, 2 owned
+    int32_t paddedHeight = 0;       // H rounded up to kRowBlock: the transposed row stride
     std::unique_ptr<bool[]> inSolid;
-    std::vector<Rect> owned;       // per track: the voxels it owns in this slice
+    std::vector<int32_t> rowX0, rowX1; // pass 1: the domain's extent in each row
+    std::vector<Rect> owned;           // per track: the voxels it owns in this slice
+    detail::PlaneReader<openvdb::Int32Tree> ownerReader;
+    detail::PlaneReader<openvdb::BoolTree> solidReader;
     tbb::enumerable_thread_specific<Scratch> scratch;
     tbb::enumerable_thread_specific<std::vector<Rect>> ownedLocal;
 
@@ -129,56 +136,57 @@ struct SliceStream::Impl {
         return s;
     }
 
-    void extractOwners(int32_t zs, Slice& out);
-    void ownedOrSolidTrack(size_t slot, int32_t zs, Slice& out);
+    void readOwners(int32_t zs, Slice& out);
+    void solidTrack(size_t slot, int32_t zs, Slice& out);
     void sharedTrack(size_t slot, int32_t zs, Slice& out);
     template <typename Site, typename Query>
     void columnPass(const Rect& box, Site isSite, Query isQuery, Slice& out);
 };
 
-// The owner plane, the default values of empty voxels, and per track the rectangle of the
-// voxels it owns. Row blocks of 8 match the leaves, so each block reads its leaves once.
-void SliceStream::Impl::extractOwners(int32_t zs, Slice& out) {
-    const openvdb::CoordBBox plane(openvdb::Coord(0, 0, zs),
-                                   openvdb::Coord(width - 1, height - 1, zs));
-    openvdb::tools::Dense<int32_t, openvdb::tools::LayoutXYZ> dense(plane, out.object.data());
-    for (auto& local : ownedLocal) local.assign(tracks.size(), Rect());
-    std::atomic<int64_t> unknown{-1}; // first voxel (y·W + x) with an ID the table lacks
-    const openvdb::Int32Tree& tree = objectGrid->tree();
-    tbb::parallel_for(tbb::blocked_range<int32_t>(0, (height + 7) / 8),
-                      [&](const tbb::blocked_range<int32_t>& blocks) {
+// The owner plane, the values of empty voxels, and per track the rectangle of the voxels it
+// owns in this slice.
+void SliceStream::Impl::readOwners(int32_t zs, Slice& out) {
+    const size_t W = size_t(width);
+    tbb::parallel_for(
+        tbb::blocked_range<int32_t>(0, height, 16), [&](const tbb::blocked_range<int32_t>& rows) {
+            const size_t b = size_t(rows.begin()) * W, n = size_t(rows.size()) * W;
+            std::memset(out.object.data() + b, 0, n * sizeof(int32_t));
+            std::memset(out.distance.data() + b, 0, n * sizeof(float));
+            std::memset(out.payload.data() + b, 0xff, n * sizeof(uint32_t)); // kNoPayload
+        });
+    ownerReader.collect(objectGrid->tree(), zs, {0, width - 1, 0, height - 1});
+    for (auto& local : ownedLocal)
+        local.assign(tracks.size(), Rect());
+    std::atomic<int64_t> unknown{-1}; // a voxel (y·W + x) with an ID the table lacks
+    int32_t* ids = out.object.data();
+    tbb::parallel_for(size_t(0), ownerReader.itemCount(), [&](size_t k) {
         std::vector<Rect>& rects = ownedLocal.local();
         if (rects.size() != tracks.size()) rects.assign(tracks.size(), Rect());
-        for (int32_t b = blocks.begin(); b != blocks.end(); ++b) {
-            const int32_t y0 = b * 8, y1 = std::min(height, y0 + 8) - 1;
-            tree.root().copyToDense(openvdb::CoordBBox(openvdb::Coord(0, y0, zs),
-                                                openvdb::Coord(width - 1, y1, zs)),
-                             dense);
-            for (int32_t y = y0; y <= y1; ++y) {
-                const size_t row = size_t(y) * size_t(width);
-                const int32_t* ids = out.object.data() + row;
-                float* dist = out.distance.data() + row;
-                uint32_t* pay = out.payload.data() + row;
-                for (int32_t x = 0; x < width;) {
-                    const int32_t id = ids[x];
-                    if (id == 0) {
-                        dist[x] = 0.0f;
-                        pay[x] = kNoPayload;
-                        ++x;
-                        continue;
-                    }
-                    int32_t e = x + 1;
-                    while (e < width && ids[e] == id) ++e;
-                    if (id < 0 || size_t(id) >= slotOfId.size() || slotOfId[size_t(id)] < 0) {
-                        int64_t none = -1;
-                        unknown.compare_exchange_strong(none, int64_t(row) + x);
-                    } else {
-                        rects[size_t(slotOfId[size_t(id)])].add(x, e - 1, y);
-                    }
-                    x = e;
-                }
+        auto note = [&](int32_t id, int32_t x0, int32_t x1, int32_t y) {
+            if (id < 0 || size_t(id) >= slotOfId.size() || slotOfId[size_t(id)] < 0) {
+                int64_t none = -1;
+                unknown.compare_exchange_strong(none, int64_t(y) * int64_t(W) + x0);
+                return;
             }
-        }
+            rects[size_t(slotOfId[size_t(id)])].add(x0, x1, y, y);
+        };
+        ownerReader.run(
+            k,
+            [&](int32_t x0, int32_t x1, int32_t y, int32_t id) {
+                std::fill(ids + size_t(y) * W + size_t(x0), ids + size_t(y) * W + size_t(x1) + 1,
+                          id);
+                note(id, x0, x1, y);
+            },
+            [&](int32_t x0, int32_t y, const int32_t* v, int32_t n) {
+                std::copy(v, v + n, ids + size_t(y) * W + size_t(x0));
+                for (int32_t i = 0; i < n;) {
+                    int32_t e = i + 1;
+                    while (e < n && v[e] == v[i])
+                        ++e;
+                    if (v[i] != 0) note(v[i], x0 + i, x0 + e - 1, y);
+                    i = e;
+                }
+            });
     });
     if (unknown >= 0) {
         const int64_t at = unknown;
@@ -189,133 +197,185 @@ void SliceStream::Impl::extractOwners(int32_t zs, Slice& out) {
     }
     owned.assign(tracks.size(), Rect());
     for (const auto& local : ownedLocal)
-        for (size_t t = 0; t < local.size(); ++t) owned[t].add(local[t]);
+        for (size_t t = 0; t < local.size(); ++t)
+            owned[t].add(local[t]);
 }
 
-// Pass 2 over the columns of box, kColumnBlock at a time: sites are the voxels where isSite
-// (their pass-1 value was written for this track and slice) whose value is finite, and the
-// transform is written where isQuery (voxels the track owns).
+// Pass 2 over the columns of box, kColumnBlock neighbours per task. Pass 1 left its results
+// transposed (index x·Hp + y), so a column reads contiguous memory; the task gathers its
+// results in a small row-major block and writes them out row by row. Sites are the voxels
+// where isSite(t, x, y) with a finite pass-1 value; the transform is written where
+// isQuery(t, x, y) (voxels the track owns).
 template <typename Site, typename Query>
 void SliceStream::Impl::columnPass(const Rect& box, Site isSite, Query isQuery, Slice& out) {
     const int32_t blocks = (box.x1 - box.x0 + kColumnBlock) / kColumnBlock;
-    tbb::parallel_for(tbb::blocked_range<int32_t>(0, blocks), [&](
-                                                                  const tbb::blocked_range<int32_t>& range) {
-        Scratch& s = localScratch();
-        const size_t H = size_t(height);
-        for (int32_t b = range.begin(); b != range.end(); ++b) {
-            const int32_t xb = box.x0 + b * kColumnBlock;
-            const int32_t nb = std::min(kColumnBlock, box.x1 + 1 - xb);
-            int nSite[kColumnBlock] = {}, nQuery[kColumnBlock] = {};
-            for (int32_t y = box.y0; y <= box.y1; ++y) {
-                const size_t row = size_t(y) * size_t(width) + size_t(xb);
+    const size_t W = size_t(width), Hp = size_t(paddedHeight);
+    const double* val = valueT.data();
+    const uint32_t* feat = featureT.data();
+    float* dist = out.distance.data();
+    uint32_t* pay = out.payload.data();
+    tbb::parallel_for(
+        tbb::blocked_range<int32_t>(0, blocks), [&](const tbb::blocked_range<int32_t>& range) {
+            Scratch& s = localScratch();
+            detail::LowerEnvelope& env = s.column;
+            float* bd = s.colDistance.data();
+            uint32_t* bp = s.colPayload.data();
+            uint8_t* bq = s.colQuery.data();
+            for (int32_t b = range.begin(); b != range.end(); ++b) {
+                const int32_t xb = box.x0 + b * kColumnBlock;
+                const int32_t nb = std::min(kColumnBlock, box.x1 + 1 - xb);
+                std::memset(bq + size_t(box.y0) * kColumnBlock, 0,
+                            size_t(box.y1 - box.y0 + 1) * kColumnBlock);
                 for (int32_t k = 0; k < nb; ++k) {
-                    const size_t c = row + size_t(k);
-                    if (isSite(c, y) && value[c] < kInf) {
-                        const size_t j = size_t(k) * H + size_t(nSite[k]++);
-                        s.blockPos[j] = y;
-                        s.blockF[j] = value[c];
-                        s.blockFeature[j] = feature[c];
+                    const int32_t x = xb + k;
+                    const size_t column = size_t(x) * Hp;
+                    env.begin(voxel.y);
+                    for (int32_t y = box.y0; y <= box.y1; ++y) {
+                        const size_t t = column + size_t(y);
+                        if (isSite(t, x, y) && val[t] < kInf) env.push(y, val[t], feat[t]);
                     }
-                    if (isQuery(c)) s.blockQuery[size_t(k) * H + size_t(nQuery[k]++)] = y;
+                    const bool none = env.empty(); // no surface voxel at all: nothing is near
+                    if (!none) env.finish();
+                    // Queries are a subset and segments short: a cursor steps per query.
+                    for (int32_t y = box.y0; y <= box.y1; ++y) {
+                        if (!isQuery(column + size_t(y), x, y)) continue;
+                        const size_t j = size_t(y) * kColumnBlock + size_t(k);
+                        bq[j] = 1;
+                        if (none) {
+                            bd[j] = std::numeric_limits<float>::infinity();
+                            bp[j] = kNoPayload;
+                        } else {
+                            bd[j] = std::sqrt(float(env.query(y, bp[j])));
+                        }
+                    }
+                }
+                for (int32_t y = box.y0; y <= box.y1; ++y) {
+                    const size_t j = size_t(y) * kColumnBlock, c = size_t(y) * W + size_t(xb);
+                    for (int32_t k = 0; k < nb; ++k) {
+                        if (!bq[j + size_t(k)]) continue;
+                        dist[c + size_t(k)] = bd[j + size_t(k)];
+                        pay[c + size_t(k)] = bp[j + size_t(k)];
+                    }
                 }
             }
-            for (int32_t k = 0; k < nb; ++k) {
-                const size_t base = size_t(k) * H;
-                const size_t x = size_t(xb + k);
-                if (nSite[k] == 0) {
-                    for (int j = 0; j < nQuery[k]; ++j) {
-                        const size_t c = size_t(s.blockQuery[base + size_t(j)]) * size_t(width) + x;
-                        out.distance[c] = std::numeric_limits<float>::infinity();
-                        out.payload[c] = kNoPayload;
-                    }
-                    continue;
-                }
-                s.envelope.build(&s.blockPos[base], &s.blockF[base], nSite[k], voxel.y);
-                for (int j = 0; j < nQuery[k]; ++j) {
-                    const int32_t y = s.blockQuery[base + size_t(j)];
-                    int site = 0;
-                    const double d = s.envelope.query(y, site);
-                    const size_t c = size_t(y) * size_t(width) + x;
-                    out.distance[c] = float(std::sqrt(d));
-                    out.payload[c] = s.blockFeature[base + size_t(site)];
-                }
-            }
-        }
-    });
+        });
 }
 
-// Domain = the solid (solid.<id>, or the owned voxels where the object has no solid grid).
-void SliceStream::Impl::ownedOrSolidTrack(size_t slot, int32_t zs, Slice& out) {
+// Domain = the solid: solid.<id>, or the owned voxels where the object has no solid grid.
+void SliceStream::Impl::solidTrack(size_t slot, int32_t zs, Slice& out) {
     const Track& track = tracks[slot];
     const int32_t id = track.id;
     const int32_t* ids = out.object.data();
+    const size_t W = size_t(width);
     Rect box = owned[slot];
-    const bool solid = track.solid && zs >= track.solidBox.min().z() &&
-                       zs <= track.solidBox.max().z();
+    const bool solid =
+        track.solid && zs >= track.solidBox.min().z() && zs <= track.solidBox.max().z();
     if (solid) {
         // The solid contains the owned voxels; the union guards against a file where it does
         // not, and every mask value read below is written here for this slice.
         Rect s;
         s.add(std::max(0, track.solidBox.min().x()), std::min(width - 1, track.solidBox.max().x()),
-              std::max(0, track.solidBox.min().y()));
-        s.y1 = std::min(height - 1, track.solidBox.max().y());
+              std::max(0, track.solidBox.min().y()),
+              std::min(height - 1, track.solidBox.max().y()));
         box.add(s);
-        const openvdb::CoordBBox plane(openvdb::Coord(0, 0, zs),
-                                       openvdb::Coord(width - 1, height - 1, zs));
-        openvdb::tools::Dense<bool, openvdb::tools::LayoutXYZ> dense(plane, inSolid.get());
-        const openvdb::BoolTree& tree = track.solid->tree();
-        tbb::parallel_for(tbb::blocked_range<int32_t>(box.y0, box.y1 + 1, 8),
+        bool* mask = inSolid.get();
+        solidReader.collect(track.solid->tree(), zs, {box.x0, box.x1, box.y0, box.y1});
+        tbb::parallel_for(tbb::blocked_range<int32_t>(box.y0, box.y1 + 1, 16),
                           [&](const tbb::blocked_range<int32_t>& rows) {
-            tree.root().copyToDense(openvdb::CoordBBox(openvdb::Coord(box.x0, rows.begin(), zs),
-                                                openvdb::Coord(box.x1, rows.end() - 1, zs)),
-                             dense);
+                              for (int32_t y = rows.begin(); y != rows.end(); ++y)
+                                  std::memset(mask + size_t(y) * W + size_t(box.x0), 0,
+                                              size_t(box.x1 - box.x0 + 1));
+                          });
+        tbb::parallel_for(size_t(0), solidReader.itemCount(), [&](size_t k) {
+            solidReader.run(
+                k,
+                [&](int32_t x0, int32_t x1, int32_t y, bool) {
+                    std::memset(mask + size_t(y) * W + size_t(x0), 1, size_t(x1 - x0 + 1));
+                },
+                [&](int32_t x0, int32_t y, const bool* v, int32_t n) {
+                    std::copy(v, v + n, mask + size_t(y) * W + size_t(x0));
+                });
         });
     }
     const bool* mask = inSolid.get();
-    auto member = [=](size_t c) { return ids[c] == id || (solid && mask[c]); };
 
-    // Pass 1 along rows; the sites' z step comes from the column lists.
-    Rect domain;
-    tbb::enumerable_thread_specific<Rect> domainLocal;
-    tbb::parallel_for(tbb::blocked_range<int32_t>(box.y0, box.y1 + 1, 2),
-                      [&](const tbb::blocked_range<int32_t>& rows) {
+    // Pass 1 along rows, kRowBlock rows per step; the sites' z step comes from the column
+    // lists. Each voxel's kind (0 outside the domain, 1 in the solid only, 2 owned) and the
+    // transform over the row's domain extent (values between domain voxels are never read) go
+    // to a row-major block in cache, then transposed to kindT / valueT / featureT.
+    const uint32_t* columnGroups = lists.columnGroups.data();
+    const detail::ColumnLists::Group* groups = lists.groups.data();
+    const uint32_t* entryPayload = lists.entryPayload.data();
+    const size_t Hp = size_t(paddedHeight);
+    const int32_t firstBlock = box.y0 / kRowBlock, lastBlock = box.y1 / kRowBlock;
+    tbb::parallel_for(firstBlock, lastBlock + 1, [&](int32_t block) {
         Scratch& s = localScratch();
-        Rect& dom = domainLocal.local();
-        for (int32_t y = rows.begin(); y != rows.end(); ++y) {
-            const size_t row = size_t(y) * size_t(width);
-            int n = 0, m = 0;
-            for (int32_t x = box.x0; x <= box.x1; ++x) {
-                const size_t c = row + size_t(x);
-                if (!member(c)) continue;
-                s.query[size_t(m++)] = x;
-                const uint32_t g = lists.findGroup(c, id);
-                if (g == UINT32_MAX) continue;
-                const uint32_t k = lists.advance(g, zs);
-                const double dz = double(lists.entryZ[k] - zs) * voxel.z;
-                s.pos[size_t(n)] = x;
-                s.f[size_t(n)] = dz * dz;
-                s.feature[size_t(n)] = lists.entryPayload[k];
-                ++n;
-            }
-            if (m == 0) continue;
-            dom.add(s.query[0], s.query[size_t(m - 1)], y);
-            if (n == 0) {
-                for (int j = 0; j < m; ++j) value[row + size_t(s.query[size_t(j)])] = kInf;
+        detail::LowerEnvelope& env = s.row;
+        const int32_t y0 = block * kRowBlock;
+        for (int32_t r = 0; r < kRowBlock; ++r) {
+            const int32_t y = y0 + r;
+            uint8_t* kind = s.rowKind.data() + size_t(r) * W;
+            if (y < box.y0 || y > box.y1) {
+                std::memset(kind + box.x0, 0, size_t(box.x1 - box.x0 + 1));
                 continue;
             }
-            s.envelope.build(s.pos.data(), s.f.data(), n, voxel.x);
-            for (int j = 0; j < m; ++j) {
-                const int32_t x = s.query[size_t(j)];
-                int site = 0;
-                value[row + size_t(x)] = s.envelope.query(x, site);
-                feature[row + size_t(x)] = s.feature[size_t(site)];
+            const size_t row = size_t(y) * W;
+            int32_t first = INT32_MAX, last = INT32_MIN;
+            env.begin(voxel.x);
+            for (int32_t x = box.x0; x <= box.x1; ++x) {
+                const size_t c = row + size_t(x);
+                const bool own = ids[c] == id;
+                const bool in = own || (solid && mask[c]);
+                kind[x] = uint8_t(own ? 2 : in ? 1 : 0);
+                if (!in) continue;
+                if (first > x) first = x;
+                last = x;
+                uint32_t g = columnGroups[c];
+                const uint32_t ge = columnGroups[c + 1];
+                while (g < ge && groups[g].object != id)
+                    ++g;
+                if (g == ge) continue;
+                const detail::ColumnLists::Group& nearest = lists.advance(g, zs);
+                const double dz = double(nearest.z - zs) * voxel.z;
+                env.push(x, dz * dz, entryPayload[nearest.cursor]);
+            }
+            rowX0[size_t(y)] = first;
+            rowX1[size_t(y)] = last;
+            if (first > last) continue;
+            double* val = s.rowValue.data() + size_t(r) * W;
+            uint32_t* feat = s.rowFeature.data() + size_t(r) * W;
+            if (env.empty()) {
+                std::fill(val + first, val + last + 1, kInf);
+                continue;
+            }
+            // Segments are long here (rows see the few surface sites near their ends).
+            env.fill(first, last, [=](int32_t x, double d, uint32_t f) {
+                val[x] = d;
+                feat[x] = f;
+            });
+        }
+        const double* rv = s.rowValue.data();
+        const uint32_t* rf = s.rowFeature.data();
+        const uint8_t* rk = s.rowKind.data();
+        for (int32_t x = box.x0; x <= box.x1; ++x) {
+            const size_t t = size_t(x) * Hp + size_t(y0);
+            for (int32_t r = 0; r < kRowBlock; ++r) {
+                const size_t i = size_t(r) * W + size_t(x);
+                kindT[t + size_t(r)] = rk[i];
+                valueT[t + size_t(r)] = rv[i];
+                featureT[t + size_t(r)] = rf[i];
             }
         }
     });
-    for (const Rect& r : domainLocal) domain.add(r);
+    Rect domain;
+    for (int32_t y = box.y0; y <= box.y1; ++y)
+        if (rowX0[size_t(y)] <= rowX1[size_t(y)])
+            domain.add(rowX0[size_t(y)], rowX1[size_t(y)], y, y);
     if (domain.empty()) return;
-    columnPass(domain, [=](size_t c, int32_t) { return member(c); },
-               [=](size_t c) { return ids[c] == id; }, out);
+    const uint8_t* kind = kindT.data();
+    columnPass(
+        domain, [=](size_t t, int32_t, int32_t) { return kind[t] != 0; },
+        [=](size_t t, int32_t, int32_t) { return kind[t] == 2; }, out);
 }
 
 // Domain wide enough to be exact for any shape: all of the object's surface columns as sites.
@@ -323,41 +383,46 @@ void SliceStream::Impl::sharedTrack(size_t slot, int32_t zs, Slice& out) {
     Track& track = tracks[slot];
     const int32_t id = track.id;
     const int32_t* ids = out.object.data();
+    const size_t W = size_t(width), Hp = size_t(paddedHeight);
     const Rect query = owned[slot];
-    auto isQuery = [=](size_t c) { return ids[c] == id; };
+    auto isQuery = [=](size_t, int32_t x, int32_t y) {
+        return ids[size_t(y) * W + size_t(x)] == id;
+    };
     if (track.siteRows.empty()) { // no surface voxel at all: nothing is near
-        columnPass(query, [](size_t, int32_t) { return false; }, isQuery, out);
+        columnPass(
+            query, [](size_t, int32_t, int32_t) { return false; }, isQuery, out);
         return;
     }
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, track.siteRows.size(), 2),
+    double* val = valueT.data();
+    uint32_t* feat = featureT.data();
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, track.siteRows.size(), 8),
                       [&](const tbb::blocked_range<size_t>& range) {
-        Scratch& s = localScratch();
-        for (size_t r = range.begin(); r != range.end(); ++r) {
-            const int32_t y = track.siteRows[r];
-            const size_t row = size_t(y) * size_t(width);
-            int n = 0;
-            for (uint32_t j = track.rowStart[size_t(y)]; j < track.rowStart[size_t(y) + 1]; ++j) {
-                const uint32_t k = lists.advance(track.siteGroup[j], zs);
-                const double dz = double(lists.entryZ[k] - zs) * voxel.z;
-                s.pos[size_t(n)] = track.siteX[j];
-                s.f[size_t(n)] = dz * dz;
-                s.feature[size_t(n)] = lists.entryPayload[k];
-                ++n;
-            }
-            s.envelope.build(s.pos.data(), s.f.data(), n, voxel.x);
-            for (int32_t x = query.x0; x <= query.x1; ++x) {
-                int site = 0;
-                value[row + size_t(x)] = s.envelope.query(x, site);
-                feature[row + size_t(x)] = s.feature[size_t(site)];
-            }
-        }
-    });
+                          detail::LowerEnvelope& env = localScratch().row;
+                          for (size_t r = range.begin(); r != range.end(); ++r) {
+                              const int32_t y = track.siteRows[r];
+                              env.begin(voxel.x);
+                              for (uint32_t j = track.rowStart[size_t(y)];
+                                   j < track.rowStart[size_t(y) + 1]; ++j) {
+                                  const detail::ColumnLists::Group& nearest =
+                                      lists.advance(track.siteGroup[j], zs);
+                                  const double dz = double(nearest.z - zs) * voxel.z;
+                                  env.push(track.siteX[j], dz * dz,
+                                           lists.entryPayload[nearest.cursor]);
+                              }
+                              env.fill(query.x0, query.x1, [=](int32_t x, double d, uint32_t f) {
+                                  const size_t t = size_t(x) * Hp + size_t(y);
+                                  val[t] = d;
+                                  feat[t] = f;
+                              });
+                          }
+                      });
     // Pass 2: every row with sites is a site of every query column.
     Rect box = query;
     box.y0 = std::min(box.y0, track.siteRows.front());
     box.y1 = std::max(box.y1, track.siteRows.back());
     const char* rowHasSites = track.rowHasSites.data();
-    columnPass(box, [=](size_t, int32_t y) { return rowHasSites[y] != 0; }, isQuery, out);
+    columnPass(
+        box, [=](size_t, int32_t, int32_t y) { return rowHasSites[y] != 0; }, isQuery, out);
 }
 
 SliceStream::SliceStream(const SurfaceVolume& volume, const SliceStreamOptions& options)
@@ -375,9 +440,10 @@ SliceStream::SliceStream(const SurfaceVolume& volume, const SliceStreamOptions& 
     if (!(v.x > 0 && v.y > 0 && v.z > 0) || !std::isfinite(v.x + v.y + v.z))
         throw InputError("distance: the voxel size must be positive and finite");
     if (options.zBegin < 0 || options.zBegin >= std::min(options.zEnd, dims.z))
-        throw InputError("distance: slice range " + std::to_string(options.zBegin) + ":" +
-                         (options.zEnd == INT32_MAX ? std::string() : std::to_string(options.zEnd)) +
-                         " selects no slice of the print's 0:" + std::to_string(dims.z));
+        throw InputError(
+            "distance: slice range " + std::to_string(options.zBegin) + ":" +
+            (options.zEnd == INT32_MAX ? std::string() : std::to_string(options.zEnd)) +
+            " selects no slice of the print's 0:" + std::to_string(dims.z));
     m.width = dims.x;
     m.height = dims.y;
     m.depth = dims.z;
@@ -436,18 +502,30 @@ SliceStream::SliceStream(const SurfaceVolume& volume, const SliceStreamOptions& 
     }
 
     const size_t plane = size_t(m.width) * size_t(m.height);
-    m.value.resize(plane);
-    m.feature.resize(plane);
+    m.paddedHeight = (m.height + kRowBlock - 1) / kRowBlock * kRowBlock;
+    const size_t transposed = size_t(m.width) * size_t(m.paddedHeight);
+    m.valueT.resize(transposed);
+    m.featureT.resize(transposed);
+    m.kindT.resize(transposed);
+    m.rowX0.resize(size_t(m.height));
+    m.rowX1.resize(size_t(m.height));
     bool anySolid = false;
-    for (const Track& t : m.tracks) anySolid = anySolid || t.solid;
+    for (const Track& t : m.tracks)
+        anySolid = anySolid || t.solid;
     if (anySolid) m.inSolid.reset(new bool[plane]);
 }
 
 SliceStream::~SliceStream() = default;
 
-const PayloadTable& SliceStream::payloads() const { return mImpl->payloads; }
-int32_t SliceStream::zBegin() const { return mImpl->zBegin; }
-int32_t SliceStream::zEnd() const { return mImpl->zEnd; }
+const PayloadTable& SliceStream::payloads() const {
+    return mImpl->payloads;
+}
+int32_t SliceStream::zBegin() const {
+    return mImpl->zBegin;
+}
+int32_t SliceStream::zEnd() const {
+    return mImpl->zEnd;
+}
 
 bool SliceStream::next(Slice& out) {
     Impl& m = *mImpl;
@@ -460,11 +538,13 @@ bool SliceStream::next(Slice& out) {
     out.object.resize(plane);
     out.distance.resize(plane);
     out.payload.resize(plane);
-    m.extractOwners(zs, out);
+    m.readOwners(zs, out);
     for (size_t slot = 0; slot < m.tracks.size(); ++slot) {
         if (m.owned[slot].empty()) continue;
-        if (m.tracks[slot].shared) m.sharedTrack(slot, zs, out);
-        else m.ownedOrSolidTrack(slot, zs, out);
+        if (m.tracks[slot].shared)
+            m.sharedTrack(slot, zs, out);
+        else
+            m.solidTrack(slot, zs, out);
     }
     return true;
 }

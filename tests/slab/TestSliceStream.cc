@@ -51,7 +51,8 @@ std::vector<Slice> streamAll(const SurfaceVolume& v, SliceStreamOptions options 
     SliceStream stream(v, options);
     std::vector<Slice> slices;
     Slice s;
-    while (stream.next(s)) slices.push_back(s);
+    while (stream.next(s))
+        slices.push_back(s);
     return slices;
 }
 
@@ -115,9 +116,8 @@ uint64_t checkAgainstBruteForce(const SurfaceVolume& v, const PayloadTable& tabl
                 if (!ok && failures++ < 10)
                     ADD_FAILURE() << "voxel " << p << " of object " << id << ": object "
                                   << s.object[c] << ", distance " << s.distance[c]
-                                  << " mm (brute force "
-                                  << (id ? oracle.nearest(p, id) : 0.0) << "), payload "
-                                  << s.payload[c];
+                                  << " mm (brute force " << (id ? oracle.nearest(p, id) : 0.0)
+                                  << "), payload " << s.payload[c];
             }
         });
     }
@@ -133,8 +133,8 @@ void checkPayloadTable(const SurfaceVolume& v, const PayloadTable& t) {
         const openvdb::Coord& q = t.voxel[i];
         if (i > 0) {
             const openvdb::Coord& p = t.voxel[i - 1];
-            ASSERT_TRUE(p.z() < q.z() || (p.z() == q.z() && (p.y() < q.y() ||
-                                                              (p.y() == q.y() && p.x() < q.x()))))
+            ASSERT_TRUE(p.z() < q.z() ||
+                        (p.z() == q.z() && (p.y() < q.y() || (p.y() == q.y() && p.x() < q.x()))))
                 << "entry " << i << ": " << p << " then " << q;
         }
         ASSERT_TRUE(v.surface->tree().isValueOn(q)) << q;
@@ -154,12 +154,15 @@ bool sameBytes(const Slice& a, const Slice& b) {
 std::vector<VoxelizeObject> randomScene(uint32_t seed) {
     std::mt19937 rng(seed);
     auto u = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(rng); };
-    auto colour = [&] { return glm::vec4(float(u(0, 1)), float(u(0, 1)), float(u(0, 1)), float(u(0, 1))); };
+    auto colour = [&] {
+        return glm::vec4(float(u(0, 1)), float(u(0, 1)), float(u(0, 1)), float(u(0, 1)));
+    };
     std::vector<VoxelizeObject> objects;
     const glm::dvec3 lo(0.0), hi(0.8);
     switch (seed % 4) {
     case 0: { // nested: a sphere inside a box, the sphere wins
-        const glm::dvec3 a(u(0.0, 0.1), u(0.0, 0.1), u(0.0, 0.1)), b(u(0.7, 0.8), u(0.7, 0.8), u(0.7, 0.8));
+        const glm::dvec3 a(u(0.0, 0.1), u(0.0, 0.1), u(0.0, 0.1)),
+            b(u(0.7, 0.8), u(0.7, 0.8), u(0.7, 0.8));
         objects.push_back(object("box", makeBox(a, b), 0, colour()));
         const glm::dvec3 c(u(0.3, 0.5), u(0.3, 0.5), u(0.3, 0.5));
         objects.push_back(object("sphere", makeSphere(c, u(0.1, 0.2), 3), 1, colour()));
@@ -175,7 +178,8 @@ std::vector<VoxelizeObject> randomScene(uint32_t seed) {
     }
     case 2: { // a rod through a wall (a slab) and through a sphere, the rod wins
         const double x0 = u(0.3, 0.4);
-        objects.push_back(object("wall", makeBox({x0, 0.05, 0.05}, {x0 + u(0.08, 0.15), 0.75, 0.75}), 0, colour()));
+        objects.push_back(object(
+            "wall", makeBox({x0, 0.05, 0.05}, {x0 + u(0.08, 0.15), 0.75, 0.75}), 0, colour()));
         const glm::dvec3 c(u(0.55, 0.65), u(0.35, 0.45), u(0.35, 0.45));
         objects.push_back(object("ball", makeSphere(c, u(0.1, 0.15), 3), 0, colour()));
         const double y = u(0.3, 0.4), z = u(0.3, 0.45), w = u(0.05, 0.12);
@@ -185,10 +189,14 @@ std::vector<VoxelizeObject> randomScene(uint32_t seed) {
     default: { // thin parts: a plate one or two voxels thick, a thin bar, a sphere
         const double t = kVoxel.z * u(1.05, 2.2);
         const double z0 = u(0.2, 0.5);
-        objects.push_back(object("plate", makeBox({0.05, 0.05, z0}, {0.75, 0.7, z0 + t}), 0, colour()));
+        objects.push_back(
+            object("plate", makeBox({0.05, 0.05, z0}, {0.75, 0.7, z0 + t}), 0, colour()));
         const double tx = kVoxel.x * u(1.05, 2.2);
-        objects.push_back(object("bar", makeBox({0.4, 0.1, 0.0}, {0.4 + tx, 0.5, 0.8}), int(rng() % 3), colour()));
-        objects.push_back(object("sphere", makeSphere({u(0.2, 0.6), u(0.2, 0.6), u(0.2, 0.6)}, u(0.1, 0.2), 3), int(rng() % 3), colour()));
+        objects.push_back(object("bar", makeBox({0.4, 0.1, 0.0}, {0.4 + tx, 0.5, 0.8}),
+                                 int(rng() % 3), colour()));
+        objects.push_back(
+            object("sphere", makeSphere({u(0.2, 0.6), u(0.2, 0.6), u(0.2, 0.6)}, u(0.1, 0.2), 3),
+                   int(rng() % 3), colour()));
         break;
     }
     }
@@ -197,10 +205,12 @@ std::vector<VoxelizeObject> randomScene(uint32_t seed) {
         if (rng() % 2) {
             glm::dvec3 a(u(lo.x, 0.6), u(lo.y, 0.6), u(lo.z, 0.6));
             glm::dvec3 b = a + glm::dvec3(u(0.05, 0.3), u(0.05, 0.3), u(0.05, 0.3));
-            objects.push_back(object("xbox", makeBox(a, glm::min(b, hi)), int(rng() % 3), colour()));
+            objects.push_back(
+                object("xbox", makeBox(a, glm::min(b, hi)), int(rng() % 3), colour()));
         } else {
             const glm::dvec3 c(u(0.15, 0.65), u(0.15, 0.65), u(0.15, 0.65));
-            objects.push_back(object("xsphere", makeSphere(c, u(0.05, 0.15), 3), int(rng() % 3), colour()));
+            objects.push_back(
+                object("xsphere", makeSphere(c, u(0.05, 0.15), 3), int(rng() % 3), colour()));
         }
     }
     return objects;
@@ -224,11 +234,13 @@ TEST(SliceStream, RandomScenesMatchBruteForce) {
         checkPayloadTable(v, stream.payloads());
         std::vector<Slice> slices;
         Slice s;
-        while (stream.next(s)) slices.push_back(s);
+        while (stream.next(s))
+            slices.push_back(s);
         ASSERT_EQ(int(slices.size()), v.dims.z);
         const uint64_t owned = checkAgainstBruteForce(v, stream.payloads(), slices);
         uint64_t expected = 0;
-        for (const ObjectInfo& o : v.objects) expected += o.ownedVoxels;
+        for (const ObjectInfo& o : v.objects)
+            expected += o.ownedVoxels;
         EXPECT_EQ(owned, expected);
     }
     // The scenes exercise both kinds of track: solids owned in part by others, and solids
@@ -242,8 +254,10 @@ TEST(SliceStream, SubRangeEqualsTheSameSlicesOfAFullRun) {
     const SurfaceVolume v = run(randomScene(2));
     const std::vector<Slice> full = streamAll(v);
     const int32_t D = v.dims.z;
-    for (const auto& range : {std::pair<int32_t, int32_t>{D / 3, D / 3 + 5}, {0, 1},
-                              {D - 4, INT32_MAX}, {D / 2, D / 2 + 1}}) {
+    for (const auto& range : {std::pair<int32_t, int32_t>{D / 3, D / 3 + 5},
+                              {0, 1},
+                              {D - 4, INT32_MAX},
+                              {D / 2, D / 2 + 1}}) {
         SliceStreamOptions o;
         o.zBegin = range.first;
         o.zEnd = range.second;
@@ -274,7 +288,8 @@ TEST(SliceStream, SameBytesForOneAndTwoThreads) {
             two = streamAll(v);
         }
         ASSERT_EQ(one.size(), two.size());
-        for (size_t z = 0; z < one.size(); ++z) EXPECT_TRUE(sameBytes(one[z], two[z])) << z;
+        for (size_t z = 0; z < one.size(); ++z)
+            EXPECT_TRUE(sameBytes(one[z], two[z])) << z;
     }
 }
 
@@ -283,9 +298,13 @@ TEST(SliceStream, ThinRodOfOneSurfaceColumnAndEmptySlicesBetweenObjects) {
     // leave empty slices between them; every object touches the grid boundary somewhere.
     const glm::dvec3 h = kVoxel * 0.5;
     std::vector<VoxelizeObject> objects;
-    objects.push_back(object("rod", makeBox({0.5 - h.x, 0.3 - h.y, 0.0}, {0.5 + h.x, 0.3 + h.y, 0.6}), 0, glm::vec4(1, 0, 0, 1)));
-    objects.push_back(object("low", makeBox({0.0, 0.0, 0.0}, {0.3, 0.4, 0.2}), 0, glm::vec4(0, 1, 0, 1)));
-    objects.push_back(object("high", makeBox({0.1, 0.1, 0.45}, {0.4, 0.5, 0.6}), 0, glm::vec4(0, 0, 1, 0.5f)));
+    objects.push_back(object("rod",
+                             makeBox({0.5 - h.x, 0.3 - h.y, 0.0}, {0.5 + h.x, 0.3 + h.y, 0.6}), 0,
+                             glm::vec4(1, 0, 0, 1)));
+    objects.push_back(
+        object("low", makeBox({0.0, 0.0, 0.0}, {0.3, 0.4, 0.2}), 0, glm::vec4(0, 1, 0, 1)));
+    objects.push_back(
+        object("high", makeBox({0.1, 0.1, 0.45}, {0.4, 0.5, 0.6}), 0, glm::vec4(0, 0, 1, 0.5f)));
     const SurfaceVolume v = run(std::move(objects));
     ASSERT_EQ(v.objects.size(), 3u);
     EXPECT_EQ(v.objects[0].surfaceVoxels, v.objects[0].ownedVoxels); // every rod voxel is surface
@@ -297,7 +316,8 @@ TEST(SliceStream, ThinRodOfOneSurfaceColumnAndEmptySlicesBetweenObjects) {
     while (stream.next(s)) {
         slices.push_back(s);
         int owners = 0;
-        for (size_t c = 0; c < s.object.size(); ++c) owners += s.object[c] != 0;
+        for (size_t c = 0; c < s.object.size(); ++c)
+            owners += s.object[c] != 0;
         emptyWithRodOnly += owners == 1; // the rod's single voxel, between the boxes
     }
     EXPECT_GT(emptyWithRodOnly, 5);
@@ -362,7 +382,8 @@ SurfaceVolume handMade(glm::ivec3 dims, glm::dvec3 voxel, const std::vector<Hand
     auto owner = [&](int x, int y, int z) {
         int best = -1;
         for (int i = 0; i < n; ++i)
-            if (in(i, x, y, z) && (best < 0 || solids[size_t(i)].priority > solids[size_t(best)].priority))
+            if (in(i, x, y, z) &&
+                (best < 0 || solids[size_t(i)].priority > solids[size_t(best)].priority))
                 best = i;
         return best;
     };
@@ -391,7 +412,8 @@ SurfaceVolume handMade(glm::ivec3 dims, glm::dvec3 voxel, const std::vector<Hand
                     v.objects[size_t(i)].ownedVoxels++;
                     if (!boundary) continue;
                     v.surface->tree().setValueOn(c, true);
-                    v.color->tree().setValueOn(c, openvdb::Vec3s(float(rng() % 256) / 255, 0.5f, 0.25f));
+                    v.color->tree().setValueOn(
+                        c, openvdb::Vec3s(float(rng() % 256) / 255, 0.5f, 0.25f));
                     v.alpha->tree().setValueOn(c, float(rng() % 256) / 255);
                     v.objects[size_t(i)].surfaceVoxels++;
                 }
@@ -414,16 +436,14 @@ TEST(SliceStream, SingleVoxelThickShellAndWhatItHolds) {
     const glm::ivec3 dims(48, 40, 56);
     const glm::dvec3 voxel(0.0423, 0.0847, 0.027);
     const glm::dvec3 centre = glm::dvec3(24, 20, 28) * voxel;
-    auto r = [=](int x, int y, int z) {
-        return glm::length(glm::dvec3(x, y, z) * voxel - centre);
-    };
+    auto r = [=](int x, int y, int z) { return glm::length(glm::dvec3(x, y, z) * voxel - centre); };
     const double R = 0.7;
     const double t = voxel.z * 0.6; // thinner than any voxel: the shell is one voxel thick
-    const SurfaceVolume v = handMade(
-        dims, voxel,
-        {{0, [=](int x, int y, int z) { return std::abs(r(x, y, z) - R) < t; }},
-         {0, [=](int x, int y, int z) { return r(x, y, z) < 0.45; }},
-         {0, [=](int x, int y, int z) { return x >= 32 && y >= 28 && z >= 40; }}});
+    const SurfaceVolume v =
+        handMade(dims, voxel,
+                 {{0, [=](int x, int y, int z) { return std::abs(r(x, y, z) - R) < t; }},
+                  {0, [=](int x, int y, int z) { return r(x, y, z) < 0.45; }},
+                  {0, [=](int x, int y, int z) { return x >= 32 && y >= 28 && z >= 40; }}});
     // One voxel thick: no shell voxel is interior, so all of them are surface.
     EXPECT_EQ(v.objects[0].surfaceVoxels, v.objects[0].ownedVoxels);
     EXPECT_GT(v.objects[0].ownedVoxels, 1000u);
@@ -432,7 +452,8 @@ TEST(SliceStream, SingleVoxelThickShellAndWhatItHolds) {
     checkPayloadTable(v, stream.payloads());
     std::vector<Slice> slices;
     Slice s;
-    while (stream.next(s)) slices.push_back(s);
+    while (stream.next(s))
+        slices.push_back(s);
     checkAgainstBruteForce(v, stream.payloads(), slices);
 }
 
@@ -445,18 +466,19 @@ TEST(SliceStream, NestedObjectsDoNotBlockTheirHostsTrack) {
     const glm::dvec3 centre = glm::dvec3(24, 20, 28) * voxel;
     const double R = 0.7;
     auto r = [=](int x, int y, int z) { return glm::length(glm::dvec3(x, y, z) * voxel - centre); };
-    const SurfaceVolume v = handMade(
-        dims, voxel,
-        {{0, [=](int x, int y, int z) { return r(x, y, z) < R; }},
-         {1, [=](int x, int y, int z) {
-              return r(x, y, z) < R - 0.26 && (x / 2 + y / 2 + z / 2) % 3 == 0;
-          }}});
+    const SurfaceVolume v =
+        handMade(dims, voxel,
+                 {{0, [=](int x, int y, int z) { return r(x, y, z) < R; }},
+                  {1, [=](int x, int y, int z) {
+                       return r(x, y, z) < R - 0.26 && (x / 2 + y / 2 + z / 2) % 3 == 0;
+                   }}});
     ASSERT_TRUE(v.objects[0].hasSolidGrid);
     ASSERT_FALSE(v.objects[0].boundaryShared);
     SliceStream stream(v);
     std::vector<Slice> slices;
     Slice s;
-    while (stream.next(s)) slices.push_back(s);
+    while (stream.next(s))
+        slices.push_back(s);
     checkAgainstBruteForce(v, stream.payloads(), slices);
 }
 
@@ -467,12 +489,13 @@ TEST(SliceStream, SharedBoundaryWhereTheNearestSurfaceLiesAcrossAGap) {
     // miss it. The U's boundary is shared, and its distances must still be exact.
     const glm::ivec3 dims(32, 30, 32);
     const glm::dvec3 voxel(0.05, 0.03, 0.02);
-    const SurfaceVolume v = handMade(
-        dims, voxel,
-        {{0, [](int x, int y, int z) {
-              return (x < 12 || x >= 20 || z < 5) && x >= 2 && x < 30 && y >= 2 && y < 28;
-          }},
-         {1, [](int x, int, int z) { return x >= 11 && x < 21 && z >= 5; }}});
+    const SurfaceVolume v =
+        handMade(dims, voxel,
+                 {{0,
+                   [](int x, int y, int z) {
+                       return (x < 12 || x >= 20 || z < 5) && x >= 2 && x < 30 && y >= 2 && y < 28;
+                   }},
+                  {1, [](int x, int, int z) { return x >= 11 && x < 21 && z >= 5; }}});
     ASSERT_TRUE(v.objects[0].boundaryShared);
     ASSERT_TRUE(v.objects[0].hasSolidGrid);
     const Oracle oracle(v);
@@ -482,7 +505,8 @@ TEST(SliceStream, SharedBoundaryWhereTheNearestSurfaceLiesAcrossAGap) {
     checkPayloadTable(v, stream.payloads());
     std::vector<Slice> slices;
     Slice s;
-    while (stream.next(s)) slices.push_back(s);
+    while (stream.next(s))
+        slices.push_back(s);
     checkAgainstBruteForce(v, stream.payloads(), slices);
 }
 
@@ -499,7 +523,8 @@ TEST(SliceStream, ReportsBrokenInputs) {
     // A surface voxel that no object owns.
     SurfaceVolume orphan = v;
     orphan.surface = v.surface->deepCopy();
-    orphan.surface->tree().setValueOn(openvdb::Coord(v.dims.x - 1, v.dims.y - 1, v.dims.z - 1), true);
+    orphan.surface->tree().setValueOn(openvdb::Coord(v.dims.x - 1, v.dims.y - 1, v.dims.z - 1),
+                                      true);
     EXPECT_THROW(SliceStream{orphan}, InputError);
     // A surface voxel outside the bounding box.
     SurfaceVolume outside = v;

@@ -9,10 +9,18 @@
 /// look them up per voxel by index.
 ///
 /// Memory: O(W·H) per slice plus O(N) for the per-column surface lists and the payload table
-/// (N = surface voxels) — never O(W·H·D). Time: amortised O(1) per voxel for the nearest-z step,
-/// O(1) per voxel for the separable transform; rows and columns run in parallel. The result is
-/// identical for any thread count and for any z range (--slices A:B gives the same values as
-/// the same slices of a full run).
+/// (N = surface voxels) — never O(W·H·D); about 30 B per column of W·H and 50 B per surface
+/// voxel. Time: amortised O(1) per voxel for the nearest-z step, O(1) per voxel for the
+/// separable transform; rows and columns run in parallel. The result is identical for any
+/// thread count and for any z range (--slices A:B gives the same values as the same slices of
+/// a full run).
+///
+/// Each object is its own track. An object whose solid boundary is all its own surface
+/// (ObjectInfo::boundaryShared false) is transformed over its solid in the slice (solid.<ID>,
+/// else its owned voxels) at O(1) per voxel. An object with a shared boundary is transformed
+/// over its whole footprint's surface columns, which stays exact where the nearest surface
+/// lies beyond the other object, at O(footprint) per slice it occupies. Where several surface
+/// voxels are equally near, the payload is one of them, the same one on every run.
 #pragma once
 
 #include <metamer/io/SurfaceVolume.h>
@@ -56,6 +64,12 @@ class SliceStream {
 public:
     /// Builds the per-column surface lists and the payload table (the whole surface pass,
     /// which must precede the first slice because a nearest surface voxel may lie above it).
+    /// The stream keeps its own references to the object and solid.<ID> grids, which it reads
+    /// slice by slice and which must not change while it runs; the volume itself (and its
+    /// surface, color and alpha grids) may be released after construction.
+    /// @throw InputError if a grid is missing, a surface voxel lies outside the bounding box or
+    /// belongs to no object of the table, an object lacks the solid grid its entry promises,
+    /// or the z range selects no slice (zBegin < 0 or zBegin ≥ min(zEnd, depth)).
     SliceStream(const SurfaceVolume& volume, const SliceStreamOptions& options = {});
     ~SliceStream();
     SliceStream(const SliceStream&) = delete;
@@ -66,7 +80,9 @@ public:
     int32_t zEnd() const;
 
     /// Fills out with the next slice; returns false after the last one. out's buffers are
-    /// reused between calls.
+    /// reused between calls. An owned voxel of an object without any surface voxel gets an
+    /// infinite distance and kNoPayload.
+    /// @throw InputError if the slice holds an object ID that the object table lacks.
     bool next(Slice& out);
 
 private:
