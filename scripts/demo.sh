@@ -5,6 +5,6 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 mkdir -p out
-build/metamer voxelize scenes/default/scene.json -o out/default-surface.vdb \
+build/vdbtools/metamer voxelize scenes/default/scene.json -o out/default-surface.vdb \
     --report out/default-report.json
-build/metamer info out/default-surface.vdb
+build/vdbtools/metamer info out/default-surface.vdb

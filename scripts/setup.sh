@@ -24,4 +24,4 @@ fi
 jobs=$(nproc)
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release ${METAMER_CMAKE_ARGS:-} >/dev/null
 cmake --build build -j"$jobs"
-echo "setup: built build/metamer" >&2
+echo "setup: built build/vdbtools/metamer" >&2
