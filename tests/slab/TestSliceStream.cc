@@ -17,7 +17,9 @@
 #include <atomic>
 #include <cmath>
 #include <functional>
+#include <cstring>
 #include <map>
+#include <memory>
 #include <random>
 
 using namespace metamer;
@@ -536,8 +538,39 @@ TEST(SliceStream, ReportsBrokenInputs) {
     } catch (const InputError& e) {
         EXPECT_NE(std::string(e.what()).find("outside"), std::string::npos) << e.what();
     }
+    // An owner ID that the object table lacks, met while streaming.
+    SurfaceVolume unknownId = v;
+    unknownId.object = v.object->deepCopy();
+    unknownId.object->tree().setValueOn(openvdb::Coord(0, 0, 2), 99);
+    SliceStream unknownStream(unknownId);
+    Slice slice;
+    EXPECT_TRUE(unknownStream.next(slice));
+    EXPECT_TRUE(unknownStream.next(slice));
+    try {
+        unknownStream.next(slice);
+        ADD_FAILURE() << "no error";
+    } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("99"), std::string::npos) << e.what();
+    }
     // An object said to have a solid grid that is missing.
     SurfaceVolume noSolid = v;
     noSolid.objects[0].hasSolidGrid = true;
     EXPECT_THROW(SliceStream{noSolid}, InputError);
+}
+
+TEST(SliceStream, OutlivesTheVolumeItWasBuiltFrom) {
+    // The stream holds its own references to the grids it reads while streaming, so the
+    // caller may drop the volume (and its surface, color and alpha grids) once it is built.
+    const std::vector<Slice> expected = streamAll(run(randomScene(5)));
+    auto volume = std::make_unique<SurfaceVolume>(run(randomScene(5)));
+    SliceStream stream(*volume);
+    volume.reset();
+    Slice s;
+    size_t z = 0;
+    while (stream.next(s)) {
+        ASSERT_LT(z, expected.size());
+        EXPECT_TRUE(sameBytes(s, expected[z])) << z;
+        ++z;
+    }
+    EXPECT_EQ(z, expected.size());
 }
