@@ -46,6 +46,49 @@ glm::dvec3 centre(const SurfaceVolume& v, const openvdb::Coord& c) {
 
 const glm::dvec3 kVoxel(0.0423, 0.0847, 0.027);
 
+/// The point of the box [lo, hi] surface nearest to a point inside it: the coordinate with the
+/// smallest distance to its face is pushed onto that face.
+glm::dvec3 nearestPointOnBox(const glm::dvec3& p, const glm::dvec3& lo, const glm::dvec3& hi) {
+    glm::dvec3 q = p;
+    double best = 1e9;
+    int axis = 0;
+    bool high = false;
+    for (int a = 0; a < 3; ++a) {
+        if (p[a] - lo[a] < best) { best = p[a] - lo[a]; axis = a; high = false; }
+        if (hi[a] - p[a] < best) { best = hi[a] - p[a]; axis = a; high = true; }
+    }
+    q[axis] = high ? hi[axis] : lo[axis];
+    return q;
+}
+
+/// Voxels outside OpenVDB's one-voxel band (compared) and those whose meshToSignedDistanceField
+/// sign agrees with v's ownership (agree). OpenVDB works in our index space: voxel centres at
+/// integer coordinates.
+std::pair<uint64_t, uint64_t> agreementWithMeshToVolume(const MeshPart& m, const SurfaceVolume& v) {
+    std::vector<openvdb::Vec3s> points;
+    for (const auto& p : m.positions) {
+        const glm::dvec3 q = (p - v.originMm) / v.voxelSize - 0.5;
+        points.emplace_back(float(q.x), float(q.y), float(q.z));
+    }
+    std::vector<openvdb::Vec3I> tris;
+    for (const auto& t : m.triangles) tris.emplace_back(t[0], t[1], t[2]);
+    const auto xform = openvdb::math::Transform::createLinearTransform(1.0);
+    const auto sdf = openvdb::tools::meshToSignedDistanceField<openvdb::FloatGrid>(
+        *xform, points, tris, {}, /*exBandWidth=*/3.0f, /*inBandWidth=*/3.0f);
+    uint64_t compared = 0, agree = 0;
+    const auto acc = sdf->getConstAccessor();
+    for (int k = 0; k < v.dims.z; ++k)
+        for (int j = 0; j < v.dims.y; ++j)
+            for (int i = 0; i < v.dims.x; ++i) {
+                const openvdb::Coord q(i, j, k);
+                const float d = acc.getValue(q);
+                if (std::abs(d) < 1.0f) continue; // the one-voxel band
+                ++compared;
+                agree += (d < 0) == (v.object->tree().getValue(q) != 0);
+            }
+    return {compared, agree};
+}
+
 } // namespace
 
 TEST(Voxelize, BoxOwnsExactlyTheVoxelCentresInside) {
@@ -125,28 +168,7 @@ TEST(Voxelize, AgreesWithOpenVdbMeshToVolumeSign) {
     const glm::dvec3 voxel(0.02, 0.03, 0.015);
     const SurfaceVolume v = run({object("lumpy", m)}, voxel);
 
-    // OpenVDB, in our index space (voxel centres at integer coordinates).
-    std::vector<openvdb::Vec3s> points;
-    for (const auto& p : m.positions) {
-        const glm::dvec3 q = (p - v.originMm) / voxel - 0.5;
-        points.emplace_back(float(q.x), float(q.y), float(q.z));
-    }
-    std::vector<openvdb::Vec3I> tris;
-    for (const auto& t : m.triangles) tris.emplace_back(t[0], t[1], t[2]);
-    const auto xform = openvdb::math::Transform::createLinearTransform(1.0);
-    const auto sdf = openvdb::tools::meshToSignedDistanceField<openvdb::FloatGrid>(
-        *xform, points, tris, {}, /*exBandWidth=*/3.0f, /*inBandWidth=*/3.0f);
-    uint64_t compared = 0, agree = 0;
-    const auto acc = sdf->getConstAccessor();
-    for (int k = 0; k < v.dims.z; ++k)
-        for (int j = 0; j < v.dims.y; ++j)
-            for (int i = 0; i < v.dims.x; ++i) {
-                const openvdb::Coord q(i, j, k);
-                const float d = acc.getValue(q);
-                if (std::abs(d) < 1.0f) continue; // the one-voxel band
-                ++compared;
-                agree += (d < 0) == (v.object->tree().getValue(q) != 0);
-            }
+    const auto [compared, agree] = agreementWithMeshToVolume(m, v);
     ASSERT_GT(compared, 100000u);
     EXPECT_GE(double(agree) / double(compared), 0.999) << agree << " of " << compared;
 }
@@ -197,17 +219,7 @@ TEST(Voxelize, VertexColoursAreThoseOfTheNearestSurfacePoint) {
     ASSERT_GT(v.surface->activeVoxelCount(), 1000u);
     for (auto it = v.color->cbeginValueOn(); it; ++it) {
         const glm::dvec3 p = centre(v, it.getCoord());
-        // Nearest point on the box surface from an inside point: push the coordinate with the
-        // smallest distance to its face onto it.
-        glm::dvec3 q = p;
-        double best = 1e9;
-        int axis = 0;
-        bool high = false;
-        for (int a = 0; a < 3; ++a) {
-            if (p[a] - lo[a] < best) { best = p[a] - lo[a]; axis = a; high = false; }
-            if (hi[a] - p[a] < best) { best = hi[a] - p[a]; axis = a; high = true; }
-        }
-        q[axis] = high ? hi[axis] : lo[axis];
+        const glm::dvec3 q = nearestPointOnBox(p, lo, hi);
         const glm::vec4 expected = f(q);
         const openvdb::Vec3s c = *it;
         ASSERT_NEAR(c.x(), expected.r, 1e-5);
@@ -366,15 +378,7 @@ TEST(Voxelize, TextureColoursAreThoseOfTheNearestSurfacePoint) {
     double worst = 0;
     for (auto it = v.color->cbeginValueOn(); it; ++it) {
         const glm::dvec3 p = centre(v, it.getCoord());
-        glm::dvec3 q = p;
-        double best = 1e9;
-        int axis = 0;
-        bool high = false;
-        for (int a = 0; a < 3; ++a) {
-            if (p[a] - lo[a] < best) { best = p[a] - lo[a]; axis = a; high = false; }
-            if (hi[a] - p[a] < best) { best = hi[a] - p[a]; axis = a; high = true; }
-        }
-        q[axis] = high ? hi[axis] : lo[axis];
+        const glm::dvec3 q = nearestPointOnBox(p, lo, hi);
         const glm::dvec2 uv = uvOf(q);
         const double expected[4] = {uv.x, 1.0 - uv.y, 0.5, 0.2 + 0.6 * uv.x};
         const openvdb::Vec3s c = *it;
@@ -396,27 +400,7 @@ TEST(Voxelize, AgreesWithMeshToVolumeOnARealClosedMesh) {
     for (auto& p : m.positions) p *= 20.0; // about 20 mm long
     const glm::dvec3 voxel(0.05, 0.08, 0.04);
     const SurfaceVolume v = run({object("spot", m)}, voxel);
-    std::vector<openvdb::Vec3s> points;
-    for (const auto& p : m.positions) {
-        const glm::dvec3 q = (p - v.originMm) / voxel - 0.5;
-        points.emplace_back(float(q.x), float(q.y), float(q.z));
-    }
-    std::vector<openvdb::Vec3I> tris;
-    for (const auto& t : m.triangles) tris.emplace_back(t[0], t[1], t[2]);
-    const auto xform = openvdb::math::Transform::createLinearTransform(1.0);
-    const auto sdf = openvdb::tools::meshToSignedDistanceField<openvdb::FloatGrid>(
-        *xform, points, tris, {}, 3.0f, 3.0f);
-    const auto acc = sdf->getConstAccessor();
-    uint64_t compared = 0, agree = 0;
-    for (int k = 0; k < v.dims.z; ++k)
-        for (int j = 0; j < v.dims.y; ++j)
-            for (int i = 0; i < v.dims.x; ++i) {
-                const openvdb::Coord q(i, j, k);
-                const float d = acc.getValue(q);
-                if (std::abs(d) < 1.0f) continue;
-                ++compared;
-                agree += (d < 0) == (v.object->tree().getValue(q) != 0);
-            }
+    const auto [compared, agree] = agreementWithMeshToVolume(m, v);
     ASSERT_GT(compared, 500000u);
     EXPECT_GE(double(agree) / double(compared), 0.999) << agree << " of " << compared;
 }
