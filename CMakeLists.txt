@@ -25,6 +25,8 @@ find_package(PkgConfig REQUIRED)
 # OpenImageIO's CMake config points at OpenCV headers; its pkg-config module does not.
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
 pkg_check_modules(LCMS2 REQUIRED IMPORTED_TARGET lcms2)
+# GrabCAD .gcvf jobs are zip archives.
+pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 
 add_library(metamer_warnings INTERFACE)
 target_compile_options(metamer_warnings INTERFACE -Wall -Wextra -Wno-deprecated-declarations

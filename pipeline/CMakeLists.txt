@@ -1,6 +1,6 @@
 # metamer::pipeline — the library. One folder per stage; sources are picked up per folder so a
 # new file in a stage needs no edit here. Dependencies between stages run one way (DESIGN §2).
-set(METAMER_STAGES core io voxelize slab)
+set(METAMER_STAGES core io voxelize slab color halftone export print)
 set(sources)
 foreach(stage IN LISTS METAMER_STAGES)
     file(GLOB stage_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${stage}/*.cc)
@@ -15,6 +15,6 @@ target_include_directories(metamer_pipeline PUBLIC
     ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_BINARY_DIR}/include)
 target_link_libraries(metamer_pipeline
     PUBLIC OpenVDB::openvdb TBB::tbb glm::glm nlohmann_json::nlohmann_json
-    PRIVATE OpenMeshCore PkgConfig::OIIO PkgConfig::LCMS2
+    PRIVATE OpenMeshCore PkgConfig::OIIO PkgConfig::LCMS2 PkgConfig::LIBZIP
             Threads::Threads metamer_warnings)
 target_compile_definitions(metamer_pipeline PRIVATE _USE_MATH_DEFINES)

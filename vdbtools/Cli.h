@@ -70,8 +70,16 @@ std::string helpText(const ToolSpec& spec);
 /// The tool's manual page in roff (man(7)).
 std::string manPage(const ToolSpec& spec);
 
-/// Every tool (defined in main.cc from the per-tool files).
+/// Every registered tool, in pipeline order.
 const std::vector<ToolSpec>& tools();
+
+/// Registers a tool from its own file, so adding a tool edits no shared file:
+/// `static const ToolRegistration sRegistration(20, distanceTool);` — order places it in
+/// `metamer help` (pipeline order: 10 voxelize, 20 distance, 30… colour, 50… halftone/export,
+/// 70 print, 90 info).
+struct ToolRegistration {
+    ToolRegistration(int order, ToolSpec (*make)());
+};
 
 } // namespace cli
 } // namespace metamer

@@ -305,5 +305,7 @@ ToolSpec distanceTool() {
     return t;
 }
 
+static const ToolRegistration sRegistration(20, distanceTool);
+
 } // namespace cli
 } // namespace metamer

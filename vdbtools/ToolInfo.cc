@@ -83,5 +83,7 @@ ToolSpec infoTool() {
     return t;
 }
 
+static const ToolRegistration sRegistration(90, infoTool);
+
 } // namespace cli
 } // namespace metamer

@@ -78,5 +78,7 @@ ToolSpec voxelizeTool() {
     return t;
 }
 
+static const ToolRegistration sRegistration(10, voxelizeTool);
+
 } // namespace cli
 } // namespace metamer

@@ -11,6 +11,7 @@
 #include <openvdb/Exceptions.h>
 #include <tbb/global_control.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <memory>
 #include <new>
@@ -18,8 +19,26 @@
 namespace metamer {
 namespace cli {
 
+namespace {
+std::vector<std::pair<int, ToolSpec (*)()>>& registrations() {
+    static std::vector<std::pair<int, ToolSpec (*)()>> sRegistrations;
+    return sRegistrations;
+}
+} // namespace
+
+ToolRegistration::ToolRegistration(int order, ToolSpec (*make)()) {
+    registrations().emplace_back(order, make);
+}
+
 const std::vector<ToolSpec>& tools() {
-    static const std::vector<ToolSpec> sTools = {voxelizeTool(), distanceTool(), infoTool()};
+    static const std::vector<ToolSpec> sTools = [] {
+        auto regs = registrations();
+        std::stable_sort(regs.begin(), regs.end(),
+                         [](const auto& a, const auto& b) { return a.first < b.first; });
+        std::vector<ToolSpec> t;
+        for (const auto& r : regs) t.push_back(r.second());
+        return t;
+    }();
     return sTools;
 }
 

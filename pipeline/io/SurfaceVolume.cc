@@ -66,6 +66,11 @@ void writeSurfaceVolume(const std::string& path, const SurfaceVolume& volume,
     initVdb();
     openvdb::GridPtrVec grids{volume.object, volume.surface, volume.color, volume.alpha};
     for (const auto& g : volume.solids) grids.push_back(g);
+    for (size_t c = 0; c < 5; ++c)
+        if (volume.tone[c]) {
+            volume.tone[c]->setName(kToneGridNames[c]);
+            grids.push_back(volume.tone[c]);
+        }
 
     openvdb::MetaMap meta;
     meta.insertMeta("metamer:format", openvdb::StringMetadata("surface"));
@@ -172,6 +177,17 @@ SurfaceVolume readSurfaceVolume(const std::string& path) {
             if (o.hasSolidGrid)
                 v.solids.push_back(requireGrid<openvdb::BoolGrid>(
                     file, path, "solid." + std::to_string(o.id), "bool"));
+        int tones = 0;
+        for (size_t c = 0; c < 5; ++c)
+            if (file.hasGrid(kToneGridNames[c])) {
+                v.tone[c] = requireGrid<openvdb::FloatGrid>(file, path, kToneGridNames[c],
+                                                            "float");
+                ++tones;
+            }
+        if (tones != 0 && tones != 5)
+            throw InputError("read " + path + ": it has " + std::to_string(tones) +
+                             " of the five tone grids (tone_c, tone_m, tone_y, tone_k, "
+                             "tone_gamma); give all five or none");
         file.close();
     } catch (const openvdb::Exception& e) {
         throw InputError("read " + path + ": cannot read it as an OpenVDB file; it is damaged, "
@@ -180,6 +196,7 @@ SurfaceVolume readSurfaceVolume(const std::string& path) {
     v.transform = printTransform(v.voxelSize, v.originMm);
     std::vector<openvdb::GridBase::Ptr> all{v.object, v.surface, v.color, v.alpha};
     all.insert(all.end(), v.solids.begin(), v.solids.end());
+    if (v.hasTone()) all.insert(all.end(), v.tone.begin(), v.tone.end());
     for (const auto& g : all)
         if (!(g->transform() == *v.transform))
             throw InputError("read " + path + ": grid '" + g->getName() +

@@ -112,6 +112,7 @@ void buildColumnLists(const SurfaceVolume& volume, const std::vector<int32_t>& s
     payloads.voxel.resize(N);
     payloads.object.resize(N);
     payloads.rgba.resize(N);
+    if (volume.hasTone()) payloads.tone.resize(N);
     // Payload index of the first voxel of each (leaf, z, y) row, so the column pass below can
     // rank a voxel without searching.
     std::vector<uint32_t> rowBase(L * 64);
@@ -133,6 +134,9 @@ void buildColumnLists(const SurfaceVolume& volume, const std::vector<int32_t>& s
         openvdb::tree::ValueAccessor<const openvdb::Int32Tree> objects(objectTree);
         openvdb::tree::ValueAccessor<const openvdb::Vec3STree> colors(colorTree);
         openvdb::tree::ValueAccessor<const openvdb::FloatTree> alphas(alphaTree);
+        std::vector<openvdb::tree::ValueAccessor<const openvdb::FloatTree>> tones;
+        if (volume.hasTone())
+            for (const auto& g : volume.tone) tones.emplace_back(g->tree());
         const std::vector<size_t> rows = runStarts(layers[l + 1] - layers[l], [&](size_t i) {
             return leaves[layers[l] + i]->origin().y();
         });
@@ -151,6 +155,8 @@ void buildColumnLists(const SurfaceVolume& volume, const std::vector<int32_t>& s
                             payloads.object[next] = ownerOf(objects, c);
                             payloads.rgba[next] =
                                 glm::vec4(rgb.x(), rgb.y(), rgb.z(), alphas.getValue(c));
+                            for (size_t t = 0; t < tones.size(); ++t)
+                                payloads.tone[next][t] = tones[t].getValue(c);
                             ++next;
                         }
                     }

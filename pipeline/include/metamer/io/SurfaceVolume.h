@@ -12,6 +12,9 @@
 ///              true on every voxel geometrically inside that object's solid (interior as tiles).
 ///              The distance stage needs it to keep tracks by geometric membership; for an
 ///              object without such a grid, solid = owned voxels.
+///  - `tone_c`, `tone_m`, `tone_y`, `tone_k`, `tone_gamma` Float, optional (all five or none):
+///              tonal values CMYKγ 0..1 on surface voxels, written by `metamer separate` or by
+///              voxelize for objects with raw `cmykg` tones; later stages then skip the profile.
 /// File metadata (all prefixed "metamer:"): format ("surface"), version, command_line,
 /// voxel_size_mm, origin_mm, dims, objects (JSON array of ObjectInfo: id, name, priority,
 /// source, owned_voxels, surface_voxels, solid_grid, boundary_shared).
@@ -21,6 +24,7 @@
 
 #include <glm/vec3.hpp>
 
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -55,7 +59,14 @@ struct SurfaceVolume {
     openvdb::Vec3SGrid::Ptr color;
     openvdb::FloatGrid::Ptr alpha;
     std::vector<openvdb::BoolGrid::Ptr> solids; ///< named "solid.<id>"
+    /// Optional tonal values (C, M, Y, K, γ), named kToneGridNames; all null or all set.
+    std::array<openvdb::FloatGrid::Ptr, 5> tone;
+    bool hasTone() const { return tone[0] != nullptr; }
 };
+
+/// Names of the five tone grids, in the order C, M, Y, K, γ.
+inline constexpr std::array<const char*, 5> kToneGridNames = {"tone_c", "tone_m", "tone_y",
+                                                              "tone_k", "tone_gamma"};
 
 /// The transform of a print grid: scale voxelSize, voxel centres at origin + (i + 0.5) * size.
 openvdb::math::Transform::Ptr printTransform(const glm::dvec3& voxelSize,

@@ -27,6 +27,7 @@
 
 #include <glm/vec4.hpp>
 
+#include <array>
 #include <cstdint>
 #include <limits>
 #include <memory>
@@ -42,6 +43,8 @@ struct PayloadTable {
     std::vector<openvdb::Coord> voxel; ///< index coordinates of the surface voxel
     std::vector<int32_t> object;       ///< its object ID
     std::vector<glm::vec4> rgba;       ///< sRGB + translucency, 0..1
+    /// Tonal values C, M, Y, K, γ (0..1) if the surface carries tone grids, else empty.
+    std::vector<std::array<float, 5>> tone;
     size_t size() const { return voxel.size(); }
 };
 
