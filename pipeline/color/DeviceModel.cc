@@ -1,0 +1,201 @@
+// h = q ∘ f: media-relative scaling, relative α and opaque-relative processing (paper §5.3,
+// eqs. 4–6). The γ-gamuts' boundaries are segment-maxima descriptors about m = (50, 0, 0)
+// (Morovič & Luo), sampled on a CMYK lattice per γ level and interpolated across γ. The
+// expansion runs along rays from m in CIELAB, so CIELAB hue is preserved exactly.
+#include <metamer/color/Profile.h>
+
+#include <metamer/color/ColorMath.h>
+
+#include <glm/geometric.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+namespace metamer {
+
+namespace {
+
+constexpr int kHueBins = 48;
+constexpr int kElevationBins = 24;
+constexpr int kBoundaryLattice = 9;  // CMYK samples per axis for a boundary
+constexpr int kBoundaryLevels = 11;  // γ levels with a boundary
+constexpr int kWhiteLevels = 101;    // γ levels of the white-point table
+constexpr double kPi = 3.14159265358979323846;
+const glm::dvec3 kMidGrey{50.0, 0.0, 0.0};
+
+/// Continuous bin coordinates of a direction (hue in [0, kHueBins), elevation in [0, bins)).
+void binCoordinates(const glm::dvec3& d, double& hue, double& elevation) {
+    double h = std::atan2(d.z, d.y);
+    if (h < 0) h += 2 * kPi;
+    const double e = std::atan2(d.x, std::hypot(d.y, d.z)); // −π/2..π/2
+    hue = h / (2 * kPi) * kHueBins;
+    elevation = (e / kPi + 0.5) * kElevationBins;
+}
+
+double lerp(double a, double b, double u) { return a + u * (b - a); }
+
+} // namespace
+
+double DeviceModel::Boundary::at(const glm::dvec3& direction) const {
+    double hue, elevation;
+    binCoordinates(direction, hue, elevation);
+    // Bilinear between bin centres; hue wraps, elevation clamps.
+    const double hu = hue - 0.5, eu = std::clamp(elevation - 0.5, 0.0, kElevationBins - 1.0);
+    const int h0 = int(std::floor(hu)), e0 = std::min(int(eu), kElevationBins - 2);
+    const double fh = hu - h0, fe = eu - e0;
+    const int ha = (h0 % kHueBins + kHueBins) % kHueBins, hb = (ha + 1) % kHueBins;
+    auto r = [&](int h, int e) { return radius[size_t(h * kElevationBins + e)]; };
+    return lerp(lerp(r(ha, e0), r(hb, e0), fh), lerp(r(ha, e0 + 1), r(hb, e0 + 1), fh), fe);
+}
+
+DeviceModel::DeviceModel(PrinterModel printer) : mPrinter(std::move(printer)) {
+    double a;
+    mPrinter.predict({0, 0, 0, 0, 0}, mWhite0, a);
+    mAlpha0 = a;
+    glm::dvec3 x1;
+    mPrinter.predict({0, 0, 0, 0, 1}, x1, mAlpha1);
+    if (!mPrinter.hasGamma()) mAlpha1 = mAlpha0;
+
+    const int whiteLevels = mPrinter.hasGamma() ? kWhiteLevels : 1;
+    std::vector<double> whiteAlpha;
+    for (int i = 0; i < whiteLevels; ++i) {
+        const double g = whiteLevels > 1 ? double(i) / (whiteLevels - 1) : 0.0;
+        mWhiteLab.push_back(mediaRelativeLab({0, 0, 0, 0, g}));
+        glm::dvec3 xyz;
+        double alpha;
+        mPrinter.predict({0, 0, 0, 0, g}, xyz, alpha);
+        whiteAlpha.push_back(alpha);
+    }
+
+    // φ: the whites' α′ (decreasing in γ) onto their lightness fraction, so that a linear
+    // ramp of relative α over the whites is a linear ramp of L* (paper §5.3).
+    if (translucent() && std::abs(mAlpha0 - mAlpha1) > 1e-9) {
+        const double l0 = mWhiteLab.front().x, l1 = mWhiteLab.back().x;
+        const bool lightnessFalls = l0 - l1 > 1e-6;
+        for (int i = whiteLevels - 1; i >= 0; --i) {
+            const double from = std::clamp((whiteAlpha[size_t(i)] - mAlpha1) / (mAlpha0 - mAlpha1),
+                                           0.0, 1.0);
+            const double to = lightnessFalls
+                                  ? std::clamp((mWhiteLab[size_t(i)].x - l1) / (l0 - l1), 0.0, 1.0)
+                                  : from;
+            if (!mPhiFrom.empty() && from <= mPhiFrom.back() + 1e-9) continue;
+            mPhiFrom.push_back(from);
+            mPhiTo.push_back(std::max(to, mPhiTo.empty() ? 0.0 : mPhiTo.back()));
+        }
+        if (mPhiFrom.front() > 0) mPhiFrom.insert(mPhiFrom.begin(), 0.0), mPhiTo.insert(mPhiTo.begin(), 0.0);
+        if (mPhiFrom.back() < 1) mPhiFrom.push_back(1.0), mPhiTo.push_back(1.0);
+    }
+
+    // Gamut boundaries of G′_γ (lightness-scaled, before expansion).
+    const int levels = mPrinter.hasGamma() ? kBoundaryLevels : 1;
+    for (int i = 0; i < levels; ++i) {
+        const double g = levels > 1 ? double(i) / (levels - 1) : 0.0;
+        Boundary b;
+        b.radius.assign(size_t(kHueBins * kElevationBins), 0.0);
+        const int n = kBoundaryLattice;
+        for (int c = 0; c < n; ++c)
+            for (int m = 0; m < n; ++m)
+                for (int y = 0; y < n; ++y)
+                    for (int k = 0; k < n; ++k) {
+                        const Tone t{double(c) / (n - 1), double(m) / (n - 1), double(y) / (n - 1),
+                                     double(k) / (n - 1), g};
+                        const glm::dvec3 d = lightnessScaled(mediaRelativeLab(t), g) - kMidGrey;
+                        double hue, elevation;
+                        binCoordinates(d, hue, elevation);
+                        const int hb = std::min(int(hue), kHueBins - 1);
+                        const int eb = std::min(int(elevation), kElevationBins - 1);
+                        double& r = b.radius[size_t(hb * kElevationBins + eb)];
+                        r = std::max(r, glm::length(d));
+                    }
+        // Bins no sample fell into take the mean of their filled neighbours.
+        for (int pass = 0; pass < kHueBins + kElevationBins; ++pass) {
+            bool empty = false;
+            std::vector<double> next = b.radius;
+            for (int h = 0; h < kHueBins; ++h)
+                for (int e = 0; e < kElevationBins; ++e) {
+                    if (b.radius[size_t(h * kElevationBins + e)] > 0) continue;
+                    double sum = 0;
+                    int count = 0;
+                    const int nb[4][2] = {{(h + 1) % kHueBins, e},
+                                          {(h + kHueBins - 1) % kHueBins, e},
+                                          {h, std::max(0, e - 1)},
+                                          {h, std::min(kElevationBins - 1, e + 1)}};
+                    for (const auto& q : nb) {
+                        const double r = b.radius[size_t(q[0] * kElevationBins + q[1])];
+                        if (r > 0) sum += r, ++count;
+                    }
+                    if (count) next[size_t(h * kElevationBins + e)] = sum / count;
+                    else empty = true;
+                }
+            b.radius.swap(next);
+            if (!empty) break;
+        }
+        mBoundaries.push_back(std::move(b));
+    }
+}
+
+glm::dvec3 DeviceModel::mediaRelativeLab(const Tone& tone) const {
+    glm::dvec3 xyz;
+    double alpha;
+    mPrinter.predict(tone, xyz, alpha);
+    return xyzToLab(xyz * kD50White / mWhite0);
+}
+
+double DeviceModel::relativeAlpha(double absoluteAlpha) const {
+    if (!translucent() || std::abs(mAlpha0 - mAlpha1) <= 1e-9) return 0.0;
+    const double a = std::clamp((absoluteAlpha - mAlpha1) / (mAlpha0 - mAlpha1), 0.0, 1.0);
+    if (mPhiFrom.empty()) return a;
+    const size_t k = std::min(size_t(std::upper_bound(mPhiFrom.begin(), mPhiFrom.end(), a) -
+                                     mPhiFrom.begin()),
+                              mPhiFrom.size() - 1);
+    const size_t k0 = k == 0 ? 0 : k - 1;
+    if (k0 == k) return mPhiTo[k];
+    const double u = (a - mPhiFrom[k0]) / (mPhiFrom[k] - mPhiFrom[k0]);
+    return lerp(mPhiTo[k0], mPhiTo[k], std::clamp(u, 0.0, 1.0));
+}
+
+glm::dvec3 DeviceModel::lightnessScaled(const glm::dvec3& lab, double gamma) const {
+    if (mWhiteLab.size() < 2) return lab;
+    const double p = std::clamp(gamma, 0.0, 1.0) * double(mWhiteLab.size() - 1);
+    const size_t k = std::min(size_t(p), mWhiteLab.size() - 2);
+    const glm::dvec3 w = mWhiteLab[k] + (p - double(k)) * (mWhiteLab[k + 1] - mWhiteLab[k]);
+    const double y = labToXyz(w).y / 100.0;
+    const double base = std::pow(y, -3.0); // eq. 4's a = (1 / Y_mrw)^3
+    const double x = lab.x / w.x;
+    // Eq. 4; as a → 1 (the opaque white) it tends to 100 x.
+    const double scaled =
+        std::abs(base - 1.0) < 1e-9 ? 100.0 * x : 100.0 / (base - 1.0) * (std::pow(base, x) - 1.0);
+    const double L = std::max(lab.x, scaled);
+    glm::dvec3 out(L, lab.y, lab.z);
+    if (lab.x < 100.0) { // eq. 5: shift the white point to (100, 0, 0)
+        const double f = (L - lab.x) / (100.0 - lab.x);
+        out.y -= f * w.y;
+        out.z -= f * w.z;
+    }
+    return out;
+}
+
+double DeviceModel::boundaryRadius(const glm::dvec3& direction, double gamma) const {
+    if (mBoundaries.size() == 1) return mBoundaries[0].at(direction);
+    const double p = std::clamp(gamma, 0.0, 1.0) * double(mBoundaries.size() - 1);
+    const size_t k = std::min(size_t(p), mBoundaries.size() - 2);
+    return lerp(mBoundaries[k].at(direction), mBoundaries[k + 1].at(direction), p - double(k));
+}
+
+void DeviceModel::labAlpha(const Tone& tone, glm::dvec3& lab, double& alpha) const {
+    glm::dvec3 xyz;
+    double absoluteAlpha;
+    mPrinter.predict(tone, xyz, absoluteAlpha);
+    lab = xyzToLab(xyz * kD50White / mWhite0);
+    alpha = relativeAlpha(absoluteAlpha);
+    if (!mPrinter.hasGamma()) return;
+    const double gamma = std::clamp(tone[4], 0.0, 1.0);
+    lab = lightnessScaled(lab, gamma);
+    // Eq. 6: stretch G′_γ onto G_0 along the ray from mid grey, where G′_γ is smaller.
+    const glm::dvec3 d = lab - kMidGrey;
+    if (glm::length(d) < 1e-9) return;
+    const double r0 = boundaryRadius(d, 0.0), rg = boundaryRadius(d, gamma);
+    if (rg > 1e-9 && rg < r0) lab = kMidGrey + d * (r0 / rg);
+}
+
+} // namespace metamer
