@@ -24,8 +24,8 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 const std::vector<std::string> sTopKeys = {"voxel", "scale", "size", "objects"};
-const std::vector<std::string> sObjectKeys = {"mesh", "name",  "priority",
-                                              "rgba", "alpha", "shader"};
+const std::vector<std::string> sObjectKeys = {"mesh",  "name",   "priority", "rgba",
+                                              "alpha", "shader", "cmykg"};
 
 /// Reports errors as "read scene: <file>: <json path>: <what>".
 class SceneErrors {
@@ -262,6 +262,15 @@ SceneObject readObject(const json& v, const std::string& jsonPath, const fs::pat
         if (!isUnitNumber(v.at("alpha")))
             errors.fail(join(jsonPath, "alpha"), "expected a number in [0, 1]");
         object.alpha = v.at("alpha").get<float>();
+    }
+    if (v.contains("cmykg")) {
+        const json& a = v.at("cmykg");
+        if (!a.is_array() || a.size() != 5 || !std::all_of(a.begin(), a.end(), isUnitNumber))
+            errors.fail(join(jsonPath, "cmykg"),
+                        "expected an array of 5 numbers in [0, 1] (C, M, Y, K, gamma)");
+        std::array<float, 5> tone;
+        for (size_t k = 0; k < 5; ++k) tone[k] = a[k].get<float>();
+        object.cmykg = tone;
     }
     if (v.contains("shader"))
         object.shader = readShader(v.at("shader"), join(jsonPath, "shader"), errors);

@@ -57,6 +57,7 @@ LoadedScene loadScene(const Scene& scene, const SceneOverrides& overrides) {
             obj.priority = so.priority.value_or(0);
             obj.rgba = so.rgba;
             obj.alpha = so.alpha;
+            obj.cmykg = so.cmykg;
             obj.shader = shader;
             obj.mesh = std::move(parts[p]);
             for (auto& v : obj.mesh.positions) v *= unit;

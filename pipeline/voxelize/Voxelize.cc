@@ -184,6 +184,7 @@ struct BlockResult {
     TreePieces<openvdb::BoolTree> surface;
     TreePieces<openvdb::Vec3STree> color;
     TreePieces<openvdb::FloatTree> alpha;
+    std::array<TreePieces<openvdb::FloatTree>, 5> tone; // only for objects with cmykg
     std::vector<uint64_t> owned, surfaceCount;
     std::vector<char> boundaryShared;
 };
@@ -195,6 +196,29 @@ struct ObjectContext {
     std::unique_ptr<detail::SurfaceColor> color;
     int solidSlot = -1; // index into BlockResult::solids, -1 without a solid grid
 };
+
+/// The tone leaves of one 8³ chunk (chunkOf[begin, end)): raw cmykg tones on the surface
+/// voxels of objects that give them; none where no voxel of the chunk does. Inactive voxels
+/// keep kNoTone, which tells `metamer separate` what is left to fill.
+void emitToneLeaves(const std::vector<VoxelizeObject>& objects,
+                    const std::vector<SurfaceVoxel>& surfaceVoxels,
+                    const std::vector<std::pair<int32_t, size_t>>& chunkOf, size_t begin,
+                    size_t end, const openvdb::Coord& origin,
+                    std::array<TreePieces<openvdb::FloatTree>, 5>& out) {
+    using LeafT = openvdb::FloatTree::LeafNodeType;
+    std::array<LeafT*, 5> leaves{};
+    for (size_t s = begin; s < end; ++s) {
+        const SurfaceVoxel& v = surfaceVoxels[chunkOf[s].second];
+        const auto& tone = objects[size_t(v.object)].cmykg;
+        if (!tone) continue;
+        if (!leaves[0])
+            for (auto& l : leaves) l = new LeafT(origin, kNoTone, /*active=*/false);
+        const openvdb::Index off = LeafT::coordToOffset(v.ijk);
+        for (size_t c = 0; c < 5; ++c) leaves[c]->setValueOn(off, (*tone)[c]);
+    }
+    if (leaves[0])
+        for (size_t c = 0; c < 5; ++c) out[c].leaves.push_back(leaves[c]);
+}
 
 double boxVolume(const MeshPart& mesh) {
     glm::dvec3 lo(1e300), hi(-1e300);
@@ -381,6 +405,8 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
         }
     }
 
+    const bool anyTone = std::any_of(objects.begin(), objects.end(),
+                                     [](const VoxelizeObject& o) { return bool(o.cmykg); });
     const glm::dvec3 vs = settings.voxelSize;
     const double reach = std::max({vs.x, vs.y, vs.z}) * (1.0 + 1e-6);
     const glm::dvec3 printLo = plan.originMm;
@@ -544,6 +570,7 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
                     chunkOf.emplace_back(surfaceVoxels[v].ijk.z() / kLeaf, v);
                 std::sort(chunkOf.begin(), chunkOf.end());
                 for (size_t s = 0; s < chunkOf.size();) {
+                    const size_t chunkBegin = s;
                     const int32_t cz = chunkOf[s].first;
                     const openvdb::Coord origin(bi * kLeaf, bj * kLeaf, cz * kLeaf);
                     auto* sl = new openvdb::BoolTree::LeafNodeType(origin, false, false);
@@ -561,6 +588,8 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
                     res.surface.leaves.push_back(sl);
                     res.color.leaves.push_back(cl);
                     res.alpha.leaves.push_back(al);
+                    if (anyTone) emitToneLeaves(objects, surfaceVoxels, chunkOf, chunkBegin, s,
+                                                origin, res.tone);
                 }
                 progress.advance();
             }
@@ -576,6 +605,8 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
     out.surface = openvdb::BoolGrid::create(false);
     out.color = openvdb::Vec3SGrid::create(openvdb::Vec3s(0.0f));
     out.alpha = openvdb::FloatGrid::create(0.0f);
+    if (anyTone)
+        for (auto& g : out.tone) g = openvdb::FloatGrid::create(kNoTone);
     {
         StageTimer timer("assemble");
         for (size_t o = 0; o < n; ++o) {
@@ -598,6 +629,8 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
             r.surface.insertInto(out.surface->tree());
             r.color.insertInto(out.color->tree());
             r.alpha.insertInto(out.alpha->tree());
+            if (anyTone)
+                for (size_t c = 0; c < 5; ++c) r.tone[c].insertInto(out.tone[c]->tree());
             for (size_t s = 0; s < r.solids.size(); ++s)
                 r.solids[s].insertInto(out.solids[s]->tree());
             for (size_t o = 0; o < n; ++o) {
@@ -619,6 +652,11 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
                                                        out.alpha})
         g->setTransform(out.transform);
     for (auto& g : out.solids) g->setTransform(out.transform);
+    for (size_t c = 0; c < 5; ++c)
+        if (out.tone[c]) {
+            out.tone[c]->setName(kToneGridNames[c]);
+            out.tone[c]->setTransform(out.transform);
+        }
     out.object->setGridClass(openvdb::GRID_UNKNOWN);
     return out;
 }

@@ -323,3 +323,24 @@ TEST(IsSceneFile, ByExtensionCaseInsensitively) {
     EXPECT_FALSE(isSceneFile("json"));
     EXPECT_FALSE(isSceneFile(".json")); // a hidden file named ".json" has no extension
 }
+
+namespace {
+
+TEST_F(SceneTest, RawTonesCmykg) {
+    const Scene s = readScene(write("scene.json", R"({"objects": [
+        {"mesh": "cube.obj", "cmykg": [0.1, 0.2, 0.3, 0.4, 1]}, {"mesh": "cube.obj"}]})"));
+    ASSERT_EQ(s.objects.size(), 2u);
+    ASSERT_TRUE(s.objects[0].cmykg);
+    const std::array<float, 5> expected = {0.1f, 0.2f, 0.3f, 0.4f, 1.0f};
+    EXPECT_EQ(*s.objects[0].cmykg, expected);
+    EXPECT_FALSE(s.objects[1].cmykg);
+    for (const char* bad : {R"([0.1, 0.2, 0.3, 0.4])", R"([0, 0, 0, 0, 1.5])",
+                            R"([0, 0, 0, -0.1, 1])", R"("cyan")", R"([0, 0, 0, 0, "a"])"})
+        EXPECT_CONTAINS(readError(std::string(R"({"objects": [{"mesh": "cube.obj", "cmykg": )") +
+                                  bad + "}]}"),
+                        "scene.json: objects[0].cmykg: expected an array of 5 numbers in [0, 1]");
+    EXPECT_CONTAINS(readError(R"({"objects": [{"mesh": "cube.obj", "cmykq": [0, 0, 0, 0, 0]}]})"),
+                    "did you mean 'cmykg'");
+}
+
+} // namespace

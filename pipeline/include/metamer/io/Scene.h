@@ -6,9 +6,11 @@
 /// @code
 /// {"voxel": [x, y, z], "scale": s, "size": mm,
 ///  "objects": [{"mesh": "a.obj", "name": "skin", "priority": 2,
-///               "rgba": [r, g, b, a], "alpha": a,
+///               "rgba": [r, g, b, a], "alpha": a, "cmykg": [c, m, y, k, g],
 ///               "shader": {"type": "plane-cut", ...}}]}
 /// @endcode
+/// "cmykg" gives raw tonal values C, M, Y, K, γ (0..1 each) that bypass the colour profile:
+/// voxelize writes them to the tone grids on that object's surface voxels (docs/formats.md).
 /// Unknown keys and wrong types are errors that name the file, the JSON path (objects[1].rgba)
 /// and, for a typo, the key that was probably meant.
 #pragma once
@@ -17,6 +19,7 @@
 #include <glm/vec4.hpp>
 #include <nlohmann/json.hpp>
 
+#include <array>
 #include <optional>
 #include <string>
 #include <vector>
@@ -37,6 +40,8 @@ struct SceneObject {
     std::optional<glm::vec4> rgba;     ///< constant RGBA replacing the mesh's colours
     std::optional<float> alpha;        ///< constant A replacing the mesh's (after rgba)
     std::optional<ShaderSpec> shader;  ///< applied last
+    /// Raw tonal values C, M, Y, K, γ (0..1) for every surface voxel, bypassing the profile.
+    std::optional<std::array<float, 5>> cmykg;
 };
 
 struct Scene {

@@ -19,6 +19,7 @@
 #include <glm/vec3.hpp>
 #include <glm/vec4.hpp>
 
+#include <array>
 #include <memory>
 #include <optional>
 #include <string>
@@ -37,7 +38,13 @@ struct VoxelizeObject {
     std::optional<glm::vec4> rgba;            ///< replaces the mesh's colours
     std::optional<float> alpha;               ///< replaces A (after rgba)
     std::shared_ptr<const SurfaceShader> shader; ///< applied last, may be null
+    /// Raw tonal values C, M, Y, K, γ (0..1) for every surface voxel (scene key "cmykg").
+    std::optional<std::array<float, 5>> cmykg;
 };
+
+/// Value of the tone grids where a surface voxel has no tonal values yet (background and
+/// inactive): `metamer separate` fills exactly those voxels and keeps the active ones.
+inline constexpr float kNoTone = -1.0f;
 
 /// The J750's voxel: 600 × 300 dpi, 27 µm layers (DESIGN §4).
 inline constexpr double kJ750VoxelMm[3] = {0.0423, 0.0847, 0.027};
@@ -63,7 +70,10 @@ struct VoxelizePlan {
 VoxelizePlan planVoxelization(const std::vector<VoxelizeObject>& objects,
                               const VoxelizeSettings& settings);
 
-/// Voxelizes objects (IDs 1..n in the given order). textures must have every texture of every
+/// Voxelizes objects (IDs 1..n in the given order). If any object has cmykg, the volume gets
+/// the five tone grids (background kNoTone): active with the object's tones on the surface
+/// voxels of every object with cmykg, inactive (kNoTone) on the surface voxels of the others,
+/// which `metamer separate` then fills. textures must have every texture of every
 /// object's mesh openable (missing textures are dealt with when meshes are read).
 SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSettings& settings,
                        TextureSampler& textures);

@@ -1,0 +1,284 @@
+// The halftoner's three inputs behind one slice-by-slice view. A surface is streamed (the
+// slice stream's payload tones are used in place); volumes and slice stacks are read one slice
+// at a time into planar buffers, so memory stays O(W·H) apart from a volume.vdb's own grids.
+#include <metamer/halftone/HalftoneInput.h>
+
+#include <metamer/core/Error.h>
+#include <metamer/io/SurfaceVolume.h>
+#include <metamer/slab/SliceStream.h>
+
+#include <OpenImageIO/imageio.h>
+#include <nlohmann/json.hpp>
+#include <openvdb/io/File.h>
+#include <openvdb/tools/Dense.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+namespace metamer {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::array<const char*, 5>& toneNames() { return kToneGridNames; }
+
+/// Planar buffers of one slice.
+struct PlanarSlice {
+    std::vector<int32_t> object;
+    std::vector<float> distance;
+    std::array<std::vector<float>, 5> tone;
+
+    void resize(size_t n) {
+        object.resize(n);
+        distance.resize(n);
+        for (auto& t : tone) t.resize(n);
+    }
+    HalftoneSlice view(int32_t z) const {
+        HalftoneSlice s;
+        s.z = z;
+        s.object = object.data();
+        s.distance = distance.data();
+        for (size_t c = 0; c < 5; ++c) s.tonePlanes[c] = tone[c].data();
+        return s;
+    }
+};
+
+std::string vdbFormat(const std::string& path) {
+    openvdb::initialize();
+    try {
+        openvdb::io::File file(path);
+        file.open(/*delayLoad=*/false);
+        const auto meta = file.getMetadata();
+        file.close();
+        const auto format = meta->getMetadata<openvdb::StringMetadata>("metamer:format");
+        return format ? format->value() : "";
+    } catch (const openvdb::Exception& e) {
+        throw InputError("halftone: " + path + ": cannot read it as an OpenVDB file (OpenVDB: " +
+                         e.what() + ")");
+    }
+}
+
+} // namespace
+
+struct HalftoneInput::Impl {
+    std::string path, kind;
+    glm::ivec3 dims{0};
+    glm::dvec3 voxel{0.0}, origin{0.0};
+    int32_t zBegin = 0, zEnd = 0;
+    // surface
+    std::unique_ptr<SliceStream> stream;
+    Slice streamed[2];
+    // volume
+    openvdb::FloatGrid::Ptr distance;
+    openvdb::Int32Grid::Ptr object;
+    std::array<openvdb::FloatGrid::Ptr, 5> tone;
+    // slice stack
+    int32_t firstSlice = 0, lastSlice = -1;
+    PlanarSlice planar[2];
+
+    [[noreturn]] void fail(const std::string& what) const {
+        throw InputError("halftone: " + path + ": " + what);
+    }
+
+    void openSurface() {
+        kind = "surface";
+        const SurfaceVolume v = readSurfaceVolume(path);
+        if (!v.hasTone())
+            fail("the surface has no tone grids (tone_c … tone_gamma); run metamer separate on "
+                 "it first, or give objects raw \"cmykg\" tones in the scene");
+        dims = v.dims;
+        voxel = v.voxelSize;
+        origin = v.originMm;
+        clampRange();
+        SliceStreamOptions o;
+        o.zBegin = zBegin;
+        o.zEnd = zEnd;
+        stream = std::make_unique<SliceStream>(v, o);
+        const PayloadTable& p = stream->payloads();
+        for (size_t k = 0; k < p.size(); ++k)
+            for (size_t c = 0; c < 5; ++c) {
+                const float t = p.tone[k][c];
+                if (t >= 0.0f && t <= 1.0f) continue;
+                const openvdb::Coord q = p.voxel[k];
+                char where[160];
+                std::snprintf(where, sizeof where, "surface voxel (%d, %d, %d) of object %d",
+                              q.x(), q.y(), q.z(), p.object[k]);
+                fail(std::string(where) +
+                     (t == -1.0f ? " has no tonal values (an object without \"cmykg\"); run "
+                                   "metamer separate on the surface first"
+                                 : " has " + std::string(toneNames()[c]) + " = " +
+                                       std::to_string(t) + ", outside [0, 1]"));
+            }
+    }
+
+    void openVolume() {
+        kind = "volume";
+        try {
+            openvdb::io::File file(path);
+            file.open(/*delayLoad=*/false);
+            const auto meta = file.getMetadata();
+            const auto d = meta->getMetadata<openvdb::Vec3IMetadata>("metamer:dims");
+            const auto v = meta->getMetadata<openvdb::Vec3DMetadata>("metamer:voxel_size_mm");
+            const auto o = meta->getMetadata<openvdb::Vec3DMetadata>("metamer:origin_mm");
+            if (!d || !v || !o) fail("the volume lacks metamer:dims, voxel_size_mm or origin_mm");
+            dims = glm::ivec3(d->value().x(), d->value().y(), d->value().z());
+            voxel = glm::dvec3(v->value().x(), v->value().y(), v->value().z());
+            origin = glm::dvec3(o->value().x(), o->value().y(), o->value().z());
+            auto grid = [&](const char* name) {
+                if (!file.hasGrid(name)) {
+                    const bool isTone = std::string(name).rfind("tone_", 0) == 0;
+                    fail(std::string("the volume has no '") + name + "' grid" +
+                         (isTone ? " (no tonal values: run metamer separate, then metamer "
+                                   "distance)"
+                                 : ""));
+                }
+                return file.readGrid(name);
+            };
+            distance = openvdb::GridBase::grid<openvdb::FloatGrid>(grid("distance"));
+            object = openvdb::GridBase::grid<openvdb::Int32Grid>(grid("object"));
+            if (!distance || !object) fail("grid distance must be float and object int32");
+            for (size_t c = 0; c < 5; ++c) {
+                tone[c] = openvdb::GridBase::grid<openvdb::FloatGrid>(grid(toneNames()[c]));
+                if (!tone[c]) fail(std::string("grid ") + toneNames()[c] + " must be float");
+            }
+            file.close();
+        } catch (const openvdb::Exception& e) {
+            fail(std::string("cannot read it as an OpenVDB file (OpenVDB: ") + e.what() + ")");
+        }
+        if (!(dims.x > 0 && dims.y > 0 && dims.z > 0)) fail("metamer:dims is not positive");
+        clampRange();
+    }
+
+    void openStack() {
+        kind = "slice stack";
+        const fs::path manifest = fs::path(path) / "manifest.json";
+        std::ifstream in(manifest);
+        if (!in) fail("not a slice stack (no manifest.json) and not a .vdb file");
+        nlohmann::json m;
+        try {
+            m = nlohmann::json::parse(in);
+            if (m.value("format", "") != "metamer slice stack")
+                fail("manifest.json: format is not \"metamer slice stack\"");
+            const auto& s = m.at("size");
+            dims = glm::ivec3(s.at(0).get<int>(), s.at(1).get<int>(), s.at(2).get<int>());
+            const auto& v = m.at("voxel_size_mm");
+            voxel = glm::dvec3(v.at(0).get<double>(), v.at(1).get<double>(), v.at(2).get<double>());
+            const auto& o = m.at("origin_mm");
+            origin = glm::dvec3(o.at(0).get<double>(), o.at(1).get<double>(), o.at(2).get<double>());
+            firstSlice = m.at("first_slice").get<int32_t>();
+            lastSlice = m.at("last_slice").get<int32_t>();
+            std::vector<std::string> channels;
+            for (const auto& c : m.at("channels")) channels.push_back(c.at("name").get<std::string>());
+            std::vector<std::string> needed = {"object", "distance"};
+            for (const char* t : toneNames()) needed.push_back(t);
+            for (const auto& n : needed)
+                if (std::find(channels.begin(), channels.end(), n) == channels.end())
+                    fail("manifest.json: the stack has no channel '" + n + "'" +
+                         (n.rfind("tone_", 0) == 0
+                              ? " (no tonal values: run metamer separate, then metamer distance)"
+                              : ""));
+        } catch (const nlohmann::json::exception& e) {
+            fail(std::string("manifest.json: ") + e.what());
+        }
+        if (!(dims.x > 0 && dims.y > 0 && dims.z > 0)) fail("manifest.json: size is not positive");
+        clampRange();
+        if (zBegin < firstSlice || zEnd - 1 > lastSlice)
+            fail("the stack holds slices " + std::to_string(firstSlice) + " to " +
+                 std::to_string(lastSlice) + ", but slices " + std::to_string(zBegin) + " to " +
+                 std::to_string(zEnd - 1) + " are needed");
+    }
+
+    void clampRange() {
+        zEnd = std::min(zEnd, dims.z);
+        if (zBegin < 0 || zBegin >= zEnd)
+            fail("no slice in the range " + std::to_string(zBegin) + ":" + std::to_string(zEnd) +
+                 " (the input has " + std::to_string(dims.z) + " slices)");
+    }
+
+    void readVolumeSlice(int32_t z, PlanarSlice& s) {
+        const openvdb::CoordBBox box(openvdb::Coord(0, 0, z),
+                                     openvdb::Coord(dims.x - 1, dims.y - 1, z));
+        {
+            openvdb::tools::Dense<int32_t, openvdb::tools::LayoutXYZ> d(box, s.object.data());
+            openvdb::tools::copyToDense(*object, d);
+        }
+        {
+            openvdb::tools::Dense<float, openvdb::tools::LayoutXYZ> d(box, s.distance.data());
+            openvdb::tools::copyToDense(*distance, d);
+        }
+        for (size_t c = 0; c < 5; ++c) {
+            openvdb::tools::Dense<float, openvdb::tools::LayoutXYZ> d(box, s.tone[c].data());
+            openvdb::tools::copyToDense(*tone[c], d);
+        }
+    }
+
+    void readStackSlice(int32_t z, PlanarSlice& s) {
+        char name[32];
+        std::snprintf(name, sizeof name, "slice_%06d.exr", z);
+        const std::string file = (fs::path(path) / name).string();
+        auto in = OIIO::ImageInput::open(file);
+        if (!in) throw InputError("halftone: " + file + ": cannot open: " + OIIO::geterror());
+        const OIIO::ImageSpec& spec = in->spec();
+        if (spec.width != dims.x || spec.height != dims.y)
+            throw InputError("halftone: " + file + ": the slice is " + std::to_string(spec.width) +
+                             " × " + std::to_string(spec.height) + ", the manifest says " +
+                             std::to_string(dims.x) + " × " + std::to_string(dims.y));
+        auto channel = [&](const std::string& n, OIIO::TypeDesc type, void* data) {
+            const auto it = std::find(spec.channelnames.begin(), spec.channelnames.end(), n);
+            if (it == spec.channelnames.end())
+                throw InputError("halftone: " + file + ": no channel '" + n + "'");
+            const int c = int(it - spec.channelnames.begin());
+            if (!in->read_image(0, 0, c, c + 1, type, data))
+                throw InputError("halftone: " + file + ": " + in->geterror());
+        };
+        channel("object", OIIO::TypeDesc::UINT32, s.object.data());
+        channel("distance", OIIO::TypeDesc::FLOAT, s.distance.data());
+        for (size_t c = 0; c < 5; ++c) channel(toneNames()[c], OIIO::TypeDesc::FLOAT, s.tone[c].data());
+    }
+};
+
+HalftoneInput::HalftoneInput(const std::string& path, int32_t zBegin, int32_t zEnd)
+    : mImpl(std::make_unique<Impl>()) {
+    Impl& I = *mImpl;
+    I.path = path;
+    I.zBegin = zBegin;
+    I.zEnd = zEnd;
+    std::error_code ec;
+    if (fs::is_directory(path, ec)) {
+        I.openStack();
+    } else {
+        if (!fs::exists(path, ec)) I.fail("no such file or folder");
+        const std::string format = vdbFormat(path);
+        if (format == "surface") I.openSurface();
+        else if (format == "volume") I.openVolume();
+        else I.fail("not a surface.vdb or volume.vdb (metamer:format is '" + format + "')");
+    }
+    for (auto& p : I.planar) p.resize(size_t(I.dims.x) * size_t(I.dims.y));
+}
+
+HalftoneInput::~HalftoneInput() = default;
+
+const std::string& HalftoneInput::kind() const { return mImpl->kind; }
+glm::ivec3 HalftoneInput::dims() const { return mImpl->dims; }
+glm::dvec3 HalftoneInput::voxelSize() const { return mImpl->voxel; }
+glm::dvec3 HalftoneInput::originMm() const { return mImpl->origin; }
+
+HalftoneSlice HalftoneInput::read(int32_t z, int slot) {
+    Impl& I = *mImpl;
+    if (I.stream) {
+        Slice& s = I.streamed[slot];
+        if (!I.stream->next(s) || s.z != z)
+            throw Error("halftone: slices of a surface must be read in order from " +
+                        std::to_string(I.zBegin));
+        return HalftoneSlice::fromStream(s, I.stream->payloads());
+    }
+    PlanarSlice& s = I.planar[slot];
+    if (I.kind == "volume") I.readVolumeSlice(z, s);
+    else I.readStackSlice(z, s);
+    return s.view(z);
+}
+
+} // namespace metamer

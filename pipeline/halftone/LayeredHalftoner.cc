@@ -1,0 +1,445 @@
+// Layered vector error diffusion and white → clear (docs/halftone.md). The hot loops are
+// templates over the tone source, so neither a virtual call nor a copy per voxel is needed.
+#include <metamer/halftone/LayeredHalftoner.h>
+
+#include <metamer/core/Error.h>
+#include <metamer/core/Hash.h>
+#include <metamer/slab/SliceStream.h>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <vector>
+
+namespace metamer {
+
+namespace {
+
+constexpr uint8_t kNotNear = 0xff; // layer map value of empty and deep voxels
+
+/// Tones through the slice stream's payload index.
+struct PayloadTones {
+    const uint32_t* payload;
+    const std::array<float, 5>* table;
+    bool has(size_t i) const { return payload[i] != kNoPayload; }
+    float gamma(size_t i) const { return table[payload[i]][4]; }
+    std::array<float, 5> tone(size_t i) const { return table[payload[i]]; }
+};
+
+/// Tones as five planar arrays.
+struct PlanarTones {
+    std::array<const float*, 5> plane;
+    bool has(size_t) const { return true; }
+    float gamma(size_t i) const { return plane[4][i]; }
+    std::array<float, 5> tone(size_t i) const {
+        return {plane[0][i], plane[1][i], plane[2][i], plane[3][i], plane[4][i]};
+    }
+};
+
+bool inUnit(float v) { return v >= 0.0f && v <= 1.0f; } // false for NaN too
+
+/// Per slice: the layer of every voxel and, per layer and row, the x range it occupies (so a
+/// layer's traversal skips rows and row ends without its voxels).
+struct LayerMap {
+    int32_t z = std::numeric_limits<int32_t>::min();
+    std::vector<uint8_t> layer;
+    std::vector<int32_t> lo, hi; // [l * H + y]; lo > hi: none
+};
+
+/// An in-slice or next-slice neighbour offset and its nominal weight.
+struct Tap {
+    int dx, dy;
+    float weight;
+};
+
+} // namespace
+
+HalftoneSlice HalftoneSlice::fromStream(const Slice& slice, const PayloadTable& payloads) {
+    HalftoneSlice s;
+    s.z = slice.z;
+    s.object = slice.object.data();
+    s.distance = slice.distance.data();
+    s.payload = slice.payload.data();
+    s.toneTable = payloads.tone.data();
+    s.toneTableSize = payloads.tone.size();
+    return s;
+}
+
+double whiteToClearProbability(double gamma, bool nearSurface, double t) {
+    return nearSurface ? std::min(t, gamma) / t : std::max(0.0, gamma - t) / (1.0 - t);
+}
+
+std::array<float, 5> materialProbabilities(const std::array<float, 5>& tone) {
+    const float s = tone[0] + tone[1] + tone[2] + tone[3];
+    if (s <= 1.0f) return {tone[0], tone[1], tone[2], tone[3], 1.0f - s};
+    return {tone[0] / s, tone[1] / s, tone[2] / s, tone[3] / s, 0.0f};
+}
+
+struct LayeredHalftoner::Impl {
+    HalftoneOptions opt;
+    std::string printerName;
+    int32_t W, H, D;
+    size_t n;
+    double h;      // layer thickness, mm
+    int L;         // layers
+    uint8_t index[5]; // C, M, Y, K, W material indices
+    uint8_t clear;
+    // Filter: in-slice taps relative to the traversal direction (dx is multiplied by it) and
+    // next-slice taps; weights already scaled by physical offset and the β split.
+    std::array<Tap, 4> inSlice;
+    std::array<Tap, 9> nextSlice;
+    float crossShare; // β
+    std::vector<uint64_t> hashPrefix; // mix64(mix64(seed) ^ x): core/Hash.h's first two steps
+    LayerMap maps[2];
+    std::vector<float> errCur, errNext; // 4 floats per voxel: C, M, Y, K (white = −sum)
+    int32_t lastZ = std::numeric_limits<int32_t>::min();
+    const std::array<float, 5>* checkedTable = nullptr;
+    size_t checkedSize = 0;
+
+    /// u(x, y, z) < τ with u = uniformAtVoxel(x, y, z, seed), computed from the row prefix.
+    bool clearAt(int32_t x, int32_t y, int32_t z, double tau) const {
+        const uint64_t v = mix64(mix64(hashPrefix[size_t(x)] ^ uint32_t(y)) ^ uint32_t(z));
+        return double(v >> 11) < tau * 9007199254740992.0;
+    }
+
+    void buildMap(const HalftoneSlice& s, LayerMap& m) const {
+        m.z = s.z;
+        m.layer.resize(n);
+        m.lo.assign(size_t(L) * size_t(H), std::numeric_limits<int32_t>::max());
+        m.hi.assign(size_t(L) * size_t(H), -1);
+        const double invH = 1.0 / h, dNear = opt.nearDepthMm;
+        tbb::parallel_for(tbb::blocked_range<int32_t>(0, H, 16),
+                          [&](const tbb::blocked_range<int32_t>& rows) {
+            for (int32_t y = rows.begin(); y != rows.end(); ++y) {
+                const size_t row = size_t(y) * size_t(W);
+                for (int32_t x = 0; x < W; ++x) {
+                    const size_t i = row + size_t(x);
+                    const double d = s.distance[i];
+                    uint8_t l = kNotNear;
+                    if (s.object[i] != 0 && d < dNear) {
+                        l = uint8_t(std::max(0.0, d) * invH);
+                        if (l >= L) l = uint8_t(L - 1); // rounding at d just below d_near
+                        const size_t r = size_t(l) * size_t(H) + size_t(y);
+                        m.lo[r] = std::min(m.lo[r], x);
+                        m.hi[r] = std::max(m.hi[r], x);
+                    }
+                    m.layer[i] = l;
+                }
+            }
+        });
+    }
+
+    /// Empty and deep voxels: 0, or white / clear by τ deep. Returns false on a bad γ.
+    template <typename Tones>
+    bool fillDeep(const HalftoneSlice& s, const LayerMap& m, const Tones& tones,
+                  uint8_t* out) const {
+        std::atomic<bool> ok{true};
+        const double t = opt.threshold;
+        tbb::parallel_for(tbb::blocked_range<int32_t>(0, H, 16),
+                          [&](const tbb::blocked_range<int32_t>& rows) {
+            bool good = true;
+            for (int32_t y = rows.begin(); y != rows.end(); ++y) {
+                const size_t row = size_t(y) * size_t(W);
+                for (int32_t x = 0; x < W; ++x) {
+                    const size_t i = row + size_t(x);
+                    if (s.object[i] == 0) {
+                        out[i] = 0;
+                        continue;
+                    }
+                    if (m.layer[i] != kNotNear) continue;
+                    uint8_t mat = index[4];
+                    // No surface (infinite distance) or no payload: white, no tone needed.
+                    if (std::isfinite(s.distance[i]) && tones.has(i)) {
+                        const float g = tones.gamma(i);
+                        good &= inUnit(g);
+                        if (g > t) {
+                            const double tau = whiteToClearProbability(g, false, t);
+                            if (tau >= 1.0 || clearAt(x, y, s.z, tau)) mat = clear;
+                        }
+                    }
+                    out[i] = mat;
+                }
+            }
+            if (!good) ok = false;
+        });
+        return ok;
+    }
+
+    /// Error diffusion of layer l over slice s (serpentine rows), error into errCur (this
+    /// slice) and errNext (slice next, if any). Returns false on a bad tone.
+    template <typename Tones>
+    bool diffuseLayer(int l, const HalftoneSlice& s, const LayerMap& m, const Tones& tones,
+                      const HalftoneSlice* next, const LayerMap* nm, uint8_t* out) {
+        const uint8_t layer = uint8_t(l);
+        if (nm) { // zero the next slice's error where this layer will receive it
+            for (int32_t y = 0; y < H; ++y) {
+                const size_t r = size_t(l) * size_t(H) + size_t(y);
+                for (int32_t x = nm->lo[r]; x <= nm->hi[r]; ++x) {
+                    const size_t i = size_t(y) * size_t(W) + size_t(x);
+                    if (nm->layer[i] == layer) std::memset(&errNext[4 * i], 0, 4 * sizeof(float));
+                }
+            }
+        }
+        bool good = true;
+        const double t = opt.threshold;
+        for (int32_t y = 0; y < H; ++y) {
+            const size_t r = size_t(l) * size_t(H) + size_t(y);
+            if (m.lo[r] > m.hi[r]) continue;
+            // Serpentine, with the phase shifted per layer and slice so neighbouring layers
+            // and slices do not share a scan direction.
+            const int dir = ((y + s.z + l) & 1) ? -1 : 1;
+            const int32_t x0 = dir > 0 ? m.lo[r] : m.hi[r];
+            const int32_t x1 = dir > 0 ? m.hi[r] + 1 : m.lo[r] - 1;
+            for (int32_t x = x0; x != x1; x += dir) {
+                const size_t i = size_t(y) * size_t(W) + size_t(x);
+                if (m.layer[i] != layer) continue;
+                const int32_t obj = s.object[i];
+                const std::array<float, 5> tone = tones.tone(i);
+                for (float v : tone) good &= inUnit(v);
+                const std::array<float, 5> p = materialProbabilities(tone);
+                float* e = &errCur[4 * i];
+                float a[5] = {p[0] + e[0], p[1] + e[1], p[2] + e[2], p[3] + e[3],
+                              p[4] - (e[0] + e[1] + e[2] + e[3])};
+                int best = 0;
+                for (int k = 1; k < 5; ++k)
+                    if (a[k] > a[best]) best = k;
+                uint8_t mat = index[best];
+                if (best == 4 && tone[4] > 0.0f) {
+                    const double tau = whiteToClearProbability(tone[4], true, t);
+                    if (tau >= 1.0 || clearAt(x, y, s.z, tau)) mat = clear;
+                }
+                out[i] = mat;
+                a[best] -= 1.0f;
+                // The error a − onehot goes to the not-yet-visited same-layer, same-object
+                // neighbours in the slice (conserved: renormalised over those that exist).
+                // The next slice gets β (p − onehot), which averages to zero wherever a slice
+                // reproduces its tone: it pushes the next slice's dots away from this one's
+                // without draining this slice (error pushed upward would leave a layer's first
+                // slice, which receives none from below, almost without dots, like the first
+                // row of a Floyd–Steinberg image). Only a voxel with no neighbour in its slice
+                // sends its whole error up.
+                float q5[5] = {p[0], p[1], p[2], p[3], p[4]};
+                q5[best] -= 1.0f;
+                float* inTarget[4];
+                float inWeight[4];
+                float* upTarget[9];
+                float upWeight[9];
+                int nIn = 0, nUp = 0;
+                float totalIn = 0.0f, totalUp = 0.0f;
+                for (const Tap& tap : inSlice) {
+                    const int32_t xx = x + tap.dx * dir, yy = y + tap.dy;
+                    if (xx < 0 || xx >= W || yy >= H) continue;
+                    const size_t j = size_t(yy) * size_t(W) + size_t(xx);
+                    if (m.layer[j] != layer || s.object[j] != obj) continue;
+                    inTarget[nIn] = &errCur[4 * j];
+                    inWeight[nIn++] = tap.weight;
+                    totalIn += tap.weight;
+                }
+                if (nm) {
+                    for (const Tap& tap : nextSlice) {
+                        const int32_t xx = x + tap.dx, yy = y + tap.dy;
+                        if (xx < 0 || xx >= W || yy < 0 || yy >= H) continue;
+                        const size_t j = size_t(yy) * size_t(W) + size_t(xx);
+                        if (nm->layer[j] != layer || next->object[j] != obj) continue;
+                        upTarget[nUp] = &errNext[4 * j];
+                        upWeight[nUp++] = tap.weight;
+                        totalUp += tap.weight;
+                    }
+                }
+                auto spread = [](float* const* target, const float* weight, int count,
+                                 float scale, const float* e) {
+                    for (int k = 0; k < count; ++k) {
+                        const float w = weight[k] * scale;
+                        float* q = target[k];
+                        q[0] += w * e[0];
+                        q[1] += w * e[1];
+                        q[2] += w * e[2];
+                        q[3] += w * e[3];
+                    }
+                };
+                if (nIn > 0) {
+                    spread(inTarget, inWeight, nIn, 1.0f / totalIn, a);
+                    if (nUp > 0) spread(upTarget, upWeight, nUp, crossShare / totalUp, q5);
+                } else if (nUp > 0) {
+                    spread(upTarget, upWeight, nUp, 1.0f / totalUp, a);
+                } // else: an isolated voxel, its error has nowhere to go
+            }
+        }
+        return good;
+    }
+
+    template <typename Tones>
+    void run(const HalftoneSlice& s, const LayerMap& m, const Tones& tones,
+             const HalftoneSlice* next, const LayerMap* nm, uint8_t* out) {
+        const bool deepOk = fillDeep(s, m, tones, out);
+        std::vector<char> ok(size_t(L), 1);
+        tbb::parallel_for(0, L, [&](int l) { ok[size_t(l)] = diffuseLayer(l, s, m, tones, next, nm, out); });
+        if (!deepOk || std::find(ok.begin(), ok.end(), 0) != ok.end())
+            throw InputError("halftone: slice " + std::to_string(s.z) +
+                             " has a tonal value outside [0, 1] (−1 marks a surface voxel "
+                             "without tones: run metamer separate on the surface first)");
+    }
+};
+
+LayeredHalftoner::LayeredHalftoner(const HalftoneOptions& options, const Printer& printer,
+                                   glm::ivec3 dims, glm::dvec3 voxelSize)
+    : mImpl(std::make_unique<Impl>()) {
+    Impl& I = *mImpl;
+    I.opt = options;
+    I.printerName = printer.name;
+    if (!(dims.x > 0 && dims.y > 0 && dims.z > 0))
+        throw UsageError("halftone: the volume has no voxels");
+    if (!(voxelSize.x > 0 && voxelSize.y > 0 && voxelSize.z > 0))
+        throw UsageError("halftone: the voxel size must be positive");
+    I.W = dims.x;
+    I.H = dims.y;
+    I.D = dims.z;
+    I.n = size_t(dims.x) * size_t(dims.y);
+    // A layer at least one voxel step thick in every direction has no holes under 6-neighbour
+    // moves (ALGORITHMS §1).
+    I.h = std::max({voxelSize.x, voxelSize.y, voxelSize.z});
+    if (!(options.nearDepthMm > 0) || !std::isfinite(options.nearDepthMm))
+        throw UsageError("halftone: --near-depth must be a positive number of mm");
+    const double layers = std::ceil(options.nearDepthMm / I.h - 1e-9);
+    if (layers > 254)
+        throw UsageError("halftone: --near-depth " + std::to_string(options.nearDepthMm) +
+                         " mm makes more than 254 layers of " + std::to_string(I.h) + " mm");
+    I.L = std::max(1, int(layers));
+    if (!(options.threshold > 0 && options.threshold < 1))
+        throw UsageError("halftone: --threshold must lie strictly between 0 and 1");
+    if (options.restartSlices < 1) throw UsageError("halftone: restartSlices must be ≥ 1");
+    if (!(options.crossSliceShare >= 0 && options.crossSliceShare < 1))
+        throw UsageError("halftone: the cross-slice share must lie in [0, 1)");
+    const MaterialRole roles[5] = {MaterialRole::Cyan, MaterialRole::Magenta,
+                                   MaterialRole::Yellow, MaterialRole::Black, MaterialRole::White};
+    for (int k = 0; k < 5; ++k) I.index[k] = printer.materialIndex(roles[k]);
+    I.clear = printer.materialIndex(MaterialRole::Clear);
+    if (std::find(I.index, I.index + 5, 0) != I.index + 5 || I.clear == 0)
+        throw UsageError("halftone: printer '" + printer.name + "' lacks one of the roles cyan, "
+                         "magenta, yellow, black, white, clear");
+
+    // Floyd–Steinberg in the slice (7 ahead; 3, 5, 1 on the next row, behind to ahead) and a
+    // 3 × 3 binomial on the next slice, each weight divided by the tap's physical length over
+    // its index length: on anisotropic voxels error reaches physically near voxels first, and
+    // on cubic voxels the filter is exactly FS + binomial. The next-slice term has strength β.
+    auto scale = [&](int dx, int dy, int dz) {
+        const double idx = std::sqrt(double(dx * dx + dy * dy + dz * dz));
+        const glm::dvec3 p(dx * voxelSize.x, dy * voxelSize.y, dz * voxelSize.z);
+        return idx / std::sqrt(p.x * p.x + p.y * p.y + p.z * p.z);
+    };
+    auto binom = [](int dx, int dy) { return double((2 - std::abs(dx)) * (2 - std::abs(dy))); };
+    const int fs[4][3] = {{1, 0, 7}, {-1, 1, 3}, {0, 1, 5}, {1, 1, 1}};
+    double sumIn = 0, sumNext = 0;
+    for (int k = 0; k < 4; ++k) sumIn += fs[k][2] * scale(fs[k][0], fs[k][1], 0);
+    for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx)
+            sumNext += binom(dx, dy) * scale(dx, dy, 1);
+    const double beta = options.crossSliceShare;
+    for (int k = 0; k < 4; ++k)
+        I.inSlice[size_t(k)] = {fs[k][0], fs[k][1],
+                                float(fs[k][2] * scale(fs[k][0], fs[k][1], 0) / sumIn)};
+    int t = 0;
+    for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx)
+            I.nextSlice[size_t(t++)] = {
+                dx, dy,
+                float(binom(dx, dy) * scale(dx, dy, 1) / sumNext)};
+    I.crossShare = float(beta);
+
+    I.hashPrefix.resize(size_t(I.W));
+    for (int32_t x = 0; x < I.W; ++x) I.hashPrefix[size_t(x)] = mix64(mix64(options.seed) ^ uint32_t(x));
+    I.errCur.assign(4 * I.n, 0.0f);
+    I.errNext.assign(4 * I.n, 0.0f);
+
+}
+
+LayeredHalftoner::~LayeredHalftoner() = default;
+
+int32_t LayeredHalftoner::bandStart(int32_t z) const {
+    return z - z % mImpl->opt.restartSlices;
+}
+
+double LayeredHalftoner::layerThicknessMm() const { return mImpl->h; }
+int LayeredHalftoner::layerCount() const { return mImpl->L; }
+
+void LayeredHalftoner::process(const HalftoneSlice& current, const HalftoneSlice* next,
+                               uint8_t* material) {
+    Impl& I = *mImpl;
+    const int32_t z = current.z, R = I.opt.restartSlices;
+    if (z < 0 || z >= I.D) throw Error("halftone: slice " + std::to_string(z) + " is outside the volume");
+    const bool restart = z % R == 0;
+    if (!restart && z != I.lastZ + 1)
+        throw Error("halftone: slice " + std::to_string(z) + " must follow slice " +
+                    std::to_string(z - 1) + " or start a band (a multiple of " +
+                    std::to_string(R) + ")");
+    const bool wantNext = z + 1 < I.D && (z + 1) % R != 0;
+    if (wantNext && (!next || next->z != z + 1))
+        throw Error("halftone: slice " + std::to_string(z) + " needs slice " +
+                    std::to_string(z + 1) + " as its next slice");
+    for (const HalftoneSlice* s : {&current, wantNext ? next : nullptr}) {
+        if (!s) continue;
+        if (s->payload) {
+            if (s->toneTableSize == 0 || !s->toneTable)
+                throw InputError("halftone: the surface has no tonal values (tone_c … "
+                                 "tone_gamma); run metamer separate first");
+            if (s->toneTable != I.checkedTable || s->toneTableSize != I.checkedSize) {
+                for (size_t k = 0; k < s->toneTableSize; ++k)
+                    for (float v : s->toneTable[k])
+                        if (!inUnit(v))
+                            throw InputError(
+                                "halftone: surface voxel " + std::to_string(k) +
+                                " has a tonal value " + std::to_string(v) +
+                                " outside [0, 1] (−1 marks one without tones: run metamer "
+                                "separate first)");
+                I.checkedTable = s->toneTable;
+                I.checkedSize = s->toneTableSize;
+            }
+        } else if (std::find(s->tonePlanes.begin(), s->tonePlanes.end(), nullptr) !=
+                   s->tonePlanes.end()) {
+            throw Error("halftone: slice " + std::to_string(s->z) + " has no tonal values");
+        }
+    }
+
+    // The layer map of this slice was built as the previous call's next slice, if any.
+    LayerMap* cur = &I.maps[0];
+    LayerMap* other = &I.maps[1];
+    if (I.maps[1].z == z) std::swap(cur, other);
+    if (cur->z != z || restart) I.buildMap(current, *cur);
+    if (restart) std::fill(I.errCur.begin(), I.errCur.end(), 0.0f);
+    const LayerMap* nm = nullptr;
+    if (wantNext) {
+        I.buildMap(*next, *other);
+        nm = other;
+    } else {
+        other->z = std::numeric_limits<int32_t>::min();
+    }
+
+    if (current.payload)
+        I.run(current, *cur, PayloadTones{current.payload, current.toneTable},
+              wantNext ? next : nullptr, nm, material);
+    else
+        I.run(current, *cur, PlanarTones{current.tonePlanes}, wantNext ? next : nullptr, nm,
+              material);
+    std::swap(I.errCur, I.errNext);
+    I.lastZ = z;
+}
+
+nlohmann::json LayeredHalftoner::metadata() const {
+    const Impl& I = *mImpl;
+    return {{"halftoner", "layered vector error diffusion"},
+            {"near_depth_mm", I.opt.nearDepthMm},
+            {"threshold", I.opt.threshold},
+            {"seed", I.opt.seed},
+            {"restart_slices", I.opt.restartSlices},
+            {"cross_slice_share", I.opt.crossSliceShare},
+            {"layer_thickness_mm", I.h},
+            {"layers", I.L},
+            {"printer", I.printerName}};
+}
+
+} // namespace metamer

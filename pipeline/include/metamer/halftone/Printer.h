@@ -1,0 +1,73 @@
+/// @file Printer.h
+/// @brief A printer description: its materials (names, order, display colours, roles), its voxel
+/// and its layer modes (DESIGN §3 "materials"). The halftoner maps its five outputs (C, M, Y, K,
+/// white) and the white → clear step onto the materials that carry those roles.
+///
+/// JSON form (`metamer halftone --printer FILE`; docs/halftone.md), strict: unknown keys, wrong
+/// types, duplicate names or colours and missing roles are errors naming the file and the key.
+/// @code
+/// {"name": "Stratasys J750",
+///  "voxel_mm": [0.0423, 0.0847, 0.027],
+///  "layer_modes": [{"name": "high-mix", "thickness_mm": 0.027}, ...],
+///  "materials": [{"name": "VeroCyan-V", "role": "cyan", "rgba": [0, 158, 224, 255]}, ...]}
+/// @endcode
+/// Material index i + 1 in voxels is materials[i] (0 is empty), so the order in the file is the
+/// order of the indices.
+#pragma once
+
+#include <glm/vec3.hpp>
+#include <nlohmann/json.hpp>
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace metamer {
+
+/// What the halftoner uses a material for. Materials without a role (e.g. support) may be listed
+/// but are never placed by the halftoner.
+enum class MaterialRole { None, Cyan, Magenta, Yellow, Black, White, Clear };
+
+/// "cyan", …, "clear", "none".
+const char* materialRoleName(MaterialRole role);
+
+struct PrinterMaterial {
+    std::string name;                ///< e.g. "VeroCyan-V"
+    MaterialRole role = MaterialRole::None;
+    std::array<uint8_t, 4> rgba{};   ///< display colour, sRGB 0..255, and display opacity 0..255
+};
+
+/// A layer thickness the printer can build (the J750: 27 µm "high mix", 14 µm "high quality").
+struct LayerMode {
+    std::string name;
+    double thicknessMm = 0;
+};
+
+struct Printer {
+    std::string name;
+    glm::dvec3 voxelSize{0.0};           ///< mm (x, y, z)
+    std::vector<LayerMode> layerModes;
+    std::vector<PrinterMaterial> materials; ///< voxel index i + 1 is materials[i]
+
+    /// The voxel index (1…) of the material with this role; 0 if none has it.
+    uint8_t materialIndex(MaterialRole role) const;
+    /// The JSON form above (round-trips through printerFromJson).
+    nlohmann::json toJson() const;
+};
+
+/// The default: Stratasys J750, voxel 0.0423 × 0.0847 × 0.027 mm, layer modes 27 and 14 µm,
+/// materials 1 C (VeroCyan-V), 2 M (VeroMagenta-V), 3 Y (VeroYellow-V), 4 K (VeroBlackPlus),
+/// 5 W (VeroPureWhite), 6 T (VeroClear). The display colours are approximations for previews.
+Printer defaultPrinter();
+
+/// Parses the JSON form; `where` (a file name) prefixes every error. Requires the roles cyan,
+/// magenta, yellow, black, white and clear exactly once each; at most 255 materials; unique
+/// names and display colours; rgba ≠ (0, 0, 0, 0) (empty in a slice stack).
+/// @throw InputError naming where, the key and the problem.
+Printer printerFromJson(const nlohmann::json& j, const std::string& where);
+
+/// Reads a printer description file. @throw InputError naming the file.
+Printer readPrinter(const std::string& path);
+
+} // namespace metamer

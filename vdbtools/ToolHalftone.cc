@@ -1,0 +1,216 @@
+// metamer halftone: tonal values per voxel (a surface with tone grids, a volume or a slice
+// stack) → one material per voxel (material.vdb or a material slice stack).
+#include "Tools.h"
+
+#include <metamer/core/Error.h>
+#include <metamer/core/Log.h>
+#include <metamer/core/Progress.h>
+#include <metamer/core/RunReport.h>
+#include <metamer/export/MaterialStack.h>
+#include <metamer/halftone/HalftoneInput.h>
+#include <metamer/halftone/LayeredHalftoner.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+
+namespace metamer {
+namespace cli {
+
+namespace {
+
+/// "A:B" → [A, B) slices; either side may be empty.
+std::pair<int32_t, int32_t> parseSliceRange(const std::string& text) {
+    const size_t colon = text.find(':');
+    if (colon == std::string::npos)
+        throw UsageError("--slices " + text + ": expected A:B (first slice, one past the last)");
+    auto part = [&](const std::string& s, int32_t fallback) {
+        if (s.empty()) return fallback;
+        char* end = nullptr;
+        const long v = std::strtol(s.c_str(), &end, 10);
+        if (end != s.c_str() + s.size() || v < 0 || v > INT32_MAX)
+            throw UsageError("--slices " + text + ": '" + s + "' is not a slice number");
+        return int32_t(v);
+    };
+    const int32_t a = part(text.substr(0, colon), 0);
+    const int32_t b = part(text.substr(colon + 1), INT32_MAX);
+    if (b <= a) throw UsageError("--slices " + text + ": the range is empty");
+    return {a, b};
+}
+
+uint64_t parseSeed(const std::string& text) {
+    char* end = nullptr;
+    const unsigned long long v = std::strtoull(text.c_str(), &end, 10);
+    if (text.empty() || text[0] == '-' || end != text.c_str() + text.size())
+        throw UsageError("--seed " + text + ": expected a non-negative integer");
+    return uint64_t(v);
+}
+
+HalftoneOptions halftoneOptions(const Args& args) {
+    HalftoneOptions o;
+    if (args.has("near-depth")) o.nearDepthMm = args.number("near-depth");
+    if (args.has("threshold")) o.threshold = args.number("threshold");
+    if (args.has("seed")) o.seed = parseSeed(args.get("seed"));
+    if (!(o.nearDepthMm > 0)) throw UsageError("--near-depth must be a positive number of mm");
+    if (!(o.threshold > 0 && o.threshold < 1))
+        throw UsageError("--threshold must lie strictly between 0 and 1");
+    return o;
+}
+
+MaterialVolumeInfo materialInfo(const HalftoneInput& in, const Printer& printer,
+                                const LayeredHalftoner& ht, const std::string& input) {
+    MaterialVolumeInfo info;
+    info.dims = in.dims();
+    info.voxelSize = in.voxelSize();
+    info.originMm = in.originMm();
+    for (const auto& m : printer.materials) info.materials.push_back({m.name, m.rgba});
+    info.metadata = ht.metadata();
+    info.metadata["printer"] = printer.toJson();
+    info.metadata["input"] = input;
+    return info;
+}
+
+int runHalftone(const Args& args) {
+    // Phase 1: options, printer and output path, before any work.
+    const std::string input = args.positional()[0];
+    const std::string output = args.get("output");
+    checkOutputPath(output, args.positional());
+    const HalftoneOptions options = halftoneOptions(args);
+    const Printer printer = args.has("printer") ? readPrinter(args.get("printer")) : defaultPrinter();
+    int32_t first = 0, last = INT32_MAX;
+    if (args.has("slices")) std::tie(first, last) = parseSliceRange(args.get("slices"));
+    const bool preview = args.has("preview-grids");
+
+    // Phase 2: open the input over the slices needed: from the band start of the first slice
+    // to one past the last (its layers decide where the last slice's error goes).
+    const int32_t band = options.restartSlices;
+    const int32_t feedBegin = first - first % band;
+    const int32_t feedEnd = last == INT32_MAX ? INT32_MAX : last + 1;
+    std::unique_ptr<HalftoneInput> in;
+    {
+        StageTimer timer("read");
+        in = std::make_unique<HalftoneInput>(input, feedBegin, feedEnd);
+    }
+    RunReport::current().addInput(input);
+    const glm::ivec3 dims = in->dims();
+    if (first >= dims.z)
+        throw InputError("halftone: --slices starts at " + std::to_string(first) + ", but " +
+                         input + " has " + std::to_string(dims.z) + " slices");
+    last = std::min(last, dims.z);
+    bool otherVoxel = false;
+    for (int a = 0; a < 3; ++a)
+        otherVoxel |= std::abs(in->voxelSize()[a] - printer.voxelSize[a]) > 1e-6 * printer.voxelSize[a];
+    if (otherVoxel)
+        logWarning("halftone: " + input + " has voxels of " + std::to_string(in->voxelSize().x) +
+                   " × " + std::to_string(in->voxelSize().y) + " × " +
+                   std::to_string(in->voxelSize().z) + " mm, not the printer's");
+    LayeredHalftoner ht(options, printer, dims, in->voxelSize());
+    MaterialSliceWriter writer(output, materialInfo(*in, printer, ht, input),
+                               args.outputCommandLine(), preview, first, last);
+
+    const size_t n = size_t(dims.x) * size_t(dims.y);
+    std::vector<uint8_t> material(n);
+    double halftoneSeconds = 0, readSeconds = 0, writeSeconds = 0;
+    using Clock = std::chrono::steady_clock;
+    auto seconds = [](Clock::time_point a, Clock::time_point b) {
+        return std::chrono::duration<double>(b - a).count();
+    };
+    Progress progress("halftone", uint64_t(last - feedBegin));
+    const int32_t readEnd = std::min(dims.z, feedEnd);
+    auto t0 = Clock::now();
+    HalftoneSlice slot[2];
+    int k = 0;
+    slot[k] = in->read(feedBegin, k);
+    readSeconds += seconds(t0, Clock::now());
+    for (int32_t z = feedBegin; z < last; ++z) {
+        t0 = Clock::now();
+        const bool hasNext = z + 1 < readEnd;
+        if (hasNext) slot[1 - k] = in->read(z + 1, 1 - k);
+        const auto t1 = Clock::now();
+        try {
+            ht.process(slot[k], hasNext ? &slot[1 - k] : nullptr, material.data());
+        } catch (const InputError& e) {
+            throw InputError(std::string(e.what()) + " (in " + input + ")");
+        }
+        const auto t2 = Clock::now();
+        if (z >= first) writer.writeSlice(z, material.data());
+        const auto t3 = Clock::now();
+        readSeconds += seconds(t0, t1);
+        halftoneSeconds += seconds(t1, t2);
+        writeSeconds += seconds(t2, t3);
+        k = 1 - k;
+        progress.advance();
+    }
+    progress.finish();
+    t0 = Clock::now();
+    writer.finish();
+    writeSeconds += seconds(t0, Clock::now());
+
+    auto& report = RunReport::current();
+    report.addStageSeconds("input", readSeconds);
+    report.addStageSeconds("halftone", halftoneSeconds);
+    report.addStageSeconds("write", writeSeconds);
+    report.addOutput(output);
+    const uint64_t voxels = uint64_t(n) * uint64_t(last - first);
+    report.setCount("slices", uint64_t(last - first));
+    report.setCount("bounding_box_voxels", voxels);
+    char line[256];
+    std::snprintf(line, sizeof line,
+                  "halftone: %d slices from a %s; %.2f s halftone (%.2f ns per bounding-box "
+                  "voxel), %.2f s input, %.2f s output",
+                  int(last - first), in->kind().c_str(), halftoneSeconds,
+                  1e9 * halftoneSeconds / double(voxels), readSeconds, writeSeconds);
+    logInfo(line);
+    return 0;
+}
+
+} // namespace
+
+ToolSpec halftoneTool() {
+    ToolSpec t;
+    t.name = "halftone";
+    t.summary = "layered halftoning and white-to-clear: tonal values to one material per voxel";
+    t.synopsis = "[options] surface.vdb|volume.vdb|STACK/ -o material.vdb|DIR/";
+    t.description =
+        "Turns tonal values C, M, Y, K, gamma into one printer material per voxel (the paper's "
+        "section 4.2). Voxels closer to their object's surface than --near-depth are halftoned "
+        "by vector error diffusion within layers of equal distance to the surface (layers one "
+        "largest voxel step thick; error only to not-yet-visited neighbours of the same layer "
+        "and object, in the slice and the next one, weighted by physical offset); deeper voxels "
+        "are white. Every white voxel then becomes clear with probability tau(gamma, d) of the "
+        "paper's eq. 3, from a hash of (x, y, z, --seed). docs/halftone.md has the details.\n"
+        "\n"
+        "The input is a surface.vdb with tone grids (from metamer separate, or raw \"cmykg\" "
+        "tones in the scene), streamed slice by slice; a volume.vdb with grids distance, object "
+        "and tone_c ... tone_gamma; or a slice-stack folder with those channels. With -o "
+        "FILE.vdb, writes an Int32 grid material (0 empty, then the printer's materials in "
+        "order; the J750 default: 1 C, 2 M, 3 Y, 4 K, 5 W, 6 T); otherwise a material slice "
+        "stack of RGBA PNGs. The settings are recorded in the output's metadata.\n"
+        "\n"
+        "The error diffusion restarts every 32 slices, so any --slices range gives exactly the "
+        "same slices as a full run, for any --threads.";
+    t.options = {
+        {"output", 'o', "FILE.vdb|DIR/", "Where to write (atomically)."},
+        {"printer", 0, "FILE", "Printer description (JSON: materials, roles, voxel, layer "
+                               "modes); default the Stratasys J750 set C, M, Y, K, W, T."},
+        {"near-depth", 0, "MM", "Depth below the surface to which colour is halftoned; deeper "
+                                "voxels are white (default 0.5)."},
+        {"threshold", 0, "T", "The t of eq. 3 in (0, 1): gamma up to t is made near the "
+                              "surface, the rest deeper (default 0.5)."},
+        {"seed", 0, "N", "Seed of the white-to-clear hash (default 0)."},
+        {"slices", 0, "A:B", "Only slices A to B-1 (either may be left out); they equal the "
+                             "same slices of a full run."},
+        {"preview-grids", 0, "", "Also write Float density and Vec3s color grids (material.vdb "
+                                 "only) that Blender and Houdini show without setup."},
+    };
+    t.minPositional = 1;
+    t.maxPositional = 1;
+    t.run = runHalftone;
+    return t;
+}
+
+static const ToolRegistration sRegistration(50, halftoneTool);
+
+} // namespace cli
+} // namespace metamer
