@@ -4,7 +4,7 @@ include(GoogleTest)
 file(GLOB_RECURSE test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/Test*.cc)
 add_executable(metamer_tests ${test_sources})
 target_link_libraries(metamer_tests PRIVATE metamer::pipeline metamer::plugins GTest::gtest_main
-                      OpenMeshCore PkgConfig::OIIO PkgConfig::LCMS2 nlohmann_json::nlohmann_json metamer_warnings)
+                      OpenMeshCore PkgConfig::OIIO PkgConfig::LCMS2 PkgConfig::LIBZIP nlohmann_json::nlohmann_json metamer_warnings)
 target_compile_definitions(metamer_tests PRIVATE
     METAMER_BINARY="$<TARGET_FILE:metamer>"
     METAMER_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"

@@ -1,0 +1,428 @@
+// GrabCAD Voxel Print jobs: plan (resampling, padding), per-slice colouring and PNG encoding,
+// ConfigFile.xml / manifest.json, and the zip container (libzip).
+#include "MaterialBackends.h"
+#include "Png.h"
+
+#include <metamer/core/AtomicOutput.h>
+#include <metamer/core/Error.h>
+#include <metamer/core/Progress.h>
+#include <metamer/core/Version.h>
+#include <metamer/export/GcvfWriter.h>
+
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+#include <zip.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <sstream>
+
+namespace metamer {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr double kMmPerInch = 25.4;
+
+/// Nearest-neighbour map of one axis: output k ← input voxel containing output k's centre.
+/// Within the tolerance the axis maps 1:1 (returns false).
+bool planAxis(int32_t n, double input, double target, double tolerance,
+              std::vector<int32_t>& source) {
+    if (std::abs(input - target) <= tolerance * target) {
+        source.resize(size_t(n));
+        for (int32_t k = 0; k < n; ++k) source[size_t(k)] = k;
+        return false;
+    }
+    const int64_t out = std::max<int64_t>(1, std::llround(double(n) * input / target));
+    if (out > int64_t(1) << 30)
+        throw UsageError("export: resampling to " + std::to_string(out) +
+                         " voxels on one axis is too large; check the voxel size");
+    source.resize(size_t(out));
+    for (int64_t k = 0; k < out; ++k)
+        source[size_t(k)] = int32_t(std::min<int64_t>(
+            n - 1, int64_t(std::floor((double(k) + 0.5) * target / input))));
+    return true;
+}
+
+std::string rgbaWords(const std::array<uint8_t, 4>& c) {
+    return std::to_string(c[0]) + " " + std::to_string(c[1]) + " " + std::to_string(c[2]) + " " +
+           std::to_string(c[3]);
+}
+
+std::string xmlEscape(const std::string& s) {
+    std::string out;
+    for (char c : s) {
+        switch (c) {
+        case '&': out += "&amp;"; break;
+        case '<': out += "&lt;"; break;
+        case '>': out += "&gt;"; break;
+        case '"': out += "&quot;"; break;
+        default: out += c;
+        }
+    }
+    return out;
+}
+
+void writeText(const fs::path& path, const std::string& text) {
+    std::ofstream f(path, std::ios::binary);
+    f << text;
+    f.close();
+    if (!f) throw Error("export: cannot write " + path.string());
+}
+
+} // namespace
+
+std::string gcvfLayerFileName(int32_t n) { return "slice_" + std::to_string(n) + ".png"; }
+
+GcvfPlan planGcvf(const MaterialVolumeInfo& info, const GcvfOptions& o) {
+    validateMaterialVolumeInfo(info, "export");
+    if (o.dpiX < 1 || o.dpiX > 10000 || o.dpiY < 1 || o.dpiY > 10000)
+        throw UsageError("export: dpi must be 1..10000, not " + std::to_string(o.dpiX) + "," +
+                         std::to_string(o.dpiY));
+    if (!(o.layerUm > 0 && o.layerUm <= 1000))
+        throw UsageError("export: the layer thickness must be in (0, 1000] µm");
+    if (!(o.matchTolerance >= 0 && o.matchTolerance <= 0.1))
+        throw UsageError("export: the voxel-size tolerance must be in [0, 0.1]");
+    if (o.minSlices < 0 || o.minSlices > 1000000)
+        throw UsageError("export: the minimum slice count must be 0..1000000");
+    if (o.maxMaterialsPerLayer < 1 || o.maxMaterialsPerLayer > 255)
+        throw UsageError("export: the material limit per layer must be 1..255");
+    if (o.pngCompression < 0 || o.pngCompression > 9)
+        throw UsageError("export: the PNG compression level must be 0..9");
+    for (const MaterialInfo& m : info.materials)
+        if (m.rgba == o.background)
+            throw UsageError("export: material " + m.name + " has the background colour " +
+                             rgbaWords(o.background) + "; choose another --background");
+    GcvfPlan p;
+    p.inputDims = info.dims;
+    p.targetVoxel = {kMmPerInch / o.dpiX, kMmPerInch / o.dpiY, o.layerUm / 1000.0};
+    std::vector<int32_t> y;
+    p.resampled.x = planAxis(info.dims.x, info.voxelSize.x, p.targetVoxel.x, o.matchTolerance,
+                             p.sourceX);
+    p.resampled.y = planAxis(info.dims.y, info.voxelSize.y, p.targetVoxel.y, o.matchTolerance, y);
+    p.resampled.z = planAxis(info.dims.z, info.voxelSize.z, p.targetVoxel.z, o.matchTolerance,
+                             p.sourceZ);
+    p.sourceY.assign(y.rbegin(), y.rend());  // image row 0 = maximum y (a top view)
+    p.width = int32_t(p.sourceX.size());
+    p.height = int32_t(p.sourceY.size());
+    p.modelLayers = int32_t(p.sourceZ.size());
+    p.layers = std::max(p.modelLayers, o.minSlices);
+    return p;
+}
+
+struct GcvfWriter::Impl {
+    std::string path;
+    MaterialVolumeInfo info;
+    GcvfOptions options;
+    GcvfPlan plan;
+    std::unique_ptr<AtomicOutput> staging;  // the PNG folder (the output itself without zip)
+    std::unique_ptr<AtomicOutput> zipOut;
+    std::vector<int32_t> firstLayer, layerCount;  // per input z
+    std::vector<uint32_t> table;                  // RGBA per material index, 0 = background
+    std::mutex mutex;
+    std::vector<uint8_t> received;
+    int64_t receivedCount = 0;
+    bool finished = false;
+    std::vector<std::vector<uint64_t>> sliceCounts;  // per input z, per material index
+    std::vector<uint64_t> totals;
+
+    fs::path stagingFile(int32_t layer) const {
+        return fs::path(staging->tempPath()) / gcvfLayerFileName(layer);
+    }
+    void writeLayerImage(int32_t layer, const std::vector<uint32_t>& rgba) const {
+        detail::writeRgbaPng(stagingFile(layer).string(), plan.width, plan.height,
+                             reinterpret_cast<const uint8_t*>(rgba.data()),
+                             options.pngCompression, "export " + path);
+    }
+    /// The folder form needs every layer as its own file; the zip refers to the first copy.
+    void copyLayer(int32_t from, int32_t to) const {
+        if (options.zip) return;
+        fs::copy_file(stagingFile(from), stagingFile(to), fs::copy_options::overwrite_existing);
+    }
+    int32_t layerSourceFile(int32_t layer) const {
+        return layer < plan.modelLayers ? firstLayer[size_t(plan.sourceZ[size_t(layer)])]
+                                        : plan.modelLayers;
+    }
+    std::string configXml() const;
+    std::string manifestJson() const;
+    void writeZip() const;
+};
+
+GcvfWriter::GcvfWriter(const std::string& path, const MaterialVolumeInfo& info,
+                       const GcvfOptions& options)
+    : mImpl(std::make_unique<Impl>()) {
+    Impl& s = *mImpl;
+    s.path = fs::path(path).has_filename() ? path : fs::path(path).parent_path().string();
+    s.info = info;
+    s.options = options;
+    s.plan = planGcvf(info, options);
+    if (fs::is_directory(s.path) && options.zip)
+        throw InputError("export: " + s.path + " is a folder; a .gcvf output must be a file");
+    if (fs::exists(s.path) && !fs::is_directory(s.path) && !options.zip)
+        throw InputError("export: " + s.path + " exists and is not a folder");
+    s.table = detail::materialRgbaTable(info);
+    s.table[0] = detail::packRgba(options.background.data());
+    const int32_t D = info.dims.z;
+    s.firstLayer.assign(size_t(D), -1);
+    s.layerCount.assign(size_t(D), 0);
+    for (int32_t k = 0; k < s.plan.modelLayers; ++k) {
+        const int32_t z = s.plan.sourceZ[size_t(k)];
+        if (s.firstLayer[size_t(z)] < 0) s.firstLayer[size_t(z)] = k;
+        ++s.layerCount[size_t(z)];
+    }
+    s.received.assign(size_t(D), 0);
+    s.sliceCounts.assign(size_t(D), {});
+    if (options.zip) {
+        s.zipOut = std::make_unique<AtomicOutput>(s.path);
+        s.staging = std::make_unique<AtomicOutput>(s.path + ".layers", /*directory=*/true);
+    } else {
+        s.staging = std::make_unique<AtomicOutput>(s.path, /*directory=*/true);
+    }
+}
+
+GcvfWriter::~GcvfWriter() = default;
+
+const GcvfPlan& GcvfWriter::plan() const { return mImpl->plan; }
+const std::vector<uint64_t>& GcvfWriter::voxelCounts() const { return mImpl->totals; }
+
+void GcvfWriter::writeSlice(int32_t z, const uint8_t* material) {
+    Impl& s = *mImpl;
+    const std::string what = "export " + s.path + ": input slice " + std::to_string(z);
+    if (z < 0 || z >= s.info.dims.z)
+        throw Error(what + " is outside 0.." + std::to_string(s.info.dims.z - 1));
+    {
+        std::lock_guard<std::mutex> lock(s.mutex);
+        if (s.finished) throw Error(what + ": the writer is finished");
+        if (s.received[size_t(z)]) throw Error(what + " was given twice");
+        s.received[size_t(z)] = 1;
+    }
+    const size_t nMaterials = s.info.materials.size() + 1;
+    std::vector<uint64_t> counts(nMaterials, 0);
+    if (s.layerCount[size_t(z)] > 0) {
+        const GcvfPlan& p = s.plan;
+        const size_t W = size_t(s.info.dims.x);
+        std::vector<uint32_t> rgba(size_t(p.width) * size_t(p.height));
+        std::array<uint64_t, 256> histogram{};
+        for (int32_t r = 0; r < p.height; ++r) {
+            const uint8_t* row = material + size_t(p.sourceY[size_t(r)]) * W;
+            uint32_t* out = rgba.data() + size_t(r) * size_t(p.width);
+            for (int32_t c = 0; c < p.width; ++c) {
+                const uint8_t m = row[p.sourceX[size_t(c)]];
+                ++histogram[m];
+                out[c] = s.table[m];
+            }
+        }
+        for (size_t m = nMaterials; m < 256; ++m)
+            if (histogram[m])
+                throw Error(what + ": material index " + std::to_string(m) +
+                            " is not in the table (" + std::to_string(nMaterials - 1) +
+                            " materials)");
+        std::string used;
+        int usedCount = 0;
+        for (size_t m = 1; m < nMaterials; ++m)
+            if (histogram[m]) {
+                used += (usedCount++ ? ", " : "") + s.info.materials[m - 1].name;
+            }
+        if (usedCount > s.options.maxMaterialsPerLayer)
+            throw InputError(what + " (layer " + std::to_string(s.firstLayer[size_t(z)]) +
+                             ") uses " + std::to_string(usedCount) + " materials (" + used +
+                             "); GrabCAD Voxel Print takes at most " +
+                             std::to_string(s.options.maxMaterialsPerLayer) +
+                             " colours per layer");
+        std::copy(histogram.begin(), histogram.begin() + long(nMaterials), counts.begin());
+        const int32_t first = s.firstLayer[size_t(z)];
+        s.writeLayerImage(first, rgba);
+        for (int32_t k = 1; k < s.layerCount[size_t(z)]; ++k) s.copyLayer(first, first + k);
+    }
+    std::lock_guard<std::mutex> lock(s.mutex);
+    s.sliceCounts[size_t(z)] = std::move(counts);
+    ++s.receivedCount;
+}
+
+void GcvfWriter::finish() {
+    Impl& s = *mImpl;
+    {
+        std::lock_guard<std::mutex> lock(s.mutex);
+        if (s.finished) return;
+        if (s.receivedCount != int64_t(s.received.size())) {
+            const auto missing = std::find(s.received.begin(), s.received.end(), 0);
+            throw Error("export " + s.path + ": input slice " +
+                        std::to_string(missing - s.received.begin()) + " was never written");
+        }
+        s.finished = true;
+    }
+    const GcvfPlan& p = s.plan;
+    const size_t nMaterials = s.info.materials.size() + 1;
+    s.totals.assign(nMaterials, 0);
+    for (size_t z = 0; z < s.sliceCounts.size(); ++z)
+        for (size_t m = 0; m < s.sliceCounts[z].size(); ++m)
+            s.totals[m] += s.sliceCounts[z][m] * uint64_t(s.layerCount[z]);
+    if (p.layers > p.modelLayers) {
+        // Padding on top: empty layers after the model leave the print as it is, while GrabCAD
+        // refuses jobs of fewer than 30 slices.
+        s.writeLayerImage(p.modelLayers, std::vector<uint32_t>(size_t(p.width) * size_t(p.height),
+                                                                s.table[0]));
+        for (int32_t k = p.modelLayers + 1; k < p.layers; ++k) s.copyLayer(p.modelLayers, k);
+        s.totals[0] += uint64_t(p.layers - p.modelLayers) * uint64_t(p.width) * uint64_t(p.height);
+    }
+    writeText(fs::path(s.staging->tempPath()) / "ConfigFile.xml", s.configXml());
+    writeText(fs::path(s.staging->tempPath()) / "manifest.json", s.manifestJson());
+    if (s.options.zip) {
+        s.writeZip();
+        s.zipOut->commit();
+        s.staging.reset();  // removes the PNG folder
+    } else {
+        s.staging->commit();
+    }
+}
+
+std::string GcvfWriter::Impl::configXml() const {
+    std::ostringstream x;
+    x << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
+      << "<!-- GCVF - GrabCAD Voxel Print File, written by metamer " << kVersion << " -->\n"
+      << "<GCVF>\n"
+      << "    <Version>2</Version>\n"
+      << "    <Resolution>\n"
+      << "        <XDpi>" << options.dpiX << "</XDpi>\n"
+      << "        <YDpi>" << options.dpiY << "</YDpi>\n"
+      << "        <SliceThicknessNanoMeter>" << std::llround(options.layerUm * 1000.0)
+      << "</SliceThicknessNanoMeter>\n"
+      << "    </Resolution>\n"
+      << "    <SliceDimensions>\n"
+      << "        <SliceWidth>" << plan.width << "</SliceWidth>\n"
+      << "        <SliceHeight>" << plan.height << "</SliceHeight>\n"
+      << "    </SliceDimensions>\n"
+      << "    <SliceRange>\n"
+      << "        <StartIndex>0</StartIndex>\n"
+      << "        <NumberOfSlices>" << plan.layers << "</NumberOfSlices>\n"
+      << "    </SliceRange>\n"
+      << "    <BitDepth>4</BitDepth>\n"  // bytes per pixel: 32-bit RGBA
+      << "    <MaxNumberOfColors>" << options.maxMaterialsPerLayer << "</MaxNumberOfColors>\n"
+      << "    <DataSemantics>Materials</DataSemantics>\n"
+      << "    <CreationMode>MODEL_ONLY</CreationMode>\n"
+      << "    <ImageFilePrefix>slice_</ImageFilePrefix>\n"
+      << "    <MaterialList>\n"
+      << "        <BackGroundMaterialRGBA>" << rgbaWords(options.background)
+      << "</BackGroundMaterialRGBA>\n";
+    for (size_t i = 0; i < info.materials.size(); ++i) {
+        if (!totals[i + 1]) continue;  // list what the printer must load
+        x << "        <Material>\n"
+          << "            <Name>" << xmlEscape(info.materials[i].name) << "</Name>\n"
+          << "            <RGBA>" << rgbaWords(info.materials[i].rgba) << "</RGBA>\n"
+          << "            <VoxelCount>" << totals[i + 1] << "</VoxelCount>\n"
+          << "        </Material>\n";
+    }
+    x << "    </MaterialList>\n"
+      << "</GCVF>\n";
+    return x.str();
+}
+
+std::string GcvfWriter::Impl::manifestJson() const {
+    nlohmann::ordered_json m;
+    m["format"] = "metamer grabcad voxel print";
+    m["version"] = kVersion;
+    m["command_line"] = options.commandLine;
+    m["size"] = {plan.width, plan.height, plan.layers};
+    m["dpi"] = {options.dpiX, options.dpiY};
+    m["layer_thickness_nm"] = std::llround(options.layerUm * 1000.0);
+    m["voxel_size_mm"] = {plan.targetVoxel.x, plan.targetVoxel.y, plan.targetVoxel.z};
+    m["origin_mm"] = {info.originMm.x, info.originMm.y, info.originMm.z};
+    m["model_slices"] = plan.modelLayers;
+    m["padding_slices"] = plan.layers - plan.modelLayers;
+    m["slice_count"] = plan.layers;
+    m["first_slice"] = 0;
+    m["slice_file_pattern"] = "slice_%d.png";
+    m["orientation"] = {{"slice_0", "first printed layer (build plate side), input z = 0"},
+                        {"columns", "+x, column 0 = minimum x"},
+                        {"rows", "row 0 = maximum y (image = top view, +y up)"}};
+    m["input"] = {{"size", {info.dims.x, info.dims.y, info.dims.z}},
+                  {"voxel_size_mm", {info.voxelSize.x, info.voxelSize.y, info.voxelSize.z}},
+                  {"resampled", {bool(plan.resampled.x), bool(plan.resampled.y),
+                                 bool(plan.resampled.z)}},
+                  {"metadata", info.metadata.is_null() ? nlohmann::json::object() : info.metadata}};
+    m["background_rgba"] = {options.background[0], options.background[1], options.background[2],
+                            options.background[3]};
+    m["background_voxels"] = totals[0];
+    nlohmann::ordered_json mats = nlohmann::ordered_json::array();
+    for (size_t i = 0; i < info.materials.size(); ++i) {
+        const auto& c = info.materials[i].rgba;
+        mats.push_back({{"index", i + 1},
+                        {"name", info.materials[i].name},
+                        {"rgba", {c[0], c[1], c[2], c[3]}},
+                        {"voxel_count", totals[i + 1]}});
+    }
+    m["materials"] = mats;
+    return m.dump(2) + "\n";
+}
+
+void GcvfWriter::Impl::writeZip() const {
+    const std::string& out = zipOut->tempPath();
+    int error = 0;
+    zip_t* za = zip_open(out.c_str(), ZIP_CREATE | ZIP_TRUNCATE, &error);
+    if (!za) {
+        zip_error_t e;
+        zip_error_init_with_code(&e, error);
+        const std::string msg = zip_error_strerror(&e);
+        zip_error_fini(&e);
+        throw Error("export: cannot create " + out + ": " + msg);
+    }
+    auto fail = [&](const std::string& what) {
+        const std::string msg = what + ": " + zip_strerror(za);
+        zip_discard(za);
+        throw Error("export " + path + ": " + msg);
+    };
+    auto add = [&](const fs::path& file, const std::string& name) {
+        zip_source_t* src = zip_source_file(za, file.c_str(), 0, 0);
+        if (!src) fail("cannot read " + file.string());
+        const zip_int64_t idx = zip_file_add(za, name.c_str(), src, ZIP_FL_ENC_UTF_8);
+        if (idx < 0) {
+            zip_source_free(src);
+            fail("cannot add " + name);
+        }
+        // PNGs are deflated already; storing them keeps zipping at disk speed. A fixed time and
+        // mode keep the bytes a function of the content alone.
+        if (zip_set_file_compression(za, zip_uint64_t(idx), ZIP_CM_STORE, 0) != 0 ||
+            zip_file_set_mtime(za, zip_uint64_t(idx), time_t(946728000) /*2000-01-01 12:00 UTC*/, 0) != 0 ||
+            zip_file_set_external_attributes(za, zip_uint64_t(idx), 0, ZIP_OPSYS_UNIX,
+                                             zip_uint32_t(0100644) << 16) != 0)
+            fail("cannot set the attributes of " + name);
+    };
+    const fs::path dir(staging->tempPath());
+    add(dir / "ConfigFile.xml", "ConfigFile.xml");
+    for (int32_t k = 0; k < plan.layers; ++k)
+        add(dir / gcvfLayerFileName(layerSourceFile(k)), gcvfLayerFileName(k));
+    add(dir / "manifest.json", "manifest.json");
+    if (zip_close(za) != 0) fail("cannot write the archive");
+}
+
+void exportGcvf(const MaterialSliceReader& input, const std::string& output,
+                const GcvfOptions& options) {
+    const MaterialVolumeInfo& info = input.info();
+    if (input.zBegin() != 0 || input.zEnd() != info.dims.z)
+        throw InputError("export: the input holds slices " + std::to_string(input.zBegin()) +
+                         ".." + std::to_string(input.zEnd() - 1) + " of 0.." +
+                         std::to_string(info.dims.z - 1) + "; a printer job needs them all");
+    GcvfWriter writer(output, info, options);
+    const size_t n = size_t(info.dims.x) * size_t(info.dims.y);
+    tbb::enumerable_thread_specific<std::vector<uint8_t>> buffers(
+        [n] { return std::vector<uint8_t>(n); });
+    Progress progress("export", uint64_t(info.dims.z));
+    tbb::parallel_for(tbb::blocked_range<int32_t>(0, info.dims.z, 1),
+                      [&](const tbb::blocked_range<int32_t>& r) {
+                          std::vector<uint8_t>& buffer = buffers.local();
+                          for (int32_t z = r.begin(); z != r.end(); ++z) {
+                              input.readSlice(z, buffer.data());
+                              writer.writeSlice(z, buffer.data());
+                              progress.advance();
+                          }
+                      });
+    progress.finish();
+    writer.finish();
+}
+
+} // namespace metamer
