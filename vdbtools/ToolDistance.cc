@@ -12,7 +12,14 @@
 #include <openvdb/io/File.h>
 #include <tbb/parallel_for.h>
 
+#include <array>
 #include <chrono>
+#include <condition_variable>
+#include <deque>
+#include <exception>
+#include <functional>
+#include <mutex>
+#include <thread>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -56,6 +63,8 @@ public:
         mObject = openvdb::Int32Grid::create(0);
         mColor = openvdb::Vec3SGrid::create(openvdb::Vec3s(0.0f));
         mAlpha = openvdb::FloatGrid::create(0.0f);
+        if (!payloads.tone.empty())
+            for (auto& g : mTone) g = openvdb::FloatGrid::create(0.0f);
     }
 
     void add(const Slice& s) {
@@ -87,7 +96,9 @@ public:
             openvdb::Int32Tree::LeafNodeType* object = nullptr;
             openvdb::Vec3STree::LeafNodeType* color = nullptr;
             openvdb::FloatTree::LeafNodeType* alpha = nullptr;
+            std::array<openvdb::FloatTree::LeafNodeType*, 5> tone{};
         };
+        const bool tones = mTone[0] != nullptr;
         std::vector<Leaves> leaves(size_t(bw) * size_t(bh));
         tbb::parallel_for(0, bw * bh, [&](int b) {
             const int32_t bx = b % bw, by = b / bw;
@@ -106,6 +117,9 @@ public:
                             l.color = new openvdb::Vec3STree::LeafNodeType(
                                 origin, openvdb::Vec3s(0.0f));
                             l.alpha = new openvdb::FloatTree::LeafNodeType(origin, 0.0f);
+                            if (tones)
+                                for (auto& t : l.tone)
+                                    t = new openvdb::FloatTree::LeafNodeType(origin, 0.0f);
                         }
                         const openvdb::Index off =
                             openvdb::Index(((x & 7) << 6) | ((y & 7) << 3) | dz);
@@ -114,6 +128,9 @@ public:
                         l.object->setValueOn(off, s.object[p]);
                         l.color->setValueOn(off, openvdb::Vec3s(c.r, c.g, c.b));
                         l.alpha->setValueOn(off, c.a);
+                        if (tones)
+                            for (size_t t = 0; t < 5; ++t)
+                                l.tone[t]->setValueOn(off, mPayloads.tone[s.payload[p]][t]);
                     }
             }
         });
@@ -123,6 +140,8 @@ public:
             mObject->tree().addLeaf(l.object);
             mColor->tree().addLeaf(l.color);
             mAlpha->tree().addLeaf(l.alpha);
+            if (tones)
+                for (size_t t = 0; t < 5; ++t) mTone[t]->tree().addLeaf(l.tone[t]);
         }
         for (Slice& s : mSlab) s.object.clear();
         mFilled = false;
@@ -138,6 +157,11 @@ public:
             g->setName(name);
             g->setTransform(mVolume.transform);
             grids.push_back(g);
+        }
+        for (size_t t = 0; t < 5 && mTone[0]; ++t) {
+            mTone[t]->setName(kToneGridNames[t]);
+            mTone[t]->setTransform(mVolume.transform);
+            grids.push_back(mTone[t]);
         }
         mDistance->insertMeta("units", openvdb::StringMetadata("mm"));
         openvdb::MetaMap meta;
@@ -161,9 +185,16 @@ public:
         }
         makeVdbUuidDeterministic(out.tempPath());
         out.commit();
-        RunReport::current().setCount("volume_vdb_memory_bytes",
-                                      mDistance->memUsage() + mObject->memUsage() +
-                                          mColor->memUsage() + mAlpha->memUsage());
+        RunReport::current().setCount("volume_vdb_memory_bytes", memoryBytes());
+    }
+
+    /// Bytes the grids being built hold: a volume.vdb is kept in memory until it is written.
+    uint64_t memoryBytes() const {
+        uint64_t bytes =
+            mDistance->memUsage() + mObject->memUsage() + mColor->memUsage() + mAlpha->memUsage();
+        for (const auto& g : mTone)
+            if (g) bytes += g->memUsage();
+        return bytes;
     }
 
 private:
@@ -172,9 +203,109 @@ private:
     openvdb::FloatGrid::Ptr mDistance, mAlpha;
     openvdb::Int32Grid::Ptr mObject;
     openvdb::Vec3SGrid::Ptr mColor;
+    std::array<openvdb::FloatGrid::Ptr, 5> mTone; // tone_c … tone_gamma, if the surface has them
     std::vector<Slice> mSlab;
     int32_t mSlabZ0 = 0;
     bool mFilled = false;
+};
+
+/// Overlaps output with computing: a writer thread consumes slices (EXR encoding, VDB leaf
+/// building) in z order while the caller computes the next ones; a few reused buffers bound
+/// the memory to (depth + 1) slices. One consumer in order keeps the bytes deterministic.
+class SlicePipeline {
+public:
+    SlicePipeline(std::function<void(const Slice&)> consume, size_t depth)
+        : mConsume(std::move(consume)), mBuffers(depth + 1) {
+        for (Slice& s : mBuffers) mFree.push_back(&s);
+        mThread = std::thread([this] { work(); });
+    }
+    ~SlicePipeline() {
+        if (mThread.joinable()) {
+            {
+                std::lock_guard<std::mutex> lock(mMutex);
+                mClosed = true;
+            }
+            mChanged.notify_all();
+            mThread.join();
+        }
+    }
+
+    /// A free buffer to fill (waits while every buffer is queued or being consumed).
+    Slice& acquire() {
+        std::unique_lock<std::mutex> lock(mMutex);
+        mChanged.wait(lock, [&] { return !mFree.empty() || mError; });
+        rethrow(lock);
+        Slice* s = mFree.front();
+        mFree.pop_front();
+        return *s;
+    }
+    /// Queues a buffer from acquire() for the consumer.
+    void submit(Slice& s) {
+        {
+            std::lock_guard<std::mutex> lock(mMutex);
+            mFull.push_back(&s);
+        }
+        mChanged.notify_all();
+    }
+    /// Gives back a buffer from acquire() unused.
+    void release(Slice& s) {
+        {
+            std::lock_guard<std::mutex> lock(mMutex);
+            mFree.push_front(&s);
+        }
+        mChanged.notify_all();
+    }
+    /// Waits until every queued slice is consumed; rethrows the consumer's error.
+    void finish() {
+        {
+            std::lock_guard<std::mutex> lock(mMutex);
+            mClosed = true;
+        }
+        mChanged.notify_all();
+        mThread.join();
+        if (mError) std::rethrow_exception(mError);
+    }
+    /// Seconds the consumer spent consuming.
+    double busySeconds() const { return mBusy; }
+
+private:
+    void work() {
+        std::unique_lock<std::mutex> lock(mMutex);
+        while (true) {
+            mChanged.wait(lock, [&] { return !mFull.empty() || mClosed; });
+            if (mFull.empty()) return;
+            Slice* s = mFull.front();
+            mFull.pop_front();
+            lock.unlock();
+            const auto t0 = std::chrono::steady_clock::now();
+            try {
+                if (!mError) mConsume(*s);
+            } catch (...) {
+                std::lock_guard<std::mutex> guard(mMutex);
+                mError = std::current_exception();
+            }
+            mBusy += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+            lock.lock();
+            mFree.push_back(s);
+            mChanged.notify_all();
+        }
+    }
+    void rethrow(std::unique_lock<std::mutex>& lock) {
+        if (!mError) return;
+        const std::exception_ptr e = mError;
+        lock.unlock();
+        std::rethrow_exception(e);
+    }
+
+    std::function<void(const Slice&)> mConsume;
+    std::vector<Slice> mBuffers;
+    std::deque<Slice*> mFree, mFull;
+    std::mutex mMutex;
+    std::condition_variable mChanged;
+    std::exception_ptr mError;
+    bool mClosed = false;
+    double mBusy = 0;
+    std::thread mThread;
 };
 
 int runDistance(const Args& args) {
@@ -185,75 +316,89 @@ int runDistance(const Args& args) {
     if (args.has("slices")) std::tie(options.zBegin, options.zEnd) = parseSlices(args.get("slices"));
     const bool toStack = isFolderOutput(output);
 
-    SurfaceVolume volume;
-    {
-        StageTimer timer("read");
-        volume = readSurfaceVolume(input);
-    }
+    // The layout only (metadata, grid descriptors): the stream reads the grids itself, one
+    // at a time, and holds none of them.
+    const SurfaceVolume layout = readSurfaceVolumeLayout(input);
     RunReport::current().addInput(input);
-    if (options.zBegin >= volume.dims.z)
+    if (options.zBegin >= layout.dims.z)
         throw InputError("distance: --slices starts at " + std::to_string(options.zBegin) +
-                         ", but " + input + " has " + std::to_string(volume.dims.z) + " slices");
+                         ", but " + input + " has " + std::to_string(layout.dims.z) + " slices");
 
     double distanceSeconds = 0;
     auto t0 = std::chrono::steady_clock::now();
-    SliceStream stream(volume, options);
+    SliceStream stream(input, options);
     distanceSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double readSeconds = stream.readSeconds();
+    distanceSeconds -= readSeconds;
+    const SurfaceVolume& volume = stream.volume();
     const PayloadTable& payloads = stream.payloads();
+    const bool tones = !payloads.tone.empty();
 
     std::unique_ptr<SliceStackWriter> stack;
     std::unique_ptr<VolumeBuilder> builder;
-    if (toStack)
-        stack = std::make_unique<SliceStackWriter>(
-            output, volume.dims, volume.voxelSize, volume.originMm,
-            std::vector<SliceChannel>{{"object", true}, {"distance", false}, {"R", false},
-                                      {"G", false}, {"B", false}, {"A", false}},
-            args.outputCommandLine());
-    else
+    if (toStack) {
+        std::vector<SliceChannel> channels{{"object", true}, {"distance", false}, {"R", false},
+                                           {"G", false},     {"B", false},        {"A", false}};
+        if (tones)
+            for (const char* name : kToneGridNames) channels.push_back({name, false});
+        stack = std::make_unique<SliceStackWriter>(output, volume.dims, volume.voxelSize,
+                                                   volume.originMm, channels,
+                                                   args.outputCommandLine());
+    } else {
         builder = std::make_unique<VolumeBuilder>(volume, payloads);
+    }
 
     Progress progress("distance", uint64_t(stream.zEnd() - stream.zBegin()));
-    Slice slice;
-    std::vector<float> r, g, b, a;
-    double outputSeconds = 0;
     uint64_t owned = 0;
-    while (true) {
-        t0 = std::chrono::steady_clock::now();
-        const bool more = stream.next(slice);
-        const auto t1 = std::chrono::steady_clock::now();
-        distanceSeconds += std::chrono::duration<double>(t1 - t0).count();
-        if (!more) break;
+    // The consumer, on the writer thread: payload channels per voxel, then the file.
+    std::vector<std::vector<float>> channels(tones ? 9 : 4);
+    auto consume = [&](const Slice& slice) {
         const size_t n = size_t(slice.width) * size_t(slice.height);
         for (size_t p = 0; p < n; ++p) owned += slice.object[p] != 0;
-        if (stack) {
-            r.assign(n, 0.0f);
-            g.assign(n, 0.0f);
-            b.assign(n, 0.0f);
-            a.assign(n, 0.0f);
-            for (size_t p = 0; p < n; ++p) {
-                if (slice.payload[p] == kNoPayload) continue;
-                const glm::vec4& c = payloads.rgba[slice.payload[p]];
-                r[p] = c.r;
-                g[p] = c.g;
-                b[p] = c.b;
-                a[p] = c.a;
-            }
-            stack->writeSlice(slice.z, {slice.object.data(), slice.distance.data(), r.data(),
-                                        g.data(), b.data(), a.data()});
-        } else {
+        if (!stack) {
             builder->add(slice);
+            return;
         }
-        outputSeconds +=
-            std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+        for (auto& c : channels) c.assign(n, 0.0f);
+        for (size_t p = 0; p < n; ++p) {
+            const uint32_t i = slice.payload[p];
+            if (i == kNoPayload) continue;
+            const glm::vec4& c = payloads.rgba[i];
+            channels[0][p] = c.r;
+            channels[1][p] = c.g;
+            channels[2][p] = c.b;
+            channels[3][p] = c.a;
+            if (tones)
+                for (size_t t = 0; t < 5; ++t) channels[4 + t][p] = payloads.tone[i][t];
+        }
+        std::vector<const void*> planes{slice.object.data(), slice.distance.data()};
+        for (const auto& c : channels) planes.push_back(c.data());
+        stack->writeSlice(slice.z, planes);
+    };
+    SlicePipeline pipeline(consume, /*depth=*/2);
+    while (true) {
+        Slice& slice = pipeline.acquire();
+        t0 = std::chrono::steady_clock::now();
+        const bool more = stream.next(slice);
+        distanceSeconds +=
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        if (!more) {
+            pipeline.release(slice);
+            break;
+        }
+        pipeline.submit(slice);
         progress.advance();
     }
+    pipeline.finish();
     progress.finish();
+    double outputSeconds = pipeline.busySeconds();
     const auto t2 = std::chrono::steady_clock::now();
     if (stack) stack->finish();
     else builder->write(output, args.outputCommandLine());
     outputSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t2).count();
 
     auto& report = RunReport::current();
+    report.addStageSeconds("read", readSeconds);
     report.addStageSeconds("distance", distanceSeconds);
     report.addStageSeconds("write", outputSeconds);
     report.addOutput(output);
@@ -263,6 +408,7 @@ int runDistance(const Args& args) {
                     uint64_t(volume.dims.x) * uint64_t(volume.dims.y) * slices);
     report.setCount("owned_voxels", owned);
     report.setCount("surface_voxels", payloads.size());
+    report.setCount("slice_stream_memory_bytes", stream.memoryBytes());
     char line[256];
     std::snprintf(line, sizeof line,
                   "distance: %llu slices, %llu owned voxels, %llu surface voxels; %.2f s "

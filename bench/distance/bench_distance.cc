@@ -7,9 +7,14 @@
 // (surface pass + all slices, excluding voxelization and reading) and peak RSS against the
 // target 64 B·W·H + 64 B·N + 300 MB.
 //
-//   bench_distance [--scene sphere|tall] [--size MM] [--height MM] [--threads N] [--keep FILE]
+//   bench_distance [--scene sphere|tall|nested] [--size MM] [--height MM] [--threads N]
+//                  [--keep FILE] [--in-memory]
 //     sphere: an icosphere of 5 levels, diameter --size (default 21.3 mm ≈ 10^8 voxels)
 //     tall:   a cylinder of diameter --size (default 4 mm) and height --height (default 60 mm)
+//     nested: 12 parts in a --size cube (default 21 mm ≈ 10^8 voxels): nested spheres and
+//             boxes, inner ones of higher priority, plus overlapping pairs off centre
+//   The stream reads the file grid by grid (SliceStream(path)); --in-memory reads the whole
+//   surface.vdb first (readSurfaceVolume) and streams from memory, for comparison.
 #include "../../tests/voxelize/VoxelizeTestUtil.h"
 
 #include <metamer/core/Memory.h>
@@ -30,6 +35,7 @@
 #include <cstring>
 #include <ctime>
 #include <fstream>
+#include <memory>
 #include <string>
 
 using namespace metamer;
@@ -85,26 +91,66 @@ MeshPart makeCylinder(double radius, double height, int sides) {
     return m;
 }
 
-int stream(const std::string& file, int threads) {
-    const double t0 = now();
-    SurfaceVolume v = readSurfaceVolume(file);
-    const double tRead = now() - t0;
+// 12 parts in a cube of side `size` centred at 0: alternately spheres and boxes nested inside
+// each other (each inner one of higher priority, so the outer ones' solids are partly owned
+// by others), and two overlapping spheres off centre in the outermost box.
+std::vector<VoxelizeObject> nestedScene(double size) {
+    std::vector<VoxelizeObject> objects;
+    auto add = [&](const std::string& name, MeshPart mesh, int priority) {
+        VoxelizeObject o;
+        o.name = name;
+        o.source = name;
+        o.mesh = std::move(mesh);
+        o.priority = priority;
+        const float t = float(objects.size()) / 12.0f;
+        o.rgba = glm::vec4(t, 1.0f - t, 0.5f, 0.3f + 0.5f * t);
+        objects.push_back(std::move(o));
+    };
+    double half = size / 2;
+    for (int k = 0; k < 10; ++k) {
+        if (k % 2 == 0)
+            add("box" + std::to_string(k), test::makeBox(glm::dvec3(-half), glm::dvec3(half)), k);
+        else
+            add("sphere" + std::to_string(k), test::makeSphere({0, 0, 0}, half, 4), k);
+        half *= k % 2 == 0 ? 0.97 : 0.62; // a sphere in a box nearly touches it; a box in a
+                                          // sphere fits inside it (1/√3 ≈ 0.58)
+    }
+    const double h = size / 2;
+    add("left", test::makeSphere({-0.62 * h, -0.62 * h, 0.55 * h}, 0.3 * h, 4), 20);
+    add("right", test::makeSphere({-0.45 * h, -0.62 * h, 0.55 * h}, 0.3 * h, 4), 21);
+    return objects;
+}
+
+int stream(const std::string& file, int threads, bool inMemory) {
+    double t0 = now(), c0 = cpuNow();
+    std::unique_ptr<SliceStream> owner;
+    double tRead = 0, cRead = 0;
+    if (inMemory) {
+        auto v = std::make_unique<SurfaceVolume>(readSurfaceVolume(file));
+        tRead = now() - t0;
+        cRead = cpuNow() - c0;
+        t0 = now();
+        c0 = cpuNow();
+        owner = std::make_unique<SliceStream>(*v);
+    } else {
+        owner = std::make_unique<SliceStream>(file);
+        tRead = owner->readSeconds();
+        cRead = tRead; // reading is single-threaded decompression
+    }
+    SliceStream& slices = *owner;
+    const double tSurface = now() - t0 - (inMemory ? 0 : tRead);
+    const double cSurface = cpuNow() - c0 - (inMemory ? 0 : cRead);
     const uint64_t rssInput = rssBytes();
-    const double t1 = now(), c1 = cpuNow();
-    SliceStream slices(v);
-    const double tSurface = now() - t1, cSurface = cpuNow() - c1;
-    // Only the object and solid grids are read from here on.
-    v.surface.reset();
-    v.color.reset();
-    v.alpha.reset();
+    const SurfaceVolume& v = slices.volume();
+    const double t1 = now() - tSurface;
     uint64_t checksum = 0, owned = 0;
     Slice s;
     double tSlices = 0, cSlices = 0, tFirst = 0;
     for (;;) {
-        const double w0 = now(), c0 = cpuNow();
+        const double w0 = now(), cs = cpuNow();
         if (!slices.next(s)) break;
         tSlices += now() - w0;
-        cSlices += cpuNow() - c0;
+        cSlices += cpuNow() - cs;
         if (tFirst == 0) tFirst = now() - t1;
         // The consumer: a checksum of every voxel's distance bits and payload.
         uint64_t h = 0;
@@ -124,7 +170,8 @@ int stream(const std::string& file, int threads) {
                 v.dims.z, box);
     std::printf("N surface        %.0f   owned %.0f (%.1f %%)\n", N, double(owned),
                 100.0 * double(owned) / box);
-    std::printf("read             %.3f s\n", tRead);
+    std::printf("read             %.3f s (%s)\n", tRead,
+                inMemory ? "readSurfaceVolume, all grids" : "grid by grid, inside the stream");
     std::printf("surface pass     %.3f s\n", tSurface);
     std::printf("slices           %.3f s (in next(), the consumer's checksum excluded)   first "
                 "slice after %.3f s\n",
@@ -135,7 +182,8 @@ int stream(const std::string& file, int threads) {
     std::printf("CPU time         surface pass %.3f s, slices %.3f s: %.2f ns per bounding-box "
                 "voxel / %d threads (what dedicated cores would take)\n",
                 cSurface, cSlices, 1e9 * (cSurface + cSlices) / box / threads, threads);
-    std::printf("RSS after read   %.1f MB\n", double(rssInput) / 1e6);
+    std::printf("RSS after build  %.1f MB   stream holds %.1f MB\n", double(rssInput) / 1e6,
+                double(slices.memoryBytes()) / 1e6);
     std::printf("peak RSS         %.1f MB   target %.1f MB (64·W·H + 64·N + 300 MB)\n", peak / 1e6,
                 target / 1e6);
     std::printf("checksum         %016llx\n", (unsigned long long)checksum);
@@ -146,6 +194,7 @@ int stream(const std::string& file, int threads) {
 
 int main(int argc, char** argv) {
     std::string scene = "sphere", keep, streamFile;
+    bool inMemory = false;
     double size = -1, height = 60;
     int threads = 2;
     for (int i = 1; i < argc; ++i) {
@@ -169,13 +218,15 @@ int main(int argc, char** argv) {
             keep = value();
         else if (a == "--stream")
             streamFile = value();
+        else if (a == "--in-memory")
+            inMemory = true;
         else {
             std::fprintf(stderr, "bench_distance: unknown option %s\n", a.c_str());
             return 2;
         }
     }
     const tbb::global_control limit(tbb::global_control::max_allowed_parallelism, size_t(threads));
-    if (!streamFile.empty()) return stream(streamFile, threads);
+    if (!streamFile.empty()) return stream(streamFile, threads, inMemory);
 
     std::vector<VoxelizeObject> objects(1);
     objects[0].name = scene;
@@ -186,11 +237,15 @@ int main(int argc, char** argv) {
     } else if (scene == "tall") {
         if (size < 0) size = 4;
         objects[0].mesh = makeCylinder(size / 2, height, 256);
+    } else if (scene == "nested") {
+        if (size < 0) size = 21;
+        objects = nestedScene(size);
     } else {
-        std::fprintf(stderr, "bench_distance: unknown scene %s (sphere or tall)\n", scene.c_str());
+        std::fprintf(stderr, "bench_distance: unknown scene %s (sphere, tall or nested)\n",
+                     scene.c_str());
         return 2;
     }
-    objects[0].rgba = glm::vec4(0.8f, 0.3f, 0.2f, 0.7f);
+    if (scene != "nested") objects[0].rgba = glm::vec4(0.8f, 0.3f, 0.2f, 0.7f);
     const double t0 = now();
     VoxelizeSettings settings;
     TextureSampler textures;
@@ -207,8 +262,12 @@ int main(int argc, char** argv) {
     const std::string threadText = std::to_string(threads);
     const int pid = fork();
     if (pid == 0) {
-        execl(self.c_str(), argv[0], "--stream", file.c_str(), "--threads", threadText.c_str(),
-              (char*)nullptr);
+        if (inMemory)
+            execl(self.c_str(), argv[0], "--stream", file.c_str(), "--threads",
+                  threadText.c_str(), "--in-memory", (char*)nullptr);
+        else
+            execl(self.c_str(), argv[0], "--stream", file.c_str(), "--threads",
+                  threadText.c_str(), (char*)nullptr);
         std::perror("bench_distance: exec");
         std::_Exit(1);
     }

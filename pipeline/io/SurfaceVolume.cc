@@ -113,10 +113,11 @@ namespace {
 
 template <typename GridT>
 typename GridT::Ptr requireGrid(openvdb::io::File& file, const std::string& path,
-                                const std::string& name, const char* type) {
+                                const std::string& name, const char* type, bool layoutOnly) {
     if (!file.hasGrid(name))
         throw InputError("read " + path + ": not a surface.vdb: it has no '" + name + "' grid");
-    auto base = file.readGrid(name);
+    // Layout only: the descriptor, transform and metadata, over an empty tree.
+    auto base = layoutOnly ? file.readGridMetadata(name) : file.readGrid(name);
     auto grid = openvdb::gridPtrCast<GridT>(base);
     if (!grid)
         throw InputError("read " + path + ": grid '" + name + "' is " + base->valueType() +
@@ -124,9 +125,7 @@ typename GridT::Ptr requireGrid(openvdb::io::File& file, const std::string& path
     return grid;
 }
 
-} // namespace
-
-SurfaceVolume readSurfaceVolume(const std::string& path) {
+SurfaceVolume readSurfaceVolumeAs(const std::string& path, bool layoutOnly) {
     initVdb();
     SurfaceVolume v;
     try {
@@ -169,19 +168,19 @@ SurfaceVolume readSurfaceVolume(const std::string& path) {
             throw InputError("read " + path + ": metamer:objects metadata is malformed: " +
                              e.what());
         }
-        v.object = requireGrid<openvdb::Int32Grid>(file, path, "object", "int32");
-        v.surface = requireGrid<openvdb::BoolGrid>(file, path, "surface", "bool");
-        v.color = requireGrid<openvdb::Vec3SGrid>(file, path, "color", "vec3s");
-        v.alpha = requireGrid<openvdb::FloatGrid>(file, path, "alpha", "float");
+        v.object = requireGrid<openvdb::Int32Grid>(file, path, "object", "int32", layoutOnly);
+        v.surface = requireGrid<openvdb::BoolGrid>(file, path, "surface", "bool", layoutOnly);
+        v.color = requireGrid<openvdb::Vec3SGrid>(file, path, "color", "vec3s", layoutOnly);
+        v.alpha = requireGrid<openvdb::FloatGrid>(file, path, "alpha", "float", layoutOnly);
         for (const auto& o : v.objects)
             if (o.hasSolidGrid)
                 v.solids.push_back(requireGrid<openvdb::BoolGrid>(
-                    file, path, "solid." + std::to_string(o.id), "bool"));
+                    file, path, "solid." + std::to_string(o.id), "bool", layoutOnly));
         int tones = 0;
         for (size_t c = 0; c < 5; ++c)
             if (file.hasGrid(kToneGridNames[c])) {
                 v.tone[c] = requireGrid<openvdb::FloatGrid>(file, path, kToneGridNames[c],
-                                                            "float");
+                                                            "float", layoutOnly);
                 ++tones;
             }
         if (tones != 0 && tones != 5)
@@ -203,6 +202,43 @@ SurfaceVolume readSurfaceVolume(const std::string& path) {
                              "' has a transform that does not match the file's voxel size and "
                              "origin");
     return v;
+}
+
+} // namespace
+
+SurfaceVolume readSurfaceVolume(const std::string& path) {
+    return readSurfaceVolumeAs(path, /*layoutOnly=*/false);
+}
+
+SurfaceVolume readSurfaceVolumeLayout(const std::string& path) {
+    return readSurfaceVolumeAs(path, /*layoutOnly=*/true);
+}
+
+openvdb::GridBase::Ptr readSurfaceGrid(const std::string& path, const std::string& name,
+                                       int32_t zMin, int32_t zMax) {
+    initVdb();
+    try {
+        openvdb::io::File file(path);
+        file.open(/*delayLoad=*/false);
+        if (!file.hasGrid(name))
+            throw InputError("read " + path + ": it has no '" + name + "' grid");
+        openvdb::GridBase::Ptr grid;
+        if (zMin <= zMax) {
+            // The clip is given in world units: the voxel centres of the slices' index range.
+            const openvdb::GridBase::Ptr layout = file.readGridMetadata(name);
+            const openvdb::math::Transform& xf = layout->transform();
+            const openvdb::Vec3d lo = xf.indexToWorld(openvdb::Vec3d(-1e7, -1e7, zMin));
+            const openvdb::Vec3d hi = xf.indexToWorld(openvdb::Vec3d(1e7, 1e7, zMax));
+            grid = file.readGrid(name, openvdb::BBoxd(lo, hi));
+        } else {
+            grid = file.readGrid(name);
+        }
+        file.close();
+        return grid;
+    } catch (const openvdb::Exception& e) {
+        throw InputError("read " + path + ": cannot read grid '" + name + "' (OpenVDB: " +
+                         std::string(e.what()) + ")");
+    }
 }
 
 } // namespace metamer

@@ -46,14 +46,15 @@ template <typename KeyFn> std::vector<size_t> runStarts(size_t n, KeyFn key) {
 
 } // namespace
 
-void buildColumnLists(const SurfaceVolume& volume, const std::vector<int32_t>& slotOfId,
+void buildColumnLists(const glm::ivec3& dims, const openvdb::BoolTree& surface,
+                      const openvdb::Int32Tree& objectTree, const std::vector<int32_t>& slotOfId,
                       PayloadTable& payloads, ColumnLists& lists) {
-    const int32_t W = volume.dims.x, H = volume.dims.y, D = volume.dims.z;
+    const int32_t W = dims.x, H = dims.y, D = dims.z;
     lists.width = W;
     lists.height = H;
 
     // Every surface voxel in a leaf: a hand-edited file may hold active tiles.
-    const openvdb::BoolTree* surfaceTree = &volume.surface->tree();
+    const openvdb::BoolTree* surfaceTree = &surface;
     std::unique_ptr<openvdb::BoolTree> voxelized;
     if (surfaceTree->hasActiveTiles()) {
         voxelized = std::make_unique<openvdb::BoolTree>(*surfaceTree);
@@ -111,14 +112,10 @@ void buildColumnLists(const SurfaceVolume& volume, const std::vector<int32_t>& s
 
     payloads.voxel.resize(N);
     payloads.object.resize(N);
-    payloads.rgba.resize(N);
-    if (volume.hasTone()) payloads.tone.resize(N);
+
     // Payload index of the first voxel of each (leaf, z, y) row, so the column pass below can
     // rank a voxel without searching.
     std::vector<uint32_t> rowBase(L * 64);
-    const openvdb::Int32Tree& objectTree = volume.object->tree();
-    const openvdb::Vec3STree& colorTree = volume.color->tree();
-    const openvdb::FloatTree& alphaTree = volume.alpha->tree();
     auto ownerOf = [&](openvdb::tree::ValueAccessor<const openvdb::Int32Tree>& acc,
                        const openvdb::Coord& c) {
         int32_t id = 0;
@@ -132,11 +129,6 @@ void buildColumnLists(const SurfaceVolume& volume, const std::vector<int32_t>& s
     };
     tbb::parallel_for(size_t(0), layerCount, [&](size_t l) {
         openvdb::tree::ValueAccessor<const openvdb::Int32Tree> objects(objectTree);
-        openvdb::tree::ValueAccessor<const openvdb::Vec3STree> colors(colorTree);
-        openvdb::tree::ValueAccessor<const openvdb::FloatTree> alphas(alphaTree);
-        std::vector<openvdb::tree::ValueAccessor<const openvdb::FloatTree>> tones;
-        if (volume.hasTone())
-            for (const auto& g : volume.tone) tones.emplace_back(g->tree());
         const std::vector<size_t> rows = runStarts(layers[l + 1] - layers[l], [&](size_t i) {
             return leaves[layers[l] + i]->origin().y();
         });
@@ -150,13 +142,8 @@ void buildColumnLists(const SurfaceVolume& volume, const std::vector<int32_t>& s
                         for (int x = 0; x < 8; ++x) {
                             if (!((maskWord(*leaves[i], x) >> bit) & 1)) continue;
                             const openvdb::Coord c = leaves[i]->origin().offsetBy(x, y, z);
-                            const openvdb::Vec3s rgb = colors.getValue(c);
                             payloads.voxel[next] = c;
                             payloads.object[next] = ownerOf(objects, c);
-                            payloads.rgba[next] =
-                                glm::vec4(rgb.x(), rgb.y(), rgb.z(), alphas.getValue(c));
-                            for (size_t t = 0; t < tones.size(); ++t)
-                                payloads.tone[next][t] = tones[t].getValue(c);
                             ++next;
                         }
                     }
@@ -292,6 +279,53 @@ void buildColumnLists(const SurfaceVolume& volume, const std::vector<int32_t>& s
             }
         });
     lists.columnGroups = std::move(groupCount);
+}
+
+namespace {
+
+// Calls set(i, value) for the payload entries [begin, end), in parallel chunks; one accessor
+// per chunk follows the (z, y, x) order, so consecutive lookups mostly hit the same leaf.
+template <typename TreeT, typename Set>
+void forEntries(const PayloadTable& payloads, size_t begin, size_t end, const TreeT& tree,
+                Set set) {
+    tbb::parallel_for(tbb::blocked_range<size_t>(begin, end, 4096),
+                      [&](const tbb::blocked_range<size_t>& range) {
+                          openvdb::tree::ValueAccessor<const TreeT> acc(tree);
+                          for (size_t i = range.begin(); i != range.end(); ++i)
+                              set(i, acc.getValue(payloads.voxel[i]));
+                      });
+}
+
+} // namespace
+
+std::pair<size_t, size_t> payloadRange(const PayloadTable& payloads, int32_t z0, int32_t z1) {
+    const auto lo = std::lower_bound(
+        payloads.voxel.begin(), payloads.voxel.end(), z0,
+        [](const openvdb::Coord& c, int32_t z) { return c.z() < z; });
+    const auto hi = std::upper_bound(
+        lo, payloads.voxel.end(), z1,
+        [](int32_t z, const openvdb::Coord& c) { return z < c.z(); });
+    return {size_t(lo - payloads.voxel.begin()), size_t(hi - payloads.voxel.begin())};
+}
+
+void fillPayloadColor(PayloadTable& payloads, size_t begin, size_t end,
+                      const openvdb::Vec3STree& color) {
+    forEntries(payloads, begin, end, color, [&](size_t i, const openvdb::Vec3s& c) {
+        payloads.rgba[i].r = c.x();
+        payloads.rgba[i].g = c.y();
+        payloads.rgba[i].b = c.z();
+    });
+}
+
+void fillPayloadAlpha(PayloadTable& payloads, size_t begin, size_t end,
+                      const openvdb::FloatTree& alpha) {
+    forEntries(payloads, begin, end, alpha, [&](size_t i, float a) { payloads.rgba[i].a = a; });
+}
+
+void fillPayloadTone(PayloadTable& payloads, size_t channel, size_t begin, size_t end,
+                     const openvdb::FloatTree& tone) {
+    forEntries(payloads, begin, end, tone,
+               [&](size_t i, float t) { payloads.tone[i][channel] = t; });
 }
 
 } // namespace detail

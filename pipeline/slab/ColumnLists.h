@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <cstdlib>
+#include <utility>
 #include <vector>
 
 namespace metamer {
@@ -59,12 +60,26 @@ struct ColumnLists {
     }
 };
 
-/// Builds the payload table (ascending z, y, x) and the column lists from the volume's
-/// surface, object, color and alpha grids, iterating the surface grid's leaves. Throws
-/// InputError for a surface voxel outside the bounding box or not owned by a known object.
-/// slotOfId maps object IDs to their index in volume.objects (−1: unknown).
-void buildColumnLists(const SurfaceVolume& volume, const std::vector<int32_t>& slotOfId,
+/// Builds the payload table's voxels and objects (ascending z, y, x; its RGBA and tones are
+/// left for the fillPayload functions) and the column lists from the surface and object
+/// trees of a W × H × D print, iterating the surface tree's leaves. Throws InputError for a
+/// surface voxel outside the bounding box or not owned by a known object. slotOfId maps
+/// object IDs to their index in the object table (−1: unknown).
+void buildColumnLists(const glm::ivec3& dims, const openvdb::BoolTree& surface,
+                      const openvdb::Int32Tree& object, const std::vector<int32_t>& slotOfId,
                       PayloadTable& payloads, ColumnLists& lists);
+
+/// The payload entries [first, second) whose voxels lie in slices z0..z1.
+std::pair<size_t, size_t> payloadRange(const PayloadTable& payloads, int32_t z0, int32_t z1);
+
+/// Payload entries [begin, end) take their RGB, A or tone channel from a grid's tree, which
+/// must hold those voxels (a whole grid or a clip that covers them); rgba / tone must be sized.
+void fillPayloadColor(PayloadTable& payloads, size_t begin, size_t end,
+                      const openvdb::Vec3STree& color);
+void fillPayloadAlpha(PayloadTable& payloads, size_t begin, size_t end,
+                      const openvdb::FloatTree& alpha);
+void fillPayloadTone(PayloadTable& payloads, size_t channel, size_t begin, size_t end,
+                     const openvdb::FloatTree& tone);
 
 } // namespace detail
 } // namespace metamer

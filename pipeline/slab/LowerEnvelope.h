@@ -9,112 +9,90 @@
 ///
 /// Division-free building: segment k of the envelope starts where its parabola meets that of
 /// segment k − 1, at s_k = (h_k − h_{k−1}) / (2 (p_k − p_{k−1})) with h = f + p², and the pop
-/// test (the new intersection is at or before s_k) and the query step (x lies beyond s_{k+1})
-/// compare such fractions by cross-multiplication (all denominators are > 0). Ties: a query
-/// exactly at s_{k+1} keeps segment k (the smaller position), and a new parabola meeting the
-/// top at exactly s_k replaces it. Rows are independent, so equal inputs give equal outputs
-/// whatever the thread count.
+/// test (the new intersection is at or before s_k) compares such fractions by
+/// cross-multiplication (all denominators are > 0). Ties: a new parabola meeting the top at
+/// exactly s_k replaces it, and a lattice position exactly at s_{k+1} keeps segment k (the
+/// smaller position). Rows are independent, so equal inputs give equal outputs whatever the
+/// thread count.
+///
+/// Speed: the hot loops keep the envelope's top and array pointers in locals (an Envelope
+/// value, a returned top) so that stores elsewhere in the caller's loop (bytes, ints) cannot
+/// force the compiler to reload them; the output is written segment by segment (fill), a
+/// branch-free inner loop per segment.
 #pragma once
 
 #include <cmath>
 #include <cstdint>
-#include <limits>
 #include <vector>
 
 namespace metamer {
 namespace detail {
 
-/// One envelope: begin(), push() in ascending x, then either fill() over a range or finish()
-/// and query() in ascending x.
-class LowerEnvelope {
-public:
-    /// Room for n sites.
-    void reserve(size_t n) {
-        if (mCapacity >= n) return;
-        mCapacity = n;
-        mStore.assign(3 * (n + 2), 0.0);
-        mFeatureStore.assign(n + 2, 0u);
-        mP = mStore.data();
-        mH = mP + (n + 2);
-        mF = mH + (n + 2);
-        mFeature = mFeatureStore.data();
-    }
+/// The arrays of one envelope (not owning); copy it into a local before a hot loop.
+struct Envelope {
+    double* p;         ///< segment's site position (mm)
+    double* h;         ///< f + p² (mm²)
+    double* f;         ///< the site's value (mm²)
+    uint32_t* feature; ///< the site's feature
 
-    /// Starts an empty envelope; spacing is the voxel size along the axis (mm).
-    void begin(double spacing) {
-        mSpacing = spacing;
-        mTop = -1;
-    }
-
-    bool empty() const { return mTop < 0; }
-
-    /// Adds the parabola ((· − x)·spacing)² + f; x above every x pushed so far, f finite (mm²).
-    void push(int32_t x, double f, uint32_t feature) {
-        const double p = double(x) * mSpacing, h = f + p * p;
-        int k = mTop;
+    /// Adds the parabola ((· − x)·spacing)² + f at position p = x·spacing above every site so
+    /// far; top is the last segment (−1 when empty); returns the new top.
+    int push(int top, double pos, double value, uint32_t feat) const {
+        const double hv = value + pos * pos;
+        int k = top;
         // Pop segment k while the new parabola is lowest from where k starts: s(k, new) ≤ s_k.
-        while (k > 0 && (h - mH[k]) * (mP[k] - mP[k - 1]) <= (mH[k] - mH[k - 1]) * (p - mP[k]))
+        while (k > 0 && (hv - h[k]) * (p[k] - p[k - 1]) <= (h[k] - h[k - 1]) * (pos - p[k]))
             --k;
         ++k;
-        mP[k] = p;
-        mH[k] = h;
-        mF[k] = f;
-        mFeature[k] = feature;
-        mTop = k;
+        p[k] = pos;
+        h[k] = hv;
+        f[k] = value;
+        feature[k] = feat;
+        return k;
     }
 
     /// Calls out(x, transform (mm²), feature) for every lattice position x in [x0, x1] in
-    /// ascending order, segment by segment: best where segments are long (few, low sites).
-    template <typename Out> void fill(int32_t x0, int32_t x1, Out&& out) const {
+    /// ascending order, one segment at a time (one division per segment).
+    template <typename Out>
+    void fill(int top, double spacing, int32_t x0, int32_t x1, Out&& out) const {
         int32_t x = x0;
-        for (int k = 0; k <= mTop && x <= x1; ++k) {
+        const double inv = 1.0 / (2.0 * spacing);
+        for (int k = 0; k <= top && x <= x1; ++k) {
             int32_t end = x1;
-            if (k < mTop) {
+            if (k < top) {
                 // s_{k+1} in lattice units; segment k covers the x up to it (ties included).
-                const double t = (mH[k + 1] - mH[k]) / (2.0 * mSpacing * (mP[k + 1] - mP[k]));
+                const double t = (h[k + 1] - h[k]) / (p[k + 1] - p[k]) * inv;
                 if (t < double(x)) continue;
                 if (t < double(x1)) end = int32_t(std::floor(t));
             }
-            const double p = mP[k], f = mF[k];
-            const uint32_t feature = mFeature[k];
+            const double pk = p[k], fk = f[k];
+            const uint32_t feat = feature[k];
             for (; x <= end; ++x) {
-                const double d = double(x) * mSpacing - p;
-                out(x, d * d + f, feature);
+                const double d = double(x) * spacing - pk;
+                out(x, d * d + fk, feat);
             }
         }
     }
+};
 
-    /// Ends the pushes before query(): a sentinel segment that no query passes.
-    void finish() {
-        mP[mTop + 1] = mP[mTop] + 1.0;
-        mH[mTop + 1] = std::numeric_limits<double>::infinity();
-        mCursor = 0;
+/// Storage for one envelope of up to n sites.
+class EnvelopeStore {
+public:
+    void reserve(size_t n) {
+        if (mCapacity >= n) return;
+        mCapacity = n;
+        mValues.assign(3 * (n + 1), 0.0);
+        mFeatures.assign(n + 1, 0u);
     }
-
-    /// The transform at lattice position x (mm²) and its feature; x ascending between calls:
-    /// best where segments are short and the queries few.
-    double query(int32_t x, uint32_t& feature) {
-        const double p = double(x) * mSpacing;
-        int c = mCursor;
-        while (mH[c + 1] - mH[c] < 2.0 * p * (mP[c + 1] - mP[c]))
-            ++c;
-        mCursor = c;
-        feature = mFeature[c];
-        const double d = p - mP[c];
-        return d * d + mF[c];
+    Envelope arrays() {
+        double* b = mValues.data();
+        return {b, b + (mCapacity + 1), b + 2 * (mCapacity + 1), mFeatures.data()};
     }
 
 private:
-    std::vector<double> mStore; // P, H, F: n + 2 each (the top's sentinel)
-    std::vector<uint32_t> mFeatureStore;
+    std::vector<double> mValues; // p, h, f: n + 1 each
+    std::vector<uint32_t> mFeatures;
     size_t mCapacity = 0;
-    double* mP = nullptr; // segment's site position (mm)
-    double* mH = nullptr; // f + p²
-    double* mF = nullptr; // f (mm²)
-    uint32_t* mFeature = nullptr;
-    double mSpacing = 1.0;
-    int mTop = -1; // last segment
-    int mCursor = 0;
 };
 
 } // namespace detail

@@ -95,3 +95,82 @@ TEST_F(DistanceCli, RefusesWhatIsNotASurfaceVolume) {
     EXPECT_TRUE(range.exited && range.exitCode == 2) << range.describe();
     EXPECT_EQ(sandbox.files(), before);
 }
+
+#include <metamer/io/SurfaceVolume.h>
+
+#include <OpenImageIO/imageio.h>
+
+TEST_F(DistanceCli, TonesAreTransferredWithTheirPayload) {
+    // Give surface.vdb tone grids derived from each surface voxel's RGBA; the transferred tones
+    // must then equal the same functions of the transferred RGBA on every owned voxel (both
+    // come from the same nearest surface voxel), in volume.vdb and in the slice stack.
+    {
+        metamer::SurfaceVolume v = metamer::readSurfaceVolume(sandbox.path("surface.vdb").string());
+        for (size_t c = 0; c < 5; ++c) {
+            v.tone[c] = openvdb::FloatGrid::create(0.0f);
+            v.tone[c]->setTransform(v.transform);
+        }
+        for (auto it = v.surface->cbeginValueOn(); it; ++it) {
+            const openvdb::Coord q = it.getCoord();
+            const openvdb::Vec3s rgb = v.color->tree().getValue(q);
+            const float a = v.alpha->tree().getValue(q);
+            const float values[5] = {rgb.x(), rgb.y(), rgb.z(), 1.0f - rgb.x(), a};
+            for (size_t c = 0; c < 5; ++c) v.tone[c]->tree().setValueOn(q, values[c]);
+        }
+        metamer::writeSurfaceVolume(sandbox.path("toned.vdb").string(), v, "test");
+    }
+    ok({"distance", "toned.vdb", "-o", "volume.vdb"});
+    openvdb::initialize();
+    openvdb::io::File file(sandbox.path("volume.vdb").string());
+    file.open();
+    const auto color = openvdb::gridPtrCast<openvdb::Vec3SGrid>(file.readGrid("color"));
+    const auto alpha = openvdb::gridPtrCast<openvdb::FloatGrid>(file.readGrid("alpha"));
+    const auto object = openvdb::gridPtrCast<openvdb::Int32Grid>(file.readGrid("object"));
+    std::array<openvdb::FloatGrid::Ptr, 5> tone;
+    for (size_t c = 0; c < 5; ++c) {
+        tone[c] = openvdb::gridPtrCast<openvdb::FloatGrid>(
+            file.readGrid(metamer::kToneGridNames[c]));
+        ASSERT_TRUE(tone[c]) << metamer::kToneGridNames[c];
+        EXPECT_EQ(tone[c]->activeVoxelCount(), object->activeVoxelCount());
+    }
+    uint64_t checked = 0;
+    for (auto it = object->cbeginValueOn(); it; ++it) {
+        const openvdb::Coord p = it.getCoord();
+        const openvdb::Vec3s rgb = color->tree().getValue(p);
+        const float expected[5] = {rgb.x(), rgb.y(), rgb.z(), 1.0f - rgb.x(),
+                                   alpha->tree().getValue(p)};
+        for (size_t c = 0; c < 5; ++c)
+            ASSERT_EQ(tone[c]->tree().getValue(p), expected[c]) << p << " channel " << c;
+        ++checked;
+    }
+    EXPECT_GT(checked, 1000u);
+
+    // The slice stack: the same channels by name, equal functions of R, G, B, A per pixel.
+    ok({"distance", "toned.vdb", "-o", "stack/"});
+    auto in = OIIO::ImageInput::open(sandbox.path("stack/slice_000009.exr").string());
+    ASSERT_TRUE(in);
+    const OIIO::ImageSpec& spec = in->spec();
+    ASSERT_EQ(spec.nchannels, 11);
+    std::vector<float> pixels(size_t(spec.width) * size_t(spec.height) * 11);
+    ASSERT_TRUE(in->read_image(0, 0, 0, 11, OIIO::TypeDesc::FLOAT, pixels.data()));
+    auto channel = [&](const std::string& name) {
+        for (int c = 0; c < spec.nchannels; ++c)
+            if (spec.channelnames[size_t(c)] == name) return size_t(c);
+        ADD_FAILURE() << "no channel " << name;
+        return size_t(0);
+    };
+    const size_t R = channel("R"), G = channel("G"), B = channel("B"), A = channel("A");
+    size_t t[5];
+    for (size_t c = 0; c < 5; ++c) t[c] = channel(metamer::kToneGridNames[c]);
+    int owned = 0;
+    for (size_t p = 0; p < pixels.size() / 11; ++p) {
+        const float* px = &pixels[p * 11];
+        owned += px[channel("object")] != 0;
+        EXPECT_EQ(px[t[0]], px[R]);
+        EXPECT_EQ(px[t[1]], px[G]);
+        EXPECT_EQ(px[t[2]], px[B]);
+        if (px[channel("object")] != 0) EXPECT_EQ(px[t[3]], 1.0f - px[R]);
+        EXPECT_EQ(px[t[4]], px[A]);
+    }
+    EXPECT_GT(owned, 100);
+}

@@ -4,6 +4,7 @@
 #include "../voxelize/VoxelizeTestUtil.h"
 
 #include <metamer/core/Error.h>
+#include <metamer/io/SurfaceVolume.h>
 #include <metamer/io/TextureSampler.h>
 #include <metamer/slab/SliceStream.h>
 #include <metamer/voxelize/Voxelize.h>
@@ -15,6 +16,8 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <filesystem>
+#include <unistd.h>
 #include <cmath>
 #include <functional>
 #include <cstring>
@@ -573,4 +576,89 @@ TEST(SliceStream, OutlivesTheVolumeItWasBuiltFrom) {
         ++z;
     }
     EXPECT_EQ(z, expected.size());
+}
+
+namespace {
+
+// Adds the five tone grids to a volume: on every surface voxel, values derived from its colour
+// and alpha (so a transferred tone can be checked against the transferred RGBA).
+void addTones(SurfaceVolume& v) {
+    for (size_t c = 0; c < 5; ++c) {
+        v.tone[c] = openvdb::FloatGrid::create(0.0f);
+        v.tone[c]->setName(kToneGridNames[c]);
+        v.tone[c]->setTransform(v.transform);
+    }
+    for (auto it = v.surface->cbeginValueOn(); it; ++it) {
+        const openvdb::Coord q = it.getCoord();
+        const openvdb::Vec3s rgb = v.color->tree().getValue(q);
+        const float a = v.alpha->tree().getValue(q);
+        const float values[5] = {rgb.x(), rgb.y(), rgb.z(), 1.0f - rgb.x(), a};
+        for (size_t c = 0; c < 5; ++c) v.tone[c]->tree().setValueOn(q, values[c]);
+    }
+}
+
+std::string tempVdb(const std::string& name) {
+    return (std::filesystem::temp_directory_path() /
+            ("metamer_slab_" + std::to_string(::getpid()) + "_" + name + ".vdb"))
+        .string();
+}
+
+} // namespace
+
+TEST(SliceStream, FromAFileEqualsFromMemory) {
+    // Reading grid by grid gives the same payload table and the same slices as the volume in
+    // memory.
+    for (uint32_t seed : {2u, 4u, 7u}) {
+        SCOPED_TRACE("seed " + std::to_string(seed));
+        SurfaceVolume v = run(randomScene(seed));
+        if (seed == 4) addTones(v);
+        const std::string path = tempVdb(std::to_string(seed));
+        writeSurfaceVolume(path, v, "test");
+        SliceStream memory(v);
+        const std::vector<Slice> expected = streamAll(v);
+        {
+            SliceStream file(path);
+            const PayloadTable &a = memory.payloads(), &b = file.payloads();
+            ASSERT_EQ(a.size(), b.size());
+            EXPECT_EQ(a.voxel, b.voxel);
+            EXPECT_EQ(a.object, b.object);
+            EXPECT_EQ(a.rgba, b.rgba);
+            EXPECT_EQ(a.tone, b.tone);
+            EXPECT_EQ(file.volume().hasTone(), v.hasTone());
+            EXPECT_EQ(file.volume().dims, v.dims);
+            Slice s;
+            size_t z = 0;
+            while (file.next(s)) {
+                ASSERT_LT(z, expected.size());
+                EXPECT_TRUE(sameBytes(s, expected[z])) << "slice " << z;
+                ++z;
+            }
+            EXPECT_EQ(z, expected.size());
+        }
+        std::filesystem::remove(path);
+    }
+}
+
+TEST(SliceStream, TonesTravelWithTheirPayload) {
+    SurfaceVolume v = run(randomScene(3));
+    addTones(v);
+    SliceStream stream(v);
+    const PayloadTable& t = stream.payloads();
+    ASSERT_EQ(t.tone.size(), t.size());
+    for (size_t i = 0; i < t.size(); ++i)
+        for (size_t c = 0; c < 5; ++c)
+            ASSERT_EQ(t.tone[i][c], v.tone[c]->tree().getValue(t.voxel[i])) << i << " " << c;
+}
+
+TEST(SliceStream, HoldsNoGridAndLessThanTheGrids) {
+    // The stream's own memory follows the surface: far less than the grids it was built from.
+    const SurfaceVolume v = run(randomScene(6));
+    SliceStream stream(v);
+    uint64_t grids = v.object->memUsage() + v.surface->memUsage() + v.color->memUsage() +
+                     v.alpha->memUsage();
+    for (const auto& g : v.solids) grids += g->memUsage();
+    EXPECT_GT(stream.memoryBytes(), 0u);
+    EXPECT_LT(stream.memoryBytes(), grids);
+    EXPECT_EQ(stream.volume().object->activeVoxelCount(), 0u);
+    EXPECT_EQ(stream.volume().color->activeVoxelCount(), 0u);
 }

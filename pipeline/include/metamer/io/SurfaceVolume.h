@@ -81,6 +81,19 @@ void writeSurfaceVolume(const std::string& path, const SurfaceVolume& volume,
 /// transforms, missing metadata).
 SurfaceVolume readSurfaceVolume(const std::string& path);
 
+/// Reads a surface.vdb's metadata and the descriptors of its grids, but no voxels: the grids
+/// of the result hold their names, types, transforms and metadata over empty trees (so
+/// hasTone() and every check of readSurfaceVolume hold). Pair it with readSurfaceGrid to read
+/// the grids one at a time, or a z range of one, in bounded memory.
+/// @throw InputError as readSurfaceVolume.
+SurfaceVolume readSurfaceVolumeLayout(const std::string& path);
+
+/// Reads one grid of a surface.vdb; with zMin ≤ zMax only the voxels of slices zMin..zMax
+/// (OpenVDB's clipped read: the other leaves' buffers are skipped, never allocated).
+/// @throw InputError if the file or the grid cannot be read.
+openvdb::GridBase::Ptr readSurfaceGrid(const std::string& path, const std::string& name,
+                                       int32_t zMin = 1, int32_t zMax = 0);
+
 /// Makes the content-derived UUID of an OpenVDB file written by openvdb::io::File (in place).
 void makeVdbUuidDeterministic(const std::string& path);
 

@@ -31,6 +31,7 @@
 #include <cstdint>
 #include <limits>
 #include <memory>
+#include <string>
 #include <vector>
 
 namespace metamer {
@@ -67,18 +68,31 @@ class SliceStream {
 public:
     /// Builds the per-column surface lists and the payload table (the whole surface pass,
     /// which must precede the first slice because a nearest surface voxel may lie above it).
-    /// The stream keeps its own references to the object and solid.<ID> grids, which it reads
-    /// slice by slice and which must not change while it runs; the volume itself (and its
-    /// surface, color and alpha grids) may be released after construction.
+    /// The stream keeps no grid: the object and solid.<ID> grids become per-slice lists of
+    /// changed columns (O(surface) memory), so the volume may be released after construction.
     /// @throw InputError if a grid is missing, a surface voxel lies outside the bounding box or
     /// belongs to no object of the table, an object lacks the solid grid its entry promises,
     /// or the z range selects no slice (zBegin < 0 or zBegin ≥ min(zEnd, depth)).
     SliceStream(const SurfaceVolume& volume, const SliceStreamOptions& options = {});
+
+    /// The same stream read from a surface.vdb file in bounded memory: one grid at a time
+    /// (surface and object for the surface pass, then each solid.<ID>, then the payloads'
+    /// color, alpha and tone grids); none of them is held afterwards. The result
+    /// equals that of the in-memory constructor on readSurfaceVolume(surfacePath).
+    /// @throw InputError as readSurfaceVolume and the in-memory constructor.
+    explicit SliceStream(const std::string& surfacePath, const SliceStreamOptions& options = {});
     ~SliceStream();
     SliceStream(const SliceStream&) = delete;
     SliceStream& operator=(const SliceStream&) = delete;
 
     const PayloadTable& payloads() const;
+    /// The volume's layout: voxel size, origin, dims, objects, transform; its grids are empty
+    /// trees that only carry names, types and transforms (hasTone() holds).
+    const SurfaceVolume& volume() const;
+    /// Seconds the file constructor spent reading grids (decompression included); 0 in memory.
+    double readSeconds() const;
+    /// Bytes the stream holds (payload table, column lists, owner/solid changes, planes).
+    size_t memoryBytes() const;
     int32_t zBegin() const;
     int32_t zEnd() const;
 

@@ -1,0 +1,79 @@
+// The owner/solid planes kept as per-slice changes: replaying the changes reproduces every
+// plane of a grid with tiles of every level and scattered leaf voxels, read voxel by voxel.
+#include "../../pipeline/slab/PlaneEvents.h"
+
+#include <openvdb/openvdb.h>
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+namespace {
+
+template <typename TreeT, typename T>
+void expectReplayMatches(const TreeT& tree, const metamer::detail::PlaneEvents<T>& events,
+                         int32_t W, int32_t H, int32_t D) {
+    std::vector<T> plane(size_t(W) * size_t(H), T(0));
+    openvdb::tree::ValueAccessor<const TreeT> acc(tree);
+    int bad = 0;
+    for (int32_t z = 0; z < D; ++z) {
+        for (uint32_t e = events.begin(z); e < events.end(z); ++e)
+            plane[events.column(e)] = events.value(e);
+        for (int32_t y = 0; y < H; ++y)
+            for (int32_t x = 0; x < W; ++x) {
+                const T expected = T(acc.getValue(openvdb::Coord(x, y, z)));
+                if (plane[size_t(y) * size_t(W) + size_t(x)] != expected && bad++ < 10)
+                    ADD_FAILURE() << "(" << x << ", " << y << ", " << z << "): "
+                                  << int64_t(plane[size_t(y) * size_t(W) + size_t(x)])
+                                  << " instead of " << int64_t(expected);
+            }
+    }
+    EXPECT_EQ(bad, 0);
+}
+
+} // namespace
+
+TEST(PlaneEvents, ReplayReproducesEveryPlaneOfTilesAndLeaves) {
+    openvdb::initialize();
+    const int32_t W = 150, H = 140, D = 300;
+    std::mt19937 rng(11);
+    openvdb::Int32Tree tree(0);
+    // A 128³ tile, 8³ tiles, a box that is not node-aligned (leaves at its faces), voxels.
+    tree.addTile(/*level=*/2, openvdb::Coord(0, 0, 128), 3, /*active=*/true);
+    for (int i = 0; i < 40; ++i)
+        tree.addTile(/*level=*/1,
+                     openvdb::Coord(int(rng() % 18) * 8, int(rng() % 17) * 8, int(rng() % 37) * 8),
+                     int32_t(rng() % 5), true);
+    tree.fill(openvdb::CoordBBox(openvdb::Coord(13, 21, 5), openvdb::Coord(97, 60, 250)), 7);
+    for (int i = 0; i < 3000; ++i)
+        tree.setValueOn(openvdb::Coord(int(rng() % W), int(rng() % H), int(rng() % D)),
+                        int32_t(rng() % 4));
+    metamer::detail::PlaneEvents<int32_t> events;
+    events.reset(W, H, D);
+    // Slabs of uneven length, so slab starts fall inside leaves too.
+    events.append(tree, 0, 12);
+    events.append(tree, 13, 140);
+    events.append(tree, 141, D - 1);
+    events.finish();
+    expectReplayMatches(tree, events, W, H, D);
+    // Memory follows the changes, not the W × H × D voxels.
+    EXPECT_LT(events.memoryBytes(), size_t(W) * size_t(H) * size_t(D) / 4);
+}
+
+TEST(PlaneEvents, BoolSolidsAndTheirColumns) {
+    openvdb::initialize();
+    const int32_t W = 40, H = 30, D = 50;
+    openvdb::BoolTree tree(false);
+    tree.fill(openvdb::CoordBBox(openvdb::Coord(3, 4, 2), openvdb::Coord(20, 25, 45)), true);
+    tree.setValueOn(openvdb::Coord(30, 1, 49), true);
+    metamer::detail::PlaneEvents<uint8_t> events;
+    events.reset(W, H, D);
+    events.append(tree, 0, D - 1);
+    events.finish();
+    expectReplayMatches(tree, events, W, H, D);
+    const int32_t* box = events.nonzeroColumns();
+    EXPECT_EQ(box[0], 3);
+    EXPECT_EQ(box[1], 30);
+    EXPECT_EQ(box[2], 1);
+    EXPECT_EQ(box[3], 25);
+}
