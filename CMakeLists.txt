@@ -37,6 +37,8 @@ add_subdirectory(plugins)
 add_subdirectory(vdbtools)
 if(METAMER_BENCHMARKS)
     add_subdirectory(bench/distance)
+    add_subdirectory(bench/halftone)
+    add_subdirectory(bench/export)
 endif()
 
 if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR)

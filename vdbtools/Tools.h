@@ -4,6 +4,9 @@
 
 #include "Cli.h"
 
+#include <metamer/export/GcvfWriter.h>
+#include <metamer/halftone/LayeredHalftoner.h>
+#include <metamer/halftone/Printer.h>
 #include <metamer/io/Scene.h>
 #include <metamer/io/SurfaceVolume.h>
 #include <metamer/voxelize/SceneObjects.h>
@@ -25,6 +28,21 @@ Scene sceneFromInputs(const std::vector<std::string>& inputs);
 /// slice-stack outputs need a seekable file or a folder), and it is none of the inputs.
 void checkOutputPath(const std::string& output, const std::vector<std::string>& inputs,
                      const std::string& option = "--output");
+
+/// "A:B" → slices [A, B); either side may be empty (0, the end).
+std::pair<int32_t, int32_t> parseSliceRange(const std::string& text);
+/// "%g" of a number, for help texts.
+std::string formatNumber(double v);
+
+/// --profile (colour separation).
+OptionSpec profileOption();
+/// --near-depth, --threshold, --seed, --printer (halftone and print).
+std::vector<OptionSpec> halftoneOptions();
+HalftoneOptions halftoneSettings(const Args& args);
+Printer printerSettings(const Args& args);
+/// --layer (export and print).
+std::vector<OptionSpec> exportOptions();
+GcvfOptions gcvfSettings(const Args& args, bool zip);
 
 std::string planSummary(const VoxelizePlan& plan, const glm::dvec3& voxel);
 /// Objects, voxel counts, bounding box in mm and voxels (for voxelize and info).

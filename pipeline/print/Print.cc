@@ -1,0 +1,298 @@
+// The one-process chain: voxelize → slice stream → separation → halftone → export.
+//
+// Data flow per slice (a ring of kRing slots, so nothing is allocated per slice):
+//   stage 1 (serial, in order)   SliceStream::next        → slot z: object, distance, payload
+//   stage 2 (serial, in order)   LayeredHalftoner::process (slice z − 1, looking at slice z)
+//                                                         → slot z − 1: material
+//   stage 3 (parallel)           GcvfWriter::writeSlice    (resample, colour, PNG encode)
+// The halftoner needs the next slice (its error may go there), so it runs one slice behind the
+// stream; a last token without a slice flushes it. At most kTokens tokens are in flight and a
+// slot is reused only kRing > kTokens + 1 tokens later, so no stage sees a slot another stage
+// is still using.
+#include <metamer/print/Print.h>
+
+#include <metamer/color/Separator.h>
+#include <metamer/core/Error.h>
+#include <metamer/core/Log.h>
+#include <metamer/core/Memory.h>
+#include <metamer/core/Progress.h>
+#include <metamer/core/RunReport.h>
+#include <metamer/export/MaterialStack.h>
+#include <metamer/io/TextureSampler.h>
+#include <metamer/slab/SliceStream.h>
+
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_pipeline.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <mutex>
+#include <thread>
+
+namespace metamer {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Measured costs on the reference machine (2 shared cores, docs/benchmarks.md), used only for
+// the plan's time estimate.
+constexpr double kSurfaceVoxelSeconds = 400e-9;  // voxelize, per surface voxel
+constexpr double kBoxVoxelSeconds = 25e-9;       // distance + halftone + export, per bbox voxel
+// Bytes per voxel of a slice in flight: stream slot (object, distance, payload: 12 B), the
+// halftoner's two error slices and layer maps (~34 B), the material slot and a PNG buffer.
+constexpr double kSliceBytesPerVoxel = 12.0 + 34.0 + 2.0;
+constexpr double kBytesPerSurfaceVoxelAfterVoxelize = 64.0;  // column lists + payload table
+constexpr double kLayerPngBytesPerPixel = 0.05;  // material images compress very well
+
+constexpr int kTokens = 4;
+constexpr int kRing = kTokens + 3;
+
+std::string bytesText(double b) {
+    char s[64];
+    if (b >= 1e9) std::snprintf(s, sizeof s, "%.2f GB", b / 1e9);
+    else std::snprintf(s, sizeof s, "%.0f MB", b / 1e6);
+    return s;
+}
+
+/// The material table of the output: the printer's materials in its order.
+std::vector<MaterialInfo> printerMaterials(const Printer& printer) {
+    std::vector<MaterialInfo> m;
+    for (const auto& p : printer.materials) m.push_back({p.name, p.rgba});
+    return m;
+}
+
+/// Tonal values per payload: raw tones the surface already carries (scene "cmykg") stay, every
+/// other surface voxel is separated from its RGBA — what `metamer separate` does on a surface.
+std::vector<ToneValues> separatePayloads(const Separator& separator,
+                                         const PayloadTable& payloads) {
+    const size_t n = payloads.size();
+    std::vector<ToneValues> tones(n);
+    if (payloads.tone.empty()) {
+        separator.rgbaToTone(payloads.rgba.data(), n, tones.data());
+        return tones;
+    }
+    std::vector<size_t> missing;
+    for (size_t i = 0; i < n; ++i) {
+        tones[i] = payloads.tone[i];
+        if (payloads.tone[i][0] < 0.0f) missing.push_back(i);
+    }
+    std::vector<glm::vec4> rgba(missing.size());
+    for (size_t j = 0; j < missing.size(); ++j) rgba[j] = payloads.rgba[missing[j]];
+    std::vector<ToneValues> separated(missing.size());
+    separator.rgbaToTone(rgba.data(), rgba.size(), separated.data());
+    for (size_t j = 0; j < missing.size(); ++j) tones[missing[j]] = separated[j];
+    return tones;
+}
+
+MaterialVolumeInfo materialInfo(const Printer& printer, glm::ivec3 dims, glm::dvec3 voxel,
+                                glm::dvec3 origin, const nlohmann::json& metadata) {
+    MaterialVolumeInfo info;
+    info.dims = dims;
+    info.voxelSize = voxel;
+    info.originMm = origin;
+    info.materials = printerMaterials(printer);
+    info.metadata = metadata;
+    return info;
+}
+
+} // namespace
+
+std::string PrintPlan::summary() const {
+    char s[1024];
+    std::snprintf(s, sizeof s,
+                  "plan: %d × %d × %d voxels (%.3g in the bounding box), ~%.3g surface voxels\n"
+                  "      slices %d..%d of %d (computing from %d), %d printer layers of %d × %d\n"
+                  "      estimated %.0f s, peak memory %s, output %s\n",
+                  voxelize.dims.x, voxelize.dims.y, voxelize.dims.z, voxelize.boundingBoxVoxels,
+                  voxelize.estimatedSurfaceVoxels, zBegin, zEnd - 1, voxelize.dims.z,
+                  streamBegin, gcvf.layers, gcvf.width, gcvf.height, estimatedSeconds,
+                  bytesText(estimatedPeakBytes).c_str(), bytesText(estimatedOutputBytes).c_str());
+    return s;
+}
+
+PrintPlan planPrint(const std::vector<VoxelizeObject>& objects, const PrintSettings& settings) {
+    PrintPlan plan;
+    plan.voxelize = planVoxelization(objects, settings.voxelize);
+    const glm::ivec3 dims = plan.voxelize.dims;
+    if (settings.zBegin >= dims.z)
+        throw UsageError("--slices " + std::to_string(settings.zBegin) + ":…: the print has " +
+                         std::to_string(dims.z) + " slices (0.." + std::to_string(dims.z - 1) +
+                         ")");
+    plan.zBegin = settings.zBegin;
+    plan.zEnd = std::min(settings.zEnd, dims.z);
+    LayeredHalftoner halftoner(settings.halftone, settings.printer, dims,
+                               settings.voxelize.voxelSize);
+    plan.streamBegin = halftoner.bandStart(plan.zBegin);
+    const glm::ivec3 shard(dims.x, dims.y, plan.zEnd - plan.zBegin);
+    plan.gcvf = planGcvf(materialInfo(settings.printer, shard, settings.voxelize.voxelSize,
+                                      plan.voxelize.originMm, halftoner.metadata()),
+                         settings.gcvf);
+    const double box = double(dims.x) * dims.y * (plan.zEnd - plan.streamBegin);
+    const double slice = double(dims.x) * dims.y;
+    const double cores = double(std::max(1u, std::thread::hardware_concurrency()));
+    plan.estimatedSeconds = (plan.voxelize.estimatedSurfaceVoxels * kSurfaceVoxelSeconds +
+                             box * kBoxVoxelSeconds) *
+                            2.0 / std::min(cores, 8.0);
+    plan.estimatedPeakBytes =
+        std::max(plan.voxelize.estimatedBytes,
+                 plan.voxelize.estimatedSurfaceVoxels * kBytesPerSurfaceVoxelAfterVoxelize +
+                     kRing * slice * kSliceBytesPerVoxel);
+    plan.estimatedOutputBytes =
+        double(plan.gcvf.width) * plan.gcvf.height * plan.gcvf.layers * kLayerPngBytesPerPixel;
+    const uint64_t limit = settings.voxelize.memoryLimitBytes
+                               ? settings.voxelize.memoryLimitBytes
+                               : uint64_t(double(availableMemoryBytes()) * 0.8);
+    if (plan.estimatedPeakBytes > double(limit))
+        throw InputError("print: the job needs about " + bytesText(plan.estimatedPeakBytes) +
+                         " of memory but " + bytesText(double(limit)) +
+                         " is available; use a larger --voxel or a smaller --size");
+    return plan;
+}
+
+PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& settings,
+                  TextureSampler& textures, const std::string& output,
+                  const std::string& commandLine) {
+    const Clock::time_point start = Clock::now();
+    PrintResult result;
+    result.plan = planPrint(objects, settings);
+    const PrintPlan& plan = result.plan;
+    logVerbose(plan.summary());
+
+    SurfaceVolume volume = voxelize(objects, settings.voxelize, textures);
+    const glm::ivec3 dims = volume.dims;
+    const int32_t W = dims.x, H = dims.y;
+    const size_t n = size_t(W) * size_t(H);
+
+    LayeredHalftoner halftoner(settings.halftone, settings.printer, dims, volume.voxelSize);
+    // The halftoner looks one slice ahead, so the stream runs one past the last slice.
+    SliceStreamOptions range;
+    range.zBegin = plan.streamBegin;
+    range.zEnd = std::min(plan.zEnd + 1, dims.z);
+    std::unique_ptr<SliceStream> stream;
+    {
+        StageTimer timer("columns");
+        stream = std::make_unique<SliceStream>(volume, range);
+    }
+    // The stream keeps what it needs (object and solid grids); the surface grids can go.
+    volume.surface.reset();
+    volume.color.reset();
+    volume.alpha.reset();
+    for (auto& t : volume.tone) t.reset();
+    const PayloadTable& payloads = stream->payloads();
+
+    std::vector<ToneValues> tones;
+    {
+        StageTimer timer("separate");
+        const Separator separator(settings.profile);
+        tones = separatePayloads(separator, payloads);
+    }
+
+    MaterialVolumeInfo info =
+        materialInfo(settings.printer, glm::ivec3(W, H, plan.zEnd - plan.zBegin),
+                     volume.voxelSize,
+                     volume.originMm + glm::dvec3(0.0, 0.0, plan.zBegin * volume.voxelSize.z),
+                     halftoner.metadata());
+    GcvfOptions gcvfOptions = settings.gcvf;
+    gcvfOptions.commandLine = commandLine;
+    GcvfWriter writer(output, info, gcvfOptions);
+
+    struct Slot {
+        Slice slice;
+        std::vector<uint8_t> material;
+    };
+    std::vector<Slot> ring(kRing);
+    for (Slot& s : ring) s.material.resize(n);
+    auto slotOf = [&](int32_t z) -> Slot& { return ring[size_t(z - plan.streamBegin) % kRing]; };
+    auto view = [&](const Slice& s) {
+        HalftoneSlice h;
+        h.z = s.z;
+        h.object = s.object.data();
+        h.distance = s.distance.data();
+        h.payload = s.payload.data();
+        h.toneTable = tones.data();
+        h.toneTableSize = tones.size();
+        return h;
+    };
+
+    double distanceSeconds = 0, halftoneSeconds = 0;
+    std::atomic<double> exportSeconds{0};
+    std::once_flag firstSlice;
+    Progress progress("print", uint64_t(plan.zEnd - plan.zBegin));
+    int32_t nextZ = plan.streamBegin;
+    const int32_t streamEnd = range.zEnd;
+    bool flushed = false;
+    // A token is the z of the slice the stream produced (or streamEnd for the flush token);
+    // stage 2 turns it into the z of the material slice it finished (or −1 for none).
+    tbb::parallel_pipeline(
+        kTokens,
+        tbb::make_filter<void, int32_t>(
+            tbb::filter_mode::serial_in_order,
+            [&](tbb::flow_control& fc) -> int32_t {
+                if (nextZ < streamEnd) {
+                    const Clock::time_point t0 = Clock::now();
+                    Slot& s = slotOf(nextZ);
+                    if (!stream->next(s.slice))
+                        throw Error("print: the slice stream ended before slice " +
+                                    std::to_string(nextZ));
+                    distanceSeconds +=
+                        std::chrono::duration<double>(Clock::now() - t0).count();
+                    return nextZ++;
+                }
+                if (!flushed) {
+                    flushed = true;
+                    return streamEnd;
+                }
+                fc.stop();
+                return -1;
+            }) &
+            tbb::make_filter<int32_t, int32_t>(
+                tbb::filter_mode::serial_in_order,
+                [&](int32_t z) -> int32_t {
+                    // Slice z − 1 is halftoned now that slice z (its look-ahead) exists.
+                    const int32_t done = z - 1;
+                    if (done < plan.streamBegin || done >= plan.zEnd) return -1;
+                    const Clock::time_point t0 = Clock::now();
+                    const HalftoneSlice current = view(slotOf(done).slice);
+                    HalftoneSlice next;
+                    const bool hasNext = z < streamEnd;
+                    if (hasNext) next = view(slotOf(z).slice);
+                    halftoner.process(current, hasNext ? &next : nullptr,
+                                      slotOf(done).material.data());
+                    halftoneSeconds +=
+                        std::chrono::duration<double>(Clock::now() - t0).count();
+                    return done >= plan.zBegin ? done : -1;
+                }) &
+            tbb::make_filter<int32_t, void>(
+                tbb::filter_mode::parallel, [&](int32_t z) {
+                    if (z < 0) return;
+                    const Clock::time_point t0 = Clock::now();
+                    writer.writeSlice(z - plan.zBegin, slotOf(z).material.data());
+                    std::call_once(firstSlice, [&] {
+                        result.secondsToFirstSlice =
+                            std::chrono::duration<double>(Clock::now() - start).count();
+                    });
+                    const double dt = std::chrono::duration<double>(Clock::now() - t0).count();
+                    double old = exportSeconds.load();
+                    while (!exportSeconds.compare_exchange_weak(old, old + dt)) {
+                    }
+                    progress.advance();
+                }));
+    progress.finish();
+    {
+        StageTimer timer("finish");
+        writer.finish();
+    }
+    RunReport& report = RunReport::current();
+    report.addStageSeconds("distance", distanceSeconds);
+    report.addStageSeconds("halftone", halftoneSeconds);
+    report.addStageSeconds("export", exportSeconds.load());
+    report.setValue("seconds_to_first_slice", result.secondsToFirstSlice);
+    result.materialVoxels = writer.voxelCounts();
+    return result;
+}
+
+} // namespace metamer

@@ -1,0 +1,129 @@
+// metamer print: the one-process chain against the chained tools (byte-identical layers),
+// shards, thread counts, the plan, refusals and interruption.
+#include "../cli/CliTestUtil.h"
+
+#include <gtest/gtest.h>
+
+#include <csignal>
+#include <map>
+#include <thread>
+
+namespace {
+
+using namespace metamer::test;
+
+/// A translucent sphere (separated by the default profile) around a box with raw tones.
+void writeNestedScene(const CliSandbox& box, double size = 3.0) {
+    box.write("skin.obj", objText(icosphereMesh(3, 1.0)));
+    box.write("core.obj", objText(boxMesh({-0.35, -0.3, -0.4}, {0.3, 0.35, 0.4})));
+    box.write("scene.json",
+              "{\"size\": " + formatNumber(size) +
+                  ", \"objects\": ["
+                  "{\"mesh\": \"skin.obj\", \"rgba\": [0.9, 0.75, 0.6, 0.3]},"
+                  "{\"mesh\": \"core.obj\", \"cmykg\": [0.1, 0.7, 0.6, 0.0, 0.2]}]}");
+}
+
+/// Files of a job folder (name → bytes), without the manifest, which records the command line.
+std::map<std::string, std::string> jobFiles(const CliSandbox& box, const std::string& dir) {
+    std::map<std::string, std::string> files;
+    for (const auto& e : fs::directory_iterator(box.path(dir)))
+        if (e.path().filename() != "manifest.json")
+            files[e.path().filename().string()] = readFileText(e.path());
+    return files;
+}
+
+TEST(PrintCli, LayersEqualTheChainedTools) {
+    CliSandbox box;
+    writeNestedScene(box);
+    const std::vector<std::vector<std::string>> chain = {
+        {"voxelize", "scene.json", "-o", "surface.vdb"},
+        {"separate", "surface.vdb", "-o", "toned.vdb"},
+        {"halftone", "toned.vdb", "--seed", "7", "-o", "materials/"},
+        {"export", "materials/", "--format", "png", "-o", "chain/"},
+    };
+    for (const auto& c : chain) {
+        const CliResult r = box.run(c, 300);
+        ASSERT_TRUE(r.exited && r.exitCode == 0) << c[0] << ": " << r.describe();
+    }
+    const CliResult p = box.run({"print", "scene.json", "--seed", "7", "-o", "print/"}, 300);
+    ASSERT_TRUE(p.exited && p.exitCode == 0) << p.describe();
+    const auto a = jobFiles(box, "chain"), b = jobFiles(box, "print");
+    ASSERT_GE(a.size(), 31u);  // ≥ 30 layers and ConfigFile.xml
+    ASSERT_EQ(a.size(), b.size());
+    for (const auto& [name, bytes] : a) {
+        ASSERT_TRUE(b.count(name)) << name << " missing from the print job";
+        EXPECT_TRUE(bytes == b.at(name)) << name << " differs between print and the chain";
+    }
+    // The job is not trivially empty: the summary names coloured and clear material.
+    EXPECT_TRUE(contains(p.err, "layers")) << p.err;
+}
+
+TEST(PrintCli, ShardsAndThreadCountsGiveTheSameLayers) {
+    CliSandbox box;
+    writeNestedScene(box);
+    const auto results = box.runAll({
+        {"print", "scene.json", "-o", "full/"},
+        {"print", "scene.json", "--threads", "1", "-o", "one/"},
+        {"print", "scene.json", "--slices", "40:70", "-o", "shard/"},
+    }, 300);
+    for (const auto& r : results) ASSERT_TRUE(r.exited && r.exitCode == 0) << r.describe();
+    const auto full = jobFiles(box, "full"), one = jobFiles(box, "one");
+    EXPECT_TRUE(full == one) << "--threads 1 changed the job";
+    for (int layer = 0; layer < 30; ++layer) {
+        const std::string shardName = "slice_" + std::to_string(layer) + ".png";
+        const std::string fullName = "slice_" + std::to_string(layer + 40) + ".png";
+        ASSERT_TRUE(fs::exists(box.path("shard/" + shardName))) << shardName;
+        EXPECT_TRUE(box.read("shard/" + shardName) == full.at(fullName))
+            << "shard layer " << layer << " differs from layer " << layer + 40;
+    }
+}
+
+TEST(PrintCli, DryRunPrintsThePlanAndWritesNothing) {
+    CliSandbox box;
+    writeNestedScene(box);
+    const auto before = box.files();
+    const CliResult r = box.run({"print", "scene.json", "--dry-run", "-o", "job.gcvf"});
+    ASSERT_TRUE(r.exited && r.exitCode == 0) << r.describe();
+    EXPECT_TRUE(contains(r.out, "plan:")) << r.out;
+    EXPECT_TRUE(contains(r.out, "estimated")) << r.out;
+    EXPECT_TRUE(box.files() == before) << joinNames(newFiles(before, box.files()));
+
+    const CliResult big = box.run({"print", "scene.json", "--dry-run", "--size", "2000",
+                                   "--voxel", "0.002,0.002,0.002", "-o", "job.gcvf"});
+    ASSERT_TRUE(big.exited) << big.describe();
+    EXPECT_EQ(big.exitCode, 1) << big.describe();
+    EXPECT_TRUE(contains(big.err, "available") && contains(big.err, "--voxel")) << big.err;
+}
+
+TEST(PrintCli, InterruptLeavesNoJob) {
+    CliSandbox box;
+    writeNestedScene(box, 30.0);
+    auto p = box.start({"print", "scene.json", "-o", "job.gcvf"});
+    std::this_thread::sleep_for(std::chrono::milliseconds(3000));
+    p->signal(SIGINT);
+    const CliResult r = p->wait(60);
+    EXPECT_FALSE(r.timedOut);
+    if (r.exited && r.exitCode == 0) GTEST_SKIP() << "finished before the interrupt";
+    EXPECT_FALSE(box.exists("job.gcvf")) << r.describe();
+    for (const auto& f : box.files())
+        EXPECT_FALSE(contains(f, ".gcvf") && !contains(f, ".tmp") && !contains(f, ".part"))
+            << "left " << f;
+}
+
+TEST(PrintCli, BadOptionsAreUsageErrors) {
+    CliSandbox box;
+    writeNestedScene(box);
+    const auto results = box.runAll({
+        {"print", "scene.json", "-o", "job.zip"},
+        {"print", "scene.json", "--threshold", "1.5", "-o", "job.gcvf"},
+        {"print", "scene.json", "--layer", "20", "-o", "job.gcvf"},
+        {"print", "scene.json", "--slices", "9:3", "-o", "job.gcvf"},
+    });
+    for (const auto& r : results) {
+        ASSERT_TRUE(r.exited) << r.describe();
+        EXPECT_EQ(r.exitCode, 2) << r.describe();
+    }
+    EXPECT_FALSE(box.exists("job.gcvf"));
+}
+
+} // namespace

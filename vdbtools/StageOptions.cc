@@ -1,0 +1,105 @@
+// Option groups shared by the stage tools and `metamer print`, so one option means the same
+// thing (name, argument, default, check) wherever it appears.
+#include "Tools.h"
+
+#include <metamer/core/Error.h>
+
+#include <cstdio>
+#include <cstdlib>
+
+namespace metamer {
+namespace cli {
+
+std::string formatNumber(double v) {
+    char s[32];
+    std::snprintf(s, sizeof s, "%g", v);
+    return s;
+}
+
+std::pair<int32_t, int32_t> parseSliceRange(const std::string& text) {
+    const size_t colon = text.find(':');
+    if (colon == std::string::npos)
+        throw UsageError("--slices " + text + ": expected A:B (first slice, one past the last)");
+    auto part = [&](const std::string& s, int32_t fallback) {
+        if (s.empty()) return fallback;
+        char* end = nullptr;
+        const long v = std::strtol(s.c_str(), &end, 10);
+        if (end != s.c_str() + s.size() || v < 0 || v > INT32_MAX)
+            throw UsageError("--slices " + text + ": '" + s + "' is not a slice number");
+        return int32_t(v);
+    };
+    const int32_t a = part(text.substr(0, colon), 0);
+    const int32_t b = part(text.substr(colon + 1), INT32_MAX);
+    if (b <= a) throw UsageError("--slices " + text + ": the range is empty");
+    return {a, b};
+}
+
+OptionSpec profileOption() {
+    return {"profile", 'p', "LINK.icc",
+            "The printer profile: a Lab+α → CMYK+γ ICC DeviceLink made by `metamer profile` "
+            "(default: the profile shipped with Metamer, built from the virtual J750)."};
+}
+
+std::vector<OptionSpec> halftoneOptions() {
+    const HalftoneOptions d;
+    return {
+        {"near-depth", 0, "MM",
+         "Halftone C, M, Y, K only up to this depth below the surface; deeper voxels are white "
+         "(default " + formatNumber(d.nearDepthMm) + " mm)."},
+        {"threshold", 0, "T",
+         "t of the paper's eq. 3, in (0, 1): translucency up to γ = t is made near the surface, "
+         "the rest deeper (default " + formatNumber(d.threshold) + ")."},
+        {"seed", 0, "N", "Seed of the white → clear randomness (default 0)."},
+        {"printer", 0, "FILE.json",
+         "Printer description: materials, their order and display colours, voxel size, layer "
+         "modes (default: Stratasys J750 with C, M, Y, K, W, T)."},
+    };
+}
+
+HalftoneOptions halftoneSettings(const Args& args) {
+    HalftoneOptions o;
+    if (args.has("near-depth")) {
+        o.nearDepthMm = args.number("near-depth");
+        if (!(o.nearDepthMm > 0)) throw UsageError("--near-depth must be a positive mm depth");
+    }
+    if (args.has("threshold")) {
+        o.threshold = args.number("threshold");
+        if (!(o.threshold > 0 && o.threshold < 1))
+            throw UsageError("--threshold must lie strictly between 0 and 1");
+    }
+    if (args.has("seed")) {
+        const std::string& s = args.get("seed");
+        char* end = nullptr;
+        const unsigned long long v = std::strtoull(s.c_str(), &end, 10);
+        if (s.empty() || s[0] == '-' || end != s.c_str() + s.size())
+            throw UsageError("--seed " + s + ": expected a non-negative integer");
+        o.seed = uint64_t(v);
+    }
+    return o;
+}
+
+Printer printerSettings(const Args& args) {
+    return args.has("printer") ? readPrinter(args.get("printer")) : defaultPrinter();
+}
+
+std::vector<OptionSpec> exportOptions() {
+    return {
+        {"layer", 0, "UM",
+         "Printer layer thickness in µm: 27 (default) or 14; slices are repeated or resampled "
+         "to it."},
+    };
+}
+
+GcvfOptions gcvfSettings(const Args& args, bool zip) {
+    GcvfOptions o;
+    o.zip = zip;
+    if (args.has("layer")) {
+        o.layerUm = args.number("layer");
+        if (o.layerUm != 27.0 && o.layerUm != 14.0)
+            throw UsageError("--layer must be 27 or 14 (µm)");
+    }
+    return o;
+}
+
+} // namespace cli
+} // namespace metamer
