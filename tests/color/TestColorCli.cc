@@ -124,16 +124,14 @@ TEST_F(SeparateCli, SurfaceKeepsRawTonesAndFillsOnlyTheVoxelsWithoutATone) {
         << report.dump();
 }
 
-// KNOWN FAILURE (issue 4 stays open): `separate` on a surface gives different bytes for
-// --threads 1 and 2; not yet diagnosed. Disabled so main stays green, not weakened.
-TEST_F(SeparateCli, DISABLED_SurfaceWithoutRawTonesIsSeparatedEverywhereAndThreadIndependent) {
+TEST_F(SeparateCli, SurfaceWithoutRawTonesIsSeparatedEverywhereAndThreadIndependent) {
     voxelize(/*rawTones=*/false);
     ASSERT_FALSE(readGrids(sandbox.path("surface.vdb")).tone[0]);
-    const auto runs = sandbox.runAll({{"separate", "--threads", "1", "surface.vdb", "-o", "a.vdb"},
-                                      {"separate", "--threads", "2", "surface.vdb", "-o", "b.vdb"}},
-                                     120.0);
-    for (const auto& r : runs) ASSERT_TRUE(r.exited && r.exitCode == 0) << r.describe();
-    EXPECT_EQ(sandbox.read("a.vdb"), sandbox.read("b.vdb"));
+    // The output records its command line, so both runs write the same name, one after the other.
+    ok({"separate", "--threads", "1", "surface.vdb", "-o", "a.vdb"});
+    const std::string one = sandbox.read("a.vdb");
+    ok({"separate", "--threads", "2", "surface.vdb", "-o", "a.vdb"});
+    EXPECT_TRUE(one == sandbox.read("a.vdb")) << "--threads 1 and 2 wrote different bytes";
     const Grids out = readGrids(sandbox.path("a.vdb"));
     EXPECT_EQ(expectTones(out, false, 2), size_t(out.color->activeVoxelCount()));
     // Running it again on its own output keeps every tone (nothing is left at kNoTone).
