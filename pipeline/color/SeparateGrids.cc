@@ -196,8 +196,13 @@ size_t separateSliceStack(const std::string& input, const std::string& output,
             size_t(spec.nchannels) != inputChannels)
             throw InputError("separate: " + path + ": size or channels differ from the manifest");
         for (size_t c = 0; c < inputChannels; ++c) {
+            // EXR stores channels sorted by name, not in the manifest's order: read by name.
+            const int at = spec.channelindex(channels[c].name);
+            if (at < 0)
+                throw InputError("separate: " + path + ": it lacks the channel '" +
+                                 channels[c].name + "' the manifest lists");
             const auto type = channels[c].integer ? OIIO::TypeDesc::UINT32 : OIIO::TypeDesc::FLOAT;
-            if (!in->read_image(0, 0, int(c), int(c) + 1, type, data[c].data()))
+            if (!in->read_image(0, 0, at, at + 1, type, data[c].data()))
                 throw InputError("separate: " + path + ": " + in->geterror());
         }
         in->close();

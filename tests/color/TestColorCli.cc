@@ -151,9 +151,7 @@ TEST_F(SeparateCli, VolumeKeepsRawTonesAndSeparatesEveryOtherVoxel) {
     EXPECT_GT(n, size_t(readGrids(sandbox.path("surface.vdb")).color->activeVoxelCount()));
 }
 
-// KNOWN FAILURE (issue 4 stays open): on a slice stack from `metamer distance`, some pixels
-// keep a raw tone (0.1) where the Separator's value is expected; not yet diagnosed.
-TEST_F(SeparateCli, DISABLED_SliceStackTonesEqualTheSeparatorOnEachPixel) {
+TEST_F(SeparateCli, SliceStackTonesEqualTheSeparatorOnEachPixel) {
     voxelize(/*rawTones=*/true);
     ok({"distance", "surface.vdb", "-o", "stack/"});
     ok({"separate", "stack/", "-o", "sep/"});
