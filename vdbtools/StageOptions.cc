@@ -60,7 +60,7 @@ HalftoneOptions halftoneSettings(const Args& args) {
     HalftoneOptions o;
     if (args.has("near-depth")) {
         o.nearDepthMm = args.number("near-depth");
-        if (!(o.nearDepthMm > 0)) throw UsageError("--near-depth must be a positive mm depth");
+        if (!(o.nearDepthMm > 0)) throw UsageError("--near-depth must be a positive number of mm");
     }
     if (args.has("threshold")) {
         o.threshold = args.number("threshold");

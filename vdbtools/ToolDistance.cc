@@ -31,25 +31,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-/// "A:B" → [A, B) slices; either side may be empty.
-std::pair<int32_t, int32_t> parseSlices(const std::string& text) {
-    const size_t colon = text.find(':');
-    if (colon == std::string::npos)
-        throw UsageError("--slices " + text + ": expected A:B (first slice, one past the last)");
-    auto part = [&](const std::string& s, int32_t fallback) {
-        if (s.empty()) return fallback;
-        char* end = nullptr;
-        const long v = std::strtol(s.c_str(), &end, 10);
-        if (end != s.c_str() + s.size() || v < 0 || v > INT32_MAX)
-            throw UsageError("--slices " + text + ": '" + s + "' is not a slice number");
-        return int32_t(v);
-    };
-    const int32_t a = part(text.substr(0, colon), 0);
-    const int32_t b = part(text.substr(colon + 1), INT32_MAX);
-    if (b <= a) throw UsageError("--slices " + text + ": the range is empty");
-    return {a, b};
-}
-
 bool isFolderOutput(const std::string& output) {
     return (!output.empty() && output.back() == '/') || fs::is_directory(output);
 }
@@ -313,7 +294,7 @@ int runDistance(const Args& args) {
     const std::string output = args.get("output");
     checkOutputPath(output, args.positional());
     SliceStreamOptions options;
-    if (args.has("slices")) std::tie(options.zBegin, options.zEnd) = parseSlices(args.get("slices"));
+    if (args.has("slices")) std::tie(options.zBegin, options.zEnd) = parseSliceRange(args.get("slices"));
     const bool toStack = isFolderOutput(output);
 
     // The layout only (metadata, grid descriptors): the stream reads the grids itself, one

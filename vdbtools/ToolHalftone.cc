@@ -13,50 +13,11 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 
 namespace metamer {
 namespace cli {
 
 namespace {
-
-/// "A:B" → [A, B) slices; either side may be empty.
-std::pair<int32_t, int32_t> parseSliceRange(const std::string& text) {
-    const size_t colon = text.find(':');
-    if (colon == std::string::npos)
-        throw UsageError("--slices " + text + ": expected A:B (first slice, one past the last)");
-    auto part = [&](const std::string& s, int32_t fallback) {
-        if (s.empty()) return fallback;
-        char* end = nullptr;
-        const long v = std::strtol(s.c_str(), &end, 10);
-        if (end != s.c_str() + s.size() || v < 0 || v > INT32_MAX)
-            throw UsageError("--slices " + text + ": '" + s + "' is not a slice number");
-        return int32_t(v);
-    };
-    const int32_t a = part(text.substr(0, colon), 0);
-    const int32_t b = part(text.substr(colon + 1), INT32_MAX);
-    if (b <= a) throw UsageError("--slices " + text + ": the range is empty");
-    return {a, b};
-}
-
-uint64_t parseSeed(const std::string& text) {
-    char* end = nullptr;
-    const unsigned long long v = std::strtoull(text.c_str(), &end, 10);
-    if (text.empty() || text[0] == '-' || end != text.c_str() + text.size())
-        throw UsageError("--seed " + text + ": expected a non-negative integer");
-    return uint64_t(v);
-}
-
-HalftoneOptions halftoneOptions(const Args& args) {
-    HalftoneOptions o;
-    if (args.has("near-depth")) o.nearDepthMm = args.number("near-depth");
-    if (args.has("threshold")) o.threshold = args.number("threshold");
-    if (args.has("seed")) o.seed = parseSeed(args.get("seed"));
-    if (!(o.nearDepthMm > 0)) throw UsageError("--near-depth must be a positive number of mm");
-    if (!(o.threshold > 0 && o.threshold < 1))
-        throw UsageError("--threshold must lie strictly between 0 and 1");
-    return o;
-}
 
 MaterialVolumeInfo materialInfo(const HalftoneInput& in, const Printer& printer,
                                 const LayeredHalftoner& ht, const std::string& input) {
@@ -76,8 +37,8 @@ int runHalftone(const Args& args) {
     const std::string input = args.positional()[0];
     const std::string output = args.get("output");
     checkOutputPath(output, args.positional());
-    const HalftoneOptions options = halftoneOptions(args);
-    const Printer printer = args.has("printer") ? readPrinter(args.get("printer")) : defaultPrinter();
+    const HalftoneOptions options = halftoneSettings(args);
+    const Printer printer = printerSettings(args);
     int32_t first = 0, last = INT32_MAX;
     if (args.has("slices")) std::tie(first, last) = parseSliceRange(args.get("slices"));
     const bool preview = args.has("preview-grids");
