@@ -1,6 +1,6 @@
 // The LUT applier. The DeviceLink's 16-bit nodes are kept as floats; each input is quantised
-// to 16 bits as lcms2 does (round half up, clamp), the cell found from i·(n−1)/65535, and the
-// 4-D table interpolated like lcms2's Eval4Inputs: tetrahedral in the last three inputs
+// to 16 bits as lcms2 does (round half up, clamp), the cell and fraction found in lcms2's 16.16
+// fixed point, and the 4-D table interpolated like lcms2's Eval4Inputs: tetrahedral in the last three inputs
 // (a, b, α) on the two L slices, then linear in L. lcms2 rounds its intermediate results to
 // 16 bits; we do not, so the two differ by at most about one 16-bit step.
 #include <metamer/color/Separator.h>
@@ -18,7 +18,10 @@ namespace metamer {
 
 struct Separator::Impl {
     int n = 0;
-    std::vector<float> table; // n^4 × 5, 0..1
+    /// The table by L cell: for each cell l (0..n−2) and node (a, b, α), the 5 outputs of
+    /// L node l and then of L node l + 1 (0..1). One lookup then reads 4 runs of 10 floats
+    /// instead of 8 runs of 5 two L planes apart: half the cache lines.
+    std::vector<float> pairs;
     size_t stride[4]{};       // in floats
     std::string source, description;
     cmsContext context = nullptr;
@@ -26,9 +29,15 @@ struct Separator::Impl {
 
     explicit Impl(const DeviceLink& link) {
         n = link.gridSize;
-        table.resize(link.table.size());
-        for (size_t i = 0; i < table.size(); ++i) table[i] = float(link.table[i]) / 65535.0f;
-        stride[3] = 5;
+        const size_t plane = size_t(n) * n * n; // nodes per L plane
+        pairs.resize(size_t(n - 1) * plane * 10);
+        for (size_t l = 0; l + 1 < size_t(n); ++l)
+            for (size_t r = 0; r < plane; ++r)
+                for (size_t o = 0; o < 5; ++o)
+                    for (size_t s = 0; s < 2; ++s)
+                        pairs[(l * plane + r) * 10 + s * 5 + o] =
+                            float(link.table[((l + s) * plane + r) * 5 + o]) / 65535.0f;
+        stride[3] = 10;
         for (int d = 2; d >= 0; --d) stride[d] = stride[d + 1] * size_t(n);
         description = link.description;
         context = cmsCreateContext(nullptr, nullptr);
@@ -47,18 +56,22 @@ struct Separator::Impl {
         if (context) cmsDeleteContext(context);
     }
 
-    /// 16-bit quantisation of an encoded input, then its cell and fraction.
+    /// 16-bit quantisation of an encoded input (round half up, clamp), then its cell and
+    /// fraction in lcms2's 16.16 fixed point (q·(n−1) spread over 0..65535), so cells and
+    /// fractions are lcms2's own.
     void locate(float v, int& cell, float& frac, bool& top) const {
-        const double q = std::clamp(std::floor(double(v) * 65535.0 + 0.5), 0.0, 65535.0);
-        const double t = q * double(n - 1) / 65535.0;
-        cell = std::min(int(t), n - 1);
-        frac = float(t - cell);
-        top = q >= 65535.0; // lcms does not step past the last node
+        const float scaled = v * 65535.0f + 0.5f;
+        const int q = scaled <= 0.0f ? 0 : scaled >= 65535.0f ? 65535 : int(scaled);
+        const int a = q * (n - 1);
+        const int fixed = a + (a + 0x7fff) / 0xffff;
+        cell = fixed >> 16;
+        frac = float(fixed & 0xffff) * (1.0f / 65536.0f);
+        top = q == 65535; // lcms does not step past the last node
     }
 
     void apply(const glm::vec4& labAlpha, ToneValues& out) const {
-        const float enc[4] = {labAlpha.x / 100.0f, (labAlpha.y + 128.0f) / 255.0f,
-                              (labAlpha.z + 128.0f) / 255.0f, labAlpha.w};
+        const float enc[4] = {labAlpha.x * 0.01f, (labAlpha.y + 128.0f) * (1.0f / 255.0f),
+                              (labAlpha.z + 128.0f) * (1.0f / 255.0f), labAlpha.w};
         int c[4];
         float f[4];
         bool top[4];
@@ -67,27 +80,29 @@ struct Separator::Impl {
         const size_t Y0 = size_t(c[2]) * stride[2], Y1 = Y0 + (top[2] ? 0 : stride[2]);
         const size_t Z0 = size_t(c[3]) * stride[3], Z1 = Z0 + (top[3] ? 0 : stride[3]);
         const float rx = f[1], ry = f[2], rz = f[3];
-        // The tetrahedron of (rx, ry, rz): the path of corners from (0,0,0) to (1,1,1).
-        size_t p1, p2;
-        float w1, w2, w3;
-        if (rx >= ry && ry >= rz) p1 = X1 + Y0 + Z0, p2 = X1 + Y1 + Z0, w1 = rx, w2 = ry, w3 = rz;
-        else if (rx >= rz && rz >= ry) p1 = X1 + Y0 + Z0, p2 = X1 + Y0 + Z1, w1 = rx, w2 = rz, w3 = ry;
-        else if (rz >= rx && rx >= ry) p1 = X0 + Y0 + Z1, p2 = X1 + Y0 + Z1, w1 = rz, w2 = rx, w3 = ry;
-        else if (ry >= rx && rx >= rz) p1 = X0 + Y1 + Z0, p2 = X1 + Y1 + Z0, w1 = ry, w2 = rx, w3 = rz;
-        else if (ry >= rz && rz >= rx) p1 = X0 + Y1 + Z0, p2 = X0 + Y1 + Z1, w1 = ry, w2 = rz, w3 = rx;
-        else p1 = X0 + Y0 + Z1, p2 = X0 + Y1 + Z1, w1 = rz, w2 = ry, w3 = rx;
+        // The tetrahedron of (rx, ry, rz): the path of corners from (0,0,0) to (1,1,1) along
+        // the axes by falling fraction. Branch-free (random inputs mispredict a 6-way branch):
+        // g counts the axes each one beats (ties go to x, then y; with equal fractions every
+        // path gives the same value), so the first step is the axis with g = 2, then g = 1.
+        const size_t dx = X1 - X0, dy = Y1 - Y0, dz = Z1 - Z0;
+        const int gx = int(rx >= ry) + int(rx >= rz);
+        const int gy = int(ry > rx) + int(ry >= rz);
+        const int gz = int(rz > rx) + int(rz > ry);
         const size_t p0 = X0 + Y0 + Z0, p3 = X1 + Y1 + Z1;
-        const size_t K0 = size_t(c[0]) * stride[0], K1 = K0 + (top[0] ? 0 : stride[0]);
-        const float* a = table.data() + K0;
-        const float* b = table.data() + K1;
-        const float rk = f[0];
-        for (size_t o = 0; o < 5; ++o) {
-            const float va = a[p0 + o] + w1 * (a[p1 + o] - a[p0 + o]) +
-                             w2 * (a[p2 + o] - a[p1 + o]) + w3 * (a[p3 + o] - a[p2 + o]);
-            const float vb = b[p0 + o] + w1 * (b[p1 + o] - b[p0 + o]) +
-                             w2 * (b[p2 + o] - b[p1 + o]) + w3 * (b[p3 + o] - b[p2 + o]);
-            out[o] = std::clamp(va + rk * (vb - va), 0.0f, 1.0f);
-        }
+        const size_t p1 = p0 + dx * size_t(gx == 2) + dy * size_t(gy == 2) + dz * size_t(gz == 2);
+        const size_t p2 = p1 + dx * size_t(gx == 1) + dy * size_t(gy == 1) + dz * size_t(gz == 1);
+        const float w1 = std::max(rx, std::max(ry, rz)), w3 = std::min(rx, std::min(ry, rz));
+        const float w2 = rx + ry + rz - w1 - w3;
+        // The last L node is the far side of the last cell (lcms2 stays on it; so do we, at
+        // fraction 1).
+        const bool lastL = c[0] >= n - 1;
+        const float* cell = pairs.data() + size_t(lastL ? n - 2 : c[0]) * stride[0];
+        const float rk = lastL ? 1.0f : f[0];
+        float v[10];
+        for (size_t j = 0; j < 10; ++j)
+            v[j] = cell[p0 + j] + w1 * (cell[p1 + j] - cell[p0 + j]) +
+                   w2 * (cell[p2 + j] - cell[p1 + j]) + w3 * (cell[p3 + j] - cell[p2 + j]);
+        for (size_t o = 0; o < 5; ++o) out[o] = std::clamp(v[o] + rk * (v[5 + o] - v[o]), 0.0f, 1.0f);
     }
 };
 
