@@ -124,22 +124,22 @@ std::vector<VoxelizeObject> nestedScene(double size) {
 int stream(const std::string& file, int threads, bool inMemory) {
     double t0 = now(), c0 = cpuNow();
     std::unique_ptr<SliceStream> owner;
-    double tRead = 0, cRead = 0;
+    double tRead = 0;
     if (inMemory) {
         auto v = std::make_unique<SurfaceVolume>(readSurfaceVolume(file));
         tRead = now() - t0;
-        cRead = cpuNow() - c0;
         t0 = now();
         c0 = cpuNow();
         owner = std::make_unique<SliceStream>(*v);
     } else {
         owner = std::make_unique<SliceStream>(file);
         tRead = owner->readSeconds();
-        cRead = tRead; // reading is single-threaded decompression
+        // The stream reads inside its constructor and reports only the wall time of that;
+        // its CPU time is counted with the surface pass below (an upper bound for the pass).
     }
     SliceStream& slices = *owner;
     const double tSurface = now() - t0 - (inMemory ? 0 : tRead);
-    const double cSurface = cpuNow() - c0 - (inMemory ? 0 : cRead);
+    const double cSurface = cpuNow() - c0; // from a file: reading included
     const uint64_t rssInput = rssBytes();
     const SurfaceVolume& v = slices.volume();
     const double t1 = now() - tSurface;
@@ -179,9 +179,10 @@ int stream(const std::string& file, int threads, bool inMemory) {
     std::printf("distance total   %.3f s   %.2f ns per bounding-box voxel\n", tSurface + tSlices,
                 1e9 * (tSurface + tSlices) / box);
     std::printf("slices only      %.2f ns per bounding-box voxel\n", 1e9 * tSlices / box);
-    std::printf("CPU time         surface pass %.3f s, slices %.3f s: %.2f ns per bounding-box "
-                "voxel / %d threads (what dedicated cores would take)\n",
-                cSurface, cSlices, 1e9 * (cSurface + cSlices) / box / threads, threads);
+    std::printf("CPU time         surface pass %.3f s%s, slices %.3f s: %.2f ns per bounding-box "
+                "voxel / %d threads (what dedicated cores would take); slices alone %.2f\n",
+                cSurface, inMemory ? "" : " (reading included)", cSlices,
+                1e9 * (cSurface + cSlices) / box / threads, threads, 1e9 * cSlices / box / threads);
     std::printf("RSS after build  %.1f MB   stream holds %.1f MB\n", double(rssInput) / 1e6,
                 double(slices.memoryBytes()) / 1e6);
     std::printf("peak RSS         %.1f MB   target %.1f MB (64·W·H + 64·N + 300 MB)\n", peak / 1e6,
@@ -263,11 +264,11 @@ int main(int argc, char** argv) {
     const int pid = fork();
     if (pid == 0) {
         if (inMemory)
-            execl(self.c_str(), argv[0], "--stream", file.c_str(), "--threads",
-                  threadText.c_str(), "--in-memory", (char*)nullptr);
+            execl(self.c_str(), argv[0], "--stream", file.c_str(), "--threads", threadText.c_str(),
+                  "--in-memory", (char*)nullptr);
         else
-            execl(self.c_str(), argv[0], "--stream", file.c_str(), "--threads",
-                  threadText.c_str(), (char*)nullptr);
+            execl(self.c_str(), argv[0], "--stream", file.c_str(), "--threads", threadText.c_str(),
+                  (char*)nullptr);
         std::perror("bench_distance: exec");
         std::_Exit(1);
     }

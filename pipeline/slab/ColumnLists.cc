@@ -255,6 +255,7 @@ void buildColumnLists(const glm::ivec3& dims, const openvdb::BoolTree& surface,
     std::partial_sum(groupCount.begin(), groupCount.end(), groupCount.begin());
     const uint32_t G = groupCount.back();
     lists.groups.resize(G);
+    lists.groupCursor.resize(G);
     lists.groupBegin.resize(size_t(G) + 1);
     lists.groupBegin[G] = uint32_t(N);
     tbb::parallel_for(tbb::blocked_range<size_t>(0, columnCount, 4096),
@@ -273,12 +274,25 @@ void buildColumnLists(const glm::ivec3& dims, const openvdb::BoolTree& surface,
         tbb::blocked_range<uint32_t>(0, G, 4096), [&](const tbb::blocked_range<uint32_t>& range) {
             for (uint32_t g = range.begin(); g != range.end(); ++g) {
                 const uint32_t b = lists.groupBegin[g];
-                lists.groups[g] = {entryObject[b], b, lists.entryZ[b],
+                lists.groups[g] = {entryObject[b], lists.entryZ[b],
                                    b + 1 < lists.groupBegin[g + 1] ? lists.entryZ[b + 1]
-                                                                   : ColumnLists::kFar};
+                                                                   : ColumnLists::kFar,
+                                   lists.entryPayload[b]};
+                lists.groupCursor[g] = b;
             }
         });
     lists.columnGroups = std::move(groupCount);
+}
+
+void ColumnLists::moveCursor(uint32_t g, int32_t zs) {
+    Group& r = groups[g];
+    uint32_t& cursor = groupCursor[g];
+    while (std::abs(r.zNext - zs) <= std::abs(r.z - zs)) {
+        ++cursor;
+        r.z = r.zNext;
+        r.zNext = cursor + 1 < groupBegin[g + 1] ? entryZ[cursor + 1] : kFar;
+    }
+    r.payload = entryPayload[cursor];
 }
 
 namespace {
@@ -299,12 +313,10 @@ void forEntries(const PayloadTable& payloads, size_t begin, size_t end, const Tr
 } // namespace
 
 std::pair<size_t, size_t> payloadRange(const PayloadTable& payloads, int32_t z0, int32_t z1) {
-    const auto lo = std::lower_bound(
-        payloads.voxel.begin(), payloads.voxel.end(), z0,
-        [](const openvdb::Coord& c, int32_t z) { return c.z() < z; });
-    const auto hi = std::upper_bound(
-        lo, payloads.voxel.end(), z1,
-        [](int32_t z, const openvdb::Coord& c) { return z < c.z(); });
+    const auto lo = std::lower_bound(payloads.voxel.begin(), payloads.voxel.end(), z0,
+                                     [](const openvdb::Coord& c, int32_t z) { return c.z() < z; });
+    const auto hi = std::upper_bound(lo, payloads.voxel.end(), z1,
+                                     [](int32_t z, const openvdb::Coord& c) { return z < c.z(); });
     return {size_t(lo - payloads.voxel.begin()), size_t(hi - payloads.voxel.begin())};
 }
 

@@ -19,20 +19,21 @@ namespace detail {
 /// surface voxels in that column, in ascending object ID; group g holds entries
 /// [groupBegin[g], groupBegin[g + 1]) in ascending z.
 struct ColumnLists {
-    /// A column's surface voxels of one object, with a pointer to the one nearest the last
-    /// slice asked for; its z and the next entry's z are kept beside it so that the per-slice
-    /// step reads one 16-byte record.
+    /// A column's surface voxels of one object: the one nearest the last slice asked for
+    /// (its z and payload) and the next entry's z, so that the per-slice step reads one 16-byte
+    /// record, in column order; where the pointer is (groupCursor) matters only to advance it.
     struct Group {
-        int32_t object;  ///< object ID
-        uint32_t cursor; ///< entry nearest the last slice asked for
-        int32_t z;       ///< entryZ[cursor]
-        int32_t zNext;   ///< entryZ[cursor + 1], or kFar past the last entry
+        int32_t object;   ///< object ID
+        int32_t z;        ///< entryZ[cursor]
+        int32_t zNext;    ///< entryZ[cursor + 1], or kFar past the last entry
+        uint32_t payload; ///< entryPayload[cursor]
     };
     static constexpr int32_t kFar = INT32_MAX / 2;
 
     int32_t width = 0, height = 0;
     std::vector<uint32_t> columnGroups; ///< W·H + 1
     std::vector<Group> groups;
+    std::vector<uint32_t> groupCursor;  ///< per group: its entry nearest the last slice asked for
     std::vector<uint32_t> groupBegin;   ///< groups + 1
     std::vector<int32_t> entryZ;        ///< per surface voxel, grouped as above
     std::vector<uint32_t> entryPayload; ///< its index in the payload table
@@ -51,13 +52,12 @@ struct ColumnLists {
     /// all slices is at most the number of entries.
     const Group& advance(uint32_t g, int32_t zs) {
         Group& r = groups[g];
-        while (std::abs(r.zNext - zs) <= std::abs(r.z - zs)) {
-            ++r.cursor;
-            r.z = r.zNext;
-            r.zNext = r.cursor + 1 < groupBegin[g + 1] ? entryZ[r.cursor + 1] : kFar;
-        }
+        if (std::abs(r.zNext - zs) <= std::abs(r.z - zs)) moveCursor(g, zs);
         return r;
     }
+
+    /// The rare part of advance, out of line so that the per-voxel loops stay small.
+    void moveCursor(uint32_t g, int32_t zs);
 };
 
 /// Builds the payload table's voxels and objects (ascending z, y, x; its RGBA and tones are

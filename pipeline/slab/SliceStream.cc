@@ -1,30 +1,32 @@
 // The slice stream: per slice, the owner plane from the object grid, then per object (track)
-// a two-pass squared Euclidean distance transform over the sites the column lists give.
+// a two-pass squared Euclidean distance transform over the sites the column lists give:
+// along columns (y) first, then along rows (x), eight columns or rows at a time in the lanes
+// of one vector (LaneEnvelope.h).
 //
 // Exactness (DESIGN §5, ALGORITHMS.md §2). Let p be a voxel of object i in slice z_s and q a
-// nearest surface voxel of i. Pass 1 of track i gives, at a voxel r of row y in the track's
-// domain, the minimum over the row's sites (x', y) of (Δx(r.x − x'))² + f(x', y), where f is
-// the squared z distance from z_s to the nearest surface voxel of i in column (x', y); pass 2
-// gives at p the minimum over the column's domain voxels r of (Δy(p.y − r.y))² + pass1(r).
-// Every value is thus the distance to some surface voxel of i (an upper bound), and it equals
-// |pq| as soon as the two lattice points (q.x, q.y, z_s) (a site) and (p.x, q.y, z_s) (a
-// pass-1 query and a pass-2 site) are in the domain.
+// nearest surface voxel of i. Pass 1 of track i gives, at a voxel r of column x, the minimum
+// over the column's sites (x, y') of (Δy(r.y − y'))² + f(x, y'), where f is the squared z
+// distance from z_s to the nearest surface voxel of i in column (x, y'); pass 2 gives at p
+// the minimum over the row's pass-1 values at r of (Δx(p.x − r.x))² + pass1(r). Every value
+// is thus the distance to some surface voxel of i (an upper bound), and it equals |pq| as
+// soon as the lattice points (q.x, q.y, z_s) (a site) and (q.x, p.y, z_s) (a pass-1 query
+// and a pass-2 site) are among those the passes cover.
 //  - Object whose solid boundary layer is all its own surface (ObjectInfo::boundaryShared
-//    false): domain = the solid S_i in the slice. Along the path p → (p.x, q.y, z_s) →
+//    false): domain = the solid S_i in the slice. Along the path p → (q.x, p.y, z_s) →
 //    (q.x, q.y, z_s) → q the distance to p grows strictly, so a first step out of S_i would
 //    leave from a boundary-layer voxel — a surface voxel of i closer than q. Hence the path,
-//    and both points, lie in S_i: the transform is exact at O(1) per domain voxel.
+//    and both points, lie in S_i: sites in the domain and passes over the domain's extent
+//    are exact, at O(1) per voxel of the domain's row and column extents.
 //  - Object with a shared boundary (a higher-priority object owns part of its boundary
 //    layer): the ball around p may leave S_i through the other object, so the domain is
 //    widened until both points are always in it: sites are all columns of the object's
-//    footprint that hold its surface voxels, pass 1 runs on every row with sites at every x
-//    of the slice's query x-range (the x extent of the voxels i owns in this slice, which
-//    contains p.x), and pass 2 takes all those rows as sites. This is the full 2D transform of
-//    f restricted to the query columns, exact without any assumption on the shape.
+//    footprint that hold its surface voxels, and both passes cover the rectangle of those
+//    columns and of the voxels i owns in this slice. This is the full 2D transform of f,
+//    exact without any assumption on the shape, at O(that rectangle) per slice.
 #include <metamer/slab/SliceStream.h>
 
 #include "ColumnLists.h"
-#include "LowerEnvelope.h"
+#include "LaneEnvelope.h"
 #include "PlaneEvents.h"
 #include "PlaneReader.h"
 
@@ -46,7 +48,6 @@ namespace metamer {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr int kColumnBlock = 16; // neighbouring columns one task transforms in pass 2
 
 /// Inclusive index rectangle of a slice; empty when x0 > x1.
 struct Rect {
@@ -66,46 +67,34 @@ struct Rect {
 /// One object's track: what its domain is and, for a shared boundary, its sites by row.
 struct Track {
     int32_t id = 0;
-    bool shared = false;               // boundaryShared: the full-footprint domain
-    bool hasSolid = false;                  // solid.<id> given, else the domain is the owned voxels
+    bool shared = false;   // boundaryShared: the full-footprint domain
+    bool hasSolid = false; // solid.<id> given, else the domain is the owned voxels
     detail::PlaneEvents<uint8_t> solidEvents; // solid.<id>'s planes as changes
-    std::vector<uint8_t> solidPlane;        // the solid in the current slice (W·H)
-    Rect solidColumns;                      // columns ever inside the solid
+    std::vector<uint8_t> solidPlane;          // the solid in the current slice (W·H)
+    Rect solidColumns;                        // columns ever inside the solid
     // Shared boundary only: the object's surface columns in (y, x) order.
     std::vector<uint32_t> rowStart; // H + 1, into siteX / siteGroup
     std::vector<int32_t> siteX;
     std::vector<uint32_t> siteGroup;
-    std::vector<int32_t> siteRows; // rows that hold any site
-    std::vector<char> rowHasSites; // H
+    Rect siteColumns; // the extent of the sites
 };
 
-constexpr int kRowBlock = 8; // rows pass 1 transposes together: 8 doubles = one cache line
-
-/// A voxel's relation to the current track. Not a character type, so that storing kinds does
-/// not alias every other value in the hot loops.
-enum class Kind : uint8_t { Outside = 0, Solid = 1, Owned = 2 };
-
-/// Per-thread scratch: the envelopes of a row and of a column, and the blocks that pass 1 and
-/// pass 2 fill in cache before writing them out whole (transposes through L1 instead of one
-/// strided store per voxel).
+/// Per-thread scratch: the lane transform's buffers and eight rows transposed to
+/// position-major lanes (index x·8 + row) for the second pass.
 struct Scratch {
-    detail::EnvelopeStore row, column;
-    std::vector<double> rowValue; // kRowBlock × W, row-major
-    std::vector<uint32_t> rowFeature;
-    std::vector<Kind> rowKind;
-    std::vector<float> colDistance; // H × kColumnBlock, row-major
-    std::vector<uint32_t> colPayload;
+    detail::LaneScratch lanes;
+    std::vector<double> laneIn, laneOut; // W × 8
+    std::vector<uint32_t> laneInFeature, laneOutFeature;
     bool ready = false;
 
     void reserve(int32_t width, int32_t height) {
         if (ready) return;
-        row.reserve(size_t(width));
-        column.reserve(size_t(height));
-        rowValue.resize(size_t(kRowBlock) * size_t(width));
-        rowFeature.resize(rowValue.size());
-        rowKind.resize(rowValue.size());
-        colDistance.resize(size_t(kColumnBlock) * size_t(height));
-        colPayload.resize(colDistance.size());
+        lanes.reserve(size_t(std::max(width, height)));
+        const size_t n = size_t(width) * size_t(detail::kLanes);
+        laneIn.resize(n);
+        laneOut.resize(n);
+        laneInFeature.resize(n);
+        laneOutFeature.resize(n);
         ready = true;
     }
 };
@@ -117,9 +106,9 @@ struct GridSource {
     std::string path;                      // read from this file
     mutable double readSeconds = 0;        // spent reading the file
 
-    template <typename GridT> typename GridT::ConstPtr grid(const std::string& name,
-                                                            const typename GridT::Ptr& held,
-                                                            int32_t z0 = 1, int32_t z1 = 0) const {
+    template <typename GridT>
+    typename GridT::ConstPtr grid(const std::string& name, const typename GridT::Ptr& held,
+                                  int32_t z0 = 1, int32_t z1 = 0) const {
         if (volume) return held;
         const auto t0 = std::chrono::steady_clock::now();
         // Whole grids, one at a time: the clipped z-slab read (readSurfaceGrid with a z range)
@@ -147,14 +136,13 @@ struct SliceStream::Impl {
     std::vector<int32_t> slotOfId; // object ID → index into tracks, −1 unknown
     std::vector<Track> tracks;
 
-    // Per-slice buffers, reused: W·H planes, per-row extents, node lists.
-    // Pass 1's results for the current track, transposed (index x·Hp + y) for pass 2.
-    std::vector<double> valueT;     // squared distance (mm²)
-    std::vector<uint32_t> featureT; // its payload index
-    std::vector<Kind> kindT;        // the voxel's relation to the track
-    int32_t paddedHeight = 0;       // H rounded up to kRowBlock: the transposed row stride
-    std::vector<int32_t> rowX0, rowX1; // pass 1: the domain's extent in each row
-    std::vector<Rect> owned;           // per track: the voxels it owns in this slice
+    // Per-slice buffers, reused: the current track's sites and its column pass's results,
+    // row-major with W padded to whole lane blocks (index y·Wp + x); +∞ where there is none.
+    int32_t paddedWidth = 0;
+    std::vector<double> siteF, passF;               // mm²
+    std::vector<uint32_t> siteFeature, passFeature; // payload indices
+    std::vector<int32_t> rowX0, rowX1;              // the extent of each row's transform
+    std::vector<Rect> owned;                        // per track: the voxels it owns in this slice
     tbb::enumerable_thread_specific<Scratch> scratch;
     tbb::enumerable_thread_specific<std::vector<Rect>> ownedLocal;
 
@@ -166,14 +154,15 @@ struct SliceStream::Impl {
 
     SurfaceVolume info; // the volume's layout: metadata and objects, no grids held
     double readSeconds = 0;
-    void build(const SurfaceVolume& v, const SliceStreamOptions& options,
-               const GridSource& source);
+    void build(const SurfaceVolume& v, const SliceStreamOptions& options, const GridSource& source);
     void advancePlanes(int32_t zs);
     void readOwners(int32_t zs, Slice& out);
     void solidTrack(size_t slot, int32_t zs, Slice& out);
+    void buildSites(const Track& track, const Rect& box, int32_t xa, int32_t xe, int32_t zs,
+                    const Slice& out);
+    void columnsFirstPass(const Rect& box, int32_t xa, int32_t xe);
+    void rowsSecondPass(const Rect& box, int32_t id, Slice& out);
     void sharedTrack(size_t slot, int32_t zs, Slice& out);
-    template <typename Site, typename Query>
-    void columnPass(const Rect& box, int32_t id, Site isSite, Query isQuery, Slice& out);
 };
 
 // Brings the owner and solid planes to slice zs (ascending between calls): applies the
@@ -186,9 +175,9 @@ void SliceStream::Impl::advancePlanes(int32_t zs) {
             const int32_t id = ownerEvents.value(e);
             const uint32_t c = ownerEvents.column(e);
             if (id < 0 || size_t(id) >= slotOfId.size() || (id != 0 && slotOfId[size_t(id)] < 0))
-                throw InputError("distance: voxel (" + std::to_string(c % uint32_t(width)) +
-                                 ", " + std::to_string(c / uint32_t(width)) + ", " +
-                                 std::to_string(z) + ") has object ID " + std::to_string(id) +
+                throw InputError("distance: voxel (" + std::to_string(c % uint32_t(width)) + ", " +
+                                 std::to_string(c / uint32_t(width)) + ", " + std::to_string(z) +
+                                 ") has object ID " + std::to_string(id) +
                                  ", which the file's object table lacks");
             owners[c] = id;
         }
@@ -236,225 +225,218 @@ void SliceStream::Impl::readOwners(int32_t zs, Slice& out) {
             owned[t].add(local[t]);
 }
 
-// Pass 2 over the columns of box, kColumnBlock neighbours per task. Pass 1 left its results
-// transposed (index x·Hp + y), so a column reads contiguous memory; the task gathers its
-// results in a small row-major block and writes them out row by row. Sites are the voxels
-// where isSite(t, x, y) with a finite pass-1 value; the transform is computed over the y range
-// of the voxels where isQuery(t, x, y) and written where the track's object owns the voxel.
-template <typename Site, typename Query>
-void SliceStream::Impl::columnPass(const Rect& box, int32_t id, Site isSite, Query isQuery,
-                                   Slice& out) {
-    const int32_t blocks = (box.x1 - box.x0 + kColumnBlock) / kColumnBlock;
-    const size_t W = size_t(width), Hp = size_t(paddedHeight);
-    const double* val = valueT.data();
-    const uint32_t* feat = featureT.data();
+// Domain = the solid: solid.<id>, or the owned voxels where the object has no solid grid.
+// Three steps, each parallel and each writing only what it owns, so that the result does not
+// depend on the thread count:
+//  1. sites: per domain voxel the squared z distance to the nearest surface voxel of the
+//     object in its column and that voxel's payload (+∞ elsewhere), into siteF / siteFeature;
+//  2. along columns (y), eight neighbouring columns at a time in the lanes of one vector
+//     (LaneEnvelope.h), over the y extent of their domain; the plane passF / passFeature;
+//  3. along rows (x), eight rows at a time, over the x extent of their domain; the square root
+//     goes to the owned voxels.
+// Columns first, then rows: the argument of the file comment holds with x and y exchanged
+// (the path p → (q.x, p.y, z_s) → (q.x, q.y, z_s) → q). Step 3 takes every finite pass-1 value
+// in its range as a site, also outside the domain: each is the squared distance from its voxel
+// to a surface voxel of the object in the same slice column's plane, so it never undercuts the
+// true distance, and the two points the argument needs are among them.
+void SliceStream::Impl::solidTrack(size_t slot, int32_t zs, Slice& out) {
+    const Track& track = tracks[slot];
+    const int32_t id = track.id;
+    Rect box = owned[slot];
+    // The solid contains the owned voxels; the union guards against a file where it does not.
+    if (track.hasSolid) box.add(track.solidColumns);
+    // Whole lane blocks of columns: siteF is +∞ in the lanes outside the box.
+    const int32_t xa = box.x0 / detail::kLanes * detail::kLanes;
+    const int32_t xe =
+        std::min(paddedWidth, (box.x1 + detail::kLanes) / detail::kLanes * detail::kLanes);
+    buildSites(track, box, xa, xe, zs, out);
+    columnsFirstPass(box, xa, xe);
+    rowsSecondPass(box, id, out);
+}
+
+// Step 1 of solidTrack, one row per iteration; also the domain's extent in each row.
+void SliceStream::Impl::buildSites(const Track& track, const Rect& box, int32_t xa, int32_t xe,
+                                   int32_t zs, const Slice& out) {
+    const int32_t id = track.id;
+    const size_t W = size_t(width), Wp = size_t(paddedWidth);
+    const double sz = voxel.z;
+    tbb::parallel_for(tbb::blocked_range<int32_t>(box.y0, box.y1 + 1, 4),
+                      [&](const tbb::blocked_range<int32_t>& rows) {
+                          // Locals, so that the stores below cannot make the compiler reload them.
+                          detail::ColumnLists& l = lists;
+                          detail::ColumnLists::Group* groups = l.groups.data();
+                          const int32_t* ids = out.object.data();
+                          const uint8_t* mask = track.hasSolid ? track.solidPlane.data() : nullptr;
+                          for (int32_t y = rows.begin(); y != rows.end(); ++y) {
+                              const size_t row = size_t(y) * W;
+                              const int32_t* owner = ids + row;
+                              const uint8_t* solid = mask ? mask + row : nullptr;
+                              const uint32_t* columnGroups = l.columnGroups.data() + row;
+                              double* f = siteF.data() + size_t(y) * Wp;
+                              uint32_t* feat = siteFeature.data() + size_t(y) * Wp;
+                              std::fill(f + xa, f + xe, kInf);
+                              int32_t first = INT32_MAX, last = INT32_MIN;
+                              for (int32_t x = box.x0; x <= box.x1; ++x) {
+                                  if (owner[x] != id && !(solid && solid[x])) continue;
+                                  first = std::min(first, x);
+                                  last = x;
+                                  uint32_t g = columnGroups[x];
+                                  const uint32_t ge = columnGroups[x + 1];
+                                  while (g < ge && groups[g].object != id)
+                                      ++g;
+                                  if (g == ge)
+                                      continue; // no surface voxel of the object in this column
+                                  const detail::ColumnLists::Group& nearest = groups[g];
+                                  if (std::abs(nearest.zNext - zs) <= std::abs(nearest.z - zs))
+                                      l.moveCursor(g, zs);
+                                  const double dz = double(nearest.z - zs) * sz;
+                                  f[x] = dz * dz;
+                                  feat[x] = nearest.payload;
+                              }
+                              rowX0[size_t(y)] = first;
+                              rowX1[size_t(y)] = last;
+                          }
+                      });
+}
+
+// Step 2 of solidTrack: every box row of passF in [xa, xe) is written, +∞ outside the lanes'
+// domain extent, so that step 3 reads no value of another slice or track.
+void SliceStream::Impl::columnsFirstPass(const Rect& box, int32_t xa, int32_t xe) {
+    const size_t Wp = size_t(paddedWidth);
+    const int32_t blocks = (xe - xa) / detail::kLanes;
+    tbb::parallel_for(
+        tbb::blocked_range<int32_t>(0, blocks, 2), [&](const tbb::blocked_range<int32_t>& range) {
+            Scratch& s = localScratch();
+            for (int32_t b = range.begin(); b != range.end(); ++b) {
+                const int32_t x0 = xa + b * detail::kLanes, x1 = x0 + detail::kLanes - 1;
+                int32_t ya = INT32_MAX, yb = INT32_MIN; // rows whose domain meets these columns
+                for (int32_t y = box.y0; y <= box.y1; ++y)
+                    if (rowX0[size_t(y)] <= x1 && rowX1[size_t(y)] >= x0) {
+                        ya = std::min(ya, y);
+                        yb = y;
+                    }
+                for (int32_t y = box.y0; y <= box.y1; ++y) {
+                    if (y >= ya && y <= yb) continue;
+                    std::fill_n(passF.data() + size_t(y) * Wp + size_t(x0), detail::kLanes, kInf);
+                    std::fill_n(passFeature.data() + size_t(y) * Wp + size_t(x0), detail::kLanes,
+                                kNoPayload);
+                }
+                if (ya > yb) continue;
+                detail::LaneProblem p;
+                p.f = siteF.data() + x0;
+                p.feature = siteFeature.data() + x0;
+                p.stride = Wp;
+                p.outValue = passF.data() + x0;
+                p.outFeature = passFeature.data() + x0;
+                p.outStride = Wp;
+                p.lo = ya;
+                p.hi = yb;
+                p.spacing = voxel.y;
+                detail::laneTransform(p, s.lanes);
+            }
+        });
+}
+
+// Step 3 of solidTrack: eight rows per task, transposed into position-major lanes and back.
+void SliceStream::Impl::rowsSecondPass(const Rect& box, int32_t id, Slice& out) {
+    const size_t W = size_t(width), Wp = size_t(paddedWidth);
+    const int32_t blocks = (box.y1 - box.y0 + detail::kLanes) / detail::kLanes;
     const int32_t* ids = out.object.data();
     float* dist = out.distance.data();
     uint32_t* pay = out.payload.data();
-    const double sy = voxel.y;
     tbb::parallel_for(
         tbb::blocked_range<int32_t>(0, blocks), [&](const tbb::blocked_range<int32_t>& range) {
             Scratch& s = localScratch();
-            const detail::Envelope env = s.column.arrays();
-            float* bd = s.colDistance.data();
-            uint32_t* bp = s.colPayload.data();
+            double* inF = s.laneIn.data();
+            uint32_t* inFeat = s.laneInFeature.data();
+            double* outF = s.laneOut.data();
+            uint32_t* outFeat = s.laneOutFeature.data();
             for (int32_t b = range.begin(); b != range.end(); ++b) {
-                const int32_t xb = box.x0 + b * kColumnBlock;
-                const int32_t nb = std::min(kColumnBlock, box.x1 + 1 - xb);
-                int32_t ya = INT32_MAX, yb = INT32_MIN; // the block's query rows
-                for (int32_t k = 0; k < nb; ++k) {
-                    const int32_t x = xb + k;
-                    const size_t column = size_t(x) * Hp;
-                    int top = -1;
-                    int32_t q0 = INT32_MAX, q1 = INT32_MIN;
-                    for (int32_t y = box.y0; y <= box.y1; ++y) {
-                        const size_t t = column + size_t(y);
-                        if (isQuery(t, x, y)) {
-                            q0 = std::min(q0, y);
-                            q1 = y;
-                        }
-                        if (isSite(t, x, y) && val[t] < kInf)
-                            top = env.push(top, double(y) * sy, val[t], feat[t]);
-                    }
-                    if (q0 > q1) continue;
-                    ya = std::min(ya, q0);
-                    yb = std::max(yb, q1);
-                    float* cd = bd + k;
-                    uint32_t* cp = bp + k;
-                    if (top < 0) { // no surface voxel at all: nothing is near
-                        for (int32_t y = q0; y <= q1; ++y) {
-                            cd[size_t(y) * kColumnBlock] = std::numeric_limits<float>::infinity();
-                            cp[size_t(y) * kColumnBlock] = kNoPayload;
-                        }
+                const int32_t y0 = box.y0 + b * detail::kLanes;
+                const int32_t rows = std::min(detail::kLanes, box.y1 + 1 - y0);
+                int32_t xr0 = INT32_MAX, xr1 = INT32_MIN;
+                for (int32_t r = 0; r < rows; ++r) {
+                    const size_t y = size_t(y0 + r);
+                    if (rowX0[y] > rowX1[y]) continue;
+                    xr0 = std::min(xr0, rowX0[y]);
+                    xr1 = std::max(xr1, rowX1[y]);
+                }
+                if (xr0 > xr1) continue;
+                for (int32_t r = 0; r < detail::kLanes; ++r) {
+                    double* lane = inF + size_t(r);
+                    uint32_t* laneFeat = inFeat + size_t(r);
+                    if (r >= rows) { // past the box: a lane without sites
+                        for (int32_t x = xr0; x <= xr1; ++x)
+                            lane[size_t(x) * detail::kLanes] = kInf;
                         continue;
                     }
-                    env.fill(top, sy, q0, q1, [=](int32_t y, double d, uint32_t f) {
-                        cd[size_t(y) * kColumnBlock] = std::sqrt(float(d));
-                        cp[size_t(y) * kColumnBlock] = f;
-                    });
+                    const double* src = passF.data() + size_t(y0 + r) * Wp;
+                    const uint32_t* srcFeat = passFeature.data() + size_t(y0 + r) * Wp;
+                    for (int32_t x = xr0; x <= xr1; ++x) {
+                        lane[size_t(x) * detail::kLanes] = src[x];
+                        laneFeat[size_t(x) * detail::kLanes] = srcFeat[x];
+                    }
                 }
-                // Every voxel the object owns in these rows lies in its column's query range,
-                // so the block holds its value.
-                for (int32_t y = ya; y <= yb; ++y) {
-                    const size_t j = size_t(y) * kColumnBlock, c = size_t(y) * W + size_t(xb);
-                    for (int32_t k = 0; k < nb; ++k) {
-                        if (ids[c + size_t(k)] != id) continue;
-                        dist[c + size_t(k)] = bd[j + size_t(k)];
-                        pay[c + size_t(k)] = bp[j + size_t(k)];
+                detail::LaneProblem p;
+                p.f = inF;
+                p.feature = inFeat;
+                p.outValue = outF;
+                p.outFeature = outFeat;
+                p.lo = xr0;
+                p.hi = xr1;
+                p.spacing = voxel.x;
+                detail::laneTransform(p, s.lanes);
+                for (int32_t r = 0; r < rows; ++r) {
+                    const size_t y = size_t(y0 + r), row = y * W;
+                    for (int32_t x = rowX0[y]; x <= rowX1[y]; ++x) {
+                        if (ids[row + size_t(x)] != id) continue;
+                        const size_t k = size_t(x) * detail::kLanes + size_t(r);
+                        dist[row + size_t(x)] = std::sqrt(float(outF[k]));
+                        pay[row + size_t(x)] = outFeat[k];
                     }
                 }
             }
         });
 }
 
-// Domain = the solid: solid.<id>, or the owned voxels where the object has no solid grid.
-void SliceStream::Impl::solidTrack(size_t slot, int32_t zs, Slice& out) {
-    const Track& track = tracks[slot];
-    const int32_t id = track.id;
-    const int32_t* ids = out.object.data();
-    const size_t W = size_t(width);
-    Rect box = owned[slot];
-    // The solid contains the owned voxels; the union guards against a file where it does not.
-    const bool solid = track.hasSolid;
-    if (solid) box.add(track.solidColumns);
-    const uint8_t* mask = solid ? track.solidPlane.data() : nullptr;
-
-    // Pass 1 along rows, kRowBlock rows per step; the sites' z step comes from the column
-    // lists. Each voxel's kind (0 outside the domain, 1 in the solid only, 2 owned) and the
-    // transform over the row's domain extent (values between domain voxels are never read) go
-    // to a row-major block in cache, then transposed to kindT / valueT / featureT.
-    const uint32_t* columnGroups = lists.columnGroups.data();
-    const detail::ColumnLists::Group* groups = lists.groups.data();
-    const uint32_t* entryPayload = lists.entryPayload.data();
-    const size_t Hp = size_t(paddedHeight);
-    const int32_t firstBlock = box.y0 / kRowBlock, lastBlock = box.y1 / kRowBlock;
-    const double sx = voxel.x, sz = voxel.z;
-    tbb::parallel_for(firstBlock, lastBlock + 1, [&](int32_t block) {
-        Scratch& s = localScratch();
-        const detail::Envelope env = s.row.arrays();
-        const int32_t y0 = block * kRowBlock;
-        for (int32_t r = 0; r < kRowBlock; ++r) {
-            const int32_t y = y0 + r;
-            Kind* kind = s.rowKind.data() + size_t(r) * W;
-            if (y < box.y0 || y > box.y1) {
-                std::fill(kind + box.x0, kind + box.x1 + 1, Kind::Outside);
-                continue;
-            }
-            const size_t row = size_t(y) * W;
-            // Kinds first, in a loop of their own (it vectorises, and the envelope loop below
-            // then stores no bytes).
-            int32_t first = INT32_MAX, last = INT32_MIN;
-            if (solid) {
-                for (int32_t x = box.x0; x <= box.x1; ++x) {
-                    const size_t c = row + size_t(x);
-                    kind[x] = ids[c] == id ? Kind::Owned : mask[c] ? Kind::Solid : Kind::Outside;
-                }
-            } else {
-                for (int32_t x = box.x0; x <= box.x1; ++x)
-                    kind[x] = ids[row + size_t(x)] == id ? Kind::Owned : Kind::Outside;
-            }
-            int top = -1;
-            for (int32_t x = box.x0; x <= box.x1; ++x) {
-                if (kind[x] == Kind::Outside) continue;
-                first = std::min(first, x);
-                last = x;
-                const size_t c = row + size_t(x);
-                uint32_t g = columnGroups[c];
-                const uint32_t ge = columnGroups[c + 1];
-                while (g < ge && groups[g].object != id)
-                    ++g;
-                if (g == ge) continue;
-                const detail::ColumnLists::Group& nearest = lists.advance(g, zs);
-                const double dz = double(nearest.z - zs) * sz;
-                top = env.push(top, double(x) * sx, dz * dz, entryPayload[nearest.cursor]);
-            }
-            rowX0[size_t(y)] = first;
-            rowX1[size_t(y)] = last;
-            if (first > last) continue;
-            double* val = s.rowValue.data() + size_t(r) * W;
-            uint32_t* feat = s.rowFeature.data() + size_t(r) * W;
-            if (top < 0) {
-                std::fill(val + first, val + last + 1, kInf);
-                continue;
-            }
-            env.fill(top, sx, first, last, [=](int32_t x, double d, uint32_t f) {
-                val[x] = d;
-                feat[x] = f;
-            });
-        }
-        const double* rv = s.rowValue.data();
-        const uint32_t* rf = s.rowFeature.data();
-        const Kind* rk = s.rowKind.data();
-        Kind* kt = kindT.data();
-        double* vt = valueT.data();
-        uint32_t* ft = featureT.data();
-        for (int32_t x = box.x0; x <= box.x1; ++x) {
-            const size_t t = size_t(x) * Hp + size_t(y0);
-            for (int32_t r = 0; r < kRowBlock; ++r) {
-                const size_t i = size_t(r) * W + size_t(x);
-                kt[t + size_t(r)] = rk[i];
-                vt[t + size_t(r)] = rv[i];
-                ft[t + size_t(r)] = rf[i];
-            }
-        }
-    });
-    Rect domain;
-    for (int32_t y = box.y0; y <= box.y1; ++y)
-        if (rowX0[size_t(y)] <= rowX1[size_t(y)])
-            domain.add(rowX0[size_t(y)], rowX1[size_t(y)], y, y);
-    if (domain.empty()) return;
-    const Kind* kind = kindT.data();
-    columnPass(
-        domain, id, [=](size_t t, int32_t, int32_t) { return kind[t] != Kind::Outside; },
-        [=](size_t t, int32_t, int32_t) { return kind[t] == Kind::Owned; }, out);
-}
-
-// Domain wide enough to be exact for any shape: all of the object's surface columns as sites.
+// Domain wide enough to be exact for any shape: the full 2D transform of the object's
+// surface columns (every one is a site), columns first over the rows of its sites and of its
+// owned voxels, then rows over every column of either, through the solid tracks' lane passes.
 void SliceStream::Impl::sharedTrack(size_t slot, int32_t zs, Slice& out) {
-    Track& track = tracks[slot];
-    const int32_t id = track.id;
-    const int32_t* ids = out.object.data();
-    const size_t W = size_t(width), Hp = size_t(paddedHeight);
+    const Track& track = tracks[slot];
     const Rect query = owned[slot];
-    auto isQuery = [=](size_t, int32_t x, int32_t y) {
-        return ids[size_t(y) * W + size_t(x)] == id;
-    };
-    if (track.siteRows.empty()) { // no surface voxel at all: nothing is near
-        columnPass(
-            query, id, [](size_t, int32_t, int32_t) { return false; }, isQuery, out);
-        return;
-    }
-    double* val = valueT.data();
-    uint32_t* feat = featureT.data();
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, track.siteRows.size(), 8),
-                      [&](const tbb::blocked_range<size_t>& range) {
-                          const detail::Envelope env = localScratch().row.arrays();
-                          for (size_t r = range.begin(); r != range.end(); ++r) {
-                              const int32_t y = track.siteRows[r];
-                              int top = -1;
+    Rect box = query;
+    box.add(track.siteColumns);
+    const int32_t xa = box.x0 / detail::kLanes * detail::kLanes;
+    const int32_t xe =
+        std::min(paddedWidth, (box.x1 + detail::kLanes) / detail::kLanes * detail::kLanes);
+    const size_t Wp = size_t(paddedWidth);
+    const double sz = voxel.z;
+    tbb::parallel_for(tbb::blocked_range<int32_t>(box.y0, box.y1 + 1, 4),
+                      [&](const tbb::blocked_range<int32_t>& rows) {
+                          detail::ColumnLists& l = lists;
+                          for (int32_t y = rows.begin(); y != rows.end(); ++y) {
+                              double* f = siteF.data() + size_t(y) * Wp;
+                              uint32_t* feat = siteFeature.data() + size_t(y) * Wp;
+                              std::fill(f + xa, f + xe, kInf);
                               for (uint32_t j = track.rowStart[size_t(y)];
                                    j < track.rowStart[size_t(y) + 1]; ++j) {
                                   const detail::ColumnLists::Group& nearest =
-                                      lists.advance(track.siteGroup[j], zs);
-                                  const double dz = double(nearest.z - zs) * voxel.z;
-                                  top = env.push(top, double(track.siteX[j]) * voxel.x, dz * dz,
-                                                 lists.entryPayload[nearest.cursor]);
+                                      l.advance(track.siteGroup[j], zs);
+                                  const double dz = double(nearest.z - zs) * sz;
+                                  f[track.siteX[j]] = dz * dz;
+                                  feat[track.siteX[j]] = nearest.payload;
                               }
-                              env.fill(top, voxel.x, query.x0, query.x1,
-                                       [=](int32_t x, double d, uint32_t f) {
-                                           const size_t t = size_t(x) * Hp + size_t(y);
-                                           val[t] = d;
-                                           feat[t] = f;
-                                       });
+                              // Every row of the box is transformed over the whole box width.
+                              rowX0[size_t(y)] = box.x0;
+                              rowX1[size_t(y)] = box.x1;
                           }
                       });
-    // Pass 2: every row with sites is a site of every query column.
-    Rect box = query;
-    box.y0 = std::min(box.y0, track.siteRows.front());
-    box.y1 = std::max(box.y1, track.siteRows.back());
-    const char* rowHasSites = track.rowHasSites.data();
-    columnPass(
-        box, id, [=](size_t, int32_t, int32_t y) { return rowHasSites[y] != 0; }, isQuery, out);
+    columnsFirstPass(box, xa, xe);
+    Rect rows = box; // the second pass only where the object owns voxels
+    rows.y0 = query.y0;
+    rows.y1 = query.y1;
+    rowsSecondPass(rows, track.id, out);
 }
 
 void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& options,
@@ -527,8 +509,7 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
     {
         const auto surface = source.grid<openvdb::BoolGrid>("surface", v.surface);
         const auto object = source.grid<openvdb::Int32Grid>("object", v.object);
-        detail::buildColumnLists(dims, surface->tree(), object->tree(), slotOfId, payloads,
-                                 lists);
+        detail::buildColumnLists(dims, surface->tree(), object->tree(), slotOfId, payloads, lists);
         ownerEvents.reset(width, height, depth);
         ownerEvents.append(object->tree(), 0, depth - 1);
         ownerEvents.finish();
@@ -573,23 +554,24 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
             const uint32_t g = lists.findGroup(c, t.id);
             if (g == UINT32_MAX) continue;
             t.siteX.push_back(int32_t(c % size_t(width)));
+            t.siteColumns.add(t.siteX.back(), t.siteX.back(), int32_t(c / size_t(width)),
+                              int32_t(c / size_t(width)));
             t.siteGroup.push_back(g);
             t.rowStart[c / size_t(width) + 1]++;
         }
-        t.rowHasSites.assign(size_t(height), 0);
-        for (int32_t y = 0; y < height; ++y) {
-            if (t.rowStart[size_t(y) + 1]) t.siteRows.push_back(y);
-            t.rowHasSites[size_t(y)] = t.rowStart[size_t(y) + 1] != 0;
+        for (int32_t y = 0; y < height; ++y)
             t.rowStart[size_t(y) + 1] += t.rowStart[size_t(y)];
-        }
     }
 
     ownerPlane.assign(size_t(width) * size_t(height), 0);
-    paddedHeight = (height + kRowBlock - 1) / kRowBlock * kRowBlock;
-    const size_t transposed = size_t(width) * size_t(paddedHeight);
-    valueT.resize(transposed);
-    featureT.resize(transposed);
-    kindT.resize(transposed);
+    paddedWidth = (width + detail::kLanes - 1) / detail::kLanes * detail::kLanes;
+    if (!tracks.empty()) {
+        const size_t padded = size_t(paddedWidth) * size_t(height);
+        siteF.assign(padded, kInf);
+        passF.assign(padded, kInf);
+        siteFeature.assign(padded, kNoPayload);
+        passFeature.assign(padded, kNoPayload);
+    }
     rowX0.resize(size_t(height));
     rowX1.resize(size_t(height));
 }
@@ -621,15 +603,18 @@ const SurfaceVolume& SliceStream::volume() const {
 size_t SliceStream::memoryBytes() const {
     const Impl& m = *mImpl;
     size_t bytes = m.ownerEvents.memoryBytes() + m.ownerPlane.capacity() * 4 +
-                   m.valueT.capacity() * 8 + m.featureT.capacity() * 4 + m.kindT.capacity();
+                   (m.siteF.capacity() + m.passF.capacity()) * 8 +
+                   (m.siteFeature.capacity() + m.passFeature.capacity()) * 4;
     for (const Track& t : m.tracks)
-        bytes += t.solidEvents.memoryBytes() + t.solidPlane.capacity() + t.siteX.capacity() * 8;
+        bytes += t.solidEvents.memoryBytes() + t.solidPlane.capacity() + t.siteX.capacity() * 8 +
+                 t.rowStart.capacity() * 4;
     const PayloadTable& p = m.payloads;
     bytes += p.voxel.capacity() * sizeof(openvdb::Coord) + p.object.capacity() * 4 +
              p.rgba.capacity() * 16 + p.tone.capacity() * 20;
     const detail::ColumnLists& l = m.lists;
     bytes += l.columnGroups.capacity() * 4 + l.groups.capacity() * sizeof(l.groups[0]) +
-             l.groupBegin.capacity() * 4 + l.entryZ.capacity() * 4 + l.entryPayload.capacity() * 4;
+             l.groupCursor.capacity() * 4 + l.groupBegin.capacity() * 4 + l.entryZ.capacity() * 4 +
+             l.entryPayload.capacity() * 4;
     return bytes;
 }
 

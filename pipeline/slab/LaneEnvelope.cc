@@ -1,0 +1,241 @@
+// The lane transform of LaneEnvelope.h: a scalar twin and an AVX-512F version that perform the
+// same IEEE operations in the same order, lane by lane, so that their results are the same bits
+// (tests/slab/TestLaneEnvelope.cc checks it). Both are compiled without floating-point
+// contraction: a fused multiply-add in one and not the other would change the last bit.
+#include "LaneEnvelope.h"
+
+#if defined(__x86_64__) && defined(__GNUC__)
+// GCC 12's AVX-512 conversion intrinsics start from an undefined register (_mm512_undefined),
+// which its own -Wuninitialized reports inside the header.
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#include <immintrin.h>
+#define METAMER_LANES_AVX512 1
+#endif
+
+namespace metamer {
+namespace detail {
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+} // namespace
+
+__attribute__((optimize("fp-contract=off"))) void laneTransformScalar(const LaneProblem& q,
+                                                                      LaneScratch& s) {
+    if (q.hi < q.lo) return;
+    s.reserve(size_t(q.hi - q.lo + 1));
+    const double sp = q.spacing, inv = 1.0 / (2.0 * q.spacing), lo = double(q.lo);
+    for (int lane = 0; lane < kLanes; ++lane) {
+        // Slot of position p (a double holding an integer) in the position-major buffers.
+        auto slot = [&](double p) { return size_t((p - lo) * kLanes + double(lane)); };
+        double top = -1, prv = -1, topP = 0, topH = 0, prvP = 0, prvH = 0;
+        for (int32_t i = q.lo; i <= q.hi; ++i) {
+            const size_t in = size_t(i) * q.stride + size_t(lane);
+            const double fv = q.f[in];
+            if (!(fv < kInf)) continue;
+            const double pos = double(i) * sp;
+            const double hv = fv + pos * pos;
+            while (prv >= 0 && (hv - topH) * (topP - prvP) <= (topH - prvH) * (pos - topP)) {
+                const size_t r = slot(prv); // the new top's record: its predecessor
+                top = prv;
+                topP = prvP;
+                topH = prvH;
+                prv = s.link[r];
+                prvH = s.h[r];
+                prvP = prv * sp;
+            }
+            const size_t r = slot(double(i));
+            s.link[r] = top;
+            s.h[r] = topH;
+            s.f[r] = fv;
+            s.feature[r] = double(q.feature[in]);
+            s.start[r] = top >= 0 ? (hv - topH) / (pos - topP) * inv : -kInf;
+            prv = top;
+            prvP = topP;
+            prvH = topH;
+            top = double(i);
+            topP = pos;
+            topH = hv;
+        }
+        if (top < 0) { // no site in this lane
+            for (int32_t x = q.lo; x <= q.hi; ++x) {
+                q.outValue[size_t(x) * q.outStride + size_t(lane)] = kInf;
+                q.outFeature[size_t(x) * q.outStride + size_t(lane)] = kNoFeature;
+            }
+            continue;
+        }
+        // Downwards: x belongs to the top-most segment that starts before it.
+        double cur = top;
+        size_t r = slot(cur);
+        double curP = cur * sp, curF = s.f[r], curFeat = s.feature[r], curT = s.start[r];
+        for (int32_t x = q.hi; x >= q.lo; --x) {
+            const double xd = double(x);
+            while (xd <= curT) {
+                cur = s.link[r];
+                r = slot(cur);
+                curP = cur * sp;
+                curF = s.f[r];
+                curFeat = s.feature[r];
+                curT = s.start[r];
+            }
+            const double d = xd * sp - curP;
+            q.outValue[size_t(x) * q.outStride + size_t(lane)] = d * d + curF;
+            q.outFeature[size_t(x) * q.outStride + size_t(lane)] = uint32_t(curFeat);
+        }
+    }
+}
+
+#ifdef METAMER_LANES_AVX512
+
+namespace {
+
+#define METAMER_AVX512 __attribute__((target("avx512f"), optimize("fp-contract=off")))
+
+/// A segment of the eight lanes' envelopes, in registers: its slot in the position-major
+/// buffers (−1: none), position p (mm), h = f + p² and start t.
+struct Segment {
+    __m512d slot, p, h, start;
+};
+
+/// Moves b into a for the lanes in k.
+METAMER_AVX512 inline void take(Segment& a, __mmask8 k, const Segment& b) {
+    a.slot = _mm512_mask_mov_pd(a.slot, k, b.slot);
+    a.p = _mm512_mask_mov_pd(a.p, k, b.p);
+    a.h = _mm512_mask_mov_pd(a.h, k, b.h);
+    a.start = _mm512_mask_mov_pd(a.start, k, b.start);
+}
+
+/// Position p (mm) of the segments in slots: slot = (i − lo)·8 + lane, so i = ⌊slot/8⌋ + lo
+/// (exact in doubles) and p = i·spacing as at the push.
+METAMER_AVX512 inline __m512d positionOf(__m512d slot, __m512d lo, __m512d sp) {
+    const __m512d i =
+        _mm512_add_pd(_mm512_roundscale_pd(_mm512_mul_pd(slot, _mm512_set1_pd(1.0 / kLanes)),
+                                           _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC),
+                      lo);
+    return _mm512_mul_pd(i, sp);
+}
+
+/// The predecessor of the segments at `of` (slots), for the lanes in k (others keep a): its
+/// slot, h and start from the record at `of`; h only where `withH` (the build needs it).
+METAMER_AVX512 inline void gatherPredecessor(Segment& a, __mmask8 k, __m512d of,
+                                             const LaneScratch& s, __m512d lo, __m512d sp,
+                                             bool withH) {
+    const __m256i at = _mm512_cvttpd_epi32(of);
+    a.slot = _mm512_mask_i32gather_pd(a.slot, k, at, s.link.data(), 8);
+    a.start = _mm512_mask_i32gather_pd(a.start, k, at, s.start.data(), 8);
+    if (withH) a.h = _mm512_mask_i32gather_pd(a.h, k, at, s.h.data(), 8);
+    const __mmask8 real = _mm512_mask_cmp_pd_mask(k, a.slot, _mm512_setzero_pd(), _CMP_GE_OQ);
+    a.p = _mm512_mask_mov_pd(a.p, real, positionOf(a.slot, lo, sp));
+}
+
+// The record of a segment (at its slot) holds its predecessor's slot, h and start, and its
+// own f and feature; the top three segments of every lane (top, a = its predecessor, b =
+// a's) stay in registers. A pop moves them down and gathers the new third one, which only a
+// second pop at the same position waits for; a step down in the fill takes the predecessor
+// from registers and gathers the next one. Positions come from slots by arithmetic, not
+// from memory. The operations on values are those of the scalar twin.
+METAMER_AVX512 void laneTransformAvx512(const LaneProblem& q, LaneScratch& s) {
+    const __m512d zero = _mm512_setzero_pd(), minus1 = _mm512_set1_pd(-1.0);
+    const __m512d inf = _mm512_set1_pd(kInf), sp = _mm512_set1_pd(q.spacing);
+    const __m512d inv = _mm512_set1_pd(1.0 / (2.0 * q.spacing));
+    const __m512d lo = _mm512_set1_pd(double(q.lo));
+    const __m512d lanes = _mm512_set_pd(7, 6, 5, 4, 3, 2, 1, 0);
+    const Segment none{minus1, zero, zero, _mm512_set1_pd(-kInf)};
+
+    Segment top = none, a = none, b = none;
+    for (int32_t i = q.lo; i <= q.hi; ++i) {
+        const size_t in = size_t(i) * q.stride;
+        const __m512d fv = _mm512_loadu_pd(q.f + in);
+        const __mmask8 push = _mm512_cmp_pd_mask(fv, inf, _CMP_LT_OQ);
+        if (!push) continue;
+        const double posS = double(i) * q.spacing;
+        const __m512d pos = _mm512_set1_pd(posS);
+        const __m512d hv = _mm512_add_pd(fv, _mm512_set1_pd(posS * posS));
+        for (;;) {
+            const __mmask8 has = _mm512_mask_cmp_pd_mask(push, a.slot, zero, _CMP_GE_OQ);
+            const __m512d lhs = _mm512_mul_pd(_mm512_sub_pd(hv, top.h), _mm512_sub_pd(top.p, a.p));
+            const __m512d rhs = _mm512_mul_pd(_mm512_sub_pd(top.h, a.h), _mm512_sub_pd(pos, top.p));
+            const __mmask8 pop = _mm512_mask_cmp_pd_mask(has, lhs, rhs, _CMP_LE_OQ);
+            if (!pop) break;
+            take(top, pop, a);
+            take(a, pop, b);
+            b.slot = _mm512_mask_mov_pd(b.slot, pop, minus1);
+            gatherPredecessor(b, _mm512_mask_cmp_pd_mask(pop, a.slot, zero, _CMP_GE_OQ), a.slot, s,
+                              lo, sp, /*withH=*/true);
+        }
+        // The new segment's start and its record at row i; lanes that do not push leave
+        // theirs unlinked.
+        const __mmask8 after = _mm512_cmp_pd_mask(top.slot, zero, _CMP_GE_OQ);
+        const __m512d start = _mm512_mask_mul_pd(
+            _mm512_set1_pd(-kInf), after,
+            _mm512_div_pd(_mm512_sub_pd(hv, top.h), _mm512_sub_pd(pos, top.p)), inv);
+        const size_t r = size_t(i - q.lo) * kLanes;
+        _mm512_storeu_pd(s.link.data() + r, top.slot);
+        _mm512_storeu_pd(s.h.data() + r, top.h);
+        _mm512_storeu_pd(s.start.data() + r, top.start);
+        _mm512_storeu_pd(s.f.data() + r, fv);
+        _mm512_storeu_pd(s.feature.data() + r,
+                         _mm512_cvtepu32_pd(
+                             _mm256_loadu_si256(reinterpret_cast<const __m256i*>(q.feature + in))));
+        const Segment fresh{_mm512_add_pd(_mm512_set1_pd(double(r)), lanes), pos, hv, start};
+        take(b, push, a);
+        take(a, push, top);
+        take(top, push, fresh);
+    }
+
+    // Downwards: the current segment and its predecessor in registers. Lanes without a site
+    // keep start −∞ (they never step down) and give +∞ and kNoFeature.
+    const __mmask8 any = _mm512_cmp_pd_mask(top.slot, zero, _CMP_GE_OQ);
+    Segment cur = top, prv = a;
+    __m256i at = _mm512_cvttpd_epi32(cur.slot);
+    __m512d curF = _mm512_mask_i32gather_pd(inf, any, at, s.f.data(), 8);
+    __m512d curFeature =
+        _mm512_mask_i32gather_pd(_mm512_set1_pd(double(kNoFeature)), any, at, s.feature.data(), 8);
+    for (int32_t x = q.hi; x >= q.lo; --x) {
+        const __m512d xd = _mm512_set1_pd(double(x));
+        __mmask8 moved = 0;
+        for (;;) {
+            const __mmask8 down = _mm512_cmp_pd_mask(xd, cur.start, _CMP_LE_OQ);
+            if (!down) break;
+            moved |= down;
+            take(cur, down, prv);
+            gatherPredecessor(prv, down, cur.slot, s, lo, sp, /*withH=*/false);
+        }
+        if (moved) {
+            at = _mm512_cvttpd_epi32(cur.slot);
+            curF = _mm512_mask_i32gather_pd(curF, moved, at, s.f.data(), 8);
+            curFeature = _mm512_mask_i32gather_pd(curFeature, moved, at, s.feature.data(), 8);
+        }
+        const __m512d d = _mm512_sub_pd(_mm512_mul_pd(xd, sp), cur.p);
+        const __m512d v = _mm512_mask_add_pd(inf, any, _mm512_mul_pd(d, d), curF);
+        _mm512_storeu_pd(q.outValue + size_t(x) * q.outStride, v);
+        _mm256_storeu_si256(reinterpret_cast<__m256i*>(q.outFeature + size_t(x) * q.outStride),
+                            _mm512_cvttpd_epu32(curFeature));
+    }
+}
+
+#undef METAMER_AVX512
+
+} // namespace
+
+bool laneTransformVector(const LaneProblem& q, LaneScratch& s) {
+    static const bool supported = __builtin_cpu_supports("avx512f");
+    if (!supported) return false;
+    if (q.hi < q.lo) return true;
+    s.reserve(size_t(q.hi - q.lo + 1));
+    laneTransformAvx512(q, s);
+    return true;
+}
+
+#else
+
+bool laneTransformVector(const LaneProblem&, LaneScratch&) {
+    return false;
+}
+
+#endif
+
+} // namespace detail
+} // namespace metamer

@@ -1,0 +1,78 @@
+/// @file LaneEnvelope.h
+/// @brief Eight independent 1D squared Euclidean distance transforms with a feature index at
+/// once (detail): Felzenszwalb & Huttenlocher's lower envelope of parabolas (ALGORITHMS.md §2)
+/// run in the eight lanes of an AVX-512 register, with a scalar twin that gives the same bits.
+///
+/// Input: positions i = lo..hi along the transform axis, eight lanes each, value f (mm², +∞ or
+/// NaN: no site) at f[i·stride + lane] and its feature at feature[i·stride + lane]. Output: for
+/// every position and lane, min over the lane's sites j of ((i − j)·spacing)² + f_j and that
+/// site's feature, at out[i·outStride + lane]; +∞ and kNoFeature where a lane has no site.
+///
+/// Why lanes: a scalar envelope loses most of its time to mispredicted pop and segment
+/// branches, whose outcome differs from row to row. Eight rows (or columns) side by side share
+/// their positions, so the pop test of all eight is one vector compare and the loop runs only
+/// while some lane still pops. The envelope is kept without scatters: every lane pushes at the
+/// same position i, so the segment records are stored whole at row i of a small
+/// position-major buffer, and a lane's envelope is the linked list from its top segment down
+/// through the predecessors. The output is filled downwards from hi, walking that list. Each
+/// segment's start is computed once, at its push, from the predecessor it keeps for life.
+///
+/// Arithmetic (both versions, operation for operation, no fused multiply-add): p = i·spacing,
+/// h = f + p²; the top segment k (predecessor k−1) is popped while
+/// (h − h_k)·(p_k − p_{k−1}) ≤ (h_k − h_{k−1})·(p − p_k), i.e. while the new parabola is lowest
+/// from where segment k starts (ties: the new one replaces it). Segment k starts after
+/// t_k = (h_k − h_{k−1}) / (p_k − p_{k−1}) · 1 / (2·spacing) (lattice units); position x belongs
+/// to the highest segment k with t_k < x (a position exactly at t_k keeps segment k − 1), and
+/// its value is (x·spacing − p_k)² + f_k.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+namespace metamer {
+namespace detail {
+
+inline constexpr int kLanes = 8;
+inline constexpr uint32_t kNoFeature = std::numeric_limits<uint32_t>::max();
+
+/// Per-thread buffers of a lane transform over up to n positions (position-major, 8 lanes,
+/// index (i − lo)·8 + lane). The scalar twin keeps each segment's own record there (position
+/// of its predecessor, the predecessor's h, its f, feature and start); the vector version its
+/// predecessor's slot, h and start (so that one round of gathers gives the next segment down)
+/// and its own f and feature.
+struct LaneScratch {
+    std::vector<double> link, h, f, feature, start;
+    void reserve(size_t n) {
+        if (link.size() >= n * kLanes) return;
+        for (std::vector<double>* v : {&link, &h, &f, &feature, &start})
+            v->assign(n * kLanes, 0.0);
+    }
+};
+
+/// Arguments of one lane transform; pointers address position 0 (not lo).
+struct LaneProblem {
+    const double* f = nullptr; ///< f[i·stride + lane], mm²
+    const uint32_t* feature = nullptr;
+    size_t stride = kLanes;
+    double* outValue = nullptr; ///< outValue[i·outStride + lane], mm²
+    uint32_t* outFeature = nullptr;
+    size_t outStride = kLanes;
+    int32_t lo = 0, hi = -1; ///< positions lo..hi (inclusive)
+    double spacing = 1.0;    ///< mm between positions
+};
+
+/// The scalar twin: lane by lane, the same operations as the vector version.
+void laneTransformScalar(const LaneProblem& problem, LaneScratch& scratch);
+
+/// The AVX-512 version; returns false (and does nothing) where the CPU lacks AVX-512F.
+bool laneTransformVector(const LaneProblem& problem, LaneScratch& scratch);
+
+/// The vector version where the CPU has it, else the scalar one (equal results).
+inline void laneTransform(const LaneProblem& problem, LaneScratch& scratch) {
+    if (!laneTransformVector(problem, scratch)) laneTransformScalar(problem, scratch);
+}
+
+} // namespace detail
+} // namespace metamer
