@@ -134,10 +134,23 @@ struct GcvfWriter::Impl {
     fs::path stagingFile(int32_t layer) const {
         return fs::path(staging->tempPath()) / gcvfLayerFileName(layer);
     }
-    void writeLayerImage(int32_t layer, const std::vector<uint32_t>& rgba) const {
-        detail::writeRgbaPng(stagingFile(layer).string(), plan.width, plan.height,
-                             reinterpret_cast<const uint8_t*>(rgba.data()),
-                             options.pngCompression, "export " + path);
+    /// A layer in memory: the PNG bytes (the fast encoder, pngCompression 1) or the RGBA
+    /// pixels (other levels, encoded by zlib through OpenImageIO when written).
+    struct LayerImage {
+        std::vector<uint8_t> png;
+        std::vector<uint32_t> rgba;
+    };
+    /// Resamples, colours and encodes one input slice (nullptr: an empty layer), counting the
+    /// pixels of each material index.
+    LayerImage encodeLayer(const uint8_t* material, std::array<uint64_t, 256>& histogram) const;
+    void writeLayerImage(int32_t layer, const LayerImage& image) const {
+        const std::string file = stagingFile(layer).string();
+        if (!image.png.empty())
+            detail::writeFileBytes(file, image.png, "export " + path);
+        else
+            detail::writeRgbaPng(file, plan.width, plan.height,
+                                 reinterpret_cast<const uint8_t*>(image.rgba.data()),
+                                 options.pngCompression, "export " + path);
     }
     /// The folder form needs every layer as its own file; the zip refers to the first copy.
     void copyLayer(int32_t from, int32_t to) const {
@@ -152,6 +165,45 @@ struct GcvfWriter::Impl {
     std::string manifestJson() const;
     void writeZip() const;
 };
+
+GcvfWriter::Impl::LayerImage GcvfWriter::Impl::encodeLayer(
+    const uint8_t* material, std::array<uint64_t, 256>& histogram) const {
+    const GcvfPlan& p = plan;
+    const size_t W = size_t(info.dims.x);
+    const std::vector<uint8_t> empty(material ? 0 : W, 0);
+    // One image row of material indices; rows that repeat an input row (y resampling) reuse
+    // the gathered row.
+    std::vector<uint8_t> gathered(p.resampled.x ? size_t(p.width) : 0);
+    int32_t gatheredY = -1;
+    auto rowOf = [&](int32_t r) -> const uint8_t* {
+        const int32_t y = p.sourceY[size_t(r)];
+        const uint8_t* row = material ? material + size_t(y) * W : empty.data();
+        if (!p.resampled.x) return row;
+        if (y != gatheredY || !material) {
+            for (int32_t c = 0; c < p.width; ++c) gathered[size_t(c)] = row[p.sourceX[size_t(c)]];
+            gatheredY = y;
+        }
+        return gathered.data();
+    };
+    LayerImage image;
+    if (options.pngCompression == 1) {
+        detail::IndexedPngEncoder encoder(p.width, p.height, table);
+        for (int32_t r = 0; r < p.height; ++r) encoder.addRow(rowOf(r));
+        histogram = encoder.counts();
+        image.png = encoder.finish();
+        return image;
+    }
+    image.rgba.resize(size_t(p.width) * size_t(p.height));
+    for (int32_t r = 0; r < p.height; ++r) {
+        const uint8_t* row = rowOf(r);
+        uint32_t* out = image.rgba.data() + size_t(r) * size_t(p.width);
+        for (int32_t c = 0; c < p.width; ++c) {
+            ++histogram[row[c]];
+            out[c] = table[row[c]];
+        }
+    }
+    return image;
+}
 
 GcvfWriter::GcvfWriter(const std::string& path, const MaterialVolumeInfo& info,
                        const GcvfOptions& options)
@@ -204,19 +256,8 @@ void GcvfWriter::writeSlice(int32_t z, const uint8_t* material) {
     const size_t nMaterials = s.info.materials.size() + 1;
     std::vector<uint64_t> counts(nMaterials, 0);
     if (s.layerCount[size_t(z)] > 0) {
-        const GcvfPlan& p = s.plan;
-        const size_t W = size_t(s.info.dims.x);
-        std::vector<uint32_t> rgba(size_t(p.width) * size_t(p.height));
         std::array<uint64_t, 256> histogram{};
-        for (int32_t r = 0; r < p.height; ++r) {
-            const uint8_t* row = material + size_t(p.sourceY[size_t(r)]) * W;
-            uint32_t* out = rgba.data() + size_t(r) * size_t(p.width);
-            for (int32_t c = 0; c < p.width; ++c) {
-                const uint8_t m = row[p.sourceX[size_t(c)]];
-                ++histogram[m];
-                out[c] = s.table[m];
-            }
-        }
+        const Impl::LayerImage image = s.encodeLayer(material, histogram);
         for (size_t m = nMaterials; m < 256; ++m)
             if (histogram[m])
                 throw Error(what + ": material index " + std::to_string(m) +
@@ -236,7 +277,7 @@ void GcvfWriter::writeSlice(int32_t z, const uint8_t* material) {
                              " colours per layer");
         std::copy(histogram.begin(), histogram.begin() + long(nMaterials), counts.begin());
         const int32_t first = s.firstLayer[size_t(z)];
-        s.writeLayerImage(first, rgba);
+        s.writeLayerImage(first, image);
         for (int32_t k = 1; k < s.layerCount[size_t(z)]; ++k) s.copyLayer(first, first + k);
     }
     std::lock_guard<std::mutex> lock(s.mutex);
@@ -265,8 +306,8 @@ void GcvfWriter::finish() {
     if (p.layers > p.modelLayers) {
         // Padding on top: empty layers after the model leave the print as it is, while GrabCAD
         // refuses jobs of fewer than 30 slices.
-        s.writeLayerImage(p.modelLayers, std::vector<uint32_t>(size_t(p.width) * size_t(p.height),
-                                                                s.table[0]));
+        std::array<uint64_t, 256> histogram{};
+        s.writeLayerImage(p.modelLayers, s.encodeLayer(nullptr, histogram));
         for (int32_t k = p.modelLayers + 1; k < p.layers; ++k) s.copyLayer(p.modelLayers, k);
         s.totals[0] += uint64_t(p.layers - p.modelLayers) * uint64_t(p.width) * uint64_t(p.height);
     }

@@ -26,6 +26,7 @@ constexpr uint8_t kNotNear = 0xff; // layer map value of empty and deep voxels
 struct PayloadTones {
     const uint32_t* payload;
     const std::array<float, 5>* table;
+    static constexpr bool kPrechecked = true; // process() checks the whole table once
     bool has(size_t i) const { return payload[i] != kNoPayload; }
     float gamma(size_t i) const { return table[payload[i]][4]; }
     std::array<float, 5> tone(size_t i) const { return table[payload[i]]; }
@@ -34,6 +35,7 @@ struct PayloadTones {
 /// Tones as five planar arrays.
 struct PlanarTones {
     std::array<const float*, 5> plane;
+    static constexpr bool kPrechecked = false;
     bool has(size_t) const { return true; }
     float gamma(size_t i) const { return plane[4][i]; }
     std::array<float, 5> tone(size_t i) const {
@@ -43,13 +45,77 @@ struct PlanarTones {
 
 bool inUnit(float v) { return v >= 0.0f && v <= 1.0f; } // false for NaN too
 
-/// Per slice: the layer of every voxel and, per layer and row, the x range it occupies (so a
-/// layer's traversal skips rows and row ends without its voxels).
+/// A maximal run of voxels of one layer in a row, x0 … x1 inclusive.
+struct Run {
+    int32_t x0, x1;
+    uint8_t layer;
+};
+
+/// Per slice: the layer of every voxel, per row the runs of near voxels (so a layer's
+/// traversal touches only its own voxels, not the whole chord of the object) and the x span of
+/// non-empty voxels (so empty space costs a memset).
 struct LayerMap {
     int32_t z = std::numeric_limits<int32_t>::min();
     std::vector<uint8_t> layer;
-    std::vector<int32_t> lo, hi; // [l * H + y]; lo > hi: none
+    std::vector<std::vector<Run>> runs; // [y], ascending x; capacity kept between slices
+    std::vector<int32_t> objLo, objHi;  // [y]; objLo > objHi: an empty row
 };
+
+/// mix64(mix64(prefix[x] ^ y) ^ z) = hashVoxel(x, y, z, seed) for prefix[x] =
+/// mix64(mix64(seed) ^ x) (core/Hash.h), as one expression the compiler vectorises.
+inline uint64_t hashFromPrefix(uint64_t prefix, uint32_t y, uint32_t z) {
+    return mix64(mix64(prefix ^ y) ^ z);
+}
+
+/// The row's (y, z) packed for selectClear.
+inline uint64_t hashRowKey(int32_t y, int32_t z) {
+    return (uint64_t(uint32_t(z)) << 32) | uint32_t(y);
+}
+
+/// For every i < n with threshold[i] ≠ 0: out[i] = clear if hash(x0 + i, y, z) >> 11 <
+/// threshold[i], else white; other out[i] stay. Branch-free, so it vectorises.
+#define METAMER_SELECT_CLEAR_BODY                                                          \
+    const uint32_t y = uint32_t(rowKey), z = uint32_t(rowKey >> 32);                         \
+    for (int32_t i = 0; i < n; ++i) {                                                        \
+        const uint64_t k = hashFromPrefix(prefix[i], y, z) >> 11;                            \
+        const uint8_t mat = k < threshold[i] ? clear : white;                                \
+        out[i] = threshold[i] ? mat : out[i];                                                \
+    }
+
+void selectClearGeneric(const uint64_t* prefix, const uint64_t* threshold, int32_t n,
+                        uint64_t rowKey, uint8_t white, uint8_t clear, uint8_t* out) {
+    METAMER_SELECT_CLEAR_BODY
+}
+
+// AVX-512 has a 64-bit vector multiply (vpmullq), so eight hashes run at once: the deep
+// interior of a translucent object (γ > t) needs one hash per voxel.
+__attribute__((target("avx512f,avx512dq,avx512vl,avx512bw")))
+void selectClearAvx512(const uint64_t* prefix, const uint64_t* threshold, int32_t n,
+                       uint64_t rowKey, uint8_t white, uint8_t clear, uint8_t* out) {
+    METAMER_SELECT_CLEAR_BODY
+}
+
+#undef METAMER_SELECT_CLEAR_BODY
+
+void selectClear(const uint64_t* prefix, const uint64_t* threshold, int32_t n, uint64_t rowKey,
+                 uint8_t white, uint8_t clear, uint8_t* out) {
+    static const bool avx512 = __builtin_cpu_supports("avx512dq") &&
+                               __builtin_cpu_supports("avx512vl") &&
+                               __builtin_cpu_supports("avx512bw");
+    if (avx512)
+        selectClearAvx512(prefix, threshold, n, rowKey, white, clear, out);
+    else
+        selectClearGeneric(prefix, threshold, n, rowKey, white, clear, out);
+}
+
+/// The white → clear threshold of the last γ seen near the surface (see clearAt).
+struct NearClear {
+    float gamma = -1.0f;
+    uint64_t threshold = 0;
+};
+
+/// Four floats in one SSE register (GCC/Clang vector extension).
+typedef float Vec4 __attribute__((vector_size(16)));
 
 /// An in-slice or next-slice neighbour offset and its nominal weight.
 struct Tap {
@@ -93,6 +159,8 @@ struct LayeredHalftoner::Impl {
     // next-slice taps; weights already scaled by physical offset and the β split.
     std::array<Tap, 4> inSlice;
     std::array<Tap, 9> nextSlice;
+    ptrdiff_t inOffset[2][4];  // inSlice as index offsets, for dir = +1 and −1
+    ptrdiff_t nextOffset[9];   // nextSlice as index offsets
     float crossShare; // β
     std::vector<uint64_t> hashPrefix; // mix64(mix64(seed) ^ x): core/Hash.h's first two steps
     LayerMap maps[2];
@@ -101,73 +169,120 @@ struct LayeredHalftoner::Impl {
     const std::array<float, 5>* checkedTable = nullptr;
     size_t checkedSize = 0;
 
-    /// u(x, y, z) < τ with u = uniformAtVoxel(x, y, z, seed), computed from the row prefix.
-    bool clearAt(int32_t x, int32_t y, int32_t z, double tau) const {
+    /// u(x, y, z) < τ with u = uniformAtVoxel(x, y, z, seed) = k / 2^53, computed from the
+    /// row prefix, as k < ⌈τ 2^53⌉ (threshold53): exact, and τ is computed once per γ.
+    bool clearAt(int32_t x, int32_t y, int32_t z, uint64_t threshold) const {
         const uint64_t v = mix64(mix64(hashPrefix[size_t(x)] ^ uint32_t(y)) ^ uint32_t(z));
-        return double(v >> 11) < tau * 9007199254740992.0;
+        return (v >> 11) < threshold;
+    }
+    static uint64_t threshold53(double tau) {
+        return tau >= 1.0 ? uint64_t(1) << 53
+                          : tau <= 0.0 ? 0 : uint64_t(std::ceil(tau * 9007199254740992.0));
+    }
+
+    /// ⌈τ(γ, deep) 2^53⌉ (2^53 when τ ≥ 1: always clear).
+    uint64_t deepThreshold(float g) const {
+        return threshold53(whiteToClearProbability(g, false, opt.threshold));
+    }
+
+    void prepareMap(const HalftoneSlice& s, LayerMap& m) const {
+        m.z = s.z;
+        m.layer.resize(n);
+        m.runs.resize(size_t(H));
+        m.objLo.resize(size_t(H));
+        m.objHi.resize(size_t(H));
     }
 
     void buildMap(const HalftoneSlice& s, LayerMap& m) const {
-        m.z = s.z;
-        m.layer.resize(n);
-        m.lo.assign(size_t(L) * size_t(H), std::numeric_limits<int32_t>::max());
-        m.hi.assign(size_t(L) * size_t(H), -1);
-        const double invH = 1.0 / h, dNear = opt.nearDepthMm;
+        prepareMap(s, m);
         tbb::parallel_for(tbb::blocked_range<int32_t>(0, H, 16),
                           [&](const tbb::blocked_range<int32_t>& rows) {
-            for (int32_t y = rows.begin(); y != rows.end(); ++y) {
-                const size_t row = size_t(y) * size_t(W);
-                for (int32_t x = 0; x < W; ++x) {
-                    const size_t i = row + size_t(x);
-                    const double d = s.distance[i];
-                    uint8_t l = kNotNear;
-                    if (s.object[i] != 0 && d < dNear) {
-                        l = uint8_t(std::max(0.0, d) * invH);
-                        if (l >= L) l = uint8_t(L - 1); // rounding at d just below d_near
-                        const size_t r = size_t(l) * size_t(H) + size_t(y);
-                        m.lo[r] = std::min(m.lo[r], x);
-                        m.hi[r] = std::max(m.hi[r], x);
-                    }
-                    m.layer[i] = l;
-                }
-            }
-        });
+                              buildMapRows(s, m, rows.begin(), rows.end());
+                          });
     }
 
-    /// Empty and deep voxels: 0, or white / clear by τ deep. Returns false on a bad γ.
+    /// Rows [y0, y1) of the layer map of s (after prepareMap).
+    void buildMapRows(const HalftoneSlice& s, LayerMap& m, int32_t y0, int32_t y1) const {
+        const double invH = 1.0 / h, dNear = opt.nearDepthMm;
+        for (int32_t y = y0; y < y1; ++y) {
+            const size_t row = size_t(y) * size_t(W);
+            std::vector<Run>& runs = m.runs[size_t(y)];
+            runs.clear();
+            int32_t lo = std::numeric_limits<int32_t>::max(), hi = -1;
+            for (int32_t x = 0; x < W; ++x) {
+                const size_t i = row + size_t(x);
+                uint8_t l = kNotNear;
+                if (s.object[i] != 0) {
+                    lo = std::min(lo, x);
+                    hi = x;
+                    const double d = s.distance[i];
+                    if (d < dNear) {
+                        l = uint8_t(std::max(0.0, d) * invH);
+                        if (l >= L) l = uint8_t(L - 1); // rounding at d just below d_near
+                        if (!runs.empty() && runs.back().layer == l && runs.back().x1 == x - 1)
+                            runs.back().x1 = x;
+                        else
+                            runs.push_back({x, x, l});
+                    }
+                }
+                m.layer[i] = l;
+            }
+            m.objLo[size_t(y)] = lo;
+            m.objHi[size_t(y)] = hi;
+        }
+    }
+
+    /// Empty and deep voxels of rows [y0, y1): 0, or white / clear by τ deep. Returns false on
+    /// a bad γ. Empty row ends are a memset; τ is computed once per payload run (neighbouring
+    /// deep voxels mostly share their nearest surface voxel).
     template <typename Tones>
-    bool fillDeep(const HalftoneSlice& s, const LayerMap& m, const Tones& tones,
-                  uint8_t* out) const {
-        std::atomic<bool> ok{true};
+    bool fillDeep(const HalftoneSlice& s, const LayerMap& m, const Tones& tones, int32_t y0,
+                  int32_t y1, uint8_t* out) const {
         const double t = opt.threshold;
-        tbb::parallel_for(tbb::blocked_range<int32_t>(0, H, 16),
-                          [&](const tbb::blocked_range<int32_t>& rows) {
-            bool good = true;
-            for (int32_t y = rows.begin(); y != rows.end(); ++y) {
-                const size_t row = size_t(y) * size_t(W);
-                for (int32_t x = 0; x < W; ++x) {
-                    const size_t i = row + size_t(x);
-                    if (s.object[i] == 0) {
-                        out[i] = 0;
-                        continue;
+        bool good = true;
+        std::vector<uint64_t> rowThreshold(static_cast<size_t>(W));
+        for (int32_t y = y0; y < y1; ++y) {
+            const size_t row = size_t(y) * size_t(W);
+            const int32_t lo = m.objLo[size_t(y)], hi = m.objHi[size_t(y)];
+            if (lo > hi) {
+                std::memset(out + row, 0, size_t(W));
+                continue;
+            }
+            std::memset(out + row, 0, size_t(lo));
+            std::memset(out + row + size_t(hi) + 1, 0, size_t(W - 1 - hi));
+            // u < τ with u = k / 2^53 (k the hash's top 53 bits) ⇔ k < ⌈τ 2^53⌉: an integer
+            // threshold per γ, exact. Pass 1 finds the voxels that need a hash and their
+            // thresholds; pass 2 hashes the row span in vector registers and selects.
+            float lastGamma = -1.0f;
+            uint64_t threshold = 0;
+            bool anyHash = false;
+            const uint8_t white = index[4];
+            for (int32_t x = lo; x <= hi; ++x) {
+                const size_t i = row + size_t(x);
+                rowThreshold[size_t(x)] = 0;
+                if (m.layer[i] != kNotNear) continue;
+                if (s.object[i] == 0) {
+                    out[i] = 0;
+                    continue;
+                }
+                out[i] = white;
+                // No surface (infinite distance) or no payload: white, no tone needed.
+                if (std::isfinite(s.distance[i]) && tones.has(i)) {
+                    const float g = tones.gamma(i);
+                    good &= inUnit(g);
+                    if (g != lastGamma) {
+                        lastGamma = g;
+                        threshold = g > t ? deepThreshold(g) : 0;
                     }
-                    if (m.layer[i] != kNotNear) continue;
-                    uint8_t mat = index[4];
-                    // No surface (infinite distance) or no payload: white, no tone needed.
-                    if (std::isfinite(s.distance[i]) && tones.has(i)) {
-                        const float g = tones.gamma(i);
-                        good &= inUnit(g);
-                        if (g > t) {
-                            const double tau = whiteToClearProbability(g, false, t);
-                            if (tau >= 1.0 || clearAt(x, y, s.z, tau)) mat = clear;
-                        }
-                    }
-                    out[i] = mat;
+                    rowThreshold[size_t(x)] = threshold;
+                    anyHash |= threshold != 0;
                 }
             }
-            if (!good) ok = false;
-        });
-        return ok;
+            if (anyHash)
+                selectClear(hashPrefix.data() + lo, rowThreshold.data() + lo, hi - lo + 1,
+                            hashRowKey(y, s.z), white, clear, out + row + size_t(lo));
+        }
+        return good;
     }
 
     /// Error diffusion of layer l over slice s (serpentine rows), error into errCur (this
@@ -177,30 +292,49 @@ struct LayeredHalftoner::Impl {
                       const HalftoneSlice* next, const LayerMap* nm, uint8_t* out) {
         const uint8_t layer = uint8_t(l);
         if (nm) { // zero the next slice's error where this layer will receive it
-            for (int32_t y = 0; y < H; ++y) {
-                const size_t r = size_t(l) * size_t(H) + size_t(y);
-                for (int32_t x = nm->lo[r]; x <= nm->hi[r]; ++x) {
-                    const size_t i = size_t(y) * size_t(W) + size_t(x);
-                    if (nm->layer[i] == layer) std::memset(&errNext[4 * i], 0, 4 * sizeof(float));
-                }
-            }
+            for (int32_t y = 0; y < H; ++y)
+                for (const Run& run : nm->runs[size_t(y)])
+                    if (run.layer == layer)
+                        std::memset(&errNext[4 * (size_t(y) * size_t(W) + size_t(run.x0))], 0,
+                                    4 * sizeof(float) * size_t(run.x1 - run.x0 + 1));
         }
         bool good = true;
-        const double t = opt.threshold;
+        NearClear near;
         for (int32_t y = 0; y < H; ++y) {
-            const size_t r = size_t(l) * size_t(H) + size_t(y);
-            if (m.lo[r] > m.hi[r]) continue;
+            const std::vector<Run>& runs = m.runs[size_t(y)];
+            if (runs.empty()) continue;
             // Serpentine, with the phase shifted per layer and slice so neighbouring layers
             // and slices do not share a scan direction.
             const int dir = ((y + s.z + l) & 1) ? -1 : 1;
-            const int32_t x0 = dir > 0 ? m.lo[r] : m.hi[r];
-            const int32_t x1 = dir > 0 ? m.hi[r] + 1 : m.lo[r] - 1;
-            for (int32_t x = x0; x != x1; x += dir) {
+            if (dir > 0) {
+                for (const Run& run : runs)
+                    if (run.layer == layer)
+                        for (int32_t x = run.x0; x <= run.x1; ++x)
+                            good &= diffuseVoxel(x, y, layer, dir, s, m, tones, next, nm, near, out);
+            } else {
+                for (auto r = runs.rbegin(); r != runs.rend(); ++r)
+                    if (r->layer == layer)
+                        for (int32_t x = r->x1; x >= r->x0; --x)
+                            good &= diffuseVoxel(x, y, layer, dir, s, m, tones, next, nm, near, out);
+            }
+        }
+        return good;
+    }
+
+    /// One near-surface voxel: choose its material, pass on its error. False on a bad tone.
+    template <typename Tones>
+    __attribute__((always_inline)) inline bool diffuseVoxel(int32_t x, int32_t y, uint8_t layer, int dir, const HalftoneSlice& s,
+                      const LayerMap& m, const Tones& tones, const HalftoneSlice* next,
+                      const LayerMap* nm, NearClear& near, uint8_t* out) {
+        bool good = true;
+        const double t = opt.threshold;
+        {
+            {
                 const size_t i = size_t(y) * size_t(W) + size_t(x);
-                if (m.layer[i] != layer) continue;
                 const int32_t obj = s.object[i];
                 const std::array<float, 5> tone = tones.tone(i);
-                for (float v : tone) good &= inUnit(v);
+                if (!Tones::kPrechecked)
+                    for (float v : tone) good &= inUnit(v);
                 const std::array<float, 5> p = materialProbabilities(tone);
                 float* e = &errCur[4 * i];
                 float a[5] = {p[0] + e[0], p[1] + e[1], p[2] + e[2], p[3] + e[3],
@@ -210,8 +344,12 @@ struct LayeredHalftoner::Impl {
                     if (a[k] > a[best]) best = k;
                 uint8_t mat = index[best];
                 if (best == 4 && tone[4] > 0.0f) {
-                    const double tau = whiteToClearProbability(tone[4], true, t);
-                    if (tau >= 1.0 || clearAt(x, y, s.z, tau)) mat = clear;
+                    if (tone[4] != near.gamma) {
+                        near.gamma = tone[4];
+                        near.threshold = threshold53(whiteToClearProbability(tone[4], true, t));
+                    }
+                    if (near.threshold > (uint64_t(1) << 53) - 1 || clearAt(x, y, s.z, near.threshold))
+                        mat = clear;
                 }
                 out[i] = mat;
                 a[best] -= 1.0f;
@@ -231,35 +369,61 @@ struct LayeredHalftoner::Impl {
                 float upWeight[9];
                 int nIn = 0, nUp = 0;
                 float totalIn = 0.0f, totalUp = 0.0f;
-                for (const Tap& tap : inSlice) {
-                    const int32_t xx = x + tap.dx * dir, yy = y + tap.dy;
-                    if (xx < 0 || xx >= W || yy >= H) continue;
-                    const size_t j = size_t(yy) * size_t(W) + size_t(xx);
-                    if (m.layer[j] != layer || s.object[j] != obj) continue;
-                    inTarget[nIn] = &errCur[4 * j];
-                    inWeight[nIn++] = tap.weight;
-                    totalIn += tap.weight;
-                }
-                if (nm) {
-                    for (const Tap& tap : nextSlice) {
-                        const int32_t xx = x + tap.dx, yy = y + tap.dy;
-                        if (xx < 0 || xx >= W || yy < 0 || yy >= H) continue;
+                // Away from the slice border (almost every voxel) the taps need no bounds
+                // test: precomputed index offsets, in the same tap order as the border path.
+                const bool interior = x > 0 && x < W - 1 && y > 0 && y < H - 1;
+                if (interior) {
+                    const ptrdiff_t* off = inOffset[dir > 0 ? 0 : 1];
+                    for (int k = 0; k < 4; ++k) {
+                        const size_t j = size_t(ptrdiff_t(i) + off[k]);
+                        if (m.layer[j] != layer || s.object[j] != obj) continue;
+                        inTarget[nIn] = &errCur[4 * j];
+                        inWeight[nIn++] = inSlice[size_t(k)].weight;
+                        totalIn += inSlice[size_t(k)].weight;
+                    }
+                    if (nm) {
+                        for (int k = 0; k < 9; ++k) {
+                            const size_t j = size_t(ptrdiff_t(i) + nextOffset[k]);
+                            if (nm->layer[j] != layer || next->object[j] != obj) continue;
+                            upTarget[nUp] = &errNext[4 * j];
+                            upWeight[nUp++] = nextSlice[size_t(k)].weight;
+                            totalUp += nextSlice[size_t(k)].weight;
+                        }
+                    }
+                } else {
+                    for (const Tap& tap : inSlice) {
+                        const int32_t xx = x + tap.dx * dir, yy = y + tap.dy;
+                        if (xx < 0 || xx >= W || yy >= H) continue;
                         const size_t j = size_t(yy) * size_t(W) + size_t(xx);
-                        if (nm->layer[j] != layer || next->object[j] != obj) continue;
-                        upTarget[nUp] = &errNext[4 * j];
-                        upWeight[nUp++] = tap.weight;
-                        totalUp += tap.weight;
+                        if (m.layer[j] != layer || s.object[j] != obj) continue;
+                        inTarget[nIn] = &errCur[4 * j];
+                        inWeight[nIn++] = tap.weight;
+                        totalIn += tap.weight;
+                    }
+                    if (nm) {
+                        for (const Tap& tap : nextSlice) {
+                            const int32_t xx = x + tap.dx, yy = y + tap.dy;
+                            if (xx < 0 || xx >= W || yy < 0 || yy >= H) continue;
+                            const size_t j = size_t(yy) * size_t(W) + size_t(xx);
+                            if (nm->layer[j] != layer || next->object[j] != obj) continue;
+                            upTarget[nUp] = &errNext[4 * j];
+                            upWeight[nUp++] = tap.weight;
+                            totalUp += tap.weight;
+                        }
                     }
                 }
+                // Four components at once (the same single-precision product and sum per
+                // component as one at a time, so the bytes do not change).
                 auto spread = [](float* const* target, const float* weight, int count,
                                  float scale, const float* e) {
+                    Vec4 ev;
+                    std::memcpy(&ev, e, sizeof ev);
                     for (int k = 0; k < count; ++k) {
                         const float w = weight[k] * scale;
-                        float* q = target[k];
-                        q[0] += w * e[0];
-                        q[1] += w * e[1];
-                        q[2] += w * e[2];
-                        q[3] += w * e[3];
+                        Vec4 q;
+                        std::memcpy(&q, target[k], sizeof q);
+                        q += Vec4{w, w, w, w} * ev;
+                        std::memcpy(target[k], &q, sizeof q);
                     }
                 };
                 if (nIn > 0) {
@@ -273,13 +437,33 @@ struct LayeredHalftoner::Impl {
         return good;
     }
 
+    /// Two parallel phases per slice, few enough that the fork-join cost stays small next to
+    /// the export tasks of metamer print: (1) blocks of rows of the next slice's layer map
+    /// (nextMap, if any) and of this slice's empty and deep voxels; (2) the layers, as parallel
+    /// tasks. The deep pass's vectorised select rewrites near voxels' bytes unchanged, so it
+    /// must not overlap the layers; each layer runs in its fixed order, so the bytes do not
+    /// depend on the thread count.
     template <typename Tones>
     void run(const HalftoneSlice& s, const LayerMap& m, const Tones& tones,
-             const HalftoneSlice* next, const LayerMap* nm, uint8_t* out) {
-        const bool deepOk = fillDeep(s, m, tones, out);
-        std::vector<char> ok(size_t(L), 1);
-        tbb::parallel_for(0, L, [&](int l) { ok[size_t(l)] = diffuseLayer(l, s, m, tones, next, nm, out); });
-        if (!deepOk || std::find(ok.begin(), ok.end(), 0) != ok.end())
+             const HalftoneSlice* next, LayerMap* nextMap, uint8_t* out) {
+        constexpr int32_t kRowsPerTask = 16;
+        const int blocks = int((H + kRowsPerTask - 1) / kRowsPerTask);
+        const int mapTasks = nextMap ? blocks : 0;
+        if (nextMap) prepareMap(*next, *nextMap);
+        std::vector<char> ok(size_t(L + blocks), 1);
+        tbb::parallel_for(0, mapTasks + blocks, [&](int task) {
+            const int block = task < mapTasks ? task : task - mapTasks;
+            const int32_t y0 = int32_t(block) * kRowsPerTask, y1 = std::min(H, y0 + kRowsPerTask);
+            if (task < mapTasks)
+                buildMapRows(*next, *nextMap, y0, y1);
+            else
+                ok[size_t(L + block)] = fillDeep(s, m, tones, y0, y1, out);
+        });
+        const LayerMap* nm = nextMap;
+        tbb::parallel_for(0, L, [&](int l) {
+            ok[size_t(l)] = diffuseLayer(l, s, m, tones, next, nm, out);
+        });
+        if (std::find(ok.begin(), ok.end(), 0) != ok.end())
             throw InputError("halftone: slice " + std::to_string(s.z) +
                              " has a tonal value outside [0, 1] (−1 marks a surface voxel "
                              "without tones: run metamer separate on the surface first)");
@@ -350,6 +534,13 @@ LayeredHalftoner::LayeredHalftoner(const HalftoneOptions& options, const Printer
                 dx, dy,
                 float(binom(dx, dy) * scale(dx, dy, 1) / sumNext)};
     I.crossShare = float(beta);
+    for (int k = 0; k < 4; ++k) {
+        const Tap& tap = I.inSlice[size_t(k)];
+        I.inOffset[0][k] = ptrdiff_t(tap.dy) * I.W + tap.dx;
+        I.inOffset[1][k] = ptrdiff_t(tap.dy) * I.W - tap.dx;
+    }
+    for (int k = 0; k < 9; ++k)
+        I.nextOffset[k] = ptrdiff_t(I.nextSlice[size_t(k)].dy) * I.W + I.nextSlice[size_t(k)].dx;
 
     I.hashPrefix.resize(size_t(I.W));
     for (int32_t x = 0; x < I.W; ++x) I.hashPrefix[size_t(x)] = mix64(mix64(options.seed) ^ uint32_t(x));
@@ -411,13 +602,11 @@ void LayeredHalftoner::process(const HalftoneSlice& current, const HalftoneSlice
     if (I.maps[1].z == z) std::swap(cur, other);
     if (cur->z != z || restart) I.buildMap(current, *cur);
     if (restart) std::fill(I.errCur.begin(), I.errCur.end(), 0.0f);
-    const LayerMap* nm = nullptr;
-    if (wantNext) {
-        I.buildMap(*next, *other);
+    LayerMap* nm = nullptr; // built by run(), alongside this slice's deep voxels
+    if (wantNext)
         nm = other;
-    } else {
+    else
         other->z = std::numeric_limits<int32_t>::min();
-    }
 
     if (current.payload)
         I.run(current, *cur, PayloadTones{current.payload, current.toneTable},
