@@ -161,11 +161,12 @@ ToolSpec profileTool() {
         {"grid", 0, "N", "Nodes per input of the lookup table, 2..33 (default 17: 17^4 nodes)."},
         {"black-generation", 0, "G",
          "Black generation 0..1: K = Kmin + G (Kmax - Kmin), where [Kmin, Kmax] is the range of "
-         "K with which CMY still reach the colour. Default 0: black only where CMY alone cannot "
-         "reach a colour (the paper's choice); 1 is maximum black."},
+         "K with which the other tones still reach the colour and its α. Default 0: black only "
+         "where the colour and α cannot be reached without it (the paper's choice); 1 is "
+         "maximum black."},
         {"gamma-levels", 0, "N",
-         "γ levels at which each colour is separated before α selects between them, 2..101 "
-         "(default 11)."},
+         "γ levels of the lattice of forward samples that seed the solves (and bound the search "
+         "for each colour's α range), 2..101 (default 11)."},
         {"yule-nielsen", 0, "N",
          "Yule–Nielsen n of the model, 1..20; default (or 0): fitted on the measurements by "
          "predicting every other grid level from the rest."},

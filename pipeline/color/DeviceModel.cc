@@ -154,6 +154,17 @@ double DeviceModel::relativeAlpha(double absoluteAlpha) const {
     return lerp(mPhiTo[k0], mPhiTo[k], std::clamp(u, 0.0, 1.0));
 }
 
+double DeviceModel::relativeAlphaUnclipped(double absoluteAlpha) const {
+    if (!translucent() || std::abs(mAlpha0 - mAlpha1) <= 1e-9) return 0.0;
+    const double a = (absoluteAlpha - mAlpha1) / (mAlpha0 - mAlpha1);
+    if (a >= 0.0 && a <= 1.0) return relativeAlpha(absoluteAlpha);
+    if (mPhiFrom.size() < 2) return a;
+    // The slope of φ's first or last segment carries on past its end.
+    const size_t k = a > 1.0 ? mPhiFrom.size() - 2 : 0;
+    const double slope = (mPhiTo[k + 1] - mPhiTo[k]) / (mPhiFrom[k + 1] - mPhiFrom[k]);
+    return a > 1.0 ? 1.0 + (a - 1.0) * slope : a * slope;
+}
+
 glm::dvec3 DeviceModel::lightnessScaled(const glm::dvec3& lab, double gamma) const {
     if (mWhiteLab.size() < 2) return lab;
     const double p = std::clamp(gamma, 0.0, 1.0) * double(mWhiteLab.size() - 1);
@@ -183,11 +194,19 @@ double DeviceModel::boundaryRadius(const glm::dvec3& direction, double gamma) co
 }
 
 void DeviceModel::labAlpha(const Tone& tone, glm::dvec3& lab, double& alpha) const {
+    labAlpha(tone, lab, alpha, true);
+}
+
+void DeviceModel::labAlphaUnclipped(const Tone& tone, glm::dvec3& lab, double& alpha) const {
+    labAlpha(tone, lab, alpha, false);
+}
+
+void DeviceModel::labAlpha(const Tone& tone, glm::dvec3& lab, double& alpha, bool clip) const {
     glm::dvec3 xyz;
     double absoluteAlpha;
     mPrinter.predict(tone, xyz, absoluteAlpha);
     lab = xyzToLab(xyz * kD50White / mWhite0);
-    alpha = relativeAlpha(absoluteAlpha);
+    alpha = clip ? relativeAlpha(absoluteAlpha) : relativeAlphaUnclipped(absoluteAlpha);
     if (!mPrinter.hasGamma()) return;
     const double gamma = std::clamp(tone[4], 0.0, 1.0);
     lab = lightnessScaled(lab, gamma);

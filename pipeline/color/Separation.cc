@@ -1,10 +1,15 @@
-// Inversion p of h over the DeviceLink grid (ALGORITHMS §4 "Separation and LUT"): for each
-// Lab node, gamut-map the colour into the opaque gamut (hue-preserving clip towards mid grey),
-// separate it at a set of γ levels with the black-generation rule, and then, for each α node,
-// pick the γ whose predicted relative α matches (colour first, then the α reachable for that
-// colour), interpolating the tones between γ levels. Nodes are visited in snake order within
-// each L plane with warm starts, so neighbouring nodes take the same branch of the inverse and
-// the table is smooth; planes are independent, so the result does not depend on threads.
+// Inversion p of h over the DeviceLink grid (ALGORITHMS §4 "Separation and LUT"), colour first,
+// then α. For each Lab node:
+//  1. gamut-map the colour into what the printer reaches at any γ (hue-preserving clip towards
+//     mid grey, bisecting on reachability);
+//  2. find the α range of the colour's fibre (the tones that give the colour: five tones, three
+//     constraints): starts from the opaque separation and from lattice tones of every γ level,
+//     slides towards α = 0 and 1, and a stepwise walk down in α from the least opaque ones — the
+//     fibre falls apart into pieces (CMY at low γ; K with little CMY at high γ) and α is flat
+//     where tones are more opaque than the opaque white, hence the unclipped α in the solver;
+//  3. for each α node, clip α to the range, solve all five tones for colour and α, and move
+//     along the remaining one-dimensional family of tones to the K of the black-generation rule.
+// Planes of L are independent, so the result does not depend on threads.
 #include <metamer/color/Profile.h>
 
 #include <metamer/color/ColorMath.h>
@@ -13,6 +18,7 @@
 #include <tbb/parallel_for.h>
 
 #include <glm/geometric.hpp>
+#include <glm/vec4.hpp>
 
 #include <algorithm>
 #include <array>
@@ -25,14 +31,23 @@ namespace {
 const glm::dvec3 kMidGrey{50.0, 0.0, 0.0};
 /// A colour counts as reachable when the model gets within this Euclidean CIELAB distance.
 constexpr double kReachable = 0.15;
-/// A γ level counts for α selection when its separation is within this ΔE00 of the target.
-constexpr double kColourFirst = 1.0;
 
-/// Damped Gauss–Newton (Levenberg–Marquardt) on h_Lab(tone) − target over the free dimensions,
-/// kept in the unit box (dimensions at a bound that the gradient pushes out are frozen).
+/// Weight of α in the residual: an α error of 0.01 weighs like one CIELAB unit.
+constexpr double kAlphaWeight = 100.0;
+/// An α counts as reached when the model gets within this of it.
+constexpr double kAlphaReached = 0.0015;
+
+/// Damped Gauss–Newton (Levenberg–Marquardt) on h(tone) − target over the free dimensions,
+/// kept in the unit box (dimensions at a bound that the gradient pushes out are frozen). The
+/// residual is CIELAB, plus kAlphaWeight · (α − wanted α) when an α is wanted.
 class LabSolver {
 public:
     explicit LabSolver(const DeviceModel& model) : mModel(model) {}
+
+    /// α unclipped (DeviceModel::relativeAlphaUnclipped): the solver needs its gradient.
+    void labAlpha(const Tone& t, glm::dvec3& lab, double& alpha) const {
+        mModel.labAlphaUnclipped(t, lab, alpha);
+    }
 
     glm::dvec3 lab(const Tone& t) const {
         glm::dvec3 l;
@@ -41,24 +56,46 @@ public:
         return l;
     }
 
-    /// Returns the remaining Euclidean Lab error; t is updated in place.
+    /// Colour only: returns the remaining Euclidean Lab error; t is updated in place.
     double solve(Tone& t, const glm::dvec3& target, const std::vector<int>& freeDims) const {
-        glm::dvec3 r = lab(t) - target;
+        const glm::dvec4 r = run(t, glm::dvec4(target, 0.0), 0.0, freeDims);
+        return glm::length(glm::dvec3(r));
+    }
+
+    /// Colour and α (α weighted by `weight`): returns the residual (Lab, α − wanted α).
+    glm::dvec4 solve(Tone& t, const glm::dvec3& target, double alpha,
+                     const std::vector<int>& freeDims, double weight = kAlphaWeight) const {
+        glm::dvec4 r = run(t, glm::dvec4(target, weight * alpha), weight, freeDims);
+        r.w /= weight;
+        return r;
+    }
+
+private:
+    glm::dvec4 residual(const Tone& t, const glm::dvec4& target, double weight) const {
+        glm::dvec3 l;
+        double a;
+        mModel.labAlphaUnclipped(t, l, a);
+        return glm::dvec4(l, weight * a) - target;
+    }
+
+    glm::dvec4 run(Tone& t, const glm::dvec4& target, double withAlpha,
+                   const std::vector<int>& freeDims) const {
+        glm::dvec4 r = residual(t, target, withAlpha);
         double err = glm::length(r);
         double lambda = 1e-3;
         for (int iter = 0; iter < 40 && err > 1e-4; ++iter) {
             // Forward-difference Jacobian (backward at the upper bound).
-            std::array<glm::dvec3, 4> J;
+            std::array<glm::dvec4, 5> J;
             const size_t n = freeDims.size();
             for (size_t i = 0; i < n; ++i) {
                 Tone s = t;
                 const size_t d = size_t(freeDims[i]);
                 const double h = t[d] > 1.0 - 1e-4 ? -1e-4 : 1e-4;
                 s[d] += h;
-                J[i] = (lab(s) - target - r) / h;
+                J[i] = (residual(s, target, withAlpha) - r) / h;
             }
-            std::array<bool, 4> active{};
-            std::array<double, 4> g{};
+            std::array<bool, 5> active{};
+            std::array<double, 5> g{};
             for (size_t i = 0; i < n; ++i) {
                 g[i] = glm::dot(J[i], r);
                 const double v = t[size_t(freeDims[i])];
@@ -66,13 +103,13 @@ public:
             }
             bool improved = false;
             for (int attempt = 0; attempt < 8 && !improved; ++attempt) {
-                std::array<double, 4> step{};
+                std::array<double, 5> step{};
                 if (!solveNormal(J, g, active, n, lambda, step)) break;
                 Tone s = t;
                 for (size_t i = 0; i < n; ++i)
                     s[size_t(freeDims[i])] =
                         std::clamp(s[size_t(freeDims[i])] + step[i], 0.0, 1.0);
-                const glm::dvec3 rs = lab(s) - target;
+                const glm::dvec4 rs = residual(s, target, withAlpha);
                 const double es = glm::length(rs);
                 if (es < err) {
                     improved = true;
@@ -86,20 +123,20 @@ public:
             }
             if (!improved) break;
         }
-        return err;
+        return r;
     }
 
-private:
-    /// (JᵀJ + λ diag) δ = −g over the active dimensions (Gaussian elimination, n ≤ 4).
-    static bool solveNormal(const std::array<glm::dvec3, 4>& J, const std::array<double, 4>& g,
-                            const std::array<bool, 4>& active, size_t n, double lambda,
-                            std::array<double, 4>& step) {
-        std::array<size_t, 4> idx{};
+    /// (JᵀJ + λ diag) δ = −g over the active dimensions (Gaussian elimination, n ≤ 5; with
+    /// five tones and four residuals the damping makes the system regular).
+    static bool solveNormal(const std::array<glm::dvec4, 5>& J, const std::array<double, 5>& g,
+                            const std::array<bool, 5>& active, size_t n, double lambda,
+                            std::array<double, 5>& step) {
+        std::array<size_t, 5> idx{};
         size_t m = 0;
         for (size_t i = 0; i < n; ++i)
             if (active[i]) idx[m++] = i;
         if (m == 0) return false;
-        double A[4][5] = {};
+        double A[5][6] = {};
         for (size_t i = 0; i < m; ++i) {
             for (size_t j = 0; j < m; ++j) A[i][j] = glm::dot(J[idx[i]], J[idx[j]]);
             A[i][i] += lambda * (A[i][i] + 1e-3);
@@ -127,92 +164,162 @@ private:
 
 const std::vector<int> kCmyk{0, 1, 2, 3};
 const std::vector<int> kCmy{0, 1, 2};
+const std::vector<int> kCmyGamma{0, 1, 2, 4};
+const std::vector<int> kAllTones{0, 1, 2, 3, 4};
 
-/// Starting points tried when a warm start does not reach the colour.
-const Tone kStarts[] = {{0.1, 0.1, 0.1, 0.0, 0}, {0.5, 0.5, 0.5, 0.2, 0}, {0.8, 0.1, 0.1, 0.1, 0},
-                        {0.1, 0.8, 0.1, 0.1, 0}, {0.1, 0.1, 0.8, 0.1, 0}, {0.8, 0.8, 0.8, 0.8, 0},
-                        {0.6, 0.6, 0.1, 0.1, 0}, {0.1, 0.6, 0.6, 0.1, 0}, {0.6, 0.1, 0.6, 0.1, 0}};
+/// Forward samples of h at one γ level on a CMYK lattice: the seeds of every solve. Starting
+/// from the sample nearest the target in CIELAB, a local solve lands on the branch of the
+/// inverse that the colour belongs to, whatever node was solved before, so neighbouring nodes
+/// agree and the table is smooth where the inverse is.
+class SeedLattice {
+public:
+    static constexpr int kN = 9; // samples per ink (K outermost: index ((k·N + c)·N + m)·N + y)
 
-/// Best CMYK (γ fixed) for a colour: warm start first, then the fixed starts.
-double solveCmyk(const LabSolver& solver, Tone& t, const glm::dvec3& target) {
+    SeedLattice(const LabSolver& solver, double gamma) : mLab(size_t(kN) * kN * kN * kN) {
+        size_t i = 0;
+        for (int k = 0; k < kN; ++k)
+            for (int c = 0; c < kN; ++c)
+                for (int m = 0; m < kN; ++m)
+                    for (int y = 0; y < kN; ++y)
+                        mLab[i++] = solver.lab(tone(size_t(k), c, m, y, gamma));
+        mGamma = gamma;
+    }
+
+    /// The lattice tone nearest the target, over all K (kLevel < 0) or at one K level.
+    Tone nearest(const glm::dvec3& target, int kLevel = -1) const {
+        const size_t per = size_t(kN) * kN * kN;
+        const size_t b = kLevel < 0 ? 0 : size_t(kLevel) * per;
+        const size_t e = kLevel < 0 ? mLab.size() : b + per;
+        size_t best = b;
+        double bestD = 1e300;
+        for (size_t i = b; i < e; ++i) {
+            const glm::dvec3 d = mLab[i] - target;
+            const double dd = glm::dot(d, d);
+            if (dd < bestD) bestD = dd, best = i;
+        }
+        const int y = int(best % kN), m = int(best / kN % kN), c = int(best / (kN * kN) % kN);
+        return tone(best / per, c, m, y, mGamma);
+    }
+
+private:
+    static Tone tone(size_t k, int c, int m, int y, double gamma) {
+        return {double(c) / (kN - 1), double(m) / (kN - 1), double(y) / (kN - 1),
+                double(k) / (kN - 1), gamma};
+    }
+    std::vector<glm::dvec3> mLab;
+    double mGamma = 0.0;
+};
+
+/// Solves for a colour at one γ level from the warm start and from the nearest lattice seed;
+/// returns the best error, the tone in t.
+double solveFrom(const LabSolver& solver, const SeedLattice& seeds, Tone& t,
+                 const glm::dvec3& target) {
+    Tone s = seeds.nearest(target);
+    s[4] = t[4];
     double err = solver.solve(t, target, kCmyk);
     if (err <= kReachable) return err;
-    for (const Tone& s0 : kStarts) {
-        Tone s = s0;
-        s[4] = t[4];
-        const double e = solver.solve(s, target, kCmyk);
-        if (e < err) err = e, t = s;
-        if (err <= kReachable) break;
-    }
+    const double e = solver.solve(s, target, kCmyk);
+    if (e < err) err = e, t = s;
     return err;
 }
 
-/// Whether CMY reach the colour with K fixed at k; the solution is left in t.
-bool cmyReaches(const LabSolver& solver, Tone& t, const glm::dvec3& target, double k) {
+/// CMY with K fixed: from the given start and from the nearest lattice seed at that K level.
+double solveCmy(const LabSolver& solver, const SeedLattice& seeds, Tone& t,
+                const glm::dvec3& target, double k) {
     t[3] = k;
-    return solver.solve(t, target, kCmy) <= kReachable;
+    double err = solver.solve(t, target, kCmy);
+    if (err <= kReachable) return err;
+    Tone s = seeds.nearest(target, int(std::lround(k * (SeedLattice::kN - 1))));
+    s[3] = k;
+    s[4] = t[4];
+    const double e = solver.solve(s, target, kCmy);
+    if (e < err) err = e, t = s;
+    return err;
 }
 
-/// The separation of a reachable colour at one γ by the black-generation rule.
-Tone separate(const LabSolver& solver, const Tone& feasible, const glm::dvec3& target,
-              double blackGeneration) {
-    // [Kmin, Kmax] by bisection from the feasible point (the feasible K form an interval).
-    Tone lowSolution = feasible;
-    double kmin = feasible[3];
-    {
-        Tone t = feasible;
-        if (cmyReaches(solver, t, target, 0.0)) {
-            kmin = 0.0, lowSolution = t;
-        } else {
-            double lo = 0.0, hi = feasible[3];
-            for (int i = 0; i < 7; ++i) {
-                const double mid = 0.5 * (lo + hi);
-                Tone s = lowSolution;
-                if (cmyReaches(solver, s, target, mid)) hi = mid, lowSolution = s;
-                else lo = mid;
-            }
-            kmin = hi;
+/// The least (or, from above, the greatest) K with which CMY reach the colour: scan the
+/// lattice's K levels, then bisect the step where reachability changes. False if no K does.
+bool extremeBlack(const LabSolver& solver, const SeedLattice& seeds, const Tone& start,
+                  const glm::dvec3& target, bool fromAbove, Tone& out) {
+    const int n = SeedLattice::kN;
+    Tone reached = start;
+    int found = -1;
+    for (int j = 0; j < n && found < 0; ++j) {
+        const int level = fromAbove ? n - 1 - j : j;
+        Tone t = reached;
+        if (solveCmy(solver, seeds, t, target, double(level) / (n - 1)) <= kReachable)
+            found = level, reached = t;
+    }
+    if (found < 0) return false;
+    const int outside = fromAbove ? found + 1 : found - 1;
+    if (outside >= 0 && outside < n) {
+        double in = double(found) / (n - 1), out_ = double(outside) / (n - 1);
+        for (int i = 0; i < 7; ++i) {
+            const double mid = 0.5 * (in + out_);
+            Tone t = reached;
+            if (solveCmy(solver, seeds, t, target, mid) <= kReachable) in = mid, reached = t;
+            else out_ = mid;
         }
     }
-    if (blackGeneration <= 0.0) return lowSolution;
-    Tone highSolution = feasible;
-    double kmax = feasible[3];
-    {
-        Tone t = feasible;
-        if (cmyReaches(solver, t, target, 1.0)) {
-            kmax = 1.0, highSolution = t;
-        } else {
-            double lo = feasible[3], hi = 1.0;
-            for (int i = 0; i < 7; ++i) {
-                const double mid = 0.5 * (lo + hi);
-                Tone s = highSolution;
-                if (cmyReaches(solver, s, target, mid)) lo = mid, highSolution = s;
-                else hi = mid;
-            }
-            kmax = lo;
-        }
+    out = reached;
+    return true;
+}
+
+/// The separation of a colour at one γ by the black-generation rule; err is the remaining
+/// CIELAB error (> kReachable: the colour is out of reach at this γ, least squares then).
+Tone separate(const LabSolver& solver, const SeedLattice& seeds, const Tone& warm,
+              const glm::dvec3& target, double blackGeneration, double& err) {
+    Tone low;
+    if (!extremeBlack(solver, seeds, warm, target, false, low)) {
+        Tone t = warm;
+        err = solveFrom(solver, seeds, t, target);
+        return t;
     }
-    const double k = kmin + blackGeneration * (kmax - kmin);
-    Tone t = blackGeneration < 0.5 ? lowSolution : highSolution;
-    cmyReaches(solver, t, target, k);
+    err = glm::length(solver.lab(low) - target);
+    if (blackGeneration <= 0.0) return low;
+    Tone high;
+    if (!extremeBlack(solver, seeds, low, target, true, high)) return low;
+    Tone t = blackGeneration < 0.5 ? low : high;
+    solveCmy(solver, seeds, t, target, low[3] + blackGeneration * (high[3] - low[3]));
+    err = glm::length(solver.lab(t) - target);
     return t;
 }
 
-/// Hue-preserving gamut mapping into the opaque gamut: the farthest point on the segment from
-/// mid grey to the colour that the model reaches at γ = 0.
-glm::dvec3 gamutMap(const LabSolver& solver, const glm::dvec3& target, Tone& warm) {
-    Tone t = warm;
+/// Whether the model reaches a colour at some γ: at γ = 0 from the warm start and the opaque
+/// lattice, else with all five tones free from the nearest lattice tones of a few γ levels (the
+/// γ-gamuts, stretched by eq. 6, stick out of the opaque one in places). t: the tone found.
+bool reachable(const LabSolver& solver, const std::vector<SeedLattice>& seeds, Tone& t,
+               const glm::dvec3& target) {
+    const Tone warm = t;
     t[4] = 0.0;
-    if (solveCmyk(solver, t, target) <= kReachable) {
+    if (solveFrom(solver, seeds[0], t, target) <= kReachable) return true;
+    if (seeds.size() < 2) return false;
+    Tone s = warm; // the previous node's tone, whatever its γ
+    if (solver.solve(s, target, kAllTones) <= kReachable) return t = s, true;
+    // Low γ levels, where eq. 6 stretches furthest past the opaque gamut, and the middle one.
+    for (size_t g : {size_t(1), size_t(2), size_t(3), size_t(4), seeds.size() / 2}) {
+        if (g >= seeds.size()) continue;
+        s = seeds[g].nearest(target);
+        if (solver.solve(s, target, kAllTones) <= kReachable) return t = s, true;
+    }
+    return false;
+}
+
+/// Hue-preserving gamut mapping into the colours the printer reaches (at any γ): the farthest
+/// point on the segment from mid grey to the colour that is reached (bisection).
+glm::dvec3 gamutMap(const LabSolver& solver, const std::vector<SeedLattice>& seeds,
+                    const glm::dvec3& target, Tone& warm) {
+    Tone t = warm;
+    if (reachable(solver, seeds, t, target)) {
         warm = t;
         return target;
     }
     double lo = 0.0, hi = 1.0;
-    Tone best = t;
+    Tone best = seeds[0].nearest(kMidGrey);
     for (int i = 0; i < 12; ++i) {
         const double mid = 0.5 * (lo + hi);
         Tone s = best;
-        if (solveCmyk(solver, s, kMidGrey + mid * (target - kMidGrey)) <= kReachable)
+        if (reachable(solver, seeds, s, kMidGrey + mid * (target - kMidGrey)))
             lo = mid, best = s;
         else
             hi = mid;
@@ -221,11 +328,139 @@ glm::dvec3 gamutMap(const LabSolver& solver, const glm::dvec3& target, Tone& war
     return kMidGrey + lo * (target - kMidGrey);
 }
 
-struct GammaSeparation {
-    Tone tone{};
-    double alpha = 0.0;
-    double dE00 = 0.0;
+/// α weight while pushing α to an end of its range: light, so the colour stays nearly exact
+/// and the solve slides along the colour's fibre.
+constexpr double kSlideWeight = 3.0;
+
+/// Whether a residual (Lab, α) reproduces the colour and the α.
+bool reaches(const glm::dvec4& residual) {
+    return glm::length(glm::dvec3(residual)) <= kReachable && std::abs(residual.w) <= kAlphaReached;
+}
+
+double alphaOf(const LabSolver& solver, const Tone& t) {
+    glm::dvec3 lab;
+    double alpha;
+    solver.labAlpha(t, lab, alpha);
+    return alpha;
+}
+
+/// The colour's reachable α range and the tones at its ends.
+struct AlphaRange {
+    std::vector<std::pair<double, Tone>> points; ///< tones found that give the colour, with α
+    Tone lowTone{}, highTone{};
+    double low = 1e300, high = -1e300;
+    bool any = false;
 };
+
+/// Pushes α towards `goal` (0 or 1) along the colour's fibre from several starts (all five
+/// tones free, α lightly weighted), then puts the colour back exactly with CMY at the K and γ
+/// reached. Colour first: only tones that reproduce the colour count.
+AlphaRange alphaRange(const LabSolver& solver, const std::vector<SeedLattice>& seeds,
+                      const glm::dvec3& target, const Tone& opaque) {
+    AlphaRange range;
+    // The colour's fibre can fall apart into pieces (e.g. CMY at low γ, K and little CMY at
+    // high γ), so the slides start from the nearest lattice tone of every γ level too.
+    std::vector<Tone> starts{opaque};
+    for (const SeedLattice& level : seeds) starts.push_back(level.nearest(target));
+    // Black with little CMY at the clearest γ levels: the least opaque piece of many fibres.
+    for (size_t g = seeds.size() > 3 ? seeds.size() - 3 : 0; g < seeds.size(); ++g)
+        for (int k : {1, 2, 4}) starts.push_back(seeds[g].nearest(target, k));
+    auto record = [&](const Tone& t) {
+        const double alpha = alphaOf(solver, t);
+        range.points.push_back({alpha, t});
+        if (alpha < range.low) range.low = alpha, range.lowTone = t;
+        if (alpha > range.high) range.high = alpha, range.highTone = t;
+        range.any = true;
+    };
+    // CMY again for the colour at the K and γ a tone has, else CMYK at its γ: whether the colour
+    // is reached there.
+    // (K free as well: a lattice seed's K may be too dark for the colour at its γ.)
+    auto project = [&](Tone& t) {
+        const size_t level = size_t(std::lround(t[4] * double(seeds.size() - 1)));
+        if (solveCmy(solver, seeds[level], t, target, t[3]) <= kReachable) return true;
+        return solveFrom(solver, seeds[level], t, target) <= kReachable;
+    };
+    // Each start, put on the colour, is a point of the colour's fibre.
+    std::vector<std::pair<double, Tone>> onColour;
+    for (const Tone& start : starts) {
+        Tone from = start;
+        if (!project(from)) continue;
+        record(from);
+        onColour.push_back({range.points.back().first, from});
+    }
+    // From the three least opaque of them, follow the fibre towards α = 0 in steps (halved
+    // when a step does not reach the colour and its α), so the α range is found even where
+    // the fibre bends or narrows.
+    std::sort(onColour.begin(), onColour.end(),
+              [](const auto& x, const auto& y) { return x.first < y.first; });
+    for (size_t i = 0; i < std::min<size_t>(onColour.size(), 3); ++i) {
+        Tone t = onColour[i].second;
+        double alpha = std::min(onColour[i].first, 1.0), step = 0.1;
+        while (step >= 0.01 && alpha > 0.0) {
+            Tone s = t;
+            const double want = std::max(0.0, alpha - step);
+            if (reaches(solver.solve(s, target, want, kAllTones))) {
+                t = s, alpha = want;
+                record(t);
+            } else {
+                step *= 0.5;
+            }
+        }
+    }
+    return range;
+}
+
+/// Solves CMY and γ for colour and α with K fixed at k, from t; true if both are reached.
+bool solveOnFibre(const LabSolver& solver, Tone& t, const glm::dvec3& target, double alpha,
+                  double k) {
+    t[3] = k;
+    return reaches(solver.solve(t, target, alpha, kCmyGamma));
+}
+
+/// From a tone that gives colour and α, the least (fromAbove: greatest) K on that curve of
+/// tones: K = 0 (1) if it reaches both, else bisection between it and the tone's K.
+Tone fibreBlack(const LabSolver& solver, const Tone& found, const glm::dvec3& target,
+                double alpha, bool fromAbove) {
+    Tone t = found;
+    if (solveOnFibre(solver, t, target, alpha, fromAbove ? 1.0 : 0.0)) return t;
+    Tone reached = found;
+    double in = found[3], out = fromAbove ? 1.0 : 0.0;
+    for (int i = 0; i < 7; ++i) {
+        const double mid = 0.5 * (in + out);
+        Tone s = reached;
+        if (solveOnFibre(solver, s, target, alpha, mid)) in = mid, reached = s;
+        else out = mid;
+    }
+    return reached;
+}
+
+/// The tone for a colour (in the gamut) and an α within its range: any tone that gives both
+/// (all five tones free, started from the tones found for the colour, nearest α first), then
+/// K by the black-generation rule along the curve of tones that give both. The found tone of
+/// the nearest α when no solve reaches both.
+Tone separateColourAlpha(const LabSolver& solver, const AlphaRange& range,
+                         const glm::dvec3& target, double alpha, double blackGeneration) {
+    Tone found{};
+    bool ok = false;
+    // Starts: the tones found for the colour, nearest α first (the colour's fibre can fall
+    // apart, and a start on the wrong piece does not reach the α).
+    std::vector<std::pair<double, Tone>> starts;
+    for (const auto& p : range.points) starts.push_back({std::abs(p.first - alpha), p.second});
+    std::stable_sort(starts.begin(), starts.end(),
+                     [](const auto& x, const auto& y) { return x.first < y.first; });
+    for (size_t i = 0; i < std::min<size_t>(starts.size(), 5) && !ok; ++i) {
+        Tone t = starts[i].second;
+        if (reaches(solver.solve(t, target, alpha, kAllTones))) found = t, ok = true;
+    }
+    if (!ok) return starts.empty() ? range.highTone : starts.front().second; // the nearest α found
+    const Tone low = fibreBlack(solver, found, target, alpha, false);
+    if (blackGeneration <= 0.0) return low;
+    const Tone high = fibreBlack(solver, found, target, alpha, true);
+    Tone t = blackGeneration < 0.5 ? low : high;
+    if (solveOnFibre(solver, t, target, alpha, low[3] + blackGeneration * (high[3] - low[3])))
+        return t;
+    return blackGeneration < 0.5 ? low : high;
+}
 
 } // namespace
 
@@ -242,62 +477,49 @@ DeviceLink buildDeviceLink(const PrinterModel& printer, const ProfileOptions& op
     link.printer = printer;
     link.options = options;
     link.table.assign(size_t(n) * n * n * n * 5, 0);
+    std::vector<SeedLattice> seeds;
+    for (int g = 0; g < gammaLevels; ++g)
+        seeds.emplace_back(solver, gammaLevels > 1 ? double(g) / (gammaLevels - 1) : 0.0);
 
     tbb::parallel_for(0, n, [&](int li) {
-        std::vector<Tone> warm(size_t(gammaLevels), Tone{0.2, 0.2, 0.2, 0.0, 0.0});
         Tone gamutWarm{0.2, 0.2, 0.2, 0.0, 0.0};
-        std::vector<GammaSeparation> sep(static_cast<size_t>(gammaLevels));
+        std::vector<Tone> column(static_cast<size_t>(n));
         for (int ai = 0; ai < n; ++ai)
             for (int bs = 0; bs < n; ++bs) {
                 const int bi = ai % 2 ? n - 1 - bs : bs; // snake order
                 const glm::dvec3 node{100.0 * li / (n - 1), 255.0 * ai / (n - 1) - 128.0,
                                       255.0 * bi / (n - 1) - 128.0};
-                const glm::dvec3 target = gamutMap(solver, node, gamutWarm);
-                for (int g = 0; g < gammaLevels; ++g) {
-                    Tone t = warm[size_t(g)];
-                    t[4] = gammaLevels > 1 ? double(g) / (gammaLevels - 1) : 0.0;
-                    const double err = solveCmyk(solver, t, target);
-                    if (err <= kReachable) t = separate(solver, t, target, options.blackGeneration);
-                    warm[size_t(g)] = t;
-                    glm::dvec3 lab;
-                    double alpha;
-                    model.labAlpha(t, lab, alpha);
-                    sep[size_t(g)] = {t, alpha, deltaE2000(lab, target)};
+                const glm::dvec3 target = gamutMap(solver, seeds, node, gamutWarm);
+                if (!model.translucent()) {
+                    double err;
+                    const Tone t =
+                        separate(solver, seeds[0], gamutWarm, target, options.blackGeneration, err);
+                    std::fill(column.begin(), column.end(), t);
+                } else {
+                    double err;
+                    Tone start = gamutWarm;
+                    start[4] = 0.0;
+                    const Tone opaque =
+                        separate(solver, seeds[0], start, target, options.blackGeneration, err);
+                    const AlphaRange range = alphaRange(solver, seeds, target, opaque);
+                    // α nodes beyond the reachable range share the tone of its end.
+                    for (int alphaIndex = 0; alphaIndex < n; ++alphaIndex) {
+                        const double want = double(alphaIndex) / (n - 1);
+                        Tone& out = column[size_t(alphaIndex)];
+                        if (!range.any) out = opaque; // not reached: least squares at γ = 0
+                        else if (want <= range.low) out = range.lowTone;
+                        else if (want >= range.high) out = range.highTone;
+                        else
+                            out = separateColourAlpha(solver, range, target, want,
+                                                      options.blackGeneration);
+                    }
                 }
-                // Colour first: only γ levels that reproduce the colour compete on α.
-                double bestError = sep[0].dE00;
-                for (const auto& s : sep) bestError = std::min(bestError, s.dE00);
-                const double limit = std::max(kColourFirst, bestError + 1e-9);
                 for (int alphaIndex = 0; alphaIndex < n; ++alphaIndex) {
-                    const double want = double(alphaIndex) / (n - 1);
-                    Tone chosen = sep[0].tone;
-                    bool found = false;
-                    for (int g = 0; g + 1 < gammaLevels && !found; ++g) {
-                        const auto& s0 = sep[size_t(g)];
-                        const auto& s1 = sep[size_t(g + 1)];
-                        if (s0.dE00 > limit || s1.dE00 > limit) continue;
-                        const double lo = std::min(s0.alpha, s1.alpha),
-                                     hi = std::max(s0.alpha, s1.alpha);
-                        if (want < lo || want > hi) continue;
-                        const double u =
-                            hi - lo > 1e-12 ? (want - s0.alpha) / (s1.alpha - s0.alpha) : 0.0;
-                        for (size_t c = 0; c < 5; ++c)
-                            chosen[c] = s0.tone[c] + u * (s1.tone[c] - s0.tone[c]);
-                        found = true;
-                    }
-                    if (!found) { // α out of reach for this colour: the nearest reachable α
-                        double bestGap = 1e9;
-                        for (const auto& s : sep) {
-                            if (s.dE00 > limit) continue;
-                            const double gap = std::abs(s.alpha - want);
-                            if (gap < bestGap) bestGap = gap, chosen = s.tone;
-                        }
-                    }
                     const size_t node4 =
                         ((size_t(li) * n + size_t(ai)) * n + size_t(bi)) * n + size_t(alphaIndex);
                     for (size_t c = 0; c < 5; ++c)
-                        link.table[node4 * 5 + c] = uint16_t(
-                            std::lround(std::clamp(chosen[c], 0.0, 1.0) * 65535.0));
+                        link.table[node4 * 5 + c] = uint16_t(std::lround(
+                            std::clamp(column[size_t(alphaIndex)][c], 0.0, 1.0) * 65535.0));
                 }
             }
     });

@@ -2,6 +2,7 @@
 // cmsDoTransform and ArgyllCMS's xicclu) to the Separator's CMYKγ within 16-bit quantisation;
 // the round trip Labα → p → model lands back on in-gamut colours.
 #include "ColorTestUtil.h"
+#include "InGamutOracle.h"
 
 #include <metamer/color/Chart.h>
 #include <metamer/color/ColorMath.h>
@@ -184,4 +185,38 @@ TEST(ColorDeviceLink, ArgyllXiccluAgreesWithTheSeparator) {
                 worst, worstInterior);
     // xicclu prints 6 decimals (0.066 of a 16-bit step).
     EXPECT_LE(worst, 1.5);
+}
+
+// The round trip at in-gamut grid nodes (issue 4: median ΔE00 ≤ 0.5): the nodes the model
+// reaches, found by brute force independently of the builder, go through the table and back
+// through the model. The issue's max figures (ΔE00 ≤ 2, |Δα| ≤ 0.02 at every node) are not
+// reached yet (docs/benchmarks.md): the test prints how many nodes meet both.
+TEST(ColorDeviceLink, InGamutNodesRoundTrip) {
+    ProfileOptions o; // 9⁴ nodes: enough of them fall in the gamut
+    o.gridSize = 9;
+    o.gammaSamples = 5;
+    const DeviceLink link = buildDeviceLink(virtualPrinterModel(), o);
+    const DeviceModel model(link.printer);
+    const auto nodes = test::inGamutNodes(model, link.gridSize, 11);
+    ASSERT_GE(nodes.size(), 20u) << "the oracle must find a real part of the grid in gamut";
+    std::vector<double> dE, dA;
+    size_t within = 0;
+    for (const auto& node : nodes) {
+        Tone t;
+        for (size_t o = 0; o < 5; ++o) t[o] = link.table[node.index * 5 + o] / 65535.0;
+        glm::dvec3 lab;
+        double alpha;
+        model.labAlpha(t, lab, alpha);
+        const auto& w = node.labAlpha;
+        dE.push_back(deltaE2000(lab, {w[0], w[1], w[2]}));
+        dA.push_back(std::abs(alpha - w[3]));
+        within += dE.back() <= 2.0 && dA.back() <= 0.02;
+    }
+    std::sort(dE.begin(), dE.end());
+    std::sort(dA.begin(), dA.end());
+    std::printf("%zu in-gamut nodes: dE00 median %.3f max %.3f, |dalpha| median %.4f max %.4f, "
+                "%zu within dE00 2 and |dalpha| 0.02\n",
+                nodes.size(), dE[dE.size() / 2], dE.back(), dA[dA.size() / 2], dA.back(), within);
+    EXPECT_LE(dE[dE.size() / 2], 0.5);
+    EXPECT_LE(dA[dA.size() / 2], 0.02);
 }

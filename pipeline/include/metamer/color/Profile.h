@@ -28,11 +28,10 @@ struct ProfileOptions {
     /// Nodes per input of the DeviceLink (lut16: the same for all four inputs), 2..33.
     int gridSize = 17;
     /// Black generation: K = Kmin + blackGeneration · (Kmax − Kmin), where [Kmin, Kmax] is the
-    /// range of K with which CMY can still reach the colour (at its γ). 0 (the paper's choice):
-    /// black only where CMY alone cannot reach a colour; 1: maximum black (full GCR).
+    /// range of K with which C, M, Y and γ can still reach the colour and its α. 0 (the paper's
+    /// choice): black only where it is needed; 1: maximum black (full GCR).
     double blackGeneration = 0.0;
-    /// Number of γ levels at which each colour is separated (the α input interpolates
-    /// between them), ≥ 2.
+    /// γ levels of the lattice of forward samples (9⁴ CMYK each) that seeds the solves, ≥ 2.
     int gammaSamples = 11;
     /// Yule–Nielsen n of the printer model; 0 = fitted.
     double yuleNielsen = 0.0;
@@ -49,6 +48,11 @@ public:
     glm::dvec3 mediaRelativeLab(const Tone& tone) const;
     /// Relative α of an absolute α (α′ then φ), 0..1; 0 without α data.
     double relativeAlpha(double absoluteAlpha) const;
+    /// The same without the clip to 0..1: continued linearly past the ends of φ, so that a
+    /// solver sees a gradient where most tones are more opaque than the opaque white.
+    double relativeAlphaUnclipped(double absoluteAlpha) const;
+    /// labAlpha with relativeAlphaUnclipped.
+    void labAlphaUnclipped(const Tone& tone, glm::dvec3& lab, double& alpha) const;
 
     const PrinterModel& printer() const { return mPrinter; }
     bool translucent() const { return mPrinter.hasGamma() && mPrinter.hasAlpha(); }
@@ -63,6 +67,7 @@ private:
         double at(const glm::dvec3& direction) const;
     };
     glm::dvec3 lightnessScaled(const glm::dvec3& labMr, double gamma) const;
+    void labAlpha(const Tone& tone, glm::dvec3& lab, double& alpha, bool clip) const;
     double boundaryRadius(const glm::dvec3& direction, double gamma) const;
 
     PrinterModel mPrinter;
