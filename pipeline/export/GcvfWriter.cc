@@ -14,6 +14,7 @@
 #include <zip.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -130,6 +131,15 @@ struct GcvfWriter::Impl {
     bool finished = false;
     std::vector<std::vector<uint64_t>> sliceCounts;  // per input z, per material index
     std::vector<uint64_t> totals;
+    // The .gcvf form keeps each layer's PNG bytes in memory, up to options.heldPngBytes in
+    // all, and zips them from there: finish() runs after the last slice, alone on one core,
+    // and writing, reopening and reading back one staging file per layer made it a large
+    // share of the halftone + export time. Past the cap, layers spill to staging files.
+    std::vector<std::vector<uint8_t>> held;  // per output layer; empty: a staging file
+    std::atomic<size_t> heldBytes{0};
+    std::string heldConfig, heldManifest;
+    // The PNG encoder's work buffers, one set per thread, reused for every layer.
+    mutable tbb::enumerable_thread_specific<detail::IndexedPngEncoder::Scratch> pngScratch;
 
     fs::path stagingFile(int32_t layer) const {
         return fs::path(staging->tempPath()) / gcvfLayerFileName(layer);
@@ -143,7 +153,16 @@ struct GcvfWriter::Impl {
     /// Resamples, colours and encodes one input slice (nullptr: an empty layer), counting the
     /// pixels of each material index.
     LayerImage encodeLayer(const uint8_t* material, std::array<uint64_t, 256>& histogram) const;
-    void writeLayerImage(int32_t layer, const LayerImage& image) const {
+    /// Each layer is written by one thread only, so its held slot needs no lock.
+    void writeLayerImage(int32_t layer, LayerImage&& image) {
+        if (options.zip && !image.png.empty()) {
+            const size_t bytes = image.png.size();
+            if (heldBytes.fetch_add(bytes) + bytes <= options.heldPngBytes) {
+                held[size_t(layer)] = std::move(image.png);
+                return;
+            }
+            heldBytes.fetch_sub(bytes);
+        }
         const std::string file = stagingFile(layer).string();
         if (!image.png.empty())
             detail::writeFileBytes(file, image.png, "export " + path);
@@ -187,7 +206,7 @@ GcvfWriter::Impl::LayerImage GcvfWriter::Impl::encodeLayer(
     };
     LayerImage image;
     if (options.pngCompression == 1) {
-        detail::IndexedPngEncoder encoder(p.width, p.height, table);
+        detail::IndexedPngEncoder encoder(p.width, p.height, table, &pngScratch.local());
         for (int32_t r = 0; r < p.height; ++r) encoder.addRow(rowOf(r));
         histogram = encoder.counts();
         image.png = encoder.finish();
@@ -229,6 +248,7 @@ GcvfWriter::GcvfWriter(const std::string& path, const MaterialVolumeInfo& info,
     }
     s.received.assign(size_t(D), 0);
     s.sliceCounts.assign(size_t(D), {});
+    if (options.zip) s.held.resize(size_t(s.plan.layers));
     if (options.zip) {
         s.zipOut = std::make_unique<AtomicOutput>(s.path);
         s.staging = std::make_unique<AtomicOutput>(s.path + ".layers", /*directory=*/true);
@@ -257,7 +277,7 @@ void GcvfWriter::writeSlice(int32_t z, const uint8_t* material) {
     std::vector<uint64_t> counts(nMaterials, 0);
     if (s.layerCount[size_t(z)] > 0) {
         std::array<uint64_t, 256> histogram{};
-        const Impl::LayerImage image = s.encodeLayer(material, histogram);
+        Impl::LayerImage image = s.encodeLayer(material, histogram);
         for (size_t m = nMaterials; m < 256; ++m)
             if (histogram[m])
                 throw Error(what + ": material index " + std::to_string(m) +
@@ -277,7 +297,7 @@ void GcvfWriter::writeSlice(int32_t z, const uint8_t* material) {
                              " colours per layer");
         std::copy(histogram.begin(), histogram.begin() + long(nMaterials), counts.begin());
         const int32_t first = s.firstLayer[size_t(z)];
-        s.writeLayerImage(first, image);
+        s.writeLayerImage(first, std::move(image));
         for (int32_t k = 1; k < s.layerCount[size_t(z)]; ++k) s.copyLayer(first, first + k);
     }
     std::lock_guard<std::mutex> lock(s.mutex);
@@ -311,13 +331,15 @@ void GcvfWriter::finish() {
         for (int32_t k = p.modelLayers + 1; k < p.layers; ++k) s.copyLayer(p.modelLayers, k);
         s.totals[0] += uint64_t(p.layers - p.modelLayers) * uint64_t(p.width) * uint64_t(p.height);
     }
-    writeText(fs::path(s.staging->tempPath()) / "ConfigFile.xml", s.configXml());
-    writeText(fs::path(s.staging->tempPath()) / "manifest.json", s.manifestJson());
     if (s.options.zip) {
+        s.heldConfig = s.configXml();
+        s.heldManifest = s.manifestJson();
         s.writeZip();
         s.zipOut->commit();
         s.staging.reset();  // removes the PNG folder
     } else {
+        writeText(fs::path(s.staging->tempPath()) / "ConfigFile.xml", s.configXml());
+        writeText(fs::path(s.staging->tempPath()) / "manifest.json", s.manifestJson());
         s.staging->commit();
     }
 }
@@ -417,9 +439,12 @@ void GcvfWriter::Impl::writeZip() const {
         zip_discard(za);
         throw Error("export " + path + ": " + msg);
     };
-    auto add = [&](const fs::path& file, const std::string& name) {
-        zip_source_t* src = zip_source_file(za, file.c_str(), 0, 0);
-        if (!src) fail("cannot read " + file.string());
+    // bytes: held in memory (kept alive until zip_close), else null and read from file.
+    auto add = [&](const fs::path& file, const void* bytes, size_t size,
+                   const std::string& name) {
+        zip_source_t* src = bytes ? zip_source_buffer(za, bytes, zip_uint64_t(size), 0)
+                                  : zip_source_file(za, file.c_str(), 0, 0);
+        if (!src) fail("cannot read " + (bytes ? name : file.string()));
         const zip_int64_t idx = zip_file_add(za, name.c_str(), src, ZIP_FL_ENC_UTF_8);
         if (idx < 0) {
             zip_source_free(src);
@@ -434,10 +459,14 @@ void GcvfWriter::Impl::writeZip() const {
             fail("cannot set the attributes of " + name);
     };
     const fs::path dir(staging->tempPath());
-    add(dir / "ConfigFile.xml", "ConfigFile.xml");
-    for (int32_t k = 0; k < plan.layers; ++k)
-        add(dir / gcvfLayerFileName(layerSourceFile(k)), gcvfLayerFileName(k));
-    add(dir / "manifest.json", "manifest.json");
+    add({}, heldConfig.data(), heldConfig.size(), "ConfigFile.xml");
+    for (int32_t k = 0; k < plan.layers; ++k) {
+        const int32_t source = layerSourceFile(k);
+        const std::vector<uint8_t>& png = held[size_t(source)];
+        add(dir / gcvfLayerFileName(source), png.empty() ? nullptr : png.data(), png.size(),
+            gcvfLayerFileName(k));
+    }
+    add({}, heldManifest.data(), heldManifest.size(), "manifest.json");
     if (zip_close(za) != 0) fail("cannot write the archive");
 }
 

@@ -154,11 +154,6 @@ uint32_t crc32(const uint8_t* p, size_t n) {
     return c ^ 0xffffffffu;
 }
 
-void appendBe32(std::vector<uint8_t>& out, uint32_t v) {
-    const uint8_t b[4] = {uint8_t(v >> 24), uint8_t(v >> 16), uint8_t(v >> 8), uint8_t(v)};
-    out.insert(out.end(), b, b + 4);
-}
-
 /// End of the run of index m that starts at x (8 indices per step).
 int runEnd(const uint8_t* index, int x, int width, uint8_t m) {
     const uint64_t pattern = 0x0101010101010101ull * m;
@@ -177,8 +172,10 @@ constexpr size_t kIdatStart = 8 + 25;  // signature + IHDR chunk
 
 } // namespace
 
-IndexedPngEncoder::IndexedPngEncoder(int width, int height, const std::vector<uint32_t>& table)
-    : mWidth(width), mHeight(height) {
+IndexedPngEncoder::IndexedPngEncoder(int width, int height, const std::vector<uint32_t>& table,
+                                     Scratch* scratch)
+    : mWidth(width), mHeight(height), mTokens(scratch ? scratch->tokens : mOwn.tokens),
+      mOut(scratch ? scratch->out : mOwn.out) {
     for (size_t i = 0; i < table.size() && i < 256; ++i) mRgba[i] = table[i];
     for (int i = 0; i < 256; ++i) {
         const uint32_t c = mRgba[size_t(i)];
@@ -188,23 +185,39 @@ IndexedPngEncoder::IndexedPngEncoder(int width, int height, const std::vector<ui
     }
     mLast.fill(std::numeric_limits<int64_t>::min() / 2);
     static const uint8_t kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-    mOut.reserve(size_t(width) * size_t(height) / 2 + 1024);
-    mOut.insert(mOut.end(), kSignature, kSignature + 8);
-    appendBe32(mOut, 13);
-    const size_t ihdr = mOut.size();
+    mTokens.clear();
+    reserveOut(1024);
+    append(kSignature, 8);
+    appendBe32(13);
+    const size_t ihdr = mPos;
     const uint8_t type[4] = {'I', 'H', 'D', 'R'};
-    mOut.insert(mOut.end(), type, type + 4);
-    appendBe32(mOut, uint32_t(width));
-    appendBe32(mOut, uint32_t(height));
+    append(type, 4);
+    appendBe32(uint32_t(width));
+    appendBe32(uint32_t(height));
     // 8 bits, colour type 6 (RGBA), deflate, filter method 0, no interlace.
     const uint8_t fields[5] = {8, 6, 0, 0, 0};
-    mOut.insert(mOut.end(), fields, fields + 5);
-    appendBe32(mOut, crc32(mOut.data() + ihdr, mOut.size() - ihdr));
-    appendBe32(mOut, 0);  // IDAT length, set by finish()
+    append(fields, 5);
+    appendBe32(crc32(mOut.data() + ihdr, mPos - ihdr));
+    appendBe32(0);  // IDAT length, set by finish()
     const uint8_t idat[6] = {'I', 'D', 'A', 'T', 0x78, 0x01};  // + zlib header: 32K, fastest
-    mOut.insert(mOut.end(), idat, idat + 6);
-    mPos = mOut.size();
+    append(idat, 6);
     mTokens.reserve(kBlockTokens + 5 * size_t(width) + 8);
+}
+
+void IndexedPngEncoder::reserveOut(size_t bytes) {
+    // Grows geometrically and never shrinks: a borrowed buffer keeps its (touched) pages.
+    if (mOut.size() < bytes) mOut.resize(std::max(bytes, 2 * mOut.size()));
+}
+
+void IndexedPngEncoder::append(const uint8_t* bytes, size_t count) {
+    reserveOut(mPos + count + 8);  // + 8: put() stores whole words past mPos
+    std::memcpy(mOut.data() + mPos, bytes, count);
+    mPos += count;
+}
+
+void IndexedPngEncoder::appendBe32(uint32_t v) {
+    const uint8_t b[4] = {uint8_t(v >> 24), uint8_t(v >> 16), uint8_t(v >> 8), uint8_t(v)};
+    append(b, 4);
 }
 
 inline void IndexedPngEncoder::put(uint64_t bits, int count) {
@@ -299,8 +312,7 @@ void IndexedPngEncoder::writeBlock(bool final) {
     while (hclen > 4 && !clLen[size_t(kClOrder[hclen - 1])]) --hclen;
 
     // Room: the header (< 400 bytes) and ≤ 48 bits per token.
-    const size_t room = mPos + 6 * mTokens.size() + 512;
-    if (mOut.size() < room) mOut.resize(std::max(room, 2 * mOut.size()));
+    reserveOut(mPos + 6 * mTokens.size() + 512);
     put(final ? 1 : 0, 1);
     put(2, 2);  // BTYPE = 10: dynamic Huffman codes
     put(uint64_t(hlit - 257), 5);
@@ -386,23 +398,23 @@ void IndexedPngEncoder::addRow(const uint8_t* index) {
 std::vector<uint8_t> IndexedPngEncoder::finish() {
     if (mRows != mHeight) throw Error("png: fewer rows than the image height");
     writeBlock(true);
-    mOut.resize(mPos);
     while (mBitCount > 0) {  // the last partial byte
-        mOut.push_back(uint8_t(mBits));
+        const uint8_t last = uint8_t(mBits);
+        append(&last, 1);
         mBits >>= 8;
         mBitCount -= 8;
     }
     mBitCount = 0;
     mA %= kAdlerMod;
     mB %= kAdlerMod;
-    appendBe32(mOut, uint32_t((mB << 16) | mA));
+    appendBe32(uint32_t((mB << 16) | mA));
     const size_t dataStart = kIdatStart + 8;
-    const uint32_t length = uint32_t(mOut.size() - dataStart);
+    const uint32_t length = uint32_t(mPos - dataStart);
     for (int i = 0; i < 4; ++i) mOut[kIdatStart + size_t(i)] = uint8_t(length >> (24 - 8 * i));
-    appendBe32(mOut, crc32(mOut.data() + kIdatStart + 4, mOut.size() - kIdatStart - 4));
+    appendBe32(crc32(mOut.data() + kIdatStart + 4, mPos - kIdatStart - 4));
     static const uint8_t kEnd[12] = {0, 0, 0, 0, 'I', 'E', 'N', 'D', 0xae, 0x42, 0x60, 0x82};
-    mOut.insert(mOut.end(), kEnd, kEnd + 12);
-    return std::move(mOut);
+    append(kEnd, 12);
+    return std::vector<uint8_t>(mOut.begin(), mOut.begin() + long(mPos));
 }
 
 void writeFileBytes(const std::string& path, const std::vector<uint8_t>& bytes,

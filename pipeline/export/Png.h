@@ -50,14 +50,25 @@ void readRgbaPng(const std::string& path, int width, int height, uint8_t* rgba,
 /// Equal input gives equal bytes; any PNG decoder reads it (tests decode it with OIIO/libpng).
 class IndexedPngEncoder {
 public:
+    /// Work buffers an encoder may borrow, so that encoding many images on one thread does
+    /// not allocate, zero and page-fault a few hundred KB per image (they hold the worst-case
+    /// room of a deflate block). The contents between uses do not matter.
+    struct Scratch {
+        std::vector<uint8_t> out;
+        std::vector<uint32_t> tokens;
+    };
     /// table[i]: RGBA of index i, packed as packRgba (r in the low byte); indices beyond the
-    /// table's size are counted but encoded as RGBA 0.
-    IndexedPngEncoder(int width, int height, const std::vector<uint32_t>& table);
+    /// table's size are counted but encoded as RGBA 0. scratch: borrowed buffers (one encoder
+    /// at a time), or none.
+    IndexedPngEncoder(int width, int height, const std::vector<uint32_t>& table,
+                      Scratch* scratch = nullptr);
+    IndexedPngEncoder(const IndexedPngEncoder&) = delete;  // holds references to its buffers
+    IndexedPngEncoder& operator=(const IndexedPngEncoder&) = delete;
     /// Appends the next image row (row 0 first): width indices.
     void addRow(const uint8_t* index);
     /// Pixels per index over the rows added so far.
     const std::array<uint64_t, 256>& counts() const { return mCounts; }
-    /// The complete PNG file; all height rows must have been added.
+    /// The complete PNG file (exactly its bytes); all height rows must have been added.
     std::vector<uint8_t> finish();
 
 private:
@@ -67,16 +78,20 @@ private:
     void runMatch(uint64_t length);
     void adlerRun(uint8_t m, uint64_t k);
     void writeBlock(bool final);
+    void reserveOut(size_t bytes);  // mOut.size() ≥ bytes, never shrinking
+    void append(const uint8_t* bytes, size_t count);
+    void appendBe32(uint32_t v);
 
     static constexpr size_t kBlockTokens = size_t(1) << 16;  // tokens per deflate block
 
     int mWidth, mHeight, mRows = 0;
     std::array<uint32_t, 256> mRgba{};
     std::array<uint32_t, 256> mSum{}, mWeight{};  // Σ bytes, Σ c·byte_c (c = 0..3)
-    std::vector<uint32_t> mTokens;                // literals and matches of the open block
+    Scratch mOwn;                                 // the buffers when none are borrowed
+    std::vector<uint32_t>& mTokens;               // literals and matches of the open block
     std::array<int64_t, 256> mLast{};             // stream offset of each colour's last pixel
     std::array<uint64_t, 256> mCounts{};
-    std::vector<uint8_t> mOut;                    // the PNG so far (deflate bits appended)
+    std::vector<uint8_t>& mOut;                   // the PNG so far in [0, mPos), then room
     size_t mPos = 0;                              // bytes of mOut in use (the rest: room)
     uint64_t mBits = 0;
     int mBitCount = 0;

@@ -14,6 +14,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <type_traits>
 #include <vector>
 
 namespace metamer {
@@ -21,6 +22,14 @@ namespace metamer {
 namespace {
 
 constexpr uint8_t kNotNear = 0xff; // layer map value of empty and deep voxels
+
+/// materialProbabilities, inlinable in the per-voxel loop (the library is position
+/// independent, so the exported function is called, not inlined, by default).
+inline std::array<float, 5> probabilities(const std::array<float, 5>& tone) {
+    const float s = tone[0] + tone[1] + tone[2] + tone[3];
+    if (s <= 1.0f) return {tone[0], tone[1], tone[2], tone[3], 1.0f - s};
+    return {tone[0] / s, tone[1] / s, tone[2] / s, tone[3] / s, 0.0f};
+}
 
 /// Tones through the slice stream's payload index.
 struct PayloadTones {
@@ -108,6 +117,81 @@ void selectClear(const uint64_t* prefix, const uint64_t* threshold, int32_t n, u
         selectClearGeneric(prefix, threshold, n, rowKey, white, clear, out);
 }
 
+/// layer[x] for x < n: the layer of a near voxel (object ≠ 0, d < d_near), min(L − 1,
+/// ⌊max(0, d) / h⌋) in the same double operations as one voxel at a time, else kNotNear.
+/// Branch-free, so it vectorises: the layer map touches every voxel of the object's row span.
+#define METAMER_LAYER_ROW_BODY                                                              \
+    for (int32_t x = 0; x < n; ++x) {                                                        \
+        const double d = distance[x];                                                        \
+        /* ≥ 0 and NaN-free after the max; the min keeps the conversion in range (d may be  \
+           infinite); a d < d_near gives at most L after truncation, clamped to L − 1 as    \
+           the min does before it. */                                                        \
+        const double c = std::min(std::max(0.0, d) * invH, maxLayer);                        \
+        const uint8_t l = uint8_t(int32_t(c));                                               \
+        layer[x] = (object[x] != 0) & (d < dNear) ? l : kNotNear;                            \
+    }
+
+void layerRowGeneric(const int32_t* object, const float* distance, int32_t n, double invH,
+                     double dNear, double maxLayer, uint8_t* layer) {
+    METAMER_LAYER_ROW_BODY
+}
+
+__attribute__((target("avx512f,avx512dq,avx512vl,avx512bw")))
+void layerRowAvx512(const int32_t* object, const float* distance, int32_t n, double invH,
+                    double dNear, double maxLayer, uint8_t* layer) {
+    METAMER_LAYER_ROW_BODY
+}
+
+#undef METAMER_LAYER_ROW_BODY
+
+void layerRow(const int32_t* object, const float* distance, int32_t n, double invH,
+              double dNear, double maxLayer, uint8_t* layer) {
+    static const bool avx512 = __builtin_cpu_supports("avx512dq") &&
+                               __builtin_cpu_supports("avx512vl") &&
+                               __builtin_cpu_supports("avx512bw");
+    if (avx512)
+        layerRowAvx512(object, distance, n, invH, dNear, maxLayer, layer);
+    else
+        layerRowGeneric(object, distance, n, invH, dNear, maxLayer, layer);
+}
+
+/// First x ≥ x of row with layer[x] ≠ kNotNear, or end (8 bytes per step).
+inline int32_t nextNear(const uint8_t* layer, int32_t x, int32_t end) {
+    for (; x + 8 <= end; x += 8) {
+        uint64_t v;
+        std::memcpy(&v, layer + x, 8);
+        v = ~v;  // little-endian: the lowest nonzero byte is the first near voxel
+        if (v) return x + __builtin_ctzll(v) / 8;
+    }
+    while (x < end && layer[x] == kNotNear) ++x;
+    return x;
+}
+
+/// Pass 1 of a row span of empty and deep voxels with payload tones, without branches:
+/// out[k] = 0 if empty, else white (near voxels too; the layers overwrite them later), and
+/// threshold[k] = the deep threshold of the voxel's payload if it is deep (not near, finite
+/// distance, a payload), else 0. Returns whether any threshold is nonzero.
+inline bool deepRowThresholds(const uint8_t* layer, const int32_t* object, const float* distance,
+                              const uint32_t* payload, const uint64_t* payloadThreshold,
+                              int32_t n, uint8_t white, uint64_t* threshold, uint8_t* out) {
+    uint64_t any = 0;
+    for (int32_t k = 0; k < n; ++k) {
+        const float d = distance[k];
+        const uint32_t p = payload[k];
+        // Masks, not short-circuits: deep voxels and the others alternate at the near shell.
+        const uint32_t solid = 0u - uint32_t(object[k] != 0);
+        const uint32_t deep = solid & (0u - uint32_t(layer[k] == kNotNear)) &
+                              (0u - uint32_t(d - d == 0.0f)) /* finite */ &
+                              (0u - uint32_t(p != kNoPayload));
+        // An unconditional load (entry 0 exists) of the threshold, then masked.
+        const uint64_t t = payloadThreshold[p & deep] & (uint64_t(0) - (deep & 1u));
+        threshold[k] = t;
+        any |= t;
+        out[k] = uint8_t(white & solid);
+    }
+    return any != 0;
+}
+
 /// The white → clear threshold of the last γ seen near the surface (see clearAt).
 struct NearClear {
     float gamma = -1.0f;
@@ -141,9 +225,7 @@ double whiteToClearProbability(double gamma, bool nearSurface, double t) {
 }
 
 std::array<float, 5> materialProbabilities(const std::array<float, 5>& tone) {
-    const float s = tone[0] + tone[1] + tone[2] + tone[3];
-    if (s <= 1.0f) return {tone[0], tone[1], tone[2], tone[3], 1.0f - s};
-    return {tone[0] / s, tone[1] / s, tone[2] / s, tone[3] / s, 0.0f};
+    return probabilities(tone);
 }
 
 struct LayeredHalftoner::Impl {
@@ -168,6 +250,29 @@ struct LayeredHalftoner::Impl {
     int32_t lastZ = std::numeric_limits<int32_t>::min();
     const std::array<float, 5>* checkedTable = nullptr;
     size_t checkedSize = 0;
+    // Per payload of thresholdTable: the deep white → clear threshold (0: never clear), so
+    // the deep pass needs one gather per voxel instead of a γ and a τ.
+    std::vector<uint64_t> payloadThreshold;
+    const std::array<float, 5>* thresholdTable = nullptr;
+    size_t thresholdSize = 0;
+
+    void preparePayloadThresholds(const std::array<float, 5>* table, size_t size) {
+        if (table == thresholdTable && size == thresholdSize) return;
+        payloadThreshold.resize(size);
+        const double t = opt.threshold;
+        float lastGamma = -1.0f;
+        uint64_t threshold = 0;
+        for (size_t k = 0; k < size; ++k) {
+            const float g = table[k][4];
+            if (g != lastGamma) {  // as fillDeep computes it, once per run of equal γ
+                lastGamma = g;
+                threshold = g > t ? deepThreshold(g) : 0;
+            }
+            payloadThreshold[k] = threshold;
+        }
+        thresholdTable = table;
+        thresholdSize = size;
+    }
 
     /// u(x, y, z) < τ with u = uniformAtVoxel(x, y, z, seed) = k / 2^53, computed from the
     /// row prefix, as k < ⌈τ 2^53⌉ (threshold53): exact, and τ is computed once per γ.
@@ -201,31 +306,35 @@ struct LayeredHalftoner::Impl {
                           });
     }
 
-    /// Rows [y0, y1) of the layer map of s (after prepareMap).
+    /// Rows [y0, y1) of the layer map of s (after prepareMap): the row's span of non-empty
+    /// voxels, outside it kNotNear by memset, inside it the branch-free layerRow, then the
+    /// runs found by skipping 8 non-near voxels per step (the deep core of an object).
     void buildMapRows(const HalftoneSlice& s, LayerMap& m, int32_t y0, int32_t y1) const {
-        const double invH = 1.0 / h, dNear = opt.nearDepthMm;
+        const double invH = 1.0 / h, dNear = opt.nearDepthMm, maxLayer = double(L - 1);
         for (int32_t y = y0; y < y1; ++y) {
             const size_t row = size_t(y) * size_t(W);
             std::vector<Run>& runs = m.runs[size_t(y)];
             runs.clear();
-            int32_t lo = std::numeric_limits<int32_t>::max(), hi = -1;
-            for (int32_t x = 0; x < W; ++x) {
-                const size_t i = row + size_t(x);
-                uint8_t l = kNotNear;
-                if (s.object[i] != 0) {
-                    lo = std::min(lo, x);
-                    hi = x;
-                    const double d = s.distance[i];
-                    if (d < dNear) {
-                        l = uint8_t(std::max(0.0, d) * invH);
-                        if (l >= L) l = uint8_t(L - 1); // rounding at d just below d_near
-                        if (!runs.empty() && runs.back().layer == l && runs.back().x1 == x - 1)
-                            runs.back().x1 = x;
-                        else
-                            runs.push_back({x, x, l});
-                    }
-                }
-                m.layer[i] = l;
+            const int32_t* object = s.object + row;
+            uint8_t* layer = m.layer.data() + row;
+            int32_t lo = 0, hi = W - 1;
+            while (lo < W && object[lo] == 0) ++lo;
+            if (lo == W) {
+                std::memset(layer, kNotNear, size_t(W));
+                m.objLo[size_t(y)] = std::numeric_limits<int32_t>::max();
+                m.objHi[size_t(y)] = -1;
+                continue;
+            }
+            while (object[hi] == 0) --hi;
+            std::memset(layer, kNotNear, size_t(lo));
+            std::memset(layer + hi + 1, kNotNear, size_t(W - 1 - hi));
+            layerRow(object + lo, s.distance + row + size_t(lo), hi - lo + 1, invH, dNear,
+                     maxLayer, layer + lo);
+            for (int32_t x = nextNear(layer, lo, hi + 1); x <= hi; x = nextNear(layer, x, hi + 1)) {
+                const uint8_t l = layer[x];
+                const int32_t x0 = x;
+                while (x <= hi && layer[x] == l) ++x;
+                runs.push_back({x0, x - 1, l});
             }
             m.objLo[size_t(y)] = lo;
             m.objHi[size_t(y)] = hi;
@@ -250,6 +359,17 @@ struct LayeredHalftoner::Impl {
             }
             std::memset(out + row, 0, size_t(lo));
             std::memset(out + row + size_t(hi) + 1, 0, size_t(W - 1 - hi));
+            if constexpr (std::is_same_v<Tones, PayloadTones>) {
+                // γ was range-checked with the whole table (process()).
+                if (deepRowThresholds(m.layer.data() + row + size_t(lo), s.object + row + size_t(lo),
+                                      s.distance + row + size_t(lo),
+                                      tones.payload + row + size_t(lo), payloadThreshold.data(),
+                                      hi - lo + 1, index[4], rowThreshold.data() + lo,
+                                      out + row + size_t(lo)))
+                    selectClear(hashPrefix.data() + lo, rowThreshold.data() + lo, hi - lo + 1,
+                                hashRowKey(y, s.z), index[4], clear, out + row + size_t(lo));
+                continue;
+            }
             // u < τ with u = k / 2^53 (k the hash's top 53 bits) ⇔ k < ⌈τ 2^53⌉: an integer
             // threshold per γ, exact. Pass 1 finds the voxels that need a hash and their
             // thresholds; pass 2 hashes the row span in vector registers and selects.
@@ -335,7 +455,7 @@ struct LayeredHalftoner::Impl {
                 const std::array<float, 5> tone = tones.tone(i);
                 if (!Tones::kPrechecked)
                     for (float v : tone) good &= inUnit(v);
-                const std::array<float, 5> p = materialProbabilities(tone);
+                const std::array<float, 5> p = probabilities(tone);
                 float* e = &errCur[4 * i];
                 float a[5] = {p[0] + e[0], p[1] + e[1], p[2] + e[2], p[3] + e[3],
                               p[4] - (e[0] + e[1] + e[2] + e[3])};
@@ -608,12 +728,14 @@ void LayeredHalftoner::process(const HalftoneSlice& current, const HalftoneSlice
     else
         other->z = std::numeric_limits<int32_t>::min();
 
-    if (current.payload)
+    if (current.payload) {
+        I.preparePayloadThresholds(current.toneTable, current.toneTableSize);
         I.run(current, *cur, PayloadTones{current.payload, current.toneTable},
               wantNext ? next : nullptr, nm, material);
-    else
+    } else {
         I.run(current, *cur, PlanarTones{current.tonePlanes}, wantNext ? next : nullptr, nm,
               material);
+    }
     std::swap(I.errCur, I.errNext);
     I.lastZ = z;
 }

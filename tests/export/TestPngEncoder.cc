@@ -26,9 +26,12 @@ std::vector<uint32_t> table() {
 
 /// Encodes index (width × height, row 0 first), decodes the file and compares every pixel and
 /// the per-index counts with a direct evaluation.
-void roundTrip(int width, int height, const std::vector<uint8_t>& index, const std::string& what) {
+/// Returns the PNG bytes; scratch: the encoder's borrowed work buffers, if any.
+std::vector<uint8_t> roundTrip(int width, int height, const std::vector<uint8_t>& index,
+                               const std::string& what,
+                               detail::IndexedPngEncoder::Scratch* scratch = nullptr) {
     const std::vector<uint32_t> colours = table();
-    detail::IndexedPngEncoder encoder(width, height, colours);
+    detail::IndexedPngEncoder encoder(width, height, colours, scratch);
     for (int y = 0; y < height; ++y) encoder.addRow(index.data() + size_t(y) * size_t(width));
     std::array<uint64_t, 256> expectedCounts{};
     for (uint8_t m : index) ++expectedCounts[m];
@@ -47,6 +50,7 @@ void roundTrip(int width, int height, const std::vector<uint8_t>& index, const s
     for (size_t i = 0; i < index.size(); ++i)
         wrong += decoded[i] != (index[i] < colours.size() ? colours[index[i]] : 0u);
     EXPECT_EQ(wrong, 0u) << what;
+    return png;
 }
 
 TEST(PngEncoder, NoiseRunsAndEdgeCasesDecodeExactly) {
@@ -98,6 +102,34 @@ TEST(PngEncoder, NoiseRunsAndEdgeCasesDecodeExactly) {
     roundTrip(3, 2, {0, 0, 0, 0, 0, 0}, "background only");
     // Indices beyond the table are counted and decode as RGBA 0 (the writer rejects them).
     roundTrip(4, 1, {1, 200, 200, 2}, "outside the table");
+}
+
+// The export reuses one set of work buffers per thread for every layer: what an earlier,
+// larger image left in them must not reach a later one. Each image must decode exactly and
+// equal, byte for byte, the encoding with fresh buffers.
+TEST(PngEncoder, ReusedScratchGivesTheSameBytes) {
+    std::mt19937 rng(9);
+    auto noise = [&](int w, int h, int colours) {
+        std::vector<uint8_t> idx(size_t(w) * size_t(h));
+        for (auto& v : idx) v = uint8_t(rng() % unsigned(colours));
+        return idx;
+    };
+    struct Image {
+        int w, h;
+        std::vector<uint8_t> idx;
+    };
+    const std::vector<Image> images = {{600, 300, noise(600, 300, 7)},  // several blocks
+                                       {57, 13, noise(57, 13, 3)},
+                                       {1, 1, {4}},
+                                       {800, 200, noise(800, 200, 2)},
+                                       {3, 2, std::vector<uint8_t>(6, 0)}};
+    detail::IndexedPngEncoder::Scratch scratch;
+    for (size_t k = 0; k < images.size(); ++k) {
+        const Image& im = images[k];
+        const std::string what = "image " + std::to_string(k);
+        const std::vector<uint8_t> reused = roundTrip(im.w, im.h, im.idx, what, &scratch);
+        EXPECT_EQ(reused, roundTrip(im.w, im.h, im.idx, what)) << what;
+    }
 }
 
 TEST(PngEncoder, MisuseIsAnError) {

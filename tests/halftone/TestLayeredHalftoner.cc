@@ -231,9 +231,15 @@ TEST(LayeredHalftoner, ErrorStaysInItsObject) {
     }
     const auto mat = halftoneRange(v, HalftoneOptions{}, defaultPrinter(), 0, v.dims.z);
     for (size_t i = 0; i < mat.size(); ++i) {
-        if (v.object[i] == 2) ASSERT_NE(mat[i], M);
-        if (v.object[i] == 1) ASSERT_NE(mat[i], C);
-        if (v.object[i] == 0) ASSERT_EQ(mat[i], 0);
+        if (v.object[i] == 2) {
+            ASSERT_NE(mat[i], M);
+        }
+        if (v.object[i] == 1) {
+            ASSERT_NE(mat[i], C);
+        }
+        if (v.object[i] == 0) {
+            ASSERT_EQ(mat[i], 0);
+        }
     }
 }
 
@@ -260,6 +266,63 @@ TEST(LayeredHalftoner, PayloadTonesEqualPlanarTones) {
         ht.process(cur, z + 1 < v.dims.z ? &next : nullptr, out.data() + size_t(z) * v.sliceSize());
     }
     EXPECT_EQ(out, planar);
+}
+
+// The payload path has its own deep pass (a threshold per payload, masks instead of branches);
+// the planar path, one voxel at a time, is its oracle. Two objects with an empty gap inside the
+// rows' span, six payloads whose γ lie below, at and above t (and 1), and deep voxels of
+// infinite distance (white, no hash) cover each case of that pass.
+TEST(LayeredHalftoner, PayloadDeepPassEqualsPlanarOnMixedTones) {
+    const glm::ivec3 dims{61, 37, 60};
+    DenseVolume v = flatSlab(dims, 2, 58, {0, 0, 0, 0, 0});  // deep from 0.5 mm: z 21..38
+    const std::array<float, 5> table[6] = {{0.3f, 0.2f, 0.1f, 0.0f, 0.2f},
+                                           {0.1f, 0.4f, 0.0f, 0.2f, 0.5f},
+                                           {0.0f, 0.0f, 0.5f, 0.1f, 0.6f},
+                                           {0.2f, 0.2f, 0.2f, 0.2f, 0.75f},
+                                           {0.6f, 0.5f, 0.0f, 0.0f, 0.9f},
+                                           {0.0f, 0.1f, 0.1f, 0.0f, 1.0f}};
+    std::vector<uint32_t> payload(v.object.size(), kNoPayload);
+    size_t infinite = 0, deep = 0;
+    for (int z = 0; z < dims.z; ++z)
+        for (int y = 0; y < dims.y; ++y)
+            for (int x = 0; x < dims.x; ++x) {
+                const size_t i = v.at(x, y, z);
+                if (!v.object[i]) continue;
+                if (x >= 28 && x < 33) { // the gap: empty inside the row span
+                    v.object[i] = 0;
+                    continue;
+                }
+                v.object[i] = x < 28 ? 1 : 2;
+                const uint32_t p = uint32_t((x * 7 + y * 3 + z * 5) % 6);
+                payload[i] = p;
+                for (int c = 0; c < 5; ++c) v.tone[size_t(c)][i] = table[p][size_t(c)];
+                if (v.distance[i] > 0.5f && (x + y + z) % 17 == 0) {
+                    v.distance[i] = std::numeric_limits<float>::infinity();
+                    ++infinite;
+                }
+                deep += v.distance[i] > 0.5f;
+            }
+    ASSERT_GT(infinite, 50u);
+    ASSERT_GT(deep, 5000u);
+    const HalftoneOptions opt;
+    const auto planar = halftoneRange(v, opt, defaultPrinter(), 0, dims.z);
+    LayeredHalftoner ht(opt, defaultPrinter(), dims, v.voxel);
+    std::vector<uint8_t> out(v.object.size());
+    auto slice = [&](int z) {
+        HalftoneSlice s = v.slice(z);
+        s.payload = payload.data() + size_t(z) * v.sliceSize();
+        s.toneTable = table;
+        s.toneTableSize = 6;
+        return s;
+    };
+    for (int z = 0; z < dims.z; ++z) {
+        const HalftoneSlice cur = slice(z), next = slice(std::min(z + 1, dims.z - 1));
+        ht.process(cur, z + 1 < dims.z ? &next : nullptr, out.data() + size_t(z) * v.sliceSize());
+    }
+    EXPECT_EQ(out, planar);
+    // Both kinds of deep voxel occur: clear (γ > t) and white.
+    EXPECT_GT(std::count(out.begin(), out.end(), T), 1000);
+    EXPECT_GT(std::count(out.begin(), out.end(), W), 1000);
 }
 
 TEST(LayeredHalftoner, RejectsBadUse) {

@@ -44,6 +44,11 @@ struct GcvfOptions {
                                 ///< docs/export.md); 0, 2..9: that zlib level (smaller files
                                 ///< for noisy layers, several times slower)
     std::string commandLine;    ///< recorded in manifest.json
+    /// .gcvf only: layer PNG bytes kept in memory until finish() zips them (the rest go to
+    /// staging files next to the output). The archive's bytes do not depend on it. 64 MiB:
+    /// small jobs zip without a disk round trip; big ones (a 10^10-voxel job writes ~500 MB)
+    /// keep their memory bound.
+    size_t heldPngBytes = size_t(64) << 20;
 };
 
 /// How a material volume maps onto printer layers (computed before any work).
