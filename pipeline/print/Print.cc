@@ -41,12 +41,12 @@ using Clock = std::chrono::steady_clock;
 // Measured costs on the reference machine (2 shared cores, docs/benchmarks.md), used only for
 // the plan's time estimate.
 constexpr double kSurfaceVoxelSeconds = 400e-9;  // voxelize, per surface voxel
-constexpr double kBoxVoxelSeconds = 25e-9;       // distance + halftone + export, per bbox voxel
+constexpr double kBoxVoxelSeconds = 15e-9;       // distance + halftone + export, per bbox voxel (measured 13-15 ns)
 // Bytes per voxel of a slice in flight: stream slot (object, distance, payload: 12 B), the
 // halftoner's two error slices and layer maps (~34 B), the material slot and a PNG buffer.
 constexpr double kSliceBytesPerVoxel = 12.0 + 34.0 + 2.0;
 constexpr double kBytesPerSurfaceVoxelAfterVoxelize = 64.0;  // column lists + payload table
-constexpr double kLayerPngBytesPerPixel = 0.05;  // material images compress very well
+constexpr double kLayerPngBytesPerPixel = 0.11;  // the run encoder's layers (measured: 0.105)
 
 constexpr int kTokens = 4;
 constexpr int kRing = kTokens + 3;
@@ -137,10 +137,13 @@ PrintPlan planPrint(const std::vector<VoxelizeObject>& objects, const PrintSetti
     plan.estimatedSeconds = (plan.voxelize.estimatedSurfaceVoxels * kSurfaceVoxelSeconds +
                              box * kBoxVoxelSeconds) *
                             2.0 / std::min(cores, 8.0);
+    // The surface grids are still held while the stream builds its column lists and payload
+    // table from them, so the two add up (a 1.04e10-voxel job peaked at 6.3 GB where the
+    // larger of the two alone predicted 4.05 GB).
     plan.estimatedPeakBytes =
-        std::max(plan.voxelize.estimatedBytes,
-                 plan.voxelize.estimatedSurfaceVoxels * kBytesPerSurfaceVoxelAfterVoxelize +
-                     kRing * slice * kSliceBytesPerVoxel);
+        plan.voxelize.estimatedBytes +
+        plan.voxelize.estimatedSurfaceVoxels * kBytesPerSurfaceVoxelAfterVoxelize +
+        kRing * slice * kSliceBytesPerVoxel;
     plan.estimatedOutputBytes =
         double(plan.gcvf.width) * plan.gcvf.height * plan.gcvf.layers * kLayerPngBytesPerPixel;
     const uint64_t limit = settings.voxelize.memoryLimitBytes
