@@ -122,14 +122,11 @@ int main(int argc, char** argv) {
         std::vector<double> nodeDE, nodeDA;
         for (const auto& node : nodes) {
             exact[node.index] = 1;
-            Tone t;
-            for (size_t o = 0; o < 5; ++o) t[o] = link.table[node.index * 5 + o] / 65535.0;
-            glm::dvec3 lab;
-            double alpha;
-            model.labAlpha(t, lab, alpha);
+            const test::NodeRoundTrip r = test::roundTrip(model, link, node);
+            const Tone& t = r.tone;
             const auto& w = node.labAlpha;
-            nodeDE.push_back(deltaE2000(lab, {w[0], w[1], w[2]}));
-            nodeDA.push_back(std::abs(alpha - w[3]));
+            nodeDE.push_back(r.dE00);
+            nodeDA.push_back(r.dAlpha);
             if (std::getenv("BENCH_LINK_LIST") && (nodeDE.back() > 2 || nodeDA.back() > 0.02))
                 std::printf("  node L %.2f a %.2f b %.2f alpha %.4f -> C %.3f M %.3f Y %.3f "
                             "K %.3f gamma %.3f: dE00 %.2f |dalpha| %.3f\n",

@@ -185,4 +185,24 @@ inline std::vector<InGamutNode> inGamutNodes(const DeviceModel& model, int n, in
     return nodes;
 }
 
+/// A node's round trip: its table value through the model, against the node.
+struct NodeRoundTrip {
+    Tone tone{};        ///< the table's value at the node
+    double dE00 = 0.0;  ///< CIELAB ΔE00 between h(tone) and the node
+    double dAlpha = 0.0; ///< |α(tone) − the node's α|
+};
+
+inline NodeRoundTrip roundTrip(const DeviceModel& model, const DeviceLink& link,
+                               const InGamutNode& node) {
+    NodeRoundTrip r;
+    for (size_t o = 0; o < 5; ++o) r.tone[o] = link.table[node.index * 5 + o] / 65535.0;
+    glm::dvec3 lab;
+    double alpha;
+    model.labAlpha(r.tone, lab, alpha);
+    const auto& w = node.labAlpha;
+    r.dE00 = deltaE2000(lab, {w[0], w[1], w[2]});
+    r.dAlpha = std::abs(alpha - w[3]);
+    return r;
+}
+
 } // namespace metamer::test

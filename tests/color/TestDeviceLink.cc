@@ -202,14 +202,9 @@ TEST(ColorDeviceLink, InGamutNodesRoundTrip) {
     std::vector<double> dE, dA;
     size_t within = 0;
     for (const auto& node : nodes) {
-        Tone t;
-        for (size_t o = 0; o < 5; ++o) t[o] = link.table[node.index * 5 + o] / 65535.0;
-        glm::dvec3 lab;
-        double alpha;
-        model.labAlpha(t, lab, alpha);
-        const auto& w = node.labAlpha;
-        dE.push_back(deltaE2000(lab, {w[0], w[1], w[2]}));
-        dA.push_back(std::abs(alpha - w[3]));
+        const test::NodeRoundTrip r = test::roundTrip(model, link, node);
+        dE.push_back(r.dE00);
+        dA.push_back(r.dAlpha);
         within += dE.back() <= 2.0 && dA.back() <= 0.02;
     }
     std::sort(dE.begin(), dE.end());
