@@ -1,14 +1,19 @@
 // The one-process chain: voxelize → slice stream → separation → halftone → export.
 //
-// Data flow per slice (a ring of kRing slots, so nothing is allocated per slice):
-//   stage 1 (serial, in order)   SliceStream::next        → slot z: object, distance, payload
+// Data flow per slice:
+//   stage 1 (serial, in order)   SliceStream::next        → ring slot z: object, distance, payload
 //   stage 2 (serial, in order)   LayeredHalftoner::process (slice z − 1, looking at slice z)
-//                                                         → slot z − 1: material
-//   stage 3 (parallel)           GcvfWriter::writeSlice    (resample, colour, PNG encode)
+//                                                         → a material buffer from the pool
+//   stage 3 (parallel)           GcvfWriter::writeSlice    (resample, colour, PNG encode),
+//                                                           then the buffer goes back to the pool
 // The halftoner needs the next slice (its error may go there), so it runs one slice behind the
-// stream; a last token without a slice flushes it. At most kTokens tokens are in flight and a
-// slot is reused only kRing > kTokens + 1 tokens later, so no stage sees a slot another stage
-// is still using.
+// stream; a last token without a slice flushes it.
+// Slice slots: stages 1 and 2 run in order, so if the token that halftones slice z − kRing
+// (its current slice) had not passed stage 2 when stage 1 refills that slot with slice z, the
+// kRing tokens from it to z would all be live; at most kTokens < kRing are.
+// Material buffers: stage 3 is parallel, so a slow export (a descheduled thread) may be passed
+// by any number of later tokens, and a fixed ring of material slots would be lapped. Each
+// material buffer therefore travels with its token; at most kTokens exist.
 #include <metamer/print/Print.h>
 
 #include <metamer/color/Separator.h>
@@ -21,6 +26,7 @@
 #include <metamer/io/TextureSampler.h>
 #include <metamer/slab/SliceStream.h>
 
+#include <tbb/concurrent_queue.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_pipeline.h>
 
@@ -203,13 +209,20 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
     gcvfOptions.commandLine = commandLine;
     GcvfWriter writer(output, info, gcvfOptions);
 
-    struct Slot {
-        Slice slice;
-        std::vector<uint8_t> material;
+    std::vector<Slice> ring(kRing);
+    auto sliceOf = [&](int32_t z) -> Slice& { return ring[size_t(z - plan.streamBegin) % kRing]; };
+    // A material slice in flight between stages 2 and 3 (z < 0: none).
+    struct Material {
+        int32_t z = -1;
+        std::vector<uint8_t> voxels;
     };
-    std::vector<Slot> ring(kRing);
-    for (Slot& s : ring) s.material.resize(n);
-    auto slotOf = [&](int32_t z) -> Slot& { return ring[size_t(z - plan.streamBegin) % kRing]; };
+    tbb::concurrent_queue<Material*> pool;
+    std::vector<std::unique_ptr<Material>> buffers(kTokens);
+    for (auto& b : buffers) {
+        b = std::make_unique<Material>();
+        b->voxels.resize(n);
+        pool.push(b.get());
+    }
     auto view = [&](const Slice& s) {
         HalftoneSlice h;
         h.z = s.z;
@@ -229,7 +242,7 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
     const int32_t streamEnd = range.zEnd;
     bool flushed = false;
     // A token is the z of the slice the stream produced (or streamEnd for the flush token);
-    // stage 2 turns it into the z of the material slice it finished (or −1 for none).
+    // stage 2 turns it into the material slice it finished (or nullptr for none).
     tbb::parallel_pipeline(
         kTokens,
         tbb::make_filter<void, int32_t>(
@@ -237,8 +250,7 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
             [&](tbb::flow_control& fc) -> int32_t {
                 if (nextZ < streamEnd) {
                     const Clock::time_point t0 = Clock::now();
-                    Slot& s = slotOf(nextZ);
-                    if (!stream->next(s.slice))
+                    if (!stream->next(sliceOf(nextZ)))
                         throw Error("print: the slice stream ended before slice " +
                                     std::to_string(nextZ));
                     distanceSeconds +=
@@ -252,28 +264,38 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
                 fc.stop();
                 return -1;
             }) &
-            tbb::make_filter<int32_t, int32_t>(
+            tbb::make_filter<int32_t, Material*>(
                 tbb::filter_mode::serial_in_order,
-                [&](int32_t z) -> int32_t {
+                [&](int32_t z) -> Material* {
                     // Slice z − 1 is halftoned now that slice z (its look-ahead) exists.
                     const int32_t done = z - 1;
-                    if (done < plan.streamBegin || done >= plan.zEnd) return -1;
+                    if (done < plan.streamBegin || done >= plan.zEnd) return nullptr;
                     const Clock::time_point t0 = Clock::now();
-                    const HalftoneSlice current = view(slotOf(done).slice);
+                    Material* m = nullptr;
+                    // Never empty: each live token holds at most one buffer.
+                    if (!pool.try_pop(m)) throw Error("print: no free material buffer");
+                    m->z = done >= plan.zBegin ? done : -1;
+                    const HalftoneSlice current = view(sliceOf(done));
                     HalftoneSlice next;
                     const bool hasNext = z < streamEnd;
-                    if (hasNext) next = view(slotOf(z).slice);
-                    halftoner.process(current, hasNext ? &next : nullptr,
-                                      slotOf(done).material.data());
+                    if (hasNext) next = view(sliceOf(z));
+                    halftoner.process(current, hasNext ? &next : nullptr, m->voxels.data());
                     halftoneSeconds +=
                         std::chrono::duration<double>(Clock::now() - t0).count();
-                    return done >= plan.zBegin ? done : -1;
+                    return m;
                 }) &
-            tbb::make_filter<int32_t, void>(
-                tbb::filter_mode::parallel, [&](int32_t z) {
+            tbb::make_filter<Material*, void>(
+                tbb::filter_mode::parallel, [&](Material* m) {
+                    if (!m) return;
+                    struct Release {
+                        tbb::concurrent_queue<Material*>& pool;
+                        Material* m;
+                        ~Release() { pool.push(m); }
+                    } release{pool, m};
+                    const int32_t z = m->z;
                     if (z < 0) return;
                     const Clock::time_point t0 = Clock::now();
-                    writer.writeSlice(z - plan.zBegin, slotOf(z).material.data());
+                    writer.writeSlice(z - plan.zBegin, m->voxels.data());
                     std::call_once(firstSlice, [&] {
                         result.secondsToFirstSlice =
                             std::chrono::duration<double>(Clock::now() - start).count();
