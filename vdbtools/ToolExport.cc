@@ -163,7 +163,7 @@ ToolSpec exportTool() {
                                "GrabCAD's minimum)."},
         {"tolerance", 0, "T", "Relative voxel-size difference below which voxels map 1:1 "
                               "instead of being resampled (default 0.005)."},
-        {"png-compression", 0, "N", "zlib level of the layer PNGs, 0..9 (default 1)."},
+        {"png-compression", 0, "N", "Layer PNG encoding: 1 (default) the fast run encoder; 0, 2..9 that zlib level."},
     };
     t.minPositional = 1;
     t.maxPositional = 1;

@@ -14,6 +14,7 @@
 #include <zip.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -130,14 +131,45 @@ struct GcvfWriter::Impl {
     bool finished = false;
     std::vector<std::vector<uint64_t>> sliceCounts;  // per input z, per material index
     std::vector<uint64_t> totals;
+    // The .gcvf form keeps each layer's PNG bytes in memory, up to options.heldPngBytes in
+    // all, and zips them from there: finish() runs after the last slice, alone on one core,
+    // and writing, reopening and reading back one staging file per layer made it a large
+    // share of the halftone + export time. Past the cap, layers spill to staging files.
+    std::vector<std::vector<uint8_t>> held;  // per output layer; empty: a staging file
+    std::atomic<size_t> heldBytes{0};
+    std::string heldConfig, heldManifest;
+    // The PNG encoder's work buffers, one set per thread, reused for every layer.
+    mutable tbb::enumerable_thread_specific<detail::IndexedPngEncoder::Scratch> pngScratch;
 
     fs::path stagingFile(int32_t layer) const {
         return fs::path(staging->tempPath()) / gcvfLayerFileName(layer);
     }
-    void writeLayerImage(int32_t layer, const std::vector<uint32_t>& rgba) const {
-        detail::writeRgbaPng(stagingFile(layer).string(), plan.width, plan.height,
-                             reinterpret_cast<const uint8_t*>(rgba.data()),
-                             options.pngCompression, "export " + path);
+    /// A layer in memory: the PNG bytes (the fast encoder, pngCompression 1) or the RGBA
+    /// pixels (other levels, encoded by zlib through OpenImageIO when written).
+    struct LayerImage {
+        std::vector<uint8_t> png;
+        std::vector<uint32_t> rgba;
+    };
+    /// Resamples, colours and encodes one input slice (nullptr: an empty layer), counting the
+    /// pixels of each material index.
+    LayerImage encodeLayer(const uint8_t* material, std::array<uint64_t, 256>& histogram) const;
+    /// Each layer is written by one thread only, so its held slot needs no lock.
+    void writeLayerImage(int32_t layer, LayerImage&& image) {
+        if (options.zip && !image.png.empty()) {
+            const size_t bytes = image.png.size();
+            if (heldBytes.fetch_add(bytes) + bytes <= options.heldPngBytes) {
+                held[size_t(layer)] = std::move(image.png);
+                return;
+            }
+            heldBytes.fetch_sub(bytes);
+        }
+        const std::string file = stagingFile(layer).string();
+        if (!image.png.empty())
+            detail::writeFileBytes(file, image.png, "export " + path);
+        else
+            detail::writeRgbaPng(file, plan.width, plan.height,
+                                 reinterpret_cast<const uint8_t*>(image.rgba.data()),
+                                 options.pngCompression, "export " + path);
     }
     /// The folder form needs every layer as its own file; the zip refers to the first copy.
     void copyLayer(int32_t from, int32_t to) const {
@@ -152,6 +184,45 @@ struct GcvfWriter::Impl {
     std::string manifestJson() const;
     void writeZip() const;
 };
+
+GcvfWriter::Impl::LayerImage GcvfWriter::Impl::encodeLayer(
+    const uint8_t* material, std::array<uint64_t, 256>& histogram) const {
+    const GcvfPlan& p = plan;
+    const size_t W = size_t(info.dims.x);
+    const std::vector<uint8_t> empty(material ? 0 : W, 0);
+    // One image row of material indices; rows that repeat an input row (y resampling) reuse
+    // the gathered row.
+    std::vector<uint8_t> gathered(p.resampled.x ? size_t(p.width) : 0);
+    int32_t gatheredY = -1;
+    auto rowOf = [&](int32_t r) -> const uint8_t* {
+        const int32_t y = p.sourceY[size_t(r)];
+        const uint8_t* row = material ? material + size_t(y) * W : empty.data();
+        if (!p.resampled.x) return row;
+        if (y != gatheredY || !material) {
+            for (int32_t c = 0; c < p.width; ++c) gathered[size_t(c)] = row[p.sourceX[size_t(c)]];
+            gatheredY = y;
+        }
+        return gathered.data();
+    };
+    LayerImage image;
+    if (options.pngCompression == 1) {
+        detail::IndexedPngEncoder encoder(p.width, p.height, table, &pngScratch.local());
+        for (int32_t r = 0; r < p.height; ++r) encoder.addRow(rowOf(r));
+        histogram = encoder.counts();
+        image.png = encoder.finish();
+        return image;
+    }
+    image.rgba.resize(size_t(p.width) * size_t(p.height));
+    for (int32_t r = 0; r < p.height; ++r) {
+        const uint8_t* row = rowOf(r);
+        uint32_t* out = image.rgba.data() + size_t(r) * size_t(p.width);
+        for (int32_t c = 0; c < p.width; ++c) {
+            ++histogram[row[c]];
+            out[c] = table[row[c]];
+        }
+    }
+    return image;
+}
 
 GcvfWriter::GcvfWriter(const std::string& path, const MaterialVolumeInfo& info,
                        const GcvfOptions& options)
@@ -177,6 +248,7 @@ GcvfWriter::GcvfWriter(const std::string& path, const MaterialVolumeInfo& info,
     }
     s.received.assign(size_t(D), 0);
     s.sliceCounts.assign(size_t(D), {});
+    if (options.zip) s.held.resize(size_t(s.plan.layers));
     if (options.zip) {
         s.zipOut = std::make_unique<AtomicOutput>(s.path);
         s.staging = std::make_unique<AtomicOutput>(s.path + ".layers", /*directory=*/true);
@@ -204,19 +276,8 @@ void GcvfWriter::writeSlice(int32_t z, const uint8_t* material) {
     const size_t nMaterials = s.info.materials.size() + 1;
     std::vector<uint64_t> counts(nMaterials, 0);
     if (s.layerCount[size_t(z)] > 0) {
-        const GcvfPlan& p = s.plan;
-        const size_t W = size_t(s.info.dims.x);
-        std::vector<uint32_t> rgba(size_t(p.width) * size_t(p.height));
         std::array<uint64_t, 256> histogram{};
-        for (int32_t r = 0; r < p.height; ++r) {
-            const uint8_t* row = material + size_t(p.sourceY[size_t(r)]) * W;
-            uint32_t* out = rgba.data() + size_t(r) * size_t(p.width);
-            for (int32_t c = 0; c < p.width; ++c) {
-                const uint8_t m = row[p.sourceX[size_t(c)]];
-                ++histogram[m];
-                out[c] = s.table[m];
-            }
-        }
+        Impl::LayerImage image = s.encodeLayer(material, histogram);
         for (size_t m = nMaterials; m < 256; ++m)
             if (histogram[m])
                 throw Error(what + ": material index " + std::to_string(m) +
@@ -236,7 +297,7 @@ void GcvfWriter::writeSlice(int32_t z, const uint8_t* material) {
                              " colours per layer");
         std::copy(histogram.begin(), histogram.begin() + long(nMaterials), counts.begin());
         const int32_t first = s.firstLayer[size_t(z)];
-        s.writeLayerImage(first, rgba);
+        s.writeLayerImage(first, std::move(image));
         for (int32_t k = 1; k < s.layerCount[size_t(z)]; ++k) s.copyLayer(first, first + k);
     }
     std::lock_guard<std::mutex> lock(s.mutex);
@@ -265,18 +326,20 @@ void GcvfWriter::finish() {
     if (p.layers > p.modelLayers) {
         // Padding on top: empty layers after the model leave the print as it is, while GrabCAD
         // refuses jobs of fewer than 30 slices.
-        s.writeLayerImage(p.modelLayers, std::vector<uint32_t>(size_t(p.width) * size_t(p.height),
-                                                                s.table[0]));
+        std::array<uint64_t, 256> histogram{};
+        s.writeLayerImage(p.modelLayers, s.encodeLayer(nullptr, histogram));
         for (int32_t k = p.modelLayers + 1; k < p.layers; ++k) s.copyLayer(p.modelLayers, k);
         s.totals[0] += uint64_t(p.layers - p.modelLayers) * uint64_t(p.width) * uint64_t(p.height);
     }
-    writeText(fs::path(s.staging->tempPath()) / "ConfigFile.xml", s.configXml());
-    writeText(fs::path(s.staging->tempPath()) / "manifest.json", s.manifestJson());
     if (s.options.zip) {
+        s.heldConfig = s.configXml();
+        s.heldManifest = s.manifestJson();
         s.writeZip();
         s.zipOut->commit();
         s.staging.reset();  // removes the PNG folder
     } else {
+        writeText(fs::path(s.staging->tempPath()) / "ConfigFile.xml", s.configXml());
+        writeText(fs::path(s.staging->tempPath()) / "manifest.json", s.manifestJson());
         s.staging->commit();
     }
 }
@@ -376,9 +439,12 @@ void GcvfWriter::Impl::writeZip() const {
         zip_discard(za);
         throw Error("export " + path + ": " + msg);
     };
-    auto add = [&](const fs::path& file, const std::string& name) {
-        zip_source_t* src = zip_source_file(za, file.c_str(), 0, 0);
-        if (!src) fail("cannot read " + file.string());
+    // bytes: held in memory (kept alive until zip_close), else null and read from file.
+    auto add = [&](const fs::path& file, const void* bytes, size_t size,
+                   const std::string& name) {
+        zip_source_t* src = bytes ? zip_source_buffer(za, bytes, zip_uint64_t(size), 0)
+                                  : zip_source_file(za, file.c_str(), 0, 0);
+        if (!src) fail("cannot read " + (bytes ? name : file.string()));
         const zip_int64_t idx = zip_file_add(za, name.c_str(), src, ZIP_FL_ENC_UTF_8);
         if (idx < 0) {
             zip_source_free(src);
@@ -393,10 +459,14 @@ void GcvfWriter::Impl::writeZip() const {
             fail("cannot set the attributes of " + name);
     };
     const fs::path dir(staging->tempPath());
-    add(dir / "ConfigFile.xml", "ConfigFile.xml");
-    for (int32_t k = 0; k < plan.layers; ++k)
-        add(dir / gcvfLayerFileName(layerSourceFile(k)), gcvfLayerFileName(k));
-    add(dir / "manifest.json", "manifest.json");
+    add({}, heldConfig.data(), heldConfig.size(), "ConfigFile.xml");
+    for (int32_t k = 0; k < plan.layers; ++k) {
+        const int32_t source = layerSourceFile(k);
+        const std::vector<uint8_t>& png = held[size_t(source)];
+        add(dir / gcvfLayerFileName(source), png.empty() ? nullptr : png.data(), png.size(),
+            gcvfLayerFileName(k));
+    }
+    add({}, heldManifest.data(), heldManifest.size(), "manifest.json");
     if (zip_close(za) != 0) fail("cannot write the archive");
 }
 

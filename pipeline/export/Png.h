@@ -7,8 +7,10 @@
 /// pixels give equal bytes.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 namespace metamer {
 namespace detail {
@@ -31,6 +33,76 @@ PngHeader readPngHeader(const std::string& path, const std::string& what);
 /// InputError naming `what`, the path and the problem (missing, wrong size, not 8-bit RGBA).
 void readRgbaPng(const std::string& path, int width, int height, uint8_t* rgba,
                  const std::string& what);
+
+/// A fast encoder of 8-bit RGBA PNGs whose pixels come from a table of at most 256 colours,
+/// fed one row of table indices at a time (material slices: a few colours, long runs of
+/// background and white, halftone noise near the surface). It writes a valid zlib stream of
+/// dynamic-Huffman deflate blocks (RFC 1951 §3.2.7, one per 2^16 tokens) without a general
+/// match search:
+///  - a run of k equal pixels costs its first pixel plus matches at distance 4 (≤ 258 bytes
+///    each), and its Adler-32 is updated in closed form, so an empty or solid row costs
+///    O(runs), not O(pixels);
+///  - a run's first pixel is a 4-byte match to the last pixel of the same colour when that one
+///    lies within deflate's 32 KiB window; colours not seen in the window are four literals.
+///    In two-colour noise (a translucent core) these few match kinds dominate, and the
+///    block's own Huffman codes give them 1–3 bits each.
+/// Row filter 0 (none): the matches already exploit the repetition the predictors would.
+/// Equal input gives equal bytes; any PNG decoder reads it (tests decode it with OIIO/libpng).
+class IndexedPngEncoder {
+public:
+    /// Work buffers an encoder may borrow, so that encoding many images on one thread does
+    /// not allocate, zero and page-fault a few hundred KB per image (they hold the worst-case
+    /// room of a deflate block). The contents between uses do not matter.
+    struct Scratch {
+        std::vector<uint8_t> out;
+        std::vector<uint32_t> tokens;
+    };
+    /// table[i]: RGBA of index i, packed as packRgba (r in the low byte); indices beyond the
+    /// table's size are counted but encoded as RGBA 0. scratch: borrowed buffers (one encoder
+    /// at a time), or none.
+    IndexedPngEncoder(int width, int height, const std::vector<uint32_t>& table,
+                      Scratch* scratch = nullptr);
+    IndexedPngEncoder(const IndexedPngEncoder&) = delete;  // holds references to its buffers
+    IndexedPngEncoder& operator=(const IndexedPngEncoder&) = delete;
+    /// Appends the next image row (row 0 first): width indices.
+    void addRow(const uint8_t* index);
+    /// Pixels per index over the rows added so far.
+    const std::array<uint64_t, 256>& counts() const { return mCounts; }
+    /// The complete PNG file (exactly its bytes); all height rows must have been added.
+    std::vector<uint8_t> finish();
+
+private:
+    void put(uint64_t bits, int count);
+    void literalPixel(uint8_t m);
+    void pixelMatch(uint32_t distance);
+    void runMatch(uint64_t length);
+    void adlerRun(uint8_t m, uint64_t k);
+    void writeBlock(bool final);
+    void reserveOut(size_t bytes);  // mOut.size() ≥ bytes, never shrinking
+    void append(const uint8_t* bytes, size_t count);
+    void appendBe32(uint32_t v);
+
+    static constexpr size_t kBlockTokens = size_t(1) << 16;  // tokens per deflate block
+
+    int mWidth, mHeight, mRows = 0;
+    std::array<uint32_t, 256> mRgba{};
+    std::array<uint32_t, 256> mSum{}, mWeight{};  // Σ bytes, Σ c·byte_c (c = 0..3)
+    Scratch mOwn;                                 // the buffers when none are borrowed
+    std::vector<uint32_t>& mTokens;               // literals and matches of the open block
+    std::array<int64_t, 256> mLast{};             // stream offset of each colour's last pixel
+    std::array<uint64_t, 256> mCounts{};
+    std::vector<uint8_t>& mOut;                   // the PNG so far in [0, mPos), then room
+    size_t mPos = 0;                              // bytes of mOut in use (the rest: room)
+    uint64_t mBits = 0;
+    int mBitCount = 0;
+    int64_t mOffset = 0;                          // uncompressed stream offset
+    uint64_t mA = 1, mB = 0;                      // Adler-32, reduced lazily
+    uint64_t mPending = 0;                        // pixels added since the last reduction
+};
+
+/// Writes bytes to path (a staging file); throws Error naming `what` on failure.
+void writeFileBytes(const std::string& path, const std::vector<uint8_t>& bytes,
+                    const std::string& what);
 
 /// Packs RGBA bytes into one 32-bit key (r in the low byte), as used by the colour tables.
 inline uint32_t packRgba(const uint8_t* p) {

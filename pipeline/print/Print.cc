@@ -52,7 +52,7 @@ constexpr double kBoxVoxelSeconds = 15e-9;       // distance + halftone + export
 // halftoner's two error slices and layer maps (~34 B), the material slot and a PNG buffer.
 constexpr double kSliceBytesPerVoxel = 12.0 + 34.0 + 2.0;
 constexpr double kBytesPerSurfaceVoxelAfterVoxelize = 64.0;  // column lists + payload table
-constexpr double kLayerPngBytesPerPixel = 0.08;  // zlib level-1 layers (measured: ~0.075)
+constexpr double kLayerPngBytesPerPixel = 0.11;  // the run encoder's layers (measured: 0.105)
 
 constexpr int kTokens = 4;
 constexpr int kRing = kTokens + 3;

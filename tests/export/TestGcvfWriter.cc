@@ -260,6 +260,42 @@ TEST(GcvfWriter, StreamedSlicesMustAllArrive) {
     EXPECT_TRUE(tmp.list().empty());
 }
 
+// The zip takes layer PNGs held in memory up to GcvfOptions::heldPngBytes and the rest from
+// staging files: the archive must not depend on where each layer waited. 14 µm layers repeat
+// input slices and the short job gets padding layers, so repeated and padding entries are
+// covered too; the folder form (always files) gives the oracle for every entry's bytes.
+TEST(GcvfWriter, ArchiveBytesDoNotDependOnHeldMemory) {
+    const DenseMaterials d = randomMaterials({21, 13, 12}, kJ750Voxel, 23, /*maxMaterial=*/6);
+    TempDir tmp;
+    GcvfOptions o;
+    o.layerUm = 14.0;  // 23 layers from 12 slices, padded to 30
+    GcvfOptions folder = o;
+    folder.zip = false;
+    exportVolume(d, tmp, "folder", folder);
+    exportVolume(d, tmp, "held.gcvf", o);
+    const std::vector<ZipEntry> entries = readZip(tmp / "held.gcvf");
+    ASSERT_EQ(entries.size(), 30u + 2u);
+    EXPECT_EQ(entries.front().name, "ConfigFile.xml");
+    EXPECT_EQ(entries.back().name, "manifest.json");
+    size_t pngBytes = 0;
+    for (const ZipEntry& e : entries) {
+        EXPECT_EQ(e.bytes, fileBytes(tmp / "folder" / e.name)) << e.name;
+        EXPECT_EQ(e.method, ZIP_CM_STORE) << e.name;
+        if (e.name.rfind("slice_", 0) == 0) pngBytes += e.bytes.size();
+    }
+    // None held (every layer from a staging file) and about half held.
+    o.heldPngBytes = 0;
+    exportVolume(d, tmp, "none.gcvf", o);
+    o.heldPngBytes = pngBytes / 4;  // distinct layers are ~12 of 30 entries: about half
+    exportVolume(d, tmp, "some.gcvf", o);
+    const std::string held = fileBytes(tmp / "held.gcvf");
+    EXPECT_EQ(fileBytes(tmp / "none.gcvf"), held);
+    EXPECT_EQ(fileBytes(tmp / "some.gcvf"), held);
+    // No staging folder is left behind.
+    EXPECT_EQ(tmp.list(), (std::vector<std::string>{"folder", "held.gcvf", "in", "none.gcvf",
+                                                    "some.gcvf"}));
+}
+
 TEST(GcvfWriter, RejectsImpossibleOptions) {
     const DenseMaterials d = randomMaterials({8, 8, 8}, kJ750Voxel, 17);
     GcvfOptions o;

@@ -40,9 +40,15 @@ struct GcvfOptions {
     int32_t minSlices = 30;     ///< GrabCAD's minimum; shorter jobs get empty layers on top
     int maxMaterialsPerLayer = 6;   ///< GrabCAD's limit of colours per image
     std::array<uint8_t, 4> background{0, 0, 0, 0};  ///< RGBA of empty pixels
-    int pngCompression = 1;     ///< zlib level 0..9 of the layer PNGs (1: fast, material images
-                                ///< compress well anyway)
+    int pngCompression = 1;     ///< 1: the fast run encoder (detail::IndexedPngEncoder,
+                                ///< docs/export.md); 0, 2..9: that zlib level (smaller files
+                                ///< for noisy layers, several times slower)
     std::string commandLine;    ///< recorded in manifest.json
+    /// .gcvf only: layer PNG bytes kept in memory until finish() zips them (the rest go to
+    /// staging files next to the output). The archive's bytes do not depend on it. 64 MiB:
+    /// small jobs zip without a disk round trip; big ones (a 10^10-voxel job writes ~500 MB)
+    /// keep their memory bound.
+    size_t heldPngBytes = size_t(64) << 20;
 };
 
 /// How a material volume maps onto printer layers (computed before any work).
