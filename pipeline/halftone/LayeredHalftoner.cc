@@ -70,51 +70,59 @@ struct LayerMap {
     std::vector<int32_t> objLo, objHi;  // [y]; objLo > objHi: an empty row
 };
 
-/// mix64(mix64(prefix[x] ^ y) ^ z) = hashVoxel(x, y, z, seed) for prefix[x] =
-/// mix64(mix64(seed) ^ x) (core/Hash.h), as one expression the compiler vectorises.
-inline uint64_t hashFromPrefix(uint64_t prefix, uint32_t y, uint32_t z) {
-    return mix64(mix64(prefix ^ y) ^ z);
-}
-
-/// The row's (y, z) packed for selectClear.
-inline uint64_t hashRowKey(int32_t y, int32_t z) {
-    return (uint64_t(uint32_t(z)) << 32) | uint32_t(y);
-}
-
-/// For every i < n with threshold[i] ≠ 0: out[i] = clear if hash(x0 + i, y, z) >> 11 <
-/// threshold[i], else white; other out[i] stay. Branch-free, so it vectorises.
+/// For every i < n with threshold[i] ≠ 0: out[i] = clear if mix64(plane[i] ^ z) >> 11 <
+/// threshold[i], else white; other out[i] stay. plane[i] = mix64(mix64(mix64(seed) ^ x) ^ y)
+/// of the row's voxels, so the expression is hashVoxel(x, y, z, seed) (core/Hash.h).
+/// Branch-free, so it vectorises.
 #define METAMER_SELECT_CLEAR_BODY                                                          \
-    const uint32_t y = uint32_t(rowKey), z = uint32_t(rowKey >> 32);                         \
     for (int32_t i = 0; i < n; ++i) {                                                        \
-        const uint64_t k = hashFromPrefix(prefix[i], y, z) >> 11;                            \
+        const uint64_t k = mix64(plane[i] ^ z) >> 11;                                        \
         const uint8_t mat = k < threshold[i] ? clear : white;                                \
         out[i] = threshold[i] ? mat : out[i];                                                \
     }
 
-void selectClearGeneric(const uint64_t* prefix, const uint64_t* threshold, int32_t n,
-                        uint64_t rowKey, uint8_t white, uint8_t clear, uint8_t* out) {
+void selectClearGeneric(const uint64_t* plane, const uint64_t* threshold, int32_t n,
+                        uint32_t z, uint8_t white, uint8_t clear, uint8_t* out) {
     METAMER_SELECT_CLEAR_BODY
 }
 
 // AVX-512 has a 64-bit vector multiply (vpmullq), so eight hashes run at once: the deep
-// interior of a translucent object (γ > t) needs one hash per voxel.
+// interior of a translucent object (γ > t) needs one hash per voxel. AVX2 builds it from
+// 32-bit products, four at once.
 __attribute__((target("avx512f,avx512dq,avx512vl,avx512bw")))
-void selectClearAvx512(const uint64_t* prefix, const uint64_t* threshold, int32_t n,
-                       uint64_t rowKey, uint8_t white, uint8_t clear, uint8_t* out) {
+void selectClearAvx512(const uint64_t* plane, const uint64_t* threshold, int32_t n,
+                       uint32_t z, uint8_t white, uint8_t clear, uint8_t* out) {
+    METAMER_SELECT_CLEAR_BODY
+}
+
+__attribute__((target("avx2")))
+void selectClearAvx2(const uint64_t* plane, const uint64_t* threshold, int32_t n,
+                     uint32_t z, uint8_t white, uint8_t clear, uint8_t* out) {
     METAMER_SELECT_CLEAR_BODY
 }
 
 #undef METAMER_SELECT_CLEAR_BODY
 
-void selectClear(const uint64_t* prefix, const uint64_t* threshold, int32_t n, uint64_t rowKey,
+bool hasAvx512() {
+    static const bool yes = __builtin_cpu_supports("avx512dq") &&
+                            __builtin_cpu_supports("avx512vl") &&
+                            __builtin_cpu_supports("avx512bw");
+    return yes;
+}
+
+bool hasAvx2() {
+    static const bool yes = __builtin_cpu_supports("avx2");
+    return yes;
+}
+
+void selectClear(const uint64_t* plane, const uint64_t* threshold, int32_t n, uint32_t z,
                  uint8_t white, uint8_t clear, uint8_t* out) {
-    static const bool avx512 = __builtin_cpu_supports("avx512dq") &&
-                               __builtin_cpu_supports("avx512vl") &&
-                               __builtin_cpu_supports("avx512bw");
-    if (avx512)
-        selectClearAvx512(prefix, threshold, n, rowKey, white, clear, out);
+    if (hasAvx512())
+        selectClearAvx512(plane, threshold, n, z, white, clear, out);
+    else if (hasAvx2())
+        selectClearAvx2(plane, threshold, n, z, white, clear, out);
     else
-        selectClearGeneric(prefix, threshold, n, rowKey, white, clear, out);
+        selectClearGeneric(plane, threshold, n, z, white, clear, out);
 }
 
 /// layer[x] for x < n: the layer of a near voxel (object ≠ 0, d < d_near), min(L − 1,
@@ -142,15 +150,20 @@ void layerRowAvx512(const int32_t* object, const float* distance, int32_t n, dou
     METAMER_LAYER_ROW_BODY
 }
 
+__attribute__((target("avx2")))
+void layerRowAvx2(const int32_t* object, const float* distance, int32_t n, double invH,
+                  double dNear, double maxLayer, uint8_t* layer) {
+    METAMER_LAYER_ROW_BODY
+}
+
 #undef METAMER_LAYER_ROW_BODY
 
 void layerRow(const int32_t* object, const float* distance, int32_t n, double invH,
               double dNear, double maxLayer, uint8_t* layer) {
-    static const bool avx512 = __builtin_cpu_supports("avx512dq") &&
-                               __builtin_cpu_supports("avx512vl") &&
-                               __builtin_cpu_supports("avx512bw");
-    if (avx512)
+    if (hasAvx512())
         layerRowAvx512(object, distance, n, invH, dNear, maxLayer, layer);
+    else if (hasAvx2())
+        layerRowAvx2(object, distance, n, invH, dNear, maxLayer, layer);
     else
         layerRowGeneric(object, distance, n, invH, dNear, maxLayer, layer);
 }
@@ -171,25 +184,47 @@ inline int32_t nextNear(const uint8_t* layer, int32_t x, int32_t end) {
 /// out[k] = 0 if empty, else white (near voxels too; the layers overwrite them later), and
 /// threshold[k] = the deep threshold of the voxel's payload if it is deep (not near, finite
 /// distance, a payload), else 0. Returns whether any threshold is nonzero.
-inline bool deepRowThresholds(const uint8_t* layer, const int32_t* object, const float* distance,
+#define METAMER_DEEP_ROW_BODY                                                                     \
+    uint64_t any = 0;                                                                             \
+    for (int32_t k = 0; k < n; ++k) {                                                             \
+        const float d = distance[k];                                                              \
+        const uint32_t p = payload[k];                                                            \
+        /* Masks, not short-circuits: deep voxels and the others alternate at the near shell. */  \
+        const uint32_t solid = 0u - uint32_t(object[k] != 0);                                     \
+        const uint32_t deep = solid & (0u - uint32_t(layer[k] == kNotNear)) &                     \
+                              (0u - uint32_t(d - d == 0.0f)) /* finite */ &                       \
+                              (0u - uint32_t(p != kNoPayload));                                   \
+        /* An unconditional load (entry 0 exists) of the threshold, then masked. */               \
+        const uint64_t t = payloadThreshold[p & deep] & (uint64_t(0) - (deep & 1u));              \
+        threshold[k] = t;                                                                         \
+        any |= t;                                                                                 \
+        out[k] = uint8_t(white & solid);                                                          \
+    }                                                                                             \
+    return any != 0;
+
+bool deepRowThresholdsGeneric(const uint8_t* layer, const int32_t* object, const float* distance,
                               const uint32_t* payload, const uint64_t* payloadThreshold,
                               int32_t n, uint8_t white, uint64_t* threshold, uint8_t* out) {
-    uint64_t any = 0;
-    for (int32_t k = 0; k < n; ++k) {
-        const float d = distance[k];
-        const uint32_t p = payload[k];
-        // Masks, not short-circuits: deep voxels and the others alternate at the near shell.
-        const uint32_t solid = 0u - uint32_t(object[k] != 0);
-        const uint32_t deep = solid & (0u - uint32_t(layer[k] == kNotNear)) &
-                              (0u - uint32_t(d - d == 0.0f)) /* finite */ &
-                              (0u - uint32_t(p != kNoPayload));
-        // An unconditional load (entry 0 exists) of the threshold, then masked.
-        const uint64_t t = payloadThreshold[p & deep] & (uint64_t(0) - (deep & 1u));
-        threshold[k] = t;
-        any |= t;
-        out[k] = uint8_t(white & solid);
-    }
-    return any != 0;
+    METAMER_DEEP_ROW_BODY
+}
+
+__attribute__((target("avx2")))
+bool deepRowThresholdsAvx2(const uint8_t* layer, const int32_t* object, const float* distance,
+                           const uint32_t* payload, const uint64_t* payloadThreshold,
+                           int32_t n, uint8_t white, uint64_t* threshold, uint8_t* out) {
+    METAMER_DEEP_ROW_BODY
+}
+
+#undef METAMER_DEEP_ROW_BODY
+
+bool deepRowThresholds(const uint8_t* layer, const int32_t* object, const float* distance,
+                       const uint32_t* payload, const uint64_t* payloadThreshold, int32_t n,
+                       uint8_t white, uint64_t* threshold, uint8_t* out) {
+    if (hasAvx2())
+        return deepRowThresholdsAvx2(layer, object, distance, payload, payloadThreshold, n,
+                                     white, threshold, out);
+    return deepRowThresholdsGeneric(layer, object, distance, payload, payloadThreshold, n,
+                                    white, threshold, out);
 }
 
 /// The white → clear threshold of the last γ seen near the surface (see clearAt).
@@ -244,7 +279,9 @@ struct LayeredHalftoner::Impl {
     ptrdiff_t inOffset[2][4];  // inSlice as index offsets, for dir = +1 and −1
     ptrdiff_t nextOffset[9];   // nextSlice as index offsets
     float crossShare; // β
-    std::vector<uint64_t> hashPrefix; // mix64(mix64(seed) ^ x): core/Hash.h's first two steps
+    // mix64(mix64(mix64(seed) ^ x) ^ y) at y·W + x: core/Hash.h's first three steps, so a
+    // voxel's hash is one mix64 away (8 B per column, W·H·8 in all).
+    std::vector<uint64_t> hashPlane;
     LayerMap maps[2];
     std::vector<float> errCur, errNext; // 4 floats per voxel: C, M, Y, K (white = −sum)
     int32_t lastZ = std::numeric_limits<int32_t>::min();
@@ -275,9 +312,9 @@ struct LayeredHalftoner::Impl {
     }
 
     /// u(x, y, z) < τ with u = uniformAtVoxel(x, y, z, seed) = k / 2^53, computed from the
-    /// row prefix, as k < ⌈τ 2^53⌉ (threshold53): exact, and τ is computed once per γ.
+    /// hash plane, as k < ⌈τ 2^53⌉ (threshold53): exact, and τ is computed once per γ.
     bool clearAt(int32_t x, int32_t y, int32_t z, uint64_t threshold) const {
-        const uint64_t v = mix64(mix64(hashPrefix[size_t(x)] ^ uint32_t(y)) ^ uint32_t(z));
+        const uint64_t v = mix64(hashPlane[size_t(y) * size_t(W) + size_t(x)] ^ uint32_t(z));
         return (v >> 11) < threshold;
     }
     static uint64_t threshold53(double tau) {
@@ -366,8 +403,9 @@ struct LayeredHalftoner::Impl {
                                       tones.payload + row + size_t(lo), payloadThreshold.data(),
                                       hi - lo + 1, index[4], rowThreshold.data() + lo,
                                       out + row + size_t(lo)))
-                    selectClear(hashPrefix.data() + lo, rowThreshold.data() + lo, hi - lo + 1,
-                                hashRowKey(y, s.z), index[4], clear, out + row + size_t(lo));
+                    selectClear(hashPlane.data() + row + size_t(lo), rowThreshold.data() + lo,
+                                hi - lo + 1, uint32_t(s.z), index[4], clear,
+                                out + row + size_t(lo));
                 continue;
             }
             // u < τ with u = k / 2^53 (k the hash's top 53 bits) ⇔ k < ⌈τ 2^53⌉: an integer
@@ -399,8 +437,8 @@ struct LayeredHalftoner::Impl {
                 }
             }
             if (anyHash)
-                selectClear(hashPrefix.data() + lo, rowThreshold.data() + lo, hi - lo + 1,
-                            hashRowKey(y, s.z), white, clear, out + row + size_t(lo));
+                selectClear(hashPlane.data() + row + size_t(lo), rowThreshold.data() + lo,
+                            hi - lo + 1, uint32_t(s.z), white, clear, out + row + size_t(lo));
         }
         return good;
     }
@@ -662,8 +700,13 @@ LayeredHalftoner::LayeredHalftoner(const HalftoneOptions& options, const Printer
     for (int k = 0; k < 9; ++k)
         I.nextOffset[k] = ptrdiff_t(I.nextSlice[size_t(k)].dy) * I.W + I.nextSlice[size_t(k)].dx;
 
-    I.hashPrefix.resize(size_t(I.W));
-    for (int32_t x = 0; x < I.W; ++x) I.hashPrefix[size_t(x)] = mix64(mix64(options.seed) ^ uint32_t(x));
+    std::vector<uint64_t> prefix(size_t(I.W));
+    for (int32_t x = 0; x < I.W; ++x) prefix[size_t(x)] = mix64(mix64(options.seed) ^ uint32_t(x));
+    I.hashPlane.resize(I.n);
+    tbb::parallel_for(int32_t(0), I.H, [&](int32_t y) {
+        uint64_t* row = I.hashPlane.data() + size_t(y) * size_t(I.W);
+        for (int32_t x = 0; x < I.W; ++x) row[x] = mix64(prefix[size_t(x)] ^ uint32_t(y));
+    });
     I.errCur.assign(4 * I.n, 0.0f);
     I.errNext.assign(4 * I.n, 0.0f);
 

@@ -48,9 +48,12 @@ using Clock = std::chrono::steady_clock;
 // the plan's time estimate.
 constexpr double kSurfaceVoxelSeconds = 400e-9;  // voxelize, per surface voxel
 constexpr double kBoxVoxelSeconds = 15e-9;       // distance + halftone + export, per bbox voxel (measured 13-15 ns)
-// Bytes per voxel of a slice in flight: stream slot (object, distance, payload: 12 B), the
-// halftoner's two error slices and layer maps (~34 B), the material slot and a PNG buffer.
-constexpr double kSliceBytesPerVoxel = 12.0 + 34.0 + 2.0;
+// Bytes per voxel of a slice: a stream ring slot (object, distance, payload), a material
+// buffer, and the halftoner's own slices (two error slices 32 B, two layer maps 2 B, the hash
+// plane 8 B), held once.
+constexpr double kRingSliceBytesPerVoxel = 12.0;
+constexpr double kMaterialBytesPerVoxel = 1.0;
+constexpr double kHalftonerBytesPerVoxel = 42.0;
 constexpr double kBytesPerSurfaceVoxelAfterVoxelize = 64.0;  // column lists + payload table
 constexpr double kLayerPngBytesPerPixel = 0.11;  // the run encoder's layers (measured: 0.105)
 
@@ -149,7 +152,8 @@ PrintPlan planPrint(const std::vector<VoxelizeObject>& objects, const PrintSetti
     plan.estimatedPeakBytes =
         plan.voxelize.estimatedBytes +
         plan.voxelize.estimatedSurfaceVoxels * kBytesPerSurfaceVoxelAfterVoxelize +
-        kRing * slice * kSliceBytesPerVoxel;
+        slice * (kRing * kRingSliceBytesPerVoxel + kTokens * kMaterialBytesPerVoxel +
+                 kHalftonerBytesPerVoxel);
     plan.estimatedOutputBytes =
         double(plan.gcvf.width) * plan.gcvf.height * plan.gcvf.layers * kLayerPngBytesPerPixel;
     const uint64_t limit = settings.voxelize.memoryLimitBytes
