@@ -66,7 +66,11 @@ struct Run {
 struct LayerMap {
     int32_t z = std::numeric_limits<int32_t>::min();
     std::vector<uint8_t> layer;
-    std::vector<std::vector<Run>> runs; // [y], ascending x; capacity kept between slices
+    // [y]: the row's runs grouped by layer, ascending x within a layer; capacity kept between
+    // slices. Layer l's runs of row y are runs[y][first[y·(L+1) + l] … first[y·(L+1) + l + 1]),
+    // so a layer's traversal does not scan the other layers' runs.
+    std::vector<std::vector<Run>> runs;
+    std::vector<uint32_t> first;
     std::vector<int32_t> objLo, objHi;  // [y]; objLo > objHi: an empty row
 };
 
@@ -331,6 +335,7 @@ struct LayeredHalftoner::Impl {
         m.z = s.z;
         m.layer.resize(n);
         m.runs.resize(size_t(H));
+        m.first.resize(size_t(H) * size_t(L + 1));
         m.objLo.resize(size_t(H));
         m.objHi.resize(size_t(H));
     }
@@ -345,13 +350,18 @@ struct LayeredHalftoner::Impl {
 
     /// Rows [y0, y1) of the layer map of s (after prepareMap): the row's span of non-empty
     /// voxels, outside it kNotNear by memset, inside it the branch-free layerRow, then the
-    /// runs found by skipping 8 non-near voxels per step (the deep core of an object).
+    /// runs found by skipping 8 non-near voxels per step (the deep core of an object), then
+    /// grouped by layer (a counting sort, stable in x).
     void buildMapRows(const HalftoneSlice& s, LayerMap& m, int32_t y0, int32_t y1) const {
         const double invH = 1.0 / h, dNear = opt.nearDepthMm, maxLayer = double(L - 1);
+        std::vector<Run> found;
+        std::vector<uint32_t> count(size_t(L) + 1);
         for (int32_t y = y0; y < y1; ++y) {
             const size_t row = size_t(y) * size_t(W);
             std::vector<Run>& runs = m.runs[size_t(y)];
+            uint32_t* first = m.first.data() + size_t(y) * size_t(L + 1);
             runs.clear();
+            std::fill(first, first + L + 1, 0u);
             const int32_t* object = s.object + row;
             uint8_t* layer = m.layer.data() + row;
             int32_t lo = 0, hi = W - 1;
@@ -367,12 +377,19 @@ struct LayeredHalftoner::Impl {
             std::memset(layer + hi + 1, kNotNear, size_t(W - 1 - hi));
             layerRow(object + lo, s.distance + row + size_t(lo), hi - lo + 1, invH, dNear,
                      maxLayer, layer + lo);
+            found.clear();
+            std::fill(count.begin(), count.end(), 0u);
             for (int32_t x = nextNear(layer, lo, hi + 1); x <= hi; x = nextNear(layer, x, hi + 1)) {
                 const uint8_t l = layer[x];
                 const int32_t x0 = x;
                 while (x <= hi && layer[x] == l) ++x;
-                runs.push_back({x0, x - 1, l});
+                found.push_back({x0, x - 1, l});
+                ++count[l];
             }
+            for (int l = 0; l < L; ++l) first[l + 1] = first[l] + count[size_t(l)];
+            runs.resize(found.size());
+            std::copy(first, first + L, count.begin()); // next free place per layer
+            for (const Run& r : found) runs[count[r.layer]++] = r;
             m.objLo[size_t(y)] = lo;
             m.objHi[size_t(y)] = hi;
         }
@@ -450,30 +467,34 @@ struct LayeredHalftoner::Impl {
                       const HalftoneSlice* next, const LayerMap* nm, uint8_t* out) {
         const uint8_t layer = uint8_t(l);
         if (nm) { // zero the next slice's error where this layer will receive it
-            for (int32_t y = 0; y < H; ++y)
-                for (const Run& run : nm->runs[size_t(y)])
-                    if (run.layer == layer)
-                        std::memset(&errNext[4 * (size_t(y) * size_t(W) + size_t(run.x0))], 0,
-                                    4 * sizeof(float) * size_t(run.x1 - run.x0 + 1));
+            for (int32_t y = 0; y < H; ++y) {
+                const Run* runs = nm->runs[size_t(y)].data();
+                const uint32_t* first = nm->first.data() + size_t(y) * size_t(L + 1) + l;
+                for (const Run* run = runs + first[0]; run != runs + first[1]; ++run)
+                    std::memset(&errNext[4 * (size_t(y) * size_t(W) + size_t(run->x0))], 0,
+                                4 * sizeof(float) * size_t(run->x1 - run->x0 + 1));
+            }
         }
         bool good = true;
         NearClear near;
         for (int32_t y = 0; y < H; ++y) {
-            const std::vector<Run>& runs = m.runs[size_t(y)];
-            if (runs.empty()) continue;
+            const uint32_t* first = m.first.data() + size_t(y) * size_t(L + 1) + l;
+            if (first[0] == first[1]) continue;
+            const Run* begin = m.runs[size_t(y)].data() + first[0];
+            const Run* end = m.runs[size_t(y)].data() + first[1];
             // Serpentine, with the phase shifted per layer and slice so neighbouring layers
             // and slices do not share a scan direction.
             const int dir = ((y + s.z + l) & 1) ? -1 : 1;
             if (dir > 0) {
-                for (const Run& run : runs)
-                    if (run.layer == layer)
-                        for (int32_t x = run.x0; x <= run.x1; ++x)
-                            good &= diffuseVoxel(x, y, layer, dir, s, m, tones, next, nm, near, out);
+                for (const Run* r = begin; r != end; ++r)
+                    for (int32_t x = r->x0; x <= r->x1; ++x)
+                        good &= diffuseVoxel(x, y, layer, dir, s, m, tones, next, nm, near, out);
             } else {
-                for (auto r = runs.rbegin(); r != runs.rend(); ++r)
-                    if (r->layer == layer)
-                        for (int32_t x = r->x1; x >= r->x0; --x)
-                            good &= diffuseVoxel(x, y, layer, dir, s, m, tones, next, nm, near, out);
+                for (const Run* r = end; r != begin;) {
+                    --r;
+                    for (int32_t x = r->x1; x >= r->x0; --x)
+                        good &= diffuseVoxel(x, y, layer, dir, s, m, tones, next, nm, near, out);
+                }
             }
         }
         return good;
