@@ -1,7 +1,8 @@
-// The lane transform of LaneEnvelope.h: a scalar twin and an AVX-512F version that perform the
-// same IEEE operations in the same order, lane by lane, so that their results are the same bits
-// (tests/slab/TestLaneEnvelope.cc checks it). Both are compiled without floating-point
-// contraction: a fused multiply-add in one and not the other would change the last bit.
+// The lane transform of LaneEnvelope.h: a scalar twin, an AVX-512F version and an AVX2 one that
+// perform the same IEEE operations in the same order, lane by lane, so that their results are
+// the same bits (tests/slab/TestLaneEnvelope.cc checks it). All are compiled without
+// floating-point contraction: a fused multiply-add in one and not another would change the last
+// bit (the function attributes keep it off even under -mfma or -march=native).
 #include "LaneEnvelope.h"
 
 #if defined(__x86_64__) && defined(__GNUC__)
@@ -10,7 +11,9 @@
 #pragma GCC diagnostic ignored "-Wuninitialized"
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include <immintrin.h>
-#define METAMER_LANES_AVX512 1
+// x86-64: the AVX-512F and AVX2 versions, each compiled for its instruction set by a function
+// attribute (not the command line) and chosen at run time.
+#define METAMER_LANES_X86 1
 #endif
 
 namespace metamer {
@@ -87,7 +90,7 @@ __attribute__((optimize("fp-contract=off"))) void laneTransformScalar(const Lane
     }
 }
 
-#ifdef METAMER_LANES_AVX512
+#ifdef METAMER_LANES_X86
 
 namespace {
 
@@ -136,7 +139,7 @@ METAMER_AVX512 inline void gatherPredecessor(Segment& a, __mmask8 k, __m512d of,
 // second pop at the same position waits for; a step down in the fill takes the predecessor
 // from registers and gathers the next one. Positions come from slots by arithmetic, not
 // from memory. The operations on values are those of the scalar twin.
-METAMER_AVX512 void laneTransformAvx512(const LaneProblem& q, LaneScratch& s) {
+METAMER_AVX512 void transformAvx512(const LaneProblem& q, LaneScratch& s) {
     const __m512d zero = _mm512_setzero_pd(), minus1 = _mm512_set1_pd(-1.0);
     const __m512d inf = _mm512_set1_pd(kInf), sp = _mm512_set1_pd(q.spacing);
     const __m512d inv = _mm512_set1_pd(1.0 / (2.0 * q.spacing));
@@ -218,18 +221,177 @@ METAMER_AVX512 void laneTransformAvx512(const LaneProblem& q, LaneScratch& s) {
 
 #undef METAMER_AVX512
 
+#define METAMER_AVX2 __attribute__((target("avx2"), optimize("fp-contract=off")))
+
+// AVX2: four lanes a register, no mask registers, no unsigned conversions. The eight lanes
+// run as two independent groups of four (lanes 0–3, then 4–7), each the AVX-512 code above
+// operation for operation: a group's pop and step-down loops stop as soon as its own four
+// lanes are done. Masks are compare results (all bits of a lane set) that blends read.
+// Features are kept in the scratch as doubles offset by −2³¹, so that the signed conversions
+// are exact both ways (kNoFeature is 2³¹ − 1 there).
+
+/// One group's segments (as Segment, four lanes).
+struct Segment4 {
+    __m256d slot, p, h, start;
+};
+
+constexpr double kNoFeatureBiased = double(INT32_MAX);
+
+METAMER_AVX2 inline __m128i featureBias() {
+    return _mm_set1_epi32(INT32_MIN);
+}
+
+/// Moves b into a for the lanes in k.
+METAMER_AVX2 inline void take4(Segment4& a, __m256d k, const Segment4& b) {
+    a.slot = _mm256_blendv_pd(a.slot, b.slot, k);
+    a.p = _mm256_blendv_pd(a.p, b.p, k);
+    a.h = _mm256_blendv_pd(a.h, b.h, k);
+    a.start = _mm256_blendv_pd(a.start, b.start, k);
+}
+
+METAMER_AVX2 inline bool any4(__m256d k) {
+    return !_mm256_testz_pd(k, k);
+}
+
+/// base[slot] for the lanes in k, src elsewhere. Four loads: on Zen 3 they beat vgatherdpd
+/// here. Lanes outside k read slot 0, which exists (the scratch holds at least one position).
+METAMER_AVX2 inline __m256d gather4(__m256d src, const double* base, __m256d slot, __m256d k) {
+    const __m128i at = _mm256_cvttpd_epi32(_mm256_and_pd(slot, k));
+    const __m256d v = _mm256_set_pd(base[_mm_extract_epi32(at, 3)], base[_mm_extract_epi32(at, 2)],
+                                    base[_mm_extract_epi32(at, 1)], base[_mm_cvtsi128_si32(at)]);
+    return _mm256_blendv_pd(src, v, k);
+}
+
+/// As positionOf.
+METAMER_AVX2 inline __m256d positionOf4(__m256d slot, __m256d lo, __m256d sp) {
+    const __m256d i =
+        _mm256_add_pd(_mm256_floor_pd(_mm256_mul_pd(slot, _mm256_set1_pd(1.0 / kLanes))), lo);
+    return _mm256_mul_pd(i, sp);
+}
+
+/// As gatherPredecessor.
+METAMER_AVX2 inline void gatherPredecessor4(Segment4& a, __m256d k, __m256d of,
+                                            const LaneScratch& s, __m256d lo, __m256d sp,
+                                            bool withH) {
+    a.slot = gather4(a.slot, s.link.data(), of, k);
+    a.start = gather4(a.start, s.start.data(), of, k);
+    if (withH) a.h = gather4(a.h, s.h.data(), of, k);
+    const __m256d real = _mm256_and_pd(k, _mm256_cmp_pd(a.slot, _mm256_setzero_pd(), _CMP_GE_OQ));
+    a.p = _mm256_blendv_pd(a.p, positionOf4(a.slot, lo, sp), real);
+}
+
+/// transformAvx512 for lanes base..base + 3.
+METAMER_AVX2 void transformAvx2(const LaneProblem& q, LaneScratch& s, int base) {
+    const __m256d zero = _mm256_setzero_pd(), minus1 = _mm256_set1_pd(-1.0);
+    const __m256d inf = _mm256_set1_pd(kInf), negInf = _mm256_set1_pd(-kInf);
+    const __m256d sp = _mm256_set1_pd(q.spacing), inv = _mm256_set1_pd(1.0 / (2.0 * q.spacing));
+    const __m256d lo = _mm256_set1_pd(double(q.lo));
+    const __m256d lanes = _mm256_set_pd(base + 3, base + 2, base + 1, base);
+    const Segment4 none{minus1, zero, zero, negInf};
+
+    Segment4 top = none, a = none, b = none;
+    for (int32_t i = q.lo; i <= q.hi; ++i) {
+        const size_t in = size_t(i) * q.stride + size_t(base);
+        const __m256d fv = _mm256_loadu_pd(q.f + in);
+        const __m256d push = _mm256_cmp_pd(fv, inf, _CMP_LT_OQ);
+        if (!any4(push)) continue;
+        const double posS = double(i) * q.spacing;
+        const __m256d pos = _mm256_set1_pd(posS);
+        const __m256d hv = _mm256_add_pd(fv, _mm256_set1_pd(posS * posS));
+        for (;;) {
+            const __m256d has = _mm256_and_pd(push, _mm256_cmp_pd(a.slot, zero, _CMP_GE_OQ));
+            const __m256d lhs = _mm256_mul_pd(_mm256_sub_pd(hv, top.h), _mm256_sub_pd(top.p, a.p));
+            const __m256d rhs = _mm256_mul_pd(_mm256_sub_pd(top.h, a.h), _mm256_sub_pd(pos, top.p));
+            const __m256d pop = _mm256_and_pd(has, _mm256_cmp_pd(lhs, rhs, _CMP_LE_OQ));
+            if (!any4(pop)) break;
+            take4(top, pop, a);
+            take4(a, pop, b);
+            b.slot = _mm256_blendv_pd(b.slot, minus1, pop);
+            gatherPredecessor4(b, _mm256_and_pd(pop, _mm256_cmp_pd(a.slot, zero, _CMP_GE_OQ)),
+                               a.slot, s, lo, sp, /*withH=*/true);
+        }
+        const __m256d after = _mm256_cmp_pd(top.slot, zero, _CMP_GE_OQ);
+        const __m256d start = _mm256_blendv_pd(
+            negInf,
+            _mm256_mul_pd(_mm256_div_pd(_mm256_sub_pd(hv, top.h), _mm256_sub_pd(pos, top.p)), inv),
+            after);
+        const size_t row = size_t(i - q.lo) * kLanes, r = row + size_t(base);
+        _mm256_storeu_pd(s.link.data() + r, top.slot);
+        _mm256_storeu_pd(s.h.data() + r, top.h);
+        _mm256_storeu_pd(s.start.data() + r, top.start);
+        _mm256_storeu_pd(s.f.data() + r, fv);
+        const __m128i feature = _mm_loadu_si128(reinterpret_cast<const __m128i*>(q.feature + in));
+        _mm256_storeu_pd(s.feature.data() + r,
+                         _mm256_cvtepi32_pd(_mm_xor_si128(feature, featureBias())));
+        const Segment4 fresh{_mm256_add_pd(_mm256_set1_pd(double(row)), lanes), pos, hv, start};
+        take4(b, push, a);
+        take4(a, push, top);
+        take4(top, push, fresh);
+    }
+
+    const __m256d any = _mm256_cmp_pd(top.slot, zero, _CMP_GE_OQ);
+    Segment4 cur = top, prv = a;
+    __m256d curF = gather4(inf, s.f.data(), cur.slot, any);
+    __m256d curFeature = gather4(_mm256_set1_pd(kNoFeatureBiased), s.feature.data(), cur.slot, any);
+    for (int32_t x = q.hi; x >= q.lo; --x) {
+        const __m256d xd = _mm256_set1_pd(double(x));
+        __m256d moved = zero;
+        for (;;) {
+            const __m256d down = _mm256_cmp_pd(xd, cur.start, _CMP_LE_OQ);
+            if (!any4(down)) break;
+            moved = _mm256_or_pd(moved, down);
+            take4(cur, down, prv);
+            gatherPredecessor4(prv, down, cur.slot, s, lo, sp, /*withH=*/false);
+        }
+        if (any4(moved)) {
+            curF = gather4(curF, s.f.data(), cur.slot, moved);
+            curFeature = gather4(curFeature, s.feature.data(), cur.slot, moved);
+        }
+        const __m256d d = _mm256_sub_pd(_mm256_mul_pd(xd, sp), cur.p);
+        const __m256d v = _mm256_blendv_pd(inf, _mm256_add_pd(_mm256_mul_pd(d, d), curF), any);
+        const size_t out = size_t(x) * q.outStride + size_t(base);
+        _mm256_storeu_pd(q.outValue + out, v);
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(q.outFeature + out),
+                         _mm_xor_si128(_mm256_cvttpd_epi32(curFeature), featureBias()));
+    }
+}
+
+#undef METAMER_AVX2
+
 } // namespace
 
-bool laneTransformVector(const LaneProblem& q, LaneScratch& s) {
+bool laneTransformAvx512(const LaneProblem& q, LaneScratch& s) {
     static const bool supported = __builtin_cpu_supports("avx512f");
     if (!supported) return false;
     if (q.hi < q.lo) return true;
     s.reserve(size_t(q.hi - q.lo + 1));
-    laneTransformAvx512(q, s);
+    transformAvx512(q, s);
     return true;
 }
 
+bool laneTransformAvx2(const LaneProblem& q, LaneScratch& s) {
+    static const bool supported = __builtin_cpu_supports("avx2");
+    if (!supported) return false;
+    if (q.hi < q.lo) return true;
+    s.reserve(size_t(q.hi - q.lo + 1));
+    transformAvx2(q, s, /*base=*/0);
+    transformAvx2(q, s, /*base=*/4);
+    return true;
+}
+
+bool laneTransformVector(const LaneProblem& q, LaneScratch& s) {
+    return laneTransformAvx512(q, s) || laneTransformAvx2(q, s);
+}
+
 #else
+
+bool laneTransformAvx512(const LaneProblem&, LaneScratch&) {
+    return false;
+}
+
+bool laneTransformAvx2(const LaneProblem&, LaneScratch&) {
+    return false;
+}
 
 bool laneTransformVector(const LaneProblem&, LaneScratch&) {
     return false;

@@ -1,7 +1,9 @@
 /// @file LaneEnvelope.h
 /// @brief Eight independent 1D squared Euclidean distance transforms with a feature index at
 /// once (detail): Felzenszwalb & Huttenlocher's lower envelope of parabolas (ALGORITHMS.md §2)
-/// run in the eight lanes of an AVX-512 register, with a scalar twin that gives the same bits.
+/// run in the eight lanes of an AVX-512 register, or of two AVX2 registers (as two independent
+/// groups of four lanes), with a scalar twin that gives the same bits; the vector version is
+/// chosen at run time from what the CPU has.
 ///
 /// Input: positions i = lo..hi along the transform axis, eight lanes each, value f (mm², +∞ or
 /// NaN: no site) at f[i·stride + lane] and its feature at feature[i·stride + lane]. Output: for
@@ -17,7 +19,7 @@
 /// through the predecessors. The output is filled downwards from hi, walking that list. Each
 /// segment's start is computed once, at its push, from the predecessor it keeps for life.
 ///
-/// Arithmetic (both versions, operation for operation, no fused multiply-add): p = i·spacing,
+/// Arithmetic (all three versions, operation for operation, no fused multiply-add): p = i·spacing,
 /// h = f + p²; the top segment k (predecessor k−1) is popped while
 /// (h − h_k)·(p_k − p_{k−1}) ≤ (h_k − h_{k−1})·(p − p_k), i.e. while the new parabola is lowest
 /// from where segment k starts (ties: the new one replaces it). Segment k starts after
@@ -39,9 +41,9 @@ inline constexpr uint32_t kNoFeature = std::numeric_limits<uint32_t>::max();
 
 /// Per-thread buffers of a lane transform over up to n positions (position-major, 8 lanes,
 /// index (i − lo)·8 + lane). The scalar twin keeps each segment's own record there (position
-/// of its predecessor, the predecessor's h, its f, feature and start); the vector version its
+/// of its predecessor, the predecessor's h, its f, feature and start); the vector versions its
 /// predecessor's slot, h and start (so that one round of gathers gives the next segment down)
-/// and its own f and feature.
+/// and its own f and feature (AVX2: feature − 2³¹, for its signed conversions).
 struct LaneScratch {
     std::vector<double> link, h, f, feature, start;
     void reserve(size_t n) {
@@ -66,7 +68,14 @@ struct LaneProblem {
 /// The scalar twin: lane by lane, the same operations as the vector version.
 void laneTransformScalar(const LaneProblem& problem, LaneScratch& scratch);
 
-/// The AVX-512 version; returns false (and does nothing) where the CPU lacks AVX-512F.
+/// The AVX-512F version; returns false (and does nothing) where the CPU or the build lacks it.
+bool laneTransformAvx512(const LaneProblem& problem, LaneScratch& scratch);
+
+/// The AVX2 version; returns false (and does nothing) where the CPU or the build lacks it.
+bool laneTransformAvx2(const LaneProblem& problem, LaneScratch& scratch);
+
+/// The widest vector version the CPU has (AVX-512F, else AVX2); returns false (and does
+/// nothing) where it has neither.
 bool laneTransformVector(const LaneProblem& problem, LaneScratch& scratch);
 
 /// The vector version where the CPU has it, else the scalar one (equal results).

@@ -1,6 +1,6 @@
 // The eight-lane 1D distance transform: against a brute-force minimum over the sites for every
-// position and lane (value, and a feature whose site gives that value), and the AVX-512 version
-// against the scalar twin bit for bit.
+// position and lane (value, and a feature whose site gives that value), and each vector version
+// the CPU has (AVX-512F, AVX2) against the scalar twin bit for bit.
 #include "../../pipeline/slab/LaneEnvelope.h"
 
 #include <gtest/gtest.h>
@@ -16,17 +16,20 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 /// One random problem: n positions × 8 lanes, position-major with a padded stride, sites of
-/// several densities (lanes without any site too), values on a lattice so that ties are common.
+/// several densities (lanes without any site, or with a single one, too), values on a lattice
+/// so that ties are common, non-sites +∞ or NaN.
 struct Case {
     int32_t lo = 0, hi = 0;
     size_t stride = 0;
     double spacing = 0;
     std::vector<double> f;
-    std::vector<uint32_t> feature; // unique per (position, lane): identifies the site
+    std::vector<uint32_t> feature; // featureBase + index (mod 2³²): identifies the site
+    uint32_t featureBase = 0;
     std::vector<double> value;
     std::vector<uint32_t> out;
 
-    explicit Case(std::mt19937& rng) {
+    /// density −1: random per lane; 0: no site anywhere; 5: one site per lane.
+    explicit Case(std::mt19937& rng, int density = -1) {
         const int32_t n = 1 + int32_t(rng() % 300);
         lo = int32_t(rng() % 20);
         hi = lo + n - 1;
@@ -34,14 +37,23 @@ struct Case {
         const double spacings[] = {0.042, 0.084, 0.027, 1.0};
         spacing = spacings[rng() % 4];
         const size_t size = size_t(hi + 1) * stride;
+        // Features below 2³¹, across it, and just below kNoFeature (conversions in AVX2).
+        const uint32_t bases[] = {0u, 0x7fffff00u, kNoFeature - uint32_t(size)};
+        featureBase = bases[rng() % 3];
         f.assign(size, kInf);
         feature.assign(size, 0);
         for (int lane = 0; lane < kLanes; ++lane) {
-            const unsigned density = rng() % 5; // 0: no site in this lane
+            const unsigned laneDensity = density < 0 ? rng() % 6 : unsigned(density);
+            const int32_t single = lo + int32_t(rng() % uint32_t(n)); // density 5: the site
             for (int32_t i = lo; i <= hi; ++i) {
                 const size_t k = size_t(i) * stride + size_t(lane);
-                feature[k] = uint32_t(k);
-                if (density == 0 || rng() % 4 >= density) continue;
+                feature[k] = featureBase + uint32_t(k);
+                const bool site =
+                    laneDensity == 5 ? i == single : laneDensity != 0 && rng() % 4 < laneDensity;
+                if (!site) {
+                    if (rng() % 8 == 0) f[k] = std::nan(""); // NaN is no site either
+                    continue;
+                }
                 // Squared z distances at the J750 layer pitch, as the slice stream gives them.
                 const double dz = double(rng() % 40) * 0.027;
                 f[k] = dz * dz;
@@ -50,6 +62,9 @@ struct Case {
         value.assign(size, -1.0);
         out.assign(size, 7u);
     }
+
+    /// The index of the site a feature names (≥ f.size() for kNoFeature).
+    size_t siteOf(uint32_t outFeature) const { return size_t(outFeature - featureBase); }
 
     LaneProblem problem() {
         LaneProblem p;
@@ -87,7 +102,7 @@ void expectBruteForce(const Case& c) {
                 continue;
             }
             const double tol = 1e-12 * (1.0 + best);
-            const uint32_t site = c.out[k];
+            const size_t site = c.siteOf(c.out[k]);
             const bool known =
                 site < c.f.size() && site % c.stride == size_t(lane) && c.f[site] < kInf;
             double siteValue = kInf;
@@ -116,19 +131,34 @@ TEST(LaneEnvelope, ScalarMatchesBruteForce) {
     }
 }
 
-TEST(LaneEnvelope, VectorEqualsScalarBitForBit) {
+/// `vector` (returns false where the CPU lacks it) gives the scalar twin's bits, values and
+/// features, on random problems and on lanes all empty or with one site each.
+void expectScalarBits(bool (*vector)(const LaneProblem&, LaneScratch&), const char* name) {
     std::mt19937 rng(5);
     LaneScratch scratch; // reused, as the slice stream does, across sizes
-    for (int trial = 0; trial < 300; ++trial) {
-        Case a(rng);
+    for (int trial = 0; trial < 400; ++trial) {
+        const int density = trial % 10 == 0 ? 0 : trial % 10 == 1 ? 5 : -1;
+        Case a(rng, density);
         Case b = a;
         laneTransformScalar(a.problem(), scratch);
-        if (!laneTransformVector(b.problem(), scratch)) GTEST_SKIP() << "no AVX-512F here";
+        if (!vector(b.problem(), scratch)) GTEST_SKIP() << "no " << name << " here";
         ASSERT_EQ(0, std::memcmp(a.value.data(), b.value.data(), a.value.size() * 8))
-            << "trial " << trial;
-        ASSERT_EQ(a.out, b.out) << "trial " << trial;
+            << name << " trial " << trial;
+        ASSERT_EQ(a.out, b.out) << name << " trial " << trial;
         expectBruteForce(b);
     }
+}
+
+TEST(LaneEnvelope, VectorEqualsScalarBitForBit) {
+    expectScalarBits(laneTransformVector, "AVX-512F or AVX2");
+}
+
+TEST(LaneEnvelope, Avx512EqualsScalarBitForBit) {
+    expectScalarBits(laneTransformAvx512, "AVX-512F");
+}
+
+TEST(LaneEnvelope, Avx2EqualsScalarBitForBit) {
+    expectScalarBits(laneTransformAvx2, "AVX2");
 }
 
 TEST(LaneEnvelope, WritesOnlyItsPositions) {
