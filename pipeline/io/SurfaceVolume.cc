@@ -215,25 +215,16 @@ SurfaceVolume readSurfaceVolumeLayout(const std::string& path) {
 }
 
 openvdb::GridBase::Ptr readSurfaceGrid(const std::string& path, const std::string& name,
-                                       int32_t zMin, int32_t zMax) {
+                                       bool delayLoad) {
     initVdb();
     try {
         openvdb::io::File file(path);
-        file.open(/*delayLoad=*/false);
+        file.setCopyMaxBytes(0); // map the file itself: a private copy would cost its size again
+        file.open(delayLoad);
         if (!file.hasGrid(name))
             throw InputError("read " + path + ": it has no '" + name + "' grid");
-        openvdb::GridBase::Ptr grid;
-        if (zMin <= zMax) {
-            // The clip is given in world units: the voxel centres of the slices' index range.
-            const openvdb::GridBase::Ptr layout = file.readGridMetadata(name);
-            const openvdb::math::Transform& xf = layout->transform();
-            const openvdb::Vec3d lo = xf.indexToWorld(openvdb::Vec3d(-1e7, -1e7, zMin));
-            const openvdb::Vec3d hi = xf.indexToWorld(openvdb::Vec3d(1e7, 1e7, zMax));
-            grid = file.readGrid(name, openvdb::BBoxd(lo, hi));
-        } else {
-            grid = file.readGrid(name);
-        }
-        file.close();
+        openvdb::GridBase::Ptr grid = file.readGrid(name);
+        file.close(); // a delayed grid keeps the mapping alive
         return grid;
     } catch (const openvdb::Exception& e) {
         throw InputError("read " + path + ": cannot read grid '" + name + "' (OpenVDB: " +

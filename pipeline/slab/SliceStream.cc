@@ -100,25 +100,58 @@ struct Scratch {
 };
 
 /// Where the constructor gets its grids: the volume in memory, or the file read grid by grid
-/// (and the payload attributes in z slabs), so that no more than one grid is held at a time.
+/// (and the payload attributes a leaf layer at a time), so that no more than one grid is held.
 struct GridSource {
     const SurfaceVolume* volume = nullptr; // in memory, or
     std::string path;                      // read from this file
     mutable double readSeconds = 0;        // spent reading the file
 
     template <typename GridT>
-    typename GridT::ConstPtr grid(const std::string& name, const typename GridT::Ptr& held,
-                                  int32_t z0 = 1, int32_t z1 = 0) const {
+    typename GridT::ConstPtr grid(const std::string& name, const typename GridT::Ptr& held) const {
         if (volume) return held;
         const auto t0 = std::chrono::steady_clock::now();
-        // Whole grids, one at a time: the clipped z-slab read (readSurfaceGrid with a z range)
-        // did not finish in testing and is not used until that is understood.
-        (void)z0;
-        (void)z1;
         auto g = openvdb::gridPtrCast<GridT>(readSurfaceGrid(path, name));
         readSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         if (!g) throw InputError("read " + path + ": grid '" + name + "' has the wrong type");
         return g;
+    }
+
+    /// fill(begin, end, tree) for every payload, payloads ordered by z. From a file the grid
+    /// is read with delayed loading and visited one leaf layer (8 slices) at a time, whose
+    /// leaves are then dropped: the values held are one layer's (plus the mapped file pages
+    /// touched), not the grid's, which is ~100 B per surface voxel for a colour grid.
+    template <typename GridT, typename Fill>
+    void fillPayloads(const std::string& name, const typename GridT::Ptr& held,
+                      const PayloadTable& payloads, Fill fill) const {
+        if (payloads.voxel.empty()) return;
+        if (volume) {
+            fill(size_t(0), payloads.voxel.size(), held->tree());
+            return;
+        }
+        const auto t0 = std::chrono::steady_clock::now();
+        auto g = openvdb::gridPtrCast<GridT>(readSurfaceGrid(path, name, /*delayLoad=*/true));
+        if (!g) throw InputError("read " + path + ": grid '" + name + "' has the wrong type");
+        using TreeT = typename GridT::TreeType;
+        using LeafT = typename TreeT::LeafNodeType;
+        TreeT& tree = g->tree();
+        // Leaf origins by layer (origin z), ascending.
+        std::vector<openvdb::Coord> origins;
+        origins.reserve(tree.leafCount());
+        for (auto leaf = tree.cbeginLeaf(); leaf; ++leaf) origins.push_back(leaf->origin());
+        std::sort(origins.begin(), origins.end(),
+                  [](const openvdb::Coord& a, const openvdb::Coord& b) { return a.z() < b.z(); });
+        size_t next = 0;
+        const int32_t zFirst = payloads.voxel.front().z() & ~int32_t(LeafT::DIM - 1);
+        const int32_t zLast = payloads.voxel.back().z();
+        for (int32_t z0 = zFirst; z0 <= zLast; z0 += int32_t(LeafT::DIM)) {
+            const auto [b, e] = detail::payloadRange(payloads, z0, z0 + int32_t(LeafT::DIM) - 1);
+            if (b < e) fill(b, e, static_cast<const TreeT&>(tree));
+            // Drop the layer's leaves (and any below it, which no payload needs).
+            for (; next < origins.size() && origins[next].z() < z0 + int32_t(LeafT::DIM); ++next)
+                delete tree.root().template stealNode<LeafT>(origins[next], tree.background(),
+                                                             false);
+        }
+        readSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     }
 };
 
@@ -526,25 +559,25 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
         t.solidPlane.assign(size_t(width) * size_t(height), 0);
     }
 
-    // The payloads' RGBA and tones, from one grid (and, from a file, one z slab) at a time.
+    // The payloads' RGBA and tones, one grid (and, from a file, one leaf layer) at a time.
     const size_t N = payloads.size();
     payloads.rgba.resize(N);
     if (v.hasTone()) payloads.tone.resize(N);
-    const int32_t slab = depth; // one slab: see GridSource::grid
-    for (int32_t z0 = 0; z0 < depth; z0 += slab) {
-        const int32_t z1 = std::min(depth - 1, z0 + slab - 1);
-        const auto [b, e] = detail::payloadRange(payloads, z0, z1);
-        if (b == e) continue;
-        detail::fillPayloadColor(payloads, b, e,
-                                 source.grid<openvdb::Vec3SGrid>("color", v.color, z0, z1)->tree());
-        detail::fillPayloadAlpha(payloads, b, e,
-                                 source.grid<openvdb::FloatGrid>("alpha", v.alpha, z0, z1)->tree());
-        if (v.hasTone())
-            for (size_t c = 0; c < 5; ++c)
-                detail::fillPayloadTone(
-                    payloads, c, b, e,
-                    source.grid<openvdb::FloatGrid>(kToneGridNames[c], v.tone[c], z0, z1)->tree());
-    }
+    source.fillPayloads<openvdb::Vec3SGrid>(
+        "color", v.color, payloads, [&](size_t b, size_t e, const openvdb::Vec3STree& tree) {
+            detail::fillPayloadColor(payloads, b, e, tree);
+        });
+    source.fillPayloads<openvdb::FloatGrid>(
+        "alpha", v.alpha, payloads, [&](size_t b, size_t e, const openvdb::FloatTree& tree) {
+            detail::fillPayloadAlpha(payloads, b, e, tree);
+        });
+    if (v.hasTone())
+        for (size_t c = 0; c < 5; ++c)
+            source.fillPayloads<openvdb::FloatGrid>(
+                kToneGridNames[c], v.tone[c], payloads,
+                [&](size_t b, size_t e, const openvdb::FloatTree& tree) {
+                    detail::fillPayloadTone(payloads, c, b, e, tree);
+                });
 
     // Sites of shared-boundary tracks by row: the groups in column order are in (y, x) order.
     for (Track& t : tracks) {

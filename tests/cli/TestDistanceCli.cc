@@ -169,7 +169,9 @@ TEST_F(DistanceCli, TonesAreTransferredWithTheirPayload) {
         EXPECT_EQ(px[t[0]], px[R]);
         EXPECT_EQ(px[t[1]], px[G]);
         EXPECT_EQ(px[t[2]], px[B]);
-        if (px[channel("object")] != 0) EXPECT_EQ(px[t[3]], 1.0f - px[R]);
+        if (px[channel("object")] != 0) {
+            EXPECT_EQ(px[t[3]], 1.0f - px[R]);
+        }
         EXPECT_EQ(px[t[4]], px[A]);
     }
     EXPECT_GT(owned, 100);

@@ -88,11 +88,13 @@ SurfaceVolume readSurfaceVolume(const std::string& path);
 /// @throw InputError as readSurfaceVolume.
 SurfaceVolume readSurfaceVolumeLayout(const std::string& path);
 
-/// Reads one grid of a surface.vdb; with zMin ≤ zMax only the voxels of slices zMin..zMax
-/// (OpenVDB's clipped read: the other leaves' buffers are skipped, never allocated).
+/// Reads one grid of a surface.vdb. With delayLoad, only its topology: leaf values are read
+/// from the memory-mapped file when first touched (OpenVDB's delayed loading, no private copy
+/// of the file), so a caller that visits the grid a z slab at a time and steals the leaves it
+/// is done with holds one slab of values, not the grid.
 /// @throw InputError if the file or the grid cannot be read.
 openvdb::GridBase::Ptr readSurfaceGrid(const std::string& path, const std::string& name,
-                                       int32_t zMin = 1, int32_t zMax = 0);
+                                       bool delayLoad = false);
 
 /// Makes the content-derived UUID of an OpenVDB file written by openvdb::io::File (in place).
 void makeVdbUuidDeterministic(const std::string& path);
