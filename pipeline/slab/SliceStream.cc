@@ -419,13 +419,23 @@ void SliceStream::Impl::rowsSecondPass(const Rect& box, int32_t id, Slice& out) 
                 p.hi = xr1;
                 p.spacing = voxel.x;
                 detail::laneTransform(p, s.lanes);
+                // Back into the slice where the track owns the voxel, as selects rather than
+                // a branch (ownership alternates along the row's other objects), through
+                // local restrict pointers so the loop keeps them in registers.
                 for (int32_t r = 0; r < rows; ++r) {
                     const size_t y = size_t(y0 + r), row = y * W;
-                    for (int32_t x = rowX0[y]; x <= rowX1[y]; ++x) {
-                        if (ids[row + size_t(x)] != id) continue;
-                        const size_t k = size_t(x) * detail::kLanes + size_t(r);
-                        dist[row + size_t(x)] = std::sqrt(float(outF[k]));
-                        pay[row + size_t(x)] = outFeat[k];
+                    const int32_t* __restrict owner = ids + row;
+                    float* __restrict d = dist + row;
+                    uint32_t* __restrict f = pay + row;
+                    const double* __restrict v = outF + size_t(r);
+                    const uint32_t* __restrict vf = outFeat + size_t(r);
+                    const int32_t x0 = rowX0[y], x1 = rowX1[y];
+                    for (int32_t x = x0; x <= x1; ++x) {
+                        const size_t k = size_t(x) * detail::kLanes;
+                        const bool mine = owner[x] == id;
+                        const float value = std::sqrt(float(v[k]));
+                        d[x] = mine ? value : d[x];
+                        f[x] = mine ? vf[k] : f[x];
                     }
                 }
             }
