@@ -55,7 +55,7 @@ constexpr double kRingSliceBytesPerVoxel = 12.0;
 constexpr double kMaterialBytesPerVoxel = 1.0;
 constexpr double kHalftonerBytesPerVoxel = 42.0;
 constexpr double kBytesPerSurfaceVoxelAfterVoxelize = 64.0;  // column lists + payload table
-constexpr double kLayerPngBytesPerPixel = 0.11;  // the run encoder's layers (measured: 0.105)
+constexpr double kLayerPngBytesPerPixel = 0.08;  // the run encoder's layers (measured: 0.079)
 
 constexpr int kTokens = 4;
 constexpr int kRing = kTokens + 3;

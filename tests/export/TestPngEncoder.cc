@@ -104,6 +104,64 @@ TEST(PngEncoder, NoiseRunsAndEdgeCasesDecodeExactly) {
     roundTrip(4, 1, {1, 200, 200, 2}, "outside the table");
 }
 
+// Pattern matches copy runs of pixels from earlier in the window, same row or rows above, and
+// are cut at both rows' ends; the long key of the last pixels of a row reads past its end.
+TEST(PngEncoder, PatternMatchesDecodeExactly) {
+    std::mt19937 rng(11);
+    // Two-colour noise (white/clear) and halftone-like noise at widths around the 4- and
+    // 8-pixel keys and the 64-pixel match limit; enough rows to wrap the ring of rows.
+    for (int w : {1, 2, 3, 4, 5, 7, 8, 9, 15, 16, 17, 63, 64, 65, 504, 2048}) {
+        for (int colours : {2, 6}) {
+            const int h = std::max(3, 40000 / w);
+            std::vector<uint8_t> idx(size_t(w) * size_t(h));
+            for (auto& v : idx) v = uint8_t(colours == 2 ? 5 + rng() % 2 : 1 + rng() % 6);
+            roundTrip(w, h, idx, "noise w=" + std::to_string(w) + " c=" + std::to_string(colours));
+        }
+    }
+    // Periodic rows (period 3..70 pixels, shifted per row): matches overlapping their source,
+    // longer than 64 pixels, and from the rows above.
+    for (int period : {3, 5, 8, 13, 64, 70}) {
+        const int w = 1000, h = 20;
+        std::vector<uint8_t> tile(static_cast<size_t>(period));
+        for (auto& v : tile) v = uint8_t(rng() % 7);
+        std::vector<uint8_t> idx(size_t(w) * h);
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x)
+                idx[size_t(y) * w + x] = tile[size_t(x + 3 * y) % tile.size()];
+        roundTrip(w, h, idx, "period " + std::to_string(period));
+    }
+    // Noise broken by runs of 1..40 pixels (around the 16-pixel run threshold), some reaching
+    // the row end, and rows repeated from above (matches that run into a long run).
+    {
+        const int w = 301, h = 120;
+        std::vector<uint8_t> idx(size_t(w) * h);
+        for (int y = 0; y < h; ++y) {
+            uint8_t* row = idx.data() + size_t(y) * w;
+            if (y % 3 == 2) {
+                std::copy(row - w, row, row);
+                continue;
+            }
+            for (int x = 0; x < w;) {
+                const int len = rng() % 4 ? 1 : 1 + int(rng() % 40);
+                const uint8_t m = uint8_t(rng() % 3 ? rng() % 2 : 2 + rng() % 5);
+                for (int k = 0; k < len && x < w; ++k) row[x++] = m;
+            }
+        }
+        roundTrip(w, h, idx, "noise and runs");
+    }
+}
+
+// Two-colour noise must be coded by pattern matches, not pixel by pixel: about 2.3 bits per
+// pixel here, where a 4-byte match per run of one colour needs about 3.6.
+TEST(PngEncoder, TwoColourNoiseUsesPatternMatches) {
+    std::mt19937 rng(3);
+    const int w = 504, h = 252;
+    std::vector<uint8_t> idx(size_t(w) * h);
+    for (auto& v : idx) v = uint8_t(5 + rng() % 2);
+    const std::vector<uint8_t> png = roundTrip(w, h, idx, "two-colour noise");
+    EXPECT_LT(8.0 * double(png.size()) / double(idx.size()), 2.6);
+}
+
 // The export reuses one set of work buffers per thread for every layer: what an earlier,
 // larger image left in them must not reach a later one. Each image must decode exactly and
 // equal, byte for byte, the encoding with fresh buffers.
@@ -118,11 +176,21 @@ TEST(PngEncoder, ReusedScratchGivesTheSameBytes) {
         int w, h;
         std::vector<uint8_t> idx;
     };
+    // A wide image, then narrower ones: what the wide rows left in the ring of rows lies past
+    // the narrow rows' ends, where the encoder reads (and must ignore) a word.
+    auto zeroEnds = [](std::vector<uint8_t> idx, int w) {
+        for (size_t i = 0; i < idx.size(); ++i)
+            if (int(i % size_t(w)) >= w - 9) idx[i] = 0;
+        return idx;
+    };
     const std::vector<Image> images = {{600, 300, noise(600, 300, 7)},  // several blocks
                                        {57, 13, noise(57, 13, 3)},
                                        {1, 1, {4}},
                                        {800, 200, noise(800, 200, 2)},
-                                       {3, 2, std::vector<uint8_t>(6, 0)}};
+                                       {3, 2, std::vector<uint8_t>(6, 0)},
+                                       {2000, 40, noise(2000, 40, 2)},
+                                       {503, 60, zeroEnds(noise(503, 60, 2), 503)},
+                                       {9, 300, zeroEnds(noise(9, 300, 2), 9)}};
     detail::IndexedPngEncoder::Scratch scratch;
     for (size_t k = 0; k < images.size(); ++k) {
         const Image& im = images[k];
