@@ -31,20 +31,10 @@ inline std::array<float, 5> probabilities(const std::array<float, 5>& tone) {
     return {tone[0] / s, tone[1] / s, tone[2] / s, tone[3] / s, 0.0f};
 }
 
-/// What a near-surface voxel needs of its tone: the material probabilities and the near
-/// white → clear threshold ⌈τ(γ, near) 2^53⌉ (0: never clear, as for γ = 0; 2^53: always).
-/// Per payload, computed once per table: the per-voxel normalisation (a division where the
-/// inks sum past 1) and the γ cache were a third of the error diffusion's time.
-struct NearTone {
-    std::array<float, 5> p;
-    uint64_t threshold;
-};
-
 /// Tones through the slice stream's payload index.
 struct PayloadTones {
     const uint32_t* payload;
     const std::array<float, 5>* table;
-    const NearTone* near; // per payload
     static constexpr bool kPrechecked = true; // process() checks the whole table once
     bool has(size_t i) const { return payload[i] != kNoPayload; }
     float gamma(size_t i) const { return table[payload[i]][4]; }
@@ -304,7 +294,6 @@ struct LayeredHalftoner::Impl {
     // Per payload of thresholdTable: the deep white → clear threshold (0: never clear), so
     // the deep pass needs one gather per voxel instead of a γ and a τ.
     std::vector<uint64_t> payloadThreshold;
-    std::vector<NearTone> payloadNear; // per payload of thresholdTable (NearTone)
     const std::array<float, 5>* thresholdTable = nullptr;
     size_t thresholdSize = 0;
 
@@ -321,12 +310,6 @@ struct LayeredHalftoner::Impl {
                 threshold = g > t ? deepThreshold(g) : 0;
             }
             payloadThreshold[k] = threshold;
-        }
-        payloadNear.resize(size);
-        for (size_t k = 0; k < size; ++k) {
-            const float g = table[k][4];
-            payloadNear[k] = {probabilities(table[k]),
-                              g > 0.0f ? threshold53(whiteToClearProbability(g, true, t)) : 0};
         }
         thresholdTable = table;
         thresholdSize = size;
@@ -528,22 +511,10 @@ struct LayeredHalftoner::Impl {
             {
                 const size_t i = size_t(y) * size_t(W) + size_t(x);
                 const int32_t obj = s.object[i];
-                NearTone nt;
-                if constexpr (std::is_same_v<Tones, PayloadTones>) {
-                    nt = tones.near[tones.payload[i]];
-                } else {
-                    const std::array<float, 5> tone = tones.tone(i);
+                const std::array<float, 5> tone = tones.tone(i);
+                if (!Tones::kPrechecked)
                     for (float v : tone) good &= inUnit(v);
-                    nt.p = probabilities(tone);
-                    if (tone[4] != near.gamma) {
-                        near.gamma = tone[4];
-                        near.threshold = tone[4] > 0.0f
-                                             ? threshold53(whiteToClearProbability(tone[4], true, t))
-                                             : 0;
-                    }
-                    nt.threshold = near.threshold;
-                }
-                const std::array<float, 5>& p = nt.p;
+                const std::array<float, 5> p = probabilities(tone);
                 float* e = &errCur[4 * i];
                 float a[5] = {p[0] + e[0], p[1] + e[1], p[2] + e[2], p[3] + e[3],
                               p[4] - (e[0] + e[1] + e[2] + e[3])};
@@ -551,9 +522,14 @@ struct LayeredHalftoner::Impl {
                 for (int k = 1; k < 5; ++k)
                     if (a[k] > a[best]) best = k;
                 uint8_t mat = index[best];
-                if (best == 4 &&
-                    (nt.threshold > (uint64_t(1) << 53) - 1 || clearAt(x, y, s.z, nt.threshold)))
-                    mat = clear;
+                if (best == 4 && tone[4] > 0.0f) {
+                    if (tone[4] != near.gamma) {
+                        near.gamma = tone[4];
+                        near.threshold = threshold53(whiteToClearProbability(tone[4], true, t));
+                    }
+                    if (near.threshold > (uint64_t(1) << 53) - 1 || clearAt(x, y, s.z, near.threshold))
+                        mat = clear;
+                }
                 out[i] = mat;
                 a[best] -= 1.0f;
                 // The error a − onehot goes to the not-yet-visited same-layer, same-object
@@ -818,7 +794,7 @@ void LayeredHalftoner::process(const HalftoneSlice& current, const HalftoneSlice
 
     if (current.payload) {
         I.preparePayloadThresholds(current.toneTable, current.toneTableSize);
-        I.run(current, *cur, PayloadTones{current.payload, current.toneTable, I.payloadNear.data()},
+        I.run(current, *cur, PayloadTones{current.payload, current.toneTable},
               wantNext ? next : nullptr, nm, material);
     } else {
         I.run(current, *cur, PlanarTones{current.tonePlanes}, wantNext ? next : nullptr, nm,
