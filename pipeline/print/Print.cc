@@ -55,6 +55,7 @@ constexpr double kRingSliceBytesPerVoxel = 12.0;
 constexpr double kMaterialBytesPerVoxel = 1.0;
 constexpr double kHalftonerBytesPerVoxel = 42.0;
 constexpr double kBytesPerSurfaceVoxelAfterVoxelize = 64.0;  // column lists + payload table
+constexpr double kToneBytesPerSurfaceVoxel = 20.0;  // the payloads' separated tones
 constexpr double kLayerPngBytesPerPixel = 0.08;  // the run encoder's layers (measured: 0.079)
 
 constexpr int kTokens = 4;
@@ -151,7 +152,8 @@ PrintPlan planPrint(const std::vector<VoxelizeObject>& objects, const PrintSetti
     // larger of the two alone predicted 4.05 GB).
     plan.estimatedPeakBytes =
         plan.voxelize.estimatedBytes +
-        plan.voxelize.estimatedSurfaceVoxels * kBytesPerSurfaceVoxelAfterVoxelize +
+        plan.voxelize.estimatedSurfaceVoxels *
+            (kBytesPerSurfaceVoxelAfterVoxelize + kToneBytesPerSurfaceVoxel) +
         slice * (kRing * kRingSliceBytesPerVoxel + kTokens * kMaterialBytesPerVoxel +
                  kHalftonerBytesPerVoxel);
     plan.estimatedOutputBytes =
