@@ -27,6 +27,8 @@ pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
 pkg_check_modules(LCMS2 REQUIRED IMPORTED_TARGET lcms2)
 # GrabCAD .gcvf jobs are zip archives.
 pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
+# PNG chunk CRCs.
+find_package(ZLIB REQUIRED)
 
 add_library(metamer_warnings INTERFACE)
 target_compile_options(metamer_warnings INTERFACE -Wall -Wextra -Wno-deprecated-declarations

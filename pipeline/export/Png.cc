@@ -3,6 +3,7 @@
 #include <metamer/core/Error.h>
 
 #include <OpenImageIO/imageio.h>
+#include <zlib.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -130,34 +131,9 @@ std::vector<uint32_t> canonicalCodes(const std::vector<uint8_t>& lengths) {
     return codes;
 }
 
-/// CRC-32 of PNG chunks (ISO 3309, as zlib's crc32), slicing by 8.
-struct CrcTable {
-    uint32_t t[8][256];
-    CrcTable() {
-        for (uint32_t i = 0; i < 256; ++i) {
-            uint32_t c = i;
-            for (int k = 0; k < 8; ++k) c = c & 1 ? 0xedb88320u ^ (c >> 1) : c >> 1;
-            t[0][i] = c;
-        }
-        for (int s = 1; s < 8; ++s)
-            for (int i = 0; i < 256; ++i) t[s][i] = (t[s - 1][i] >> 8) ^ t[0][t[s - 1][i] & 0xff];
-    }
-};
-
+/// CRC-32 of a PNG chunk (ISO 3309): zlib's.
 uint32_t crc32(const uint8_t* p, size_t n) {
-    static const CrcTable table;
-    const auto& t = table.t;
-    uint32_t c = 0xffffffffu;
-    for (; n >= 8; n -= 8, p += 8) {
-        uint32_t lo, hi;
-        std::memcpy(&lo, p, 4);
-        std::memcpy(&hi, p + 4, 4);
-        lo ^= c;
-        c = t[7][lo & 0xff] ^ t[6][(lo >> 8) & 0xff] ^ t[5][(lo >> 16) & 0xff] ^ t[4][lo >> 24] ^
-            t[3][hi & 0xff] ^ t[2][(hi >> 8) & 0xff] ^ t[1][(hi >> 16) & 0xff] ^ t[0][hi >> 24];
-    }
-    for (; n; --n, ++p) c = t[0][(c ^ *p) & 0xff] ^ (c >> 8);
-    return c ^ 0xffffffffu;
+    return uint32_t(::crc32_z(0, p, n));
 }
 
 /// End of the run of index m that starts at x (8 indices per step). Reads up to 7 bytes past
