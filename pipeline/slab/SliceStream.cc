@@ -110,8 +110,14 @@ struct GridSource {
     typename GridT::ConstPtr grid(const std::string& name, const typename GridT::Ptr& held) const {
         if (volume) return held;
         const auto t0 = std::chrono::steady_clock::now();
-        auto g = openvdb::gridPtrCast<GridT>(readSurfaceGrid(path, name));
+        auto g = read<GridT>(name, /*delayLoad=*/false);
         readSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        return g;
+    }
+
+    template <typename GridT>
+    typename GridT::Ptr read(const std::string& name, bool delayLoad) const {
+        auto g = openvdb::gridPtrCast<GridT>(readSurfaceGrid(path, name, delayLoad));
         if (!g) throw InputError("read " + path + ": grid '" + name + "' has the wrong type");
         return g;
     }
@@ -129,8 +135,7 @@ struct GridSource {
             return;
         }
         const auto t0 = std::chrono::steady_clock::now();
-        auto g = openvdb::gridPtrCast<GridT>(readSurfaceGrid(path, name, /*delayLoad=*/true));
-        if (!g) throw InputError("read " + path + ": grid '" + name + "' has the wrong type");
+        auto g = read<GridT>(name, /*delayLoad=*/true);
         using TreeT = typename GridT::TreeType;
         using LeafT = typename TreeT::LeafNodeType;
         TreeT& tree = g->tree();
