@@ -244,6 +244,7 @@ void PrinterModel::buildLinearisation(const PatchSet& set) {
             rows.push_back(std::move(row));
         }
     }
+    cacheLevelCoverage();
 }
 
 double PrinterModel::rowCoverage(const LinearisationRow& row, double t) const {
@@ -253,6 +254,30 @@ double PrinterModel::rowCoverage(const LinearisationRow& row, double t) const {
     const size_t k = size_t(std::upper_bound(x.begin(), x.end(), t) - x.begin()) - 1;
     const double u = (t - x[k]) / (x[k + 1] - x[k]);
     return row.coverage[k] + u * (row.coverage[k + 1] - row.coverage[k]);
+}
+
+void PrinterModel::cacheLevelCoverage() {
+    for (size_t h = 0; h < 4; ++h) {
+        mLevelCoverage[h].clear();
+        for (const LinearisationRow& row : mLinearisation[h]) {
+            std::vector<double> c;
+            for (double level : mLevels[h]) c.push_back(rowCoverage(row, level));
+            mLevelCoverage[h].push_back(std::move(c));
+        }
+    }
+}
+
+// The same operations as effectiveCoverage, in the same order (so the same bits), with the
+// rows chosen by the caller. mode: 0 no ramps, 1 row k alone, 2 rows k and k + 1.
+double PrinterModel::coverageBetweenRows(int h, size_t k, double u, int mode, double t,
+                                         int level) const {
+    const auto& rows = mLinearisation[size_t(h)];
+    auto one = [&](size_t r) {
+        return level >= 0 ? mLevelCoverage[size_t(h)][r][size_t(level)] : rowCoverage(rows[r], t);
+    };
+    if (mode == 0) return t;
+    if (mode == 1) return one(k);
+    return (1.0 - u) * one(k) + u * one(k + 1);
 }
 
 double PrinterModel::effectiveCoverage(int h, double t, double gamma) const {
@@ -310,23 +335,44 @@ void PrinterModel::predict(const Tone& toneIn, glm::dvec3& xyz, double& alpha) c
             continue;
         }
         // Cell coordinate in effective coverage (ALGORITHMS §4), so the ramps are reproduced.
-        const double a0 = effectiveCoverage(d, L[k], gamma);
-        const double a1 = effectiveCoverage(d, L[k + 1], gamma);
-        const double e = effectiveCoverage(d, tone[size_t(d)], gamma);
+        // The γ rows as effectiveCoverage chooses them, once for the three coverages.
+        const auto& rows = mLinearisation[size_t(d)];
+        size_t row = 0;
+        double ru = 0.0;
+        int mode = 2;
+        if (rows.empty()) mode = 0;
+        else if (rows.size() == 1 || gamma <= rows.front().gamma) mode = 1;
+        else if (gamma >= rows.back().gamma) mode = 1, row = rows.size() - 1;
+        else {
+            while (row + 2 < rows.size() && rows[row + 1].gamma <= gamma) ++row;
+            ru = (gamma - rows[row].gamma) / (rows[row + 1].gamma - rows[row].gamma);
+        }
+        const double a0 = coverageBetweenRows(d, row, ru, mode, L[k], int(k));
+        const double a1 = coverageBetweenRows(d, row, ru, mode, L[k + 1], int(k + 1));
+        const double e = coverageBetweenRows(d, row, ru, mode, tone[size_t(d)], -1);
         u[size_t(d)] = a1 - a0 > 1e-9 ? clamp01((e - a0) / (a1 - a0)) : clamp01(nominal);
+    }
+    // Vertex v of the cell (bit d: the upper level in dimension d) has the weight
+    // ∏_d (u_d or 1 − u_d), multiplied in the order d = 0, 1, …: built as a tree of prefix
+    // products, the same multiplications per vertex as one product at a time.
+    std::array<double, 32> weight;
+    std::array<size_t, 32> offset;
+    weight[0] = 1.0;
+    offset[0] = 0;
+    for (int d = 0; d < mDims; ++d) {
+        const size_t half = size_t(1) << d;
+        for (size_t j = 0; j < half; ++j) {
+            weight[j | half] = weight[j] * u[size_t(d)];
+            offset[j | half] = offset[j] + mStride[size_t(d)];
+            weight[j] = weight[j] * (1.0 - u[size_t(d)]);
+        }
     }
     std::array<double, 4> acc{0, 0, 0, 0};
     const size_t baseIndex = nodeIndex(base);
-    for (unsigned v = 0; v < (1u << mDims); ++v) {
-        double w = 1.0;
-        size_t offset = 0;
-        for (int d = 0; d < mDims; ++d) {
-            const bool up = (v >> d) & 1u;
-            w *= up ? u[size_t(d)] : 1.0 - u[size_t(d)];
-            if (up) offset += mStride[size_t(d)];
-        }
+    for (size_t v = 0; v < (size_t(1) << mDims); ++v) {
+        const double w = weight[v];
         if (w == 0.0) continue;
-        const auto& node = mNodes[baseIndex + offset];
+        const auto& node = mNodes[baseIndex + offset[v]];
         for (size_t c = 0; c < 4; ++c) acc[c] += w * node[c];
     }
     xyz = {std::pow(std::max(0.0, acc[0]), mN), std::pow(std::max(0.0, acc[1]), mN),
@@ -448,6 +494,7 @@ PrinterModel PrinterModel::fromJson(const nlohmann::json& j) {
                     throw Error("bad linearisation row");
                 m.mLinearisation[h].push_back(std::move(row));
             }
+        m.cacheLevelCoverage();
     } catch (const nlohmann::json::exception& e) {
         throw InputError(std::string("printer model: ") + e.what());
     } catch (const Error& e) {

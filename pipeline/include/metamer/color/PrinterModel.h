@@ -83,6 +83,11 @@ private:
                                       int dims, double n);
     void buildLinearisation(const PatchSet& patches);
     double rowCoverage(const LinearisationRow& row, double t) const;
+    /// effectiveCoverage of colorant h at tone t, with its γ rows (k, k + 1, weight u) found
+    /// once per prediction; level ≥ 0: t is grid level `level`, whose coverages are cached.
+    double coverageBetweenRows(int h, size_t k, double u, int mode, double t, int level) const;
+    /// Fills mLevelCoverage from mLinearisation and mLevels.
+    void cacheLevelCoverage();
     size_t nodeIndex(const std::array<int, 5>& k) const;
 
     int mDims = 4;
@@ -94,6 +99,9 @@ private:
     std::vector<std::array<double, 4>> mNodes;
     /// Per colorant, rows sorted by γ (empty = no ramps: nominal tones are used).
     std::array<std::vector<LinearisationRow>, 4> mLinearisation;
+    /// [h][row][level]: rowCoverage(mLinearisation[h][row], mLevels[h][level]), the cell ends
+    /// of every prediction.
+    std::array<std::vector<std::vector<double>>, 4> mLevelCoverage;
 };
 
 } // namespace metamer
