@@ -17,7 +17,7 @@ namespace {
 
 constexpr int kHueBins = 48;
 constexpr int kElevationBins = 24;
-constexpr int kBoundaryLattice = 9;  // CMYK samples per axis for a boundary
+constexpr int kBoundaryLattice = 17; // samples per free ink on each face of the tone cube
 constexpr int kBoundaryLevels = 11;  // γ levels with a boundary
 constexpr int kWhiteLevels = 101;    // γ levels of the white-point table
 constexpr double kPi = 3.14159265358979323846;
@@ -36,9 +36,7 @@ double lerp(double a, double b, double u) { return a + u * (b - a); }
 
 } // namespace
 
-double DeviceModel::Boundary::at(const glm::dvec3& direction) const {
-    double hue, elevation;
-    binCoordinates(direction, hue, elevation);
+double DeviceModel::Boundary::at(double hue, double elevation) const {
     // Bilinear between bin centres; hue wraps, elevation clamps.
     const double hu = hue - 0.5, eu = std::clamp(elevation - 0.5, 0.0, kElevationBins - 1.0);
     const int h0 = int(std::floor(hu)), e0 = std::min(int(eu), kElevationBins - 2);
@@ -92,21 +90,30 @@ DeviceModel::DeviceModel(PrinterModel printer) : mPrinter(std::move(printer)) {
         const double g = levels > 1 ? double(i) / (levels - 1) : 0.0;
         Boundary b;
         b.radius.assign(size_t(kHueBins * kElevationBins), 0.0);
+        // The gamut's surface is the image of the tone cube's faces: sample the eight faces
+        // (one ink at 0 or 1, the other three on a lattice), densely enough that every
+        // direction bin gets samples near its true maximum; a thinly sampled bin's radius
+        // would come out small and eq. 6 would stretch by a spurious factor there.
         const int n = kBoundaryLattice;
-        for (int c = 0; c < n; ++c)
-            for (int m = 0; m < n; ++m)
-                for (int y = 0; y < n; ++y)
-                    for (int k = 0; k < n; ++k) {
-                        const Tone t{double(c) / (n - 1), double(m) / (n - 1), double(y) / (n - 1),
-                                     double(k) / (n - 1), g};
-                        const glm::dvec3 d = lightnessScaled(mediaRelativeLab(t), g) - kMidGrey;
-                        double hue, elevation;
-                        binCoordinates(d, hue, elevation);
-                        const int hb = std::min(int(hue), kHueBins - 1);
-                        const int eb = std::min(int(elevation), kElevationBins - 1);
-                        double& r = b.radius[size_t(hb * kElevationBins + eb)];
-                        r = std::max(r, glm::length(d));
-                    }
+        for (int fixed = 0; fixed < 4; ++fixed)
+            for (int end = 0; end < 2; ++end)
+                for (int i = 0; i < n; ++i)
+                    for (int j = 0; j < n; ++j)
+                        for (int l = 0; l < n; ++l) {
+                            const double free[3] = {double(i) / (n - 1), double(j) / (n - 1),
+                                                    double(l) / (n - 1)};
+                            Tone t{0, 0, 0, 0, g};
+                            for (int c = 0, f = 0; c < 4; ++c)
+                                t[size_t(c)] = c == fixed ? double(end) : free[f++];
+                            const glm::dvec3 d =
+                                lightnessScaled(mediaRelativeLab(t), g) - kMidGrey;
+                            double hue, elevation;
+                            binCoordinates(d, hue, elevation);
+                            const int hb = std::min(int(hue), kHueBins - 1);
+                            const int eb = std::min(int(elevation), kElevationBins - 1);
+                            double& r = b.radius[size_t(hb * kElevationBins + eb)];
+                            r = std::max(r, glm::length(d));
+                        }
         // Bins no sample fell into take the mean of their filled neighbours.
         for (int pass = 0; pass < kHueBins + kElevationBins; ++pass) {
             bool empty = false;
@@ -186,11 +193,12 @@ glm::dvec3 DeviceModel::lightnessScaled(const glm::dvec3& lab, double gamma) con
     return out;
 }
 
-double DeviceModel::boundaryRadius(const glm::dvec3& direction, double gamma) const {
-    if (mBoundaries.size() == 1) return mBoundaries[0].at(direction);
+double DeviceModel::boundaryRadius(double hue, double elevation, double gamma) const {
+    if (mBoundaries.size() == 1) return mBoundaries[0].at(hue, elevation);
     const double p = std::clamp(gamma, 0.0, 1.0) * double(mBoundaries.size() - 1);
     const size_t k = std::min(size_t(p), mBoundaries.size() - 2);
-    return lerp(mBoundaries[k].at(direction), mBoundaries[k + 1].at(direction), p - double(k));
+    return lerp(mBoundaries[k].at(hue, elevation), mBoundaries[k + 1].at(hue, elevation),
+                p - double(k));
 }
 
 void DeviceModel::labAlpha(const Tone& tone, glm::dvec3& lab, double& alpha) const {
@@ -213,8 +221,14 @@ void DeviceModel::labAlpha(const Tone& tone, glm::dvec3& lab, double& alpha, boo
     // Eq. 6: stretch G′_γ onto G_0 along the ray from mid grey, where G′_γ is smaller.
     const glm::dvec3 d = lab - kMidGrey;
     if (glm::length(d) < 1e-9) return;
-    const double r0 = boundaryRadius(d, 0.0), rg = boundaryRadius(d, gamma);
-    if (rg > 1e-9 && rg < r0) lab = kMidGrey + d * (r0 / rg);
+    double hue, elevation;
+    binCoordinates(d, hue, elevation); // once for both radii: the atan2s are costly
+    const double r0 = boundaryRadius(hue, elevation, 0.0);
+    const double rg = boundaryRadius(hue, elevation, gamma);
+    // A colour past the sampled boundary of G′_γ (a thin fin the samples missed) goes onto
+    // G_0's boundary, not past it: the stretch is r0 / max(rg, |d|), continuous in the tone.
+    const double len = glm::length(d);
+    if (rg > 1e-9 && rg < r0) lab = kMidGrey + d * (std::max(r0 / std::max(rg, len), 1.0));
 }
 
 } // namespace metamer

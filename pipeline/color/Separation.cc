@@ -49,6 +49,11 @@ public:
         mModel.labAlphaUnclipped(t, lab, alpha);
     }
 
+    /// α clipped to 0..1, as the table's α input.
+    void labAlphaClipped(const Tone& t, glm::dvec3& lab, double& alpha) const {
+        mModel.labAlpha(t, lab, alpha);
+    }
+
     glm::dvec3 lab(const Tone& t) const {
         glm::dvec3 l;
         double a;
@@ -210,6 +215,87 @@ private:
     double mGamma = 0.0;
 };
 
+/// Forward samples h(t) of a tone lattice (kN per ink at every γ level of the seed lattices),
+/// binned by CIELAB in cubes of kCell units: the tones nearest a colour, or a colour and an α,
+/// over every γ and piece of the colour's family of tones, where a walk from one start would
+/// stay on one piece.
+class ForwardIndex {
+public:
+    static constexpr int kN = 9;
+    static constexpr double kCell = 5.0;
+
+    ForwardIndex(const LabSolver& solver, int gammaLevels) {
+        std::vector<Sample> all;
+        for (int g = 0; g < gammaLevels; ++g)
+            for (int k = 0; k < kN; ++k)
+                for (int c = 0; c < kN; ++c)
+                    for (int m = 0; m < kN; ++m)
+                        for (int y = 0; y < kN; ++y) {
+                            Sample s;
+                            s.tone = {double(c) / (kN - 1), double(m) / (kN - 1),
+                                      double(y) / (kN - 1), double(k) / (kN - 1),
+                                      gammaLevels > 1 ? double(g) / (gammaLevels - 1) : 0.0};
+                            solver.labAlphaClipped(s.tone, s.lab, s.alpha);
+                            all.push_back(s);
+                        }
+        // Counting sort by cell (CSR), so a cell's samples are contiguous.
+        mStart.assign(kCells + 1, 0);
+        for (const Sample& s : all) ++mStart[cellOf(s.lab) + 1];
+        for (size_t i = 0; i < kCells; ++i) mStart[i + 1] += mStart[i];
+        std::vector<uint32_t> fill(mStart.begin(), mStart.end() - 1);
+        mSamples.resize(all.size());
+        for (const Sample& s : all) mSamples[fill[cellOf(s.lab)]++] = s;
+    }
+
+    /// Up to k tones whose colour lies within `radius` of the target, nearest first by the
+    /// distance in (L, a, b, kAlphaWeight · α) when alpha ≥ 0, else in CIELAB (ties by order).
+    std::vector<Tone> nearest(const glm::dvec3& target, double alpha, size_t k,
+                              double radius) const {
+        std::vector<std::pair<double, uint32_t>> found;
+        const int r = int(std::ceil(radius / kCell));
+        const int ci[3] = {axis(target.x, 0.0), axis(target.y, -128.0), axis(target.z, -128.0)};
+        for (int i = std::max(0, ci[0] - r); i <= std::min(kL - 1, ci[0] + r); ++i)
+            for (int j = std::max(0, ci[1] - r); j <= std::min(kAB - 1, ci[1] + r); ++j)
+                for (int l = std::max(0, ci[2] - r); l <= std::min(kAB - 1, ci[2] + r); ++l) {
+                    const size_t cell = (size_t(i) * kAB + size_t(j)) * kAB + size_t(l);
+                    for (uint32_t s = mStart[cell]; s < mStart[cell + 1]; ++s) {
+                        const glm::dvec3 d = mSamples[s].lab - target;
+                        const double dd = glm::dot(d, d);
+                        if (dd > radius * radius) continue;
+                        const double da =
+                            alpha < 0.0 ? 0.0 : kAlphaWeight * (mSamples[s].alpha - alpha);
+                        found.push_back({dd + da * da, s});
+                    }
+                }
+        const size_t n = std::min(k, found.size());
+        std::partial_sort(found.begin(), found.begin() + ptrdiff_t(n), found.end());
+        std::vector<Tone> out;
+        for (size_t i = 0; i < n; ++i) out.push_back(mSamples[found[i].second].tone);
+        return out;
+    }
+
+private:
+    struct Sample {
+        glm::dvec3 lab;
+        double alpha;
+        Tone tone;
+    };
+    static constexpr int kL = 21, kAB = 52; // 0..105 and −128..132 in cells of 5
+    static constexpr size_t kCells = size_t(kL) * kAB * kAB;
+    static int axis(double v, double lo) {
+        return std::clamp(int(std::floor((v - lo) / kCell)), 0, lo < 0 ? kAB - 1 : kL - 1);
+    }
+    static size_t cellOf(const glm::dvec3& lab) {
+        return (size_t(axis(lab.x, 0.0)) * kAB + size_t(axis(lab.y, -128.0))) * kAB +
+               size_t(axis(lab.z, -128.0));
+    }
+    std::vector<Sample> mSamples;
+    std::vector<uint32_t> mStart;
+};
+
+/// Forward samples farther than this (CIELAB units) from a colour are no useful start.
+constexpr double kSeedRadius = 10.0;
+
 /// Solves for a colour at one γ level from the warm start and from the nearest lattice seed;
 /// returns the best error, the tone in t.
 double solveFrom(const LabSolver& solver, const SeedLattice& seeds, Tone& t,
@@ -288,14 +374,17 @@ Tone separate(const LabSolver& solver, const SeedLattice& seeds, const Tone& war
 /// Whether the model reaches a colour at some γ: at γ = 0 from the warm start and the opaque
 /// lattice, else with all five tones free from the nearest lattice tones of a few γ levels (the
 /// γ-gamuts, stretched by eq. 6, stick out of the opaque one in places). t: the tone found.
-bool reachable(const LabSolver& solver, const std::vector<SeedLattice>& seeds, Tone& t,
-               const glm::dvec3& target) {
+bool reachable(const LabSolver& solver, const std::vector<SeedLattice>& seeds,
+               const ForwardIndex& index, Tone& t, const glm::dvec3& target) {
     const Tone warm = t;
     t[4] = 0.0;
     if (solveFrom(solver, seeds[0], t, target) <= kReachable) return true;
     if (seeds.size() < 2) return false;
     Tone s = warm; // the previous node's tone, whatever its γ
     if (solver.solve(s, target, kAllTones) <= kReachable) return t = s, true;
+    // The forward samples nearest the colour, of any γ.
+    for (Tone f : index.nearest(target, -1.0, 4, kSeedRadius))
+        if (solver.solve(f, target, kAllTones) <= kReachable) return t = f, true;
     // Low γ levels, where eq. 6 stretches furthest past the opaque gamut, and the middle one.
     for (size_t g : {size_t(1), size_t(2), size_t(3), size_t(4), seeds.size() / 2}) {
         if (g >= seeds.size()) continue;
@@ -308,9 +397,9 @@ bool reachable(const LabSolver& solver, const std::vector<SeedLattice>& seeds, T
 /// Hue-preserving gamut mapping into the colours the printer reaches (at any γ): the farthest
 /// point on the segment from mid grey to the colour that is reached (bisection).
 glm::dvec3 gamutMap(const LabSolver& solver, const std::vector<SeedLattice>& seeds,
-                    const glm::dvec3& target, Tone& warm) {
+                    const ForwardIndex& index, const glm::dvec3& target, Tone& warm) {
     Tone t = warm;
-    if (reachable(solver, seeds, t, target)) {
+    if (reachable(solver, seeds, index, t, target)) {
         warm = t;
         return target;
     }
@@ -319,7 +408,7 @@ glm::dvec3 gamutMap(const LabSolver& solver, const std::vector<SeedLattice>& see
     for (int i = 0; i < 12; ++i) {
         const double mid = 0.5 * (lo + hi);
         Tone s = best;
-        if (reachable(solver, seeds, s, kMidGrey + mid * (target - kMidGrey)))
+        if (reachable(solver, seeds, index, s, kMidGrey + mid * (target - kMidGrey)))
             lo = mid, best = s;
         else
             hi = mid;
@@ -356,7 +445,7 @@ struct AlphaRange {
 /// tones free, α lightly weighted), then puts the colour back exactly with CMY at the K and γ
 /// reached. Colour first: only tones that reproduce the colour count.
 AlphaRange alphaRange(const LabSolver& solver, const std::vector<SeedLattice>& seeds,
-                      const glm::dvec3& target, const Tone& opaque) {
+                      const ForwardIndex& index, const glm::dvec3& target, const Tone& opaque) {
     AlphaRange range;
     // The colour's fibre can fall apart into pieces (e.g. CMY at low γ, K and little CMY at
     // high γ), so the slides start from the nearest lattice tone of every γ level too.
@@ -365,6 +454,10 @@ AlphaRange alphaRange(const LabSolver& solver, const std::vector<SeedLattice>& s
     // Black with little CMY at the clearest γ levels: the least opaque piece of many fibres.
     for (size_t g = seeds.size() > 3 ? seeds.size() - 3 : 0; g < seeds.size(); ++g)
         for (int k : {1, 2, 4}) starts.push_back(seeds[g].nearest(target, k));
+    // The forward samples nearest the colour at α = 0, 0.1, …, 1: every piece of the family
+    // that the lattice comes near.
+    for (int a = 0; a <= 10; ++a)
+        for (const Tone& f : index.nearest(target, 0.1 * a, 1, kSeedRadius)) starts.push_back(f);
     auto record = [&](const Tone& t) {
         const double alpha = alphaOf(solver, t);
         range.points.push_back({alpha, t});
@@ -377,10 +470,16 @@ AlphaRange alphaRange(const LabSolver& solver, const std::vector<SeedLattice>& s
     // (K free as well: a lattice seed's K may be too dark for the colour at its γ.)
     auto project = [&](Tone& t) {
         const size_t level = size_t(std::lround(t[4] * double(seeds.size() - 1)));
+        const Tone start = t;
         if (solveCmy(solver, seeds[level], t, target, t[3]) <= kReachable) return true;
-        return solveFrom(solver, seeds[level], t, target) <= kReachable;
+        if (solveFrom(solver, seeds[level], t, target) <= kReachable) return true;
+        t = start; // γ free too: the colour may lie just past this γ level's reach
+        return solver.solve(t, target, kAllTones) <= kReachable;
     };
-    // Each start, put on the colour, is a point of the colour's fibre.
+    // Each start, put on the colour, is a point of the colour's fibre (the same lattice tone
+    // is often nearest for several α or γ levels: each once).
+    std::sort(starts.begin(), starts.end());
+    starts.erase(std::unique(starts.begin(), starts.end()), starts.end());
     std::vector<std::pair<double, Tone>> onColour;
     for (const Tone& start : starts) {
         Tone from = start;
@@ -390,16 +489,37 @@ AlphaRange alphaRange(const LabSolver& solver, const std::vector<SeedLattice>& s
     }
     // From the three least opaque of them, follow the fibre towards α = 0 in steps (halved
     // when a step does not reach the colour and its α), so the α range is found even where
-    // the fibre bends or narrows.
+    // the fibre bends or narrows. A step that fails is tried once more from the tone with a
+    // little more black and γ: at K = 0 the solver stays on the bound, while the piece of
+    // the family that goes on towards α = 0 trades CMY for K and γ.
     std::sort(onColour.begin(), onColour.end(),
               [](const auto& x, const auto& y) { return x.first < y.first; });
+    // Many starts land on the same tone: walk from three different ones.
+    auto same = [](const Tone& x, const Tone& y) {
+        for (size_t c = 0; c < 5; ++c)
+            if (std::abs(x[c] - y[c]) > 1e-3) return false;
+        return true;
+    };
+    std::vector<std::pair<double, Tone>> distinct;
+    for (const auto& p : onColour)
+        if (std::none_of(distinct.begin(), distinct.end(),
+                         [&](const auto& q) { return same(p.second, q.second); }))
+            distinct.push_back(p);
+    onColour.swap(distinct);
     for (size_t i = 0; i < std::min<size_t>(onColour.size(), 3); ++i) {
         Tone t = onColour[i].second;
         double alpha = std::min(onColour[i].first, 1.0), step = 0.1;
         while (step >= 0.01 && alpha > 0.0) {
-            Tone s = t;
             const double want = std::max(0.0, alpha - step);
-            if (reaches(solver.solve(s, target, want, kAllTones))) {
+            Tone s = t;
+            bool ok = reaches(solver.solve(s, target, want, kAllTones));
+            if (!ok) {
+                s = t;
+                s[3] = std::min(1.0, s[3] + 0.03);
+                s[4] = std::min(1.0, s[4] + 0.05);
+                ok = reaches(solver.solve(s, target, want, kAllTones));
+            }
+            if (ok) {
                 t = s, alpha = want;
                 record(t);
             } else {
@@ -438,8 +558,9 @@ Tone fibreBlack(const LabSolver& solver, const Tone& found, const glm::dvec3& ta
 /// (all five tones free, started from the tones found for the colour, nearest α first), then
 /// K by the black-generation rule along the curve of tones that give both. The found tone of
 /// the nearest α when no solve reaches both.
-Tone separateColourAlpha(const LabSolver& solver, const AlphaRange& range,
-                         const glm::dvec3& target, double alpha, double blackGeneration) {
+Tone separateColourAlpha(const LabSolver& solver, const ForwardIndex& index,
+                         const AlphaRange& range, const glm::dvec3& target, double alpha,
+                         double blackGeneration) {
     Tone found{};
     bool ok = false;
     // Starts: the tones found for the colour, nearest α first (the colour's fibre can fall
@@ -451,6 +572,29 @@ Tone separateColourAlpha(const LabSolver& solver, const AlphaRange& range,
     for (size_t i = 0; i < std::min<size_t>(starts.size(), 5) && !ok; ++i) {
         Tone t = starts[i].second;
         if (reaches(solver.solve(t, target, alpha, kAllTones))) found = t, ok = true;
+    }
+    // Then the forward samples nearest the colour and the α.
+    if (!ok)
+        for (Tone t : index.nearest(target, alpha, 4, kSeedRadius))
+            if (reaches(solver.solve(t, target, alpha, kAllTones))) {
+                found = t, ok = true;
+                break;
+            }
+    // Then a walk in α from the found tone nearest in α, in steps halved when one does not
+    // reach (the piece of the family that holds the α may bend away from a straight solve).
+    if (!ok && !starts.empty()) {
+        Tone t = starts.front().second;
+        double at = alphaOf(solver, t), step = 0.05;
+        while (step >= 0.005 && !ok) {
+            const double to = std::abs(alpha - at) <= step ? alpha : at + std::copysign(step, alpha - at);
+            Tone s = t;
+            if (reaches(solver.solve(s, target, to, kAllTones))) {
+                t = s, at = to;
+                if (to == alpha) found = t, ok = true;
+            } else {
+                step *= 0.5;
+            }
+        }
     }
     if (!ok) return starts.empty() ? range.highTone : starts.front().second; // the nearest α found
     const Tone low = fibreBlack(solver, found, target, alpha, false);
@@ -480,6 +624,7 @@ DeviceLink buildDeviceLink(const PrinterModel& printer, const ProfileOptions& op
     std::vector<SeedLattice> seeds;
     for (int g = 0; g < gammaLevels; ++g)
         seeds.emplace_back(solver, gammaLevels > 1 ? double(g) / (gammaLevels - 1) : 0.0);
+    const ForwardIndex index(solver, gammaLevels);
 
     tbb::parallel_for(0, n, [&](int li) {
         Tone gamutWarm{0.2, 0.2, 0.2, 0.0, 0.0};
@@ -489,7 +634,7 @@ DeviceLink buildDeviceLink(const PrinterModel& printer, const ProfileOptions& op
                 const int bi = ai % 2 ? n - 1 - bs : bs; // snake order
                 const glm::dvec3 node{100.0 * li / (n - 1), 255.0 * ai / (n - 1) - 128.0,
                                       255.0 * bi / (n - 1) - 128.0};
-                const glm::dvec3 target = gamutMap(solver, seeds, node, gamutWarm);
+                const glm::dvec3 target = gamutMap(solver, seeds, index, node, gamutWarm);
                 if (!model.translucent()) {
                     double err;
                     const Tone t =
@@ -501,16 +646,21 @@ DeviceLink buildDeviceLink(const PrinterModel& printer, const ProfileOptions& op
                     start[4] = 0.0;
                     const Tone opaque =
                         separate(solver, seeds[0], start, target, options.blackGeneration, err);
-                    const AlphaRange range = alphaRange(solver, seeds, target, opaque);
+                    const AlphaRange range = alphaRange(solver, seeds, index, target, opaque);
+                    const double opaqueAlpha = err <= kReachable ? alphaOf(solver, opaque) : -1.0;
                     // α nodes beyond the reachable range share the tone of its end.
                     for (int alphaIndex = 0; alphaIndex < n; ++alphaIndex) {
                         const double want = double(alphaIndex) / (n - 1);
                         Tone& out = column[size_t(alphaIndex)];
                         if (!range.any) out = opaque; // not reached: least squares at γ = 0
+                        // α = 1 is the most opaque the printer makes: the opaque separation,
+                        // when it reaches the colour and is at least as opaque as the white.
+                        else if (want >= 1.0 && opaqueAlpha >= 1.0 - kAlphaReached)
+                            out = opaque;
                         else if (want <= range.low) out = range.lowTone;
                         else if (want >= range.high) out = range.highTone;
                         else
-                            out = separateColourAlpha(solver, range, target, want,
+                            out = separateColourAlpha(solver, index, range, target, want,
                                                       options.blackGeneration);
                     }
                 }

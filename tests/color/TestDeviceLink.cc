@@ -187,10 +187,9 @@ TEST(ColorDeviceLink, ArgyllXiccluAgreesWithTheSeparator) {
     EXPECT_LE(worst, 1.5);
 }
 
-// The round trip at in-gamut grid nodes (issue 4: median ΔE00 ≤ 0.5): the nodes the model
-// reaches, found by brute force independently of the builder, go through the table and back
-// through the model. The issue's max figures (ΔE00 ≤ 2, |Δα| ≤ 0.02 at every node) are not
-// reached yet (docs/benchmarks.md): the test prints how many nodes meet both.
+// The round trip at in-gamut grid nodes (issue 4: median ΔE00 ≤ 0.5, max ≤ 2, |Δα| ≤ 0.02):
+// the nodes the model reaches, found by brute force independently of the builder, go through
+// the table and back through the model.
 TEST(ColorDeviceLink, InGamutNodesRoundTrip) {
     ProfileOptions o; // 9⁴ nodes: enough of them fall in the gamut
     o.gridSize = 9;
@@ -200,18 +199,19 @@ TEST(ColorDeviceLink, InGamutNodesRoundTrip) {
     const auto nodes = test::inGamutNodes(model, link.gridSize, 11);
     ASSERT_GE(nodes.size(), 20u) << "the oracle must find a real part of the grid in gamut";
     std::vector<double> dE, dA;
-    size_t within = 0;
     for (const auto& node : nodes) {
         const test::NodeRoundTrip r = test::roundTrip(model, link, node);
         dE.push_back(r.dE00);
         dA.push_back(r.dAlpha);
-        within += dE.back() <= 2.0 && dA.back() <= 0.02;
+        EXPECT_LE(r.dE00, 2.0) << "node L " << node.labAlpha[0] << " a " << node.labAlpha[1]
+                               << " b " << node.labAlpha[2] << " alpha " << node.labAlpha[3];
+        EXPECT_LE(r.dAlpha, 0.02) << "node L " << node.labAlpha[0] << " a " << node.labAlpha[1]
+                                  << " b " << node.labAlpha[2] << " alpha " << node.labAlpha[3];
     }
     std::sort(dE.begin(), dE.end());
     std::sort(dA.begin(), dA.end());
-    std::printf("%zu in-gamut nodes: dE00 median %.3f max %.3f, |dalpha| median %.4f max %.4f, "
-                "%zu within dE00 2 and |dalpha| 0.02\n",
-                nodes.size(), dE[dE.size() / 2], dE.back(), dA[dA.size() / 2], dA.back(), within);
+    std::printf("%zu in-gamut nodes: dE00 median %.3f max %.3f, |dalpha| median %.4f max %.4f\n",
+                nodes.size(), dE[dE.size() / 2], dE.back(), dA[dA.size() / 2], dA.back());
     EXPECT_LE(dE[dE.size() / 2], 0.5);
     EXPECT_LE(dA[dA.size() / 2], 0.02);
 }

@@ -64,11 +64,12 @@ private:
     /// Segment-maxima gamut boundary: radius about (50, 0, 0) per direction bin.
     struct Boundary {
         std::vector<double> radius; ///< kHueBins × kElevationBins
-        double at(const glm::dvec3& direction) const;
+        /// Radius at a direction's continuous bin coordinates (binCoordinates).
+        double at(double hue, double elevation) const;
     };
     glm::dvec3 lightnessScaled(const glm::dvec3& labMr, double gamma) const;
     void labAlpha(const Tone& tone, glm::dvec3& lab, double& alpha, bool clip) const;
-    double boundaryRadius(const glm::dvec3& direction, double gamma) const;
+    double boundaryRadius(double hue, double elevation, double gamma) const;
 
     PrinterModel mPrinter;
     glm::dvec3 mWhite0{0.0};                       ///< absolute XYZ of the white at γ = 0
