@@ -10,7 +10,8 @@
 //   2. export alone (with --gcvf): GcvfWriter::writeSlice of the materials of 1 from all
 //      threads, then finish() (a zipped .gcvf);
 //   3. both as metamer print wires them (with --gcvf): a TBB pipeline whose serial in-order
-//      stage halftones and whose parallel stage exports, a ring of material slots.
+//      stage halftones and whose parallel stage exports, each token carrying a material
+//      buffer from a pool of 4.
 // Each phase prints wall and CPU (user + sys) ns per bounding-box voxel; the peak RSS is
 // printed for the kept slices and for what the timed phases add on top of them.
 // With --output FILE.vdb|DIR the halftone phase also writes the materials through export's
@@ -30,6 +31,7 @@
 #include <metamer/voxelize/Voxelize.h>
 
 #include <sys/resource.h>
+#include <tbb/concurrent_queue.h>
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_pipeline.h>
@@ -40,6 +42,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <string>
 
 using namespace metamer;
@@ -195,10 +198,22 @@ int main(int argc, char** argv) {
         printPhase("export (.gcvf)", exportOnly, voxels);
         const double gcvfBytes = double(std::filesystem::file_size(gcvf, ec));
 
-        // 3. Both, wired as pipeline/print/Print.cc does (4 tokens, a ring of 7 slots).
+        // 3. Both, wired as pipeline/print/Print.cc does: 4 tokens, each carrying a material
+        // buffer from a pool of kTokens (the parallel export stage may be passed by any number
+        // of later tokens, so a fixed ring of slots indexed by z could be lapped).
         std::filesystem::remove(gcvf, ec);
-        constexpr int kTokens = 4, kRing = kTokens + 3;
-        std::vector<std::vector<uint8_t>> ring(kRing, std::vector<uint8_t>(n));
+        constexpr int kTokens = 4;
+        struct Material {
+            int32_t z = -1;
+            std::vector<uint8_t> voxels;
+        };
+        std::vector<std::unique_ptr<Material>> buffers(kTokens);
+        tbb::concurrent_queue<Material*> pool;
+        for (auto& b : buffers) {
+            b = std::make_unique<Material>();
+            b->voxels.resize(n);
+            pool.push(b.get());
+        }
         const Timing both = timed([&] {
             LayeredHalftoner ht(HalftoneOptions{}, defaultPrinter(), dims, volume.voxelSize);
             GcvfWriter writer(gcvf, info, GcvfOptions{});
@@ -211,18 +226,25 @@ int main(int argc, char** argv) {
                                                     fc.stop();
                                                     return -1;
                                                 }) &
-                    tbb::make_filter<int32_t, int32_t>(
+                    tbb::make_filter<int32_t, Material*>(
                         tbb::filter_mode::serial_in_order,
-                        [&](int32_t z) {
+                        [&](int32_t z) -> Material* {
+                            Material* m = nullptr;
+                            // Never empty: each live token holds at most one buffer.
+                            if (!pool.try_pop(m)) {
+                                std::fprintf(stderr, "bench_halftone: no free material buffer\n");
+                                std::abort();
+                            }
+                            m->z = z;
                             const HalftoneSlice cur = view(z);
                             const HalftoneSlice next =
                                 z + 1 < dims.z ? view(z + 1) : HalftoneSlice{};
-                            ht.process(cur, z + 1 < dims.z ? &next : nullptr,
-                                       ring[size_t(z % kRing)].data());
-                            return z;
+                            ht.process(cur, z + 1 < dims.z ? &next : nullptr, m->voxels.data());
+                            return m;
                         }) &
-                    tbb::make_filter<int32_t, void>(tbb::filter_mode::parallel, [&](int32_t z) {
-                        writer.writeSlice(z, ring[size_t(z % kRing)].data());
+                    tbb::make_filter<Material*, void>(tbb::filter_mode::parallel, [&](Material* m) {
+                        writer.writeSlice(m->z, m->voxels.data());
+                        pool.push(m);
                     }));
             writer.finish();
         });
