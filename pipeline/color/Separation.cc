@@ -560,9 +560,19 @@ Tone fibreBlack(const LabSolver& solver, const Tone& found, const glm::dvec3& ta
 /// the nearest α when no solve reaches both.
 Tone separateColourAlpha(const LabSolver& solver, const ForwardIndex& index,
                          const AlphaRange& range, const glm::dvec3& target, double alpha,
-                         double blackGeneration) {
+                         double blackGeneration, const std::vector<Tone>& neighbours) {
     Tone found{};
     bool ok = false;
+    // First the neighbouring nodes' tones (this colour at the α node below, the previous
+    // colour at this α): a solve from them stays on their piece of the family where it goes
+    // on, so the table does not jump between pieces from node to node.
+    for (const Tone& n : neighbours) {
+        Tone t = n;
+        if (reaches(solver.solve(t, target, alpha, kAllTones))) {
+            found = t, ok = true;
+            break;
+        }
+    }
     // Starts: the tones found for the colour, nearest α first (the colour's fibre can fall
     // apart, and a start on the wrong piece does not reach the α).
     std::vector<std::pair<double, Tone>> starts;
@@ -629,6 +639,8 @@ DeviceLink buildDeviceLink(const PrinterModel& printer, const ProfileOptions& op
     tbb::parallel_for(0, n, [&](int li) {
         Tone gamutWarm{0.2, 0.2, 0.2, 0.0, 0.0};
         std::vector<Tone> column(static_cast<size_t>(n));
+        // Whether column[α] was solved for colour and α (a neighbour start for the next node).
+        std::vector<char> solved(static_cast<size_t>(n), 0);
         for (int ai = 0; ai < n; ++ai)
             for (int bs = 0; bs < n; ++bs) {
                 const int bi = ai % 2 ? n - 1 - bs : bs; // snake order
@@ -659,9 +671,17 @@ DeviceLink buildDeviceLink(const PrinterModel& printer, const ProfileOptions& op
                             out = opaque;
                         else if (want <= range.low) out = range.lowTone;
                         else if (want >= range.high) out = range.highTone;
-                        else
+                        else {
+                            std::vector<Tone> neighbours;
+                            if (alphaIndex > 0 && solved[size_t(alphaIndex - 1)])
+                                neighbours.push_back(column[size_t(alphaIndex - 1)]);
+                            if (solved[size_t(alphaIndex)]) neighbours.push_back(out);
                             out = separateColourAlpha(solver, index, range, target, want,
-                                                      options.blackGeneration);
+                                                      options.blackGeneration, neighbours);
+                            solved[size_t(alphaIndex)] = 1;
+                            continue;
+                        }
+                        solved[size_t(alphaIndex)] = 0;
                     }
                 }
                 for (int alphaIndex = 0; alphaIndex < n; ++alphaIndex) {
