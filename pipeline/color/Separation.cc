@@ -669,6 +669,9 @@ DeviceLink buildDeviceLink(const PrinterModel& printer, const ProfileOptions& op
                         // when it reaches the colour and is at least as opaque as the white.
                         else if (want >= 1.0 && opaqueAlpha >= 1.0 - kAlphaReached)
                             out = opaque;
+                        // Else the most opaque tone found for the colour.
+                        else if (want >= 1.0 && range.high >= 1.0 - kAlphaReached)
+                            out = range.highTone;
                         else if (want <= range.low) out = range.lowTone;
                         else if (want >= range.high) out = range.highTone;
                         else {
