@@ -46,6 +46,16 @@ double DeviceModel::Boundary::at(double hue, double elevation) const {
     return lerp(lerp(r(ha, e0), r(hb, e0), fh), lerp(r(ha, e0 + 1), r(hb, e0 + 1), fh), fe);
 }
 
+double DeviceModel::Boundary::lowest(double hue, double elevation) const {
+    // The four bins at() blends: each holds the largest radius of its samples, in whatever
+    // direction of the bin that lies, so the blend can overstate the boundary between them.
+    const double hu = hue - 0.5, eu = std::clamp(elevation - 0.5, 0.0, kElevationBins - 1.0);
+    const int h0 = int(std::floor(hu)), e0 = std::min(int(eu), kElevationBins - 2);
+    const int ha = (h0 % kHueBins + kHueBins) % kHueBins, hb = (ha + 1) % kHueBins;
+    auto r = [&](int h, int e) { return radius[size_t(h * kElevationBins + e)]; };
+    return std::min({r(ha, e0), r(hb, e0), r(ha, e0 + 1), r(hb, e0 + 1)});
+}
+
 DeviceModel::DeviceModel(PrinterModel printer) : mPrinter(std::move(printer)) {
     double a;
     mPrinter.predict({0, 0, 0, 0, 0}, mWhite0, a);
@@ -226,9 +236,16 @@ void DeviceModel::labAlpha(const Tone& tone, glm::dvec3& lab, double& alpha, boo
     const double r0 = boundaryRadius(hue, elevation, 0.0);
     const double rg = boundaryRadius(hue, elevation, gamma);
     // A colour past the sampled boundary of G′_γ (a thin fin the samples missed) goes onto
-    // G_0's boundary, not past it: the stretch is r0 / max(rg, |d|), continuous in the tone.
+    // G_0's boundary, not past it: the stretch is r0 / max(rg, |d|), continuous in the tone,
+    // and no colour is stretched past the least radius of the opaque bins around it (the
+    // blended r0 can lie outside the opaque gamut, and a colour stretched there would be one
+    // that only translucent tones reach, at α = 1 too).
     const double len = glm::length(d);
-    if (rg > 1e-9 && rg < r0) lab = kMidGrey + d * (std::max(r0 / std::max(rg, len), 1.0));
+    if (rg > 1e-9 && rg < r0) {
+        const double cap = mBoundaries[0].lowest(hue, elevation);
+        const double stretched = std::min(len * r0 / std::max(rg, len), cap);
+        lab = kMidGrey + d * (std::max(stretched, len) / len);
+    }
 }
 
 } // namespace metamer

@@ -66,6 +66,8 @@ private:
         std::vector<double> radius; ///< kHueBins × kElevationBins
         /// Radius at a direction's continuous bin coordinates (binCoordinates).
         double at(double hue, double elevation) const;
+        /// The least radius of the bins at() blends there.
+        double lowest(double hue, double elevation) const;
     };
     glm::dvec3 lightnessScaled(const glm::dvec3& labMr, double gamma) const;
     void labAlpha(const Tone& tone, glm::dvec3& lab, double& alpha, bool clip) const;
