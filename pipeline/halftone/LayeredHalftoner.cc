@@ -185,6 +185,20 @@ inline int32_t nextNear(const uint8_t* layer, int32_t x, int32_t end) {
     return x;
 }
 
+/// First x' ≥ x with layer[x'] ≠ layer[x], or end (8 bytes per step: runs end at
+/// unpredictable places, so one branch per voxel mispredicts often).
+inline int32_t runEnd(const uint8_t* layer, int32_t x, int32_t end) {
+    const uint64_t l = 0x0101010101010101ull * layer[x];
+    for (; x + 8 <= end; x += 8) {
+        uint64_t v;
+        std::memcpy(&v, layer + x, 8);
+        v ^= l; // little-endian: the lowest nonzero byte is the first other layer
+        if (v) return x + __builtin_ctzll(v) / 8;
+    }
+    while (x < end && layer[x] == uint8_t(l)) ++x;
+    return x;
+}
+
 /// Pass 1 of a row span of empty and deep voxels with payload tones, without branches:
 /// out[k] = 0 if empty, else white (near voxels too; the layers overwrite them later), and
 /// threshold[k] = the deep threshold of the voxel's payload if it is deep (not near, finite
@@ -457,7 +471,11 @@ struct LayeredHalftoner::Impl {
             std::fill(first, first + L + 1, 0u);
             const int32_t* object = s.object + row;
             uint8_t* layer = m.layer.data() + row;
+            // Four IDs per test across the empty ends of the row.
             int32_t lo = 0, hi = W - 1;
+            while (lo + 4 <= W &&
+                   (object[lo] | object[lo + 1] | object[lo + 2] | object[lo + 3]) == 0)
+                lo += 4;
             while (lo < W && object[lo] == 0) ++lo;
             if (lo == W) {
                 std::memset(layer, kNotNear, size_t(W));
@@ -465,6 +483,9 @@ struct LayeredHalftoner::Impl {
                 m.objHi[size_t(y)] = -1;
                 continue;
             }
+            while (hi >= lo + 3 &&
+                   (object[hi] | object[hi - 1] | object[hi - 2] | object[hi - 3]) == 0)
+                hi -= 4;
             while (object[hi] == 0) --hi;
             std::memset(layer, kNotNear, size_t(lo));
             std::memset(layer + hi + 1, kNotNear, size_t(W - 1 - hi));
@@ -475,7 +496,7 @@ struct LayeredHalftoner::Impl {
             for (int32_t x = nextNear(layer, lo, hi + 1); x <= hi; x = nextNear(layer, x, hi + 1)) {
                 const uint8_t l = layer[x];
                 const int32_t x0 = x;
-                while (x <= hi && layer[x] == l) ++x;
+                x = runEnd(layer, x, hi + 1);
                 found.push_back({x0, x - 1, l});
                 ++count[l];
             }
@@ -575,15 +596,9 @@ struct LayeredHalftoner::Impl {
     bool diffuseLayer(int l, const HalftoneSlice& s, const LayerMap& m, const Tones& tones,
                       const HalftoneSlice* next, const LayerMap* nm, uint8_t* out) {
         const uint8_t layer = uint8_t(l);
-        if (nm) { // zero the next slice's error where this layer will receive it
-            for (int32_t y = 0; y < H; ++y) {
-                const Run* runs = nm->runs[size_t(y)].data();
-                const uint32_t* first = nm->first.data() + size_t(y) * size_t(L + 1) + l;
-                for (const Run* run = runs + first[0]; run != runs + first[1]; ++run)
-                    std::memset(&errNext[4 * (size_t(y) * size_t(W) + size_t(run->x0))], 0,
-                                4 * sizeof(float) * size_t(run->x1 - run->x0 + 1));
-            }
-        }
+        // errNext is zero here: every voxel zeroes its errCur entry once read (diffuseVoxel),
+        // and only near voxels' entries are ever written, so the error array the swap in
+        // process() makes errNext is all zero without a pass of its own.
         bool good = true;
         NearClear near;
         for (int32_t y = 0; y < H; ++y) {
@@ -594,18 +609,25 @@ struct LayeredHalftoner::Impl {
             // Serpentine, with the phase shifted per layer and slice so neighbouring layers
             // and slices do not share a scan direction.
             const int dir = ((y + s.z + l) & 1) ? -1 : 1;
+            // A run off the slice border needs no per-voxel border test.
+            const bool innerRow = y > 0 && y < H - 1;
             if (dir > 0) {
-                for (const Run* r = begin; r != end; ++r)
-                    for (int32_t x = r->x0; x <= r->x1; ++x) {
+                for (const Run* r = begin; r != end; ++r) {
+                    const bool inner = innerRow && r->x0 > 0 && r->x1 < W - 1;
+                    for (int32_t x = r->x0, x1 = r->x1; x <= x1; ++x) {
                         prefetchTone(tones, y, x + kToneAhead);
-                        good &= diffuseVoxel(x, y, layer, dir, s, m, tones, next, nm, near, out);
+                        good &= diffuseVoxel(x, y, layer, dir, inner, s, m, tones, next, nm,
+                                             near, out);
                     }
+                }
             } else {
                 for (const Run* r = end; r != begin;) {
                     --r;
-                    for (int32_t x = r->x1; x >= r->x0; --x) {
+                    const bool inner = innerRow && r->x0 > 0 && r->x1 < W - 1;
+                    for (int32_t x = r->x1, x0 = r->x0; x >= x0; --x) {
                         prefetchTone(tones, y, x - kToneAhead);
-                        good &= diffuseVoxel(x, y, layer, dir, s, m, tones, next, nm, near, out);
+                        good &= diffuseVoxel(x, y, layer, dir, inner, s, m, tones, next, nm,
+                                             near, out);
                     }
                 }
             }
@@ -620,17 +642,21 @@ struct LayeredHalftoner::Impl {
     template <typename Tones>
     void prefetchTone(const Tones& tones, int32_t y, int32_t x) const {
         if constexpr (std::is_same_v<Tones, PayloadTones>) {
-            if (x < 0 || x >= W) return;
-            const uint32_t p = tones.payload[size_t(y) * size_t(W) + size_t(x)];
-            if (p != kNoPayload) __builtin_prefetch(&tones.table[p]);
+            // Without branches (conditional moves): the row ends and the voxels without a
+            // payload come and go along the row. A clamped x or payload 0 is a harmless hint.
+            const int32_t xc = std::min(std::max(x, 0), W - 1);
+            const uint32_t p = tones.payload[size_t(y) * size_t(W) + size_t(xc)];
+            __builtin_prefetch(&tones.table[p != kNoPayload ? p : 0u]);
         }
     }
 
     /// One near-surface voxel: choose its material, pass on its error. False on a bad tone.
+    /// innerRun: the voxel's run lies off the slice border (no border tests needed).
     template <typename Tones>
-    __attribute__((always_inline)) inline bool diffuseVoxel(int32_t x, int32_t y, uint8_t layer, int dir, const HalftoneSlice& s,
-                      const LayerMap& m, const Tones& tones, const HalftoneSlice* next,
-                      const LayerMap* nm, NearClear& near, uint8_t* out) {
+    __attribute__((always_inline)) inline bool
+    diffuseVoxel(int32_t x, int32_t y, uint8_t layer, int dir, bool innerRun,
+                 const HalftoneSlice& s, const LayerMap& m, const Tones& tones,
+                 const HalftoneSlice* next, const LayerMap* nm, NearClear& near, uint8_t* out) {
         bool good = true;
         const double t = opt.threshold;
         {
@@ -644,9 +670,18 @@ struct LayeredHalftoner::Impl {
                 float* e = &errCur[4 * i];
                 float a[5] = {p[0] + e[0], p[1] + e[1], p[2] + e[2], p[3] + e[3],
                               p[4] - (e[0] + e[1] + e[2] + e[3])};
+                // Read for the last time (no later voxel sends error back here): zero it, so
+                // the array is all zero when it becomes the next slice's errNext.
+                std::memset(e, 0, 4 * sizeof(float));
+                // The first largest a[k], by conditional moves: which material wins varies
+                // from voxel to voxel, so a branch per comparison mispredicts often.
                 int best = 0;
-                for (int k = 1; k < 5; ++k)
-                    if (a[k] > a[best]) best = k;
+                float bestA = a[0];
+                for (int k = 1; k < 5; ++k) {
+                    const int larger = -int(a[k] > bestA); // all ones or zero
+                    best ^= (best ^ k) & larger;
+                    bestA = a[k] > bestA ? a[k] : bestA;   // maxss
+                }
                 uint8_t mat = index[best];
                 if (best == 4 && tone[4] > 0.0f) {
                     if (tone[4] != near.gamma) {
@@ -676,7 +711,7 @@ struct LayeredHalftoner::Impl {
                 float totalIn = 0.0f, totalUp = 0.0f;
                 // Away from the slice border (almost every voxel) the taps need no bounds
                 // test: precomputed index offsets, in the same tap order as the border path.
-                const bool interior = x > 0 && x < W - 1 && y > 0 && y < H - 1;
+                const bool interior = innerRun || (x > 0 && x < W - 1 && y > 0 && y < H - 1);
                 if (interior) {
                     const ptrdiff_t* off = inOffset[dir > 0 ? 0 : 1];
                     for (int k = 0; k < 4; ++k) {
@@ -911,7 +946,10 @@ void LayeredHalftoner::process(const HalftoneSlice& current, const HalftoneSlice
     LayerMap* other = &I.maps[1];
     if (I.maps[1].z == z) std::swap(cur, other);
     if (cur->z != z || restart) I.buildMap(current, *cur);
-    if (restart) std::fill(I.errCur.begin(), I.errCur.end(), 0.0f);
+    if (restart) { // errNext too: a slice that threw skipped the swap below
+        std::fill(I.errCur.begin(), I.errCur.end(), 0.0f);
+        std::fill(I.errNext.begin(), I.errNext.end(), 0.0f);
+    }
     LayerMap* nm = nullptr; // built by run(), alongside this slice's deep voxels
     if (wantNext)
         nm = other;
