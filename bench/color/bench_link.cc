@@ -27,6 +27,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <cstdlib>
 #include <random>
 #include <string>
@@ -204,9 +205,16 @@ int main(int argc, char** argv) {
     const double dt = now() - t0;
     double checksum = 0;
     for (const auto& o : out) checksum += o[0] + o[4];
+    uint64_t bits = 1469598103934665603ull; // FNV-1a over the output floats' bytes
+    for (const auto& o : out) {
+        unsigned char b[sizeof o];
+        std::memcpy(b, o.data(), sizeof o);
+        for (unsigned char c : b) bits = (bits ^ c) * 1099511628211ull;
+    }
     std::printf("LUT application (%s input): %zu values in %.3f s = %.1f M values/s on %d threads "
-                "(checksum %.3f); peak RSS %.0f MB\n",
+                "(checksum %.3f, bytes %016llx); peak RSS %.0f MB\n",
                 smooth ? "smooth" : "random", values, dt, double(values) / dt / 1e6, threads, checksum,
+                (unsigned long long)bits,
                 double(peakRssBytes()) / 1e6);
     return 0;
 }

@@ -14,15 +14,21 @@
 #include <algorithm>
 #include <cmath>
 
+#if defined(__SSE2__)
+#include <immintrin.h>
+#endif
+
 namespace metamer {
 
 struct Separator::Impl {
+    /// One node of an L cell: the 5 outputs of L node l in lanes 0–4 and of L node l + 1 in
+    /// lanes 8–12 (0..1; the other lanes 0), one 64-byte cache line. A lookup reads 4 of them.
+    struct alignas(64) Node {
+        float v[16];
+    };
     int n = 0;
-    /// The table by L cell: for each cell l (0..n−2) and node (a, b, α), the 5 outputs of
-    /// L node l and then of L node l + 1 (0..1). One lookup then reads 4 runs of 10 floats
-    /// instead of 8 runs of 5 two L planes apart: half the cache lines.
-    std::vector<float> pairs;
-    size_t stride[4]{};       // in floats
+    std::vector<Node> nodes; // by L cell l (0..n−2), then a, b, α
+    size_t stride[4]{};      // in nodes
     std::string source, description;
     cmsContext context = nullptr;
     cmsHTRANSFORM srgbToLab = nullptr;
@@ -30,14 +36,14 @@ struct Separator::Impl {
     explicit Impl(const DeviceLink& link) {
         n = link.gridSize;
         const size_t plane = size_t(n) * n * n; // nodes per L plane
-        pairs.resize(size_t(n - 1) * plane * 10);
+        nodes.assign(size_t(n - 1) * plane, Node{});
         for (size_t l = 0; l + 1 < size_t(n); ++l)
             for (size_t r = 0; r < plane; ++r)
-                for (size_t o = 0; o < 5; ++o)
-                    for (size_t s = 0; s < 2; ++s)
-                        pairs[(l * plane + r) * 10 + s * 5 + o] =
+                for (size_t s = 0; s < 2; ++s)
+                    for (size_t o = 0; o < 5; ++o)
+                        nodes[l * plane + r].v[s * 8 + o] =
                             float(link.table[((l + s) * plane + r) * 5 + o]) / 65535.0f;
-        stride[3] = 10;
+        stride[3] = 1;
         for (int d = 2; d >= 0; --d) stride[d] = stride[d + 1] * size_t(n);
         description = link.description;
         context = cmsCreateContext(nullptr, nullptr);
@@ -61,7 +67,7 @@ struct Separator::Impl {
     /// fractions are lcms2's own.
     void locate(float v, int& cell, float& frac, bool& top) const {
         const float scaled = v * 65535.0f + 0.5f;
-        const int q = scaled <= 0.0f ? 0 : scaled >= 65535.0f ? 65535 : int(scaled);
+        const int q = !(scaled > 0.0f) ? 0 : scaled >= 65535.0f ? 65535 : int(scaled);
         const int a = q * (n - 1);
         const int fixed = a + (a + 0x7fff) / 0xffff;
         cell = fixed >> 16;
@@ -96,13 +102,42 @@ struct Separator::Impl {
         // The last L node is the far side of the last cell (lcms2 stays on it; so do we, at
         // fraction 1).
         const bool lastL = c[0] >= n - 1;
-        const float* cell = pairs.data() + size_t(lastL ? n - 2 : c[0]) * stride[0];
+        const Node* cell = nodes.data() + size_t(lastL ? n - 2 : c[0]) * stride[0];
         const float rk = lastL ? 1.0f : f[0];
-        float v[10];
-        for (size_t j = 0; j < 10; ++j)
-            v[j] = cell[p0 + j] + w1 * (cell[p1 + j] - cell[p0 + j]) +
-                   w2 * (cell[p2 + j] - cell[p1 + j]) + w3 * (cell[p3 + j] - cell[p2 + j]);
-        for (size_t o = 0; o < 5; ++o) out[o] = std::clamp(v[o] + rk * (v[5 + o] - v[o]), 0.0f, 1.0f);
+        const float* n0 = cell[p0].v;
+        const float* n1 = cell[p1].v;
+        const float* n2 = cell[p2].v;
+        const float* n3 = cell[p3].v;
+        // v = n0 + w1·(n1 − n0) + w2·(n2 − n1) + w3·(n3 − n2), then lerp in L and clamp. The
+        // SSE and the scalar code do the same IEEE operations in the same order (no FMA), so
+        // they give the same floats.
+#if defined(__SSE2__)
+        const __m128 W1 = _mm_set1_ps(w1), W2 = _mm_set1_ps(w2), W3 = _mm_set1_ps(w3);
+        __m128 v[4];
+        for (int k = 0; k < 4; ++k) {
+            const __m128 a0 = _mm_load_ps(n0 + 4 * k), a1 = _mm_load_ps(n1 + 4 * k);
+            const __m128 a2 = _mm_load_ps(n2 + 4 * k), a3 = _mm_load_ps(n3 + 4 * k);
+            __m128 t = _mm_add_ps(a0, _mm_mul_ps(W1, _mm_sub_ps(a1, a0)));
+            t = _mm_add_ps(t, _mm_mul_ps(W2, _mm_sub_ps(a2, a1)));
+            v[k] = _mm_add_ps(t, _mm_mul_ps(W3, _mm_sub_ps(a3, a2)));
+        }
+        const __m128 RK = _mm_set1_ps(rk), zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f);
+        const __m128 lo = _mm_add_ps(v[0], _mm_mul_ps(RK, _mm_sub_ps(v[2], v[0])));
+        const __m128 hi = _mm_add_ps(v[1], _mm_mul_ps(RK, _mm_sub_ps(v[3], v[1])));
+        _mm_storeu_ps(out.data(), _mm_max_ps(_mm_min_ps(lo, one), zero));
+        out[4] = _mm_cvtss_f32(_mm_max_ss(_mm_min_ss(hi, one), zero));
+#else
+        float v[16];
+        for (size_t j = 0; j < 16; ++j) {
+            float t = n0[j] + w1 * (n1[j] - n0[j]);
+            t = t + w2 * (n2[j] - n1[j]);
+            v[j] = t + w3 * (n3[j] - n2[j]);
+        }
+        for (size_t o = 0; o < 5; ++o) {
+            const float x = v[o] + rk * (v[8 + o] - v[o]);
+            out[o] = x < 0.0f ? 0.0f : x > 1.0f ? 1.0f : x;
+        }
+#endif
     }
 };
 
