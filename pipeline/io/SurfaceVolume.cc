@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <openvdb/io/File.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <mutex>
@@ -61,9 +62,43 @@ void makeVdbUuidDeterministic(const std::string& path) {
     if (!f) throw Error("write " + path + ": cannot finish the file header");
 }
 
+void SurfaceRgba::add(const openvdb::Coord& origin, const std::array<uint64_t, 8>& mask,
+                      const glm::vec4* rgba, size_t count) {
+    leaves.push_back({origin, mask, uint64_t(values.size())});
+    values.insert(values.end(), rgba, rgba + count);
+}
+
+void SurfaceRgba::finish() {
+    std::sort(leaves.begin(), leaves.end(),
+              [](const Leaf& a, const Leaf& b) { return a.origin < b.origin; });
+}
+
+const glm::vec4* SurfaceRgba::find(const openvdb::Coord& ijk, size_t& hint) const {
+    const openvdb::Coord origin(ijk.x() & ~7, ijk.y() & ~7, ijk.z() & ~7);
+    if (hint >= leaves.size() || leaves[hint].origin != origin) {
+        const auto it = std::lower_bound(
+            leaves.begin(), leaves.end(), origin,
+            [](const Leaf& l, const openvdb::Coord& c) { return l.origin < c; });
+        if (it == leaves.end() || it->origin != origin) return nullptr;
+        hint = size_t(it - leaves.begin());
+    }
+    const Leaf& leaf = leaves[hint];
+    const unsigned offset = unsigned(ijk.x() & 7) << 6 | unsigned(ijk.y() & 7) << 3 |
+                            unsigned(ijk.z() & 7);
+    const unsigned word = offset >> 6, bit = offset & 63;
+    if (!(leaf.mask[word] >> bit & 1)) return nullptr;
+    uint64_t rank = leaf.first;
+    for (unsigned w = 0; w < word; ++w) rank += uint64_t(__builtin_popcountll(leaf.mask[w]));
+    rank += uint64_t(__builtin_popcountll(leaf.mask[word] & ((uint64_t(1) << bit) - 1)));
+    return &values[rank];
+}
+
 void writeSurfaceVolume(const std::string& path, const SurfaceVolume& volume,
                         const std::string& commandLine) {
     initVdb();
+    if (volume.surfaceRgba)
+        throw Error("write " + path + ": this surface volume keeps its RGBA outside the color "
+                    "and alpha grids (voxelized for metamer print) and cannot be written");
     openvdb::GridPtrVec grids{volume.object, volume.surface, volume.color, volume.alpha};
     for (const auto& g : volume.solids) grids.push_back(g);
     for (size_t c = 0; c < 5; ++c)

@@ -124,9 +124,21 @@ std::string PrintPlan::summary() const {
     return s;
 }
 
+namespace {
+
+// No surface.vdb is written: the surface RGBA is kept by leaf, not as colour and alpha grids
+// (the same values in about a tenth of the memory).
+VoxelizeSettings voxelizeSettings(const PrintSettings& settings) {
+    VoxelizeSettings s = settings.voxelize;
+    s.compactRgba = true;
+    return s;
+}
+
+} // namespace
+
 PrintPlan planPrint(const std::vector<VoxelizeObject>& objects, const PrintSettings& settings) {
     PrintPlan plan;
-    plan.voxelize = planVoxelization(objects, settings.voxelize);
+    plan.voxelize = planVoxelization(objects, voxelizeSettings(settings));
     const glm::ivec3 dims = plan.voxelize.dims;
     if (settings.zBegin >= dims.z)
         throw UsageError("--slices " + std::to_string(settings.zBegin) + ":…: the print has " +
@@ -148,8 +160,8 @@ PrintPlan planPrint(const std::vector<VoxelizeObject>& objects, const PrintSetti
                              box * kBoxVoxelSeconds) *
                             2.0 / std::min(cores, 8.0);
     // The surface grids are still held while the stream builds its column lists and payload
-    // table from them, so the two add up (a 1.04e10-voxel job peaked at 6.3 GB where the
-    // larger of the two alone predicted 4.05 GB).
+    // table from them, so the two add up (a 1.04e10-voxel job peaked at 3.32 GB against the
+    // 3.70 GB this says; the 60 mm default scene 0.92 against 0.93 GB).
     plan.estimatedPeakBytes =
         plan.voxelize.estimatedBytes +
         plan.voxelize.estimatedSurfaceVoxels *
@@ -177,7 +189,7 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
     const PrintPlan& plan = result.plan;
     logVerbose(plan.summary());
 
-    SurfaceVolume volume = voxelize(objects, settings.voxelize, textures);
+    SurfaceVolume volume = voxelize(objects, voxelizeSettings(settings), textures);
     const glm::ivec3 dims = volume.dims;
     const int32_t W = dims.x, H = dims.y;
     const size_t n = size_t(W) * size_t(H);
@@ -196,6 +208,7 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
     volume.surface.reset();
     volume.color.reset();
     volume.alpha.reset();
+    volume.surfaceRgba.reset();
     for (auto& t : volume.tone) t.reset();
     const PayloadTable& payloads = stream->payloads();
 

@@ -9,6 +9,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <atomic>
 #include <bitset>
 #include <memory>
 #include <numeric>
@@ -318,6 +319,21 @@ std::pair<size_t, size_t> payloadRange(const PayloadTable& payloads, int32_t z0,
     const auto hi = std::upper_bound(lo, payloads.voxel.end(), z1,
                                      [](int32_t z, const openvdb::Coord& c) { return z < c.z(); });
     return {size_t(lo - payloads.voxel.begin()), size_t(hi - payloads.voxel.begin())};
+}
+
+void fillPayloadRgba(PayloadTable& payloads, const SurfaceRgba& rgba) {
+    std::atomic<bool> missing{false};
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, payloads.size(), 4096),
+                      [&](const tbb::blocked_range<size_t>& range) {
+                          size_t hint = SIZE_MAX;
+                          for (size_t i = range.begin(); i != range.end(); ++i) {
+                              const glm::vec4* v = rgba.find(payloads.voxel[i], hint);
+                              if (v) payloads.rgba[i] = *v;
+                              else missing = true;
+                          }
+                      });
+    if (missing)
+        throw InputError("distance: a surface voxel of the volume has no colour in its RGBA table");
 }
 
 void fillPayloadColor(PayloadTable& payloads, size_t begin, size_t end,

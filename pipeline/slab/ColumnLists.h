@@ -74,6 +74,9 @@ std::pair<size_t, size_t> payloadRange(const PayloadTable& payloads, int32_t z0,
 
 /// Payload entries [begin, end) take their RGB, A or tone channel from a grid's tree, which
 /// must hold those voxels (a whole grid or a clip that covers them); rgba / tone must be sized.
+/// Every payload's RGBA from a SurfaceRgba (a volume voxelized with compactRgba); throws
+/// InputError if a payload voxel has no entry.
+void fillPayloadRgba(PayloadTable& payloads, const SurfaceRgba& rgba);
 void fillPayloadColor(PayloadTable& payloads, size_t begin, size_t end,
                       const openvdb::Vec3STree& color);
 void fillPayloadAlpha(PayloadTable& payloads, size_t begin, size_t end,

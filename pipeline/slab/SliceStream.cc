@@ -513,6 +513,7 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
     voxel = v.voxelSize;
     // Keep the layout without the voxels: empty trees under the same names and transforms.
     info = v;
+    info.surfaceRgba.reset(); // the payload table takes its values
     info.object = info.object->copyWithNewTree();
     info.surface = info.surface->copyWithNewTree();
     info.color = info.color->copyWithNewTree();
@@ -578,14 +579,18 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
     const size_t N = payloads.size();
     payloads.rgba.resize(N);
     if (v.hasTone()) payloads.tone.resize(N);
-    source.fillPayloads<openvdb::Vec3SGrid>(
-        "color", v.color, payloads, [&](size_t b, size_t e, const openvdb::Vec3STree& tree) {
-            detail::fillPayloadColor(payloads, b, e, tree);
-        });
-    source.fillPayloads<openvdb::FloatGrid>(
-        "alpha", v.alpha, payloads, [&](size_t b, size_t e, const openvdb::FloatTree& tree) {
-            detail::fillPayloadAlpha(payloads, b, e, tree);
-        });
+    if (v.surfaceRgba) {
+        detail::fillPayloadRgba(payloads, *v.surfaceRgba);
+    } else {
+        source.fillPayloads<openvdb::Vec3SGrid>(
+            "color", v.color, payloads, [&](size_t b, size_t e, const openvdb::Vec3STree& tree) {
+                detail::fillPayloadColor(payloads, b, e, tree);
+            });
+        source.fillPayloads<openvdb::FloatGrid>(
+            "alpha", v.alpha, payloads, [&](size_t b, size_t e, const openvdb::FloatTree& tree) {
+                detail::fillPayloadAlpha(payloads, b, e, tree);
+            });
+    }
     if (v.hasTone())
         for (size_t c = 0; c < 5; ++c)
             source.fillPayloads<openvdb::FloatGrid>(

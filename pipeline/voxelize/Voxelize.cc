@@ -184,6 +184,7 @@ struct BlockResult {
     TreePieces<openvdb::BoolTree> surface;
     TreePieces<openvdb::Vec3STree> color;
     TreePieces<openvdb::FloatTree> alpha;
+    SurfaceRgba rgba; // instead of color and alpha, with VoxelizeSettings::compactRgba
     std::array<TreePieces<openvdb::FloatTree>, 5> tone; // only for objects with cmykg
     std::vector<uint64_t> owned, surfaceCount;
     std::vector<char> boundaryShared;
@@ -278,7 +279,9 @@ VoxelizePlan planVoxelization(const std::vector<VoxelizeObject>& objects,
     plan.estimatedSurfaceVoxels = surfaceEstimate;
     // Per surface voxel: its share of dense leaves in five grids (~8 voxels per leaf column),
     // crossings and working copies; calibrated on the bunny and armadillo (docs/benchmarks.md).
-    plan.estimatedBytes = surfaceEstimate * 160.0 + meshBytes + 64e6;
+    // Without the colour and alpha grids (compactRgba) about a third of that: calibrated on
+    // metamer print of the default scene at 60 and 123 mm (35–48 B measured).
+    plan.estimatedBytes = surfaceEstimate * (settings.compactRgba ? 50.0 : 160.0) + meshBytes + 64e6;
     const double limit = settings.memoryLimitBytes
                              ? double(settings.memoryLimitBytes)
                              : 0.8 * double(availableMemoryBytes());
@@ -424,6 +427,7 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
             std::vector<detail::Box> candidateBoxes;
             Runs covered, next, owned, interior, boundary;
             std::vector<ShadeSample> samples;
+            std::array<glm::vec4, 512> leafRgba; // with compactRgba: one leaf's, by offset
             for (size_t b = range.begin(); b != range.end(); ++b) {
                 BlockResult& res = results[b];
                 res.solids.resize(size_t(solidSlots));
@@ -569,25 +573,46 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
                 for (size_t v = 0; v < surfaceVoxels.size(); ++v)
                     chunkOf.emplace_back(surfaceVoxels[v].ijk.z() / kLeaf, v);
                 std::sort(chunkOf.begin(), chunkOf.end());
+                if (settings.compactRgba) res.rgba.values.reserve(surfaceVoxels.size());
                 for (size_t s = 0; s < chunkOf.size();) {
                     const size_t chunkBegin = s;
                     const int32_t cz = chunkOf[s].first;
                     const openvdb::Coord origin(bi * kLeaf, bj * kLeaf, cz * kLeaf);
                     auto* sl = new openvdb::BoolTree::LeafNodeType(origin, false, false);
-                    auto* cl = new openvdb::Vec3STree::LeafNodeType(
-                        origin, openvdb::Vec3s(0.0f), false);
-                    auto* al = new openvdb::FloatTree::LeafNodeType(origin, 0.0f, false);
-                    for (; s < chunkOf.size() && chunkOf[s].first == cz; ++s) {
-                        const size_t v = chunkOf[s].second;
-                        const openvdb::Coord& q = surfaceVoxels[v].ijk;
-                        const openvdb::Index off = sl->coordToOffset(q);
-                        sl->setValueOn(off, true);
-                        cl->setValueOn(off, openvdb::Vec3s(rgba[v].r, rgba[v].g, rgba[v].b));
-                        al->setValueOn(off, rgba[v].a);
+                    if (settings.compactRgba) {
+                        // The leaf's RGBA in offset order, as the grids would hold them.
+                        std::array<glm::vec4, 512>& byOffset = leafRgba;
+                        for (; s < chunkOf.size() && chunkOf[s].first == cz; ++s) {
+                            const size_t v = chunkOf[s].second;
+                            const openvdb::Index off = sl->coordToOffset(surfaceVoxels[v].ijk);
+                            sl->setValueOn(off, true);
+                            byOffset[off] = rgba[v];
+                        }
+                        std::array<uint64_t, 8> mask{};
+                        std::array<glm::vec4, 512> packed;
+                        size_t count = 0;
+                        for (auto it = sl->getValueMask().beginOn(); it; ++it) {
+                            const openvdb::Index off = it.pos();
+                            mask[off >> 6] |= uint64_t(1) << (off & 63);
+                            packed[count++] = byOffset[off];
+                        }
+                        res.rgba.add(origin, mask, packed.data(), count);
+                    } else {
+                        auto* cl = new openvdb::Vec3STree::LeafNodeType(
+                            origin, openvdb::Vec3s(0.0f), false);
+                        auto* al = new openvdb::FloatTree::LeafNodeType(origin, 0.0f, false);
+                        for (; s < chunkOf.size() && chunkOf[s].first == cz; ++s) {
+                            const size_t v = chunkOf[s].second;
+                            const openvdb::Coord& q = surfaceVoxels[v].ijk;
+                            const openvdb::Index off = sl->coordToOffset(q);
+                            sl->setValueOn(off, true);
+                            cl->setValueOn(off, openvdb::Vec3s(rgba[v].r, rgba[v].g, rgba[v].b));
+                            al->setValueOn(off, rgba[v].a);
+                        }
+                        res.color.leaves.push_back(cl);
+                        res.alpha.leaves.push_back(al);
                     }
                     res.surface.leaves.push_back(sl);
-                    res.color.leaves.push_back(cl);
-                    res.alpha.leaves.push_back(al);
                     if (anyTone) emitToneLeaves(objects, surfaceVoxels, chunkOf, chunkBegin, s,
                                                 origin, res.tone);
                 }
@@ -605,6 +630,16 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
     out.surface = openvdb::BoolGrid::create(false);
     out.color = openvdb::Vec3SGrid::create(openvdb::Vec3s(0.0f));
     out.alpha = openvdb::FloatGrid::create(0.0f);
+    if (settings.compactRgba) {
+        out.surfaceRgba = std::make_shared<SurfaceRgba>();
+        size_t leaves = 0, values = 0;
+        for (const BlockResult& r : results) {
+            leaves += r.rgba.leaves.size();
+            values += r.rgba.values.size();
+        }
+        out.surfaceRgba->leaves.reserve(leaves);
+        out.surfaceRgba->values.reserve(values);
+    }
     if (anyTone)
         for (auto& g : out.tone) g = openvdb::FloatGrid::create(kNoTone);
     {
@@ -629,6 +664,12 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
             r.surface.insertInto(out.surface->tree());
             r.color.insertInto(out.color->tree());
             r.alpha.insertInto(out.alpha->tree());
+            if (out.surfaceRgba) {
+                for (const SurfaceRgba::Leaf& leaf : r.rgba.leaves)
+                    out.surfaceRgba->add(leaf.origin, leaf.mask, r.rgba.values.data() + leaf.first,
+                                         leaf.count());
+                r.rgba = SurfaceRgba(); // free the block's copy as it goes
+            }
             if (anyTone)
                 for (size_t c = 0; c < 5; ++c) r.tone[c].insertInto(out.tone[c]->tree());
             for (size_t s = 0; s < r.solids.size(); ++s)
@@ -640,6 +681,7 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
             }
         }
         results.clear();
+        if (out.surfaceRgba) out.surfaceRgba->finish();
         openvdb::tools::prune(out.object->tree());
         for (auto& g : out.solids) openvdb::tools::prune(g->tree());
     }

@@ -662,3 +662,59 @@ TEST(SliceStream, HoldsNoGridAndLessThanTheGrids) {
     EXPECT_EQ(stream.volume().object->activeVoxelCount(), 0u);
     EXPECT_EQ(stream.volume().color->activeVoxelCount(), 0u);
 }
+
+TEST(SliceStream, CompactRgbaGivesTheGridsValues) {
+    // metamer print voxelizes with compactRgba: the same surface, the colour and alpha kept by
+    // leaf instead of as grids. Oracle: the grids of the ordinary voxelization, voxel by voxel,
+    // with colours that vary per vertex so that every surface voxel has its own.
+    for (uint32_t seed : {1u, 2u, 3u, 4u}) {
+        SCOPED_TRACE("seed " + std::to_string(seed));
+        std::vector<VoxelizeObject> objects = randomScene(seed);
+        std::mt19937 rng(seed);
+        std::uniform_real_distribution<float> u(0.0f, 1.0f);
+        for (VoxelizeObject& o : objects) {
+            o.rgba.reset();
+            o.mesh.vertexColors.resize(o.mesh.positions.size());
+            for (glm::vec4& c : o.mesh.vertexColors) c = {u(rng), u(rng), u(rng), u(rng)};
+        }
+        VoxelizeSettings settings;
+        settings.voxelSize = kVoxel;
+        TextureSampler textures;
+        std::vector<VoxelizeObject> copy = objects;
+        const SurfaceVolume grids = voxelize(objects, settings, textures);
+        settings.compactRgba = true;
+        const SurfaceVolume compact = voxelize(copy, settings, textures);
+        ASSERT_TRUE(compact.surfaceRgba);
+        EXPECT_EQ(compact.color->activeVoxelCount(), 0u);
+        EXPECT_EQ(compact.alpha->activeVoxelCount(), 0u);
+        EXPECT_EQ(compact.surfaceRgba->values.size(), grids.surface->activeVoxelCount());
+        // Every voxel of the box (and one layer around it): an entry exactly on the surface
+        // voxels, holding the grids' floats.
+        size_t hint = SIZE_MAX, found = 0;
+        for (int32_t z = -1; z <= grids.dims.z; ++z)
+            for (int32_t y = -1; y <= grids.dims.y; ++y)
+                for (int32_t x = -1; x <= grids.dims.x; ++x) {
+                    const openvdb::Coord c(x, y, z);
+                    const glm::vec4* v = compact.surfaceRgba->find(c, hint);
+                    ASSERT_EQ(v != nullptr, grids.surface->tree().isValueOn(c)) << c;
+                    if (!v) continue;
+                    ++found;
+                    const openvdb::Vec3s rgb = grids.color->tree().getValue(c);
+                    ASSERT_EQ(*v, glm::vec4(rgb.x(), rgb.y(), rgb.z(),
+                                            grids.alpha->tree().getValue(c)))
+                        << c;
+                }
+        EXPECT_EQ(found, compact.surfaceRgba->values.size());
+        EXPECT_GT(found, 1000u);
+        // The stream gives the same payload table and the same slices.
+        SliceStream a(grids), b(compact);
+        EXPECT_EQ(a.payloads().voxel, b.payloads().voxel);
+        EXPECT_EQ(a.payloads().rgba, b.payloads().rgba);
+        const std::vector<Slice> sa = streamAll(grids), sb = streamAll(compact);
+        ASSERT_EQ(sa.size(), sb.size());
+        for (size_t z = 0; z < sa.size(); ++z) EXPECT_TRUE(sameBytes(sa[z], sb[z])) << z;
+        // Such a volume has no colour grid to write.
+        EXPECT_THROW(writeSurfaceVolume(tempVdb("compact"), compact, "test"), Error);
+        EXPECT_FALSE(std::filesystem::exists(tempVdb("compact")));
+    }
+}

@@ -23,9 +23,11 @@
 #include <openvdb/openvdb.h>
 
 #include <glm/vec3.hpp>
+#include <glm/vec4.hpp>
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -47,6 +49,35 @@ struct ObjectInfo {
     bool boundaryShared = false;
 };
 
+/// The surface voxels' RGBA kept by 8³ leaf instead of as the color and alpha grids: about
+/// 18 B per surface voxel, where the two grids' leaves hold 14 B for each of the 512 voxels
+/// of every leaf the thin surface touches (~200 B per surface voxel). `metamer print`, which
+/// writes no surface.vdb, voxelizes into it (VoxelizeSettings::compactRgba); the slice stream
+/// reads the payloads' RGBA from it. The values are the floats the grids would hold.
+struct SurfaceRgba {
+    struct Leaf {
+        openvdb::Coord origin;             ///< multiple of 8 in x, y, z
+        std::array<uint64_t, 8> mask{};    ///< surface voxels by leaf offset (x·64 + y·8 + z)
+        uint64_t first = 0;                ///< index of the leaf's first value in `values`
+        size_t count() const {
+            size_t n = 0;
+            for (uint64_t w : mask) n += size_t(__builtin_popcountll(w));
+            return n;
+        }
+    };
+    std::vector<Leaf> leaves;      ///< sorted by origin (x, then y, then z) once finish()ed
+    std::vector<glm::vec4> values; ///< by leaf, then by ascending leaf offset
+
+    /// Appends a leaf: rgba holds its surface voxels' values in ascending offset order.
+    void add(const openvdb::Coord& origin, const std::array<uint64_t, 8>& mask,
+             const glm::vec4* rgba, size_t count);
+    /// Sorts the leaves for find(); call once after the last add().
+    void finish();
+    /// The RGBA of the surface voxel ijk, or nullptr if ijk is not one. hint: the leaf index
+    /// of the previous lookup (consecutive lookups in one leaf skip the search); updated.
+    const glm::vec4* find(const openvdb::Coord& ijk, size_t& hint) const;
+};
+
 struct SurfaceVolume {
     glm::dvec3 voxelSize{0.0};    ///< mm
     glm::dvec3 originMm{0.0};     ///< minimum corner of voxel (0,0,0), mm
@@ -62,6 +93,9 @@ struct SurfaceVolume {
     /// Optional tonal values (C, M, Y, K, γ), named kToneGridNames; all null or all set.
     std::array<openvdb::FloatGrid::Ptr, 5> tone;
     bool hasTone() const { return tone[0] != nullptr; }
+    /// Set instead of the color and alpha voxels (those grids are then empty) when voxelized
+    /// with VoxelizeSettings::compactRgba; never written to or read from a file.
+    std::shared_ptr<SurfaceRgba> surfaceRgba;
 };
 
 /// Names of the five tone grids, in the order C, M, Y, K, γ.
