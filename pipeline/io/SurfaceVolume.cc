@@ -68,17 +68,31 @@ void SurfaceRgba::add(const openvdb::Coord& origin, const std::array<uint64_t, 8
     values.insert(values.end(), rgba, rgba + count);
 }
 
+namespace {
+
+// Leaves in (z, y, x) order of their origins, the order of the payload table: lookups in that
+// order find their leaf at the hint or just after it.
+bool zyxLess(const openvdb::Coord& a, const openvdb::Coord& b) {
+    if (a.z() != b.z()) return a.z() < b.z();
+    if (a.y() != b.y()) return a.y() < b.y();
+    return a.x() < b.x();
+}
+
+} // namespace
+
 void SurfaceRgba::finish() {
     std::sort(leaves.begin(), leaves.end(),
-              [](const Leaf& a, const Leaf& b) { return a.origin < b.origin; });
+              [](const Leaf& a, const Leaf& b) { return zyxLess(a.origin, b.origin); });
 }
 
 const glm::vec4* SurfaceRgba::find(const openvdb::Coord& ijk, size_t& hint) const {
     const openvdb::Coord origin(ijk.x() & ~7, ijk.y() & ~7, ijk.z() & ~7);
-    if (hint >= leaves.size() || leaves[hint].origin != origin) {
+    if (hint + 1 < leaves.size() && leaves[hint + 1].origin == origin) {
+        ++hint;
+    } else if (hint >= leaves.size() || leaves[hint].origin != origin) {
         const auto it = std::lower_bound(
             leaves.begin(), leaves.end(), origin,
-            [](const Leaf& l, const openvdb::Coord& c) { return l.origin < c; });
+            [](const Leaf& l, const openvdb::Coord& c) { return zyxLess(l.origin, c); });
         if (it == leaves.end() || it->origin != origin) return nullptr;
         hint = size_t(it - leaves.begin());
     }

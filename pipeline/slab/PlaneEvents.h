@@ -45,18 +45,36 @@ public:
     /// clip that covers them). Slices must be appended in ascending order without gaps.
     template <typename TreeT> void append(const TreeT& tree, int32_t z0, int32_t z1) {
         using V = typename TreeT::ValueType;
-        PlaneReader<TreeT> reader;
+        using Reader = PlaneReader<TreeT>;
+        Reader reader;
         tbb::enumerable_thread_specific<std::vector<std::pair<uint32_t, T>>> found;
         std::vector<T> plane(mCurrent.size());
         const size_t W = size_t(mWidth);
+        // Only where this tree can be nonzero, or an earlier slab left a nonzero value, can a
+        // column change: whole planes are read and compared there (a small object's solid in a
+        // large print costs its own rectangle per slice, not the print's).
+        typename Reader::Clip box = Reader::support(tree, {0, mWidth - 1, 0, mHeight - 1});
+        if (mBox[0] <= mBox[1]) {
+            if (box.x0 > box.x1 || box.y0 > box.y1) box = {mBox[0], mBox[1], mBox[2], mBox[3]};
+            box = {std::min(box.x0, mBox[0]), std::max(box.x1, mBox[1]),
+                   std::min(box.y0, mBox[2]), std::max(box.y1, mBox[3])};
+        }
+        if (box.x0 > box.x1 || box.y0 > box.y1) { // all zero, as before: no event
+            for (int32_t z = z0; z <= z1; ++z)
+                mSliceStart[size_t(z) + 1] = uint32_t(mColumn.size());
+            mNextZ = z1 + 1;
+            return;
+        }
         for (int32_t z = z0; z <= z1; ++z) {
             const bool whole = z == z0 || (z & 7) == 0;
-            reader.collect(tree, z, {0, mWidth - 1, 0, mHeight - 1});
+            reader.collect(tree, z, box);
             for (auto& f : found) f.clear();
             T* cur = mCurrent.data();
             if (whole) {
-                std::fill(plane.begin(), plane.end(), T(0));
                 T* p = plane.data();
+                for (int32_t y = box.y0; y <= box.y1; ++y)
+                    std::fill(p + size_t(y) * W + size_t(box.x0),
+                              p + size_t(y) * W + size_t(box.x1) + 1, T(0));
                 tbb::parallel_for(size_t(0), reader.itemCount(), [&](size_t k) {
                     reader.run(
                         k,
@@ -69,9 +87,10 @@ public:
                                 p[size_t(y) * W + size_t(x0 + i)] = T(v[i]);
                         });
                 });
-                tbb::parallel_for(int32_t(0), mHeight, [&](int32_t y) {
+                tbb::parallel_for(box.y0, box.y1 + 1, [&](int32_t y) {
                     auto& local = found.local();
-                    for (size_t c = size_t(y) * W, e = c + W; c < e; ++c)
+                    for (size_t c = size_t(y) * W + size_t(box.x0), e = size_t(y) * W + size_t(box.x1);
+                         c <= e; ++c)
                         if (p[c] != cur[c]) local.emplace_back(uint32_t(c), p[c]);
                 });
             } else {
@@ -97,6 +116,13 @@ public:
                 mColumn.push_back(c);
                 mValue.push_back(v);
                 cur[c] = v;
+                if (v != T(0)) {
+                    const int32_t x = int32_t(c % uint32_t(mWidth)), y = int32_t(c / uint32_t(mWidth));
+                    mBox[0] = std::min(mBox[0], x);
+                    mBox[1] = std::max(mBox[1], x);
+                    mBox[2] = std::min(mBox[2], y);
+                    mBox[3] = std::max(mBox[3], y);
+                }
             }
             mSliceStart[size_t(z) + 1] = uint32_t(mColumn.size());
         }
@@ -105,15 +131,6 @@ public:
 
     /// Ends the record; slices never appended stay equal to the last appended one.
     void finish() {
-        for (size_t e = 0; e < mColumn.size(); ++e) {
-            if (mValue[e] == T(0)) continue;
-            const int32_t x = int32_t(mColumn[e] % uint32_t(mWidth));
-            const int32_t y = int32_t(mColumn[e] / uint32_t(mWidth));
-            mBox[0] = std::min(mBox[0], x);
-            mBox[1] = std::max(mBox[1], x);
-            mBox[2] = std::min(mBox[2], y);
-            mBox[3] = std::max(mBox[3], y);
-        }
         for (size_t z = size_t(std::max(mNextZ, 0)) + 1; z < mSliceStart.size(); ++z)
             mSliceStart[z] = uint32_t(mColumn.size());
         mCurrent = std::vector<T>(); // only needed while appending

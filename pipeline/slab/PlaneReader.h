@@ -69,6 +69,34 @@ public:
         }
     }
 
+    /// The x–y rectangle of every node of tree that can hold a nonzero value (leaves whole,
+    /// nonzero tiles of every level), intersected with within (x0 > x1 or y0 > y1: none).
+    /// Every plane of the tree is 0 outside it.
+    static Clip support(const TreeT& tree, const Clip& within) {
+        int32_t b[4] = {INT32_MAX, INT32_MIN, INT32_MAX, INT32_MIN};
+        auto add = [&](const openvdb::Coord& o, int32_t dim) {
+            b[0] = std::min(b[0], o.x());
+            b[1] = std::max(b[1], o.x() + dim - 1);
+            b[2] = std::min(b[2], o.y());
+            b[3] = std::max(b[3], o.y() + dim - 1);
+        };
+        const RootT& root = tree.root();
+        for (auto it = root.cbeginValueAll(); it; ++it)
+            if (*it != ValueT(0)) add(it.getCoord(), int32_t(Node2::DIM));
+        for (auto n2 = root.cbeginChildOn(); n2; ++n2) {
+            for (auto t = n2->cbeginValueAll(); t; ++t)
+                if (*t != ValueT(0)) add(t.getCoord(), int32_t(Node1::DIM));
+            for (auto n1 = n2->cbeginChildOn(); n1; ++n1) {
+                for (auto t = n1->cbeginValueAll(); t; ++t)
+                    if (*t != ValueT(0)) add(t.getCoord(), int32_t(LeafT::DIM));
+                for (auto leaf = n1->cbeginChildOn(); leaf; ++leaf)
+                    add(leaf->origin(), int32_t(LeafT::DIM));
+            }
+        }
+        return {std::max(b[0], within.x0), std::min(b[1], within.x1), std::max(b[2], within.y0),
+                std::min(b[3], within.y1)};
+    }
+
     size_t itemCount() const { return mRows.size() + mTiles.size(); }
 
     /// Runs item k: calls fill(x0, x1, y, value) for each row segment of uniform value

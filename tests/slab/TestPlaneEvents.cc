@@ -77,3 +77,34 @@ TEST(PlaneEvents, BoolSolidsAndTheirColumns) {
     EXPECT_EQ(box[2], 1);
     EXPECT_EQ(box[3], 25);
 }
+
+TEST(PlaneEvents, SlabsOfClippedTreesWhereAnEarlierPartEnds) {
+    // Each slab read from its own clip of the grid (as from a file): a part that ends in the
+    // first slab lies outside the second clip's nodes, and its columns must still fall to 0;
+    // a small part far from the others changes only its own columns; inactive nonzero values
+    // count as the reader reads them.
+    openvdb::initialize();
+    const int32_t W = 300, H = 260, D = 120;
+    openvdb::Int32Tree tree(0);
+    tree.fill(openvdb::CoordBBox(openvdb::Coord(5, 7, 0), openvdb::Coord(60, 50, 47)), 4);
+    tree.fill(openvdb::CoordBBox(openvdb::Coord(200, 180, 30), openvdb::Coord(213, 190, 110)), 9);
+    tree.fill(openvdb::CoordBBox(openvdb::Coord(140, 20, 64), openvdb::Coord(271, 151, 95)), 2);
+    tree.setValueOff(openvdb::Coord(290, 250, 70), 5);
+    tree.setValueOn(openvdb::Coord(1, 255, 119), 3);
+    auto clip = [&](int32_t z0, int32_t z1) {
+        openvdb::Int32Tree t(tree);
+        t.clip(openvdb::CoordBBox(openvdb::Coord(0, 0, z0), openvdb::Coord(W - 1, H - 1, z1)));
+        return t;
+    };
+    metamer::detail::PlaneEvents<int32_t> events;
+    events.reset(W, H, D);
+    for (const auto& [z0, z1] : {std::pair{0, 47}, std::pair{48, 77}, std::pair{78, D - 1}})
+        events.append(clip(z0, z1), z0, z1);
+    events.finish();
+    expectReplayMatches(tree, events, W, H, D);
+    const int32_t* box = events.nonzeroColumns();
+    EXPECT_EQ(box[0], 1);
+    EXPECT_EQ(box[1], 290);
+    EXPECT_EQ(box[2], 7);
+    EXPECT_EQ(box[3], 255);
+}

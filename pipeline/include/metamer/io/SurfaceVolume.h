@@ -65,7 +65,7 @@ struct SurfaceRgba {
             return n;
         }
     };
-    std::vector<Leaf> leaves;      ///< sorted by origin (x, then y, then z) once finish()ed
+    std::vector<Leaf> leaves;      ///< sorted by origin (z, then y, then x) once finish()ed
     std::vector<glm::vec4> values; ///< by leaf, then by ascending leaf offset
 
     /// Appends a leaf: rgba holds its surface voxels' values in ascending offset order.
