@@ -31,6 +31,16 @@ void expectReplayMatches(const TreeT& tree, const metamer::detail::PlaneEvents<T
     EXPECT_EQ(bad, 0);
 }
 
+template <typename T>
+void expectNonzeroColumns(const metamer::detail::PlaneEvents<T>& events, int32_t x0, int32_t x1,
+                          int32_t y0, int32_t y1) {
+    const int32_t* box = events.nonzeroColumns();
+    EXPECT_EQ(box[0], x0);
+    EXPECT_EQ(box[1], x1);
+    EXPECT_EQ(box[2], y0);
+    EXPECT_EQ(box[3], y1);
+}
+
 } // namespace
 
 TEST(PlaneEvents, ReplayReproducesEveryPlaneOfTilesAndLeaves) {
@@ -71,11 +81,7 @@ TEST(PlaneEvents, BoolSolidsAndTheirColumns) {
     events.append(tree, 0, D - 1);
     events.finish();
     expectReplayMatches(tree, events, W, H, D);
-    const int32_t* box = events.nonzeroColumns();
-    EXPECT_EQ(box[0], 3);
-    EXPECT_EQ(box[1], 30);
-    EXPECT_EQ(box[2], 1);
-    EXPECT_EQ(box[3], 25);
+    expectNonzeroColumns(events, 3, 30, 1, 25);
 }
 
 TEST(PlaneEvents, SlabsOfClippedTreesWhereAnEarlierPartEnds) {
@@ -102,9 +108,5 @@ TEST(PlaneEvents, SlabsOfClippedTreesWhereAnEarlierPartEnds) {
         events.append(clip(z0, z1), z0, z1);
     events.finish();
     expectReplayMatches(tree, events, W, H, D);
-    const int32_t* box = events.nonzeroColumns();
-    EXPECT_EQ(box[0], 1);
-    EXPECT_EQ(box[1], 290);
-    EXPECT_EQ(box[2], 7);
-    EXPECT_EQ(box[3], 255);
+    expectNonzeroColumns(events, 1, 290, 7, 255);
 }
