@@ -171,13 +171,12 @@ int main(int argc, char** argv) {
                             all.push_back(m);
                             if (region && m > 0.3 && std::getenv("BENCH_LINK_LIST")) {
                                 std::printf("    jump %.3f along %s between node", m, inputs[axis]);
-                                for (const int* q : {c, d})
-                                    std::printf(" (%d %d %d %d: %.3f %.3f %.3f %.3f %.3f)", q[0], q[1],
-                                                q[2], q[3], link.table[nodeIndex(q) * 5] / 65535.0,
-                                                link.table[nodeIndex(q) * 5 + 1] / 65535.0,
-                                                link.table[nodeIndex(q) * 5 + 2] / 65535.0,
-                                                link.table[nodeIndex(q) * 5 + 3] / 65535.0,
-                                                link.table[nodeIndex(q) * 5 + 4] / 65535.0);
+                                for (const int* q : {c, d}) {
+                                    std::printf(" (%d %d %d %d:", q[0], q[1], q[2], q[3]);
+                                    for (size_t o = 0; o < 5; ++o)
+                                        std::printf(" %.3f", link.table[nodeIndex(q) * 5 + o] / 65535.0);
+                                    std::printf(")");
+                                }
                                 std::printf("\n");
                             }
                         }

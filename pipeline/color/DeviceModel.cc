@@ -36,24 +36,38 @@ double lerp(double a, double b, double u) { return a + u * (b - a); }
 
 } // namespace
 
-double DeviceModel::Boundary::at(double hue, double elevation) const {
-    // Bilinear between bin centres; hue wraps, elevation clamps.
+namespace {
+
+/// The four direction bins around continuous bin coordinates (hue wraps, elevation clamps)
+/// and the position between their centres.
+struct BinCorners {
+    int ha, hb, e0;
+    double fh, fe;
+};
+
+BinCorners binCorners(double hue, double elevation) {
     const double hu = hue - 0.5, eu = std::clamp(elevation - 0.5, 0.0, kElevationBins - 1.0);
     const int h0 = int(std::floor(hu)), e0 = std::min(int(eu), kElevationBins - 2);
-    const double fh = hu - h0, fe = eu - e0;
-    const int ha = (h0 % kHueBins + kHueBins) % kHueBins, hb = (ha + 1) % kHueBins;
+    const int ha = (h0 % kHueBins + kHueBins) % kHueBins;
+    return {ha, (ha + 1) % kHueBins, e0, hu - h0, eu - e0};
+}
+
+} // namespace
+
+double DeviceModel::Boundary::at(double hue, double elevation) const {
+    // Bilinear between bin centres.
+    const BinCorners c = binCorners(hue, elevation);
     auto r = [&](int h, int e) { return radius[size_t(h * kElevationBins + e)]; };
-    return lerp(lerp(r(ha, e0), r(hb, e0), fh), lerp(r(ha, e0 + 1), r(hb, e0 + 1), fh), fe);
+    return lerp(lerp(r(c.ha, c.e0), r(c.hb, c.e0), c.fh),
+                lerp(r(c.ha, c.e0 + 1), r(c.hb, c.e0 + 1), c.fh), c.fe);
 }
 
 double DeviceModel::Boundary::lowest(double hue, double elevation) const {
     // The four bins at() blends: each holds the largest radius of its samples, in whatever
     // direction of the bin that lies, so the blend can overstate the boundary between them.
-    const double hu = hue - 0.5, eu = std::clamp(elevation - 0.5, 0.0, kElevationBins - 1.0);
-    const int h0 = int(std::floor(hu)), e0 = std::min(int(eu), kElevationBins - 2);
-    const int ha = (h0 % kHueBins + kHueBins) % kHueBins, hb = (ha + 1) % kHueBins;
+    const BinCorners c = binCorners(hue, elevation);
     auto r = [&](int h, int e) { return radius[size_t(h * kElevationBins + e)]; };
-    return std::min({r(ha, e0), r(hb, e0), r(ha, e0 + 1), r(hb, e0 + 1)});
+    return std::min({r(c.ha, c.e0), r(c.hb, c.e0), r(c.ha, c.e0 + 1), r(c.hb, c.e0 + 1)});
 }
 
 DeviceModel::DeviceModel(PrinterModel printer) : mPrinter(std::move(printer)) {

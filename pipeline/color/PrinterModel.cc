@@ -267,28 +267,31 @@ void PrinterModel::cacheLevelCoverage() {
     }
 }
 
-// The same operations as effectiveCoverage, in the same order (so the same bits), with the
-// rows chosen by the caller. mode: 0 no ramps, 1 row k alone, 2 rows k and k + 1.
-double PrinterModel::coverageBetweenRows(int h, size_t k, double u, int mode, double t,
-                                         int level) const {
+PrinterModel::GammaRows PrinterModel::gammaRows(int h, double gamma) const {
     const auto& rows = mLinearisation[size_t(h)];
-    auto one = [&](size_t r) {
-        return level >= 0 ? mLevelCoverage[size_t(h)][r][size_t(level)] : rowCoverage(rows[r], t);
+    GammaRows r;
+    if (rows.empty()) r.mode = 0;
+    else if (rows.size() == 1 || gamma <= rows.front().gamma) r.mode = 1;
+    else if (gamma >= rows.back().gamma) r.mode = 1, r.k = rows.size() - 1;
+    else {
+        while (r.k + 2 < rows.size() && rows[r.k + 1].gamma <= gamma) ++r.k;
+        r.u = (gamma - rows[r.k].gamma) / (rows[r.k + 1].gamma - rows[r.k].gamma);
+    }
+    return r;
+}
+
+double PrinterModel::coverageBetweenRows(int h, const GammaRows& r, double t, int level) const {
+    const auto& rows = mLinearisation[size_t(h)];
+    auto one = [&](size_t k) {
+        return level >= 0 ? mLevelCoverage[size_t(h)][k][size_t(level)] : rowCoverage(rows[k], t);
     };
-    if (mode == 0) return t;
-    if (mode == 1) return one(k);
-    return (1.0 - u) * one(k) + u * one(k + 1);
+    if (r.mode == 0) return t;
+    if (r.mode == 1) return one(r.k);
+    return (1.0 - r.u) * one(r.k) + r.u * one(r.k + 1);
 }
 
 double PrinterModel::effectiveCoverage(int h, double t, double gamma) const {
-    const auto& rows = mLinearisation[size_t(h)];
-    if (rows.empty()) return t;
-    if (rows.size() == 1 || gamma <= rows.front().gamma) return rowCoverage(rows.front(), t);
-    if (gamma >= rows.back().gamma) return rowCoverage(rows.back(), t);
-    size_t k = 0;
-    while (k + 2 < rows.size() && rows[k + 1].gamma <= gamma) ++k;
-    const double u = (gamma - rows[k].gamma) / (rows[k + 1].gamma - rows[k].gamma);
-    return (1.0 - u) * rowCoverage(rows[k], t) + u * rowCoverage(rows[k + 1], t);
+    return coverageBetweenRows(h, gammaRows(h, gamma), t, -1);
 }
 
 PrinterModel PrinterModel::fitWithLevels(const PatchSet& set,
@@ -335,21 +338,11 @@ void PrinterModel::predict(const Tone& toneIn, glm::dvec3& xyz, double& alpha) c
             continue;
         }
         // Cell coordinate in effective coverage (ALGORITHMS §4), so the ramps are reproduced.
-        // The γ rows as effectiveCoverage chooses them, once for the three coverages.
-        const auto& rows = mLinearisation[size_t(d)];
-        size_t row = 0;
-        double ru = 0.0;
-        int mode = 2;
-        if (rows.empty()) mode = 0;
-        else if (rows.size() == 1 || gamma <= rows.front().gamma) mode = 1;
-        else if (gamma >= rows.back().gamma) mode = 1, row = rows.size() - 1;
-        else {
-            while (row + 2 < rows.size() && rows[row + 1].gamma <= gamma) ++row;
-            ru = (gamma - rows[row].gamma) / (rows[row + 1].gamma - rows[row].gamma);
-        }
-        const double a0 = coverageBetweenRows(d, row, ru, mode, L[k], int(k));
-        const double a1 = coverageBetweenRows(d, row, ru, mode, L[k + 1], int(k + 1));
-        const double e = coverageBetweenRows(d, row, ru, mode, tone[size_t(d)], -1);
+        // The γ rows found once for the three coverages.
+        const GammaRows rows = gammaRows(d, gamma);
+        const double a0 = coverageBetweenRows(d, rows, L[k], int(k));
+        const double a1 = coverageBetweenRows(d, rows, L[k + 1], int(k + 1));
+        const double e = coverageBetweenRows(d, rows, tone[size_t(d)], -1);
         u[size_t(d)] = a1 - a0 > 1e-9 ? clamp01((e - a0) / (a1 - a0)) : clamp01(nominal);
     }
     // Vertex v of the cell (bit d: the upper level in dimension d) has the weight

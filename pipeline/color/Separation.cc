@@ -563,33 +563,27 @@ Tone separateColourAlpha(const LabSolver& solver, const ForwardIndex& index,
                          double blackGeneration, const std::vector<Tone>& neighbours) {
     Tone found{};
     bool ok = false;
+    // A solve for colour and α from start; true (and found set) if it reaches both.
+    auto from = [&](Tone t) {
+        if (reaches(solver.solve(t, target, alpha, kAllTones))) found = t, ok = true;
+        return ok;
+    };
     // First the neighbouring nodes' tones (this colour at the α node below, the previous
     // colour at this α): a solve from them stays on their piece of the family where it goes
     // on, so the table does not jump between pieces from node to node.
-    for (const Tone& n : neighbours) {
-        Tone t = n;
-        if (reaches(solver.solve(t, target, alpha, kAllTones))) {
-            found = t, ok = true;
-            break;
-        }
-    }
+    for (const Tone& n : neighbours)
+        if (from(n)) break;
     // Starts: the tones found for the colour, nearest α first (the colour's fibre can fall
     // apart, and a start on the wrong piece does not reach the α).
     std::vector<std::pair<double, Tone>> starts;
     for (const auto& p : range.points) starts.push_back({std::abs(p.first - alpha), p.second});
     std::stable_sort(starts.begin(), starts.end(),
                      [](const auto& x, const auto& y) { return x.first < y.first; });
-    for (size_t i = 0; i < std::min<size_t>(starts.size(), 5) && !ok; ++i) {
-        Tone t = starts[i].second;
-        if (reaches(solver.solve(t, target, alpha, kAllTones))) found = t, ok = true;
-    }
+    for (size_t i = 0; i < std::min<size_t>(starts.size(), 5) && !ok; ++i) from(starts[i].second);
     // Then the forward samples nearest the colour and the α.
     if (!ok)
-        for (Tone t : index.nearest(target, alpha, 4, kSeedRadius))
-            if (reaches(solver.solve(t, target, alpha, kAllTones))) {
-                found = t, ok = true;
-                break;
-            }
+        for (const Tone& t : index.nearest(target, alpha, 4, kSeedRadius))
+            if (from(t)) break;
     // Then a walk in α from the found tone nearest in α, in steps halved when one does not
     // reach (the piece of the family that holds the α may bend away from a straight solve).
     if (!ok && !starts.empty()) {

@@ -203,10 +203,11 @@ TEST(ColorDeviceLink, InGamutNodesRoundTrip) {
         const test::NodeRoundTrip r = test::roundTrip(model, link, node);
         dE.push_back(r.dE00);
         dA.push_back(r.dAlpha);
-        EXPECT_LE(r.dE00, 2.0) << "node L " << node.labAlpha[0] << " a " << node.labAlpha[1]
-                               << " b " << node.labAlpha[2] << " alpha " << node.labAlpha[3];
-        EXPECT_LE(r.dAlpha, 0.02) << "node L " << node.labAlpha[0] << " a " << node.labAlpha[1]
-                                  << " b " << node.labAlpha[2] << " alpha " << node.labAlpha[3];
+        SCOPED_TRACE("node L " + std::to_string(node.labAlpha[0]) + " a " +
+                     std::to_string(node.labAlpha[1]) + " b " + std::to_string(node.labAlpha[2]) +
+                     " alpha " + std::to_string(node.labAlpha[3]));
+        EXPECT_LE(r.dE00, 2.0);
+        EXPECT_LE(r.dAlpha, 0.02);
     }
     std::sort(dE.begin(), dE.end());
     std::sort(dA.begin(), dA.end());

@@ -83,9 +83,16 @@ private:
                                       int dims, double n);
     void buildLinearisation(const PatchSet& patches);
     double rowCoverage(const LinearisationRow& row, double t) const;
-    /// effectiveCoverage of colorant h at tone t, with its γ rows (k, k + 1, weight u) found
-    /// once per prediction; level ≥ 0: t is grid level `level`, whose coverages are cached.
-    double coverageBetweenRows(int h, size_t k, double u, int mode, double t, int level) const;
+    /// The linearisation rows of colorant h that effectiveCoverage blends at γ.
+    struct GammaRows {
+        size_t k = 0;  ///< the (first) row
+        double u = 0;  ///< weight of row k + 1
+        int mode = 2;  ///< 0: no rows (nominal tone), 1: row k alone, 2: rows k and k + 1
+    };
+    GammaRows gammaRows(int h, double gamma) const;
+    /// effectiveCoverage of colorant h at tone t with its rows found; level ≥ 0: t is grid
+    /// level `level`, whose coverages are cached.
+    double coverageBetweenRows(int h, const GammaRows& rows, double t, int level) const;
     /// Fills mLevelCoverage from mLinearisation and mLevels.
     void cacheLevelCoverage();
     size_t nodeIndex(const std::array<int, 5>& k) const;
