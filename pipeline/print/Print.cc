@@ -61,6 +61,14 @@ constexpr double kLayerPngBytesPerPixel = 0.08;  // the run encoder's layers (me
 constexpr int kTokens = 4;
 constexpr int kRing = kTokens + 3;
 
+// No surface.vdb is written: the surface RGBA is kept by leaf, not as colour and alpha grids
+// (the same values in about a tenth of the memory).
+VoxelizeSettings voxelizeSettings(const PrintSettings& settings) {
+    VoxelizeSettings s = settings.voxelize;
+    s.compactRgba = true;
+    return s;
+}
+
 std::string bytesText(double b) {
     char s[64];
     if (b >= 1e9) std::snprintf(s, sizeof s, "%.2f GB", b / 1e9);
@@ -123,18 +131,6 @@ std::string PrintPlan::summary() const {
                   bytesText(estimatedPeakBytes).c_str(), bytesText(estimatedOutputBytes).c_str());
     return s;
 }
-
-namespace {
-
-// No surface.vdb is written: the surface RGBA is kept by leaf, not as colour and alpha grids
-// (the same values in about a tenth of the memory).
-VoxelizeSettings voxelizeSettings(const PrintSettings& settings) {
-    VoxelizeSettings s = settings.voxelize;
-    s.compactRgba = true;
-    return s;
-}
-
-} // namespace
 
 PrintPlan planPrint(const std::vector<VoxelizeObject>& objects, const PrintSettings& settings) {
     PrintPlan plan;

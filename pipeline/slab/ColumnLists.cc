@@ -325,15 +325,16 @@ void fillPayloadRgba(PayloadTable& payloads, const SurfaceRgba& rgba) {
     std::atomic<bool> missing{false};
     tbb::parallel_for(tbb::blocked_range<size_t>(0, payloads.size(), 4096),
                       [&](const tbb::blocked_range<size_t>& range) {
-                          size_t hint = SIZE_MAX;
+                          size_t hint = 0;
                           for (size_t i = range.begin(); i != range.end(); ++i) {
                               const glm::vec4* v = rgba.find(payloads.voxel[i], hint);
                               if (v) payloads.rgba[i] = *v;
                               else missing = true;
                           }
                       });
-    if (missing)
-        throw InputError("distance: a surface voxel of the volume has no colour in its RGBA table");
+    if (missing) // voxelize fills the table for every surface voxel; no file holds one
+        throw Error("distance: internal error: a surface voxel has no entry in the surface RGBA "
+                    "table");
 }
 
 void fillPayloadColor(PayloadTable& payloads, size_t begin, size_t end,

@@ -53,13 +53,15 @@ public:
         // Only where this tree can be nonzero, or an earlier slab left a nonzero value, can a
         // column change: whole planes are read and compared there (a small object's solid in a
         // large print costs its own rectangle per slice, not the print's).
-        typename Reader::Clip box = Reader::support(tree, {0, mWidth - 1, 0, mHeight - 1});
-        if (mBox[0] <= mBox[1]) {
-            if (box.x0 > box.x1 || box.y0 > box.y1) box = {mBox[0], mBox[1], mBox[2], mBox[3]};
-            box = {std::min(box.x0, mBox[0]), std::max(box.x1, mBox[1]),
-                   std::min(box.y0, mBox[2]), std::max(box.y1, mBox[3])};
-        }
-        if (box.x0 > box.x1 || box.y0 > box.y1) { // all zero, as before: no event
+        using Clip = typename Reader::Clip;
+        auto empty = [](const Clip& c) { return c.x0 > c.x1 || c.y0 > c.y1; };
+        Clip box = Reader::support(tree, {0, mWidth - 1, 0, mHeight - 1});
+        const Clip held{mBox[0], mBox[1], mBox[2], mBox[3]};
+        if (!empty(held))
+            box = empty(box) ? held
+                             : Clip{std::min(box.x0, held.x0), std::max(box.x1, held.x1),
+                                    std::min(box.y0, held.y0), std::max(box.y1, held.y1)};
+        if (empty(box)) { // all zero, as before: no event
             for (int32_t z = z0; z <= z1; ++z)
                 mSliceStart[size_t(z) + 1] = uint32_t(mColumn.size());
             mNextZ = z1 + 1;

@@ -690,7 +690,7 @@ TEST(SliceStream, CompactRgbaGivesTheGridsValues) {
         EXPECT_EQ(compact.surfaceRgba->values.size(), grids.surface->activeVoxelCount());
         // Every voxel of the box (and one layer around it): an entry exactly on the surface
         // voxels, holding the grids' floats.
-        size_t hint = SIZE_MAX, found = 0;
+        size_t hint = 0, found = 0;
         for (int32_t z = -1; z <= grids.dims.z; ++z)
             for (int32_t y = -1; y <= grids.dims.y; ++y)
                 for (int32_t x = -1; x <= grids.dims.x; ++x) {

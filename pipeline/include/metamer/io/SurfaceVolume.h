@@ -74,7 +74,8 @@ struct SurfaceRgba {
     /// Sorts the leaves for find(); call once after the last add().
     void finish();
     /// The RGBA of the surface voxel ijk, or nullptr if ijk is not one. hint: the leaf index
-    /// of the previous lookup (consecutive lookups in one leaf skip the search); updated.
+    /// of the previous lookup (start with 0; lookups in that leaf or the next skip the
+    /// search); updated.
     const glm::vec4* find(const openvdb::Coord& ijk, size_t& hint) const;
 };
 
