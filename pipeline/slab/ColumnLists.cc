@@ -117,10 +117,27 @@ void buildColumnLists(const glm::ivec3& dims, const openvdb::BoolTree& surface,
     // Payload index of the first voxel of each (leaf, z, y) row, so the column pass below can
     // rank a voxel without searching.
     std::vector<uint32_t> rowBase(L * 64);
+    // The object tree's leaf at each surface leaf (null: a tile or nothing there), so that
+    // owners are read by offset, not looked up voxel by voxel.
+    using ObjectLeaf = openvdb::Int32Tree::LeafNodeType;
+    std::vector<const ObjectLeaf*> ownerLeaves(L);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, L, 256),
+                      [&](const tbb::blocked_range<size_t>& range) {
+                          openvdb::tree::ValueAccessor<const openvdb::Int32Tree> acc(objectTree);
+                          for (size_t i = range.begin(); i != range.end(); ++i)
+                              ownerLeaves[i] = acc.probeConstLeaf(leaves[i]->origin());
+                      });
     auto ownerOf = [&](openvdb::tree::ValueAccessor<const openvdb::Int32Tree>& acc,
-                       const openvdb::Coord& c) {
+                       const ObjectLeaf* leaf, const openvdb::Coord& c) {
         int32_t id = 0;
-        const bool on = acc.probeValue(c, id);
+        bool on;
+        if (leaf) {
+            const openvdb::Index offset = ObjectLeaf::coordToOffset(c);
+            id = leaf->getValue(offset);
+            on = leaf->isValueOn(offset);
+        } else {
+            on = acc.probeValue(c, id);
+        }
         if (!on || id <= 0 || size_t(id) >= slotOfId.size() || slotOfId[size_t(id)] < 0)
             throw InputError("distance: surface voxel " + coordText(c) +
                              (on && id != 0 ? " belongs to object " + std::to_string(id) +
@@ -144,7 +161,7 @@ void buildColumnLists(const glm::ivec3& dims, const openvdb::BoolTree& surface,
                             if (!((maskWord(*leaves[i], x) >> bit) & 1)) continue;
                             const openvdb::Coord c = leaves[i]->origin().offsetBy(x, y, z);
                             payloads.voxel[next] = c;
-                            payloads.object[next] = ownerOf(objects, c);
+                            payloads.object[next] = ownerOf(objects, ownerLeaves[i], c);
                             ++next;
                         }
                     }
@@ -198,7 +215,7 @@ void buildColumnLists(const glm::ivec3& dims, const openvdb::BoolTree& surface,
             const uint32_t li = byColumn[i];
             const SurfaceLeaf& leaf = *leaves[li];
             const openvdb::Coord o = leaf.origin();
-            const openvdb::Int32Tree::LeafNodeType* ownerLeaf = objects.probeConstLeaf(o);
+            const ObjectLeaf* ownerLeaf = ownerLeaves[li];
             uint64_t words[8];
             for (int x = 0; x < 8; ++x)
                 words[x] = maskWord(leaf, x);
@@ -285,15 +302,16 @@ void buildColumnLists(const glm::ivec3& dims, const openvdb::BoolTree& surface,
     lists.columnGroups = std::move(groupCount);
 }
 
-void ColumnLists::moveCursor(uint32_t g, int32_t zs) {
-    Group& r = groups[g];
+void ColumnCursors::moveCursor(uint32_t g, int32_t zs) {
+    ColumnLists::Group& r = groups[g];
     uint32_t& cursor = groupCursor[g];
+    const ColumnLists& l = *lists;
     while (std::abs(r.zNext - zs) <= std::abs(r.z - zs)) {
         ++cursor;
         r.z = r.zNext;
-        r.zNext = cursor + 1 < groupBegin[g + 1] ? entryZ[cursor + 1] : kFar;
+        r.zNext = cursor + 1 < l.groupBegin[g + 1] ? l.entryZ[cursor + 1] : ColumnLists::kFar;
     }
-    r.payload = entryPayload[cursor];
+    r.payload = l.entryPayload[cursor];
 }
 
 namespace {

@@ -33,7 +33,7 @@ struct ColumnLists {
     int32_t width = 0, height = 0;
     std::vector<uint32_t> columnGroups; ///< W·H + 1
     std::vector<Group> groups;
-    std::vector<uint32_t> groupCursor;  ///< per group: its entry nearest the last slice asked for
+    std::vector<uint32_t> groupCursor;  ///< per group: its first entry (where readers start)
     std::vector<uint32_t> groupBegin;   ///< groups + 1
     std::vector<int32_t> entryZ;        ///< per surface voxel, grouped as above
     std::vector<uint32_t> entryPayload; ///< its index in the payload table
@@ -44,14 +44,23 @@ struct ColumnLists {
             if (groups[g].object == id) return g;
         return UINT32_MAX;
     }
+};
+
+/// One reader's pointers into the lists: its own copy of the group records (as built: every
+/// pointer at a group's first entry), so that readers at different slices share nothing that
+/// changes.
+struct ColumnCursors {
+    const ColumnLists* lists = nullptr;
+    std::vector<ColumnLists::Group> groups;
+    std::vector<uint32_t> groupCursor;
 
     /// Moves group g's pointer to the entry nearest slice zs (ties: the higher z) and returns
     /// it. zs must not decrease between calls for the same group. The pointer only moves up and
     /// the nearest entry for zs is the last minimiser of the unimodal |Z[k] − zs|, so the result
     /// depends on zs alone (not on which slices were asked for before) and the total work over
     /// all slices is at most the number of entries.
-    const Group& advance(uint32_t g, int32_t zs) {
-        Group& r = groups[g];
+    const ColumnLists::Group& advance(uint32_t g, int32_t zs) {
+        ColumnLists::Group& r = groups[g];
         if (std::abs(r.zNext - zs) <= std::abs(r.z - zs)) moveCursor(g, zs);
         return r;
     }

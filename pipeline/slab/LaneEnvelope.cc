@@ -5,6 +5,9 @@
 // bit (the function attributes keep it off even under -mfma or -march=native).
 #include "LaneEnvelope.h"
 
+#include <algorithm>
+#include <cmath>
+
 #if defined(__x86_64__) && defined(__GNUC__)
 // GCC 12's AVX-512 conversion intrinsics start from an undefined register (_mm512_undefined),
 // which its own -Wuninitialized reports inside the header.
@@ -86,6 +89,46 @@ __attribute__((optimize("fp-contract=off"))) void laneTransformScalar(const Lane
             const double d = xd * sp - curP;
             q.outValue[size_t(x) * q.outStride + size_t(lane)] = d * d + curF;
             q.outFeature[size_t(x) * q.outStride + size_t(lane)] = uint32_t(curFeat);
+        }
+    }
+}
+
+void rowsToLanesScalar(const RowsToLanes& j) {
+    for (int r = 0; r < kLanes; ++r) {
+        double* lane = j.laneValues + size_t(r);
+        uint32_t* laneFeature = j.laneFeatures + size_t(r);
+        if (r >= j.count) { // past the rows given: a lane without sites
+            for (int32_t x = j.x0; x <= j.x1; ++x) {
+                lane[size_t(x) * kLanes] = kInf;
+                laneFeature[size_t(x) * kLanes] = kNoFeature;
+            }
+            continue;
+        }
+        const double* src = j.values + size_t(r) * j.stride;
+        const uint32_t* srcFeature = j.features + size_t(r) * j.stride;
+        for (int32_t x = j.x0; x <= j.x1; ++x) {
+            lane[size_t(x) * kLanes] = src[x];
+            laneFeature[size_t(x) * kLanes] = srcFeature[x];
+        }
+    }
+}
+
+void lanesToRowsScalar(const LanesToRows& j) {
+    // Selects rather than a branch (ownership alternates along the row's other objects),
+    // through local restrict pointers so the loop keeps them in registers.
+    for (int r = 0; r < j.count; ++r) {
+        const size_t row = size_t(r) * j.stride;
+        const int32_t* __restrict owner = j.owner + row;
+        float* __restrict d = j.distance + row;
+        uint32_t* __restrict f = j.payload + row;
+        const double* __restrict v = j.laneValues + size_t(r);
+        const uint32_t* __restrict vf = j.laneFeatures + size_t(r);
+        for (int32_t x = j.from[r]; x <= j.to[r]; ++x) {
+            const size_t k = size_t(x) * kLanes;
+            const bool mine = owner[x] == j.id;
+            const float value = std::sqrt(float(v[k]));
+            d[x] = mine ? value : d[x];
+            f[x] = mine ? vf[k] : f[x];
         }
     }
 }
@@ -218,6 +261,108 @@ METAMER_AVX512 void transformAvx512(const LaneProblem& q, LaneScratch& s) {
                             _mm512_cvttpd_epu32(curFeature));
     }
 }
+
+#define METAMER_AVX512VL __attribute__((target("avx2,avx512f,avx512vl")))
+
+/// Transposes the 8 × 8 doubles in r[0..7] (row i, element j → row j, element i).
+METAMER_AVX512VL inline void transpose8(__m512d r[8]) {
+    __m512d a[8], b[8];
+    for (int i = 0; i < 8; i += 2) {
+        a[i] = _mm512_unpacklo_pd(r[i], r[i + 1]);     // r_i[0] r_i+1[0] r_i[2] r_i+1[2] …
+        a[i + 1] = _mm512_unpackhi_pd(r[i], r[i + 1]); // r_i[1] r_i+1[1] r_i[3] r_i+1[3] …
+    }
+    const __m512i lo2 = _mm512_set_epi64(13, 12, 5, 4, 9, 8, 1, 0);
+    const __m512i hi2 = _mm512_set_epi64(15, 14, 7, 6, 11, 10, 3, 2);
+    for (int i = 0; i < 8; i += 4)
+        for (int k = 0; k < 2; ++k) {
+            b[i + k] = _mm512_permutex2var_pd(a[i + k], lo2, a[i + k + 2]);
+            b[i + k + 2] = _mm512_permutex2var_pd(a[i + k], hi2, a[i + k + 2]);
+        }
+    // b[0] = column 0 of rows 0–3 | column 4 of rows 0–3, b[1]: 1 | 5, b[2]: 2 | 6, b[3]: 3 | 7.
+    for (int k = 0; k < 4; ++k) {
+        r[k] = _mm512_shuffle_f64x2(b[k], b[k + 4], 0x44);
+        r[k + 4] = _mm512_shuffle_f64x2(b[k], b[k + 4], 0xee);
+    }
+}
+
+/// Transposes the 8 × 8 32-bit values in r[0..7].
+METAMER_AVX512VL inline void transpose8(__m256i r[8]) {
+    __m256i t[8], u[8];
+    for (int i = 0; i < 8; i += 2) {
+        t[i] = _mm256_unpacklo_epi32(r[i], r[i + 1]);
+        t[i + 1] = _mm256_unpackhi_epi32(r[i], r[i + 1]);
+    }
+    for (int i = 0; i < 8; i += 4) {
+        u[i] = _mm256_unpacklo_epi64(t[i], t[i + 2]);     // column 0 | 4 of rows i..i+3
+        u[i + 1] = _mm256_unpackhi_epi64(t[i], t[i + 2]); // 1 | 5
+        u[i + 2] = _mm256_unpacklo_epi64(t[i + 1], t[i + 3]); // 2 | 6
+        u[i + 3] = _mm256_unpackhi_epi64(t[i + 1], t[i + 3]); // 3 | 7
+    }
+    for (int k = 0; k < 4; ++k) {
+        r[k] = _mm256_permute2x128_si256(u[k], u[k + 4], 0x20);
+        r[k + 4] = _mm256_permute2x128_si256(u[k], u[k + 4], 0x31);
+    }
+}
+
+METAMER_AVX512VL void rowsToLanesAvx512(const RowsToLanes& j) {
+    const __m512d inf = _mm512_set1_pd(kInf);
+    const __m256i none = _mm256_set1_epi32(int(kNoFeature));
+    for (int32_t x = j.x0 & ~int32_t(kLanes - 1); x <= j.x1; x += kLanes) {
+        __m512d v[8];
+        __m256i f[8];
+        for (int r = 0; r < kLanes; ++r) {
+            const size_t at = size_t(r) * j.stride + size_t(x);
+            v[r] = r < j.count ? _mm512_loadu_pd(j.values + at) : inf;
+            f[r] = r < j.count ? _mm256_loadu_si256(reinterpret_cast<const __m256i*>(j.features + at))
+                               : none;
+        }
+        transpose8(v);
+        transpose8(f);
+        for (int k = 0; k < kLanes; ++k) {
+            const size_t at = size_t(x + k) * kLanes;
+            _mm512_storeu_pd(j.laneValues + at, v[k]);
+            _mm256_storeu_si256(reinterpret_cast<__m256i*>(j.laneFeatures + at), f[k]);
+        }
+    }
+}
+
+METAMER_AVX512VL void lanesToRowsAvx512(const LanesToRows& j) {
+    int32_t first = INT32_MAX, last = INT32_MIN;
+    for (int r = 0; r < j.count; ++r)
+        if (j.from[r] <= j.to[r]) {
+            first = std::min(first, j.from[r]);
+            last = std::max(last, j.to[r]);
+        }
+    if (first > last) return;
+    const __m256i id = _mm256_set1_epi32(j.id);
+    const __m256i step = _mm256_set_epi32(7, 6, 5, 4, 3, 2, 1, 0);
+    for (int32_t x = first & ~int32_t(kLanes - 1); x <= last; x += kLanes) {
+        __m512d v[8];
+        __m256i f[8];
+        for (int k = 0; k < kLanes; ++k) {
+            const size_t at = size_t(x + k) * kLanes;
+            v[k] = _mm512_loadu_pd(j.laneValues + at);
+            f[k] = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(j.laneFeatures + at));
+        }
+        transpose8(v);
+        transpose8(f);
+        const __m256i xs = _mm256_add_epi32(_mm256_set1_epi32(x), step);
+        for (int r = 0; r < j.count; ++r) {
+            // The row's range, then its owner: only voxels inside the range are read.
+            const __mmask8 inRange =
+                _mm256_cmp_epi32_mask(xs, _mm256_set1_epi32(j.from[r]), _MM_CMPINT_NLT) &
+                _mm256_cmp_epi32_mask(xs, _mm256_set1_epi32(j.to[r]), _MM_CMPINT_LE);
+            if (!inRange) continue;
+            const size_t at = size_t(r) * j.stride + size_t(x);
+            const __m256i owner = _mm256_maskz_loadu_epi32(inRange, j.owner + at);
+            const __mmask8 mine = _mm256_mask_cmpeq_epi32_mask(inRange, owner, id);
+            _mm256_mask_storeu_ps(j.distance + at, mine, _mm256_sqrt_ps(_mm512_cvtpd_ps(v[r])));
+            _mm256_mask_storeu_epi32(j.payload + at, mine, f[r]);
+        }
+    }
+}
+
+#undef METAMER_AVX512VL
 
 #undef METAMER_AVX512
 
@@ -383,6 +528,24 @@ bool laneTransformVector(const LaneProblem& q, LaneScratch& s) {
     return laneTransformAvx512(q, s) || laneTransformAvx2(q, s);
 }
 
+namespace {
+bool hasAvx512Tiles() {
+    static const bool supported =
+        __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl");
+    return supported;
+}
+} // namespace
+
+void rowsToLanes(const RowsToLanes& j) {
+    if (hasAvx512Tiles()) rowsToLanesAvx512(j);
+    else rowsToLanesScalar(j);
+}
+
+void lanesToRows(const LanesToRows& j) {
+    if (hasAvx512Tiles()) lanesToRowsAvx512(j);
+    else lanesToRowsScalar(j);
+}
+
 #else
 
 bool laneTransformAvx512(const LaneProblem&, LaneScratch&) {
@@ -395,6 +558,14 @@ bool laneTransformAvx2(const LaneProblem&, LaneScratch&) {
 
 bool laneTransformVector(const LaneProblem&, LaneScratch&) {
     return false;
+}
+
+void rowsToLanes(const RowsToLanes& j) {
+    rowsToLanesScalar(j);
+}
+
+void lanesToRows(const LanesToRows& j) {
+    lanesToRowsScalar(j);
 }
 
 #endif

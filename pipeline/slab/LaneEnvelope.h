@@ -83,5 +83,45 @@ inline void laneTransform(const LaneProblem& problem, LaneScratch& scratch) {
     if (!laneTransformVector(problem, scratch)) laneTransformScalar(problem, scratch);
 }
 
+/// Eight rows of a row-major plane into position-major lanes for a transform along the rows:
+/// lane r of position x (at x·8 + r) takes values[r·stride + x] and features[r·stride + x]
+/// for x in [x0, x1], r < count; lanes r ≥ count take +∞ and kNoFeature. With AVX-512 it
+/// moves whole 8 × 8 tiles (register transposes), so it also reads and writes the positions
+/// of the end tiles outside [x0, x1]: the rows and the lane buffers must hold x up to
+/// (x1 | 7). Same values either way.
+struct RowsToLanes {
+    const double* values = nullptr;
+    const uint32_t* features = nullptr;
+    size_t stride = 0;
+    int count = 0;
+    int32_t x0 = 0, x1 = -1;
+    double* laneValues = nullptr;
+    uint32_t* laneFeatures = nullptr;
+};
+void rowsToLanes(const RowsToLanes& job);
+
+/// The way back, for the voxels a track owns: for rows r < count and x in [from[r], to[r]]
+/// where owner[r·stride + x] == id, distance[r·stride + x] = √float(lane value) and
+/// payload[r·stride + x] = the lane's feature; every other voxel is left as it is. The AVX-512
+/// version reads the lanes by whole tiles (positions up to (max to) | 7 must exist) but
+/// touches the rows only inside the ranges. Same bits either way.
+struct LanesToRows {
+    const double* laneValues = nullptr;
+    const uint32_t* laneFeatures = nullptr;
+    const int32_t* owner = nullptr;
+    float* distance = nullptr;
+    uint32_t* payload = nullptr;
+    size_t stride = 0;
+    const int32_t* from = nullptr; ///< per row: first x (from > to: none)
+    const int32_t* to = nullptr;   ///< per row: last x
+    int count = 0;
+    int32_t id = 0;
+};
+void lanesToRows(const LanesToRows& job);
+
+/// The scalar versions of the two, for tests and CPUs without AVX-512.
+void rowsToLanesScalar(const RowsToLanes& job);
+void lanesToRowsScalar(const LanesToRows& job);
+
 } // namespace detail
 } // namespace metamer

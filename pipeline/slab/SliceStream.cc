@@ -34,13 +34,18 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
+#include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
+#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <exception>
+#include <memory>
 #include <string>
 
 namespace metamer {
@@ -70,7 +75,6 @@ struct Track {
     bool shared = false;   // boundaryShared: the full-footprint domain
     bool hasSolid = false; // solid.<id> given, else the domain is the owned voxels
     detail::PlaneEvents<uint8_t> solidEvents; // solid.<id>'s planes as changes
-    std::vector<uint8_t> solidPlane;          // the solid in the current slice (W·H)
     Rect solidColumns;                        // columns ever inside the solid
     // Shared boundary only: the object's surface columns in (y, x) order.
     std::vector<uint32_t> rowStart; // H + 1, into siteX / siteGroup
@@ -80,22 +84,49 @@ struct Track {
 };
 
 /// Per-thread scratch: the lane transform's buffers and eight rows transposed to
-/// position-major lanes (index x·8 + row) for the second pass.
+/// position-major lanes (index x·8 + row) for the second pass, over the padded width (the
+/// transposes move whole 8 × 8 tiles).
 struct Scratch {
     detail::LaneScratch lanes;
-    std::vector<double> laneIn, laneOut; // W × 8
+    std::vector<double> laneIn, laneOut; // Wp × 8
     std::vector<uint32_t> laneInFeature, laneOutFeature;
     bool ready = false;
 
-    void reserve(int32_t width, int32_t height) {
+    void reserve(int32_t paddedWidth, int32_t height) {
         if (ready) return;
-        lanes.reserve(size_t(std::max(width, height)));
-        const size_t n = size_t(width) * size_t(detail::kLanes);
+        lanes.reserve(size_t(std::max(paddedWidth, height)));
+        const size_t n = size_t(paddedWidth) * size_t(detail::kLanes);
         laneIn.resize(n);
         laneOut.resize(n);
         laneInFeature.resize(n);
         laneOutFeature.resize(n);
         ready = true;
+    }
+};
+
+/// Everything the computation of one slice changes: the owner and solid planes (brought
+/// forward slice by slice), the column lists' pointers, the per-slice buffers. Two workers
+/// compute two neighbouring slices at once; each result depends on its slice alone.
+struct Worker {
+    std::vector<int32_t> ownerPlane;              // owners in slice planeZ
+    std::vector<std::vector<uint8_t>> solidPlane; // per track: its solid there (W·H), or empty
+    int32_t planeZ = -1;                          // the slice the planes hold
+    detail::ColumnCursors cursors;
+    // The current track's sites and its column pass's results, row-major with W padded to
+    // whole lane blocks (index y·Wp + x); +∞ where there is none.
+    std::vector<double> siteF, passF;               // mm²
+    std::vector<uint32_t> siteFeature, passFeature; // payload indices
+    std::vector<int32_t> rowX0, rowX1;              // the extent of each row's transform
+    std::vector<Rect> owned;                        // per track: the voxels it owns in the slice
+    tbb::enumerable_thread_specific<std::vector<Rect>> ownedLocal;
+
+    size_t memoryBytes() const {
+        size_t bytes = ownerPlane.capacity() * 4 + (siteF.capacity() + passF.capacity()) * 8 +
+                       (siteFeature.capacity() + passFeature.capacity()) * 4 +
+                       cursors.groups.capacity() * sizeof(detail::ColumnLists::Group) +
+                       cursors.groupCursor.capacity() * 4;
+        for (const auto& p : solidPlane) bytes += p.capacity();
+        return bytes;
     }
 };
 
@@ -164,8 +195,6 @@ struct GridSource {
 
 struct SliceStream::Impl {
     detail::PlaneEvents<int32_t> ownerEvents; // the object grid's planes as changes
-    std::vector<int32_t> ownerPlane;          // owners in slice planeZ
-    int32_t planeZ = -1;                      // the slice ownerPlane and solidPlanes hold
     int32_t width = 0, height = 0, depth = 0;
     int32_t zBegin = 0, zEnd = 0, zNext = 0;
     glm::dvec3 voxel{1.0};
@@ -174,41 +203,41 @@ struct SliceStream::Impl {
     std::vector<int32_t> slotOfId; // object ID → index into tracks, −1 unknown
     std::vector<Track> tracks;
 
-    // Per-slice buffers, reused: the current track's sites and its column pass's results,
-    // row-major with W padded to whole lane blocks (index y·Wp + x); +∞ where there is none.
     int32_t paddedWidth = 0;
-    std::vector<double> siteF, passF;               // mm²
-    std::vector<uint32_t> siteFeature, passFeature; // payload indices
-    std::vector<int32_t> rowX0, rowX1;              // the extent of each row's transform
-    std::vector<Rect> owned;                        // per track: the voxels it owns in this slice
+    // workers[0] computes every slice asked for; workers[1], where two threads are there,
+    // the one after it at the same time, into `ahead`, which the next call hands out.
+    std::vector<std::unique_ptr<Worker>> workers;
+    Slice ahead;
+    int32_t aheadZ = -1;            // the slice `ahead` holds, or −1
+    std::exception_ptr aheadError;  // what computing it threw
     tbb::enumerable_thread_specific<Scratch> scratch;
-    tbb::enumerable_thread_specific<std::vector<Rect>> ownedLocal;
 
     Scratch& localScratch() {
         Scratch& s = scratch.local();
-        s.reserve(width, height);
+        s.reserve(paddedWidth, height);
         return s;
     }
 
     SurfaceVolume info; // the volume's layout: metadata and objects, no grids held
     double readSeconds = 0;
     void build(const SurfaceVolume& v, const SliceStreamOptions& options, const GridSource& source);
-    void advancePlanes(int32_t zs);
-    void readOwners(int32_t zs, Slice& out);
-    void solidTrack(size_t slot, int32_t zs, Slice& out);
-    void buildSites(const Track& track, const Rect& box, int32_t xa, int32_t xe, int32_t zs,
+    void compute(Worker& w, int32_t zs, Slice& out);
+    void advancePlanes(Worker& w, int32_t zs);
+    void readOwners(Worker& w, int32_t zs, Slice& out);
+    void solidTrack(Worker& w, size_t slot, int32_t zs, Slice& out);
+    void buildSites(Worker& w, size_t slot, const Rect& box, int32_t xa, int32_t xe, int32_t zs,
                     const Slice& out);
-    void columnsFirstPass(const Rect& box, int32_t xa, int32_t xe);
-    void rowsSecondPass(const Rect& box, int32_t id, Slice& out);
-    void sharedTrack(size_t slot, int32_t zs, Slice& out);
+    void columnsFirstPass(Worker& w, const Rect& box, int32_t xa, int32_t xe);
+    void rowsSecondPass(Worker& w, const Rect& box, int32_t id, Slice& out);
+    void sharedTrack(Worker& w, size_t slot, int32_t zs, Slice& out);
 };
 
 // Brings the owner and solid planes to slice zs (ascending between calls): applies the
 // changes of every slice after the one they hold. An owner the object table lacks is an
 // error of the slice where it first appears.
-void SliceStream::Impl::advancePlanes(int32_t zs) {
-    for (int32_t z = planeZ + 1; z <= zs; ++z) {
-        int32_t* owners = ownerPlane.data();
+void SliceStream::Impl::advancePlanes(Worker& w, int32_t zs) {
+    for (int32_t z = w.planeZ + 1; z <= zs; ++z) {
+        int32_t* owners = w.ownerPlane.data();
         for (uint32_t e = ownerEvents.begin(z), end = ownerEvents.end(z); e < end; ++e) {
             const int32_t id = ownerEvents.value(e);
             const uint32_t c = ownerEvents.column(e);
@@ -219,31 +248,32 @@ void SliceStream::Impl::advancePlanes(int32_t zs) {
                                  ", which the file's object table lacks");
             owners[c] = id;
         }
-        for (Track& t : tracks) {
+        for (size_t slot = 0; slot < tracks.size(); ++slot) {
+            const Track& t = tracks[slot];
             if (!t.hasSolid) continue;
-            uint8_t* plane = t.solidPlane.data();
+            uint8_t* plane = w.solidPlane[slot].data();
             for (uint32_t e = t.solidEvents.begin(z), end = t.solidEvents.end(z); e < end; ++e)
                 plane[t.solidEvents.column(e)] = t.solidEvents.value(e);
         }
     }
-    planeZ = std::max(planeZ, zs);
+    w.planeZ = std::max(w.planeZ, zs);
 }
 
 // The owner plane, the values of empty voxels, and per track the rectangle of the voxels it
 // owns in this slice.
-void SliceStream::Impl::readOwners(int32_t zs, Slice& out) {
-    advancePlanes(zs);
+void SliceStream::Impl::readOwners(Worker& w, int32_t zs, Slice& out) {
+    advancePlanes(w, zs);
     const size_t W = size_t(width);
-    for (auto& local : ownedLocal)
+    for (auto& local : w.ownedLocal)
         local.assign(tracks.size(), Rect());
-    const int32_t* owners = ownerPlane.data();
+    const int32_t* owners = w.ownerPlane.data();
     tbb::parallel_for(
         tbb::blocked_range<int32_t>(0, height, 16), [&](const tbb::blocked_range<int32_t>& rows) {
             const size_t b = size_t(rows.begin()) * W, n = size_t(rows.size()) * W;
             std::memcpy(out.object.data() + b, owners + b, n * sizeof(int32_t));
             std::memset(out.distance.data() + b, 0, n * sizeof(float));
             std::memset(out.payload.data() + b, 0xff, n * sizeof(uint32_t)); // kNoPayload
-            std::vector<Rect>& rects = ownedLocal.local();
+            std::vector<Rect>& rects = w.ownedLocal.local();
             if (rects.size() != tracks.size()) rects.assign(tracks.size(), Rect());
             for (int32_t y = rows.begin(); y != rows.end(); ++y) {
                 const int32_t* row = owners + size_t(y) * W;
@@ -257,10 +287,10 @@ void SliceStream::Impl::readOwners(int32_t zs, Slice& out) {
                 }
             }
         });
-    owned.assign(tracks.size(), Rect());
-    for (const auto& local : ownedLocal)
+    w.owned.assign(tracks.size(), Rect());
+    for (const auto& local : w.ownedLocal)
         for (size_t t = 0; t < local.size(); ++t)
-            owned[t].add(local[t]);
+            w.owned[t].add(local[t]);
 }
 
 // Domain = the solid: solid.<id>, or the owned voxels where the object has no solid grid.
@@ -277,41 +307,43 @@ void SliceStream::Impl::readOwners(int32_t zs, Slice& out) {
 // in its range as a site, also outside the domain: each is the squared distance from its voxel
 // to a surface voxel of the object in the same slice column's plane, so it never undercuts the
 // true distance, and the two points the argument needs are among them.
-void SliceStream::Impl::solidTrack(size_t slot, int32_t zs, Slice& out) {
+void SliceStream::Impl::solidTrack(Worker& w, size_t slot, int32_t zs, Slice& out) {
     const Track& track = tracks[slot];
     const int32_t id = track.id;
-    Rect box = owned[slot];
+    Rect box = w.owned[slot];
     // The solid contains the owned voxels; the union guards against a file where it does not.
     if (track.hasSolid) box.add(track.solidColumns);
     // Whole lane blocks of columns: siteF is +∞ in the lanes outside the box.
     const int32_t xa = box.x0 / detail::kLanes * detail::kLanes;
     const int32_t xe =
         std::min(paddedWidth, (box.x1 + detail::kLanes) / detail::kLanes * detail::kLanes);
-    buildSites(track, box, xa, xe, zs, out);
-    columnsFirstPass(box, xa, xe);
-    rowsSecondPass(box, id, out);
+    buildSites(w, slot, box, xa, xe, zs, out);
+    columnsFirstPass(w, box, xa, xe);
+    rowsSecondPass(w, box, id, out);
 }
 
 // Step 1 of solidTrack, one row per iteration; also the domain's extent in each row.
-void SliceStream::Impl::buildSites(const Track& track, const Rect& box, int32_t xa, int32_t xe,
-                                   int32_t zs, const Slice& out) {
+void SliceStream::Impl::buildSites(Worker& w, size_t slot, const Rect& box, int32_t xa,
+                                   int32_t xe, int32_t zs, const Slice& out) {
+    const Track& track = tracks[slot];
     const int32_t id = track.id;
     const size_t W = size_t(width), Wp = size_t(paddedWidth);
     const double sz = voxel.z;
     tbb::parallel_for(tbb::blocked_range<int32_t>(box.y0, box.y1 + 1, 4),
                       [&](const tbb::blocked_range<int32_t>& rows) {
                           // Locals, so that the stores below cannot make the compiler reload them.
-                          detail::ColumnLists& l = lists;
-                          detail::ColumnLists::Group* groups = l.groups.data();
+                          const detail::ColumnLists& l = lists;
+                          detail::ColumnCursors& c = w.cursors;
+                          detail::ColumnLists::Group* groups = c.groups.data();
                           const int32_t* ids = out.object.data();
-                          const uint8_t* mask = track.hasSolid ? track.solidPlane.data() : nullptr;
+                          const uint8_t* mask = track.hasSolid ? w.solidPlane[slot].data() : nullptr;
                           for (int32_t y = rows.begin(); y != rows.end(); ++y) {
                               const size_t row = size_t(y) * W;
                               const int32_t* owner = ids + row;
                               const uint8_t* solid = mask ? mask + row : nullptr;
                               const uint32_t* columnGroups = l.columnGroups.data() + row;
-                              double* f = siteF.data() + size_t(y) * Wp;
-                              uint32_t* feat = siteFeature.data() + size_t(y) * Wp;
+                              double* f = w.siteF.data() + size_t(y) * Wp;
+                              uint32_t* feat = w.siteFeature.data() + size_t(y) * Wp;
                               std::fill(f + xa, f + xe, kInf);
                               int32_t first = INT32_MAX, last = INT32_MIN;
                               for (int32_t x = box.x0; x <= box.x1; ++x) {
@@ -326,20 +358,20 @@ void SliceStream::Impl::buildSites(const Track& track, const Rect& box, int32_t 
                                       continue; // no surface voxel of the object in this column
                                   const detail::ColumnLists::Group& nearest = groups[g];
                                   if (std::abs(nearest.zNext - zs) <= std::abs(nearest.z - zs))
-                                      l.moveCursor(g, zs);
+                                      c.moveCursor(g, zs);
                                   const double dz = double(nearest.z - zs) * sz;
                                   f[x] = dz * dz;
                                   feat[x] = nearest.payload;
                               }
-                              rowX0[size_t(y)] = first;
-                              rowX1[size_t(y)] = last;
+                              w.rowX0[size_t(y)] = first;
+                              w.rowX1[size_t(y)] = last;
                           }
                       });
 }
 
 // Step 2 of solidTrack: every box row of passF in [xa, xe) is written, +∞ outside the lanes'
 // domain extent, so that step 3 reads no value of another slice or track.
-void SliceStream::Impl::columnsFirstPass(const Rect& box, int32_t xa, int32_t xe) {
+void SliceStream::Impl::columnsFirstPass(Worker& w, const Rect& box, int32_t xa, int32_t xe) {
     const size_t Wp = size_t(paddedWidth);
     const int32_t blocks = (xe - xa) / detail::kLanes;
     tbb::parallel_for(
@@ -349,23 +381,23 @@ void SliceStream::Impl::columnsFirstPass(const Rect& box, int32_t xa, int32_t xe
                 const int32_t x0 = xa + b * detail::kLanes, x1 = x0 + detail::kLanes - 1;
                 int32_t ya = INT32_MAX, yb = INT32_MIN; // rows whose domain meets these columns
                 for (int32_t y = box.y0; y <= box.y1; ++y)
-                    if (rowX0[size_t(y)] <= x1 && rowX1[size_t(y)] >= x0) {
+                    if (w.rowX0[size_t(y)] <= x1 && w.rowX1[size_t(y)] >= x0) {
                         ya = std::min(ya, y);
                         yb = y;
                     }
                 for (int32_t y = box.y0; y <= box.y1; ++y) {
                     if (y >= ya && y <= yb) continue;
-                    std::fill_n(passF.data() + size_t(y) * Wp + size_t(x0), detail::kLanes, kInf);
-                    std::fill_n(passFeature.data() + size_t(y) * Wp + size_t(x0), detail::kLanes,
+                    std::fill_n(w.passF.data() + size_t(y) * Wp + size_t(x0), detail::kLanes, kInf);
+                    std::fill_n(w.passFeature.data() + size_t(y) * Wp + size_t(x0), detail::kLanes,
                                 kNoPayload);
                 }
                 if (ya > yb) continue;
                 detail::LaneProblem p;
-                p.f = siteF.data() + x0;
-                p.feature = siteFeature.data() + x0;
+                p.f = w.siteF.data() + x0;
+                p.feature = w.siteFeature.data() + x0;
                 p.stride = Wp;
-                p.outValue = passF.data() + x0;
-                p.outFeature = passFeature.data() + x0;
+                p.outValue = w.passF.data() + x0;
+                p.outFeature = w.passFeature.data() + x0;
                 p.outStride = Wp;
                 p.lo = ya;
                 p.hi = yb;
@@ -376,7 +408,7 @@ void SliceStream::Impl::columnsFirstPass(const Rect& box, int32_t xa, int32_t xe
 }
 
 // Step 3 of solidTrack: eight rows per task, transposed into position-major lanes and back.
-void SliceStream::Impl::rowsSecondPass(const Rect& box, int32_t id, Slice& out) {
+void SliceStream::Impl::rowsSecondPass(Worker& w, const Rect& box, int32_t id, Slice& out) {
     const size_t W = size_t(width), Wp = size_t(paddedWidth);
     const int32_t blocks = (box.y1 - box.y0 + detail::kLanes) / detail::kLanes;
     const int32_t* ids = out.object.data();
@@ -395,26 +427,21 @@ void SliceStream::Impl::rowsSecondPass(const Rect& box, int32_t id, Slice& out) 
                 int32_t xr0 = INT32_MAX, xr1 = INT32_MIN;
                 for (int32_t r = 0; r < rows; ++r) {
                     const size_t y = size_t(y0 + r);
-                    if (rowX0[y] > rowX1[y]) continue;
-                    xr0 = std::min(xr0, rowX0[y]);
-                    xr1 = std::max(xr1, rowX1[y]);
+                    if (w.rowX0[y] > w.rowX1[y]) continue;
+                    xr0 = std::min(xr0, w.rowX0[y]);
+                    xr1 = std::max(xr1, w.rowX1[y]);
                 }
                 if (xr0 > xr1) continue;
-                for (int32_t r = 0; r < detail::kLanes; ++r) {
-                    double* lane = inF + size_t(r);
-                    uint32_t* laneFeat = inFeat + size_t(r);
-                    if (r >= rows) { // past the box: a lane without sites
-                        for (int32_t x = xr0; x <= xr1; ++x)
-                            lane[size_t(x) * detail::kLanes] = kInf;
-                        continue;
-                    }
-                    const double* src = passF.data() + size_t(y0 + r) * Wp;
-                    const uint32_t* srcFeat = passFeature.data() + size_t(y0 + r) * Wp;
-                    for (int32_t x = xr0; x <= xr1; ++x) {
-                        lane[size_t(x) * detail::kLanes] = src[x];
-                        laneFeat[size_t(x) * detail::kLanes] = srcFeat[x];
-                    }
-                }
+                detail::RowsToLanes in;
+                in.values = w.passF.data() + size_t(y0) * Wp;
+                in.features = w.passFeature.data() + size_t(y0) * Wp;
+                in.stride = Wp;
+                in.count = rows;
+                in.x0 = xr0;
+                in.x1 = xr1;
+                in.laneValues = inF;
+                in.laneFeatures = inFeat;
+                detail::rowsToLanes(in);
                 detail::LaneProblem p;
                 p.f = inF;
                 p.feature = inFeat;
@@ -424,25 +451,19 @@ void SliceStream::Impl::rowsSecondPass(const Rect& box, int32_t id, Slice& out) 
                 p.hi = xr1;
                 p.spacing = voxel.x;
                 detail::laneTransform(p, s.lanes);
-                // Back into the slice where the track owns the voxel, as selects rather than
-                // a branch (ownership alternates along the row's other objects), through
-                // local restrict pointers so the loop keeps them in registers.
-                for (int32_t r = 0; r < rows; ++r) {
-                    const size_t y = size_t(y0 + r), row = y * W;
-                    const int32_t* __restrict owner = ids + row;
-                    float* __restrict d = dist + row;
-                    uint32_t* __restrict f = pay + row;
-                    const double* __restrict v = outF + size_t(r);
-                    const uint32_t* __restrict vf = outFeat + size_t(r);
-                    const int32_t x0 = rowX0[y], x1 = rowX1[y];
-                    for (int32_t x = x0; x <= x1; ++x) {
-                        const size_t k = size_t(x) * detail::kLanes;
-                        const bool mine = owner[x] == id;
-                        const float value = std::sqrt(float(v[k]));
-                        d[x] = mine ? value : d[x];
-                        f[x] = mine ? vf[k] : f[x];
-                    }
-                }
+                // Back into the slice where the track owns the voxel.
+                detail::LanesToRows back;
+                back.laneValues = outF;
+                back.laneFeatures = outFeat;
+                back.owner = ids + size_t(y0) * W;
+                back.distance = dist + size_t(y0) * W;
+                back.payload = pay + size_t(y0) * W;
+                back.stride = W;
+                back.from = w.rowX0.data() + y0;
+                back.to = w.rowX1.data() + y0;
+                back.count = rows;
+                back.id = id;
+                detail::lanesToRows(back);
             }
         });
 }
@@ -450,9 +471,9 @@ void SliceStream::Impl::rowsSecondPass(const Rect& box, int32_t id, Slice& out) 
 // Domain wide enough to be exact for any shape: the full 2D transform of the object's
 // surface columns (every one is a site), columns first over the rows of its sites and of its
 // owned voxels, then rows over every column of either, through the solid tracks' lane passes.
-void SliceStream::Impl::sharedTrack(size_t slot, int32_t zs, Slice& out) {
+void SliceStream::Impl::sharedTrack(Worker& w, size_t slot, int32_t zs, Slice& out) {
     const Track& track = tracks[slot];
-    const Rect query = owned[slot];
+    const Rect query = w.owned[slot];
     Rect box = query;
     box.add(track.siteColumns);
     const int32_t xa = box.x0 / detail::kLanes * detail::kLanes;
@@ -462,29 +483,29 @@ void SliceStream::Impl::sharedTrack(size_t slot, int32_t zs, Slice& out) {
     const double sz = voxel.z;
     tbb::parallel_for(tbb::blocked_range<int32_t>(box.y0, box.y1 + 1, 4),
                       [&](const tbb::blocked_range<int32_t>& rows) {
-                          detail::ColumnLists& l = lists;
+                          detail::ColumnCursors& c = w.cursors;
                           for (int32_t y = rows.begin(); y != rows.end(); ++y) {
-                              double* f = siteF.data() + size_t(y) * Wp;
-                              uint32_t* feat = siteFeature.data() + size_t(y) * Wp;
+                              double* f = w.siteF.data() + size_t(y) * Wp;
+                              uint32_t* feat = w.siteFeature.data() + size_t(y) * Wp;
                               std::fill(f + xa, f + xe, kInf);
                               for (uint32_t j = track.rowStart[size_t(y)];
                                    j < track.rowStart[size_t(y) + 1]; ++j) {
                                   const detail::ColumnLists::Group& nearest =
-                                      l.advance(track.siteGroup[j], zs);
+                                      c.advance(track.siteGroup[j], zs);
                                   const double dz = double(nearest.z - zs) * sz;
                                   f[track.siteX[j]] = dz * dz;
                                   feat[track.siteX[j]] = nearest.payload;
                               }
                               // Every row of the box is transformed over the whole box width.
-                              rowX0[size_t(y)] = box.x0;
-                              rowX1[size_t(y)] = box.x1;
+                              w.rowX0[size_t(y)] = box.x0;
+                              w.rowX1[size_t(y)] = box.x1;
                           }
                       });
-    columnsFirstPass(box, xa, xe);
+    columnsFirstPass(w, box, xa, xe);
     Rect rows = box; // the second pass only where the object owns voxels
     rows.y0 = query.y0;
     rows.y1 = query.y1;
-    rowsSecondPass(rows, track.id, out);
+    rowsSecondPass(w, rows, track.id, out);
 }
 
 void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& options,
@@ -572,7 +593,6 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
         t.solidEvents.finish();
         const int32_t* box = t.solidEvents.nonzeroColumns();
         if (box[0] <= box[1]) t.solidColumns.add(box[0], box[1], box[2], box[3]);
-        t.solidPlane.assign(size_t(width) * size_t(height), 0);
     }
 
     // The payloads' RGBA and tones, one grid (and, from a file, one leaf layer) at a time.
@@ -616,17 +636,36 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
             t.rowStart[size_t(y) + 1] += t.rowStart[size_t(y)];
     }
 
-    ownerPlane.assign(size_t(width) * size_t(height), 0);
+    // The workers: a second one only where there is a second thread and a second slice.
     paddedWidth = (width + detail::kLanes - 1) / detail::kLanes * detail::kLanes;
-    if (!tracks.empty()) {
-        const size_t padded = size_t(paddedWidth) * size_t(height);
-        siteF.assign(padded, kInf);
-        passF.assign(padded, kInf);
-        siteFeature.assign(padded, kNoPayload);
-        passFeature.assign(padded, kNoPayload);
+    const size_t threads =
+        std::min(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism),
+                 size_t(tbb::this_task_arena::max_concurrency()));
+    const size_t count = threads > 1 && zEnd - zBegin > 1 ? 2 : 1;
+    for (size_t k = 0; k < count; ++k) {
+        auto w = std::make_unique<Worker>();
+        const size_t plane = size_t(width) * size_t(height);
+        w->ownerPlane.assign(plane, 0);
+        w->solidPlane.resize(tracks.size());
+        for (size_t slot = 0; slot < tracks.size(); ++slot)
+            if (tracks[slot].hasSolid) w->solidPlane[slot].assign(plane, 0);
+        w->cursors.lists = &lists;
+        w->cursors.groups = lists.groups;
+        w->cursors.groupCursor = lists.groupCursor;
+        if (!tracks.empty()) {
+            const size_t padded = size_t(paddedWidth) * size_t(height);
+            w->siteF.assign(padded, kInf);
+            w->passF.assign(padded, kInf);
+            w->siteFeature.assign(padded, kNoPayload);
+            w->passFeature.assign(padded, kNoPayload);
+        }
+        w->rowX0.resize(size_t(height));
+        w->rowX1.resize(size_t(height));
+        workers.push_back(std::move(w));
     }
-    rowX0.resize(size_t(height));
-    rowX1.resize(size_t(height));
+    // The workers hold the pointers: the lists keep only what does not change.
+    lists.groups = std::vector<detail::ColumnLists::Group>();
+    lists.groupCursor = std::vector<uint32_t>();
 }
 
 SliceStream::SliceStream(const SurfaceVolume& volume, const SliceStreamOptions& options)
@@ -655,19 +694,18 @@ const SurfaceVolume& SliceStream::volume() const {
 
 size_t SliceStream::memoryBytes() const {
     const Impl& m = *mImpl;
-    size_t bytes = m.ownerEvents.memoryBytes() + m.ownerPlane.capacity() * 4 +
-                   (m.siteF.capacity() + m.passF.capacity()) * 8 +
-                   (m.siteFeature.capacity() + m.passFeature.capacity()) * 4;
+    size_t bytes = m.ownerEvents.memoryBytes() +
+                   (m.ahead.object.capacity() + m.ahead.payload.capacity()) * 4 +
+                   m.ahead.distance.capacity() * 4;
+    for (const auto& w : m.workers) bytes += w->memoryBytes();
     for (const Track& t : m.tracks)
-        bytes += t.solidEvents.memoryBytes() + t.solidPlane.capacity() + t.siteX.capacity() * 8 +
-                 t.rowStart.capacity() * 4;
+        bytes += t.solidEvents.memoryBytes() + t.siteX.capacity() * 8 + t.rowStart.capacity() * 4;
     const PayloadTable& p = m.payloads;
     bytes += p.voxel.capacity() * sizeof(openvdb::Coord) + p.object.capacity() * 4 +
              p.rgba.capacity() * 16 + p.tone.capacity() * 20;
     const detail::ColumnLists& l = m.lists;
-    bytes += l.columnGroups.capacity() * 4 + l.groups.capacity() * sizeof(l.groups[0]) +
-             l.groupCursor.capacity() * 4 + l.groupBegin.capacity() * 4 + l.entryZ.capacity() * 4 +
-             l.entryPayload.capacity() * 4;
+    bytes += l.columnGroups.capacity() * 4 + l.groupBegin.capacity() * 4 +
+             l.entryZ.capacity() * 4 + l.entryPayload.capacity() * 4;
     return bytes;
 }
 
@@ -683,25 +721,64 @@ int32_t SliceStream::zEnd() const {
     return mImpl->zEnd;
 }
 
+// One slice into out, with worker w (whose slices must ascend).
+void SliceStream::Impl::compute(Worker& w, int32_t zs, Slice& out) {
+    const size_t plane = size_t(width) * size_t(height);
+    out.z = zs;
+    out.width = width;
+    out.height = height;
+    out.object.resize(plane);
+    out.distance.resize(plane);
+    out.payload.resize(plane);
+    readOwners(w, zs, out);
+    for (size_t slot = 0; slot < tracks.size(); ++slot) {
+        if (w.owned[slot].empty()) continue;
+        if (tracks[slot].shared)
+            sharedTrack(w, slot, zs, out);
+        else
+            solidTrack(w, slot, zs, out);
+    }
+}
+
+// Slices come in pairs where there are two workers: zs into out and zs + 1 into `ahead` at
+// the same time (each with its own inner parallel loops, so that one slice's tasks fill the
+// other's waits), and the next call swaps `ahead` out. workers[0] thus computes zs, zs + 2, …
+// and workers[1] zs + 1, zs + 3, … — each ascending, each result a function of its slice.
+// What computing `ahead` throws is kept until that slice is asked for.
 bool SliceStream::next(Slice& out) {
     Impl& m = *mImpl;
     if (m.zNext >= m.zEnd) return false;
     const int32_t zs = m.zNext++;
-    const size_t plane = size_t(m.width) * size_t(m.height);
-    out.z = zs;
-    out.width = m.width;
-    out.height = m.height;
-    out.object.resize(plane);
-    out.distance.resize(plane);
-    out.payload.resize(plane);
-    m.readOwners(zs, out);
-    for (size_t slot = 0; slot < m.tracks.size(); ++slot) {
-        if (m.owned[slot].empty()) continue;
-        if (m.tracks[slot].shared)
-            m.sharedTrack(slot, zs, out);
-        else
-            m.solidTrack(slot, zs, out);
+    if (m.aheadZ == zs) {
+        m.aheadZ = -1;
+        if (m.aheadError) {
+            const std::exception_ptr e = m.aheadError;
+            m.aheadError = nullptr;
+            std::rethrow_exception(e);
+        }
+        std::swap(out.object, m.ahead.object);
+        std::swap(out.distance, m.ahead.distance);
+        std::swap(out.payload, m.ahead.payload);
+        out.z = m.ahead.z;
+        out.width = m.ahead.width;
+        out.height = m.ahead.height;
+        return true;
     }
+    if (m.workers.size() < 2 || zs + 1 >= m.zEnd) {
+        m.compute(*m.workers[0], zs, out);
+        return true;
+    }
+    std::exception_ptr aheadError;
+    tbb::parallel_invoke([&] { m.compute(*m.workers[0], zs, out); },
+                         [&] {
+                             try {
+                                 m.compute(*m.workers[1], zs + 1, m.ahead);
+                             } catch (...) {
+                                 aheadError = std::current_exception();
+                             }
+                         });
+    m.aheadZ = zs + 1;
+    m.aheadError = aheadError;
     return true;
 }
 

@@ -177,3 +177,100 @@ TEST(LaneEnvelope, WritesOnlyItsPositions) {
             EXPECT_EQ(c.value[k], -1.0);
         }
 }
+
+// The row pass's transposes (tiles in AVX-512 where the CPU has it, else the scalar loops)
+// against their definitions: random widths, row counts, ranges and owners.
+TEST(LaneEnvelope, RowsToLanesGivesEachRowsValues) {
+    std::mt19937 rng(21);
+    for (int trial = 0; trial < 300; ++trial) {
+        const int32_t width = 1 + int32_t(rng() % 90);
+        const size_t padded = size_t(width + kLanes - 1) / kLanes * kLanes;
+        const int count = 1 + int(rng() % kLanes);
+        const int32_t x0 = int32_t(rng() % uint32_t(width));
+        const int32_t x1 = x0 + int32_t(rng() % uint32_t(width - x0));
+        std::vector<double> rows(padded * size_t(count));
+        std::vector<uint32_t> rowFeatures(rows.size());
+        for (size_t k = 0; k < rows.size(); ++k) {
+            rows[k] = rng() % 5 == 0 ? kInf : double(rng() % 1000) * 0.001;
+            rowFeatures[k] = uint32_t(rng());
+        }
+        std::vector<double> lanes(padded * kLanes, -1.0);
+        std::vector<uint32_t> laneFeatures(lanes.size(), 7);
+        RowsToLanes job;
+        job.values = rows.data();
+        job.features = rowFeatures.data();
+        job.stride = padded;
+        job.count = count;
+        job.x0 = x0;
+        job.x1 = x1;
+        job.laneValues = lanes.data();
+        job.laneFeatures = laneFeatures.data();
+        rowsToLanes(job);
+        for (int32_t x = x0; x <= x1; ++x)
+            for (int r = 0; r < kLanes; ++r) {
+                const size_t k = size_t(x) * kLanes + size_t(r);
+                const double v = r < count ? rows[size_t(r) * padded + size_t(x)] : kInf;
+                const uint32_t f = r < count ? rowFeatures[size_t(r) * padded + size_t(x)]
+                                             : kNoFeature;
+                ASSERT_EQ(lanes[k], v) << "trial " << trial << " x " << x << " row " << r;
+                ASSERT_EQ(laneFeatures[k], f) << "trial " << trial << " x " << x << " row " << r;
+            }
+    }
+}
+
+TEST(LaneEnvelope, LanesToRowsWritesOnlyOwnedVoxelsInRange) {
+    std::mt19937 rng(22);
+    for (int trial = 0; trial < 300; ++trial) {
+        const int32_t width = 1 + int32_t(rng() % 90); // rows unpadded: the last ends the array
+        const size_t padded = size_t(width + kLanes - 1) / kLanes * kLanes;
+        const int count = 1 + int(rng() % kLanes);
+        const int32_t id = 1 + int32_t(rng() % 3);
+        std::vector<double> lanes(padded * kLanes);
+        std::vector<uint32_t> laneFeatures(lanes.size());
+        for (size_t k = 0; k < lanes.size(); ++k) {
+            lanes[k] = double(rng() % 100000) * 1e-4 + 1e-7 * double(rng() % 1000);
+            laneFeatures[k] = uint32_t(rng());
+        }
+        const size_t n = size_t(width) * size_t(count);
+        std::vector<int32_t> owner(n);
+        std::vector<float> distance(n), expectDistance;
+        std::vector<uint32_t> payload(n), expectPayload;
+        for (size_t k = 0; k < n; ++k) {
+            owner[k] = int32_t(rng() % 4);
+            distance[k] = float(rng() % 100);
+            payload[k] = uint32_t(rng());
+        }
+        std::vector<int32_t> from(static_cast<size_t>(count)), to(static_cast<size_t>(count));
+        for (int r = 0; r < count; ++r) {
+            from[size_t(r)] = int32_t(rng() % uint32_t(width));
+            to[size_t(r)] = rng() % 6 == 0 ? from[size_t(r)] - 1 // an empty row
+                                           : from[size_t(r)] +
+                                                 int32_t(rng() % uint32_t(width - from[size_t(r)]));
+        }
+        expectDistance = distance;
+        expectPayload = payload;
+        for (int r = 0; r < count; ++r)
+            for (int32_t x = from[size_t(r)]; x <= to[size_t(r)]; ++x) {
+                const size_t at = size_t(r) * size_t(width) + size_t(x);
+                if (owner[at] != id) continue;
+                const size_t k = size_t(x) * kLanes + size_t(r);
+                expectDistance[at] = std::sqrt(float(lanes[k]));
+                expectPayload[at] = laneFeatures[k];
+            }
+        LanesToRows job;
+        job.laneValues = lanes.data();
+        job.laneFeatures = laneFeatures.data();
+        job.owner = owner.data();
+        job.distance = distance.data();
+        job.payload = payload.data();
+        job.stride = size_t(width);
+        job.from = from.data();
+        job.to = to.data();
+        job.count = count;
+        job.id = id;
+        lanesToRows(job);
+        ASSERT_EQ(0, std::memcmp(distance.data(), expectDistance.data(), n * sizeof(float)))
+            << "trial " << trial;
+        ASSERT_EQ(payload, expectPayload) << "trial " << trial;
+    }
+}
