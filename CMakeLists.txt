@@ -27,6 +27,8 @@ pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
 pkg_check_modules(LCMS2 REQUIRED IMPORTED_TARGET lcms2)
 # GrabCAD .gcvf jobs are zip archives.
 pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
+# The metamer command's allocator (vdbtools/Allocator.cc says why).
+pkg_check_modules(JEMALLOC REQUIRED IMPORTED_TARGET jemalloc)
 # PNG chunk CRCs.
 find_package(ZLIB REQUIRED)
 

@@ -54,6 +54,11 @@ constexpr double kBoxVoxelSeconds = 15e-9;       // distance + halftone + export
 constexpr double kRingSliceBytesPerVoxel = 12.0;
 constexpr double kMaterialBytesPerVoxel = 1.0;
 constexpr double kHalftonerBytesPerVoxel = 42.0;
+// The slice stream's two workers (owner plane, sites and column pass with their payloads:
+// 28 B each) and the slice the second one computes ahead (12 B).
+constexpr double kStreamBytesPerVoxel = 2 * 28.0 + 12.0;
+// The executable with its libraries before any work (`metamer --version`: 136 MB).
+constexpr double kProcessBytes = 140e6;
 constexpr double kBytesPerSurfaceVoxelAfterVoxelize = 64.0;  // column lists + payload table
 constexpr double kToneBytesPerSurfaceVoxel = 20.0;  // the payloads' separated tones
 constexpr double kLayerPngBytesPerPixel = 0.08;  // the run encoder's layers (measured: 0.079)
@@ -156,14 +161,15 @@ PrintPlan planPrint(const std::vector<VoxelizeObject>& objects, const PrintSetti
                              box * kBoxVoxelSeconds) *
                             2.0 / std::min(cores, 8.0);
     // The surface grids are still held while the stream builds its column lists and payload
-    // table from them, so the two add up (a 1.04e10-voxel job peaked at 3.32 GB against the
-    // 3.70 GB this says; the 60 mm default scene 0.92 against 0.93 GB).
+    // table from them, so the two add up (a 1.04e10-voxel job peaked at 3.19 GB against the
+    // 4.00 GB this says; the default scene at 60 mm 0.98 against 1.11 GB, at 20 mm 0.26
+    // against 0.31 GB).
     plan.estimatedPeakBytes =
-        plan.voxelize.estimatedBytes +
+        kProcessBytes + plan.voxelize.estimatedBytes +
         plan.voxelize.estimatedSurfaceVoxels *
             (kBytesPerSurfaceVoxelAfterVoxelize + kToneBytesPerSurfaceVoxel) +
         slice * (kRing * kRingSliceBytesPerVoxel + kTokens * kMaterialBytesPerVoxel +
-                 kHalftonerBytesPerVoxel);
+                 kHalftonerBytesPerVoxel + kStreamBytesPerVoxel);
     plan.estimatedOutputBytes =
         double(plan.gcvf.width) * plan.gcvf.height * plan.gcvf.layers * kLayerPngBytesPerPixel;
     const uint64_t limit = settings.voxelize.memoryLimitBytes
