@@ -11,6 +11,11 @@
 
 #include <openvdb/io/File.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
 
 #include <array>
 #include <chrono>
@@ -81,7 +86,8 @@ public:
         };
         const bool tones = mTone[0] != nullptr;
         std::vector<Leaves> leaves(size_t(bw) * size_t(bh));
-        tbb::parallel_for(0, bw * bh, [&](int b) {
+        // Low priority: the pool's threads take these tasks only when the stream has none.
+        mArena.execute([&] { tbb::parallel_for(0, bw * bh, [&](int b) {
             const int32_t bx = b % bw, by = b / bw;
             const openvdb::Coord origin(bx * 8, by * 8, mSlabZ0);
             Leaves& l = leaves[size_t(b)];
@@ -114,7 +120,7 @@ public:
                                 l.tone[t]->setValueOn(off, mPayloads.tone[s.payload[p]][t]);
                     }
             }
-        });
+        }); });
         for (Leaves& l : leaves) {
             if (!l.object) continue;
             mDistance->tree().addLeaf(l.distance);
@@ -188,6 +194,7 @@ private:
     std::vector<Slice> mSlab;
     int32_t mSlabZ0 = 0;
     bool mFilled = false;
+    tbb::task_arena mArena{tbb::task_arena::automatic, 1, tbb::task_arena::priority::low};
 };
 
 /// Overlaps output with computing: a writer thread consumes slices (EXR encoding, VDB leaf
@@ -251,6 +258,10 @@ public:
 
 private:
     void work() {
+        // The slices are the critical path: the consumer's thread yields the cores to the
+        // stream's while both have work (Linux nice values are per thread), and catches up
+        // while the stream waits for a free buffer. Same work, same bytes.
+        setpriority(PRIO_PROCESS, id_t(syscall(SYS_gettid)), 10);
         std::unique_lock<std::mutex> lock(mMutex);
         while (true) {
             mChanged.wait(lock, [&] { return !mFull.empty() || mClosed; });
