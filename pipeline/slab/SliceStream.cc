@@ -575,24 +575,48 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
         tracks.push_back(std::move(t));
     }
 
-    // The surface pass, then the owner planes as changes; both grids go once done.
-    {
-        const auto surface = source.grid<openvdb::BoolGrid>("surface", v.surface);
-        const auto object = source.grid<openvdb::Int32Grid>("object", v.object);
-        detail::buildColumnLists(dims, surface->tree(), object->tree(), slotOfId, payloads, lists);
+    // The surface pass, the owner planes as changes, the solids' planes as changes.
+    auto ownerPlanes = [&](const openvdb::Int32Tree& object) {
         ownerEvents.reset(width, height, depth);
-        ownerEvents.append(object->tree(), 0, depth - 1);
+        ownerEvents.append(object, 0, depth - 1);
         ownerEvents.finish();
-    }
-    for (size_t slot = 0; slot < tracks.size(); ++slot) {
+    };
+    auto solidPlanes = [&](size_t slot) {
         Track& t = tracks[slot];
-        if (!t.hasSolid) continue;
+        if (!t.hasSolid) return;
         const auto solid = source.grid<openvdb::BoolGrid>(solidOf[slot]->getName(), solidOf[slot]);
         t.solidEvents.reset(width, height, depth);
         t.solidEvents.append(solid->tree(), 0, depth - 1);
         t.solidEvents.finish();
         const int32_t* box = t.solidEvents.nonzeroColumns();
         if (box[0] <= box[1]) t.solidColumns.add(box[0], box[1], box[2], box[3]);
+    };
+    if (source.volume) {
+        // In memory the three read their own grids and write their own records, so they run
+        // side by side: the events' small per-slice loops fill each other's waits.
+        tbb::parallel_invoke(
+            [&] {
+                detail::buildColumnLists(dims, v.surface->tree(), v.object->tree(), slotOfId,
+                                         payloads, lists);
+            },
+            [&] { ownerPlanes(v.object->tree()); },
+            [&] {
+                tbb::parallel_for(tbb::blocked_range<size_t>(0, tracks.size(), 1),
+                                  [&](const tbb::blocked_range<size_t>& r) {
+                                      for (size_t slot = r.begin(); slot != r.end(); ++slot)
+                                          solidPlanes(slot);
+                                  });
+            });
+    } else {
+        // From a file one grid at a time, so that one is held.
+        {
+            const auto surface = source.grid<openvdb::BoolGrid>("surface", v.surface);
+            const auto object = source.grid<openvdb::Int32Grid>("object", v.object);
+            detail::buildColumnLists(dims, surface->tree(), object->tree(), slotOfId, payloads,
+                                     lists);
+            ownerPlanes(object->tree());
+        }
+        for (size_t slot = 0; slot < tracks.size(); ++slot) solidPlanes(slot);
     }
 
     // The payloads' RGBA and tones, one grid (and, from a file, one leaf layer) at a time.
