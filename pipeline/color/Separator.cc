@@ -12,6 +12,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <cstring>
 #include <cmath>
 
 #if defined(__SSE2__)
@@ -196,14 +197,25 @@ void Separator::rgbToLab(const glm::vec4* rgba, size_t n, glm::vec4* lab) const 
 
 void Separator::rgbaToTone(const glm::vec4* rgba, size_t n, ToneValues* tone) const {
     forChunks(n, [&](size_t b, size_t e) {
-        std::vector<glm::vec4> lab(e - b);
-        std::vector<float> out((e - b) * 3);
-        cmsDoTransform(mImpl->srgbToLab, rgba + b, out.data(), cmsUInt32Number(e - b));
+        // Runs of equal RGBA (neighbouring surface voxels of a flat-coloured part, the common
+        // case) go through lcms2 and the table once: the same bits in give the same tone.
+        std::vector<glm::vec4> distinct;
+        std::vector<uint32_t> of(e - b);
         for (size_t i = b; i < e; ++i) {
-            const glm::vec4 l{out[(i - b) * 3], out[(i - b) * 3 + 1], out[(i - b) * 3 + 2],
-                              std::clamp(rgba[i].w, 0.0f, 1.0f)};
-            mImpl->apply(l, tone[i]);
+            if (i == b || std::memcmp(&rgba[i], &rgba[i - 1], sizeof(glm::vec4)) != 0)
+                distinct.push_back(rgba[i]);
+            of[i - b] = uint32_t(distinct.size() - 1);
         }
+        std::vector<float> out(distinct.size() * 3);
+        cmsDoTransform(mImpl->srgbToLab, distinct.data(), out.data(),
+                       cmsUInt32Number(distinct.size()));
+        std::vector<ToneValues> tones(distinct.size());
+        for (size_t k = 0; k < distinct.size(); ++k) {
+            const glm::vec4 l{out[k * 3], out[k * 3 + 1], out[k * 3 + 2],
+                              std::clamp(distinct[k].w, 0.0f, 1.0f)};
+            mImpl->apply(l, tones[k]);
+        }
+        for (size_t i = b; i < e; ++i) tone[i] = tones[of[i - b]];
     });
 }
 

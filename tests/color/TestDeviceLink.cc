@@ -16,6 +16,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -115,6 +116,29 @@ TEST(ColorDeviceLink, Lcms2CmsDoTransformAgreesWithTheSeparator) {
     std::printf("lcms2 vs Separator: largest difference %.3f 16-bit steps\n", worst);
     // lcms2 rounds to 16 bits after its input curves and between its interpolation steps.
     EXPECT_LE(worst, 2.0);
+}
+
+// sRGB+α in bulk (runs of equal values are separated once) against one value at a time: runs
+// of every length, values that differ only in α or in the last bit of a channel.
+TEST(ColorDeviceLink, BulkRgbaEqualsOneAtATime) {
+    const Separator separator(smallLink());
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    std::vector<glm::vec4> rgba;
+    while (rgba.size() < 30000) {
+        glm::vec4 v(u(rng), u(rng), u(rng), u(rng));
+        const unsigned kind = rng() % 4;
+        if (kind == 0 && !rgba.empty()) v = rgba.back(), v.w = u(rng);           // α differs
+        if (kind == 1 && !rgba.empty()) v = rgba.back(), v.x = std::nextafter(v.x, 2.0f);
+        const size_t run = 1 + rng() % 40;
+        for (size_t k = 0; k < run; ++k) rgba.push_back(v);
+    }
+    std::vector<ToneValues> bulk(rgba.size());
+    separator.rgbaToTone(rgba.data(), rgba.size(), bulk.data());
+    for (size_t i = 0; i < rgba.size(); ++i) {
+        const ToneValues one = separator.rgbaToTone(rgba[i]);
+        ASSERT_EQ(0, std::memcmp(&one, &bulk[i], sizeof(ToneValues))) << "value " << i;
+    }
 }
 
 // With a grid whose nodes are not exact 16-bit inputs (17 nodes: 65535 / 16 is not whole), the
