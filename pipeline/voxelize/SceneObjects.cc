@@ -35,6 +35,8 @@ LoadedScene loadScene(const Scene& scene, const SceneOverrides& overrides) {
     if (size && !(*size > 0 && std::isfinite(*size)))
         throw UsageError("the size must be a positive number of mm");
     out.scale = scale.value_or(1.0);
+    // A plain value for later (GCC 12 takes *size below for a maybe-uninitialised read).
+    const double sizeMm = size.value_or(0.0);
 
     for (size_t k = 0; k < scene.objects.size(); ++k) {
         const SceneObject& so = scene.objects[k];
@@ -74,7 +76,7 @@ LoadedScene loadScene(const Scene& scene, const SceneOverrides& overrides) {
         const glm::dvec3 e = hi - lo;
         const double longest = std::max({e.x, e.y, e.z});
         if (!(longest > 0)) throw InputError("the scene has no extent to scale to --size");
-        const double f = *size / longest;
+        const double f = sizeMm / longest;
         for (auto& o : out.objects)
             for (auto& v : o.mesh.positions) v = lo + (v - lo) * f;
         out.scale *= f;
