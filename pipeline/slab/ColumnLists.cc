@@ -273,7 +273,6 @@ void buildColumnLists(const glm::ivec3& dims, const openvdb::BoolTree& surface,
     std::partial_sum(groupCount.begin(), groupCount.end(), groupCount.begin());
     const uint32_t G = groupCount.back();
     lists.groups.resize(G);
-    lists.groupCursor.resize(G);
     lists.groupBegin.resize(size_t(G) + 1);
     lists.groupBegin[G] = uint32_t(N);
     tbb::parallel_for(tbb::blocked_range<size_t>(0, columnCount, 4096),
@@ -296,7 +295,6 @@ void buildColumnLists(const glm::ivec3& dims, const openvdb::BoolTree& surface,
                                    b + 1 < lists.groupBegin[g + 1] ? lists.entryZ[b + 1]
                                                                    : ColumnLists::kFar,
                                    lists.entryPayload[b]};
-                lists.groupCursor[g] = b;
             }
         });
     lists.columnGroups = std::move(groupCount);

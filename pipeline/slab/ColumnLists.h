@@ -21,7 +21,8 @@ namespace detail {
 struct ColumnLists {
     /// A column's surface voxels of one object: the one nearest the last slice asked for
     /// (its z and payload) and the next entry's z, so that the per-slice step reads one 16-byte
-    /// record, in column order; where the pointer is (groupCursor) matters only to advance it.
+    /// record, in column order; where the pointer is (ColumnCursors::groupCursor) matters only
+    /// to advance it. As built, every group's record is at its first entry.
     struct Group {
         int32_t object;   ///< object ID
         int32_t z;        ///< entryZ[cursor]
@@ -33,7 +34,6 @@ struct ColumnLists {
     int32_t width = 0, height = 0;
     std::vector<uint32_t> columnGroups; ///< W·H + 1
     std::vector<Group> groups;
-    std::vector<uint32_t> groupCursor;  ///< per group: its first entry (where readers start)
     std::vector<uint32_t> groupBegin;   ///< groups + 1
     std::vector<int32_t> entryZ;        ///< per surface voxel, grouped as above
     std::vector<uint32_t> entryPayload; ///< its index in the payload table
@@ -46,13 +46,17 @@ struct ColumnLists {
     }
 };
 
-/// One reader's pointers into the lists: its own copy of the group records (as built: every
-/// pointer at a group's first entry), so that readers at different slices share nothing that
-/// changes.
+/// One reader's pointers into the lists: its own copy of the group records, so that readers
+/// at different slices share nothing that changes.
 struct ColumnCursors {
     const ColumnLists* lists = nullptr;
     std::vector<ColumnLists::Group> groups;
-    std::vector<uint32_t> groupCursor;
+    std::vector<uint32_t> groupCursor; ///< per group: its entry nearest the last slice asked for
+
+    /// At every group's first entry, as the lists were built.
+    explicit ColumnCursors(const ColumnLists& l)
+        : lists(&l), groups(l.groups), groupCursor(l.groupBegin.begin(), l.groupBegin.end() - 1) {}
+    ColumnCursors() = default;
 
     /// Moves group g's pointer to the entry nearest slice zs (ties: the higher z) and returns
     /// it. zs must not decrease between calls for the same group. The pointer only moves up and

@@ -673,9 +673,7 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
         w->solidPlane.resize(tracks.size());
         for (size_t slot = 0; slot < tracks.size(); ++slot)
             if (tracks[slot].hasSolid) w->solidPlane[slot].assign(plane, 0);
-        w->cursors.lists = &lists;
-        w->cursors.groups = lists.groups;
-        w->cursors.groupCursor = lists.groupCursor;
+        w->cursors = detail::ColumnCursors(lists);
         if (!tracks.empty()) {
             const size_t padded = size_t(paddedWidth) * size_t(height);
             w->siteF.assign(padded, kInf);
@@ -687,9 +685,8 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
         w->rowX1.resize(size_t(height));
         workers.push_back(std::move(w));
     }
-    // The workers hold the pointers: the lists keep only what does not change.
+    // The workers hold the group records: the lists keep only what does not change.
     lists.groups = std::vector<detail::ColumnLists::Group>();
-    lists.groupCursor = std::vector<uint32_t>();
 }
 
 SliceStream::SliceStream(const SurfaceVolume& volume, const SliceStreamOptions& options)
