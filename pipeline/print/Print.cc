@@ -111,6 +111,35 @@ std::vector<ToneValues> separatePayloads(const Separator& separator,
     return tones;
 }
 
+/// The halftoner needs distances exactly only below d_near; deeper voxels it fills by their
+/// object and payload's γ alone. The cap lies a little beyond d_near, so that the capped
+/// distance (√float(cap²)) is deep whatever the rounding.
+double distanceCap(double nearDepthMm) {
+    return nearDepthMm * 1.01;
+}
+
+/// Per object ID, the payload that stands for all of the object's deep voxels where all its
+/// payloads have the same γ (so the same deep white → clear threshold: one γ per object, the
+/// common case), else kNoPayload (the exact transform everywhere). A NaN γ is never equal, so
+/// the halftoner sees and reports it as without the cap.
+std::vector<uint32_t> capPayloads(const PayloadTable& payloads,
+                                  const std::vector<ToneValues>& tones) {
+    int32_t maxId = 0;
+    for (int32_t id : payloads.object) maxId = std::max(maxId, id);
+    std::vector<uint32_t> first(size_t(maxId) + 1, kNoPayload);
+    std::vector<char> uniform(size_t(maxId) + 1, 1);
+    for (size_t i = 0; i < payloads.size(); ++i) {
+        const size_t id = size_t(payloads.object[i]);
+        if (first[id] == kNoPayload)
+            first[id] = uint32_t(i);
+        else if (!(tones[i][4] == tones[first[id]][4]))
+            uniform[id] = 0;
+    }
+    for (size_t id = 0; id < first.size(); ++id)
+        if (!uniform[id]) first[id] = kNoPayload;
+    return first;
+}
+
 MaterialVolumeInfo materialInfo(const Printer& printer, glm::ivec3 dims, glm::dvec3 voxel,
                                 glm::dvec3 origin, const nlohmann::json& metadata) {
     MaterialVolumeInfo info;
@@ -220,6 +249,8 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
         const Separator separator(settings.profile);
         tones = separatePayloads(separator, payloads);
     }
+    stream->setDistanceCap(distanceCap(settings.halftone.nearDepthMm),
+                           capPayloads(payloads, tones));
 
     MaterialVolumeInfo info =
         materialInfo(settings.printer, glm::ivec3(W, H, plan.zEnd - plan.zBegin),

@@ -69,6 +69,35 @@ struct Rect {
     }
 };
 
+/// Positions a lane transform must cover for values below a cap: a site f < cap² gives a
+/// value below the cap only fewer than this many positions away (spacing mm apart).
+inline int32_t reach(double capMm, double spacing) {
+    return int32_t(std::min(std::floor(capMm / spacing), 1e9)) + 1;
+}
+
+/// The stretches of positions lo..hi (values f[i·stride + lane], eight lanes) within `r`
+/// positions of a value below cap2 in some lane, merged where they touch, into `out` in
+/// ascending order. Outside them the full transform's values are at the cap or above, and
+/// the sites outside them are parabolas at the cap or above everywhere: transforming each
+/// stretch alone gives the same value and feature, bit for bit, wherever the full
+/// transform's value is below the cap (that site, and every site tying with it, lies in the
+/// stretch; the envelope's segments there are the same ones).
+void capSegments(const double* f, size_t stride, int32_t lo, int32_t hi, double cap2, int32_t r,
+                 std::vector<std::pair<int32_t, int32_t>>& out) {
+    out.clear();
+    for (int32_t i = lo; i <= hi; ++i) {
+        const double* v = f + size_t(i) * stride;
+        bool below = false;
+        for (int k = 0; k < detail::kLanes; ++k) below |= v[k] < cap2;
+        if (!below) continue;
+        const int32_t a = std::max(lo, i - r), b = std::min(hi, i + r);
+        if (!out.empty() && a <= out.back().second + 1)
+            out.back().second = b;
+        else
+            out.emplace_back(a, b);
+    }
+}
+
 /// One object's track: what its domain is and, for a shared boundary, its sites by row.
 struct Track {
     int32_t id = 0;
@@ -81,6 +110,8 @@ struct Track {
     std::vector<int32_t> siteX;
     std::vector<uint32_t> siteGroup;
     Rect siteColumns; // the extent of the sites
+    // setDistanceCap: the payload of voxels at the cap or farther, kNoPayload for exact ones.
+    uint32_t capPayload = kNoPayload;
 };
 
 /// Per-thread scratch: the lane transform's buffers and eight rows transposed to
@@ -90,6 +121,7 @@ struct Scratch {
     detail::LaneScratch lanes;
     std::vector<double> laneIn, laneOut; // Wp × 8
     std::vector<uint32_t> laneInFeature, laneOutFeature;
+    std::vector<std::pair<int32_t, int32_t>> segments; // capSegments' stretches
     bool ready = false;
 
     void reserve(int32_t paddedWidth, int32_t height) {
@@ -220,6 +252,9 @@ struct SliceStream::Impl {
 
     SurfaceVolume info; // the volume's layout: metadata and objects, no grids held
     double readSeconds = 0;
+    double capMm = kInf; // setDistanceCap: exact only below capMm, for the capped tracks
+    bool started = false; // next() was called
+
     void build(const SurfaceVolume& v, const SliceStreamOptions& options, const GridSource& source);
     void compute(Worker& w, int32_t zs, Slice& out);
     void advancePlanes(Worker& w, int32_t zs);
@@ -227,8 +262,8 @@ struct SliceStream::Impl {
     void solidTrack(Worker& w, size_t slot, int32_t zs, Slice& out);
     void buildSites(Worker& w, size_t slot, const Rect& box, int32_t xa, int32_t xe, int32_t zs,
                     const Slice& out);
-    void columnsFirstPass(Worker& w, const Rect& box, int32_t xa, int32_t xe);
-    void rowsSecondPass(Worker& w, const Rect& box, int32_t id, Slice& out);
+    void columnsFirstPass(Worker& w, const Rect& box, int32_t xa, int32_t xe, bool capped);
+    void rowsSecondPass(Worker& w, const Rect& box, int32_t id, uint32_t capPayload, Slice& out);
     void sharedTrack(Worker& w, size_t slot, int32_t zs, Slice& out);
 };
 
@@ -318,8 +353,8 @@ void SliceStream::Impl::solidTrack(Worker& w, size_t slot, int32_t zs, Slice& ou
     const int32_t xe =
         std::min(paddedWidth, (box.x1 + detail::kLanes) / detail::kLanes * detail::kLanes);
     buildSites(w, slot, box, xa, xe, zs, out);
-    columnsFirstPass(w, box, xa, xe);
-    rowsSecondPass(w, box, id, out);
+    columnsFirstPass(w, box, xa, xe, track.capPayload != kNoPayload);
+    rowsSecondPass(w, box, id, track.capPayload, out);
 }
 
 // Step 1 of solidTrack, one row per iteration; also the domain's extent in each row.
@@ -370,8 +405,11 @@ void SliceStream::Impl::buildSites(Worker& w, size_t slot, const Rect& box, int3
 }
 
 // Step 2 of solidTrack: every box row of passF in [xa, xe) is written, +∞ outside the lanes'
-// domain extent, so that step 3 reads no value of another slice or track.
-void SliceStream::Impl::columnsFirstPass(Worker& w, const Rect& box, int32_t xa, int32_t xe) {
+// domain extent, so that step 3 reads no value of another slice or track. A capped track
+// transforms only the stretches within reach of a site below the cap (capSegments), +∞
+// between them.
+void SliceStream::Impl::columnsFirstPass(Worker& w, const Rect& box, int32_t xa, int32_t xe,
+                                         bool capped) {
     const size_t Wp = size_t(paddedWidth);
     const int32_t blocks = (xe - xa) / detail::kLanes;
     tbb::parallel_for(
@@ -402,13 +440,39 @@ void SliceStream::Impl::columnsFirstPass(Worker& w, const Rect& box, int32_t xa,
                 p.lo = ya;
                 p.hi = yb;
                 p.spacing = voxel.y;
-                detail::laneTransform(p, s.lanes);
+                if (!capped) {
+                    detail::laneTransform(p, s.lanes);
+                    continue;
+                }
+                capSegments(w.siteF.data() + x0, Wp, ya, yb, capMm * capMm,
+                            reach(capMm, voxel.y), s.segments);
+                const auto none = [&](int32_t a, int32_t b) { // rows a..b: no value
+                    for (int32_t y = a; y <= b; ++y) {
+                        std::fill_n(w.passF.data() + size_t(y) * Wp + size_t(x0), detail::kLanes,
+                                    kInf);
+                        std::fill_n(w.passFeature.data() + size_t(y) * Wp + size_t(x0),
+                                    detail::kLanes, kNoPayload);
+                    }
+                };
+                int32_t gap = ya; // first row not yet written
+                for (const std::pair<int32_t, int32_t>& seg : s.segments) {
+                    none(gap, seg.first - 1);
+                    p.lo = seg.first;
+                    p.hi = seg.second;
+                    detail::laneTransform(p, s.lanes);
+                    gap = seg.second + 1;
+                }
+                none(gap, yb);
             }
         });
 }
 
-// Step 3 of solidTrack: eight rows per task, transposed into position-major lanes and back.
-void SliceStream::Impl::rowsSecondPass(Worker& w, const Rect& box, int32_t id, Slice& out) {
+// Step 3 of solidTrack: eight rows per task, transposed into position-major lanes and back. A
+// capped track transforms only the stretches within reach of a pass-1 value below the cap;
+// every value at the cap or above (and every position between the stretches) becomes the cap
+// with the track's cap payload.
+void SliceStream::Impl::rowsSecondPass(Worker& w, const Rect& box, int32_t id,
+                                       uint32_t capPayload, Slice& out) {
     const size_t W = size_t(width), Wp = size_t(paddedWidth);
     const int32_t blocks = (box.y1 - box.y0 + detail::kLanes) / detail::kLanes;
     const int32_t* ids = out.object.data();
@@ -450,7 +514,34 @@ void SliceStream::Impl::rowsSecondPass(Worker& w, const Rect& box, int32_t id, S
                 p.lo = xr0;
                 p.hi = xr1;
                 p.spacing = voxel.x;
-                detail::laneTransform(p, s.lanes);
+                if (capPayload == kNoPayload) {
+                    detail::laneTransform(p, s.lanes);
+                } else {
+                    const double cap2 = capMm * capMm;
+                    capSegments(inF, detail::kLanes, xr0, xr1, cap2, reach(capMm, voxel.x), s.segments);
+                    for (const std::pair<int32_t, int32_t>& seg : s.segments) {
+                        p.lo = seg.first;
+                        p.hi = seg.second;
+                        detail::laneTransform(p, s.lanes);
+                    }
+                    // Between the stretches the lanes hold stale values, inside them values at
+                    // the cap or above are not exact: both become the cap.
+                    const auto capRange = [&](int32_t a, int32_t b, bool all) {
+                        for (size_t j = size_t(a) * detail::kLanes;
+                             j < size_t(b + 1) * detail::kLanes; ++j) {
+                            if (!all && outF[j] < cap2) continue;
+                            outF[j] = cap2;
+                            outFeat[j] = capPayload;
+                        }
+                    };
+                    int32_t gap = xr0; // first position not yet capped
+                    for (const std::pair<int32_t, int32_t>& seg : s.segments) {
+                        capRange(gap, seg.first - 1, true);
+                        capRange(seg.first, seg.second, false);
+                        gap = seg.second + 1;
+                    }
+                    capRange(gap, xr1, true);
+                }
                 // Back into the slice where the track owns the voxel.
                 detail::LanesToRows back;
                 back.laneValues = outF;
@@ -501,11 +592,11 @@ void SliceStream::Impl::sharedTrack(Worker& w, size_t slot, int32_t zs, Slice& o
                               w.rowX1[size_t(y)] = box.x1;
                           }
                       });
-    columnsFirstPass(w, box, xa, xe);
+    columnsFirstPass(w, box, xa, xe, track.capPayload != kNoPayload);
     Rect rows = box; // the second pass only where the object owns voxels
     rows.y0 = query.y0;
     rows.y1 = query.y1;
-    rowsSecondPass(w, rows, track.id, out);
+    rowsSecondPass(w, rows, track.id, track.capPayload, out);
 }
 
 void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& options,
@@ -766,8 +857,24 @@ void SliceStream::Impl::compute(Worker& w, int32_t zs, Slice& out) {
 // other's waits), and the next call swaps `ahead` out. workers[0] thus computes zs, zs + 2, …
 // and workers[1] zs + 1, zs + 3, … — each ascending, each result a function of its slice.
 // What computing `ahead` throws is kept until that slice is asked for.
+void SliceStream::setDistanceCap(double capMm, const std::vector<uint32_t>& capPayloadOfId) {
+    Impl& m = *mImpl;
+    if (m.started) throw Error("distance: the cap is set after the first slice");
+    if (!(capMm > 0)) throw UsageError("distance: the cap must be positive");
+    m.capMm = capMm;
+    for (Track& t : m.tracks) {
+        t.capPayload = size_t(t.id) < capPayloadOfId.size() ? capPayloadOfId[size_t(t.id)]
+                                                            : kNoPayload;
+        if (t.capPayload != kNoPayload && (t.capPayload >= m.payloads.size() ||
+                                           m.payloads.object[t.capPayload] != t.id))
+            throw Error("distance: cap payload " + std::to_string(t.capPayload) +
+                        " is not a surface voxel of object " + std::to_string(t.id));
+    }
+}
+
 bool SliceStream::next(Slice& out) {
     Impl& m = *mImpl;
+    m.started = true;
     if (m.zNext >= m.zEnd) return false;
     const int32_t zs = m.zNext++;
     if (m.aheadZ == zs) {

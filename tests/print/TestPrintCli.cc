@@ -32,9 +32,31 @@ std::map<std::string, std::string> jobFiles(const CliSandbox& box, const std::st
     return files;
 }
 
+/// Runs the chain voxelize → separate → halftone → export and `print` on box's scene.json and
+/// compares every layer.
+void expectPrintEqualsTheChain(const CliSandbox& box);
+
 TEST(PrintCli, LayersEqualTheChainedTools) {
     CliSandbox box;
     writeNestedScene(box);
+    expectPrintEqualsTheChain(box);
+}
+
+// A skin whose α (so γ) varies along z: print's distance cap must leave its deep voxels
+// the exact transform (their white → clear thresholds differ), and still cap the core's.
+TEST(PrintCli, LayersEqualTheChainedToolsWhereAlphaVaries) {
+    CliSandbox box;
+    writeNestedScene(box);
+    box.write("scene.json",
+              "{\"size\": 3, \"objects\": ["
+              "{\"mesh\": \"skin.obj\", \"rgba\": [0.9, 0.75, 0.6, 0.3], \"shader\": "
+              "{\"type\": \"gradient\", \"axis\": \"z\", \"from\": 0.2, \"to\": 0.8, "
+              "\"alpha_from\": 1, \"alpha_to\": 0}},"
+              "{\"mesh\": \"core.obj\", \"cmykg\": [0.1, 0.7, 0.6, 0.0, 0.2]}]}");
+    expectPrintEqualsTheChain(box);
+}
+
+void expectPrintEqualsTheChain(const CliSandbox& box) {
     const std::vector<std::vector<std::string>> chain = {
         {"voxelize", "scene.json", "-o", "surface.vdb"},
         {"separate", "surface.vdb", "-o", "toned.vdb"},

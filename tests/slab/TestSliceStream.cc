@@ -298,6 +298,77 @@ TEST(SliceStream, SameBytesForOneAndTwoThreads) {
     }
 }
 
+// The print's shortcut against the exact stream: below the cap every capped voxel keeps its
+// distance bits and payload, beyond it gets the cap and the object's cap payload; uncapped
+// objects do not change; one worker and two give the same bytes.
+TEST(SliceStream, CappedTracksKeepEveryDistanceBelowTheCap) {
+    uint64_t near = 0, far = 0, uncapped = 0;
+    for (uint32_t seed = 1; seed <= 12; ++seed) {
+        SCOPED_TRACE("seed " + std::to_string(seed));
+        const glm::dvec3 voxel = seed % 2 ? kVoxel : glm::dvec3(0.031, 0.017, 0.023);
+        const SurfaceVolume v = run(randomScene(seed), voxel);
+        const double cap = seed % 3 == 0 ? 0.04 : 0.08;
+        const std::vector<Slice> exact = streamAll(v);
+        std::vector<uint32_t> capPayload;
+        std::vector<std::vector<Slice>> capped(2);
+        for (int threads = 1; threads <= 2; ++threads) {
+            const tbb::global_control limit(tbb::global_control::max_allowed_parallelism,
+                                            size_t(threads));
+            SliceStream stream(v);
+            const PayloadTable& t = stream.payloads();
+            // Every object but the second of each scene, at its first payload.
+            int32_t maxId = 0;
+            for (const ObjectInfo& o : v.objects) maxId = std::max(maxId, o.id);
+            capPayload.assign(size_t(maxId) + 1, kNoPayload);
+            for (size_t i = t.size(); i-- > 0;)
+                if (t.object[i] != v.objects[1].id) capPayload[size_t(t.object[i])] = uint32_t(i);
+            stream.setDistanceCap(cap, capPayload);
+            Slice s;
+            while (stream.next(s)) capped[size_t(threads - 1)].push_back(s);
+            EXPECT_THROW(stream.setDistanceCap(cap, capPayload), Error);
+        }
+        ASSERT_EQ(capped[0].size(), exact.size());
+        ASSERT_EQ(capped[1].size(), exact.size());
+        const float capDistance = std::sqrt(float(cap * cap));
+        uint64_t failures = 0;
+        for (size_t z = 0; z < exact.size(); ++z) {
+            EXPECT_TRUE(sameBytes(capped[0][z], capped[1][z])) << "slice " << z;
+            const Slice &e = exact[z], &c = capped[1][z];
+            ASSERT_EQ(e.object, c.object);
+            for (size_t i = 0; i < e.object.size(); ++i) {
+                const int32_t id = e.object[i];
+                if (id == 0) continue;
+                const uint32_t p = capPayload[size_t(id)];
+                const bool same = std::memcmp(&e.distance[i], &c.distance[i], 4) == 0 &&
+                                  e.payload[i] == c.payload[i];
+                bool ok;
+                if (p == kNoPayload) {
+                    ok = same;
+                    ++uncapped;
+                } else if (e.distance[i] < cap * (1 - 1e-6)) {
+                    ok = same;
+                    ++near;
+                } else if (e.distance[i] > cap * (1 + 1e-6)) {
+                    ok = c.distance[i] == capDistance && c.payload[i] == p;
+                    ++far;
+                } else {
+                    ok = same || (c.distance[i] == capDistance && c.payload[i] == p);
+                }
+                if (!ok && failures++ < 10)
+                    ADD_FAILURE() << "slice " << z << " voxel " << i << " of object " << id
+                                  << ": exact " << e.distance[i] << " mm, payload "
+                                  << e.payload[i] << "; capped " << c.distance[i]
+                                  << " mm, payload " << c.payload[i];
+            }
+        }
+        EXPECT_EQ(failures, 0u);
+    }
+    // Both sides of the cap, and uncapped objects beside capped ones, in quantity.
+    EXPECT_GT(near, 50000u);
+    EXPECT_GT(far, 20000u);
+    EXPECT_GT(uncapped, 5000u);
+}
+
 TEST(SliceStream, ThinRodOfOneSurfaceColumnAndEmptySlicesBetweenObjects) {
     // A rod one voxel wide in x and y: one column, all of it surface. Two boxes far apart in z
     // leave empty slices between them; every object touches the grid boundary somewhere.

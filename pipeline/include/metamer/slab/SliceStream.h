@@ -96,6 +96,18 @@ public:
     int32_t zBegin() const;
     int32_t zEnd() const;
 
+    /// metamer print's shortcut, before the first next(): for each object ID with an entry
+    /// P ≠ kNoPayload in capPayloadOfId (indexed by ID; P one of the object's own payloads),
+    /// distances below capMm stay exact, bit for bit, with the payload they had, and every
+    /// voxel at capMm or farther from the object's surface gets the distance √float(capMm²)
+    /// and payload P instead. The transform then only covers the stretches of rows and columns
+    /// within capMm of the object's surface, which the halftoner needs exactly (below
+    /// d_near); a caller that gives P only where every payload of the object halftones deep
+    /// voxels alike (one γ) gets the same material slices as without the cap.
+    /// @throw Error if called after next(), or if P is not a surface voxel of its object;
+    /// UsageError if capMm is not positive.
+    void setDistanceCap(double capMm, const std::vector<uint32_t>& capPayloadOfId);
+
     /// Fills out with the next slice; returns false after the last one. out's buffers are
     /// reused between calls. An owned voxel of an object without any surface voxel gets an
     /// infinite distance and kNoPayload.
