@@ -75,27 +75,31 @@ inline int32_t reach(double capMm, double spacing) {
     return int32_t(std::min(std::floor(capMm / spacing), 1e9)) + 1;
 }
 
-/// The stretches of positions lo..hi (values f[i·stride + lane], eight lanes) within `r`
-/// positions of a value below cap2 in some lane, merged where they touch, into `out` in
-/// ascending order. Outside them the full transform's values are at the cap or above, and
+/// The stretches of positions lo..hi within `r` positions of one where below(i) (a value
+/// below cap² in some lane), merged where they touch, into `out` in ascending order. Outside them the full transform's values are at the cap or above, and
 /// the sites outside them are parabolas at the cap or above everywhere: transforming each
 /// stretch alone gives the same value and feature, bit for bit, wherever the full
 /// transform's value is below the cap (that site, and every site tying with it, lies in the
 /// stretch; the envelope's segments there are the same ones).
-void capSegments(const double* f, size_t stride, int32_t lo, int32_t hi, double cap2, int32_t r,
+template <typename Below>
+void capSegments(Below below, int32_t lo, int32_t hi, int32_t r,
                  std::vector<std::pair<int32_t, int32_t>>& out) {
     out.clear();
     for (int32_t i = lo; i <= hi; ++i) {
-        const double* v = f + size_t(i) * stride;
-        bool below = false;
-        for (int k = 0; k < detail::kLanes; ++k) below |= v[k] < cap2;
-        if (!below) continue;
+        if (!below(i)) continue;
         const int32_t a = std::max(lo, i - r), b = std::min(hi, i + r);
         if (!out.empty() && a <= out.back().second + 1)
             out.back().second = b;
         else
             out.emplace_back(a, b);
     }
+}
+
+/// Whether any of the eight values at v is below cap2.
+inline bool anyBelow(const double* v, double cap2) {
+    bool below = false;
+    for (int k = 0; k < detail::kLanes; ++k) below |= v[k] < cap2;
+    return below;
 }
 
 /// One object's track: what its domain is and, for a shared boundary, its sites by row.
@@ -149,11 +153,16 @@ struct Worker {
     std::vector<double> siteF, passF;               // mm²
     std::vector<uint32_t> siteFeature, passFeature; // payload indices
     std::vector<int32_t> rowX0, rowX1;              // the extent of each row's transform
+    // Capped tracks: per row and block of eight columns, whether a site is below the cap
+    // (index y·Wp/8 + x/8), so that the column pass finds its stretches without reading
+    // siteF down the columns.
+    std::vector<uint8_t> nearBlock;
     std::vector<Rect> owned;                        // per track: the voxels it owns in the slice
     tbb::enumerable_thread_specific<std::vector<Rect>> ownedLocal;
 
     size_t memoryBytes() const {
-        size_t bytes = ownerPlane.capacity() * 4 + (siteF.capacity() + passF.capacity()) * 8 +
+        size_t bytes = ownerPlane.capacity() * 4 + nearBlock.capacity() +
+                       (siteF.capacity() + passF.capacity()) * 8 +
                        (siteFeature.capacity() + passFeature.capacity()) * 4 +
                        cursors.groups.capacity() * sizeof(detail::ColumnLists::Group) +
                        cursors.groupCursor.capacity() * 4;
@@ -262,6 +271,7 @@ struct SliceStream::Impl {
     void solidTrack(Worker& w, size_t slot, int32_t zs, Slice& out);
     void buildSites(Worker& w, size_t slot, const Rect& box, int32_t xa, int32_t xe, int32_t zs,
                     const Slice& out);
+    void markNearBlocks(Worker& w, int32_t y, int32_t xa, int32_t xe) const;
     void columnsFirstPass(Worker& w, const Rect& box, int32_t xa, int32_t xe, bool capped);
     void rowsSecondPass(Worker& w, const Rect& box, int32_t id, uint32_t capPayload, Slice& out);
     void sharedTrack(Worker& w, size_t slot, int32_t zs, Slice& out);
@@ -364,6 +374,7 @@ void SliceStream::Impl::buildSites(Worker& w, size_t slot, const Rect& box, int3
     const int32_t id = track.id;
     const size_t W = size_t(width), Wp = size_t(paddedWidth);
     const double sz = voxel.z;
+    const bool capped = track.capPayload != kNoPayload;
     tbb::parallel_for(tbb::blocked_range<int32_t>(box.y0, box.y1 + 1, 4),
                       [&](const tbb::blocked_range<int32_t>& rows) {
                           // Locals, so that the stores below cannot make the compiler reload them.
@@ -400,8 +411,18 @@ void SliceStream::Impl::buildSites(Worker& w, size_t slot, const Rect& box, int3
                               }
                               w.rowX0[size_t(y)] = first;
                               w.rowX1[size_t(y)] = last;
+                              if (capped) markNearBlocks(w, y, xa, xe);
                           }
                       });
+}
+
+void SliceStream::Impl::markNearBlocks(Worker& w, int32_t y, int32_t xa, int32_t xe) const {
+    const size_t Wp = size_t(paddedWidth);
+    const double* f = w.siteF.data() + size_t(y) * Wp;
+    uint8_t* flags = w.nearBlock.data() + size_t(y) * (Wp / detail::kLanes);
+    const double cap2 = capMm * capMm;
+    for (int32_t x = xa; x < xe; x += detail::kLanes)
+        flags[x / detail::kLanes] = anyBelow(f + x, cap2);
 }
 
 // Step 2 of solidTrack: every box row of passF in [xa, xe) is written, +∞ outside the lanes'
@@ -444,8 +465,10 @@ void SliceStream::Impl::columnsFirstPass(Worker& w, const Rect& box, int32_t xa,
                     detail::laneTransform(p, s.lanes);
                     continue;
                 }
-                capSegments(w.siteF.data() + x0, Wp, ya, yb, capMm * capMm,
-                            reach(capMm, voxel.y), s.segments);
+                const uint8_t* flags = w.nearBlock.data() + size_t(x0 / detail::kLanes);
+                const size_t blocksPerRow = Wp / detail::kLanes;
+                capSegments([&](int32_t y) { return flags[size_t(y) * blocksPerRow] != 0; }, ya,
+                            yb, reach(capMm, voxel.y), s.segments);
                 const auto none = [&](int32_t a, int32_t b) { // rows a..b: no value
                     for (int32_t y = a; y <= b; ++y) {
                         std::fill_n(w.passF.data() + size_t(y) * Wp + size_t(x0), detail::kLanes,
@@ -518,7 +541,8 @@ void SliceStream::Impl::rowsSecondPass(Worker& w, const Rect& box, int32_t id,
                     detail::laneTransform(p, s.lanes);
                 } else {
                     const double cap2 = capMm * capMm;
-                    capSegments(inF, detail::kLanes, xr0, xr1, cap2, reach(capMm, voxel.x), s.segments);
+                    capSegments([&](int32_t x) { return anyBelow(inF + size_t(x) * detail::kLanes, cap2); },
+                                xr0, xr1, reach(capMm, voxel.x), s.segments);
                     for (const std::pair<int32_t, int32_t>& seg : s.segments) {
                         p.lo = seg.first;
                         p.hi = seg.second;
@@ -590,6 +614,7 @@ void SliceStream::Impl::sharedTrack(Worker& w, size_t slot, int32_t zs, Slice& o
                               // Every row of the box is transformed over the whole box width.
                               w.rowX0[size_t(y)] = box.x0;
                               w.rowX1[size_t(y)] = box.x1;
+                              if (track.capPayload != kNoPayload) markNearBlocks(w, y, xa, xe);
                           }
                       });
     columnsFirstPass(w, box, xa, xe, track.capPayload != kNoPayload);
@@ -774,6 +799,7 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
         }
         w->rowX0.resize(size_t(height));
         w->rowX1.resize(size_t(height));
+        w->nearBlock.resize(size_t(paddedWidth / detail::kLanes) * size_t(height));
         workers.push_back(std::move(w));
     }
     // The workers hold the group records: the lists keep only what does not change.
