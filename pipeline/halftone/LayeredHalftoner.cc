@@ -6,6 +6,8 @@
 #include <metamer/core/Hash.h>
 #include <metamer/slab/SliceStream.h>
 
+#include "DeepRow.h"
+
 #include <immintrin.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -22,7 +24,7 @@ namespace metamer {
 
 namespace {
 
-constexpr uint8_t kNotNear = 0xff; // layer map value of empty and deep voxels
+using detail::kNotNear;
 
 /// materialProbabilities, inlinable in the per-voxel loop (the library is position
 /// independent, so the exported function is called, not inlined, by default).
@@ -108,17 +110,8 @@ void selectClearAvx2(const uint64_t* plane, const uint64_t* threshold, int32_t n
 
 #undef METAMER_SELECT_CLEAR_BODY
 
-bool hasAvx512() {
-    static const bool yes = __builtin_cpu_supports("avx512dq") &&
-                            __builtin_cpu_supports("avx512vl") &&
-                            __builtin_cpu_supports("avx512bw");
-    return yes;
-}
-
-bool hasAvx2() {
-    static const bool yes = __builtin_cpu_supports("avx2");
-    return yes;
-}
+bool hasAvx512() { return detail::cpuHasAvx512(); }
+bool hasAvx2() { return detail::cpuHasAvx2(); }
 
 void selectClear(const uint64_t* plane, const uint64_t* threshold, int32_t n, uint32_t z,
                  uint8_t white, uint8_t clear, uint8_t* out) {
@@ -246,90 +239,6 @@ bool deepRowThresholds(const uint8_t* layer, const int32_t* object, const float*
                                     white, threshold, out);
 }
 
-/// Empty and deep voxels of a row span with payload tones in one pass, the two passes above
-/// fused: out[k] = 0 if empty; clear if deep (not near, finite distance, a payload) and
-/// mix64(plane[k] ^ z) >> 11 < the payload's threshold; else white (near voxels too; the layers
-/// overwrite them later). threshold ≠ 0: every payload has this threshold (no table read);
-/// threshold = 0: per payload from payloadThreshold (indices < 2^31), read only for deep
-/// voxels. Four voxels per step: the hash needs 64-bit lanes.
-/// a · c mod 2^64 per 64-bit lane from 32-bit products (AVX2 has no 64-bit multiply); cHi =
-/// c >> 32.
-__attribute__((target("avx2"), always_inline)) inline __m256i mulLo64(__m256i a, __m256i c,
-                                                                       __m256i cHi) {
-    const __m256i lo = _mm256_mul_epu32(a, c);
-    const __m256i cross = _mm256_add_epi64(_mm256_mul_epu32(_mm256_srli_epi64(a, 32), c),
-                                           _mm256_mul_epu32(a, cHi));
-    return _mm256_add_epi64(lo, _mm256_slli_epi64(cross, 32));
-}
-
-__attribute__((target("avx2")))
-void deepRowAvx2(const uint8_t* layer, const int32_t* object, const float* distance,
-                 const uint32_t* payload, const uint64_t* plane, const uint64_t* payloadThreshold,
-                 uint64_t threshold, int32_t n, uint32_t z, uint8_t white, uint8_t clear,
-                 uint8_t* out) {
-    const __m256i c0 = _mm256_set1_epi64x(int64_t(0x9e3779b97f4a7c15ull));
-    const __m256i c1 = _mm256_set1_epi64x(int64_t(0xbf58476d1ce4e5b9ull));
-    const __m256i c1hi = _mm256_srli_epi64(c1, 32);
-    const __m256i c2 = _mm256_set1_epi64x(int64_t(0x94d049bb133111ebull));
-    const __m256i c2hi = _mm256_srli_epi64(c2, 32);
-    const __m256i zv = _mm256_set1_epi64x(int64_t(z));
-    const __m256i uniform = _mm256_set1_epi64x(int64_t(threshold));
-    const __m128i notNear = _mm_set1_epi32(kNotNear), none = _mm_set1_epi32(-1);
-    const __m128i zero = _mm_setzero_si128();
-    const __m128i whiteV = _mm_set1_epi32(white), clearV = _mm_set1_epi32(clear);
-    const __m128i packBytes = _mm_setr_epi8(0, 4, 8, 12, -1, -1, -1, -1, -1, -1, -1, -1, -1,
-                                            -1, -1, -1);
-    const __m256i lowHalves = _mm256_setr_epi32(0, 2, 4, 6, 0, 2, 4, 6);
-    int32_t k = 0;
-    for (; k + 4 <= n; k += 4) {
-        const __m128i obj = _mm_loadu_si128(reinterpret_cast<const __m128i*>(object + k));
-        const __m128 d = _mm_loadu_ps(distance + k);
-        const __m128i p = _mm_loadu_si128(reinterpret_cast<const __m128i*>(payload + k));
-        int32_t l4;
-        std::memcpy(&l4, layer + k, 4);
-        const __m128i lay = _mm_cvtepu8_epi32(_mm_cvtsi32_si128(l4));
-        const __m128i empty = _mm_cmpeq_epi32(obj, zero);
-        const __m128i finite = _mm_castps_si128(_mm_cmpeq_ps(_mm_sub_ps(d, d), _mm_setzero_ps()));
-        const __m128i deep = _mm_andnot_si128(
-            empty, _mm_and_si128(_mm_and_si128(_mm_cmpeq_epi32(lay, notNear), finite),
-                                 _mm_andnot_si128(_mm_cmpeq_epi32(p, none), _mm_set1_epi32(-1))));
-        __m128i mat = _mm_andnot_si128(empty, whiteV);
-        if (_mm_movemask_epi8(deep)) {
-            const __m256i deep64 = _mm256_cvtepi32_epi64(deep);
-            const __m256i t =
-                threshold ? uniform
-                          : _mm256_mask_i32gather_epi64(_mm256_setzero_si256(),
-                                                        reinterpret_cast<const long long*>(
-                                                            payloadThreshold),
-                                                        p, deep64, 8);
-            __m256i v = _mm256_xor_si256(
-                _mm256_loadu_si256(reinterpret_cast<const __m256i*>(plane + k)), zv);
-            v = _mm256_add_epi64(v, c0);
-            v = mulLo64(_mm256_xor_si256(v, _mm256_srli_epi64(v, 30)), c1, c1hi);
-            v = mulLo64(_mm256_xor_si256(v, _mm256_srli_epi64(v, 27)), c2, c2hi);
-            v = _mm256_srli_epi64(_mm256_xor_si256(v, _mm256_srli_epi64(v, 31)), 11);
-            // Both below 2^63, so the signed compare is exact.
-            const __m256i below = _mm256_and_si256(_mm256_cmpgt_epi64(t, v), deep64);
-            const __m128i below32 = _mm256_castsi256_si128(
-                _mm256_permutevar8x32_epi32(below, lowHalves));
-            mat = _mm_blendv_epi8(mat, clearV, below32);
-        }
-        const int32_t bytes = _mm_cvtsi128_si32(_mm_shuffle_epi8(mat, packBytes));
-        std::memcpy(out + k, &bytes, 4);
-    }
-    for (; k < n; ++k) {
-        const float d = distance[k];
-        const uint32_t p = payload[k];
-        const bool solid = object[k] != 0;
-        const bool deep = solid && layer[k] == kNotNear && d - d == 0.0f && p != kNoPayload;
-        uint8_t mat = solid ? white : 0;
-        if (deep) {
-            const uint64_t t = threshold ? threshold : payloadThreshold[p];
-            if ((mix64(plane[k] ^ z) >> 11) < t) mat = clear;
-        }
-        out[k] = mat;
-    }
-}
 
 /// The white → clear threshold of the last γ seen near the surface (see clearAt).
 struct NearClear {
@@ -538,12 +447,21 @@ struct LayeredHalftoner::Impl {
                 }
                 const bool gatherable =
                     payloadThreshold.size() <= size_t(std::numeric_limits<int32_t>::max());
-                if (hasAvx2() && (uniformThreshold || gatherable)) {
-                    deepRowAvx2(m.layer.data() + at, s.object + at, s.distance + at,
-                                tones.payload + at, hashPlane.data() + at, payloadThreshold.data(),
-                                uniformThreshold ? payloadThreshold[0] : 0, span, uint32_t(s.z),
-                                index[4], clear, out + at);
-                    continue;
+                if (uniformThreshold || gatherable) {
+                    detail::DeepRow r;
+                    r.layer = m.layer.data() + at;
+                    r.object = s.object + at;
+                    r.distance = s.distance + at;
+                    r.payload = tones.payload + at;
+                    r.plane = hashPlane.data() + at;
+                    r.payloadThreshold = payloadThreshold.data();
+                    r.threshold = uniformThreshold ? payloadThreshold[0] : 0;
+                    r.n = span;
+                    r.z = uint32_t(s.z);
+                    r.white = index[4];
+                    r.clear = clear;
+                    r.out = out + at;
+                    if (detail::deepRowVector(r)) continue;
                 }
                 if (deepRowThresholds(m.layer.data() + row + size_t(lo), s.object + row + size_t(lo),
                                       s.distance + row + size_t(lo),
