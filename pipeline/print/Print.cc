@@ -119,11 +119,13 @@ double distanceCap(double nearDepthMm) {
 }
 
 /// Per object ID, the payload that stands for all of the object's deep voxels where all its
-/// payloads have the same γ (so the same deep white → clear threshold: one γ per object, the
-/// common case), else kNoPayload (the exact transform everywhere). A NaN γ is never equal, so
-/// the halftoner sees and reports it as without the cap.
+/// payloads give deep voxels the same white → clear probability τ(γ) (one γ per object, or γ
+/// at most the threshold everywhere, where τ is 0), else kNoPayload (the exact transform
+/// everywhere). A NaN γ is never equal, so the halftoner sees and reports it as without the
+/// cap.
 std::vector<uint32_t> capPayloads(const PayloadTable& payloads,
-                                  const std::vector<ToneValues>& tones) {
+                                  const std::vector<ToneValues>& tones, double threshold) {
+    auto deepTau = [&](size_t i) { return whiteToClearProbability(tones[i][4], false, threshold); };
     int32_t maxId = 0;
     for (int32_t id : payloads.object) maxId = std::max(maxId, id);
     std::vector<uint32_t> first(size_t(maxId) + 1, kNoPayload);
@@ -132,7 +134,7 @@ std::vector<uint32_t> capPayloads(const PayloadTable& payloads,
         const size_t id = size_t(payloads.object[i]);
         if (first[id] == kNoPayload)
             first[id] = uint32_t(i);
-        else if (!(tones[i][4] == tones[first[id]][4]))
+        else if (!(deepTau(i) == deepTau(first[id])))
             uniform[id] = 0;
     }
     for (size_t id = 0; id < first.size(); ++id)
@@ -249,8 +251,21 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
         const Separator separator(settings.profile);
         tones = separatePayloads(separator, payloads);
     }
-    stream->setDistanceCap(distanceCap(settings.halftone.nearDepthMm),
-                           capPayloads(payloads, tones));
+    {
+        const std::vector<uint32_t> cap =
+            capPayloads(payloads, tones, settings.halftone.threshold);
+        const double capMm = distanceCap(settings.halftone.nearDepthMm);
+        stream->setDistanceCap(capMm, cap);
+        char line[160];
+        std::snprintf(line, sizeof line,
+                      "print: distances exact up to %.4g mm for %td of %zu objects (one deep "
+                      "τ each), everywhere for the others",
+                      capMm,
+                      std::count_if(cap.begin(), cap.end(),
+                                    [](uint32_t p) { return p != kNoPayload; }),
+                      volume.objects.size());
+        logVerbose(line);
+    }
 
     MaterialVolumeInfo info =
         materialInfo(settings.printer, glm::ivec3(W, H, plan.zEnd - plan.zBegin),
