@@ -157,6 +157,11 @@ struct Worker {
     // (index y·Wp/8 + x/8), so that the column pass finds its stretches without reading
     // siteF down the columns.
     std::vector<uint8_t> nearBlock;
+    // Capped solid tracks: per track, row and block of eight columns (index y·Wp/8 + x/8),
+    // a slice before which no surface voxel of the track's object in the block's columns can
+    // be below the cap; until then buildSites skips the block's sites (they are at the cap or
+    // above, and such sites change no value below it). Empty for other tracks.
+    std::vector<std::vector<int32_t>> wake;
     std::vector<Rect> owned;                        // per track: the voxels it owns in the slice
     tbb::enumerable_thread_specific<std::vector<Rect>> ownedLocal;
 
@@ -167,6 +172,7 @@ struct Worker {
                        cursors.groups.capacity() * sizeof(detail::ColumnLists::Group) +
                        cursors.groupCursor.capacity() * 4;
         for (const auto& p : solidPlane) bytes += p.capacity();
+        for (const auto& v : wake) bytes += v.capacity() * 4;
         return bytes;
     }
 };
@@ -272,6 +278,8 @@ struct SliceStream::Impl {
     void buildSites(Worker& w, size_t slot, const Rect& box, int32_t xa, int32_t xe, int32_t zs,
                     const Slice& out);
     void markNearBlocks(Worker& w, int32_t y, int32_t xa, int32_t xe) const;
+    void buildCappedSites(Worker& w, size_t slot, const Rect& box, int32_t xa, int32_t xe,
+                          int32_t zs, const Slice& out);
     void columnsFirstPass(Worker& w, const Rect& box, int32_t xa, int32_t xe, bool capped);
     void rowsSecondPass(Worker& w, const Rect& box, int32_t id, uint32_t capPayload, Slice& out);
     void sharedTrack(Worker& w, size_t slot, int32_t zs, Slice& out);
@@ -362,7 +370,10 @@ void SliceStream::Impl::solidTrack(Worker& w, size_t slot, int32_t zs, Slice& ou
     const int32_t xa = box.x0 / detail::kLanes * detail::kLanes;
     const int32_t xe =
         std::min(paddedWidth, (box.x1 + detail::kLanes) / detail::kLanes * detail::kLanes);
-    buildSites(w, slot, box, xa, xe, zs, out);
+    if (track.capPayload != kNoPayload)
+        buildCappedSites(w, slot, box, xa, xe, zs, out);
+    else
+        buildSites(w, slot, box, xa, xe, zs, out);
     columnsFirstPass(w, box, xa, xe, track.capPayload != kNoPayload);
     rowsSecondPass(w, box, id, track.capPayload, out);
 }
@@ -374,7 +385,6 @@ void SliceStream::Impl::buildSites(Worker& w, size_t slot, const Rect& box, int3
     const int32_t id = track.id;
     const size_t W = size_t(width), Wp = size_t(paddedWidth);
     const double sz = voxel.z;
-    const bool capped = track.capPayload != kNoPayload;
     tbb::parallel_for(tbb::blocked_range<int32_t>(box.y0, box.y1 + 1, 4),
                       [&](const tbb::blocked_range<int32_t>& rows) {
                           // Locals, so that the stores below cannot make the compiler reload them.
@@ -411,9 +421,91 @@ void SliceStream::Impl::buildSites(Worker& w, size_t slot, const Rect& box, int3
                               }
                               w.rowX0[size_t(y)] = first;
                               w.rowX1[size_t(y)] = last;
-                              if (capped) markNearBlocks(w, y, xa, xe);
                           }
                       });
+}
+
+// buildSites for a capped track, by blocks of eight columns with their wake slices: a block
+// whose wake lies ahead contributes only to the domain's extent; the others are examined
+// whole, also their columns outside the domain (which may join it at any later slice), so
+// that their cursors follow and the block's next wake covers every column.
+void SliceStream::Impl::buildCappedSites(Worker& w, size_t slot, const Rect& box, int32_t xa,
+                                         int32_t xe, int32_t zs, const Slice& out) {
+    const Track& track = tracks[slot];
+    const int32_t id = track.id;
+    const size_t W = size_t(width), Wp = size_t(paddedWidth);
+    const double sz = voxel.z;
+    // A surface voxel |dz| slices away is below the cap only if |dz| < capSlices.
+    const int32_t capSlices = reach(capMm, sz);
+    tbb::parallel_for(
+        tbb::blocked_range<int32_t>(box.y0, box.y1 + 1, 4),
+        [&](const tbb::blocked_range<int32_t>& rows) {
+            const detail::ColumnLists& l = lists;
+            detail::ColumnCursors& c = w.cursors;
+            detail::ColumnLists::Group* groups = c.groups.data();
+            const int32_t* ids = out.object.data();
+            const uint8_t* mask = track.hasSolid ? w.solidPlane[slot].data() : nullptr;
+            for (int32_t y = rows.begin(); y != rows.end(); ++y) {
+                const size_t row = size_t(y) * W;
+                const int32_t* owner = ids + row;
+                const uint8_t* solid = mask ? mask + row : nullptr;
+                const uint32_t* columnGroups = l.columnGroups.data() + row;
+                double* f = w.siteF.data() + size_t(y) * Wp;
+                uint32_t* feat = w.siteFeature.data() + size_t(y) * Wp;
+                int32_t* wake = w.wake[slot].data() + size_t(y) * (Wp / detail::kLanes);
+                std::fill(f + xa, f + xe, kInf);
+                int32_t first = INT32_MAX, last = INT32_MIN;
+                // The domain (owned, or in the solid) lies inside the box by its construction.
+                const auto inDomain = [&](int32_t x) {
+                    return owner[x] == id || (solid && solid[x]);
+                };
+                for (int32_t b = xa / detail::kLanes; b < xe / detail::kLanes; ++b) {
+                    const int32_t x0 = b * detail::kLanes;
+                    const int32_t x1 = std::min(x0 + detail::kLanes, width) - 1;
+                    if (wake[b] > zs) {
+                        for (int32_t x = std::max(x0, box.x0); x <= std::min(x1, box.x1); ++x)
+                            if (inDomain(x)) {
+                                first = std::min(first, x);
+                                last = x;
+                            }
+                        continue;
+                    }
+                    int32_t blockWake = INT32_MAX;
+                    for (int32_t x = x0; x <= x1; ++x) {
+                        const bool domain = inDomain(x);
+                        if (domain) {
+                            first = std::min(first, x);
+                            last = x;
+                        }
+                        uint32_t g = columnGroups[x];
+                        const uint32_t ge = columnGroups[x + 1];
+                        while (g < ge && groups[g].object != id)
+                            ++g;
+                        if (g == ge) continue; // no surface voxel of the object: never near
+                        const detail::ColumnLists::Group& nearest = groups[g];
+                        if (std::abs(nearest.zNext - zs) <= std::abs(nearest.z - zs))
+                            c.moveCursor(g, zs);
+                        if (domain) {
+                            const double dz = double(nearest.z - zs) * sz;
+                            f[x] = dz * dz;
+                            feat[x] = nearest.payload;
+                        }
+                        // Entries at or below zs only move away; the first one above comes
+                        // within the cap no earlier than capSlices before it.
+                        const int32_t above = nearest.z > zs ? nearest.z : nearest.zNext;
+                        blockWake = std::min(
+                            blockWake, std::abs(nearest.z - zs) < capSlices ||
+                                               above - zs < capSlices
+                                           ? zs + 1
+                                           : above - capSlices);
+                    }
+                    wake[b] = blockWake;
+                }
+                w.rowX0[size_t(y)] = first;
+                w.rowX1[size_t(y)] = last;
+                markNearBlocks(w, y, xa, xe);
+            }
+        });
 }
 
 void SliceStream::Impl::markNearBlocks(Worker& w, int32_t y, int32_t xa, int32_t xe) const {
@@ -895,6 +987,13 @@ void SliceStream::setDistanceCap(double capMm, const std::vector<uint32_t>& capP
                                            m.payloads.object[t.capPayload] != t.id))
             throw Error("distance: cap payload " + std::to_string(t.capPayload) +
                         " is not a surface voxel of object " + std::to_string(t.id));
+    }
+    const size_t blocks = size_t(m.paddedWidth / detail::kLanes) * size_t(m.height);
+    for (const auto& w : m.workers) {
+        w->wake.assign(m.tracks.size(), {});
+        for (size_t slot = 0; slot < m.tracks.size(); ++slot)
+            if (m.tracks[slot].capPayload != kNoPayload && !m.tracks[slot].shared)
+                w->wake[slot].assign(blocks, INT32_MIN);
     }
 }
 
