@@ -453,30 +453,28 @@ void SliceStream::Impl::buildCappedSites(Worker& w, size_t slot, const Rect& box
                 double* f = w.siteF.data() + size_t(y) * Wp;
                 uint32_t* feat = w.siteFeature.data() + size_t(y) * Wp;
                 int32_t* wake = w.wake[slot].data() + size_t(y) * (Wp / detail::kLanes);
+                uint8_t* flags = w.nearBlock.data() + size_t(y) * (Wp / detail::kLanes);
                 std::fill(f + xa, f + xe, kInf);
-                int32_t first = INT32_MAX, last = INT32_MIN;
-                // The domain (owned, or in the solid) lies inside the box by its construction.
+                // The domain (owned, or in the solid) lies inside the box by its construction;
+                // its extent in the row from both ends.
                 const auto inDomain = [&](int32_t x) {
                     return owner[x] == id || (solid && solid[x]);
                 };
+                int32_t first = box.x0, last = box.x1;
+                while (first <= box.x1 && !inDomain(first)) ++first;
+                while (last >= first && !inDomain(last)) --last;
+                if (first > last) {
+                    first = INT32_MAX;
+                    last = INT32_MIN;
+                }
                 for (int32_t b = xa / detail::kLanes; b < xe / detail::kLanes; ++b) {
+                    flags[b] = 0;
+                    if (wake[b] > zs) continue;
                     const int32_t x0 = b * detail::kLanes;
                     const int32_t x1 = std::min(x0 + detail::kLanes, width) - 1;
-                    if (wake[b] > zs) {
-                        for (int32_t x = std::max(x0, box.x0); x <= std::min(x1, box.x1); ++x)
-                            if (inDomain(x)) {
-                                first = std::min(first, x);
-                                last = x;
-                            }
-                        continue;
-                    }
                     int32_t blockWake = INT32_MAX;
                     for (int32_t x = x0; x <= x1; ++x) {
                         const bool domain = inDomain(x);
-                        if (domain) {
-                            first = std::min(first, x);
-                            last = x;
-                        }
                         uint32_t g = columnGroups[x];
                         const uint32_t ge = columnGroups[x + 1];
                         while (g < ge && groups[g].object != id)
@@ -500,10 +498,10 @@ void SliceStream::Impl::buildCappedSites(Worker& w, size_t slot, const Rect& box
                                            : above - capSlices);
                     }
                     wake[b] = blockWake;
+                    flags[b] = anyBelow(f + x0, capMm * capMm);
                 }
                 w.rowX0[size_t(y)] = first;
                 w.rowX1[size_t(y)] = last;
-                markNearBlocks(w, y, xa, xe);
             }
         });
 }
