@@ -110,14 +110,14 @@ void selectClearAvx2(const uint64_t* plane, const uint64_t* threshold, int32_t n
 
 #undef METAMER_SELECT_CLEAR_BODY
 
-bool hasAvx512() { return detail::cpuHasAvx512(); }
-bool hasAvx2() { return detail::cpuHasAvx2(); }
+using detail::cpuHasAvx2;
+using detail::cpuHasAvx512;
 
 void selectClear(const uint64_t* plane, const uint64_t* threshold, int32_t n, uint32_t z,
                  uint8_t white, uint8_t clear, uint8_t* out) {
-    if (hasAvx512())
+    if (cpuHasAvx512())
         selectClearAvx512(plane, threshold, n, z, white, clear, out);
-    else if (hasAvx2())
+    else if (cpuHasAvx2())
         selectClearAvx2(plane, threshold, n, z, white, clear, out);
     else
         selectClearGeneric(plane, threshold, n, z, white, clear, out);
@@ -158,9 +158,9 @@ void layerRowAvx2(const int32_t* object, const float* distance, int32_t n, doubl
 
 void layerRow(const int32_t* object, const float* distance, int32_t n, double invH,
               double dNear, double maxLayer, uint8_t* layer) {
-    if (hasAvx512())
+    if (cpuHasAvx512())
         layerRowAvx512(object, distance, n, invH, dNear, maxLayer, layer);
-    else if (hasAvx2())
+    else if (cpuHasAvx2())
         layerRowAvx2(object, distance, n, invH, dNear, maxLayer, layer);
     else
         layerRowGeneric(object, distance, n, invH, dNear, maxLayer, layer);
@@ -232,7 +232,7 @@ bool deepRowThresholdsAvx2(const uint8_t* layer, const int32_t* object, const fl
 bool deepRowThresholds(const uint8_t* layer, const int32_t* object, const float* distance,
                        const uint32_t* payload, const uint64_t* payloadThreshold, int32_t n,
                        uint8_t white, uint64_t* threshold, uint8_t* out) {
-    if (hasAvx2())
+    if (cpuHasAvx2())
         return deepRowThresholdsAvx2(layer, object, distance, payload, payloadThreshold, n,
                                      white, threshold, out);
     return deepRowThresholdsGeneric(layer, object, distance, payload, payloadThreshold, n,
