@@ -95,6 +95,17 @@ void capSegments(Below below, int32_t lo, int32_t hi, int32_t r,
     }
 }
 
+constexpr uint32_t kNoGroup = UINT32_MAX;
+
+/// The group of object id in column x of a row (columnGroups: the row's first groups), or
+/// kNoGroup where the column holds no surface voxel of the object.
+inline uint32_t groupOf(const detail::ColumnLists::Group* groups, const uint32_t* columnGroups,
+                        int32_t x, int32_t id) {
+    for (uint32_t g = columnGroups[x], e = columnGroups[x + 1]; g < e; ++g)
+        if (groups[g].object == id) return g;
+    return kNoGroup;
+}
+
 /// Whether any of the eight values at v is below cap2.
 inline bool anyBelow(const double* v, double cap2) {
     bool below = false;
@@ -406,15 +417,10 @@ void SliceStream::Impl::buildSites(Worker& w, size_t slot, const Rect& box, int3
                                   if (owner[x] != id && !(solid && solid[x])) continue;
                                   first = std::min(first, x);
                                   last = x;
-                                  uint32_t g = columnGroups[x];
-                                  const uint32_t ge = columnGroups[x + 1];
-                                  while (g < ge && groups[g].object != id)
-                                      ++g;
-                                  if (g == ge)
+                                  const uint32_t g = groupOf(groups, columnGroups, x, id);
+                                  if (g == kNoGroup)
                                       continue; // no surface voxel of the object in this column
-                                  const detail::ColumnLists::Group& nearest = groups[g];
-                                  if (std::abs(nearest.zNext - zs) <= std::abs(nearest.z - zs))
-                                      c.moveCursor(g, zs);
+                                  const detail::ColumnLists::Group& nearest = c.advance(g, zs);
                                   const double dz = double(nearest.z - zs) * sz;
                                   f[x] = dz * dz;
                                   feat[x] = nearest.payload;
@@ -475,14 +481,9 @@ void SliceStream::Impl::buildCappedSites(Worker& w, size_t slot, const Rect& box
                     int32_t blockWake = INT32_MAX;
                     for (int32_t x = x0; x <= x1; ++x) {
                         const bool domain = inDomain(x);
-                        uint32_t g = columnGroups[x];
-                        const uint32_t ge = columnGroups[x + 1];
-                        while (g < ge && groups[g].object != id)
-                            ++g;
-                        if (g == ge) continue; // no surface voxel of the object: never near
-                        const detail::ColumnLists::Group& nearest = groups[g];
-                        if (std::abs(nearest.zNext - zs) <= std::abs(nearest.z - zs))
-                            c.moveCursor(g, zs);
+                        const uint32_t g = groupOf(groups, columnGroups, x, id);
+                        if (g == kNoGroup) continue; // no surface voxel of the object: never near
+                        const detail::ColumnLists::Group& nearest = c.advance(g, zs);
                         if (domain) {
                             const double dz = double(nearest.z - zs) * sz;
                             f[x] = dz * dz;
@@ -534,13 +535,20 @@ void SliceStream::Impl::columnsFirstPass(Worker& w, const Rect& box, int32_t xa,
                         ya = std::min(ya, y);
                         yb = y;
                     }
-                for (int32_t y = box.y0; y <= box.y1; ++y) {
-                    if (y >= ya && y <= yb) continue;
-                    std::fill_n(w.passF.data() + size_t(y) * Wp + size_t(x0), detail::kLanes, kInf);
-                    std::fill_n(w.passFeature.data() + size_t(y) * Wp + size_t(x0), detail::kLanes,
-                                kNoPayload);
+                const auto none = [&](int32_t from, int32_t to) { // rows from..to: no value
+                    for (int32_t y = from; y <= to; ++y) {
+                        std::fill_n(w.passF.data() + size_t(y) * Wp + size_t(x0), detail::kLanes,
+                                    kInf);
+                        std::fill_n(w.passFeature.data() + size_t(y) * Wp + size_t(x0),
+                                    detail::kLanes, kNoPayload);
+                    }
+                };
+                if (ya > yb) {
+                    none(box.y0, box.y1);
+                    continue;
                 }
-                if (ya > yb) continue;
+                none(box.y0, ya - 1);
+                none(yb + 1, box.y1);
                 detail::LaneProblem p;
                 p.f = w.siteF.data() + x0;
                 p.feature = w.siteFeature.data() + x0;
@@ -559,14 +567,6 @@ void SliceStream::Impl::columnsFirstPass(Worker& w, const Rect& box, int32_t xa,
                 const size_t blocksPerRow = Wp / detail::kLanes;
                 capSegments([&](int32_t y) { return flags[size_t(y) * blocksPerRow] != 0; }, ya,
                             yb, reach(capMm, voxel.y), s.segments);
-                const auto none = [&](int32_t a, int32_t b) { // rows a..b: no value
-                    for (int32_t y = a; y <= b; ++y) {
-                        std::fill_n(w.passF.data() + size_t(y) * Wp + size_t(x0), detail::kLanes,
-                                    kInf);
-                        std::fill_n(w.passFeature.data() + size_t(y) * Wp + size_t(x0),
-                                    detail::kLanes, kNoPayload);
-                    }
-                };
                 int32_t gap = ya; // first row not yet written
                 for (const std::pair<int32_t, int32_t>& seg : s.segments) {
                     none(gap, seg.first - 1);
