@@ -221,14 +221,18 @@ std::vector<VoxelizeObject> randomScene(uint32_t seed) {
     return objects;
 }
 
+// The random scenes' voxel: half the seeds use a coarser, differently anisotropic one.
+glm::dvec3 voxelOfSeed(uint32_t seed) {
+    return seed % 2 ? kVoxel : glm::dvec3(0.031, 0.017, 0.023);
+}
+
 } // namespace
 
 TEST(SliceStream, RandomScenesMatchBruteForce) {
     int shared = 0, solid = 0, objects = 0;
     for (uint32_t seed = 1; seed <= 12; ++seed) {
         SCOPED_TRACE("seed " + std::to_string(seed));
-        // Half the seeds use a coarser, differently anisotropic voxel.
-        const glm::dvec3 voxel = seed % 2 ? kVoxel : glm::dvec3(0.031, 0.017, 0.023);
+        const glm::dvec3 voxel = voxelOfSeed(seed);
         const SurfaceVolume v = run(randomScene(seed), voxel);
         for (const ObjectInfo& o : v.objects) {
             shared += o.boundaryShared;
@@ -305,7 +309,7 @@ TEST(SliceStream, CappedTracksKeepEveryDistanceBelowTheCap) {
     uint64_t near = 0, far = 0, uncapped = 0;
     for (uint32_t seed = 1; seed <= 12; ++seed) {
         SCOPED_TRACE("seed " + std::to_string(seed));
-        const glm::dvec3 voxel = seed % 2 ? kVoxel : glm::dvec3(0.031, 0.017, 0.023);
+        const glm::dvec3 voxel = voxelOfSeed(seed);
         const SurfaceVolume v = run(randomScene(seed), voxel);
         const double cap = seed % 3 == 0 ? 0.04 : 0.08;
         const std::vector<Slice> exact = streamAll(v);
