@@ -23,6 +23,8 @@
 #include <cstdio>
 #include <numeric>
 
+#include <emmintrin.h> // SSE2, part of x86-64
+
 namespace metamer {
 
 using detail::ColumnIntervals;
@@ -424,7 +426,7 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
         tbb::parallel_for(tbb::blocked_range<size_t>(0, blocks.size(), 4),
                           [&](const tbb::blocked_range<size_t>& range) {
             std::vector<uint32_t> candidates;
-            std::vector<detail::Box> candidateBoxes;
+            std::vector<double> candidateBoxes, gaps;
             Runs covered, next, owned, interior, boundary;
             std::vector<ShadeSample> samples;
             std::array<glm::vec4, 512> leafRgba; // with compactRgba: one leaf's, by offset
@@ -512,14 +514,38 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
                     candidates.clear();
                     ctx[size_t(o)].bvh->query(box, candidates);
                     const MeshPart& mesh = objects[size_t(o)].mesh;
-                    candidateBoxes.resize(candidates.size());
-                    for (size_t k = 0; k < candidates.size(); ++k) {
+                    // The candidates' boxes by coordinate (lo x, y, z, hi x, y, z; rows of an
+                    // even length Kp), so that a voxel's gaps to all of them are one
+                    // branch-free loop, two at a time.
+                    const size_t K = candidates.size(), Kp = (K + 1) & ~size_t(1);
+                    candidateBoxes.assign(6 * Kp, 1e300); // a padding box lies far off
+                    gaps.resize(Kp);
+                    for (size_t k = 0; k < K; ++k) {
                         detail::Box tb;
                         for (int corner = 0; corner < 3; ++corner)
                             tb.extend(mesh.positions[mesh.triangles[candidates[k]][corner]]);
-                        candidateBoxes[k] = tb;
+                        for (int a = 0; a < 3; ++a) {
+                            candidateBoxes[size_t(a) * Kp + k] = tb.lo[a];
+                            candidateBoxes[size_t(3 + a) * Kp + k] = tb.hi[a];
+                        }
                     }
                     samples.resize(e - s);
+                    // Squared distance from p to candidate k's triangle, and its weights.
+                    auto toTriangle = [&](const glm::dvec3& p, size_t k, glm::dvec3& w) {
+                        const glm::uvec3 t = mesh.triangles[candidates[k]];
+                        const glm::dvec3& a = mesh.positions[t[0]];
+                        const glm::dvec3& bb = mesh.positions[t[1]];
+                        const glm::dvec3& cc = mesh.positions[t[2]];
+                        w = detail::closestPointBarycentric(p, a, bb, cc);
+                        const glm::dvec3 d = p - (w.x * a + w.y * bb + w.z * cc);
+                        return glm::dot(d, d);
+                    };
+                    // The previous voxel's nearest triangle (neighbouring voxels mostly share
+                    // it), as a candidate index: its distance to this voxel bounds the search
+                    // from the start. It is the distance of a candidate the loop reaches, so
+                    // every candidate that can attain the least distance is still examined, in
+                    // the same order, and the first of them wins as before.
+                    size_t previous = K;
                     for (size_t v = s; v < e; ++v) {
                         const openvdb::Coord& q = surfaceVoxels[v].ijk;
                         const glm::dvec3 p =
@@ -530,26 +556,49 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
                         uint32_t bestFace = 0;
                         glm::dvec3 bestW(1, 0, 0);
                         bool found = false;
-                        for (size_t k = 0; k < candidates.size(); ++k) {
-                            const detail::Box& tb = candidateBoxes[k];
-                            const glm::dvec3 gap =
-                                glm::max(glm::dvec3(0.0), glm::max(tb.lo - p, p - tb.hi));
-                            if (glm::dot(gap, gap) > best) continue;
-                            const uint32_t f = candidates[k];
-                            const glm::uvec3 t = mesh.triangles[f];
-                            const glm::dvec3& a = mesh.positions[t[0]];
-                            const glm::dvec3& bb = mesh.positions[t[1]];
-                            const glm::dvec3& cc = mesh.positions[t[2]];
-                            const glm::dvec3 w = detail::closestPointBarycentric(p, a, bb, cc);
-                            const glm::dvec3 d = p - (w.x * a + w.y * bb + w.z * cc);
-                            const double d2 = glm::dot(d, d);
+                        double bound = best, previousD2 = 0.0;
+                        glm::dvec3 previousW(1, 0, 0);
+                        if (previous < K) {
+                            previousD2 = toTriangle(p, previous, previousW);
+                            bound = std::min(bound, previousD2);
+                        }
+                        // Squared gaps from p to the candidates' boxes (the distance to a
+                        // triangle is at least its box's), in SSE2 without branches.
+                        const double* box = candidateBoxes.data();
+                        const __m128d zero = _mm_setzero_pd();
+                        auto axisGap = [&](size_t a, size_t k, __m128d pa) {
+                            const __m128d g = _mm_max_pd(
+                                _mm_sub_pd(_mm_loadu_pd(box + a * Kp + k), pa),
+                                _mm_sub_pd(pa, _mm_loadu_pd(box + (3 + a) * Kp + k)));
+                            const __m128d m = _mm_max_pd(g, zero);
+                            return _mm_mul_pd(m, m);
+                        };
+                        const __m128d px = _mm_set1_pd(p.x), py = _mm_set1_pd(p.y),
+                                      pz = _mm_set1_pd(p.z);
+                        for (size_t k = 0; k < Kp; k += 2)
+                            _mm_storeu_pd(gaps.data() + k,
+                                          _mm_add_pd(_mm_add_pd(axisGap(0, k, px),
+                                                                axisGap(1, k, py)),
+                                                     axisGap(2, k, pz)));
+                        size_t bestK = K;
+                        for (size_t k = 0; k < K; ++k) {
+                            glm::dvec3 w;
+                            double d2;
+                            if (k == previous) {
+                                d2 = previousD2, w = previousW;
+                            } else {
+                                if (gaps[k] > std::min(best, bound)) continue;
+                                d2 = toTriangle(p, k, w);
+                            }
                             if (d2 < best || (d2 == best && !found)) {
                                 best = d2;
-                                bestFace = f;
+                                bestFace = candidates[k];
                                 bestW = w;
+                                bestK = k;
                                 found = true;
                             }
                         }
+                        previous = bestK;
                         glm::vec4 c = found ? ctx[size_t(o)].color->at(bestFace, bestW)
                                             : glm::vec4(1.0f);
                         const VoxelizeObject& obj = objects[size_t(o)];
