@@ -21,6 +21,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <numeric>
 
 #include <emmintrin.h> // SSE2, part of x86-64
@@ -708,31 +709,43 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
             info.hasSolidGrid = ctx[o].solidSlot >= 0;
             out.objects.push_back(info);
         }
-        for (BlockResult& r : results) {
-            r.object.insertInto(out.object->tree());
-            r.surface.insertInto(out.surface->tree());
-            r.color.insertInto(out.color->tree());
-            r.alpha.insertInto(out.alpha->tree());
-            if (out.surfaceRgba) {
-                for (const SurfaceRgba::Leaf& leaf : r.rgba.leaves)
-                    out.surfaceRgba->add(leaf.origin, leaf.mask, r.rgba.values.data() + leaf.first,
-                                         leaf.count());
-                r.rgba = SurfaceRgba(); // free the block's copy as it goes
-            }
-            if (anyTone)
-                for (size_t c = 0; c < 5; ++c) r.tone[c].insertInto(out.tone[c]->tree());
-            for (size_t s = 0; s < r.solids.size(); ++s)
-                r.solids[s].insertInto(out.solids[s]->tree());
+        // Each grid takes its pieces from every block in block order, the grids side by side.
+        std::vector<std::function<void()>> grids;
+        auto pieces = [&](auto member, auto& tree, bool prune) {
+            grids.push_back([&, member, prune] {
+                for (BlockResult& r : results) member(r).insertInto(tree);
+                if (prune) openvdb::tools::prune(tree);
+            });
+        };
+        pieces([](BlockResult& r) -> auto& { return r.object; }, out.object->tree(), true);
+        pieces([](BlockResult& r) -> auto& { return r.surface; }, out.surface->tree(), false);
+        pieces([](BlockResult& r) -> auto& { return r.color; }, out.color->tree(), false);
+        pieces([](BlockResult& r) -> auto& { return r.alpha; }, out.alpha->tree(), false);
+        if (anyTone)
+            for (size_t c = 0; c < 5; ++c)
+                pieces([c](BlockResult& r) -> auto& { return r.tone[c]; }, out.tone[c]->tree(),
+                       false);
+        for (size_t g = 0; g < out.solids.size(); ++g)
+            pieces([g](BlockResult& r) -> auto& { return r.solids[g]; }, out.solids[g]->tree(),
+                   true);
+        if (out.surfaceRgba)
+            grids.push_back([&] {
+                for (BlockResult& r : results) {
+                    for (const SurfaceRgba::Leaf& leaf : r.rgba.leaves)
+                        out.surfaceRgba->add(leaf.origin, leaf.mask,
+                                             r.rgba.values.data() + leaf.first, leaf.count());
+                    r.rgba = SurfaceRgba(); // free the block's copy as it goes
+                }
+                out.surfaceRgba->finish();
+            });
+        tbb::parallel_for(size_t(0), grids.size(), [&](size_t g) { grids[g](); });
+        for (const BlockResult& r : results)
             for (size_t o = 0; o < n; ++o) {
                 out.objects[o].ownedVoxels += r.owned[o];
                 out.objects[o].surfaceVoxels += r.surfaceCount[o];
                 out.objects[o].boundaryShared = out.objects[o].boundaryShared || r.boundaryShared[o];
             }
-        }
         results.clear();
-        if (out.surfaceRgba) out.surfaceRgba->finish();
-        openvdb::tools::prune(out.object->tree());
-        for (auto& g : out.solids) openvdb::tools::prune(g->tree());
     }
     out.object->setName("object");
     out.surface->setName("surface");
