@@ -237,7 +237,10 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
         StageTimer timer("columns");
         stream = std::make_unique<SliceStream>(volume, range);
     }
-    // The stream keeps what it needs (object and solid grids); the surface grids can go.
+    // The stream keeps what it needs (the payloads, the column lists, the owner and solid
+    // planes as changes); the grids can go, before the tones are allocated.
+    volume.object.reset();
+    for (auto& g : volume.solids) g.reset();
     volume.surface.reset();
     volume.color.reset();
     volume.alpha.reset();

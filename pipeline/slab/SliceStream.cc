@@ -781,6 +781,24 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
         tracks.push_back(std::move(t));
     }
 
+    // The payloads' RGBA: from the voxelizer's table, or from a file's colour and alpha grids
+    // one grid and one leaf layer at a time.
+    auto fillRgba = [&] {
+        payloads.rgba.resize(payloads.size());
+        if (v.surfaceRgba) {
+            detail::fillPayloadRgba(payloads, *v.surfaceRgba);
+            return;
+        }
+        source.fillPayloads<openvdb::Vec3SGrid>(
+            "color", v.color, payloads, [&](size_t b, size_t e, const openvdb::Vec3STree& tree) {
+                detail::fillPayloadColor(payloads, b, e, tree);
+            });
+        source.fillPayloads<openvdb::FloatGrid>(
+            "alpha", v.alpha, payloads, [&](size_t b, size_t e, const openvdb::FloatTree& tree) {
+                detail::fillPayloadAlpha(payloads, b, e, tree);
+            });
+    };
+
     // The surface pass, the owner planes as changes, the solids' planes as changes.
     auto ownerPlanes = [&](const openvdb::Int32Tree& object) {
         ownerEvents.reset(width, height, depth);
@@ -799,11 +817,13 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
     };
     if (source.volume) {
         // In memory the three read their own grids and write their own records, so they run
-        // side by side: the events' small per-slice loops fill each other's waits.
+        // side by side: the events' small per-slice loops fill each other's waits. The
+        // payloads' RGBA follows their table on its branch.
         tbb::parallel_invoke(
             [&] {
                 detail::buildColumnLists(dims, v.surface->tree(), v.object->tree(), slotOfId,
                                          payloads, lists);
+                fillRgba();
             },
             [&] { ownerPlanes(v.object->tree()); },
             [&] {
@@ -823,31 +843,19 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
             ownerPlanes(object->tree());
         }
         for (size_t slot = 0; slot < tracks.size(); ++slot) solidPlanes(slot);
+        fillRgba();
     }
-
-    // The payloads' RGBA and tones, one grid (and, from a file, one leaf layer) at a time.
-    const size_t N = payloads.size();
-    payloads.rgba.resize(N);
-    if (v.hasTone()) payloads.tone.resize(N);
-    if (v.surfaceRgba) {
-        detail::fillPayloadRgba(payloads, *v.surfaceRgba);
-    } else {
-        source.fillPayloads<openvdb::Vec3SGrid>(
-            "color", v.color, payloads, [&](size_t b, size_t e, const openvdb::Vec3STree& tree) {
-                detail::fillPayloadColor(payloads, b, e, tree);
-            });
-        source.fillPayloads<openvdb::FloatGrid>(
-            "alpha", v.alpha, payloads, [&](size_t b, size_t e, const openvdb::FloatTree& tree) {
-                detail::fillPayloadAlpha(payloads, b, e, tree);
-            });
-    }
-    if (v.hasTone())
+    // The payloads' tones, where the volume has them: one grid (and, from a file, one leaf
+    // layer) at a time.
+    if (v.hasTone()) {
+        payloads.tone.resize(payloads.size());
         for (size_t c = 0; c < 5; ++c)
             source.fillPayloads<openvdb::FloatGrid>(
                 kToneGridNames[c], v.tone[c], payloads,
                 [&](size_t b, size_t e, const openvdb::FloatTree& tree) {
                     detail::fillPayloadTone(payloads, c, b, e, tree);
                 });
+    }
 
     // Sites of shared-boundary tracks by row: the groups in column order are in (y, x) order.
     for (Track& t : tracks) {
