@@ -70,7 +70,7 @@ constexpr int kRing = kTokens + 3;
 // (the same values in about a tenth of the memory).
 VoxelizeSettings voxelizeSettings(const PrintSettings& settings) {
     VoxelizeSettings s = settings.voxelize;
-    s.compactRgba = true;
+    s.compact = true;
     return s;
 }
 
@@ -240,6 +240,7 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
     // The stream keeps what it needs (the payloads, the column lists, the owner and solid
     // planes as changes); the grids can go, before the tones are allocated.
     volume.object.reset();
+    volume.ownerRuns.reset();
     for (auto& g : volume.solids) g.reset();
     volume.surface.reset();
     volume.color.reset();

@@ -47,9 +47,56 @@ template <typename KeyFn> std::vector<size_t> runStarts(size_t n, KeyFn key) {
 
 } // namespace
 
-void buildColumnLists(const glm::ivec3& dims, const openvdb::BoolTree& surface,
-                      const openvdb::Int32Tree& objectTree, const std::vector<int32_t>& slotOfId,
-                      PayloadTable& payloads, ColumnLists& lists) {
+namespace {
+
+using ObjectLeaf = openvdb::Int32Tree::LeafNodeType;
+
+// The owners of the surface voxels from the object tree: read by offset in the object leaf at
+// each surface leaf, looked up only where the object tree has a tile or nothing.
+class TreeOwners {
+public:
+    explicit TreeOwners(const openvdb::Int32Tree& tree) : mTree(tree) {}
+    void prepare(const std::vector<const SurfaceLeaf*>& leaves) {
+        mLeaves.resize(leaves.size());
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size(), 256),
+                          [&](const tbb::blocked_range<size_t>& range) {
+                              openvdb::tree::ValueAccessor<const openvdb::Int32Tree> acc(mTree);
+                              for (size_t i = range.begin(); i != range.end(); ++i)
+                                  mLeaves[i] = acc.probeConstLeaf(leaves[i]->origin());
+                          });
+    }
+    /// Voxel c of surface leaf i: its value in id, and whether it is active.
+    bool at(size_t i, const openvdb::Coord& c, int32_t& id) const {
+        if (const ObjectLeaf* leaf = mLeaves[i]) {
+            const openvdb::Index offset = ObjectLeaf::coordToOffset(c);
+            id = leaf->getValue(offset);
+            return leaf->isValueOn(offset);
+        }
+        return mTree.probeValue(c, id);
+    }
+
+private:
+    const openvdb::Int32Tree& mTree;
+    std::vector<const ObjectLeaf*> mLeaves;
+};
+
+// The owners from column runs (a compact voxelization): active where a run holds the voxel.
+class RunOwners {
+public:
+    explicit RunOwners(const OwnerRuns& runs) : mRuns(runs) {}
+    void prepare(const std::vector<const SurfaceLeaf*>&) {}
+    bool at(size_t, const openvdb::Coord& c, int32_t& id) const {
+        id = mRuns.at(c.x(), c.y(), c.z());
+        return id != 0;
+    }
+
+private:
+    const OwnerRuns& mRuns;
+};
+
+template <typename Owners>
+void buildWith(const glm::ivec3& dims, const openvdb::BoolTree& surface, Owners& owners,
+               const std::vector<int32_t>& slotOfId, PayloadTable& payloads, ColumnLists& lists) {
     const int32_t W = dims.x, H = dims.y, D = dims.z;
     lists.width = W;
     lists.height = H;
@@ -117,27 +164,10 @@ void buildColumnLists(const glm::ivec3& dims, const openvdb::BoolTree& surface,
     // Payload index of the first voxel of each (leaf, z, y) row, so the column pass below can
     // rank a voxel without searching.
     std::vector<uint32_t> rowBase(L * 64);
-    // The object tree's leaf at each surface leaf (null: a tile or nothing there), so that
-    // owners are read by offset, not looked up voxel by voxel.
-    using ObjectLeaf = openvdb::Int32Tree::LeafNodeType;
-    std::vector<const ObjectLeaf*> ownerLeaves(L);
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, L, 256),
-                      [&](const tbb::blocked_range<size_t>& range) {
-                          openvdb::tree::ValueAccessor<const openvdb::Int32Tree> acc(objectTree);
-                          for (size_t i = range.begin(); i != range.end(); ++i)
-                              ownerLeaves[i] = acc.probeConstLeaf(leaves[i]->origin());
-                      });
-    auto ownerOf = [&](openvdb::tree::ValueAccessor<const openvdb::Int32Tree>& acc,
-                       const ObjectLeaf* leaf, const openvdb::Coord& c) {
+    owners.prepare(leaves);
+    auto ownerOf = [&](size_t leaf, const openvdb::Coord& c) {
         int32_t id = 0;
-        bool on;
-        if (leaf) {
-            const openvdb::Index offset = ObjectLeaf::coordToOffset(c);
-            id = leaf->getValue(offset);
-            on = leaf->isValueOn(offset);
-        } else {
-            on = acc.probeValue(c, id);
-        }
+        const bool on = owners.at(leaf, c, id);
         if (!on || id <= 0 || size_t(id) >= slotOfId.size() || slotOfId[size_t(id)] < 0)
             throw InputError("distance: surface voxel " + coordText(c) +
                              (on && id != 0 ? " belongs to object " + std::to_string(id) +
@@ -146,7 +176,6 @@ void buildColumnLists(const glm::ivec3& dims, const openvdb::BoolTree& surface,
         return id;
     };
     tbb::parallel_for(size_t(0), layerCount, [&](size_t l) {
-        openvdb::tree::ValueAccessor<const openvdb::Int32Tree> objects(objectTree);
         const std::vector<size_t> rows = runStarts(layers[l + 1] - layers[l], [&](size_t i) {
             return leaves[layers[l] + i]->origin().y();
         });
@@ -161,7 +190,7 @@ void buildColumnLists(const glm::ivec3& dims, const openvdb::BoolTree& surface,
                             if (!((maskWord(*leaves[i], x) >> bit) & 1)) continue;
                             const openvdb::Coord c = leaves[i]->origin().offsetBy(x, y, z);
                             payloads.voxel[next] = c;
-                            payloads.object[next] = ownerOf(objects, ownerLeaves[i], c);
+                            payloads.object[next] = ownerOf(i, c);
                             ++next;
                         }
                     }
@@ -202,7 +231,6 @@ void buildColumnLists(const glm::ivec3& dims, const openvdb::BoolTree& surface,
     lists.entryPayload.resize(N);
     std::vector<int32_t> entryObject(N);
     tbb::parallel_for(size_t(0), leafColumns.size() - 1, [&](size_t k) {
-        openvdb::tree::ValueAccessor<const openvdb::Int32Tree> objects(objectTree);
         const openvdb::Coord o0 = leaves[byColumn[leafColumns[k]]]->origin();
         uint32_t cursor[64];
         for (int c = 0; c < 64; ++c) {
@@ -215,7 +243,6 @@ void buildColumnLists(const glm::ivec3& dims, const openvdb::BoolTree& surface,
             const uint32_t li = byColumn[i];
             const SurfaceLeaf& leaf = *leaves[li];
             const openvdb::Coord o = leaf.origin();
-            const ObjectLeaf* ownerLeaf = ownerLeaves[li];
             uint64_t words[8];
             for (int x = 0; x < 8; ++x)
                 words[x] = maskWord(leaf, x);
@@ -233,7 +260,7 @@ void buildColumnLists(const glm::ivec3& dims, const openvdb::BoolTree& surface,
                         const uint32_t e = cursor[x * 8 + y]++;
                         lists.entryZ[e] = c.z();
                         lists.entryPayload[e] = rank;
-                        entryObject[e] = ownerLeaf ? ownerLeaf->getValue(c) : objects.getValue(c);
+                        owners.at(li, c, entryObject[e]); // checked active above
                     }
                 }
             }
@@ -298,6 +325,22 @@ void buildColumnLists(const glm::ivec3& dims, const openvdb::BoolTree& surface,
             }
         });
     lists.columnGroups = std::move(groupCount);
+}
+
+} // namespace
+
+void buildColumnLists(const glm::ivec3& dims, const openvdb::BoolTree& surface,
+                      const openvdb::Int32Tree& object, const std::vector<int32_t>& slotOfId,
+                      PayloadTable& payloads, ColumnLists& lists) {
+    TreeOwners owners(object);
+    buildWith(dims, surface, owners, slotOfId, payloads, lists);
+}
+
+void buildColumnLists(const glm::ivec3& dims, const openvdb::BoolTree& surface,
+                      const OwnerRuns& object, const std::vector<int32_t>& slotOfId,
+                      PayloadTable& payloads, ColumnLists& lists) {
+    RunOwners owners(object);
+    buildWith(dims, surface, owners, slotOfId, payloads, lists);
 }
 
 void ColumnCursors::moveCursor(uint32_t g, int32_t zs) {

@@ -81,13 +81,17 @@ struct ColumnCursors {
 void buildColumnLists(const glm::ivec3& dims, const openvdb::BoolTree& surface,
                       const openvdb::Int32Tree& object, const std::vector<int32_t>& slotOfId,
                       PayloadTable& payloads, ColumnLists& lists);
+/// The same with the owners as column runs (a volume voxelized with VoxelizeSettings::compact).
+void buildColumnLists(const glm::ivec3& dims, const openvdb::BoolTree& surface,
+                      const OwnerRuns& object, const std::vector<int32_t>& slotOfId,
+                      PayloadTable& payloads, ColumnLists& lists);
 
 /// The payload entries [first, second) whose voxels lie in slices z0..z1.
 std::pair<size_t, size_t> payloadRange(const PayloadTable& payloads, int32_t z0, int32_t z1);
 
 /// Payload entries [begin, end) take their RGB, A or tone channel from a grid's tree, which
 /// must hold those voxels (a whole grid or a clip that covers them); rgba / tone must be sized.
-/// Every payload's RGBA from a SurfaceRgba (a volume voxelized with compactRgba); throws
+/// Every payload's RGBA from a SurfaceRgba (a volume voxelized with compact); throws
 /// InputError if a payload voxel has no entry.
 void fillPayloadRgba(PayloadTable& payloads, const SurfaceRgba& rgba);
 void fillPayloadColor(PayloadTable& payloads, size_t begin, size_t end,

@@ -131,6 +131,50 @@ public:
         mNextZ = z1 + 1;
     }
 
+    /// The whole record of a volume given as runs along z per column instead of a tree:
+    /// column c = y·W + x holds runs[columnStart[c] .. columnStart[c + 1]), ascending and
+    /// disjoint, each with slices [z0, z1) and a value id (0 elsewhere). The same record as
+    /// append() over all slices of a tree holding those values; finished.
+    template <typename Run>
+    void assignRuns(int32_t width, int32_t height, int32_t depth,
+                    const std::vector<uint32_t>& columnStart, const std::vector<Run>& runs) {
+        reset(width, height, depth);
+        // Calls emit(z, column, value) for every change, columns ascending.
+        auto changes = [&](auto emit) {
+            for (size_t c = 0; c + 1 < columnStart.size(); ++c) {
+                T current = T(0);
+                int32_t end = 0;
+                for (uint32_t r = columnStart[c]; r < columnStart[c + 1]; ++r) {
+                    const int32_t z0 = std::max(runs[r].z0, 0), z1 = std::min(runs[r].z1, depth);
+                    if (z0 >= z1) continue;
+                    if (current != T(0) && z0 > end) emit(end, c, T(0)), current = T(0);
+                    if (T(runs[r].id) != current) emit(z0, c, T(runs[r].id)), current = T(runs[r].id);
+                    end = z1;
+                }
+                if (current != T(0) && end < depth) emit(end, c, T(0));
+            }
+        };
+        changes([&](int32_t z, size_t, T) { ++mSliceStart[size_t(z) + 1]; });
+        for (size_t z = 0; z + 1 < mSliceStart.size(); ++z) mSliceStart[z + 1] += mSliceStart[z];
+        mColumn.resize(mSliceStart.back());
+        mValue.resize(mSliceStart.back());
+        std::vector<uint32_t> next(mSliceStart.begin(), mSliceStart.end() - 1);
+        changes([&](int32_t z, size_t c, T v) {
+            const uint32_t e = next[size_t(z)]++;
+            mColumn[e] = uint32_t(c);
+            mValue[e] = v;
+            if (v != T(0)) {
+                const int32_t x = int32_t(c % size_t(mWidth)), y = int32_t(c / size_t(mWidth));
+                mBox[0] = std::min(mBox[0], x);
+                mBox[1] = std::max(mBox[1], x);
+                mBox[2] = std::min(mBox[2], y);
+                mBox[3] = std::max(mBox[3], y);
+            }
+        });
+        mNextZ = depth;
+        mCurrent = std::vector<T>();
+    }
+
     /// Ends the record; slices never appended stay equal to the last appended one.
     void finish() {
         for (size_t z = size_t(std::max(mNextZ, 0)) + 1; z < mSliceStart.size(); ++z)

@@ -719,6 +719,10 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
     if (!v.object || !v.surface || !v.color || !v.alpha)
         throw InputError("distance: the surface volume lacks one of its object, surface, color "
                          "and alpha grids");
+    if (v.ownerRuns && (v.ownerRuns->width != v.dims.x ||
+                        v.ownerRuns->columnStart.size() !=
+                            size_t(v.dims.x) * size_t(std::max(v.dims.y, 0)) + 1))
+        throw Error("distance: the owner runs do not match the volume's columns");
     const glm::ivec3 dims = v.dims;
     if (dims.x <= 0 || dims.y <= 0 || dims.z <= 0)
         throw InputError("distance: the surface volume's dimensions " + std::to_string(dims.x) +
@@ -741,6 +745,7 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
     // Keep the layout without the voxels: empty trees under the same names and transforms.
     info = v;
     info.surfaceRgba.reset(); // the payload table takes its values
+    info.ownerRuns.reset();   // the owner planes take them
     info.object = info.object->copyWithNewTree();
     info.surface = info.surface->copyWithNewTree();
     info.color = info.color->copyWithNewTree();
@@ -801,6 +806,11 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
 
     // The surface pass, the owner planes as changes, the solids' planes as changes.
     auto ownerPlanes = [&](const openvdb::Int32Tree& object) {
+        if (v.ownerRuns) {
+            ownerEvents.assignRuns(width, height, depth, v.ownerRuns->columnStart,
+                                   v.ownerRuns->runs);
+            return;
+        }
         ownerEvents.reset(width, height, depth);
         ownerEvents.append(object, 0, depth - 1);
         ownerEvents.finish();
@@ -821,8 +831,12 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
         // payloads' RGBA follows their table on its branch.
         tbb::parallel_invoke(
             [&] {
-                detail::buildColumnLists(dims, v.surface->tree(), v.object->tree(), slotOfId,
-                                         payloads, lists);
+                if (v.ownerRuns)
+                    detail::buildColumnLists(dims, v.surface->tree(), *v.ownerRuns, slotOfId,
+                                             payloads, lists);
+                else
+                    detail::buildColumnLists(dims, v.surface->tree(), v.object->tree(),
+                                             slotOfId, payloads, lists);
                 fillRgba();
             },
             [&] { ownerPlanes(v.object->tree()); },

@@ -187,7 +187,11 @@ struct BlockResult {
     TreePieces<openvdb::BoolTree> surface;
     TreePieces<openvdb::Vec3STree> color;
     TreePieces<openvdb::FloatTree> alpha;
-    SurfaceRgba rgba; // instead of color and alpha, with VoxelizeSettings::compactRgba
+    SurfaceRgba rgba; // instead of color and alpha, with VoxelizeSettings::compact
+    // Instead of object, with VoxelizeSettings::compact: the block's columns' owner runs,
+    // column c's at [ownerStart[c], ownerStart[c + 1]).
+    std::array<uint32_t, kLeaf * kLeaf + 1> ownerStart{};
+    std::vector<OwnerRuns::Run> ownerRuns;
     std::array<TreePieces<openvdb::FloatTree>, 5> tone; // only for objects with cmykg
     std::vector<uint64_t> owned, surfaceCount;
     std::vector<char> boundaryShared;
@@ -282,9 +286,9 @@ VoxelizePlan planVoxelization(const std::vector<VoxelizeObject>& objects,
     plan.estimatedSurfaceVoxels = surfaceEstimate;
     // Per surface voxel: its share of dense leaves in five grids (~8 voxels per leaf column),
     // crossings and working copies; calibrated on the bunny and armadillo (docs/benchmarks.md).
-    // Without the colour and alpha grids (compactRgba) about a third of that: calibrated on
+    // Without the colour and alpha grids (compact) about a third of that: calibrated on
     // metamer print of the default scene at 60 and 123 mm (35–48 B measured).
-    plan.estimatedBytes = surfaceEstimate * (settings.compactRgba ? 50.0 : 160.0) + meshBytes + 64e6;
+    plan.estimatedBytes = surfaceEstimate * (settings.compact ? 50.0 : 160.0) + meshBytes + 64e6;
     const double limit = settings.memoryLimitBytes
                              ? double(settings.memoryLimitBytes)
                              : 0.8 * double(availableMemoryBytes());
@@ -430,7 +434,7 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
             std::vector<double> candidateBoxes, gaps;
             Runs covered, next, owned, interior, boundary;
             std::vector<ShadeSample> samples;
-            std::array<glm::vec4, 512> leafRgba; // with compactRgba: one leaf's, by offset
+            std::array<glm::vec4, 512> leafRgba; // with compact: one leaf's, by offset
             for (size_t b = range.begin(); b != range.end(); ++b) {
                 BlockResult& res = results[b];
                 res.solids.resize(size_t(solidSlots));
@@ -483,7 +487,14 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
                     std::sort(ownerCols[c].begin(), ownerCols[c].end(),
                               [](const auto& x, const auto& y) { return x.k0 < y.k0; });
                 }
-                emitRuns(ownerCols, bi, bj, /*allowTiles=*/true, res.object);
+                if (settings.compact) {
+                    for (int c = 0; c < kLeaf * kLeaf; ++c) {
+                        for (const auto& r : ownerCols[c]) res.ownerRuns.push_back({r.k0, r.k1, r.value});
+                        res.ownerStart[size_t(c) + 1] = uint32_t(res.ownerRuns.size());
+                    }
+                } else {
+                    emitRuns(ownerCols, bi, bj, /*allowTiles=*/true, res.object);
+                }
                 for (int s = 0; s < solidSlots; ++s) {
                     std::vector<ValueRun<bool>> cols[kLeaf * kLeaf];
                     for (int c = 0; c < kLeaf * kLeaf; ++c)
@@ -623,13 +634,13 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
                 for (size_t v = 0; v < surfaceVoxels.size(); ++v)
                     chunkOf.emplace_back(surfaceVoxels[v].ijk.z() / kLeaf, v);
                 std::sort(chunkOf.begin(), chunkOf.end());
-                if (settings.compactRgba) res.rgba.values.reserve(surfaceVoxels.size());
+                if (settings.compact) res.rgba.values.reserve(surfaceVoxels.size());
                 for (size_t s = 0; s < chunkOf.size();) {
                     const size_t chunkBegin = s;
                     const int32_t cz = chunkOf[s].first;
                     const openvdb::Coord origin(bi * kLeaf, bj * kLeaf, cz * kLeaf);
                     auto* sl = new openvdb::BoolTree::LeafNodeType(origin, false, false);
-                    if (settings.compactRgba) {
+                    if (settings.compact) {
                         // The leaf's RGBA in offset order, as the grids would hold them.
                         std::array<glm::vec4, 512>& byOffset = leafRgba;
                         for (; s < chunkOf.size() && chunkOf[s].first == cz; ++s) {
@@ -680,7 +691,7 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
     out.surface = openvdb::BoolGrid::create(false);
     out.color = openvdb::Vec3SGrid::create(openvdb::Vec3s(0.0f));
     out.alpha = openvdb::FloatGrid::create(0.0f);
-    if (settings.compactRgba) {
+    if (settings.compact) {
         out.surfaceRgba = std::make_shared<SurfaceRgba>();
         size_t leaves = 0, values = 0;
         for (const BlockResult& r : results) {
@@ -689,6 +700,7 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
         }
         out.surfaceRgba->leaves.reserve(leaves);
         out.surfaceRgba->values.reserve(values);
+        out.ownerRuns = std::make_shared<OwnerRuns>();
     }
     if (anyTone)
         for (auto& g : out.tone) g = openvdb::FloatGrid::create(kNoTone);
@@ -728,6 +740,39 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
         for (size_t g = 0; g < out.solids.size(); ++g)
             pieces([g](BlockResult& r) -> auto& { return r.solids[g]; }, out.solids[g]->tree(),
                    true);
+        if (out.ownerRuns)
+            grids.push_back([&] {
+                // Blocks cover disjoint columns: count each column's runs, then place them.
+                OwnerRuns& owners = *out.ownerRuns;
+                const size_t W = size_t(plan.dims.x), H = size_t(plan.dims.y);
+                owners.width = plan.dims.x;
+                owners.columnStart.assign(W * H + 1, 0);
+                auto columnOf = [&](size_t b, int c) {
+                    const size_t x = size_t(blocks[b] & 0xffffffffu) * kLeaf + size_t(c >> 3);
+                    const size_t y = size_t(blocks[b] >> 32) * kLeaf + size_t(c & 7);
+                    return x < W && y < H ? y * W + x : SIZE_MAX;
+                };
+                for (size_t b = 0; b < results.size(); ++b)
+                    for (int c = 0; c < kLeaf * kLeaf; ++c) {
+                        const size_t col = columnOf(b, c);
+                        if (col != SIZE_MAX)
+                            owners.columnStart[col + 1] =
+                                results[b].ownerStart[size_t(c) + 1] - results[b].ownerStart[size_t(c)];
+                    }
+                for (size_t c = 0; c < W * H; ++c) owners.columnStart[c + 1] += owners.columnStart[c];
+                owners.runs.resize(owners.columnStart.back());
+                for (size_t b = 0; b < results.size(); ++b) {
+                    BlockResult& r = results[b];
+                    for (int c = 0; c < kLeaf * kLeaf; ++c) {
+                        const size_t col = columnOf(b, c);
+                        if (col == SIZE_MAX) continue;
+                        std::copy(r.ownerRuns.begin() + r.ownerStart[size_t(c)],
+                                  r.ownerRuns.begin() + r.ownerStart[size_t(c) + 1],
+                                  owners.runs.begin() + owners.columnStart[col]);
+                    }
+                    r.ownerRuns = {}; // free the block's copy as it goes
+                }
+            });
         if (out.surfaceRgba)
             grids.push_back([&] {
                 for (BlockResult& r : results) {

@@ -110,3 +110,43 @@ TEST(PlaneEvents, SlabsOfClippedTreesWhereAnEarlierPartEnds) {
     expectReplayMatches(tree, events, W, H, D);
     expectNonzeroColumns(events, 1, 290, 7, 255);
 }
+
+// Owners given as column runs (a compact voxelization) make the same record, event for event,
+// as the tree holding those values: random runs with gaps, runs that touch with another ID,
+// runs past the last slice and columns without any.
+TEST(PlaneEvents, RunsMakeTheRecordOfTheTreeHoldingThem) {
+    openvdb::initialize();
+    const int32_t W = 37, H = 29, D = 90;
+    struct Run {
+        int32_t z0, z1, id;
+    };
+    std::mt19937 rng(5);
+    std::vector<uint32_t> columnStart{0};
+    std::vector<Run> runs;
+    openvdb::Int32Tree tree(0);
+    for (int32_t y = 0; y < H; ++y)
+        for (int32_t x = 0; x < W; ++x) {
+            int32_t z = int32_t(rng() % 20);
+            while (rng() % 5 != 0 && z < D + 5) {
+                const int32_t z1 = z + 1 + int32_t(rng() % 15);
+                const int32_t id = 1 + int32_t(rng() % 4);
+                runs.push_back({z, z1, id});
+                for (int32_t k = z; k < std::min(z1, D); ++k)
+                    tree.setValueOn(openvdb::Coord(x, y, k), id);
+                z = rng() % 2 ? z1 : z1 + int32_t(rng() % 6); // touching or with a gap
+            }
+            columnStart.push_back(uint32_t(runs.size()));
+        }
+    metamer::detail::PlaneEvents<int32_t> fromRuns, fromTree;
+    fromRuns.assignRuns(W, H, D, columnStart, runs);
+    fromTree.reset(W, H, D);
+    fromTree.append(tree, 0, D - 1);
+    fromTree.finish();
+    expectReplayMatches(tree, fromRuns, W, H, D);
+    for (int32_t z = 0; z <= D; ++z) ASSERT_EQ(fromRuns.begin(z), fromTree.begin(z)) << z;
+    for (uint32_t e = 0; e < fromTree.end(D - 1); ++e) {
+        ASSERT_EQ(fromRuns.column(e), fromTree.column(e)) << e;
+        ASSERT_EQ(fromRuns.value(e), fromTree.value(e)) << e;
+    }
+    for (int k = 0; k < 4; ++k) EXPECT_EQ(fromRuns.nonzeroColumns()[k], fromTree.nonzeroColumns()[k]);
+}

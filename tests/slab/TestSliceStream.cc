@@ -738,10 +738,11 @@ TEST(SliceStream, HoldsNoGridAndLessThanTheGrids) {
     EXPECT_EQ(stream.volume().color->activeVoxelCount(), 0u);
 }
 
-TEST(SliceStream, CompactRgbaGivesTheGridsValues) {
-    // metamer print voxelizes with compactRgba: the same surface, the colour and alpha kept by
-    // leaf instead of as grids. Oracle: the grids of the ordinary voxelization, voxel by voxel,
-    // with colours that vary per vertex so that every surface voxel has its own.
+TEST(SliceStream, CompactVolumeGivesTheGridsValues) {
+    // metamer print voxelizes with compact: the same surface, the colour and alpha kept by
+    // leaf and the owners as column runs instead of as grids. Oracle: the grids of the
+    // ordinary voxelization, voxel by voxel, with colours that vary per vertex so that every
+    // surface voxel has its own.
     for (uint32_t seed : {1u, 2u, 3u, 4u}) {
         SCOPED_TRACE("seed " + std::to_string(seed));
         std::vector<VoxelizeObject> objects = randomScene(seed);
@@ -757,11 +758,13 @@ TEST(SliceStream, CompactRgbaGivesTheGridsValues) {
         TextureSampler textures;
         std::vector<VoxelizeObject> copy = objects;
         const SurfaceVolume grids = voxelize(objects, settings, textures);
-        settings.compactRgba = true;
+        settings.compact = true;
         const SurfaceVolume compact = voxelize(copy, settings, textures);
         ASSERT_TRUE(compact.surfaceRgba);
         EXPECT_EQ(compact.color->activeVoxelCount(), 0u);
         EXPECT_EQ(compact.alpha->activeVoxelCount(), 0u);
+        EXPECT_EQ(compact.object->activeVoxelCount(), 0u);
+        ASSERT_TRUE(compact.ownerRuns);
         EXPECT_EQ(compact.surfaceRgba->values.size(), grids.surface->activeVoxelCount());
         // Every voxel of the box (and one layer around it): an entry exactly on the surface
         // voxels, holding the grids' floats.
@@ -770,6 +773,10 @@ TEST(SliceStream, CompactRgbaGivesTheGridsValues) {
             for (int32_t y = -1; y <= grids.dims.y; ++y)
                 for (int32_t x = -1; x <= grids.dims.x; ++x) {
                     const openvdb::Coord c(x, y, z);
+                    if (x >= 0 && y >= 0 && x < grids.dims.x && y < grids.dims.y) {
+                        ASSERT_EQ(compact.ownerRuns->at(x, y, z), grids.object->tree().getValue(c))
+                            << c;
+                    }
                     const glm::vec4* v = compact.surfaceRgba->find(c, hint);
                     ASSERT_EQ(v != nullptr, grids.surface->tree().isValueOn(c)) << c;
                     if (!v) continue;

@@ -52,7 +52,7 @@ struct ObjectInfo {
 /// The surface voxels' RGBA kept by 8³ leaf instead of as the color and alpha grids: about
 /// 18 B per surface voxel, where the two grids' leaves hold 14 B for each of the 512 voxels
 /// of every leaf the thin surface touches (~200 B per surface voxel). `metamer print`, which
-/// writes no surface.vdb, voxelizes into it (VoxelizeSettings::compactRgba); the slice stream
+/// writes no surface.vdb, voxelizes into it (VoxelizeSettings::compact); the slice stream
 /// reads the payloads' RGBA from it. The values are the floats the grids would hold.
 struct SurfaceRgba {
     struct Leaf {
@@ -79,6 +79,32 @@ struct SurfaceRgba {
     const glm::vec4* find(const openvdb::Coord& ijk, size_t& hint) const;
 };
 
+/// The object grid's owners as runs along z per (x, y) column, instead of the grid's 2 KB
+/// leaves along every boundary (`metamer print`, VoxelizeSettings::compact): column
+/// c = y·W + x holds runs [columnStart[c], columnStart[c + 1]), ascending and disjoint.
+struct OwnerRuns {
+    struct Run {
+        int32_t z0, z1; ///< slices [z0, z1)
+        int32_t id;     ///< object ID, > 0
+    };
+    int32_t width = 0;
+    std::vector<uint32_t> columnStart; ///< W·H + 1
+    std::vector<Run> runs;
+
+    /// The owner of voxel (x, y, z), 0 where no object owns it.
+    int32_t at(int32_t x, int32_t y, int32_t z) const {
+        const size_t c = size_t(y) * size_t(width) + size_t(x);
+        const Run* lo = runs.data() + columnStart[c];
+        const Run* hi = runs.data() + columnStart[c + 1];
+        while (lo < hi) { // the first run ending after z
+            const Run* mid = lo + (hi - lo) / 2;
+            if (mid->z1 <= z) lo = mid + 1;
+            else hi = mid;
+        }
+        return lo != runs.data() + columnStart[c + 1] && lo->z0 <= z ? lo->id : 0;
+    }
+};
+
 struct SurfaceVolume {
     glm::dvec3 voxelSize{0.0};    ///< mm
     glm::dvec3 originMm{0.0};     ///< minimum corner of voxel (0,0,0), mm
@@ -94,9 +120,10 @@ struct SurfaceVolume {
     /// Optional tonal values (C, M, Y, K, γ), named kToneGridNames; all null or all set.
     std::array<openvdb::FloatGrid::Ptr, 5> tone;
     bool hasTone() const { return tone[0] != nullptr; }
-    /// Set instead of the color and alpha voxels (those grids are then empty) when voxelized
-    /// with VoxelizeSettings::compactRgba; never written to or read from a file.
+    /// Set instead of the color, alpha and object voxels (those grids are then empty) when
+    /// voxelized with VoxelizeSettings::compact; never written to or read from a file.
     std::shared_ptr<SurfaceRgba> surfaceRgba;
+    std::shared_ptr<OwnerRuns> ownerRuns;
 };
 
 /// Names of the five tone grids, in the order C, M, Y, K, γ.

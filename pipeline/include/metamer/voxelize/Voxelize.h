@@ -54,10 +54,12 @@ struct VoxelizeSettings {
     /// Refuse work whose memory estimate exceeds this many bytes (0 = the machine's available
     /// memory × 0.8).
     uint64_t memoryLimitBytes = 0;
-    /// Keep the surface RGBA in SurfaceVolume::surfaceRgba (~18 B per surface voxel) and leave
-    /// the color and alpha grids empty (~200 B per surface voxel): for metamer print, which
-    /// streams the volume and writes no surface.vdb. The values are the same floats.
-    bool compactRgba = false;
+    /// Keep the surface RGBA in SurfaceVolume::surfaceRgba (~18 B per surface voxel) and the
+    /// owners in SurfaceVolume::ownerRuns, and leave the color, alpha and object grids empty
+    /// (~200 B per surface voxel, and 2 KB per 8³ leaf the object boundaries cross): for
+    /// metamer print, which streams the volume and writes no surface.vdb. The values are the
+    /// same.
+    bool compact = false;
 };
 
 /// The plan of a voxelization: what will be allocated, known before any voxel is touched.
