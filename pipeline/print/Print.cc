@@ -90,24 +90,34 @@ std::vector<MaterialInfo> printerMaterials(const Printer& printer) {
 
 /// Tonal values per payload: raw tones the surface already carries (scene "cmykg") stay, every
 /// other surface voxel is separated from its RGBA — what `metamer separate` does on a surface.
-std::vector<ToneValues> separatePayloads(const Separator& separator,
-                                         const PayloadTable& payloads) {
+/// The payloads' tones: their own where the volume carried tones, else separated from the
+/// voxelizer's RGBA table, read a block of payloads at a time (no RGBA column of the whole
+/// payload table is kept).
+std::vector<ToneValues> separatePayloads(const Separator& separator, const PayloadTable& payloads,
+                                         const SurfaceRgba& surfaceRgba) {
     const size_t n = payloads.size();
     std::vector<ToneValues> tones(n);
-    if (payloads.tone.empty()) {
-        separator.rgbaToTone(payloads.rgba.data(), n, tones.data());
-        return tones;
-    }
-    std::vector<size_t> missing;
-    for (size_t i = 0; i < n; ++i) {
-        tones[i] = payloads.tone[i];
-        if (payloads.tone[i][0] < 0.0f) missing.push_back(i);
-    }
-    std::vector<glm::vec4> rgba(missing.size());
-    for (size_t j = 0; j < missing.size(); ++j) rgba[j] = payloads.rgba[missing[j]];
-    std::vector<ToneValues> separated(missing.size());
-    separator.rgbaToTone(rgba.data(), rgba.size(), separated.data());
-    for (size_t j = 0; j < missing.size(); ++j) tones[missing[j]] = separated[j];
+    constexpr size_t kBlock = size_t(1) << 16;
+    tbb::parallel_for(size_t(0), (n + kBlock - 1) / kBlock, [&](size_t block) {
+        const size_t b = block * kBlock, e = std::min(n, b + kBlock);
+        std::vector<size_t> missing;
+        for (size_t i = b; i < e; ++i) {
+            if (payloads.tone.empty() || payloads.tone[i][0] < 0.0f) missing.push_back(i);
+            else tones[i] = payloads.tone[i];
+        }
+        std::vector<glm::vec4> rgba(missing.size());
+        size_t hint = 0;
+        for (size_t j = 0; j < missing.size(); ++j) {
+            const glm::vec4* v = surfaceRgba.find(payloads.voxel[missing[j]], hint);
+            if (!v)
+                throw Error("print: internal error: a surface voxel has no entry in the "
+                            "surface RGBA table");
+            rgba[j] = *v;
+        }
+        std::vector<ToneValues> separated(missing.size());
+        separator.rgbaToTone(rgba.data(), rgba.size(), separated.data());
+        for (size_t j = 0; j < missing.size(); ++j) tones[missing[j]] = separated[j];
+    });
     return tones;
 }
 
@@ -232,6 +242,7 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
     SliceStreamOptions range;
     range.zBegin = plan.streamBegin;
     range.zEnd = std::min(plan.zEnd + 1, dims.z);
+    range.payloadRgba = false; // separated from volume.surfaceRgba below
     std::unique_ptr<SliceStream> stream;
     {
         StageTimer timer("columns");
@@ -245,7 +256,6 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
     volume.surface.reset();
     volume.color.reset();
     volume.alpha.reset();
-    volume.surfaceRgba.reset();
     for (auto& t : volume.tone) t.reset();
     const PayloadTable& payloads = stream->payloads();
 
@@ -253,7 +263,8 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
     {
         StageTimer timer("separate");
         const Separator separator(settings.profile);
-        tones = separatePayloads(separator, payloads);
+        tones = separatePayloads(separator, payloads, *volume.surfaceRgba);
+        volume.surfaceRgba.reset();
     }
     {
         const std::vector<uint32_t> cap =

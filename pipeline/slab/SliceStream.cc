@@ -789,6 +789,7 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
     // The payloads' RGBA: from the voxelizer's table, or from a file's colour and alpha grids
     // one grid and one leaf layer at a time.
     auto fillRgba = [&] {
+        if (!options.payloadRgba) return;
         payloads.rgba.resize(payloads.size());
         if (v.surfaceRgba) {
             detail::fillPayloadRgba(payloads, *v.surfaceRgba);

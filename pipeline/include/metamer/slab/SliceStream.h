@@ -61,6 +61,9 @@ struct Slice {
 struct SliceStreamOptions {
     int32_t zBegin = 0;                 ///< first slice
     int32_t zEnd = INT32_MAX;           ///< one past the last slice (clamped to the depth)
+    /// Fill the payload table's RGBA. metamer print turns a compact volume's SurfaceRgba into
+    /// tones itself and keeps no RGBA column (16 B per surface voxel).
+    bool payloadRgba = true;
 };
 
 /// Pulls slices in ascending z. Not thread-safe itself; it parallelises internally.
