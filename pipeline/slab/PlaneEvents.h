@@ -118,13 +118,7 @@ public:
                 mColumn.push_back(c);
                 mValue.push_back(v);
                 cur[c] = v;
-                if (v != T(0)) {
-                    const int32_t x = int32_t(c % uint32_t(mWidth)), y = int32_t(c / uint32_t(mWidth));
-                    mBox[0] = std::min(mBox[0], x);
-                    mBox[1] = std::max(mBox[1], x);
-                    mBox[2] = std::min(mBox[2], y);
-                    mBox[3] = std::max(mBox[3], y);
-                }
+                if (v != T(0)) includeColumn(c);
             }
             mSliceStart[size_t(z) + 1] = uint32_t(mColumn.size());
         }
@@ -163,13 +157,7 @@ public:
             const uint32_t e = next[size_t(z)]++;
             mColumn[e] = uint32_t(c);
             mValue[e] = v;
-            if (v != T(0)) {
-                const int32_t x = int32_t(c % size_t(mWidth)), y = int32_t(c / size_t(mWidth));
-                mBox[0] = std::min(mBox[0], x);
-                mBox[1] = std::max(mBox[1], x);
-                mBox[2] = std::min(mBox[2], y);
-                mBox[3] = std::max(mBox[3], y);
-            }
+            if (v != T(0)) includeColumn(c);
         });
         mNextZ = depth;
         mCurrent = std::vector<T>();
@@ -199,6 +187,15 @@ public:
     }
 
 private:
+    /// Widens the box of ever-nonzero columns to column c = y·W + x.
+    void includeColumn(size_t c) {
+        const int32_t x = int32_t(c % size_t(mWidth)), y = int32_t(c / size_t(mWidth));
+        mBox[0] = std::min(mBox[0], x);
+        mBox[1] = std::max(mBox[1], x);
+        mBox[2] = std::min(mBox[2], y);
+        mBox[3] = std::max(mBox[3], y);
+    }
+
     int32_t mWidth = 0, mHeight = 0, mNextZ = 0;
     std::vector<uint32_t> mSliceStart; // D + 1
     std::vector<uint32_t> mColumn;

@@ -565,7 +565,6 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
                         // Start from the bound: the surface crosses the segment to the outside
                         // neighbour, so the nearest point is closer than one voxel step.
                         double best = reach * reach;
-                        uint32_t bestFace = 0;
                         glm::dvec3 bestW(1, 0, 0);
                         bool found = false;
                         double bound = best, previousD2 = 0.0;
@@ -604,14 +603,13 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
                             }
                             if (d2 < best || (d2 == best && !found)) {
                                 best = d2;
-                                bestFace = candidates[k];
                                 bestW = w;
                                 bestK = k;
                                 found = true;
                             }
                         }
                         previous = bestK;
-                        glm::vec4 c = found ? ctx[size_t(o)].color->at(bestFace, bestW)
+                        glm::vec4 c = found ? ctx[size_t(o)].color->at(candidates[bestK], bestW)
                                             : glm::vec4(1.0f);
                         const VoxelizeObject& obj = objects[size_t(o)];
                         if (obj.rgba) c = *obj.rgba;
