@@ -69,6 +69,9 @@ struct Run {
 struct LayerMap {
     int32_t z = std::numeric_limits<int32_t>::min();
     std::vector<uint8_t> layer;
+    // object · 256 + layer per voxel (0 outside the rows' object spans): equal keys are the
+    // same layer of the same object, one load per error-filter tap.
+    std::vector<uint32_t> key;
     // [y]: the row's runs grouped by layer, ascending x within a layer; capacity kept between
     // slices. Layer l's runs of row y are runs[y][first[y·(L+1) + l] … first[y·(L+1) + l + 1]),
     // so a layer's traversal does not scan the other layers' runs.
@@ -124,9 +127,12 @@ void selectClear(const uint64_t* plane, const uint64_t* threshold, int32_t n, ui
 }
 
 /// layer[x] for x < n: the layer of a near voxel (object ≠ 0, d < d_near), min(L − 1,
-/// ⌊max(0, d) / h⌋) in the same double operations as one voxel at a time, else kNotNear.
+/// ⌊max(0, d) / h⌋) in the same double operations as one voxel at a time, else kNotNear; and
+/// key[x] = object[x] · 256 + layer[x], so the error filter's taps test layer and object with
+/// one load. Returns the OR of the objects' top 8 bits (nonzero: an ID the key cannot hold).
 /// Branch-free, so it vectorises: the layer map touches every voxel of the object's row span.
 #define METAMER_LAYER_ROW_BODY                                                              \
+    uint32_t high = 0;                                                                       \
     for (int32_t x = 0; x < n; ++x) {                                                        \
         const double d = distance[x];                                                        \
         /* ≥ 0 and NaN-free after the max; the min keeps the conversion in range (d may be  \
@@ -134,36 +140,39 @@ void selectClear(const uint64_t* plane, const uint64_t* threshold, int32_t n, ui
            the min does before it. */                                                        \
         const double c = std::min(std::max(0.0, d) * invH, maxLayer);                        \
         const uint8_t l = uint8_t(int32_t(c));                                               \
-        layer[x] = (object[x] != 0) & (d < dNear) ? l : kNotNear;                            \
-    }
+        const uint8_t v = (object[x] != 0) & (d < dNear) ? l : kNotNear;                     \
+        layer[x] = v;                                                                        \
+        key[x] = uint32_t(object[x]) << 8 | v;                                               \
+        high |= uint32_t(object[x]) >> 24;                                                   \
+    }                                                                                        \
+    return high;
 
-void layerRowGeneric(const int32_t* object, const float* distance, int32_t n, double invH,
-                     double dNear, double maxLayer, uint8_t* layer) {
+uint32_t layerRowGeneric(const int32_t* object, const float* distance, int32_t n, double invH,
+                         double dNear, double maxLayer, uint8_t* layer, uint32_t* key) {
     METAMER_LAYER_ROW_BODY
 }
 
 __attribute__((target("avx512f,avx512dq,avx512vl,avx512bw")))
-void layerRowAvx512(const int32_t* object, const float* distance, int32_t n, double invH,
-                    double dNear, double maxLayer, uint8_t* layer) {
+uint32_t layerRowAvx512(const int32_t* object, const float* distance, int32_t n, double invH,
+                        double dNear, double maxLayer, uint8_t* layer, uint32_t* key) {
     METAMER_LAYER_ROW_BODY
 }
 
 __attribute__((target("avx2")))
-void layerRowAvx2(const int32_t* object, const float* distance, int32_t n, double invH,
-                  double dNear, double maxLayer, uint8_t* layer) {
+uint32_t layerRowAvx2(const int32_t* object, const float* distance, int32_t n, double invH,
+                      double dNear, double maxLayer, uint8_t* layer, uint32_t* key) {
     METAMER_LAYER_ROW_BODY
 }
 
 #undef METAMER_LAYER_ROW_BODY
 
-void layerRow(const int32_t* object, const float* distance, int32_t n, double invH,
-              double dNear, double maxLayer, uint8_t* layer) {
+uint32_t layerRow(const int32_t* object, const float* distance, int32_t n, double invH,
+                  double dNear, double maxLayer, uint8_t* layer, uint32_t* key) {
     if (cpuHasAvx512())
-        layerRowAvx512(object, distance, n, invH, dNear, maxLayer, layer);
-    else if (cpuHasAvx2())
-        layerRowAvx2(object, distance, n, invH, dNear, maxLayer, layer);
-    else
-        layerRowGeneric(object, distance, n, invH, dNear, maxLayer, layer);
+        return layerRowAvx512(object, distance, n, invH, dNear, maxLayer, layer, key);
+    if (cpuHasAvx2())
+        return layerRowAvx2(object, distance, n, invH, dNear, maxLayer, layer, key);
+    return layerRowGeneric(object, distance, n, invH, dNear, maxLayer, layer, key);
 }
 
 /// First x ≥ x of row with layer[x] ≠ kNotNear, or end (8 bytes per step).
@@ -350,6 +359,7 @@ struct LayeredHalftoner::Impl {
     void prepareMap(const HalftoneSlice& s, LayerMap& m) const {
         m.z = s.z;
         m.layer.resize(n);
+        m.key.resize(n);
         m.runs.resize(size_t(H));
         m.first.resize(size_t(H) * size_t(L + 1));
         m.objLo.resize(size_t(H));
@@ -380,6 +390,7 @@ struct LayeredHalftoner::Impl {
             std::fill(first, first + L + 1, 0u);
             const int32_t* object = s.object + row;
             uint8_t* layer = m.layer.data() + row;
+            uint32_t* key = m.key.data() + row;
             // Four IDs per test across the empty ends of the row.
             int32_t lo = 0, hi = W - 1;
             while (lo + 4 <= W &&
@@ -388,6 +399,7 @@ struct LayeredHalftoner::Impl {
             while (lo < W && object[lo] == 0) ++lo;
             if (lo == W) {
                 std::memset(layer, kNotNear, size_t(W));
+                std::memset(key, 0, size_t(W) * sizeof *key);
                 m.objLo[size_t(y)] = std::numeric_limits<int32_t>::max();
                 m.objHi[size_t(y)] = -1;
                 continue;
@@ -398,8 +410,12 @@ struct LayeredHalftoner::Impl {
             while (object[hi] == 0) --hi;
             std::memset(layer, kNotNear, size_t(lo));
             std::memset(layer + hi + 1, kNotNear, size_t(W - 1 - hi));
-            layerRow(object + lo, s.distance + row + size_t(lo), hi - lo + 1, invH, dNear,
-                     maxLayer, layer + lo);
+            std::memset(key, 0, size_t(lo) * sizeof *key);
+            std::memset(key + hi + 1, 0, size_t(W - 1 - hi) * sizeof *key);
+            if (layerRow(object + lo, s.distance + row + size_t(lo), hi - lo + 1, invH, dNear,
+                         maxLayer, layer + lo, key + lo) != 0)
+                throw InputError("halftone: slice " + std::to_string(s.z) +
+                                 " has an object ID outside 1 … 16777215");
             found.clear();
             std::fill(count.begin(), count.end(), 0u);
             for (int32_t x = nextNear(layer, lo, hi + 1); x <= hi; x = nextNear(layer, x, hi + 1)) {
@@ -509,11 +525,10 @@ struct LayeredHalftoner::Impl {
     }
 
     /// Error diffusion of layer l over slice s (serpentine rows), error into errCur (this
-    /// slice) and errNext (slice next, if any). Returns false on a bad tone.
+    /// slice) and errNext (the next slice, of map nm, if any). Returns false on a bad tone.
     template <typename Tones>
     bool diffuseLayer(int l, const HalftoneSlice& s, const LayerMap& m, const Tones& tones,
-                      const HalftoneSlice* next, const LayerMap* nm, uint8_t* out) {
-        const uint8_t layer = uint8_t(l);
+                      const LayerMap* nm, uint8_t* out) {
         // errNext is zero here: every voxel zeroes its errCur entry once read (diffuseVoxel),
         // and only near voxels' entries are ever written, so the error array the swap in
         // process() makes errNext is all zero without a pass of its own.
@@ -534,8 +549,7 @@ struct LayeredHalftoner::Impl {
                     const bool inner = innerRow && r->x0 > 0 && r->x1 < W - 1;
                     for (int32_t x = r->x0, x1 = r->x1; x <= x1; ++x) {
                         prefetchTone(tones, y, x + kToneAhead);
-                        good &= diffuseVoxel(x, y, layer, dir, inner, s, m, tones, next, nm,
-                                             near, out);
+                        good &= diffuseVoxel(x, y, dir, inner, s, m, tones, nm, near, out);
                     }
                 }
             } else {
@@ -544,8 +558,7 @@ struct LayeredHalftoner::Impl {
                     const bool inner = innerRow && r->x0 > 0 && r->x1 < W - 1;
                     for (int32_t x = r->x1, x0 = r->x0; x >= x0; --x) {
                         prefetchTone(tones, y, x - kToneAhead);
-                        good &= diffuseVoxel(x, y, layer, dir, inner, s, m, tones, next, nm,
-                                             near, out);
+                        good &= diffuseVoxel(x, y, dir, inner, s, m, tones, nm, near, out);
                     }
                 }
             }
@@ -572,15 +585,15 @@ struct LayeredHalftoner::Impl {
     /// innerRun: the voxel's run lies off the slice border (no border tests needed).
     template <typename Tones>
     __attribute__((always_inline)) inline bool
-    diffuseVoxel(int32_t x, int32_t y, uint8_t layer, int dir, bool innerRun,
-                 const HalftoneSlice& s, const LayerMap& m, const Tones& tones,
-                 const HalftoneSlice* next, const LayerMap* nm, NearClear& near, uint8_t* out) {
+    diffuseVoxel(int32_t x, int32_t y, int dir, bool innerRun, const HalftoneSlice& s,
+                 const LayerMap& m, const Tones& tones, const LayerMap* nm, NearClear& near,
+                 uint8_t* out) {
         bool good = true;
         const double t = opt.threshold;
         {
             {
                 const size_t i = size_t(y) * size_t(W) + size_t(x);
-                const int32_t obj = s.object[i];
+                const uint32_t key = m.key[i];
                 const std::array<float, 5> tone = tones.tone(i);
                 if (!Tones::kPrechecked)
                     for (float v : tone) good &= inUnit(v);
@@ -634,7 +647,7 @@ struct LayeredHalftoner::Impl {
                     const ptrdiff_t* off = inOffset[dir > 0 ? 0 : 1];
                     for (int k = 0; k < 4; ++k) {
                         const size_t j = size_t(ptrdiff_t(i) + off[k]);
-                        if (m.layer[j] != layer || s.object[j] != obj) continue;
+                        if (m.key[j] != key) continue;
                         inTarget[nIn] = &errCur[4 * j];
                         inWeight[nIn++] = inSlice[size_t(k)].weight;
                         totalIn += inSlice[size_t(k)].weight;
@@ -642,7 +655,7 @@ struct LayeredHalftoner::Impl {
                     if (nm) {
                         for (int k = 0; k < 9; ++k) {
                             const size_t j = size_t(ptrdiff_t(i) + nextOffset[k]);
-                            if (nm->layer[j] != layer || next->object[j] != obj) continue;
+                            if (nm->key[j] != key) continue;
                             upTarget[nUp] = &errNext[4 * j];
                             upWeight[nUp++] = nextSlice[size_t(k)].weight;
                             totalUp += nextSlice[size_t(k)].weight;
@@ -653,7 +666,7 @@ struct LayeredHalftoner::Impl {
                         const int32_t xx = x + tap.dx * dir, yy = y + tap.dy;
                         if (xx < 0 || xx >= W || yy >= H) continue;
                         const size_t j = size_t(yy) * size_t(W) + size_t(xx);
-                        if (m.layer[j] != layer || s.object[j] != obj) continue;
+                        if (m.key[j] != key) continue;
                         inTarget[nIn] = &errCur[4 * j];
                         inWeight[nIn++] = tap.weight;
                         totalIn += tap.weight;
@@ -663,7 +676,7 @@ struct LayeredHalftoner::Impl {
                             const int32_t xx = x + tap.dx, yy = y + tap.dy;
                             if (xx < 0 || xx >= W || yy < 0 || yy >= H) continue;
                             const size_t j = size_t(yy) * size_t(W) + size_t(xx);
-                            if (nm->layer[j] != layer || next->object[j] != obj) continue;
+                            if (nm->key[j] != key) continue;
                             upTarget[nUp] = &errNext[4 * j];
                             upWeight[nUp++] = tap.weight;
                             totalUp += tap.weight;
@@ -719,7 +732,7 @@ struct LayeredHalftoner::Impl {
         });
         const LayerMap* nm = nextMap;
         tbb::parallel_for(0, L, [&](int l) {
-            ok[size_t(l)] = diffuseLayer(l, s, m, tones, next, nm, out);
+            ok[size_t(l)] = diffuseLayer(l, s, m, tones, nm, out);
         });
         if (std::find(ok.begin(), ok.end(), 0) != ok.end())
             throw InputError("halftone: slice " + std::to_string(s.z) +

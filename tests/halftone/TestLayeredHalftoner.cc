@@ -341,6 +341,17 @@ TEST(LayeredHalftoner, RejectsBadUse) {
     const HalftoneSlice b0 = bad.slice(0), b1 = bad.slice(1), b2 = bad.slice(2);
     ht2.process(b0, &b1, out.data());
     EXPECT_THROW(ht2.process(b1, &b2, out.data()), InputError);
+    // An object ID the layer map's keys (object · 256 + layer, 32 bits) cannot hold.
+    DenseVolume huge = v;
+    for (int32_t& id : huge.object)
+        if (id != 0) id = 1 << 24;
+    LayeredHalftoner ht3(HalftoneOptions{}, defaultPrinter(), huge.dims, huge.voxel);
+    const HalftoneSlice h0 = huge.slice(0), h1 = huge.slice(1);
+    EXPECT_THROW(ht3.process(h0, &h1, out.data()), InputError);
+    for (int32_t& id : huge.object)
+        if (id != 0) id = (1 << 24) - 1;
+    LayeredHalftoner ht4(HalftoneOptions{}, defaultPrinter(), huge.dims, huge.voxel);
+    EXPECT_NO_THROW(ht4.process(h0, &h1, out.data()));
 
     HalftoneOptions o;
     o.threshold = 1.0;
