@@ -69,6 +69,7 @@ int runPrint(const Args& args) {
     RunReport::current().setCount("bounding_box_voxels",
                                   uint64_t(plan.voxelize.boundingBoxVoxels));
     RunReport::current().setCount("layers", uint64_t(plan.gcvf.layers));
+    RunReport::current().setCount("objects", uint64_t(loaded.objects.size()));
     if (verbosity() >= Verbosity::Normal) {
         std::string s = "print: " + output + ": " + std::to_string(plan.gcvf.layers) +
                         " layers of " + std::to_string(plan.gcvf.width) + " × " +
