@@ -233,6 +233,15 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
     logVerbose(plan.summary());
 
     SurfaceVolume volume = voxelize(objects, voxelizeSettings(settings), textures);
+    if (std::all_of(volume.objects.begin(), volume.objects.end(),
+                    [](const ObjectInfo& o) { return o.surfaceVoxels == 0; })) {
+        std::string sources;
+        for (const ObjectInfo& o : volume.objects)
+            sources += (sources.empty() ? "" : ", ") + o.source;
+        throw InputError("print: nothing to print: no object (" + sources +
+                         ") encloses a voxel centre at this voxel size; a closed mesh with "
+                         "volume, a smaller --voxel or a larger --size is needed");
+    }
     const glm::ivec3 dims = volume.dims;
     const int32_t W = dims.x, H = dims.y;
     const size_t n = size_t(W) * size_t(H);
