@@ -14,3 +14,20 @@ extern "C" {
 // Read by jemalloc when it starts; the executable's definition takes the library's place.
 const char* malloc_conf = "thp:always,metadata_thp:auto";
 }
+
+// Sized deallocation goes through the size-blind free(). jemalloc's sized operator delete
+// (sdallocx) trusts the size it is given to find the block's size class, and a library that
+// passes the wrong one corrupts the heap: OpenImageIO 2.4's TextureSystem::destroy deletes its
+// 184-byte implementation through the 1-byte interface type, and `metamer print` on a mesh
+// with five textures (textured/spider in the shared meshes) then crashed later, at random, in
+// unrelated code. free() looks the size up itself. The executable's definitions take the
+// place of jemalloc's for every library (the unsized ones too, so that every plain delete is the same free).
+#include <cstdlib>
+#include <new>
+
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }

@@ -132,6 +132,38 @@ TEST(PrintCli, InterruptLeavesNoJob) {
             << "left " << f;
 }
 
+TEST(PrintCli, FiveTexturesPrintAndRepeat) {
+    // assimp's spider: five JPEG textures behind Windows paths. Each texture's OpenImageIO
+    // TextureSystem is destroyed with a wrong sized delete, which corrupted jemalloc's heap:
+    // at this size every run crashed (in libzip's random name for the job) until sized
+    // deletes went through free(). Three runs: each must finish, with the same bytes.
+    const fs::path spider = fs::path(METAMER_TEST_DATA) / "meshes/textured/spider/spider.obj";
+    if (!fs::exists(spider)) GTEST_SKIP() << "no " << spider;
+    CliSandbox box;
+    std::string first;
+    for (int run = 0; run < 3; ++run) {
+        SCOPED_TRACE(run);
+        const CliResult r =
+            box.run({"print", spider.string(), "--size", "20", "-o", "job.gcvf", "-q"});
+        ASSERT_TRUE(r.exited && r.exitCode == 0) << r.describe();
+        const std::string bytes = readFileText(box.path("job.gcvf"));
+        ASSERT_GT(bytes.size(), 100000u);
+        if (run == 0) first = bytes;
+        else EXPECT_TRUE(bytes == first);
+    }
+}
+
+TEST(PrintCli, NothingToPrintIsAnErrorWithoutJob) {
+    CliSandbox box;
+    // A flat square (glTF's alpha-blend test assets are such planes): no volume to print.
+    box.write("plane.obj", "v 0 0 0\nv 10 0 0\nv 10 10 0\nv 0 10 0\nf 1 2 3\nf 1 3 4\n");
+    const CliResult r = box.run({"print", "plane.obj", "--size", "5", "-o", "job.gcvf"});
+    ASSERT_TRUE(r.exited) << r.describe();
+    EXPECT_EQ(r.exitCode, 1) << r.describe();
+    EXPECT_TRUE(contains(r.err, "nothing to print") && contains(r.err, "plane.obj")) << r.err;
+    EXPECT_FALSE(box.exists("job.gcvf"));
+}
+
 TEST(PrintCli, BadOptionsAreUsageErrors) {
     CliSandbox box;
     writeNestedScene(box);
