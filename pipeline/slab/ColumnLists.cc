@@ -217,9 +217,13 @@ void buildWith(const glm::ivec3& dims, const openvdb::BoolTree& surface, Owners&
         for (size_t i = leafColumns[k]; i < leafColumns[k + 1]; ++i) {
             const SurfaceLeaf& leaf = *leaves[byColumn[i]];
             const openvdb::Coord o = leaf.origin();
-            for (int x = 0; x < 8; ++x) {
+            // Only the leaf's columns inside the print: a leaf at the box's +x or +y edge
+            // reaches past it, and an index computed there would land in another task's
+            // column (x past W) or past the array (y past H) — a racing write even when it
+            // adds nothing.
+            for (int x = 0; x < 8 && o.x() + x < W; ++x) {
                 const uint64_t w = maskWord(leaf, x);
-                for (int y = 0; y < 8 && w; ++y)
+                for (int y = 0; y < 8 && w && o.y() + y < H; ++y)
                     entryStart[size_t(o.y() + y) * size_t(W) + size_t(o.x() + x) + 1] +=
                         uint32_t(popcount((w >> (8 * y)) & 0xff));
             }
