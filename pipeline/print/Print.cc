@@ -49,11 +49,11 @@ using Clock = std::chrono::steady_clock;
 constexpr double kSurfaceVoxelSeconds = 400e-9;  // voxelize, per surface voxel
 constexpr double kBoxVoxelSeconds = 15e-9;       // distance + halftone + export, per bbox voxel (measured 13-15 ns)
 // Bytes per voxel of a slice: a stream ring slot (object, distance, payload), a material
-// buffer, and the halftoner's own slices (two error slices 32 B, two layer maps 2 B, the hash
-// plane 8 B), held once.
+// buffer, and the halftoner's own slices (two error slices 32 B, two layer maps of a layer byte
+// and a 4-byte key 10 B, the hash plane 8 B), held once.
 constexpr double kRingSliceBytesPerVoxel = 12.0;
 constexpr double kMaterialBytesPerVoxel = 1.0;
-constexpr double kHalftonerBytesPerVoxel = 42.0;
+constexpr double kHalftonerBytesPerVoxel = 50.0;
 // The slice stream's two workers (owner plane, sites and column pass with their payloads:
 // 28 B each) and the slice the second one computes ahead (12 B).
 constexpr double kStreamBytesPerVoxel = 2 * 28.0 + 12.0;
