@@ -9,7 +9,6 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
-#include <atomic>
 #include <bitset>
 #include <memory>
 #include <numeric>
@@ -264,7 +263,7 @@ void buildWith(const glm::ivec3& dims, const openvdb::BoolTree& surface, Owners&
                         const uint32_t e = cursor[x * 8 + y]++;
                         lists.entryZ[e] = c.z();
                         lists.entryPayload[e] = rank;
-                        owners.at(li, c, entryObject[e]); // checked active above
+                        entryObject[e] = payloads.object[rank]; // its owner, found above
                     }
                 }
             }
@@ -385,19 +384,12 @@ std::pair<size_t, size_t> payloadRange(const PayloadTable& payloads, int32_t z0,
 }
 
 void fillPayloadRgba(PayloadTable& payloads, const SurfaceRgba& rgba) {
-    std::atomic<bool> missing{false};
     tbb::parallel_for(tbb::blocked_range<size_t>(0, payloads.size(), 4096),
                       [&](const tbb::blocked_range<size_t>& range) {
                           size_t hint = 0;
-                          for (size_t i = range.begin(); i != range.end(); ++i) {
-                              const glm::vec4* v = rgba.find(payloads.voxel[i], hint);
-                              if (v) payloads.rgba[i] = *v;
-                              else missing = true;
-                          }
+                          for (size_t i = range.begin(); i != range.end(); ++i)
+                              payloads.rgba[i] = rgba.at(payloads.voxel[i], hint);
                       });
-    if (missing) // voxelize fills the table for every surface voxel; no file holds one
-        throw Error("distance: internal error: a surface voxel has no entry in the surface RGBA "
-                    "table");
 }
 
 void fillPayloadColor(PayloadTable& payloads, size_t begin, size_t end,
