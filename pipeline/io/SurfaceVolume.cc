@@ -107,6 +107,13 @@ const glm::vec4* SurfaceRgba::find(const openvdb::Coord& ijk, size_t& hint) cons
     return &values[rank];
 }
 
+const glm::vec4& SurfaceRgba::at(const openvdb::Coord& ijk, size_t& hint) const {
+    if (const glm::vec4* v = find(ijk, hint)) return *v;
+    throw Error("internal error: surface voxel (" + std::to_string(ijk.x()) + ", " +
+                std::to_string(ijk.y()) + ", " + std::to_string(ijk.z()) +
+                ") has no entry in the surface RGBA table");
+}
+
 void writeSurfaceVolume(const std::string& path, const SurfaceVolume& volume,
                         const std::string& commandLine) {
     initVdb();

@@ -90,9 +90,8 @@ std::vector<MaterialInfo> printerMaterials(const Printer& printer) {
 
 /// Tonal values per payload: raw tones the surface already carries (scene "cmykg") stay, every
 /// other surface voxel is separated from its RGBA — what `metamer separate` does on a surface.
-/// The payloads' tones: their own where the volume carried tones, else separated from the
-/// voxelizer's RGBA table, read a block of payloads at a time (no RGBA column of the whole
-/// payload table is kept).
+/// The RGBA comes from the voxelizer's table a block of payloads at a time (no RGBA column of
+/// the whole payload table is kept).
 std::vector<ToneValues> separatePayloads(const Separator& separator, const PayloadTable& payloads,
                                          const SurfaceRgba& surfaceRgba) {
     const size_t n = payloads.size();
@@ -107,13 +106,8 @@ std::vector<ToneValues> separatePayloads(const Separator& separator, const Paylo
         }
         std::vector<glm::vec4> rgba(missing.size());
         size_t hint = 0;
-        for (size_t j = 0; j < missing.size(); ++j) {
-            const glm::vec4* v = surfaceRgba.find(payloads.voxel[missing[j]], hint);
-            if (!v)
-                throw Error("print: internal error: a surface voxel has no entry in the "
-                            "surface RGBA table");
-            rgba[j] = *v;
-        }
+        for (size_t j = 0; j < missing.size(); ++j)
+            rgba[j] = surfaceRgba.at(payloads.voxel[missing[j]], hint);
         std::vector<ToneValues> separated(missing.size());
         separator.rgbaToTone(rgba.data(), rgba.size(), separated.data());
         for (size_t j = 0; j < missing.size(); ++j) tones[missing[j]] = separated[j];

@@ -77,6 +77,9 @@ struct SurfaceRgba {
     /// of the previous lookup (start with 0; lookups in that leaf or the next skip the
     /// search); updated.
     const glm::vec4* find(const openvdb::Coord& ijk, size_t& hint) const;
+    /// find() for a voxel that must be a surface voxel (the voxelizer fills the table for
+    /// every one, and no file holds a table): throws Error (an internal error) if it is not.
+    const glm::vec4& at(const openvdb::Coord& ijk, size_t& hint) const;
 };
 
 /// The object grid's owners as runs along z per (x, y) column, instead of the grid's 2 KB
