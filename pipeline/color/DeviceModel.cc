@@ -52,22 +52,33 @@ BinCorners binCorners(double hue, double elevation) {
     return {ha, (ha + 1) % kHueBins, e0, hu - h0, eu - e0};
 }
 
+/// Elevation rows over which a boundary's radius fades from its per-hue bins to the pole's:
+/// hue changes ever faster towards the L* axis, so per-hue radii must count ever less there,
+/// or h would be steep without bound (a jump in the limit) on near-neutral colours.
+constexpr double kPoleFade = 3.0;
+
 } // namespace
 
 double DeviceModel::Boundary::at(double hue, double elevation) const {
-    // Bilinear between bin centres.
+    // Bilinear between bin centres, faded to the pole radius near the poles (continuous in
+    // the direction, across the L* axis too).
     const BinCorners c = binCorners(hue, elevation);
     auto r = [&](int h, int e) { return radius[size_t(h * kElevationBins + e)]; };
-    return lerp(lerp(r(c.ha, c.e0), r(c.hb, c.e0), c.fh),
-                lerp(r(c.ha, c.e0 + 1), r(c.hb, c.e0 + 1), c.fh), c.fe);
+    const double bins = lerp(lerp(r(c.ha, c.e0), r(c.hb, c.e0), c.fh),
+                             lerp(r(c.ha, c.e0 + 1), r(c.hb, c.e0 + 1), c.fh), c.fe);
+    const double below = std::clamp((kPoleFade - elevation) / kPoleFade, 0.0, 1.0);
+    const double above =
+        std::clamp((elevation - (kElevationBins - kPoleFade)) / kPoleFade, 0.0, 1.0);
+    return lerp(lerp(bins, pole[0], below), pole[1], above);
 }
 
-double DeviceModel::Boundary::lowest(double hue, double elevation) const {
-    // The four bins at() blends: each holds the largest radius of its samples, in whatever
-    // direction of the bin that lies, so the blend can overstate the boundary between them.
-    const BinCorners c = binCorners(hue, elevation);
-    auto r = [&](int h, int e) { return radius[size_t(h * kElevationBins + e)]; };
-    return std::min({r(c.ha, c.e0), r(c.hb, c.e0), r(c.ha, c.e0 + 1), r(c.hb, c.e0 + 1)});
+void DeviceModel::Boundary::setPoles() {
+    for (int p = 0; p < 2; ++p) {
+        const int e = p ? kElevationBins - 1 : 0;
+        double sum = 0;
+        for (int h = 0; h < kHueBins; ++h) sum += radius[size_t(h * kElevationBins + e)];
+        pole[p] = sum / kHueBins;
+    }
 }
 
 DeviceModel::DeviceModel(PrinterModel printer) : mPrinter(std::move(printer)) {
@@ -161,7 +172,29 @@ DeviceModel::DeviceModel(PrinterModel printer) : mPrinter(std::move(printer)) {
             b.radius.swap(next);
             if (!empty) break;
         }
+        b.setPoles();
         mBoundaries.push_back(std::move(b));
+    }
+
+    const Boundary& g0 = mBoundaries[0];
+    mOpaqueFloor.radius.assign(g0.radius.size(), 0.0);
+    for (int h = 0; h < kHueBins; ++h)
+        for (int e = 0; e < kElevationBins; ++e) {
+            double m = 1e300;
+            for (int dh = -1; dh <= 1; ++dh)
+                for (int de = -1; de <= 1; ++de) {
+                    const int q = std::clamp(e + de, 0, kElevationBins - 1);
+                    m = std::min(m, g0.radius[size_t(((h + dh + kHueBins) % kHueBins) *
+                                                         kElevationBins + q)]);
+                }
+            mOpaqueFloor.radius[size_t(h * kElevationBins + e)] = m;
+        }
+    for (int p = 0; p < 2; ++p) {
+        const int e = p ? kElevationBins - 1 : 0;
+        double m = 1e300;
+        for (int h = 0; h < kHueBins; ++h)
+            m = std::min(m, g0.radius[size_t(h * kElevationBins + e)]);
+        mOpaqueFloor.pole[p] = m;
     }
 }
 
@@ -251,12 +284,13 @@ void DeviceModel::labAlpha(const Tone& tone, glm::dvec3& lab, double& alpha, boo
     const double rg = boundaryRadius(hue, elevation, gamma);
     // A colour past the sampled boundary of G′_γ (a thin fin the samples missed) goes onto
     // G_0's boundary, not past it: the stretch is r0 / max(rg, |d|), continuous in the tone,
-    // and no colour is stretched past the least radius of the opaque bins around it (the
-    // blended r0 can lie outside the opaque gamut, and a colour stretched there would be one
-    // that only translucent tones reach, at α = 1 too).
+    // and no colour is stretched past the opaque floor (the blended r0 can lie outside the
+    // opaque gamut, and a colour stretched there would be one that only translucent tones
+    // reach, at α = 1 too). Every term is continuous in the tone, so h is: a jump in h would
+    // split the family of tones for a colour and make the table jump between the pieces.
     const double len = glm::length(d);
     if (rg > 1e-9 && rg < r0) {
-        const double cap = mBoundaries[0].lowest(hue, elevation);
+        const double cap = mOpaqueFloor.at(hue, elevation);
         const double stretched = std::min(len * r0 / std::max(rg, len), cap);
         lab = kMidGrey + d * (std::max(stretched, len) / len);
     }

@@ -10,6 +10,7 @@
 #include <metamer/color/Separator.h>
 #include <metamer/color/VirtualPrinter.h>
 
+#include <glm/geometric.hpp>
 #include <gtest/gtest.h>
 #include <lcms2.h>
 
@@ -239,4 +240,65 @@ TEST(ColorDeviceLink, InGamutNodesRoundTrip) {
                 nodes.size(), dE[dE.size() / 2], dE.back(), dA[dA.size() / 2], dA.back());
     EXPECT_LE(dE[dE.size() / 2], 0.5);
     EXPECT_LE(dA[dA.size() / 2], 0.02);
+}
+
+// h must be continuous in the tone: a jump in h splits the family of tones that give a colour
+// into pieces, and neighbouring nodes of the table then sit on different pieces (the table
+// jumps, and p's interpolation between them gives a third colour). Walks along random short
+// segments of tone space in fine steps where eq. 6 stretches most (translucent, light tones)
+// and refines every step whose change is large: where h is continuous the change spreads over
+// the sub-steps; at a jump one sub-step keeps it all. With eq. 6's cap taken as the least of
+// the four bins around a direction (a minimum over a set that changes at bin centres) or the
+// boundary radius of a near-neutral direction taken from whatever hue bin its a, b point to,
+// h jumped by up to 10 CIELAB units within one sub-step here.
+TEST(ColorDeviceModel, ContinuousInTheTone) {
+    const DeviceModel model(virtualPrinterModel());
+    auto lab = [&](const Tone& t) {
+        glm::dvec3 l;
+        double alpha;
+        model.labAlpha(t, l, alpha);
+        return l;
+    };
+    std::mt19937_64 rng(3);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    const int steps = 400, sub = 64;
+    const double step = 0.1 / steps;
+    double worstStep = 0, worstShare = 0;
+    for (int segment = 0; segment < 300; ++segment) {
+        Tone t, d;
+        for (size_t c = 0; c < 4; ++c) t[c] = 0.4 * u(rng) * u(rng);
+        t[4] = 0.5 + 0.5 * u(rng);
+        double norm = 0;
+        for (double& x : d) x = u(rng) - 0.5, norm += x * x;
+        for (double& x : d) x /= std::sqrt(norm);
+        auto at = [&](double s) {
+            Tone p;
+            for (size_t c = 0; c < 5; ++c) p[c] = std::clamp(t[c] + s * d[c], 0.0, 1.0);
+            return p;
+        };
+        glm::dvec3 prev = lab(at(0.0));
+        for (int i = 1; i <= steps; ++i) {
+            const glm::dvec3 next = lab(at(i * step));
+            const double change = glm::length(next - prev);
+            worstStep = std::max(worstStep, change);
+            if (change > 0.2) { // steep here: continuous, or a jump?
+                double largest = 0;
+                glm::dvec3 q = prev;
+                for (int j = 1; j <= sub; ++j) {
+                    const glm::dvec3 r = lab(at((i - 1 + double(j) / sub) * step));
+                    largest = std::max(largest, glm::length(r - q));
+                    q = r;
+                }
+                worstShare = std::max(worstShare, largest / change);
+                EXPECT_LE(largest, 0.25 * change)
+                    << "h jumps by " << largest << " within a tone step of " << step / sub
+                    << " near tone " << at(i * step)[0] << " " << at(i * step)[1] << " "
+                    << at(i * step)[2] << " " << at(i * step)[3] << " " << at(i * step)[4];
+            }
+            prev = next;
+        }
+    }
+    std::printf("largest CIELAB change over a tone step of %.2g: %.3f; the largest share of a "
+                "steep step in one of its %d sub-steps: %.2f\n",
+                step, worstStep, sub, worstShare);
 }

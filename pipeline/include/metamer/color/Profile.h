@@ -64,10 +64,14 @@ private:
     /// Segment-maxima gamut boundary: radius about (50, 0, 0) per direction bin.
     struct Boundary {
         std::vector<double> radius; ///< kHueBins × kElevationBins
-        /// Radius at a direction's continuous bin coordinates (binCoordinates).
+        /// Radius straight below and above m (the poles, where hue is undefined).
+        double pole[2] = {0.0, 0.0};
+        /// Radius at a direction's continuous bin coordinates (binCoordinates): bilinear
+        /// between bin centres, faded to the pole's radius over the last rows before a pole,
+        /// so continuous in the direction, across the L* axis too.
         double at(double hue, double elevation) const;
-        /// The least radius of the bins at() blends there.
-        double lowest(double hue, double elevation) const;
+        /// Sets the poles to the mean radius of the first and last elevation row.
+        void setPoles();
     };
     glm::dvec3 lightnessScaled(const glm::dvec3& labMr, double gamma) const;
     void labAlpha(const Tone& tone, glm::dvec3& lab, double& alpha, bool clip) const;
@@ -79,6 +83,10 @@ private:
     std::vector<double> mPhiFrom, mPhiTo;          ///< φ: α′ → relative α (increasing)
     std::vector<glm::dvec3> mWhiteLab;             ///< media-relative Lab of white(γ_i)
     std::vector<Boundary> mBoundaries;             ///< G′_γ at γ_i = i / (n − 1)
+    /// Per bin the least radius of G_0 over the bin and its eight neighbours (poles: the least
+    /// of their row): blended like a boundary, it is at most the least of the four bins that
+    /// G_0's at() blends at any direction, and continuous, so eq. 6 capped by it is too.
+    Boundary mOpaqueFloor;
 };
 
 /// A built lookup table and what it was built from.
