@@ -8,9 +8,13 @@
 //    node's value) and back through h; ΔE00 and |Δα| median / p95 / max against the node.
 //    BENCH_LINK_LIST=1 lists the nodes that miss ΔE00 2 or |Δα| 0.02;
 //  - the same between nodes: random tones t (half uniform in [0,1]^5, half light) give
-//    in-gamut points h(t), which go through p as metamer separate interpolates it;
+//    in-gamut points h(t), which go through p as metamer separate interpolates it; also
+//    split by whether the sample's cell has all 16 corners in the gamut (interior) or blends
+//    in gamut-mapped corners (edge);
 //  - banding: the largest change of C, M, Y, K, γ between neighbouring nodes along each input,
 //    over all nodes and over pairs of in-gamut nodes;
+//  - banding as a print shows it: the colour and α that p gives halfway between two
+//    neighbouring in-gamut nodes, through h, against the halfway input;
 //  - LUT application speed: Separator::labAlphaToTone over N random Labα values (each in
 //    another cell: the worst case), or with --smooth over an image-like smooth field (as
 //    surface colours are), values/s.
@@ -82,38 +86,9 @@ int main(int argc, char** argv) {
     const int n = link.gridSize;
     std::printf("profile %s: %d^4 nodes\n", path.empty() ? "default" : path.c_str(), n);
 
-    // Between nodes: forward samples through p and back through h.
-    std::mt19937_64 rng(11);
-    std::uniform_real_distribution<double> u(0.0, 1.0);
-    std::vector<double> dE, dA;
     auto nodeIndex = [&](const int c[4]) {
         return ((size_t(c[0]) * n + size_t(c[1])) * n + size_t(c[2])) * n + size_t(c[3]);
     };
-    for (size_t i = 0; i < samples; ++i) {
-        // Half uniform in the tone cube (mostly dark colours), half light (inks u³).
-        Tone t;
-        for (double& x : t) x = u(rng);
-        if (i % 2)
-            for (size_t c = 0; c < 4; ++c) t[c] = t[c] * t[c] * t[c];
-        if (!model.translucent()) t[4] = 0.0;
-        glm::dvec3 lab;
-        double alpha;
-        model.labAlpha(t, lab, alpha);
-        const glm::vec4 in(float(lab.x), float(lab.y), float(lab.z), float(alpha));
-        const ToneValues p = separator.labAlphaToTone(in);
-        Tone back;
-        for (size_t c = 0; c < 5; ++c) back[c] = p[c];
-        glm::dvec3 lab2;
-        double alpha2;
-        model.labAlpha(back, lab2, alpha2);
-        dE.push_back(deltaE2000(lab, lab2));
-        dA.push_back(std::abs(alpha - alpha2));
-    }
-    std::printf("between nodes, %zu forward samples h(t) through p and h: dE00 median %.3f p95 %.3f max %.3f; "
-                "|dalpha| median %.4f p95 %.4f max %.4f\n",
-                samples, quantile(dE, 0.5), quantile(dE, 0.95), quantile(dE, 1.0),
-                quantile(dA, 0.5), quantile(dA, 0.95), quantile(dA, 1.0));
-
     // In-gamut nodes, decided independently of the table (tests/color/InGamutOracle.h): their
     // value through h against the node.
     std::vector<char> exact(size_t(n) * n * n * n, 0);
@@ -140,6 +115,54 @@ int main(int argc, char** argv) {
                     quantile(nodeDE, 1.0), quantile(nodeDA, 0.5), quantile(nodeDA, 0.95),
                     quantile(nodeDA, 1.0));
     }
+
+    // Between nodes: forward samples through p and back through h.
+    std::mt19937_64 rng(11);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    std::vector<double> dE, dA, dEInterior, dEEdge;
+    for (size_t i = 0; i < samples; ++i) {
+        // Half uniform in the tone cube (mostly dark colours), half light (inks u³).
+        Tone t;
+        for (double& x : t) x = u(rng);
+        if (i % 2)
+            for (size_t c = 0; c < 4; ++c) t[c] = t[c] * t[c] * t[c];
+        if (!model.translucent()) t[4] = 0.0;
+        glm::dvec3 lab;
+        double alpha;
+        model.labAlpha(t, lab, alpha);
+        const glm::vec4 in(float(lab.x), float(lab.y), float(lab.z), float(alpha));
+        const ToneValues p = separator.labAlphaToTone(in);
+        Tone back;
+        for (size_t c = 0; c < 5; ++c) back[c] = p[c];
+        glm::dvec3 lab2;
+        double alpha2;
+        model.labAlpha(back, lab2, alpha2);
+        // Inside the gamut's interior cells (all 16 corners in the gamut) p interpolates
+        // solved tones only; elsewhere it blends in gamut-mapped corners.
+        bool interior = true;
+        const double q[4] = {lab.x / 100.0, (lab.y + 128.0) / 255.0, (lab.z + 128.0) / 255.0,
+                             alpha};
+        int base[4];
+        for (int k = 0; k < 4; ++k)
+            base[k] = std::clamp(int(std::clamp(q[k], 0.0, 1.0) * (n - 1)), 0, n - 2);
+        for (int corner = 0; corner < 16 && interior; ++corner) {
+            int c[4];
+            for (int k = 0; k < 4; ++k) c[k] = base[k] + ((corner >> k) & 1);
+            interior = exact[nodeIndex(c)] != 0;
+        }
+        dE.push_back(deltaE2000(lab, lab2));
+        dA.push_back(std::abs(alpha - alpha2));
+        (interior ? dEInterior : dEEdge).push_back(dE.back());
+    }
+    std::printf("between nodes, %zu forward samples h(t) through p and h: dE00 median %.3f p95 %.3f max %.3f; "
+                "|dalpha| median %.4f p95 %.4f max %.4f\n",
+                samples, quantile(dE, 0.5), quantile(dE, 0.95), quantile(dE, 1.0),
+                quantile(dA, 0.5), quantile(dA, 0.95), quantile(dA, 1.0));
+    std::printf("  of which in interior cells (all 16 corners in the gamut): %zu, dE00 median %.3f "
+                "p95 %.3f max %.3f; in cells at the gamut's edge: %zu, median %.3f p95 %.3f\n",
+                dEInterior.size(), quantile(dEInterior, 0.5), quantile(dEInterior, 0.95),
+                quantile(dEInterior, 1.0), dEEdge.size(), quantile(dEEdge, 0.5),
+                quantile(dEEdge, 0.95));
 
     // Banding: the largest neighbour-node change per output and input axis.
     const char* inputs[4] = {"L", "a", "b", "alpha"};
@@ -185,6 +208,46 @@ int main(int argc, char** argv) {
             std::printf("  (p99 of the largest channel %.3f, %zu pairs)\n", quantile(all, 0.99),
                         all.size());
         }
+    }
+
+    // Banding as a print shows it: halfway between two neighbouring in-gamut nodes the table
+    // interpolates their tones; where the nodes sit on different pieces of the family of tones,
+    // that tone gives another colour or α than the halfway input.
+    std::printf("halfway between neighbouring in-gamut nodes, through p and h:\n");
+    for (int axis = 0; axis < 4; ++axis) {
+        std::vector<double> mE, mA;
+        int c[4];
+        for (c[0] = 0; c[0] < n; ++c[0])
+            for (c[1] = 0; c[1] < n; ++c[1])
+                for (c[2] = 0; c[2] < n; ++c[2])
+                    for (c[3] = 0; c[3] < n; ++c[3]) {
+                        if (c[axis] + 1 >= n) continue;
+                        int d[4] = {c[0], c[1], c[2], c[3]};
+                        ++d[axis];
+                        if (!(exact[nodeIndex(c)] && exact[nodeIndex(d)])) continue;
+                        double q[4];
+                        for (int k = 0; k < 4; ++k) q[k] = 0.5 * (c[k] + d[k]) / (n - 1);
+                        const glm::dvec3 want{100.0 * q[0], 255.0 * q[1] - 128.0,
+                                              255.0 * q[2] - 128.0};
+                        const ToneValues p = separator.labAlphaToTone(
+                            glm::vec4(float(want.x), float(want.y), float(want.z), float(q[3])));
+                        Tone t;
+                        for (size_t k = 0; k < 5; ++k) t[k] = p[k];
+                        glm::dvec3 lab;
+                        double alpha;
+                        model.labAlpha(t, lab, alpha);
+                        mE.push_back(deltaE2000(want, lab));
+                        mA.push_back(std::abs(alpha - q[3]));
+                        if (std::getenv("BENCH_LINK_LIST") && (mE.back() > 3 || mA.back() > 0.05))
+                            std::printf("    halfway along %s at (%.2f %.2f %.2f %.4f): dE00 %.2f "
+                                        "|dalpha| %.3f\n",
+                                        inputs[axis], want.x, want.y, want.z, q[3], mE.back(),
+                                        mA.back());
+                    }
+        std::printf("  along %-5s: dE00 median %.3f p95 %.3f max %.3f; |dalpha| median %.4f "
+                    "p95 %.4f max %.4f (%zu pairs)\n",
+                    inputs[axis], quantile(mE, 0.5), quantile(mE, 0.95), quantile(mE, 1.0),
+                    quantile(mA, 0.5), quantile(mA, 0.95), quantile(mA, 1.0), mE.size());
     }
 
     // LUT application speed.
