@@ -23,6 +23,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
 
 namespace metamer {
 
@@ -443,9 +444,12 @@ struct AlphaRange {
 
 /// Pushes α towards `goal` (0 or 1) along the colour's fibre from several starts (all five
 /// tones free, α lightly weighted), then puts the colour back exactly with CMY at the K and γ
-/// reached. Colour first: only tones that reproduce the colour count.
+/// reached. Colour first: only tones that reproduce the colour count. `previous`: the tones
+/// the previous node (a neighbour) reached, with their α; each is solved for this colour at
+/// its α, so a piece of the family that the neighbour found is not lost here.
 AlphaRange alphaRange(const LabSolver& solver, const std::vector<SeedLattice>& seeds,
-                      const ForwardIndex& index, const glm::dvec3& target, const Tone& opaque) {
+                      const ForwardIndex& index, const glm::dvec3& target, const Tone& opaque,
+                      const std::vector<std::pair<double, Tone>>& previous) {
     AlphaRange range;
     // The colour's fibre can fall apart into pieces (e.g. CMY at low γ, K and little CMY at
     // high γ), so the slides start from the nearest lattice tone of every γ level too.
@@ -526,6 +530,10 @@ AlphaRange alphaRange(const LabSolver& solver, const std::vector<SeedLattice>& s
                 step *= 0.5;
             }
         }
+    }
+    for (const auto& [alpha, tone] : previous) {
+        Tone t = tone;
+        if (reaches(solver.solve(t, target, alpha, kAllTones))) record(t);
     }
     return range;
 }
@@ -610,6 +618,103 @@ Tone separateColourAlpha(const LabSolver& solver, const ForwardIndex& index,
     return blackGeneration < 0.5 ? low : high;
 }
 
+/// A node's part in the smoothing across nodes (smoothAcrossNodes).
+struct NodeRole {
+    enum Kind : uint8_t {
+        Kept,   ///< not moved and no neighbour: a gamut-mapped colour, an α beyond the colour's
+                ///< range (the end's tone), or a solve that missed
+        Anchor, ///< α = 1 where the opaque separation misses the colour (the most opaque
+                ///< tone found): not moved, a neighbour
+        Free,   ///< colour (and α) in the gamut and reached: moved along its family of tones
+    };
+    /// What a Free node keeps: its colour only (a model without α), its colour at γ = 0 and
+    /// at least the opaque white's α (α = 1: the opaque separation), or its colour and α.
+    /// The first two are smoothed with their L, a, b neighbours only.
+    enum Goal : uint8_t { Colour, Opaque, ColourAlpha };
+    Kind kind = Kept;
+    Goal goal = Colour;
+    double alpha = 0.0; ///< the α of ColourAlpha
+};
+
+/// Whether tone t gives what the node keeps.
+bool meetsRole(const LabSolver& solver, const Tone& t, const glm::dvec3& target,
+               const NodeRole& role) {
+    glm::dvec3 lab;
+    double alpha;
+    solver.labAlpha(t, lab, alpha);
+    if (glm::length(lab - target) > kReachable) return false;
+    switch (role.goal) {
+    case NodeRole::Colour: return true;
+    case NodeRole::Opaque: return t[4] == 0.0 && alpha >= 1.0 - kAlphaReached;
+    case NodeRole::ColourAlpha: return std::abs(alpha - role.alpha) <= kAlphaReached;
+    }
+    return false;
+}
+
+/// Smoothness across grid nodes. A Free node's tone is one point of the family of tones that
+/// give what it keeps (one free dimension), chosen by the black-generation rule; where the
+/// family has several pieces, or the rule's K is reached by driving an ink to a bound,
+/// neighbouring nodes land far apart and p's interpolation between them gives other colours.
+/// Each sweep moves every Free node to the tone of its family nearest (a damped solve from
+/// there) the mean of its own rule tone and its Free and Anchor grid neighbours (block-
+/// coordinate descent on the squared differences between neighbours, anchored to the rule),
+/// when that is nearer the mean than its current tone. Gamut-mapped nodes stay out: they
+/// blend into the cells at the gamut's edge, where moving them made p less accurate
+/// (docs/benchmarks.md). Sweeps read the previous sweep's tones only, so the result does not
+/// depend on threads.
+void smoothAcrossNodes(const LabSolver& solver, int n, bool translucent,
+                       const std::vector<glm::dvec3>& targets, const std::vector<NodeRole>& roles,
+                       std::vector<Tone>& tones) {
+    constexpr int kSweeps = 6;
+    const std::vector<Tone> rule = tones;
+    const int alphaNodes = translucent ? n : 1; // without α all nodes of a colour are equal
+    auto at = [n](int l, int a, int b, int al) {
+        return ((size_t(l) * n + size_t(a)) * n + size_t(b)) * n + size_t(al);
+    };
+    std::vector<Tone> next = tones;
+    for (int sweep = 0; sweep < kSweeps; ++sweep) {
+        tbb::parallel_for(0, n, [&](int l) {
+            for (int a = 0; a < n; ++a)
+                for (int b = 0; b < n; ++b)
+                    for (int al = 0; al < alphaNodes; ++al) {
+                        const size_t i = at(l, a, b, al);
+                        const NodeRole& role = roles[i];
+                        if (role.kind != NodeRole::Free) continue;
+                        Tone mean = rule[i];
+                        double count = 1.0;
+                        const bool opaque = role.goal != NodeRole::ColourAlpha;
+                        const int c[4] = {l, a, b, al};
+                        for (int axis = 0; axis < (opaque ? 3 : 4); ++axis)
+                            for (int d : {-1, 1}) {
+                                int q[4] = {c[0], c[1], c[2], c[3]};
+                                q[axis] += d;
+                                if (q[axis] < 0 || q[axis] >= n) continue;
+                                const size_t j = at(q[0], q[1], q[2], q[3]);
+                                if (roles[j].kind == NodeRole::Kept) continue;
+                                for (size_t k = 0; k < 5; ++k) mean[k] += tones[j][k];
+                                count += 1.0;
+                            }
+                        for (double& v : mean) v /= count;
+                        Tone t = mean;
+                        const glm::dvec3& target = targets[i / size_t(n)];
+                        if (opaque) t[4] = 0.0, solver.solve(t, target, kCmyk);
+                        else solver.solve(t, target, role.alpha, kAllTones);
+                        if (!meetsRole(solver, t, target, role)) continue;
+                        double dNew = 0, dOld = 0;
+                        for (size_t k = 0; k < 5; ++k) {
+                            dNew += (t[k] - mean[k]) * (t[k] - mean[k]);
+                            dOld += (tones[i][k] - mean[k]) * (tones[i][k] - mean[k]);
+                        }
+                        if (dNew < dOld) next[i] = t;
+                    }
+        });
+        tones = next;
+    }
+    if (!translucent)
+        for (size_t i = 0; i < tones.size(); i += size_t(n))
+            std::fill(tones.begin() + long(i) + 1, tones.begin() + long(i) + n, tones[i]);
+}
+
 } // namespace
 
 DeviceLink buildDeviceLink(const PrinterModel& printer, const ProfileOptions& options) {
@@ -624,7 +729,10 @@ DeviceLink buildDeviceLink(const PrinterModel& printer, const ProfileOptions& op
     link.gridSize = n;
     link.printer = printer;
     link.options = options;
-    link.table.assign(size_t(n) * n * n * n * 5, 0);
+    const size_t nodes = size_t(n) * n * n * n;
+    std::vector<Tone> tones(nodes);
+    std::vector<NodeRole> roles(nodes);
+    std::vector<glm::dvec3> targets(size_t(n) * n * n);
     std::vector<SeedLattice> seeds;
     for (int g = 0; g < gammaLevels; ++g)
         seeds.emplace_back(solver, gammaLevels > 1 ? double(g) / (gammaLevels - 1) : 0.0);
@@ -633,6 +741,7 @@ DeviceLink buildDeviceLink(const PrinterModel& printer, const ProfileOptions& op
     tbb::parallel_for(0, n, [&](int li) {
         Tone gamutWarm{0.2, 0.2, 0.2, 0.0, 0.0};
         std::vector<Tone> column(static_cast<size_t>(n));
+        std::vector<NodeRole> role(static_cast<size_t>(n));
         // Whether column[α] was solved for colour and α (a neighbour start for the next node).
         std::vector<char> solved(static_cast<size_t>(n), 0);
         for (int ai = 0; ai < n; ++ai)
@@ -641,31 +750,42 @@ DeviceLink buildDeviceLink(const PrinterModel& printer, const ProfileOptions& op
                 const glm::dvec3 node{100.0 * li / (n - 1), 255.0 * ai / (n - 1) - 128.0,
                                       255.0 * bi / (n - 1) - 128.0};
                 const glm::dvec3 target = gamutMap(solver, seeds, index, node, gamutWarm);
+                std::fill(role.begin(), role.end(), NodeRole{});
                 if (!model.translucent()) {
                     double err;
                     const Tone t =
                         separate(solver, seeds[0], gamutWarm, target, options.blackGeneration, err);
                     std::fill(column.begin(), column.end(), t);
+                    if (target == node && err <= kReachable)
+                        std::fill(role.begin(), role.end(),
+                                  NodeRole{NodeRole::Free, NodeRole::Colour, 0.0});
                 } else {
                     double err;
                     Tone start = gamutWarm;
                     start[4] = 0.0;
                     const Tone opaque =
                         separate(solver, seeds[0], start, target, options.blackGeneration, err);
-                    const AlphaRange range = alphaRange(solver, seeds, index, target, opaque);
+                    std::vector<std::pair<double, Tone>> previous;
+                    for (int alphaIndex = 0; alphaIndex < n; ++alphaIndex)
+                        if (solved[size_t(alphaIndex)])
+                            previous.push_back({double(alphaIndex) / (n - 1),
+                                                column[size_t(alphaIndex)]});
+                    const AlphaRange range =
+                        alphaRange(solver, seeds, index, target, opaque, previous);
                     const double opaqueAlpha = err <= kReachable ? alphaOf(solver, opaque) : -1.0;
                     // α nodes beyond the reachable range share the tone of its end.
                     for (int alphaIndex = 0; alphaIndex < n; ++alphaIndex) {
                         const double want = double(alphaIndex) / (n - 1);
                         Tone& out = column[size_t(alphaIndex)];
+                        NodeRole& r = role[size_t(alphaIndex)];
                         if (!range.any) out = opaque; // not reached: least squares at γ = 0
                         // α = 1 is the most opaque the printer makes: the opaque separation,
                         // when it reaches the colour and is at least as opaque as the white.
                         else if (want >= 1.0 && opaqueAlpha >= 1.0 - kAlphaReached)
-                            out = opaque;
+                            out = opaque, r = {NodeRole::Free, NodeRole::Opaque, 1.0};
                         // Else the most opaque tone found for the colour.
                         else if (want >= 1.0 && range.high >= 1.0 - kAlphaReached)
-                            out = range.highTone;
+                            out = range.highTone, r.kind = NodeRole::Anchor;
                         else if (want <= range.low) out = range.lowTone;
                         else if (want >= range.high) out = range.highTone;
                         else {
@@ -676,20 +796,28 @@ DeviceLink buildDeviceLink(const PrinterModel& printer, const ProfileOptions& op
                             out = separateColourAlpha(solver, index, range, target, want,
                                                       options.blackGeneration, neighbours);
                             solved[size_t(alphaIndex)] = 1;
+                            const NodeRole free{NodeRole::Free, NodeRole::ColourAlpha, want};
+                            if (meetsRole(solver, out, target, free)) r = free;
                             continue;
                         }
                         solved[size_t(alphaIndex)] = 0;
                     }
+                    if (target != node) std::fill(role.begin(), role.end(), NodeRole{});
                 }
+                const size_t node3 = (size_t(li) * n + size_t(ai)) * n + size_t(bi);
+                targets[node3] = target;
                 for (int alphaIndex = 0; alphaIndex < n; ++alphaIndex) {
-                    const size_t node4 =
-                        ((size_t(li) * n + size_t(ai)) * n + size_t(bi)) * n + size_t(alphaIndex);
-                    for (size_t c = 0; c < 5; ++c)
-                        link.table[node4 * 5 + c] = uint16_t(std::lround(
-                            std::clamp(column[size_t(alphaIndex)][c], 0.0, 1.0) * 65535.0));
+                    tones[node3 * n + size_t(alphaIndex)] = column[size_t(alphaIndex)];
+                    roles[node3 * n + size_t(alphaIndex)] = role[size_t(alphaIndex)];
                 }
             }
     });
+    smoothAcrossNodes(solver, n, model.translucent(), targets, roles, tones);
+    link.table.assign(nodes * 5, 0);
+    for (size_t i = 0; i < nodes; ++i)
+        for (size_t c = 0; c < 5; ++c)
+            link.table[i * 5 + c] =
+                uint16_t(std::lround(std::clamp(tones[i][c], 0.0, 1.0) * 65535.0));
     return link;
 }
 

@@ -13,6 +13,7 @@
 #include <glm/geometric.hpp>
 #include <gtest/gtest.h>
 #include <lcms2.h>
+#include <tbb/global_control.h>
 
 #include <cmath>
 #include <cstdio>
@@ -301,4 +302,19 @@ TEST(ColorDeviceModel, ContinuousInTheTone) {
     std::printf("largest CIELAB change over a tone step of %.2g: %.3f; the largest share of a "
                 "steep step in one of its %d sub-steps: %.2f\n",
                 step, worstStep, sub, worstShare);
+}
+
+// The builder's passes (per L plane, then the smoothing sweeps) must give the same table on
+// any number of threads.
+TEST(ColorDeviceLink, SameTableOnOneThreadAsOnMany) {
+    ProfileOptions o;
+    o.gridSize = 6;
+    o.gammaSamples = 5;
+    const DeviceLink& many = smallLink();
+    DeviceLink one;
+    {
+        tbb::global_control limit(tbb::global_control::max_allowed_parallelism, 1);
+        one = buildDeviceLink(virtualPrinterModel(), o);
+    }
+    EXPECT_TRUE(one.table == many.table);
 }
