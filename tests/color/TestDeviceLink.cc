@@ -251,7 +251,7 @@ TEST(ColorDeviceLink, InGamutNodesRoundTrip) {
 // the sub-steps; at a jump one sub-step keeps it all. With eq. 6's cap taken as the least of
 // the four bins around a direction (a minimum over a set that changes at bin centres) or the
 // boundary radius of a near-neutral direction taken from whatever hue bin its a, b point to,
-// h jumped by up to 10 CIELAB units within one sub-step here.
+// h jumped by up to 25 CIELAB units within one sub-step (4·10⁻⁶ in the tone) here.
 TEST(ColorDeviceModel, ContinuousInTheTone) {
     const DeviceModel model(virtualPrinterModel());
     auto lab = [&](const Tone& t) {
@@ -264,7 +264,7 @@ TEST(ColorDeviceModel, ContinuousInTheTone) {
     std::uniform_real_distribution<double> u(0.0, 1.0);
     const int steps = 400, sub = 64;
     const double step = 0.1 / steps;
-    double worstStep = 0, worstShare = 0;
+    double worstStep = 0, worstShare = 0, worstSub = 0;
     for (int segment = 0; segment < 300; ++segment) {
         Tone t, d;
         for (size_t c = 0; c < 4; ++c) t[c] = 0.4 * u(rng) * u(rng);
@@ -291,6 +291,7 @@ TEST(ColorDeviceModel, ContinuousInTheTone) {
                     q = r;
                 }
                 worstShare = std::max(worstShare, largest / change);
+                worstSub = std::max(worstSub, largest);
                 EXPECT_LE(largest, 0.25 * change)
                     << "h jumps by " << largest << " within a tone step of " << step / sub
                     << " near tone " << at(i * step)[0] << " " << at(i * step)[1] << " "
@@ -299,9 +300,9 @@ TEST(ColorDeviceModel, ContinuousInTheTone) {
             prev = next;
         }
     }
-    std::printf("largest CIELAB change over a tone step of %.2g: %.3f; the largest share of a "
-                "steep step in one of its %d sub-steps: %.2f\n",
-                step, worstStep, sub, worstShare);
+    std::printf("largest CIELAB change over a tone step of %.2g: %.3f; over one of its %d "
+                "sub-steps: %.3f, at most %.2f of its step's\n",
+                step, worstStep, sub, worstSub, worstShare);
 }
 
 // The builder's passes (per L plane, then the smoothing sweeps) must give the same table on
