@@ -89,6 +89,19 @@ int main(int argc, char** argv) {
     auto nodeIndex = [&](const int c[4]) {
         return ((size_t(c[0]) * n + size_t(c[1])) * n + size_t(c[2])) * n + size_t(c[3]);
     };
+    // f(c, d) for every pair of grid nodes c, d = c + 1 along `axis`.
+    auto forEachNeighbourPair = [&](int axis, const auto& f) {
+        int c[4];
+        for (c[0] = 0; c[0] < n; ++c[0])
+            for (c[1] = 0; c[1] < n; ++c[1])
+                for (c[2] = 0; c[2] < n; ++c[2])
+                    for (c[3] = 0; c[3] < n; ++c[3]) {
+                        if (c[axis] + 1 >= n) continue;
+                        int d[4] = {c[0], c[1], c[2], c[3]};
+                        ++d[axis];
+                        f(c, d);
+                    }
+    };
     // In-gamut nodes, decided independently of the table (tests/color/InGamutOracle.h): their
     // value through h against the node.
     std::vector<char> exact(size_t(n) * n * n * n, 0);
@@ -173,36 +186,29 @@ int main(int argc, char** argv) {
         for (int axis = 0; axis < 4; ++axis) {
             double worst[5] = {};
             std::vector<double> all;
-            int c[4];
-            for (c[0] = 0; c[0] < n; ++c[0])
-                for (c[1] = 0; c[1] < n; ++c[1])
-                    for (c[2] = 0; c[2] < n; ++c[2])
-                        for (c[3] = 0; c[3] < n; ++c[3]) {
-                            if (c[axis] + 1 >= n) continue;
-                            int d[4] = {c[0], c[1], c[2], c[3]};
-                            ++d[axis];
-                            const size_t i0 = nodeIndex(c), i1 = nodeIndex(d);
-                            if (region && !(exact[i0] && exact[i1])) continue;
-                            double m = 0;
-                            for (int o = 0; o < 5; ++o) {
-                                const double j = std::abs(double(link.table[i0 * 5 + o]) -
-                                                          double(link.table[i1 * 5 + o])) /
-                                                 65535.0;
-                                worst[o] = std::max(worst[o], j);
-                                m = std::max(m, j);
-                            }
-                            all.push_back(m);
-                            if (region && m > 0.3 && std::getenv("BENCH_LINK_LIST")) {
-                                std::printf("    jump %.3f along %s between node", m, inputs[axis]);
-                                for (const int* q : {c, d}) {
-                                    std::printf(" (%d %d %d %d:", q[0], q[1], q[2], q[3]);
-                                    for (size_t o = 0; o < 5; ++o)
-                                        std::printf(" %.3f", link.table[nodeIndex(q) * 5 + o] / 65535.0);
-                                    std::printf(")");
-                                }
-                                std::printf("\n");
-                            }
-                        }
+            forEachNeighbourPair(axis, [&](const int* c, const int* d) {
+                const size_t i0 = nodeIndex(c), i1 = nodeIndex(d);
+                if (region && !(exact[i0] && exact[i1])) return;
+                double m = 0;
+                for (int o = 0; o < 5; ++o) {
+                    const double j = std::abs(double(link.table[i0 * 5 + o]) -
+                                              double(link.table[i1 * 5 + o])) /
+                                     65535.0;
+                    worst[o] = std::max(worst[o], j);
+                    m = std::max(m, j);
+                }
+                all.push_back(m);
+                if (region && m > 0.3 && std::getenv("BENCH_LINK_LIST")) {
+                    std::printf("    jump %.3f along %s between node", m, inputs[axis]);
+                    for (const int* q : {c, d}) {
+                        std::printf(" (%d %d %d %d:", q[0], q[1], q[2], q[3]);
+                        for (size_t o = 0; o < 5; ++o)
+                            std::printf(" %.3f", link.table[nodeIndex(q) * 5 + o] / 65535.0);
+                        std::printf(")");
+                    }
+                    std::printf("\n");
+                }
+            });
             std::printf("  along %-5s:", inputs[axis]);
             for (int o = 0; o < 5; ++o) std::printf(" %s %.3f", outputs[o], worst[o]);
             std::printf("  (p99 of the largest channel %.3f, %zu pairs)\n", quantile(all, 0.99),
@@ -216,34 +222,25 @@ int main(int argc, char** argv) {
     std::printf("halfway between neighbouring in-gamut nodes, through p and h:\n");
     for (int axis = 0; axis < 4; ++axis) {
         std::vector<double> mE, mA;
-        int c[4];
-        for (c[0] = 0; c[0] < n; ++c[0])
-            for (c[1] = 0; c[1] < n; ++c[1])
-                for (c[2] = 0; c[2] < n; ++c[2])
-                    for (c[3] = 0; c[3] < n; ++c[3]) {
-                        if (c[axis] + 1 >= n) continue;
-                        int d[4] = {c[0], c[1], c[2], c[3]};
-                        ++d[axis];
-                        if (!(exact[nodeIndex(c)] && exact[nodeIndex(d)])) continue;
-                        double q[4];
-                        for (int k = 0; k < 4; ++k) q[k] = 0.5 * (c[k] + d[k]) / (n - 1);
-                        const glm::dvec3 want{100.0 * q[0], 255.0 * q[1] - 128.0,
-                                              255.0 * q[2] - 128.0};
-                        const ToneValues p = separator.labAlphaToTone(
-                            glm::vec4(float(want.x), float(want.y), float(want.z), float(q[3])));
-                        Tone t;
-                        for (size_t k = 0; k < 5; ++k) t[k] = p[k];
-                        glm::dvec3 lab;
-                        double alpha;
-                        model.labAlpha(t, lab, alpha);
-                        mE.push_back(deltaE2000(want, lab));
-                        mA.push_back(std::abs(alpha - q[3]));
-                        if (std::getenv("BENCH_LINK_LIST") && (mE.back() > 3 || mA.back() > 0.05))
-                            std::printf("    halfway along %s at (%.2f %.2f %.2f %.4f): dE00 %.2f "
-                                        "|dalpha| %.3f\n",
-                                        inputs[axis], want.x, want.y, want.z, q[3], mE.back(),
-                                        mA.back());
-                    }
+        forEachNeighbourPair(axis, [&](const int* c, const int* d) {
+            if (!(exact[nodeIndex(c)] && exact[nodeIndex(d)])) return;
+            double q[4];
+            for (int k = 0; k < 4; ++k) q[k] = 0.5 * (c[k] + d[k]) / (n - 1);
+            const glm::dvec3 want{100.0 * q[0], 255.0 * q[1] - 128.0, 255.0 * q[2] - 128.0};
+            const ToneValues p = separator.labAlphaToTone(
+                glm::vec4(float(want.x), float(want.y), float(want.z), float(q[3])));
+            Tone t;
+            for (size_t k = 0; k < 5; ++k) t[k] = p[k];
+            glm::dvec3 lab;
+            double alpha;
+            model.labAlpha(t, lab, alpha);
+            mE.push_back(deltaE2000(want, lab));
+            mA.push_back(std::abs(alpha - q[3]));
+            if (std::getenv("BENCH_LINK_LIST") && (mE.back() > 3 || mA.back() > 0.05))
+                std::printf("    halfway along %s at (%.2f %.2f %.2f %.4f): dE00 %.2f "
+                            "|dalpha| %.3f\n",
+                            inputs[axis], want.x, want.y, want.z, q[3], mE.back(), mA.back());
+        });
         std::printf("  along %-5s: dE00 median %.3f p95 %.3f max %.3f; |dalpha| median %.4f "
                     "p95 %.4f max %.4f (%zu pairs)\n",
                     inputs[axis], quantile(mE, 0.5), quantile(mE, 0.95), quantile(mE, 1.0),

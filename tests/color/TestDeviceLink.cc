@@ -308,14 +308,11 @@ TEST(ColorDeviceModel, ContinuousInTheTone) {
 // The builder's passes (per L plane, then the smoothing sweeps) must give the same table on
 // any number of threads.
 TEST(ColorDeviceLink, SameTableOnOneThreadAsOnMany) {
-    ProfileOptions o;
-    o.gridSize = 6;
-    o.gammaSamples = 5;
     const DeviceLink& many = smallLink();
     DeviceLink one;
     {
         tbb::global_control limit(tbb::global_control::max_allowed_parallelism, 1);
-        one = buildDeviceLink(virtualPrinterModel(), o);
+        one = buildDeviceLink(virtualPrinterModel(), many.options);
     }
     EXPECT_TRUE(one.table == many.table);
 }
