@@ -7,6 +7,7 @@
 #include <metamer/color/ColorMath.h>
 
 #include <glm/geometric.hpp>
+#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cmath>
@@ -17,7 +18,10 @@ namespace {
 
 constexpr int kHueBins = 48;
 constexpr int kElevationBins = 24;
-constexpr int kBoundaryLattice = 17; // samples per free ink on each face of the tone cube
+constexpr int kBoundaryLattice = 33;  // levels per free ink on each face of the tone cube
+constexpr double kLightInk = 0.2;     // the light colours' second face lattice: inks up to this
+constexpr int kBetweenSteps = 16;     // tones tried between two bins' farthest tones
+constexpr int kSearchSteps = 24;      // tries per step size in a bin's search for its maximum
 constexpr int kBoundaryLevels = 11;  // γ levels with a boundary
 constexpr int kWhiteLevels = 101;    // γ levels of the white-point table
 constexpr double kPi = 3.14159265358979323846;
@@ -119,62 +123,13 @@ DeviceModel::DeviceModel(PrinterModel printer) : mPrinter(std::move(printer)) {
         if (mPhiFrom.back() < 1) mPhiFrom.push_back(1.0), mPhiTo.push_back(1.0);
     }
 
-    // Gamut boundaries of G′_γ (lightness-scaled, before expansion).
+    // Gamut boundaries of G′_γ (lightness-scaled, before expansion), one γ level per task.
     const int levels = mPrinter.hasGamma() ? kBoundaryLevels : 1;
-    for (int i = 0; i < levels; ++i) {
-        const double g = levels > 1 ? double(i) / (levels - 1) : 0.0;
-        Boundary b;
-        b.radius.assign(size_t(kHueBins * kElevationBins), 0.0);
-        // The gamut's surface is the image of the tone cube's faces: sample the eight faces
-        // (one ink at 0 or 1, the other three on a lattice), densely enough that every
-        // direction bin gets samples near its true maximum; a thinly sampled bin's radius
-        // would come out small and eq. 6 would stretch by a spurious factor there.
-        const int n = kBoundaryLattice;
-        for (int fixed = 0; fixed < 4; ++fixed)
-            for (int end = 0; end < 2; ++end)
-                for (int i = 0; i < n; ++i)
-                    for (int j = 0; j < n; ++j)
-                        for (int l = 0; l < n; ++l) {
-                            const double free[3] = {double(i) / (n - 1), double(j) / (n - 1),
-                                                    double(l) / (n - 1)};
-                            Tone t{0, 0, 0, 0, g};
-                            for (int c = 0, f = 0; c < 4; ++c)
-                                t[size_t(c)] = c == fixed ? double(end) : free[f++];
-                            const glm::dvec3 d =
-                                lightnessScaled(mediaRelativeLab(t), g) - kMidGrey;
-                            double hue, elevation;
-                            binCoordinates(d, hue, elevation);
-                            const int hb = std::min(int(hue), kHueBins - 1);
-                            const int eb = std::min(int(elevation), kElevationBins - 1);
-                            double& r = b.radius[size_t(hb * kElevationBins + eb)];
-                            r = std::max(r, glm::length(d));
-                        }
-        // Bins no sample fell into take the mean of their filled neighbours.
-        for (int pass = 0; pass < kHueBins + kElevationBins; ++pass) {
-            bool empty = false;
-            std::vector<double> next = b.radius;
-            for (int h = 0; h < kHueBins; ++h)
-                for (int e = 0; e < kElevationBins; ++e) {
-                    if (b.radius[size_t(h * kElevationBins + e)] > 0) continue;
-                    double sum = 0;
-                    int count = 0;
-                    const int nb[4][2] = {{(h + 1) % kHueBins, e},
-                                          {(h + kHueBins - 1) % kHueBins, e},
-                                          {h, std::max(0, e - 1)},
-                                          {h, std::min(kElevationBins - 1, e + 1)}};
-                    for (const auto& q : nb) {
-                        const double r = b.radius[size_t(q[0] * kElevationBins + q[1])];
-                        if (r > 0) sum += r, ++count;
-                    }
-                    if (count) next[size_t(h * kElevationBins + e)] = sum / count;
-                    else empty = true;
-                }
-            b.radius.swap(next);
-            if (!empty) break;
-        }
-        b.setPoles();
-        mBoundaries.push_back(std::move(b));
-    }
+    mBoundaries.resize(size_t(levels));
+    tbb::parallel_for(0, levels, [&](int level) {
+        mBoundaries[size_t(level)] =
+            sampleBoundary(levels > 1 ? double(level) / (levels - 1) : 0.0, uint64_t(level));
+    });
 
     const Boundary& g0 = mBoundaries[0];
     mOpaqueFloor.radius.assign(g0.radius.size(), 0.0);
@@ -196,6 +151,132 @@ DeviceModel::DeviceModel(PrinterModel printer) : mPrinter(std::move(printer)) {
             m = std::min(m, g0.radius[size_t(h * kElevationBins + e)]);
         mOpaqueFloor.pole[p] = m;
     }
+}
+
+/// One γ level's segment-maxima descriptor of G′_γ; seed varies the bins' searches per level.
+DeviceModel::Boundary DeviceModel::sampleBoundary(double g, uint64_t seed) const {
+    Boundary b;
+    b.radius.assign(size_t(kHueBins * kElevationBins), 0.0);
+    // The gamut's surface is the image of the tone cube's faces: sample the eight faces
+    // (one ink at 0 or 1, the other three on a lattice), densely enough that every
+    // direction bin gets samples near its true maximum; a thinly sampled bin's radius
+    // comes out small and eq. 6 stretches by a spurious factor there. The printer is
+    // steepest near no ink (a few per cent of one ink take the white from L* 95 to 85),
+    // so the lattice's levels are cubic in the ink, and the faces with an ink at 0 are
+    // sampled again on inks up to kLightInk; a uniform 17-level lattice left light
+    // directions' radii as little as a tenth of the gamut's.
+    const int n = kBoundaryLattice;
+    std::vector<double> cubic(static_cast<size_t>(n)), light(static_cast<size_t>(n));
+    for (int i = 0; i < n; ++i) {
+        cubic[size_t(i)] = std::pow(double(i) / (n - 1), 3.0);
+        light[size_t(i)] = kLightInk * std::pow(double(i) / (n - 1), 2.0);
+    }
+    std::vector<Tone> best(b.radius.size());
+    // The bin of a tone's colour and the colour's distance from m.
+    auto place = [&](const Tone& t, int& bin) {
+        const glm::dvec3 d = lightnessScaled(mediaRelativeLab(t), g) - kMidGrey;
+        double hue, elevation;
+        binCoordinates(d, hue, elevation);
+        bin = std::min(int(hue), kHueBins - 1) * kElevationBins +
+              std::min(int(elevation), kElevationBins - 1);
+        return glm::length(d);
+    };
+    auto face = [&](const std::vector<double>& levels, int ends) {
+        const size_t m = levels.size();
+        for (int fixed = 0; fixed < 4; ++fixed)
+            for (int end = 0; end < ends; ++end)
+                for (size_t i = 0; i < m; ++i)
+                    for (size_t j = 0; j < m; ++j)
+                        for (size_t l = 0; l < m; ++l) {
+                            const double free[3] = {levels[i], levels[j], levels[l]};
+                            Tone t{0, 0, 0, 0, g};
+                            for (int c = 0, f = 0; c < 4; ++c)
+                                t[size_t(c)] = c == fixed ? double(end) : free[f++];
+                            int bin;
+                            const double r = place(t, bin);
+                            if (r > b.radius[size_t(bin)])
+                                b.radius[size_t(bin)] = r, best[size_t(bin)] = t;
+                        }
+    };
+    face(cubic, 2);
+    face(light, 1);
+    // A bin narrower than the lattice's steps there (near the poles, or where the printer
+    // is steep) can be jumped over: its colours lie between those of the bins on either
+    // side, so tones between their farthest tones are tried too.
+    const std::vector<Tone> lattice = best;
+    const std::vector<double> latticeRadius = b.radius;
+    for (int h = 0; h < kHueBins; ++h)
+        for (int e = 0; e < kElevationBins; ++e) {
+            const size_t bin = size_t(h * kElevationBins + e);
+            const int pairs[4][2] = {{1, 0}, {0, 1}, {1, 1}, {1, -1}};
+            for (const auto& p : pairs) {
+                const int e0 = e - p[1], e1 = e + p[1];
+                if (std::min(e0, e1) < 0 || std::max(e0, e1) >= kElevationBins) continue;
+                const size_t a =
+                    size_t(((h - p[0] + kHueBins) % kHueBins) * kElevationBins + e0);
+                const size_t c = size_t(((h + p[0]) % kHueBins) * kElevationBins + e1);
+                if (latticeRadius[a] <= 0 || latticeRadius[c] <= 0) continue;
+                for (int k = 1; k < kBetweenSteps; ++k) {
+                    const double w = double(k) / kBetweenSteps;
+                    Tone t;
+                    for (size_t q = 0; q < 5; ++q)
+                        t[q] = lattice[a][q] + w * (lattice[c][q] - lattice[a][q]);
+                    int to;
+                    const double r = place(t, to);
+                    if (size_t(to) == bin && r > b.radius[bin])
+                        b.radius[bin] = r, best[bin] = t;
+                }
+            }
+        }
+    // Then each bin's maximum is searched for from its farthest sample: random steps in
+    // the four inks, shrinking, kept when the colour stays in the bin and lies farther
+    // from m. The lattice alone leaves bins short where the printer is steep (light
+    // colours of two inks at a few per cent), and a short bin is a spurious stretch.
+    for (size_t bin = 0; bin < b.radius.size(); ++bin) {
+        if (b.radius[bin] <= 0) continue;
+        uint64_t state = 0x9E3779B97F4A7C15ull * (bin + 1) + seed;
+        auto uniform = [&state] { // splitmix64: the same steps on any thread
+            uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+            z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+            z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+            return double((z ^ (z >> 31)) >> 11) * 0x1.0p-53 * 2.0 - 1.0;
+        };
+        for (double step = 0.04; step > 0.001; step *= 0.5)
+            for (int k = 0; k < kSearchSteps; ++k) {
+                Tone t = best[bin];
+                for (size_t c = 0; c < 4; ++c)
+                    t[c] = std::clamp(t[c] + step * uniform() * std::max(t[c], 0.1), 0.0, 1.0);
+                int to;
+                const double r = place(t, to);
+                if (size_t(to) == bin && r > b.radius[bin])
+                    b.radius[bin] = r, best[bin] = t;
+            }
+    }
+    // Bins no sample fell into take the mean of their filled neighbours.
+    for (int pass = 0; pass < kHueBins + kElevationBins; ++pass) {
+        bool empty = false;
+        std::vector<double> next = b.radius;
+        for (int h = 0; h < kHueBins; ++h)
+            for (int e = 0; e < kElevationBins; ++e) {
+                if (b.radius[size_t(h * kElevationBins + e)] > 0) continue;
+                double sum = 0;
+                int count = 0;
+                const int nb[4][2] = {{(h + 1) % kHueBins, e},
+                                      {(h + kHueBins - 1) % kHueBins, e},
+                                      {h, std::max(0, e - 1)},
+                                      {h, std::min(kElevationBins - 1, e + 1)}};
+                for (const auto& q : nb) {
+                    const double r = b.radius[size_t(q[0] * kElevationBins + q[1])];
+                    if (r > 0) sum += r, ++count;
+                }
+                if (count) next[size_t(h * kElevationBins + e)] = sum / count;
+                else empty = true;
+            }
+        b.radius.swap(next);
+        if (!empty) break;
+    }
+    b.setPoles();
+    return b;
 }
 
 glm::dvec3 DeviceModel::mediaRelativeLab(const Tone& tone) const {
@@ -256,6 +337,16 @@ double DeviceModel::boundaryRadius(double hue, double elevation, double gamma) c
     const size_t k = std::min(size_t(p), mBoundaries.size() - 2);
     return lerp(mBoundaries[k].at(hue, elevation), mBoundaries[k + 1].at(hue, elevation),
                 p - double(k));
+}
+
+glm::dvec3 DeviceModel::scaledLab(const Tone& tone) const {
+    return lightnessScaled(mediaRelativeLab(tone), tone[4]);
+}
+
+double DeviceModel::gamutRadius(const glm::dvec3& x, double gamma) const {
+    double hue, elevation;
+    binCoordinates(x - kMidGrey, hue, elevation);
+    return boundaryRadius(hue, elevation, gamma);
 }
 
 void DeviceModel::labAlpha(const Tone& tone, glm::dvec3& lab, double& alpha) const {

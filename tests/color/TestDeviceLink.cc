@@ -305,6 +305,44 @@ TEST(ColorDeviceModel, ContinuousInTheTone) {
                 step, worstStep, sub, worstSub, worstShare);
 }
 
+// Eq. 6 stretches G′_γ onto G_0 by the ratio of their boundary radii, so a boundary radius
+// that comes out short is a spurious stretch: h warps there, and p, which interpolates between
+// nodes, gives other colours halfway between them. Oracle: the colours of many random tones
+// (uniform, and light: inks u² and u³; half of them on a face of the tone cube) at several γ;
+// at most a few in a thousand may lie past the boundary in their direction, and those by
+// little. With the faces sampled on a uniform 17-level lattice, radii of light directions came
+// out as little as a tenth of the gamut's: colours lay past it by 18–31 units (p99.9) and up
+// to 53, and an L* 62 colour was stretched to L* 71 and back within a tone step of 0.02.
+TEST(ColorDeviceModel, BoundaryHoldsTheGamut) {
+    const DeviceModel model(virtualPrinterModel());
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    for (double gamma : {0.0, 0.3, 0.6, 0.9, 1.0}) {
+        std::vector<double> excess;
+        for (int i = 0; i < 150000; ++i) {
+            Tone t;
+            for (size_t c = 0; c < 4; ++c) {
+                const double x = u(rng);
+                t[c] = i % 3 == 0 ? x : i % 3 == 1 ? x * x : x * x * x;
+            }
+            if (i % 2) t[size_t(i / 2 % 4)] = i / 8 % 2 ? 1.0 : 0.0;
+            t[4] = gamma;
+            const glm::dvec3 x = model.scaledLab(t);
+            const double r = glm::length(x - glm::dvec3(50.0, 0.0, 0.0));
+            if (r > 1.0) excess.push_back(r - model.gamutRadius(x, gamma));
+        }
+        std::sort(excess.begin(), excess.end());
+        const double p999 = excess[size_t(0.999 * double(excess.size() - 1))];
+        std::printf("gamma %.1f: colours past the boundary by p99.9 %.2f, at most %.2f CIELAB\n",
+                    gamma, p999, excess.back());
+        EXPECT_LE(p999, 2.0) << "at gamma " << gamma;
+        // Bilinear between bin centres cuts the corner of a cusp (yellow at γ = 1, lighter than
+        // that γ's white: 95 units from m in one bin, 73 in the next), so a few colours lie
+        // past it by more; those go onto G_0's boundary (DeviceModel::labAlpha).
+        EXPECT_LE(excess.back(), 8.0) << "at gamma " << gamma;
+    }
+}
+
 // The builder's passes (per L plane, then the smoothing sweeps) must give the same table on
 // any number of threads.
 TEST(ColorDeviceLink, SameTableOnOneThreadAsOnMany) {

@@ -53,6 +53,12 @@ public:
     double relativeAlphaUnclipped(double absoluteAlpha) const;
     /// labAlpha with relativeAlphaUnclipped.
     void labAlphaUnclipped(const Tone& tone, glm::dvec3& lab, double& alpha) const;
+    /// A tone's colour in G′_γ (media-relative, lightness-scaled by eqs. 4–5 at its γ): where
+    /// eq. 6's boundaries are measured.
+    glm::dvec3 scaledLab(const Tone& tone) const;
+    /// The boundary radius of G′_γ about m = (50, 0, 0) in the direction of x − m (x in
+    /// G′_γ coordinates), as eq. 6 uses it.
+    double gamutRadius(const glm::dvec3& x, double gamma) const;
 
     const PrinterModel& printer() const { return mPrinter; }
     bool translucent() const { return mPrinter.hasGamma() && mPrinter.hasAlpha(); }
@@ -73,6 +79,7 @@ private:
         /// Sets the poles to the mean radius of the first and last elevation row.
         void setPoles();
     };
+    Boundary sampleBoundary(double gamma, uint64_t seed) const;
     glm::dvec3 lightnessScaled(const glm::dvec3& labMr, double gamma) const;
     void labAlpha(const Tone& tone, glm::dvec3& lab, double& alpha, bool clip) const;
     double boundaryRadius(double hue, double elevation, double gamma) const;
