@@ -1,6 +1,7 @@
 // Benchmark of a colour-and-translucency DeviceLink p (issue 4's LUT figures); not a test.
 //
 //   bench_link [PROFILE.icc] [--threads N] [--samples N] [--values N] [--smooth]
+//              [--opaque-icc FILE]
 //
 // Without a profile it measures the default profile shipped with Metamer. It prints:
 //  - the round trip at in-gamut grid nodes (the issue's figure): nodes that the profile's own
@@ -18,6 +19,12 @@
 //  - LUT application speed: Separator::labAlphaToTone over N random Labα values (each in
 //    another cell: the worst case), or with --smooth over an image-like smooth field (as
 //    surface colours are), values/s.
+//  - the α = 1 slice (opaque separations, γ = 0) on its own: round trip, jumps and halfway
+//    colours along L, a, b over its in-gamut pairs. With --opaque-icc FILE, an ordinary CMYK
+//    output profile of the same printer's γ = 0 patches (bench/color/banding_vs_argyll.sh
+//    builds one with ArgyllCMS), the same for that profile's B2A table read with lcms2 at this
+//    table's L, a, b nodes (relative colorimetric), judged through h and through its own A2B:
+//    another inversion of the same printer on the same node pairs.
 #include "../../tests/color/InGamutOracle.h"
 
 #include <metamer/color/ColorMath.h>
@@ -25,6 +32,7 @@
 #include <metamer/color/Separator.h>
 #include <metamer/core/Memory.h>
 
+#include <lcms2.h>
 #include <tbb/global_control.h>
 
 #include <algorithm>
@@ -32,6 +40,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <functional>
 #include <cstdlib>
 #include <random>
 #include <string>
@@ -58,16 +67,18 @@ int main(int argc, char** argv) {
     int threads = 2;
     size_t samples = 20000, values = 20000000;
     bool smooth = false;
+    std::string opaqueIcc;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
         if (a == "--threads" && i + 1 < argc) threads = std::atoi(argv[++i]);
         else if (a == "--samples" && i + 1 < argc) samples = size_t(std::atoll(argv[++i]));
         else if (a == "--values" && i + 1 < argc) values = size_t(std::atoll(argv[++i]));
         else if (a == "--smooth") smooth = true;
+        else if (a == "--opaque-icc" && i + 1 < argc) opaqueIcc = argv[++i];
         else if (a[0] != '-') path = a;
         else {
             std::fprintf(stderr, "usage: bench_link [PROFILE.icc] [--threads N] [--samples N] "
-                                 "[--values N] [--smooth]\n");
+                                 "[--values N] [--smooth] [--opaque-icc FILE]\n");
             return 2;
         }
     }
@@ -237,14 +248,129 @@ int main(int argc, char** argv) {
             mE.push_back(deltaE2000(want, lab));
             mA.push_back(std::abs(alpha - q[3]));
             if (std::getenv("BENCH_LINK_LIST") && (mE.back() > 3 || mA.back() > 0.05))
+            {
                 std::printf("    halfway along %s at (%.2f %.2f %.2f %.4f): dE00 %.2f "
-                            "|dalpha| %.3f\n",
+                            "|dalpha| %.3f; tones",
                             inputs[axis], want.x, want.y, want.z, q[3], mE.back(), mA.back());
+                for (const int* e : {c, d}) {
+                    std::printf(" (");
+                    for (size_t o = 0; o < 5; ++o)
+                        std::printf("%s%.3f", o ? " " : "", link.table[nodeIndex(e) * 5 + o] / 65535.0);
+                    std::printf(")");
+                }
+                std::printf("\n");
+            }
         });
         std::printf("  along %-5s: dE00 median %.3f p95 %.3f max %.3f; |dalpha| median %.4f "
                     "p95 %.4f max %.4f (%zu pairs)\n",
                     inputs[axis], quantile(mE, 0.5), quantile(mE, 0.95), quantile(mE, 1.0),
                     quantile(mA, 0.5), quantile(mA, 0.95), quantile(mA, 1.0), mE.size());
+    }
+
+    // The α = 1 slice alone (the opaque separations), and another profile's table for the
+    // same nodes.
+    if (model.translucent()) {
+        const size_t n3 = size_t(n) * n * n;
+        auto labOf = [&](const int* c) {
+            return glm::dvec3{100.0 * c[0] / (n - 1), 255.0 * c[1] / (n - 1) - 128.0,
+                              255.0 * c[2] / (n - 1) - 128.0};
+        };
+        // A table of n³ CMYK tones at this table's L, a, b nodes, with the forward model that
+        // judges it (colour of a γ = 0 tone).
+        struct Opaque {
+            std::string name;
+            std::vector<Tone> tones;
+            std::function<glm::dvec3(const Tone&)> forward;
+        };
+        auto ours = [&](const Tone& t) {
+            glm::dvec3 lab;
+            double alpha;
+            model.labAlpha(t, lab, alpha);
+            return lab;
+        };
+        std::vector<Opaque> tables;
+        tables.push_back({"this table, through h", std::vector<Tone>(n3), ours});
+        for (size_t i = 0; i < n3; ++i)
+            for (size_t k = 0; k < 5; ++k)
+                tables[0].tones[i][k] = link.table[(i * n + size_t(n - 1)) * 5 + k] / 65535.0;
+        cmsHPROFILE other = nullptr, lab = nullptr;
+        cmsHTRANSFORM toCmyk = nullptr, toLab = nullptr;
+        if (!opaqueIcc.empty()) {
+            other = cmsOpenProfileFromFile(opaqueIcc.c_str(), "r");
+            lab = cmsCreateLab4Profile(nullptr);
+            if (other) {
+                toCmyk = cmsCreateTransform(lab, TYPE_Lab_DBL, other, TYPE_CMYK_DBL,
+                                            INTENT_RELATIVE_COLORIMETRIC, cmsFLAGS_NOOPTIMIZE);
+                toLab = cmsCreateTransform(other, TYPE_CMYK_DBL, lab, TYPE_Lab_DBL,
+                                           INTENT_RELATIVE_COLORIMETRIC, cmsFLAGS_NOOPTIMIZE);
+            }
+            if (!toCmyk || !toLab) {
+                std::fprintf(stderr, "bench_link: %s: not a CMYK output profile lcms2 opens\n",
+                             opaqueIcc.c_str());
+                return 1;
+            }
+            Opaque o{opaqueIcc + " (B2A), through h", std::vector<Tone>(n3), ours};
+            int c[3];
+            for (c[0] = 0; c[0] < n; ++c[0])
+                for (c[1] = 0; c[1] < n; ++c[1])
+                    for (c[2] = 0; c[2] < n; ++c[2]) {
+                        const glm::dvec3 w = labOf(c);
+                        const double in[3] = {w.x, w.y, w.z};
+                        double out[4];
+                        cmsDoTransform(toCmyk, in, out, 1);
+                        Tone& t = o.tones[(size_t(c[0]) * n + size_t(c[1])) * n + size_t(c[2])];
+                        for (size_t k = 0; k < 4; ++k) t[k] = out[k] / 100.0;
+                        t[4] = 0.0;
+                    }
+            tables.push_back(o);
+            o.name = opaqueIcc + " (B2A), through its own A2B";
+            o.forward = [&](const Tone& t) {
+                const double in[4] = {100.0 * t[0], 100.0 * t[1], 100.0 * t[2], 100.0 * t[3]};
+                double out[3];
+                cmsDoTransform(toLab, in, out, 1);
+                return glm::dvec3{out[0], out[1], out[2]};
+            };
+            tables.push_back(o);
+        }
+        for (const Opaque& table : tables) {
+            auto at = [&](const int* c) {
+                return table.tones[(size_t(c[0]) * n + size_t(c[1])) * n + size_t(c[2])];
+            };
+            std::vector<double> trip;
+            forEachNeighbourPair(3, [&](const int*, const int* d) { // every node once, α = 1
+                if (d[3] == n - 1 && exact[nodeIndex(d)])
+                    trip.push_back(deltaE2000(labOf(d), table.forward(at(d))));
+            });
+            std::printf("alpha = 1 slice, %s: in-gamut nodes %zu, round trip dE00 median %.3f "
+                        "max %.3f\n",
+                        table.name.c_str(), trip.size(), quantile(trip, 0.5), quantile(trip, 1.0));
+            for (int axis = 0; axis < 3; ++axis) {
+                std::vector<double> jump, half;
+                double worst[4] = {};
+                forEachNeighbourPair(axis, [&](const int* c, const int* d) {
+                    if (c[3] != n - 1 || !exact[nodeIndex(c)] || !exact[nodeIndex(d)]) return;
+                    const Tone &t0 = at(c), &t1 = at(d);
+                    Tone mid;
+                    double m = 0;
+                    for (size_t k = 0; k < 5; ++k) {
+                        mid[k] = 0.5 * (t0[k] + t1[k]);
+                        if (k < 4) worst[k] = std::max(worst[k], std::abs(t0[k] - t1[k]));
+                        m = std::max(m, std::abs(t0[k] - t1[k]));
+                    }
+                    jump.push_back(m);
+                    half.push_back(deltaE2000(0.5 * (labOf(c) + labOf(d)), table.forward(mid)));
+                });
+                std::printf("  along %s: largest jump C %.3f M %.3f Y %.3f K %.3f (p99 %.3f); "
+                            "halfway dE00 median %.3f p95 %.3f max %.3f (%zu pairs)\n",
+                            inputs[axis], worst[0], worst[1], worst[2], worst[3],
+                            quantile(jump, 0.99), quantile(half, 0.5), quantile(half, 0.95),
+                            quantile(half, 1.0), half.size());
+            }
+        }
+        if (toCmyk) cmsDeleteTransform(toCmyk);
+        if (toLab) cmsDeleteTransform(toLab);
+        if (other) cmsCloseProfile(other);
+        if (lab) cmsCloseProfile(lab);
     }
 
     // LUT application speed.
