@@ -372,44 +372,33 @@ Tone separate(const LabSolver& solver, const SeedLattice& seeds, const Tone& war
     return t;
 }
 
-/// Whether the model reaches a colour at some γ: at γ = 0 from the warm start and the opaque
-/// lattice, else with all five tones free from the nearest lattice tones of a few γ levels (the
-/// γ-gamuts, stretched by eq. 6, stick out of the opaque one in places). t: the tone found.
-bool reachable(const LabSolver& solver, const std::vector<SeedLattice>& seeds,
-               const ForwardIndex& index, Tone& t, const glm::dvec3& target) {
-    const Tone warm = t;
+/// Whether the model reaches a colour in the opaque gamut G_0, which after q every γ level
+/// shares (paper §5.3), from the warm start at γ = 0 and the opaque lattice. t: the tone found.
+bool reachable(const LabSolver& solver, const SeedLattice& opaqueSeeds, Tone& t,
+               const glm::dvec3& target) {
     t[4] = 0.0;
-    if (solveFrom(solver, seeds[0], t, target) <= kReachable) return true;
-    if (seeds.size() < 2) return false;
-    Tone s = warm; // the previous node's tone, whatever its γ
-    if (solver.solve(s, target, kAllTones) <= kReachable) return t = s, true;
-    // The forward samples nearest the colour, of any γ.
-    for (Tone f : index.nearest(target, -1.0, 4, kSeedRadius))
-        if (solver.solve(f, target, kAllTones) <= kReachable) return t = f, true;
-    // Low γ levels, where eq. 6 stretches furthest past the opaque gamut, and the middle one.
-    for (size_t g : {size_t(1), size_t(2), size_t(3), size_t(4), seeds.size() / 2}) {
-        if (g >= seeds.size()) continue;
-        s = seeds[g].nearest(target);
-        if (solver.solve(s, target, kAllTones) <= kReachable) return t = s, true;
-    }
-    return false;
+    return solveFrom(solver, opaqueSeeds, t, target) <= kReachable;
 }
 
-/// Hue-preserving gamut mapping into the colours the printer reaches (at any γ): the farthest
-/// point on the segment from mid grey to the colour that is reached (bisection).
-glm::dvec3 gamutMap(const LabSolver& solver, const std::vector<SeedLattice>& seeds,
-                    const ForwardIndex& index, const glm::dvec3& target, Tone& warm) {
+/// Hue-preserving gamut mapping into G_0: the farthest point on the segment from mid grey to
+/// the colour that is reached (bisection). Eq. 6 puts every γ-gamut onto G_0, so a colour of
+/// G_0 is reached at every γ (up to the boundary descriptors' accuracy) and has the opaque
+/// separation at α = 1. Colours that only translucent tones reach, where a stretched γ-gamut
+/// pokes past G_0, are mapped too: as targets they put neighbouring α = 1 nodes on tones of
+/// γ = 0 and γ ≈ 0.5 and p gave colours up to 10 ΔE00 off between them (docs/benchmarks.md).
+glm::dvec3 gamutMap(const LabSolver& solver, const SeedLattice& opaqueSeeds,
+                    const glm::dvec3& target, Tone& warm) {
     Tone t = warm;
-    if (reachable(solver, seeds, index, t, target)) {
+    if (reachable(solver, opaqueSeeds, t, target)) {
         warm = t;
         return target;
     }
     double lo = 0.0, hi = 1.0;
-    Tone best = seeds[0].nearest(kMidGrey);
+    Tone best = opaqueSeeds.nearest(kMidGrey);
     for (int i = 0; i < 12; ++i) {
         const double mid = 0.5 * (lo + hi);
         Tone s = best;
-        if (reachable(solver, seeds, index, s, kMidGrey + mid * (target - kMidGrey)))
+        if (reachable(solver, opaqueSeeds, s, kMidGrey + mid * (target - kMidGrey)))
             lo = mid, best = s;
         else
             hi = mid;
@@ -749,7 +738,7 @@ DeviceLink buildDeviceLink(const PrinterModel& printer, const ProfileOptions& op
                 const int bi = ai % 2 ? n - 1 - bs : bs; // snake order
                 const glm::dvec3 node{100.0 * li / (n - 1), 255.0 * ai / (n - 1) - 128.0,
                                       255.0 * bi / (n - 1) - 128.0};
-                const glm::dvec3 target = gamutMap(solver, seeds, index, node, gamutWarm);
+                const glm::dvec3 target = gamutMap(solver, seeds[0], node, gamutWarm);
                 std::fill(role.begin(), role.end(), NodeRole{});
                 if (!model.translucent()) {
                     double err;

@@ -1,7 +1,10 @@
 // The in-gamut oracle of the colour lookup table's round trip, shared by the tests and
-// bench/color/bench_link: which grid nodes (L, a, b, α) the printer model reaches, decided by
-// brute force and independent of the table builder (a dense forward lattice of h, binned to
-// the nodes, then damped Gauss–Newton in all five tones from the nearest lattice tones).
+// bench/color/bench_link: which grid nodes (L, a, b, α) lie in the table's gamut, decided by
+// brute force and independent of the table builder. The gamut is the paper's (§5.3): colours
+// of the opaque gamut G_0, which after q every γ level shares, each with the α that some tone
+// gives it. A dense forward lattice of h is binned to the nodes; a node is in the gamut when
+// damped Gauss–Newton from the nearest lattice tones reaches its colour with γ = 0 and its
+// colour and α with all five tones free.
 #pragma once
 
 #include <metamer/color/ColorMath.h>
@@ -34,59 +37,63 @@ std::array<double, 4> evaluate(const DeviceModel& model, const Tone& t) {
 }
 
 /// Damped Gauss–Newton on (L, a, b, 100 α) over all five tones in the unit box (minimum-norm
-/// steps through the 4 × 4 system J Jᵀ); returns h(t) with α unscaled, t updated.
+/// steps through the 4 × 4 system J Jᵀ); returns h(t) with α unscaled, t updated. With opaque,
+/// on (L, a, b) over C, M, Y, K at γ = 0 (t[4] is set to 0).
 std::array<double, 4> gaussNewton(const DeviceModel& model, Tone& t,
-                                  const std::array<double, 4>& want) {
+                                  const std::array<double, 4>& want, bool opaque = false) {
+    const int dims = opaque ? 3 : 4, tones = opaque ? 4 : 5;
+    if (opaque) t[4] = 0.0;
     const std::array<double, 4> w{want[0], want[1], want[2], 100.0 * want[3]};
     auto residual = [&](const Tone& x, std::array<double, 4>& r) {
         const std::array<double, 4> v = evaluate(model, x);
         double e = 0;
-        for (int d = 0; d < 4; ++d) r[size_t(d)] = v[size_t(d)] - w[size_t(d)], e += r[size_t(d)] * r[size_t(d)];
+        for (int d = 0; d < 4; ++d) r[size_t(d)] = d < dims ? v[size_t(d)] - w[size_t(d)] : 0.0;
+        for (int d = 0; d < dims; ++d) e += r[size_t(d)] * r[size_t(d)];
         return e;
     };
     std::array<double, 4> r;
     double e = residual(t, r);
     double lambda = 1e-2;
     for (int it = 0; it < 60 && e > 1e-8; ++it) {
-        double J[4][5];
-        for (int j = 0; j < 5; ++j) {
+        double J[4][5] = {};
+        for (int j = 0; j < tones; ++j) {
             Tone s = t;
             const double h = t[size_t(j)] > 0.5 ? -1e-5 : 1e-5;
             s[size_t(j)] += h;
             std::array<double, 4> rs;
             residual(s, rs);
-            for (int d = 0; d < 4; ++d) J[d][j] = (rs[size_t(d)] - r[size_t(d)]) / h;
+            for (int d = 0; d < dims; ++d) J[d][j] = (rs[size_t(d)] - r[size_t(d)]) / h;
         }
         bool improved = false;
         for (int attempt = 0; attempt < 10 && !improved; ++attempt) {
             // (J Jᵀ + λ I) y = −r, step = Jᵀ y.
-            double A[4][5];
-            for (int a = 0; a < 4; ++a) {
-                for (int b = 0; b < 4; ++b) {
+            double A[4][5] = {};
+            for (int a = 0; a < dims; ++a) {
+                for (int b = 0; b < dims; ++b) {
                     A[a][b] = 0;
-                    for (int j = 0; j < 5; ++j) A[a][b] += J[a][j] * J[b][j];
+                    for (int j = 0; j < tones; ++j) A[a][b] += J[a][j] * J[b][j];
                 }
                 A[a][a] += lambda * (A[a][a] + 1e-6);
                 A[a][4] = -r[size_t(a)];
             }
-            for (int col = 0; col < 4; ++col) {
+            for (int col = 0; col < dims; ++col) {
                 int p = col;
-                for (int row = col + 1; row < 4; ++row)
+                for (int row = col + 1; row < dims; ++row)
                     if (std::abs(A[row][col]) > std::abs(A[p][col])) p = row;
                 for (int k = 0; k < 5; ++k) std::swap(A[col][k], A[p][k]);
                 if (std::abs(A[col][col]) < 1e-300) break;
-                for (int row = 0; row < 4; ++row) {
+                for (int row = 0; row < dims; ++row) {
                     if (row == col) continue;
                     const double f = A[row][col] / A[col][col];
                     for (int k = col; k < 5; ++k) A[row][k] -= f * A[col][k];
                 }
             }
-            double y[4];
-            for (int a = 0; a < 4; ++a) y[a] = std::abs(A[a][a]) > 1e-300 ? A[a][4] / A[a][a] : 0.0;
+            double y[4] = {};
+            for (int a = 0; a < dims; ++a) y[a] = std::abs(A[a][a]) > 1e-300 ? A[a][4] / A[a][a] : 0.0;
             Tone s = t;
-            for (int j = 0; j < 5; ++j) {
+            for (int j = 0; j < tones; ++j) {
                 double step = 0;
-                for (int a = 0; a < 4; ++a) step += J[a][j] * y[a];
+                for (int a = 0; a < dims; ++a) step += J[a][j] * y[a];
                 s[size_t(j)] = std::clamp(s[size_t(j)] + step, 0.0, 1.0);
             }
             std::array<double, 4> rs;
@@ -111,9 +118,10 @@ struct InGamutNode {
     std::array<double, 4> labAlpha{}; ///< L, a, b, relative α
 };
 
-/// The nodes of an n⁴ grid that some tone reproduces within ΔE00 0.1 and |Δα| 0.002: the
-/// forward lattice has q tones per dimension; each node tries the 4 lattice tones nearest to it
-/// among those binned to it or a neighbour. Also counts the nodes that had any lattice tone
+/// The nodes of an n⁴ grid whose colour a tone with γ = 0 reproduces within ΔE00 0.1 and
+/// whose colour and α some tone reproduces within ΔE00 0.1 and |Δα| 0.002: the forward lattice
+/// has q tones per dimension; each node tries the 4 lattice tones nearest to it among those
+/// binned to it or a neighbour. Also counts the nodes that had any lattice tone
 /// nearby (candidates).
 inline std::vector<InGamutNode> inGamutNodes(const DeviceModel& model, int n, int q,
                                              size_t* candidates = nullptr) {
@@ -144,6 +152,29 @@ inline std::vector<InGamutNode> inGamutNodes(const DeviceModel& model, int n, in
         cells[nodeIndex(c)].push_back(uint32_t(lattice.size()));
         lattice.push_back({t, {lab.x, lab.y, lab.z, alpha}});
     }
+    // Whether a colour is in G_0: Gauss–Newton at γ = 0 from the four γ = 0 lattice tones
+    // nearest to it in CIELAB reaches it within ΔE00 0.1 (-1: not decided yet).
+    std::vector<signed char> opaqueColour(size_t(n) * n * n, -1);
+    std::vector<size_t> opaqueLattice;
+    for (size_t s = 0; s < lattice.size(); ++s)
+        if (lattice[s].first[4] == 0.0) opaqueLattice.push_back(s);
+    auto inOpaqueGamut = [&](const std::array<double, 4>& want) -> signed char {
+        std::vector<std::pair<double, size_t>> close;
+        for (size_t s : opaqueLattice) {
+            const auto& v = lattice[s].second;
+            double d = 0;
+            for (int k = 0; k < 3; ++k) d += (v[size_t(k)] - want[size_t(k)]) * (v[size_t(k)] - want[size_t(k)]);
+            close.push_back({d, s});
+        }
+        const size_t m = std::min<size_t>(4, close.size());
+        std::partial_sort(close.begin(), close.begin() + long(m), close.end());
+        for (size_t k = 0; k < m; ++k) {
+            Tone t = lattice[close[k].second].first;
+            const std::array<double, 4> got = gaussNewton(model, t, want, true);
+            if (deltaE2000({got[0], got[1], got[2]}, {want[0], want[1], want[2]}) <= 0.1) return 1;
+        }
+        return 0;
+    };
     std::vector<InGamutNode> nodes;
     size_t near = 0;
     int c[4];
@@ -169,6 +200,9 @@ inline std::vector<InGamutNode> inGamutNodes(const DeviceModel& model, int n, in
                     }
                     if (close.empty()) continue;
                     ++near;
+                    const size_t colour = nodeIndex(c) / size_t(n);
+                    if (opaqueColour[colour] < 0) opaqueColour[colour] = inOpaqueGamut(want);
+                    if (!opaqueColour[colour]) continue;
                     std::sort(close.begin(), close.end());
                     for (size_t k = 0; k < std::min<size_t>(4, close.size()); ++k) {
                         Tone t = lattice[close[k].second].first;

@@ -214,8 +214,8 @@ TEST(ColorDeviceLink, ArgyllXiccluAgreesWithTheSeparator) {
 }
 
 // The round trip at in-gamut grid nodes (issue 4: median ΔE00 ≤ 0.5, max ≤ 2, |Δα| ≤ 0.02):
-// the nodes the model reaches, found by brute force independently of the builder, go through
-// the table and back through the model.
+// the nodes in the table's gamut (colour in G_0, α reached for it), found by brute force
+// independently of the builder, go through the table and back through the model.
 TEST(ColorDeviceLink, InGamutNodesRoundTrip) {
     ProfileOptions o; // 9⁴ nodes: enough of them fall in the gamut
     o.gridSize = 9;
@@ -341,6 +341,32 @@ TEST(ColorDeviceModel, BoundaryHoldsTheGamut) {
         // past it by more; those go onto G_0's boundary (DeviceModel::labAlpha).
         EXPECT_LE(excess.back(), 8.0) << "at gamma " << gamma;
     }
+}
+
+// A = 1 asks for the most opaque print of the colour: every α = 1 node of the shipped default
+// profile must be an opaque separation (γ = 0, at least as opaque as the opaque white). The
+// gamut mapping used to clip into the colours that any γ reaches; where a γ-gamut stretched by
+// eq. 6 poked past G_0, out-of-gamut colours were mapped onto it and 1827 of the 4913 α = 1
+// nodes took translucent tones (γ up to 1; 146 of them less opaque than the white).
+TEST(ColorDeviceLink, OpaqueInputGetsOpaqueSeparations) {
+    const DeviceLink link = readDeviceLink(
+        std::vector<uint8_t>(defaultProfileBytes().begin(), defaultProfileBytes().end()),
+        "default profile");
+    const DeviceModel model(link.printer);
+    const size_t n = size_t(link.gridSize);
+    size_t translucent = 0, lessOpaque = 0;
+    for (size_t colour = 0; colour < n * n * n; ++colour) {
+        const size_t node = colour * n + n - 1;
+        Tone t;
+        for (size_t o = 0; o < 5; ++o) t[o] = link.table[node * 5 + o] / 65535.0;
+        glm::dvec3 lab;
+        double alpha;
+        model.labAlpha(t, lab, alpha);
+        translucent += t[4] > 0.0;
+        lessOpaque += alpha < 1.0 - 0.0015;
+    }
+    EXPECT_EQ(translucent, 0u) << "alpha = 1 nodes with gamma > 0";
+    EXPECT_EQ(lessOpaque, 0u) << "alpha = 1 nodes less opaque than the opaque white";
 }
 
 // The builder's passes (per L plane, then the smoothing sweeps) must give the same table on
