@@ -44,4 +44,4 @@ print(f"opaque.ti3: {len(rows)} patches at gamma = 0")
 PY
 /usr/bin/time -f "colprof -qm -kz: %e s, %M KiB" colprof -qm -kz -D opaque opaque > colprof.log
 "$BUILD/bench/color/bench_link" "$PROFILE" --opaque-icc opaque.icc --values 1000 |
-    sed -n '/^alpha = 1 slice/,/^LUT application/p' | grep -v '^LUT application'
+    awk '/^[^ ]/ { show = /^alpha = 1 slice/ || /^opaque.icc/ } show' 

@@ -4,9 +4,10 @@
 //              [--opaque-icc FILE]
 //
 // Without a profile it measures the default profile shipped with Metamer. It prints:
-//  - the round trip at in-gamut grid nodes (the figure): nodes that the profile's own
-//    model reaches, decided by brute force (tests/color/InGamutOracle.h), go through p (the
-//    node's value) and back through h; ΔE00 and |Δα| median / p95 / max against the node.
+//  - the round trip at in-gamut grid nodes (the figure): nodes whose colour the
+//    profile's own model reaches at γ = 0 (G_0, the table's gamut) and whose colour and α it
+//    reaches, decided by brute force (tests/color/InGamutOracle.h), go through p (the node's
+//    value) and back through h; ΔE00 and |Δα| median / p95 / max against the node.
 //    BENCH_LINK_LIST=1 lists the nodes that miss ΔE00 2 or |Δα| 0.02;
 //  - the same between nodes: random tones t (half uniform in [0,1]^5, half light) give
 //    in-gamut points h(t), which go through p as metamer separate interpolates it; also
@@ -19,8 +20,10 @@
 //  - LUT application speed: Separator::labAlphaToTone over N random Labα values (each in
 //    another cell: the worst case), or with --smooth over an image-like smooth field (as
 //    surface colours are), values/s.
-//  - the α = 1 slice (opaque separations, γ = 0) on its own: round trip, jumps and halfway
-//    colours along L, a, b over its in-gamut pairs. With --opaque-icc FILE, an ordinary CMYK
+//  - slices at α = 1 (opaque separations, γ = 0), 0.75 and 0.5 on their own: round trip,
+//    jumps and halfway colours along L, a, b over in-gamut pairs, and over pairs of nodes whose
+//    colours are sRGB colours (in the gamut or not: what textures hold) p's colour halfway
+//    against the mean of its colours at the two nodes. With --opaque-icc FILE, an ordinary CMYK
 //    output profile of the same printer's γ = 0 patches (bench/color/banding_vs_argyll.sh
 //    builds one with ArgyllCMS), the same for that profile's B2A table read with lcms2 at this
 //    table's L, a, b nodes (relative colorimetric), judged through h and through its own A2B:
@@ -267,18 +270,19 @@ int main(int argc, char** argv) {
                     quantile(mA, 0.5), quantile(mA, 0.95), quantile(mA, 1.0), mE.size());
     }
 
-    // The α = 1 slice alone (the opaque separations), and another profile's table for the
-    // same nodes.
+    // Slices of the table at one α (α = 1: the opaque separations; also 0.75 and 0.5), and
+    // another profile's table for the same L, a, b nodes.
     if (model.translucent()) {
         const size_t n3 = size_t(n) * n * n;
         auto labOf = [&](const int* c) {
             return glm::dvec3{100.0 * c[0] / (n - 1), 255.0 * c[1] / (n - 1) - 128.0,
                               255.0 * c[2] / (n - 1) - 128.0};
         };
-        // A table of n³ CMYK tones at this table's L, a, b nodes, with the forward model that
-        // judges it (colour of a γ = 0 tone).
-        struct Opaque {
+        // n³ tones at this table's L, a, b nodes for one α node, with the forward model that
+        // judges them.
+        struct Slice {
             std::string name;
+            int alphaIndex;
             std::vector<Tone> tones;
             std::function<glm::dvec3(const Tone&)> forward;
         };
@@ -288,16 +292,33 @@ int main(int argc, char** argv) {
             model.labAlpha(t, lab, alpha);
             return lab;
         };
-        std::vector<Opaque> tables;
-        tables.push_back({"this table, through h", std::vector<Tone>(n3), ours});
-        for (size_t i = 0; i < n3; ++i)
-            for (size_t k = 0; k < 5; ++k)
-                tables[0].tones[i][k] = link.table[(i * n + size_t(n - 1)) * 5 + k] / 65535.0;
-        cmsHPROFILE other = nullptr, lab = nullptr;
+        std::vector<Slice> slices;
+        for (int al : {n - 1, 3 * (n - 1) / 4, (n - 1) / 2}) {
+            char name[64];
+            std::snprintf(name, sizeof name, "alpha = %.4g slice, this table, through h",
+                          double(al) / (n - 1));
+            Slice sl{name, al, std::vector<Tone>(n3), ours};
+            for (size_t i = 0; i < n3; ++i)
+                for (size_t k = 0; k < 5; ++k)
+                    sl.tones[i][k] = link.table[(i * n + size_t(al)) * 5 + k] / 65535.0;
+            slices.push_back(sl);
+        }
+        cmsHPROFILE lab = cmsCreateLab4Profile(nullptr), srgb = cmsCreate_sRGBProfile();
+        cmsHTRANSFORM toRgb = cmsCreateTransform(lab, TYPE_Lab_DBL, srgb, TYPE_RGB_DBL,
+                                                 INTENT_RELATIVE_COLORIMETRIC, cmsFLAGS_NOOPTIMIZE);
+        // Whether an sRGB colour has this CIELAB (D50) value: the colours textures carry.
+        auto inSrgb = [&](const glm::dvec3& w) {
+            const double in[3] = {w.x, w.y, w.z};
+            double rgb[3];
+            cmsDoTransform(toRgb, in, rgb, 1);
+            for (double v : rgb)
+                if (v < -1e-3 || v > 1.0 + 1e-3) return false;
+            return true;
+        };
+        cmsHPROFILE other = nullptr;
         cmsHTRANSFORM toCmyk = nullptr, toLab = nullptr;
         if (!opaqueIcc.empty()) {
             other = cmsOpenProfileFromFile(opaqueIcc.c_str(), "r");
-            lab = cmsCreateLab4Profile(nullptr);
             if (other) {
                 toCmyk = cmsCreateTransform(lab, TYPE_Lab_DBL, other, TYPE_CMYK_DBL,
                                             INTENT_RELATIVE_COLORIMETRIC, cmsFLAGS_NOOPTIMIZE);
@@ -309,7 +330,7 @@ int main(int argc, char** argv) {
                              opaqueIcc.c_str());
                 return 1;
             }
-            Opaque o{opaqueIcc + " (B2A), through h", std::vector<Tone>(n3), ours};
+            Slice o{opaqueIcc + " (B2A), through h", n - 1, std::vector<Tone>(n3), ours};
             int c[3];
             for (c[0] = 0; c[0] < n; ++c[0])
                 for (c[1] = 0; c[1] < n; ++c[1])
@@ -322,7 +343,7 @@ int main(int argc, char** argv) {
                         for (size_t k = 0; k < 4; ++k) t[k] = out[k] / 100.0;
                         t[4] = 0.0;
                     }
-            tables.push_back(o);
+            slices.push_back(o);
             o.name = opaqueIcc + " (B2A), through its own A2B";
             o.forward = [&](const Tone& t) {
                 const double in[4] = {100.0 * t[0], 100.0 * t[1], 100.0 * t[2], 100.0 * t[3]};
@@ -330,47 +351,64 @@ int main(int argc, char** argv) {
                 cmsDoTransform(toLab, in, out, 1);
                 return glm::dvec3{out[0], out[1], out[2]};
             };
-            tables.push_back(o);
+            slices.push_back(o);
         }
-        for (const Opaque& table : tables) {
+        for (const Slice& slice : slices) {
             auto at = [&](const int* c) {
-                return table.tones[(size_t(c[0]) * n + size_t(c[1])) * n + size_t(c[2])];
+                return slice.tones[(size_t(c[0]) * n + size_t(c[1])) * n + size_t(c[2])];
             };
+            const int al = slice.alphaIndex;
             std::vector<double> trip;
-            forEachNeighbourPair(3, [&](const int*, const int* d) { // every node once, α = 1
-                if (d[3] == n - 1 && exact[nodeIndex(d)])
-                    trip.push_back(deltaE2000(labOf(d), table.forward(at(d))));
+            forEachNeighbourPair(3, [&](const int* c, const int* d) { // every node once
+                const int* e = al == n - 1 ? d : c;
+                if (e[3] == al && exact[nodeIndex(e)])
+                    trip.push_back(deltaE2000(labOf(e), slice.forward(at(e))));
             });
-            std::printf("alpha = 1 slice, %s: in-gamut nodes %zu, round trip dE00 median %.3f "
-                        "max %.3f\n",
-                        table.name.c_str(), trip.size(), quantile(trip, 0.5), quantile(trip, 1.0));
+            std::printf("%s: in-gamut nodes %zu, round trip dE00 median %.3f max %.3f\n",
+                        slice.name.c_str(), trip.size(), quantile(trip, 0.5), quantile(trip, 1.0));
             for (int axis = 0; axis < 3; ++axis) {
-                std::vector<double> jump, half;
-                double worst[4] = {};
+                std::vector<double> jump, half, srgb;
+                double worst[5] = {};
                 forEachNeighbourPair(axis, [&](const int* c, const int* d) {
-                    if (c[3] != n - 1 || !exact[nodeIndex(c)] || !exact[nodeIndex(d)]) return;
+                    if (c[3] != al) return;
                     const Tone &t0 = at(c), &t1 = at(d);
                     Tone mid;
-                    double m = 0;
+                    for (size_t k = 0; k < 5; ++k) mid[k] = 0.5 * (t0[k] + t1[k]);
+                    const glm::dvec3 m = slice.forward(mid);
+                    // Any colour a texture can hold, in the gamut or not: p's colour halfway
+                    // against the mean of its colours at the two nodes.
+                    if (inSrgb(labOf(c)) && inSrgb(labOf(d)))
+                        srgb.push_back(deltaE2000(
+                            0.5 * (slice.forward(t0) + slice.forward(t1)), m));
+                    if (!exact[nodeIndex(c)] || !exact[nodeIndex(d)]) return;
+                    double largest = 0;
                     for (size_t k = 0; k < 5; ++k) {
-                        mid[k] = 0.5 * (t0[k] + t1[k]);
-                        if (k < 4) worst[k] = std::max(worst[k], std::abs(t0[k] - t1[k]));
-                        m = std::max(m, std::abs(t0[k] - t1[k]));
+                        worst[k] = std::max(worst[k], std::abs(t0[k] - t1[k]));
+                        largest = std::max(largest, std::abs(t0[k] - t1[k]));
                     }
-                    jump.push_back(m);
-                    half.push_back(deltaE2000(0.5 * (labOf(c) + labOf(d)), table.forward(mid)));
+                    jump.push_back(largest);
+                    half.push_back(deltaE2000(0.5 * (labOf(c) + labOf(d)), m));
                 });
-                std::printf("  along %s: largest jump C %.3f M %.3f Y %.3f K %.3f (p99 %.3f); "
-                            "halfway dE00 median %.3f p95 %.3f max %.3f (%zu pairs)\n",
-                            inputs[axis], worst[0], worst[1], worst[2], worst[3],
+                const size_t over3 = size_t(std::count_if(srgb.begin(), srgb.end(),
+                                                          [](double x) { return x > 3.0; }));
+                std::printf("  along %s: in-gamut pairs: largest jump C %.3f M %.3f Y %.3f K %.3f "
+                            "gamma %.3f (p99 %.3f); halfway dE00 median %.3f p95 %.3f max %.3f "
+                            "(%zu pairs)\n",
+                            inputs[axis], worst[0], worst[1], worst[2], worst[3], worst[4],
                             quantile(jump, 0.99), quantile(half, 0.5), quantile(half, 0.95),
                             quantile(half, 1.0), half.size());
+                std::printf("           sRGB pairs (any gamut): halfway against the ends' mean "
+                            "dE00 median %.3f p95 %.3f max %.3f, over 3: %zu of %zu\n",
+                            quantile(srgb, 0.5), quantile(srgb, 0.95), quantile(srgb, 1.0), over3,
+                            srgb.size());
             }
         }
         if (toCmyk) cmsDeleteTransform(toCmyk);
         if (toLab) cmsDeleteTransform(toLab);
         if (other) cmsCloseProfile(other);
-        if (lab) cmsCloseProfile(lab);
+        cmsDeleteTransform(toRgb);
+        cmsCloseProfile(srgb);
+        cmsCloseProfile(lab);
     }
 
     // LUT application speed.
