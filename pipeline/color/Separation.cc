@@ -524,6 +524,12 @@ AlphaRange alphaRange(const LabSolver& solver, const std::vector<SeedLattice>& s
         Tone t = tone;
         if (reaches(solver.solve(t, target, alpha, kAllTones))) record(t);
     }
+    // The forward samples nearest the colour at α = 0, 0.1, …, 0.9, solved for the colour and
+    // that α: pieces the walk cannot reach from its starts (at 33⁴, colours whose walk stopped
+    // at α 0.97 on a piece with M at its bound missed α 0.81–0.94 by up to 0.16).
+    for (int a = 0; a < 10; ++a)
+        for (Tone f : index.nearest(target, 0.1 * a, 1, kSeedRadius))
+            if (reaches(solver.solve(f, target, 0.1 * a, kAllTones))) record(f);
     return range;
 }
 
