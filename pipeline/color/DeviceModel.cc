@@ -22,7 +22,7 @@ constexpr int kBoundaryLattice = 33;  // levels per free ink on each face of the
 constexpr double kLightInk = 0.2;     // the light colours' second face lattice: inks up to this
 constexpr int kBetweenSteps = 16;     // tones tried between two bins' farthest tones
 constexpr int kSearchSteps = 24;      // tries per step size in a bin's search for its maximum
-constexpr int kBoundaryLevels = 11;  // γ levels with a boundary
+constexpr int kBoundaryLevels = 21;  // γ levels with a boundary
 constexpr int kWhiteLevels = 101;    // γ levels of the white-point table
 constexpr double kPi = 3.14159265358979323846;
 const glm::dvec3 kMidGrey{50.0, 0.0, 0.0};
@@ -130,27 +130,6 @@ DeviceModel::DeviceModel(PrinterModel printer) : mPrinter(std::move(printer)) {
         mBoundaries[size_t(level)] =
             sampleBoundary(levels > 1 ? double(level) / (levels - 1) : 0.0, uint64_t(level));
     });
-
-    const Boundary& g0 = mBoundaries[0];
-    mOpaqueFloor.radius.assign(g0.radius.size(), 0.0);
-    for (int h = 0; h < kHueBins; ++h)
-        for (int e = 0; e < kElevationBins; ++e) {
-            double m = 1e300;
-            for (int dh = -1; dh <= 1; ++dh)
-                for (int de = -1; de <= 1; ++de) {
-                    const int q = std::clamp(e + de, 0, kElevationBins - 1);
-                    m = std::min(m, g0.radius[size_t(((h + dh + kHueBins) % kHueBins) *
-                                                         kElevationBins + q)]);
-                }
-            mOpaqueFloor.radius[size_t(h * kElevationBins + e)] = m;
-        }
-    for (int p = 0; p < 2; ++p) {
-        const int e = p ? kElevationBins - 1 : 0;
-        double m = 1e300;
-        for (int h = 0; h < kHueBins; ++h)
-            m = std::min(m, g0.radius[size_t(h * kElevationBins + e)]);
-        mOpaqueFloor.pole[p] = m;
-    }
 }
 
 /// One γ level's segment-maxima descriptor of G′_γ; seed varies the bins' searches per level.
@@ -234,12 +213,16 @@ DeviceModel::Boundary DeviceModel::sampleBoundary(double g, uint64_t seed) const
     // colours of two inks at a few per cent), and a short bin is a spurious stretch.
     for (size_t bin = 0; bin < b.radius.size(); ++bin) {
         if (b.radius[bin] <= 0) continue;
-        uint64_t state = 0x9E3779B97F4A7C15ull * (bin + 1) + seed;
-        auto uniform = [&state] { // splitmix64: the same steps on any thread
-            uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+        auto mix = [](uint64_t z) { // splitmix64's finaliser
             z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
             z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-            return double((z ^ (z >> 31)) >> 11) * 0x1.0p-53 * 2.0 - 1.0;
+            return z ^ (z >> 31);
+        };
+        // One stream per (level, bin), the same on any thread; seeded through the finaliser,
+        // as consecutive splitmix states would give neighbouring bins shifted copies.
+        uint64_t state = mix((seed << 32) | bin);
+        auto uniform = [&] { // in [−1, 1)
+            return double(mix(state += 0x9E3779B97F4A7C15ull) >> 11) * 0x1.0p-53 * 2.0 - 1.0;
         };
         for (double step = 0.04; step > 0.001; step *= 0.5)
             for (int k = 0; k < kSearchSteps; ++k) {
@@ -374,17 +357,16 @@ void DeviceModel::labAlpha(const Tone& tone, glm::dvec3& lab, double& alpha, boo
     const double r0 = boundaryRadius(hue, elevation, 0.0);
     const double rg = boundaryRadius(hue, elevation, gamma);
     // A colour past the sampled boundary of G′_γ (a thin fin the samples missed) goes onto
-    // G_0's boundary, not past it: the stretch is r0 / max(rg, |d|), continuous in the tone,
-    // and no colour is stretched past the opaque floor (the blended r0 can lie outside the
-    // opaque gamut, and a colour stretched there would be one that only translucent tones
-    // reach, at α = 1 too). Every term is continuous in the tone, so h is: a jump in h would
-    // split the family of tones for a colour and make the table jump between the pieces.
+    // G_0's boundary, not past it: the stretch is r0 / max(rg, |d|). Every term is continuous
+    // in the tone, so h is: a jump in h would split the family of tones for a colour and make
+    // the table jump between the pieces. (Until 2026-12-22 the stretch was also capped at the
+    // least r0 of the 3 × 3 bins around the direction, so that no translucent tone reached a
+    // colour outside G_0; since the gamut mapping clips into G_0 that is moot, and the cap
+    // kept colours between it and r0 — G_0's edge — from every γ > 0, clipping their α
+    // ranges: 965 in-gamut nodes of the default table without it, 862 with it.)
     const double len = glm::length(d);
-    if (rg > 1e-9 && rg < r0) {
-        const double cap = mOpaqueFloor.at(hue, elevation);
-        const double stretched = std::min(len * r0 / std::max(rg, len), cap);
-        lab = kMidGrey + d * (std::max(stretched, len) / len);
-    }
+    if (rg > 1e-9 && rg < r0)
+        lab = kMidGrey + d * (std::max(len * r0 / std::max(rg, len), len) / len);
 }
 
 } // namespace metamer

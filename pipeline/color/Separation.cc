@@ -249,7 +249,7 @@ public:
     }
 
     /// Up to k tones whose colour lies within `radius` of the target, nearest first by the
-    /// distance in (L, a, b, kAlphaWeight · α) when alpha ≥ 0, else in CIELAB (ties by order).
+    /// distance in (L, a, b, kAlphaWeight · α) (ties by order).
     std::vector<Tone> nearest(const glm::dvec3& target, double alpha, size_t k,
                               double radius) const {
         std::vector<std::pair<double, uint32_t>> found;
@@ -263,8 +263,7 @@ public:
                         const glm::dvec3 d = mSamples[s].lab - target;
                         const double dd = glm::dot(d, d);
                         if (dd > radius * radius) continue;
-                        const double da =
-                            alpha < 0.0 ? 0.0 : kAlphaWeight * (mSamples[s].alpha - alpha);
+                        const double da = kAlphaWeight * (mSamples[s].alpha - alpha);
                         found.push_back({dd + da * da, s});
                     }
                 }
@@ -381,11 +380,13 @@ bool reachable(const LabSolver& solver, const SeedLattice& opaqueSeeds, Tone& t,
 }
 
 /// Hue-preserving gamut mapping into G_0: the farthest point on the segment from mid grey to
-/// the colour that is reached (bisection). Eq. 6 puts every γ-gamut onto G_0, so a colour of
-/// G_0 is reached at every γ (up to the boundary descriptors' accuracy) and has the opaque
-/// separation at α = 1. Colours that only translucent tones reach, where a stretched γ-gamut
-/// pokes past G_0, are mapped too: as targets they put neighbouring α = 1 nodes on tones of
-/// γ = 0 and γ ≈ 0.5 and p gave colours up to 10 ΔE00 off between them (docs/benchmarks.md).
+/// the colour that is reached (bisection). Eq. 6 stretches every γ-gamut onto G_0, so a colour
+/// of G_0 is reached at every γ (up to the boundary descriptors' accuracy) and has the opaque
+/// separation at α = 1. Colours that only translucent tones reach — where the stretched
+/// boundary, blended between bin maxima, lies outside G_0, or eq. 4 lifts a colour lighter
+/// than its γ's white past L* 100 — are mapped too: as targets they put neighbouring α = 1
+/// nodes on tones of γ = 0 and γ ≈ 0.5, and p gave colours up to 10 ΔE00 off between them
+/// (docs/benchmarks.md).
 glm::dvec3 gamutMap(const LabSolver& solver, const SeedLattice& opaqueSeeds,
                     const glm::dvec3& target, Tone& warm) {
     Tone t = warm;
@@ -449,8 +450,12 @@ AlphaRange alphaRange(const LabSolver& solver, const std::vector<SeedLattice>& s
         for (int k : {1, 2, 4}) starts.push_back(seeds[g].nearest(target, k));
     // The forward samples nearest the colour at α = 0, 0.1, …, 1: every piece of the family
     // that the lattice comes near.
+    std::vector<std::pair<double, Tone>> alphaSeeds;
     for (int a = 0; a <= 10; ++a)
-        for (const Tone& f : index.nearest(target, 0.1 * a, 1, kSeedRadius)) starts.push_back(f);
+        for (const Tone& f : index.nearest(target, 0.1 * a, 1, kSeedRadius)) {
+            starts.push_back(f);
+            alphaSeeds.push_back({0.1 * a, f});
+        }
     auto record = [&](const Tone& t) {
         const double alpha = alphaOf(solver, t);
         range.points.push_back({alpha, t});
@@ -527,9 +532,8 @@ AlphaRange alphaRange(const LabSolver& solver, const std::vector<SeedLattice>& s
     // The forward samples nearest the colour at α = 0, 0.1, …, 0.9, solved for the colour and
     // that α: pieces the walk cannot reach from its starts (at 33⁴, colours whose walk stopped
     // at α 0.97 on a piece with M at its bound missed α 0.81–0.94 by up to 0.16).
-    for (int a = 0; a < 10; ++a)
-        for (Tone f : index.nearest(target, 0.1 * a, 1, kSeedRadius))
-            if (reaches(solver.solve(f, target, 0.1 * a, kAllTones))) record(f);
+    for (auto [alpha, f] : alphaSeeds)
+        if (alpha < 1.0 && reaches(solver.solve(f, target, alpha, kAllTones))) record(f);
     return range;
 }
 
@@ -566,9 +570,16 @@ Tone separateColourAlpha(const LabSolver& solver, const ForwardIndex& index,
                          double blackGeneration, const std::vector<Tone>& neighbours) {
     Tone found{};
     bool ok = false;
+    // The solve that came nearest (CIELAB distance plus 100 |Δα|: one α step of 0.01 weighs
+    // like one CIELAB unit), for a colour at the edge of its γ's reach.
+    Tone nearest{};
+    double nearestMiss = 1e300;
     // A solve for colour and α from start; true (and found set) if it reaches both.
     auto from = [&](Tone t) {
-        if (reaches(solver.solve(t, target, alpha, kAllTones))) found = t, ok = true;
+        const glm::dvec4 r = solver.solve(t, target, alpha, kAllTones);
+        if (reaches(r)) found = t, ok = true;
+        const double miss = glm::length(glm::dvec3(r)) + 100.0 * std::abs(r.w);
+        if (miss < nearestMiss) nearestMiss = miss, nearest = t;
         return ok;
     };
     // First the neighbouring nodes' tones (this colour at the α node below, the previous
@@ -603,7 +614,14 @@ Tone separateColourAlpha(const LabSolver& solver, const ForwardIndex& index,
             }
         }
     }
-    if (!ok) return starts.empty() ? range.highTone : starts.front().second; // the nearest α found
+    if (!ok) {
+        // The found tone nearest in α (its colour exact), or the solve that came nearer: where
+        // the tones for the colour and α press an ink against its bound, the solve can stop
+        // just short of kReachable in colour with α exact, far better than an α step off.
+        if (starts.empty()) return range.highTone;
+        const double foundMiss = 100.0 * std::abs(alphaOf(solver, starts.front().second) - alpha);
+        return nearestMiss < foundMiss ? nearest : starts.front().second;
+    }
     const Tone low = fibreBlack(solver, found, target, alpha, false);
     if (blackGeneration <= 0.0) return low;
     const Tone high = fibreBlack(solver, found, target, alpha, true);

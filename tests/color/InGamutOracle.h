@@ -20,7 +20,7 @@
 namespace metamer::test {
 
 /// Distance in (L, a, b, 100 α): one α step of 0.01 weighs like one CIELAB unit.
-double weightedDistance(const std::array<double, 4>& a, const std::array<double, 4>& b) {
+inline double weightedDistance(const std::array<double, 4>& a, const std::array<double, 4>& b) {
     double s = 0;
     for (int d = 0; d < 4; ++d) {
         const double w = d == 3 ? 100.0 : 1.0;
@@ -29,7 +29,7 @@ double weightedDistance(const std::array<double, 4>& a, const std::array<double,
     return s;
 }
 
-std::array<double, 4> evaluate(const DeviceModel& model, const Tone& t) {
+inline std::array<double, 4> evaluate(const DeviceModel& model, const Tone& t) {
     glm::dvec3 lab;
     double alpha;
     model.labAlpha(t, lab, alpha);
@@ -37,9 +37,9 @@ std::array<double, 4> evaluate(const DeviceModel& model, const Tone& t) {
 }
 
 /// Damped Gauss–Newton on (L, a, b, 100 α) over all five tones in the unit box (minimum-norm
-/// steps through the 4 × 4 system J Jᵀ); returns h(t) with α unscaled, t updated. With opaque,
+/// steps through the 4 × 4 system J Jᵀ, Levenberg–Marquardt damped on its diagonal); returns h(t) with α unscaled, t updated. With opaque,
 /// on (L, a, b) over C, M, Y, K at γ = 0 (t[4] is set to 0).
-std::array<double, 4> gaussNewton(const DeviceModel& model, Tone& t,
+inline std::array<double, 4> gaussNewton(const DeviceModel& model, Tone& t,
                                   const std::array<double, 4>& want, bool opaque = false) {
     const int dims = opaque ? 3 : 4, tones = opaque ? 4 : 5;
     if (opaque) t[4] = 0.0;
@@ -66,7 +66,7 @@ std::array<double, 4> gaussNewton(const DeviceModel& model, Tone& t,
         }
         bool improved = false;
         for (int attempt = 0; attempt < 10 && !improved; ++attempt) {
-            // (J Jᵀ + λ I) y = −r, step = Jᵀ y.
+            // (J Jᵀ + λ diag(J Jᵀ)) y = −r, step = Jᵀ y.
             double A[4][5] = {};
             for (int a = 0; a < dims; ++a) {
                 for (int b = 0; b < dims; ++b) {

@@ -317,7 +317,8 @@ TEST(ColorDeviceModel, BoundaryHoldsTheGamut) {
     const DeviceModel model(virtualPrinterModel());
     std::mt19937_64 rng(5);
     std::uniform_real_distribution<double> u(0.0, 1.0);
-    for (double gamma : {0.0, 0.3, 0.6, 0.9, 1.0}) {
+    // On the descriptor's γ levels and between them (blended across γ).
+    for (double gamma : {0.0, 0.05, 0.3, 0.45, 0.6, 0.9, 0.95, 1.0}) {
         std::vector<double> excess;
         for (int i = 0; i < 150000; ++i) {
             Tone t;
@@ -333,7 +334,7 @@ TEST(ColorDeviceModel, BoundaryHoldsTheGamut) {
         }
         std::sort(excess.begin(), excess.end());
         const double p999 = excess[size_t(0.999 * double(excess.size() - 1))];
-        std::printf("gamma %.1f: colours past the boundary by p99.9 %.2f, at most %.2f CIELAB\n",
+        std::printf("gamma %.2f: colours past the boundary by p99.9 %.2f, at most %.2f CIELAB\n",
                     gamma, p999, excess.back());
         EXPECT_LE(p999, 2.0) << "at gamma " << gamma;
         // Bilinear between bin centres cuts the corner of a cusp (yellow at γ = 1, lighter than
@@ -349,24 +350,27 @@ TEST(ColorDeviceModel, BoundaryHoldsTheGamut) {
 // eq. 6 poked past G_0, out-of-gamut colours were mapped onto it and 1827 of the 4913 α = 1
 // nodes took translucent tones (γ up to 1; 146 of them less opaque than the white).
 TEST(ColorDeviceLink, OpaqueInputGetsOpaqueSeparations) {
-    const DeviceLink link = readDeviceLink(
+    const DeviceLink shipped = readDeviceLink(
         std::vector<uint8_t>(defaultProfileBytes().begin(), defaultProfileBytes().end()),
         "default profile");
-    const DeviceModel model(link.printer);
-    const size_t n = size_t(link.gridSize);
-    size_t translucent = 0, lessOpaque = 0;
-    for (size_t colour = 0; colour < n * n * n; ++colour) {
-        const size_t node = colour * n + n - 1;
-        Tone t;
-        for (size_t o = 0; o < 5; ++o) t[o] = link.table[node * 5 + o] / 65535.0;
-        glm::dvec3 lab;
-        double alpha;
-        model.labAlpha(t, lab, alpha);
-        translucent += t[4] > 0.0;
-        lessOpaque += alpha < 1.0 - 0.0015;
+    // The shipped table, and one the builder makes now (the shipped one is only rebuilt by hand).
+    for (const DeviceLink* link : {&shipped, &smallLink()}) {
+        const DeviceModel model(link->printer);
+        const size_t n = size_t(link->gridSize);
+        size_t translucent = 0, lessOpaque = 0;
+        for (size_t colour = 0; colour < n * n * n; ++colour) {
+            const size_t node = colour * n + n - 1;
+            Tone t;
+            for (size_t o = 0; o < 5; ++o) t[o] = link->table[node * 5 + o] / 65535.0;
+            glm::dvec3 lab;
+            double alpha;
+            model.labAlpha(t, lab, alpha);
+            translucent += t[4] > 0.0;
+            lessOpaque += alpha < 1.0 - 0.0015; // the builder's tolerance in α (kAlphaReached)
+        }
+        EXPECT_EQ(translucent, 0u) << n << "^4 table: alpha = 1 nodes with gamma > 0";
+        EXPECT_EQ(lessOpaque, 0u) << n << "^4 table: alpha = 1 nodes less opaque than the white";
     }
-    EXPECT_EQ(translucent, 0u) << "alpha = 1 nodes with gamma > 0";
-    EXPECT_EQ(lessOpaque, 0u) << "alpha = 1 nodes less opaque than the opaque white";
 }
 
 // The builder's passes (per L plane, then the smoothing sweeps) must give the same table on

@@ -90,10 +90,6 @@ private:
     std::vector<double> mPhiFrom, mPhiTo;          ///< φ: α′ → relative α (increasing)
     std::vector<glm::dvec3> mWhiteLab;             ///< media-relative Lab of white(γ_i)
     std::vector<Boundary> mBoundaries;             ///< G′_γ at γ_i = i / (n − 1)
-    /// Per bin the least radius of G_0 over the bin and its eight neighbours (poles: the least
-    /// of their row): blended like a boundary, it is at most the least of the four bins that
-    /// G_0's at() blends at any direction, and continuous, so eq. 6 capped by it is too.
-    Boundary mOpaqueFloor;
 };
 
 /// A built lookup table and what it was built from.
