@@ -417,6 +417,19 @@ bool reaches(const glm::dvec4& residual) {
     return glm::length(glm::dvec3(residual)) <= kReachable && std::abs(residual.w) <= kAlphaReached;
 }
 
+/// A near miss: where the tones for a colour and an α press an ink against its bound, a solve
+/// can stop just past kReachable in colour with α exact, which is far nearer the node than the
+/// exact colour an α step off. At most this far (CIELAB units; ΔE00 about 0.1).
+constexpr double kNearMiss = 2.0 * kReachable;
+
+/// The α beyond the colour's found range, from the range's end tone: the tone if the solve
+/// reaches α with the colour within kNearMiss, else the end tone itself.
+Tone rangeEnd(const LabSolver& solver, const Tone& end, const glm::dvec3& target, double alpha) {
+    Tone t = end;
+    const glm::dvec4 r = solver.solve(t, target, alpha, kAllTones);
+    return std::abs(r.w) <= kAlphaReached && glm::length(glm::dvec3(r)) <= kNearMiss ? t : end;
+}
+
 double alphaOf(const LabSolver& solver, const Tone& t) {
     glm::dvec3 lab;
     double alpha;
@@ -570,16 +583,15 @@ Tone separateColourAlpha(const LabSolver& solver, const ForwardIndex& index,
                          double blackGeneration, const std::vector<Tone>& neighbours) {
     Tone found{};
     bool ok = false;
-    // The solve that came nearest (CIELAB distance plus 100 |Δα|: one α step of 0.01 weighs
-    // like one CIELAB unit), for a colour at the edge of its γ's reach.
+    // The nearest miss: α reached and the colour within kNearMiss (nearest colour kept).
     Tone nearest{};
-    double nearestMiss = 1e300;
+    double nearestMiss = kNearMiss;
     // A solve for colour and α from start; true (and found set) if it reaches both.
     auto from = [&](Tone t) {
         const glm::dvec4 r = solver.solve(t, target, alpha, kAllTones);
         if (reaches(r)) found = t, ok = true;
-        const double miss = glm::length(glm::dvec3(r)) + 100.0 * std::abs(r.w);
-        if (miss < nearestMiss) nearestMiss = miss, nearest = t;
+        const double miss = glm::length(glm::dvec3(r));
+        if (std::abs(r.w) <= kAlphaReached && miss <= nearestMiss) nearestMiss = miss, nearest = t;
         return ok;
     };
     // First the neighbouring nodes' tones (this colour at the α node below, the previous
@@ -615,12 +627,10 @@ Tone separateColourAlpha(const LabSolver& solver, const ForwardIndex& index,
         }
     }
     if (!ok) {
-        // The found tone nearest in α (its colour exact), or the solve that came nearer: where
-        // the tones for the colour and α press an ink against its bound, the solve can stop
-        // just short of kReachable in colour with α exact, far better than an α step off.
-        if (starts.empty()) return range.highTone;
-        const double foundMiss = 100.0 * std::abs(alphaOf(solver, starts.front().second) - alpha);
-        return nearestMiss < foundMiss ? nearest : starts.front().second;
+        // A near miss (α exact, the colour just past kReachable), else the found tone nearest
+        // in α (its colour exact).
+        if (nearestMiss < kNearMiss) return nearest;
+        return starts.empty() ? range.highTone : starts.front().second;
     }
     const Tone low = fibreBlack(solver, found, target, alpha, false);
     if (blackGeneration <= 0.0) return low;
@@ -786,7 +796,7 @@ DeviceLink buildDeviceLink(const PrinterModel& printer, const ProfileOptions& op
                     const AlphaRange range =
                         alphaRange(solver, seeds, index, target, opaque, previous);
                     const double opaqueAlpha = err <= kReachable ? alphaOf(solver, opaque) : -1.0;
-                    // α nodes beyond the reachable range share the tone of its end.
+                    // α nodes beyond the reachable range take its end's tone (or a near miss).
                     for (int alphaIndex = 0; alphaIndex < n; ++alphaIndex) {
                         const double want = double(alphaIndex) / (n - 1);
                         Tone& out = column[size_t(alphaIndex)];
@@ -799,8 +809,10 @@ DeviceLink buildDeviceLink(const PrinterModel& printer, const ProfileOptions& op
                         // Else the most opaque tone found for the colour.
                         else if (want >= 1.0 && range.high >= 1.0 - kAlphaReached)
                             out = range.highTone, r.kind = NodeRole::Anchor;
-                        else if (want <= range.low) out = range.lowTone;
-                        else if (want >= range.high) out = range.highTone;
+                        else if (want <= range.low)
+                            out = rangeEnd(solver, range.lowTone, target, want);
+                        else if (want >= range.high)
+                            out = rangeEnd(solver, range.highTone, target, want);
                         else {
                             std::vector<Tone> neighbours;
                             if (alphaIndex > 0 && solved[size_t(alphaIndex - 1)])
