@@ -152,8 +152,8 @@ DeviceModel::Boundary DeviceModel::sampleBoundary(double g, uint64_t seed) const
     }
     std::vector<Tone> best(b.radius.size());
     // The bin of a tone's colour and the colour's distance from m.
-    auto place = [&](const Tone& t, int& bin) {
-        const glm::dvec3 d = lightnessScaled(mediaRelativeLab(t), g) - kMidGrey;
+    auto place = [&](const Tone& t, int& bin) { // t[4] is g throughout
+        const glm::dvec3 d = scaledLab(t) - kMidGrey;
         double hue, elevation;
         binCoordinates(d, hue, elevation);
         bin = std::min(int(hue), kHueBins - 1) * kElevationBins +
@@ -209,15 +209,14 @@ DeviceModel::Boundary DeviceModel::sampleBoundary(double g, uint64_t seed) const
         }
     // Then each bin's maximum is searched for from its farthest sample: random steps in
     // the four inks, shrinking, kept when the colour stays in the bin and lies farther
-    // from m. The lattice alone leaves bins short where the printer is steep (light
-    // colours of two inks at a few per cent), and a short bin is a spurious stretch.
+    // from m.
+    auto mix = [](uint64_t z) { // splitmix64's finaliser
+        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+        return z ^ (z >> 31);
+    };
     for (size_t bin = 0; bin < b.radius.size(); ++bin) {
         if (b.radius[bin] <= 0) continue;
-        auto mix = [](uint64_t z) { // splitmix64's finaliser
-            z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-            z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-            return z ^ (z >> 31);
-        };
         // One stream per (level, bin), the same on any thread; seeded through the finaliser,
         // as consecutive splitmix states would give neighbouring bins shifted copies.
         uint64_t state = mix((seed << 32) | bin);
@@ -363,7 +362,7 @@ void DeviceModel::labAlpha(const Tone& tone, glm::dvec3& lab, double& alpha, boo
     // least r0 of the 3 × 3 bins around the direction, so that no translucent tone reached a
     // colour outside G_0; since the gamut mapping clips into G_0 that is moot, and the cap
     // kept colours between it and r0 — G_0's edge — from every γ > 0, clipping their α
-    // ranges: 965 in-gamut nodes of the default table without it, 862 with it.)
+    // ranges: 976 in-gamut nodes of the default table without it, 862 with it.)
     const double len = glm::length(d);
     if (rg > 1e-9 && rg < r0)
         lab = kMidGrey + d * (std::max(len * r0 / std::max(rg, len), len) / len);

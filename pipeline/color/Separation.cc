@@ -422,12 +422,16 @@ bool reaches(const glm::dvec4& residual) {
 /// exact colour an α step off. At most this far (CIELAB units; ΔE00 about 0.1).
 constexpr double kNearMiss = 2.0 * kReachable;
 
+/// Whether a residual (Lab, α) is a near miss: α reached, the colour within kNearMiss.
+bool nearlyReaches(const glm::dvec4& residual) {
+    return glm::length(glm::dvec3(residual)) <= kNearMiss && std::abs(residual.w) <= kAlphaReached;
+}
+
 /// The α beyond the colour's found range, from the range's end tone: the tone if the solve
-/// reaches α with the colour within kNearMiss, else the end tone itself.
+/// is a near miss, else the end tone itself.
 Tone rangeEnd(const LabSolver& solver, const Tone& end, const glm::dvec3& target, double alpha) {
     Tone t = end;
-    const glm::dvec4 r = solver.solve(t, target, alpha, kAllTones);
-    return std::abs(r.w) <= kAlphaReached && glm::length(glm::dvec3(r)) <= kNearMiss ? t : end;
+    return nearlyReaches(solver.solve(t, target, alpha, kAllTones)) ? t : end;
 }
 
 double alphaOf(const LabSolver& solver, const Tone& t) {
@@ -467,7 +471,7 @@ AlphaRange alphaRange(const LabSolver& solver, const std::vector<SeedLattice>& s
     for (int a = 0; a <= 10; ++a)
         for (const Tone& f : index.nearest(target, 0.1 * a, 1, kSeedRadius)) {
             starts.push_back(f);
-            alphaSeeds.push_back({0.1 * a, f});
+            if (a < 10) alphaSeeds.push_back({0.1 * a, f});
         }
     auto record = [&](const Tone& t) {
         const double alpha = alphaOf(solver, t);
@@ -546,7 +550,7 @@ AlphaRange alphaRange(const LabSolver& solver, const std::vector<SeedLattice>& s
     // that α: pieces the walk cannot reach from its starts (at 33⁴, colours whose walk stopped
     // at α 0.97 on a piece with M at its bound missed α 0.81–0.94 by up to 0.16).
     for (auto [alpha, f] : alphaSeeds)
-        if (alpha < 1.0 && reaches(solver.solve(f, target, alpha, kAllTones))) record(f);
+        if (reaches(solver.solve(f, target, alpha, kAllTones))) record(f);
     return range;
 }
 
@@ -583,15 +587,15 @@ Tone separateColourAlpha(const LabSolver& solver, const ForwardIndex& index,
                          double blackGeneration, const std::vector<Tone>& neighbours) {
     Tone found{};
     bool ok = false;
-    // The nearest miss: α reached and the colour within kNearMiss (nearest colour kept).
+    // The near miss with the nearest colour (nearlyReaches), if any.
     Tone nearest{};
-    double nearestMiss = kNearMiss;
+    double nearestMiss = 1e300;
     // A solve for colour and α from start; true (and found set) if it reaches both.
     auto from = [&](Tone t) {
         const glm::dvec4 r = solver.solve(t, target, alpha, kAllTones);
         if (reaches(r)) found = t, ok = true;
         const double miss = glm::length(glm::dvec3(r));
-        if (std::abs(r.w) <= kAlphaReached && miss <= nearestMiss) nearestMiss = miss, nearest = t;
+        if (nearlyReaches(r) && miss < nearestMiss) nearestMiss = miss, nearest = t;
         return ok;
     };
     // First the neighbouring nodes' tones (this colour at the α node below, the previous
@@ -629,7 +633,7 @@ Tone separateColourAlpha(const LabSolver& solver, const ForwardIndex& index,
     if (!ok) {
         // A near miss (α exact, the colour just past kReachable), else the found tone nearest
         // in α (its colour exact).
-        if (nearestMiss < kNearMiss) return nearest;
+        if (nearestMiss <= kNearMiss) return nearest;
         return starts.empty() ? range.highTone : starts.front().second;
     }
     const Tone low = fibreBlack(solver, found, target, alpha, false);

@@ -37,8 +37,9 @@ inline std::array<double, 4> evaluate(const DeviceModel& model, const Tone& t) {
 }
 
 /// Damped Gauss–Newton on (L, a, b, 100 α) over all five tones in the unit box (minimum-norm
-/// steps through the 4 × 4 system J Jᵀ, Levenberg–Marquardt damped on its diagonal); returns h(t) with α unscaled, t updated. With opaque,
-/// on (L, a, b) over C, M, Y, K at γ = 0 (t[4] is set to 0).
+/// steps through the 4 × 4 system J Jᵀ, Levenberg–Marquardt damped on its diagonal); returns
+/// h(t) with α unscaled, t updated. With opaque, on (L, a, b) over C, M, Y, K at γ = 0 (t[4]
+/// is set to 0).
 inline std::array<double, 4> gaussNewton(const DeviceModel& model, Tone& t,
                                   const std::array<double, 4>& want, bool opaque = false) {
     const int dims = opaque ? 3 : 4, tones = opaque ? 4 : 5;
