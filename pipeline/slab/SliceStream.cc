@@ -120,6 +120,26 @@ struct Track {
     bool hasSolid = false; // solid.<id> given, else the domain is the owned voxels
     detail::PlaneEvents<uint8_t> solidEvents; // solid.<id>'s planes as changes
     Rect solidColumns;                        // columns ever inside the solid
+    // Columns the object ever owns or has in its solid: the rectangle of the worker's
+    // per-track planes (solid membership, wake slices), so that a small part costs its own
+    // rectangle, not the print's W·H.
+    Rect footprint;
+    int32_t blockX0 = 0, blocksPerRow = 0; // footprint's lane blocks: x0 / 8, count
+
+    /// Index of (x, y) in a solid plane over the footprint.
+    size_t planeIndex(int32_t x, int32_t y) const {
+        return size_t(y - footprint.y0) * size_t(footprint.x1 - footprint.x0 + 1) +
+               size_t(x - footprint.x0);
+    }
+    size_t planeSize() const {
+        return footprint.empty() ? 0
+                                 : size_t(footprint.x1 - footprint.x0 + 1) *
+                                       size_t(footprint.y1 - footprint.y0 + 1);
+    }
+    /// The wake slices of row y (indexed by lane block b, footprint blocks only).
+    int32_t* wakeRow(std::vector<int32_t>& wake, int32_t y) const {
+        return wake.data() + size_t(y - footprint.y0) * size_t(blocksPerRow) - blockX0;
+    }
     // Shared boundary only: the object's surface columns in (y, x) order.
     std::vector<uint32_t> rowStart; // H + 1, into siteX / siteGroup
     std::vector<int32_t> siteX;
@@ -127,6 +147,14 @@ struct Track {
     Rect siteColumns; // the extent of the sites
     // setDistanceCap: the payload of voxels at the cap or farther, kNoPayload for exact ones.
     uint32_t capPayload = kNoPayload;
+};
+
+/// One row of a track's solid plane: has(x) is whether (x, y) lies in the solid (false outside
+/// the footprint, and for a track without a solid grid).
+struct SolidRow {
+    const uint8_t* row = nullptr; // indexed by x, valid on [x0, x1]
+    int32_t x0 = 0, x1 = -1;
+    bool has(int32_t x) const { return row && x >= x0 && x <= x1 && row[x]; }
 };
 
 /// Per-thread scratch: the lane transform's buffers and eight rows transposed to
@@ -156,7 +184,8 @@ struct Scratch {
 /// compute two neighbouring slices at once; each result depends on its slice alone.
 struct Worker {
     std::vector<int32_t> ownerPlane;              // owners in slice planeZ
-    std::vector<std::vector<uint8_t>> solidPlane; // per track: its solid there (W·H), or empty
+    std::vector<std::vector<uint8_t>> solidPlane; // per track: its solid there (over its
+                                                  // footprint, Track::planeIndex), or empty
     int32_t planeZ = -1;                          // the slice the planes hold
     detail::ColumnCursors cursors;
     // The current track's sites and its column pass's results, row-major with W padded to
@@ -279,9 +308,20 @@ struct SliceStream::Impl {
     SurfaceVolume info; // the volume's layout: metadata and objects, no grids held
     double readSeconds = 0;
     double capMm = kInf; // setDistanceCap: exact only below capMm, for the capped tracks
+    uint32_t payloadBase = 0; // SliceStreamOptions::payloadBase
     bool started = false; // next() was called
 
     void build(const SurfaceVolume& v, const SliceStreamOptions& options, const GridSource& source);
+    SolidRow solidRow(const Worker& w, size_t slot, int32_t y) const {
+        const Track& t = tracks[slot];
+        SolidRow r;
+        if (!t.hasSolid || t.footprint.empty() || y < t.footprint.y0 || y > t.footprint.y1)
+            return r;
+        r.row = w.solidPlane[slot].data() + t.planeIndex(t.footprint.x0, y) - t.footprint.x0;
+        r.x0 = t.footprint.x0;
+        r.x1 = t.footprint.x1;
+        return r;
+    }
     void compute(Worker& w, int32_t zs, Slice& out);
     void advancePlanes(Worker& w, int32_t zs);
     void readOwners(Worker& w, int32_t zs, Slice& out);
@@ -316,8 +356,11 @@ void SliceStream::Impl::advancePlanes(Worker& w, int32_t zs) {
             const Track& t = tracks[slot];
             if (!t.hasSolid) continue;
             uint8_t* plane = w.solidPlane[slot].data();
-            for (uint32_t e = t.solidEvents.begin(z), end = t.solidEvents.end(z); e < end; ++e)
-                plane[t.solidEvents.column(e)] = t.solidEvents.value(e);
+            const uint32_t W = uint32_t(width);
+            for (uint32_t e = t.solidEvents.begin(z), end = t.solidEvents.end(z); e < end; ++e) {
+                const uint32_t c = t.solidEvents.column(e);
+                plane[t.planeIndex(int32_t(c % W), int32_t(c / W))] = t.solidEvents.value(e);
+            }
         }
     }
     w.planeZ = std::max(w.planeZ, zs);
@@ -403,18 +446,17 @@ void SliceStream::Impl::buildSites(Worker& w, size_t slot, const Rect& box, int3
                           detail::ColumnCursors& c = w.cursors;
                           detail::ColumnLists::Group* groups = c.groups.data();
                           const int32_t* ids = out.object.data();
-                          const uint8_t* mask = track.hasSolid ? w.solidPlane[slot].data() : nullptr;
                           for (int32_t y = rows.begin(); y != rows.end(); ++y) {
                               const size_t row = size_t(y) * W;
                               const int32_t* owner = ids + row;
-                              const uint8_t* solid = mask ? mask + row : nullptr;
+                              const SolidRow solid = solidRow(w, slot, y);
                               const uint32_t* columnGroups = l.columnGroups.data() + row;
                               double* f = w.siteF.data() + size_t(y) * Wp;
                               uint32_t* feat = w.siteFeature.data() + size_t(y) * Wp;
                               std::fill(f + xa, f + xe, kInf);
                               int32_t first = INT32_MAX, last = INT32_MIN;
                               for (int32_t x = box.x0; x <= box.x1; ++x) {
-                                  if (owner[x] != id && !(solid && solid[x])) continue;
+                                  if (owner[x] != id && !solid.has(x)) continue;
                                   first = std::min(first, x);
                                   last = x;
                                   const uint32_t g = groupOf(groups, columnGroups, x, id);
@@ -450,22 +492,19 @@ void SliceStream::Impl::buildCappedSites(Worker& w, size_t slot, const Rect& box
             detail::ColumnCursors& c = w.cursors;
             detail::ColumnLists::Group* groups = c.groups.data();
             const int32_t* ids = out.object.data();
-            const uint8_t* mask = track.hasSolid ? w.solidPlane[slot].data() : nullptr;
             for (int32_t y = rows.begin(); y != rows.end(); ++y) {
                 const size_t row = size_t(y) * W;
                 const int32_t* owner = ids + row;
-                const uint8_t* solid = mask ? mask + row : nullptr;
+                const SolidRow solid = solidRow(w, slot, y);
                 const uint32_t* columnGroups = l.columnGroups.data() + row;
                 double* f = w.siteF.data() + size_t(y) * Wp;
                 uint32_t* feat = w.siteFeature.data() + size_t(y) * Wp;
-                int32_t* wake = w.wake[slot].data() + size_t(y) * (Wp / detail::kLanes);
+                int32_t* wake = track.wakeRow(w.wake[slot], y);
                 uint8_t* flags = w.nearBlock.data() + size_t(y) * (Wp / detail::kLanes);
                 std::fill(f + xa, f + xe, kInf);
                 // The domain (owned, or in the solid) lies inside the box by its construction;
                 // its extent in the row from both ends.
-                const auto inDomain = [&](int32_t x) {
-                    return owner[x] == id || (solid && solid[x]);
-                };
+                const auto inDomain = [&](int32_t x) { return owner[x] == id || solid.has(x); };
                 int32_t first = box.x0, last = box.x1;
                 while (first <= box.x1 && !inDomain(first)) ++first;
                 while (last >= first && !inDomain(last)) --last;
@@ -872,6 +911,26 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
                 });
     }
 
+    // Each track's footprint: the columns it ever owns (from the owner changes) and its
+    // solid's columns.
+    {
+        const uint32_t W = uint32_t(width);
+        for (uint32_t e = ownerEvents.begin(0), end = ownerEvents.end(depth - 1); e < end; ++e) {
+            const int32_t id = ownerEvents.value(e);
+            if (id <= 0 || size_t(id) >= slotOfId.size() || slotOfId[size_t(id)] < 0)
+                continue; // reported by the slice that holds it
+            const uint32_t c = ownerEvents.column(e);
+            const int32_t x = int32_t(c % W), y = int32_t(c / W);
+            tracks[size_t(slotOfId[size_t(id)])].footprint.add(x, x, y, y);
+        }
+        for (Track& t : tracks) {
+            t.footprint.add(t.solidColumns);
+            if (t.footprint.empty()) continue;
+            t.blockX0 = t.footprint.x0 / detail::kLanes;
+            t.blocksPerRow = t.footprint.x1 / detail::kLanes - t.blockX0 + 1;
+        }
+    }
+
     // Sites of shared-boundary tracks by row: the groups in column order are in (y, x) order.
     for (Track& t : tracks) {
         if (!t.shared) continue;
@@ -889,6 +948,17 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
             t.rowStart[size_t(y) + 1] += t.rowStart[size_t(y)];
     }
 
+    // Payload indices as the slices carry them: from the caller's base on.
+    payloadBase = options.payloadBase;
+    if (uint64_t(payloadBase) + payloads.size() >= uint64_t(kNoPayload))
+        throw InputError("distance: " + std::to_string(payloads.size()) +
+                         " surface voxels from payload index " + std::to_string(payloadBase) +
+                         " exceed the payload index range");
+    if (payloadBase != 0) {
+        for (uint32_t& p : lists.entryPayload) p += payloadBase;
+        for (detail::ColumnLists::Group& g : lists.groups) g.payload += payloadBase;
+    }
+
     // The workers: a second one only where there is a second thread and a second slice.
     paddedWidth = (width + detail::kLanes - 1) / detail::kLanes * detail::kLanes;
     const size_t threads =
@@ -901,7 +971,7 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
         w->ownerPlane.assign(plane, 0);
         w->solidPlane.resize(tracks.size());
         for (size_t slot = 0; slot < tracks.size(); ++slot)
-            if (tracks[slot].hasSolid) w->solidPlane[slot].assign(plane, 0);
+            if (tracks[slot].hasSolid) w->solidPlane[slot].assign(tracks[slot].planeSize(), 0);
         w->cursors = detail::ColumnCursors(lists);
         if (!tracks.empty()) {
             const size_t padded = size_t(paddedWidth) * size_t(height);
@@ -1004,17 +1074,22 @@ void SliceStream::setDistanceCap(double capMm, const std::vector<uint32_t>& capP
     for (Track& t : m.tracks) {
         t.capPayload = size_t(t.id) < capPayloadOfId.size() ? capPayloadOfId[size_t(t.id)]
                                                             : kNoPayload;
-        if (t.capPayload != kNoPayload && (t.capPayload >= m.payloads.size() ||
-                                           m.payloads.object[t.capPayload] != t.id))
+        if (t.capPayload == kNoPayload) continue;
+        const uint64_t own = uint64_t(t.capPayload) - m.payloadBase; // in the stream's table
+        if (t.capPayload < m.payloadBase ||
+            (own < m.payloads.size() && m.payloads.object[own] != t.id))
             throw Error("distance: cap payload " + std::to_string(t.capPayload) +
                         " is not a surface voxel of object " + std::to_string(t.id));
     }
-    const size_t blocks = size_t(m.paddedWidth / detail::kLanes) * size_t(m.height);
     for (const auto& w : m.workers) {
         w->wake.assign(m.tracks.size(), {});
-        for (size_t slot = 0; slot < m.tracks.size(); ++slot)
-            if (m.tracks[slot].capPayload != kNoPayload && !m.tracks[slot].shared)
-                w->wake[slot].assign(blocks, INT32_MIN);
+        for (size_t slot = 0; slot < m.tracks.size(); ++slot) {
+            const Track& t = m.tracks[slot];
+            if (t.capPayload != kNoPayload && !t.shared && !t.footprint.empty())
+                w->wake[slot].assign(size_t(t.blocksPerRow) *
+                                         size_t(t.footprint.y1 - t.footprint.y0 + 1),
+                                     INT32_MIN);
+        }
     }
 }
 
