@@ -26,16 +26,21 @@
 #include <metamer/io/TextureSampler.h>
 #include <metamer/slab/SliceStream.h>
 
+#include <glm/common.hpp>
+
+#include <tbb/blocked_range.h>
 #include <tbb/concurrent_queue.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_pipeline.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 namespace metamer {
@@ -60,6 +65,7 @@ constexpr double kStreamBytesPerVoxel = 2 * 28.0 + 12.0;
 // The executable with its libraries before any work (`metamer --version`: 136 MB).
 constexpr double kProcessBytes = 140e6;
 constexpr double kBytesPerSurfaceVoxelAfterVoxelize = 64.0;  // column lists + payload table
+constexpr double kVoxelizeBytesPerSurfaceVoxel = 50.0;      // planVoxelization's, compact
 constexpr double kToneBytesPerSurfaceVoxel = 20.0;  // the payloads' separated tones
 constexpr double kLayerPngBytesPerPixel = 0.08;  // the run encoder's layers (measured: 0.079)
 
@@ -71,6 +77,9 @@ constexpr int kRing = kTokens + 3;
 VoxelizeSettings voxelizeSettings(const PrintSettings& settings) {
     VoxelizeSettings s = settings.voxelize;
     s.compact = true;
+    // The voxelization's own memory check assumes the whole surface at once; planPrint's
+    // counts what the bands hold.
+    s.memoryLimitBytes = UINT64_MAX;
     return s;
 }
 
@@ -146,6 +155,87 @@ std::vector<uint32_t> capPayloads(const PayloadTable& payloads,
     return first;
 }
 
+/// The stream is computed in bands of this many slices, each from its own voxelization of the
+/// banded objects (docs/banded-stream.md): the first layer waits for one band, and the
+/// surface held is about one band's.
+constexpr int32_t kBandSlices = 256;
+
+/// Slices beyond a band that its voxelization covers: every surface voxel that can be nearer
+/// than the cap to a voxel of the band (|Δz| · voxel z < cap), and one more.
+int32_t bandReach(double capMm, double voxelZ) {
+    return int32_t(std::ceil(capMm / voxelZ)) + 1;
+}
+
+/// Per object: the tone every surface voxel of it gets, where that is known before voxelizing
+/// — raw cmykg tones, or one RGBA (the scene's rgba and alpha, no shader) separated as the
+/// voxels' would be — else nullopt. Such an object's deep voxels all halftone alike, so its
+/// distances are needed only within the cap, and its deep voxels can take this tone.
+bool toneKnown(const VoxelizeObject& obj) {
+    if (obj.cmykg) return (*obj.cmykg)[0] >= 0.0f; // as separatePayloads keeps them
+    return obj.rgba && !obj.shader;
+}
+
+std::vector<std::optional<ToneValues>> knownTones(const std::vector<VoxelizeObject>& objects,
+                                                  const Separator& separator) {
+    std::vector<std::optional<ToneValues>> tones(objects.size());
+    for (size_t o = 0; o < objects.size(); ++o) {
+        const VoxelizeObject& obj = objects[o];
+        if (!toneKnown(obj)) continue;
+        if (obj.cmykg) {
+            tones[o] = *obj.cmykg;
+            continue;
+        }
+        glm::vec4 c = *obj.rgba;
+        if (obj.alpha) c.a = *obj.alpha;
+        c = glm::clamp(c, glm::vec4(0.0f), glm::vec4(1.0f)); // as voxelize() stores it
+        ToneValues t;
+        separator.rgbaToTone(&c, 1, &t);
+        tones[o] = t;
+    }
+    return tones;
+}
+
+/// Frees a volume's grids once a stream has been built from it; its surfaceRgba stays for
+/// the separation.
+void releaseGrids(SurfaceVolume& volume) {
+    volume.object.reset();
+    volume.ownerRuns.reset();
+    for (auto& g : volume.solids) g.reset();
+    volume.surface.reset();
+    volume.color.reset();
+    volume.alpha.reset();
+    for (auto& t : volume.tone) t.reset();
+}
+
+/// Lays the voxels src's objects own over dst (the two streams' objects are disjoint).
+void overlay(const Slice& src, Slice& dst) {
+    const size_t W = size_t(src.width);
+    tbb::parallel_for(tbb::blocked_range<int32_t>(0, src.height, 32),
+                      [&](const tbb::blocked_range<int32_t>& rows) {
+                          for (size_t i = size_t(rows.begin()) * W, e = size_t(rows.end()) * W;
+                               i < e; ++i)
+                              if (src.object[i] != 0) {
+                                  dst.object[i] = src.object[i];
+                                  dst.distance[i] = src.distance[i];
+                                  dst.payload[i] = src.payload[i];
+                              }
+                      });
+}
+
+/// A voxel size `factor` times larger, as --voxel takes it.
+std::string voxelSuggestion(const glm::dvec3& voxel, double factor) {
+    char s[96];
+    std::snprintf(s, sizeof s, "%.3g,%.3g,%.3g", voxel.x * factor, voxel.y * factor,
+                  voxel.z * factor);
+    return s;
+}
+
+std::string formatShort(double v) {
+    char s[32];
+    std::snprintf(s, sizeof s, "%.4g", v);
+    return s;
+}
+
 MaterialVolumeInfo materialInfo(const Printer& printer, glm::ivec3 dims, glm::dvec3 voxel,
                                 glm::dvec3 origin, const nlohmann::json& metadata) {
     MaterialVolumeInfo info;
@@ -182,6 +272,44 @@ PrintPlan planPrint(const std::vector<VoxelizeObject>& objects, const PrintSetti
                          ")");
     plan.zBegin = settings.zBegin;
     plan.zEnd = std::min(settings.zEnd, dims.z);
+    // Memory first: an impossible job is refused before anything of its size is made.
+    const double slice = double(dims.x) * dims.y;
+    // The surface held at once: a held object's whole surface, a banded object's share that
+    // one band's voxelization covers. Its grids are still held while the stream builds its
+    // column lists and payload table from them, so the two add up (before the bands, a
+    // 1.04e10-voxel job peaked at 3.19 GB against the 4.00 GB this said; the default scene
+    // at 60 mm 0.98 against 1.11 GB, at 20 mm 0.26 against 0.31 GB).
+    const double bandSpan =
+        kBandSlices + 2.0 * bandReach(distanceCap(settings.halftone.nearDepthMm),
+                                      settings.voxelize.voxelSize.z);
+    double heldSurface = 0, bandSurface = 0;
+    for (size_t o = 0; o < objects.size(); ++o) {
+        const double s = plan.voxelize.objectSurfaceVoxels[o];
+        if (!toneKnown(objects[o])) {
+            heldSurface += s;
+            continue;
+        }
+        const auto [z0, z1] = plan.voxelize.objectSlices[o];
+        bandSurface += s * std::min(1.0, bandSpan / std::max(1.0, z1 - z0));
+    }
+    const int streams = (heldSurface > 0) + (bandSurface > 0);
+    plan.estimatedPeakBytes =
+        kProcessBytes + plan.voxelize.meshBytes + 64e6 +
+        (heldSurface + bandSurface) * (kVoxelizeBytesPerSurfaceVoxel +
+                                       kBytesPerSurfaceVoxelAfterVoxelize +
+                                       kToneBytesPerSurfaceVoxel) +
+        slice * (kRing * kRingSliceBytesPerVoxel + kTokens * kMaterialBytesPerVoxel +
+                 kHalftonerBytesPerVoxel + std::max(1, streams) * kStreamBytesPerVoxel);
+    const uint64_t limit = settings.voxelize.memoryLimitBytes
+                               ? settings.voxelize.memoryLimitBytes
+                               : uint64_t(double(availableMemoryBytes()) * 0.8);
+    if (plan.estimatedPeakBytes > double(limit))
+        throw InputError("print: the job needs about " + bytesText(plan.estimatedPeakBytes) +
+                         " of memory but " + bytesText(double(limit)) +
+                         " is available; use a larger --voxel (about " +
+                         voxelSuggestion(settings.voxelize.voxelSize,
+                                         std::sqrt(plan.estimatedPeakBytes / double(limit)) * 1.1) +
+                         ") or a smaller --size");
     LayeredHalftoner halftoner(settings.halftone, settings.printer, dims,
                                settings.voxelize.voxelSize);
     plan.streamBegin = halftoner.bandStart(plan.zBegin);
@@ -190,30 +318,12 @@ PrintPlan planPrint(const std::vector<VoxelizeObject>& objects, const PrintSetti
                                       plan.voxelize.originMm, halftoner.metadata()),
                          settings.gcvf);
     const double box = double(dims.x) * dims.y * (plan.zEnd - plan.streamBegin);
-    const double slice = double(dims.x) * dims.y;
     const double cores = double(std::max(1u, std::thread::hardware_concurrency()));
     plan.estimatedSeconds = (plan.voxelize.estimatedSurfaceVoxels * kSurfaceVoxelSeconds +
                              box * kBoxVoxelSeconds) *
                             2.0 / std::min(cores, 8.0);
-    // The surface grids are still held while the stream builds its column lists and payload
-    // table from them, so the two add up (a 1.04e10-voxel job peaked at 3.19 GB against the
-    // 4.00 GB this says; the default scene at 60 mm 0.98 against 1.11 GB, at 20 mm 0.26
-    // against 0.31 GB).
-    plan.estimatedPeakBytes =
-        kProcessBytes + plan.voxelize.estimatedBytes +
-        plan.voxelize.estimatedSurfaceVoxels *
-            (kBytesPerSurfaceVoxelAfterVoxelize + kToneBytesPerSurfaceVoxel) +
-        slice * (kRing * kRingSliceBytesPerVoxel + kTokens * kMaterialBytesPerVoxel +
-                 kHalftonerBytesPerVoxel + kStreamBytesPerVoxel);
     plan.estimatedOutputBytes =
         double(plan.gcvf.width) * plan.gcvf.height * plan.gcvf.layers * kLayerPngBytesPerPixel;
-    const uint64_t limit = settings.voxelize.memoryLimitBytes
-                               ? settings.voxelize.memoryLimitBytes
-                               : uint64_t(double(availableMemoryBytes()) * 0.8);
-    if (plan.estimatedPeakBytes > double(limit))
-        throw InputError("print: the job needs about " + bytesText(plan.estimatedPeakBytes) +
-                         " of memory but " + bytesText(double(limit)) +
-                         " is available; use a larger --voxel or a smaller --size");
     return plan;
 }
 
@@ -226,76 +336,134 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
     const PrintPlan& plan = result.plan;
     logVerbose(plan.summary());
 
-    SurfaceVolume volume = voxelize(objects, voxelizeSettings(settings), textures);
-    if (std::all_of(volume.objects.begin(), volume.objects.end(),
+    const std::unique_ptr<VoxelizePrelude> prelude =
+        prepareVoxelization(objects, voxelizeSettings(settings), textures);
+    const std::vector<ObjectInfo>& table = prelude->objects();
+    if (std::all_of(table.begin(), table.end(),
                     [](const ObjectInfo& o) { return o.surfaceVoxels == 0; })) {
         std::string sources;
-        for (const ObjectInfo& o : volume.objects)
-            sources += (sources.empty() ? "" : ", ") + o.source;
+        for (const ObjectInfo& o : table) sources += (sources.empty() ? "" : ", ") + o.source;
         throw InputError("print: nothing to print: no object (" + sources +
                          ") encloses a voxel centre at this voxel size; a closed mesh with "
                          "volume, a smaller --voxel or a larger --size is needed");
     }
-    const glm::ivec3 dims = volume.dims;
+    const glm::ivec3 dims = prelude->plan().dims;
+    const glm::dvec3 voxelSize = settings.voxelize.voxelSize;
     const int32_t W = dims.x, H = dims.y;
     const size_t n = size_t(W) * size_t(H);
 
-    LayeredHalftoner halftoner(settings.halftone, settings.printer, dims, volume.voxelSize);
+    LayeredHalftoner halftoner(settings.halftone, settings.printer, dims, voxelSize);
+    const Separator separator(settings.profile);
+    const double capMm = distanceCap(settings.halftone.nearDepthMm);
     // The halftoner looks one slice ahead, so the stream runs one past the last slice.
-    SliceStreamOptions range;
-    range.zBegin = plan.streamBegin;
-    range.zEnd = std::min(plan.zEnd + 1, dims.z);
-    range.payloadRgba = false; // separated from volume.surfaceRgba below
-    std::unique_ptr<SliceStream> stream;
-    {
-        StageTimer timer("columns");
-        stream = std::make_unique<SliceStream>(volume, range);
-    }
-    // The stream keeps what it needs (the payloads, the column lists, the owner and solid
-    // planes as changes); the grids can go, before the tones are allocated.
-    volume.object.reset();
-    volume.ownerRuns.reset();
-    for (auto& g : volume.solids) g.reset();
-    volume.surface.reset();
-    volume.color.reset();
-    volume.alpha.reset();
-    for (auto& t : volume.tone) t.reset();
-    const PayloadTable& payloads = stream->payloads();
+    const int32_t streamEnd = std::min(plan.zEnd + 1, dims.z);
 
-    std::vector<ToneValues> tones;
-    {
-        StageTimer timer("separate");
-        const Separator separator(settings.profile);
-        tones = separatePayloads(separator, payloads, *volume.surfaceRgba);
-        volume.surfaceRgba.reset();
+    // Objects whose every surface voxel has one tone known now are streamed in bands; the
+    // others are held whole (docs/banded-stream.md).
+    const std::vector<std::optional<ToneValues>> known = knownTones(objects, separator);
+    std::vector<char> banded(objects.size(), 0), held(objects.size(), 0);
+    bool anyBanded = false, anyHeld = false;
+    for (size_t o = 0; o < objects.size(); ++o) {
+        if (table[o].surfaceVoxels == 0) continue; // owns no voxel, or none with a payload
+        (known[o] ? banded : held)[o] = 1;
+        (known[o] ? anyBanded : anyHeld) = true;
     }
-    {
+
+    // The held objects: voxelized whole, one stream over all slices, their tones once.
+    std::unique_ptr<SliceStream> heldStream;
+    std::vector<ToneValues> heldTones;
+    if (anyHeld) {
+        SurfaceVolume volume = voxelizeSlices(*prelude, 0, dims.z, held);
+        SliceStreamOptions range;
+        range.zBegin = plan.streamBegin;
+        range.zEnd = streamEnd;
+        range.payloadRgba = false; // separated from volume.surfaceRgba below
+        {
+            StageTimer timer("columns");
+            heldStream = std::make_unique<SliceStream>(volume, range);
+        }
+        releaseGrids(volume);
+        {
+            StageTimer timer("separate");
+            heldTones = separatePayloads(separator, heldStream->payloads(), *volume.surfaceRgba);
+        }
         const std::vector<uint32_t> cap =
-            capPayloads(payloads, tones, settings.halftone.threshold);
-        const double capMm = distanceCap(settings.halftone.nearDepthMm);
-        stream->setDistanceCap(capMm, cap);
-        char line[160];
-        std::snprintf(line, sizeof line,
-                      "print: distances exact up to %.4g mm for %td of %zu objects (one deep "
-                      "τ each), everywhere for the others",
-                      capMm,
-                      std::count_if(cap.begin(), cap.end(),
-                                    [](uint32_t p) { return p != kNoPayload; }),
-                      volume.objects.size());
-        logVerbose(line);
+            capPayloads(heldStream->payloads(), heldTones, settings.halftone.threshold);
+        heldStream->setDistanceCap(capMm, cap);
+        logVerbose("print: " + std::to_string(std::count(held.begin(), held.end(), 1)) +
+                   " objects held whole (their surface tones vary), distances exact up to " +
+                   formatShort(capMm) + " mm for " +
+                   std::to_string(std::count_if(cap.begin(), cap.end(),
+                                                [](uint32_t p) { return p != kNoPayload; })) +
+                   " of them");
     }
+
+    // The banded objects: a stream per band of slices, from a voxelization of the band and
+    // the slices within the cap's reach of it. Its payloads follow the held ones in a tone
+    // table of the band; bands alternate between two tables, so that one band's table is
+    // rewritten only after every slice of the band before it has been halftoned.
+    const int32_t reach = bandReach(capMm, voxelSize.z);
+    const uint32_t heldCount = uint32_t(heldTones.size());
+    std::array<std::vector<ToneValues>, 2> bandTones;
+    std::unique_ptr<SliceStream> bandStream;
+    int32_t bandEnd = plan.streamBegin, bandIndex = -1;
+    auto openBand = [&](int32_t b0) {
+        const int32_t b1 = std::min(streamEnd, b0 + kBandSlices);
+        bandStream.reset();
+        SurfaceVolume volume = voxelizeSlices(*prelude, b0 - reach, b1 + reach, banded);
+        SliceStreamOptions range;
+        range.zBegin = b0;
+        range.zEnd = b1;
+        range.payloadRgba = false;
+        range.payloadBase = heldCount;
+        {
+            StageTimer timer("columns");
+            bandStream = std::make_unique<SliceStream>(volume, range);
+        }
+        releaseGrids(volume);
+        bandIndex++;
+        std::vector<ToneValues>& tones = bandTones[size_t(bandIndex % 2)];
+        if (tones.size() < heldCount) tones = heldTones;
+        tones.resize(heldCount);
+        {
+            StageTimer timer("separate");
+            const std::vector<ToneValues> own =
+                separatePayloads(separator, bandStream->payloads(), *volume.surfaceRgba);
+            tones.insert(tones.end(), own.begin(), own.end());
+        }
+        // Deep voxels of a banded object take its known tone, from an entry of its own (the
+        // band may hold none of its surface voxels).
+        std::vector<uint32_t> cap(objects.size() + 1, kNoPayload);
+        for (size_t o = 0; o < objects.size(); ++o)
+            if (banded[o]) {
+                cap[o + 1] = uint32_t(tones.size());
+                tones.push_back(*known[o]);
+            }
+        bandStream->setDistanceCap(capMm, cap);
+        bandEnd = b1;
+    };
+    if (anyBanded)
+        logVerbose("print: " + std::to_string(std::count(banded.begin(), banded.end(), 1)) +
+                   " objects of one known tone each, streamed in bands of " +
+                   std::to_string(kBandSlices) + " slices (voxelized " + std::to_string(reach) +
+                   " slices beyond each band), distances exact up to " + formatShort(capMm) +
+                   " mm");
 
     MaterialVolumeInfo info =
         materialInfo(settings.printer, glm::ivec3(W, H, plan.zEnd - plan.zBegin),
-                     volume.voxelSize,
-                     volume.originMm + glm::dvec3(0.0, 0.0, plan.zBegin * volume.voxelSize.z),
+                     voxelSize,
+                     plan.voxelize.originMm + glm::dvec3(0.0, 0.0, plan.zBegin * voxelSize.z),
                      halftoner.metadata());
     GcvfOptions gcvfOptions = settings.gcvf;
     gcvfOptions.commandLine = commandLine;
     GcvfWriter writer(output, info, gcvfOptions);
 
     std::vector<Slice> ring(kRing);
-    auto sliceOf = [&](int32_t z) -> Slice& { return ring[size_t(z - plan.streamBegin) % kRing]; };
+    // The tone table each ring slot's payloads index.
+    std::vector<const std::vector<ToneValues>*> ringTones(kRing, nullptr);
+    auto slotOf = [&](int32_t z) { return size_t(z - plan.streamBegin) % kRing; };
+    auto sliceOf = [&](int32_t z) -> Slice& { return ring[slotOf(z)]; };
+    Slice heldSlice; // the held objects' slice, laid over the banded one
     // A material slice in flight between stages 2 and 3 (z < 0: none).
     struct Material {
         int32_t z = -1;
@@ -308,7 +476,9 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
         b->voxels.resize(n);
         pool.push(b.get());
     }
-    auto view = [&](const Slice& s) {
+    auto view = [&](int32_t z) {
+        const Slice& s = sliceOf(z);
+        const std::vector<ToneValues>& tones = *ringTones[slotOf(z)];
         HalftoneSlice h;
         h.z = s.z;
         h.object = s.object.data();
@@ -324,7 +494,6 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
     std::once_flag firstSlice;
     Progress progress("print", uint64_t(plan.zEnd - plan.zBegin));
     int32_t nextZ = plan.streamBegin;
-    const int32_t streamEnd = range.zEnd;
     bool flushed = false;
     // A token is the z of the slice the stream produced (or streamEnd for the flush token);
     // stage 2 turns it into the material slice it finished (or nullptr for none).
@@ -334,10 +503,21 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
             tbb::filter_mode::serial_in_order,
             [&](tbb::flow_control& fc) -> int32_t {
                 if (nextZ < streamEnd) {
+                    if (anyBanded && nextZ >= bandEnd) openBand(nextZ);
                     const Clock::time_point t0 = Clock::now();
-                    if (!stream->next(sliceOf(nextZ)))
+                    Slice& slice = sliceOf(nextZ);
+                    const bool ok = anyBanded ? bandStream->next(slice) : heldStream->next(slice);
+                    if (ok && anyBanded && anyHeld) {
+                        if (!heldStream->next(heldSlice) || heldSlice.z != nextZ)
+                            throw Error("print: the held objects' stream is not at slice " +
+                                        std::to_string(nextZ));
+                        overlay(heldSlice, slice);
+                    }
+                    if (!ok || slice.z != nextZ)
                         throw Error("print: the slice stream ended before slice " +
                                     std::to_string(nextZ));
+                    ringTones[slotOf(nextZ)] =
+                        anyBanded ? &bandTones[size_t(bandIndex % 2)] : &heldTones;
                     distanceSeconds +=
                         std::chrono::duration<double>(Clock::now() - t0).count();
                     return nextZ++;
@@ -360,10 +540,10 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
                     // Never empty: each live token holds at most one buffer.
                     if (!pool.try_pop(m)) throw Error("print: no free material buffer");
                     m->z = done >= plan.zBegin ? done : -1;
-                    const HalftoneSlice current = view(sliceOf(done));
+                    const HalftoneSlice current = view(done);
                     HalftoneSlice next;
                     const bool hasNext = z < streamEnd;
-                    if (hasNext) next = view(sliceOf(z));
+                    if (hasNext) next = view(z);
                     halftoner.process(current, hasNext ? &next : nullptr, m->voxels.data());
                     halftoneSeconds +=
                         std::chrono::duration<double>(Clock::now() - t0).count();

@@ -193,8 +193,6 @@ struct BlockResult {
     std::array<uint32_t, kLeaf * kLeaf + 1> ownerStart{};
     std::vector<OwnerRuns::Run> ownerRuns;
     std::array<TreePieces<openvdb::FloatTree>, 5> tone; // only for objects with cmykg
-    std::vector<uint64_t> owned, surfaceCount;
-    std::vector<char> boundaryShared;
 };
 
 struct ObjectContext {
@@ -255,12 +253,19 @@ VoxelizePlan planVoxelization(const std::vector<VoxelizeObject>& objects,
     if (objects.empty()) throw InputError("voxelize: nothing to voxelize (no objects)");
     glm::dvec3 lo(1e300), hi(-1e300);
     double surfaceEstimate = 0, meshBytes = 0;
+    std::vector<double> objectSurface;
+    std::vector<std::pair<double, double>> objectZ;
     for (const auto& o : objects) {
         const MeshPart& m = o.mesh;
+        const double before = surfaceEstimate;
+        double zlo = 1e300, zhi = -1e300;
         for (const auto& p : m.positions) {
             lo = glm::min(lo, p);
             hi = glm::max(hi, p);
+            zlo = std::min(zlo, p.z);
+            zhi = std::max(zhi, p.z);
         }
+        objectZ.emplace_back(zlo, zhi);
         for (const auto& t : m.triangles) {
             // Area projected on each axis over the voxel face it pierces: about the number of
             // surface voxels this triangle makes.
@@ -270,9 +275,15 @@ VoxelizePlan planVoxelization(const std::vector<VoxelizeObject>& objects,
                                std::abs(n.z) / (v.x * v.y);
         }
         meshBytes += double(m.positions.size()) * 48 + double(m.triangles.size()) * 80;
+        objectSurface.push_back(surfaceEstimate - before);
     }
     VoxelizePlan plan;
     plan.originMm = lo;
+    plan.objectSurfaceVoxels = std::move(objectSurface);
+    for (const auto& [zlo, zhi] : objectZ)
+        plan.objectSlices.emplace_back(std::max(0.0, std::floor((zlo - lo.z) / v.z)),
+                                       std::ceil((zhi - lo.z) / v.z));
+    plan.meshBytes = meshBytes;
     const glm::dvec3 extent = (hi - lo) / v;
     for (int a = 0; a < 3; ++a) {
         const double n = std::max(1.0, std::ceil(extent[a] - 1e-9));
@@ -305,12 +316,61 @@ VoxelizePlan planVoxelization(const std::vector<VoxelizeObject>& objects,
     return plan;
 }
 
-SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSettings& settings,
-                       TextureSampler& textures) {
-    const VoxelizePlan plan = planVoxelization(objects, settings);
-    const PrintGrid grid{plan.originMm, settings.voxelSize, plan.dims};
+/// What prepareVoxelization computes once and every voxelizeSlices call reads.
+struct VoxelizePrelude::Impl {
+    std::vector<VoxelizeObject>* objects = nullptr;
+    VoxelizeSettings settings;
+    VoxelizePlan plan;
+    PrintGrid grid;
+    std::vector<ObjectContext> ctx;
+    // Blocks of 8 × 8 columns that hold any inside voxel, and per block the objects with
+    // inside voxels there in priority order (blockObjects[blockStart[b] .. blockStart[b + 1])),
+    // so that a column visits the objects that can own it, not every object of the print.
+    std::vector<uint64_t> blocks;
+    std::vector<uint32_t> blockStart, blockObjects;
+    std::vector<std::pair<int32_t, int32_t>> blockZ; // slices [first, last) of a block's runs
+    std::vector<ObjectInfo> info;                    // the whole print's object table
+    std::vector<std::pair<int32_t, int32_t>> ownedZ; // per object: slices [first, last) owned
+    int solidSlots = 0;
+    bool anyTone = false;
+
+    /// The objects of block b in priority order.
+    std::pair<const uint32_t*, const uint32_t*> objectsOf(size_t b) const {
+        return {blockObjects.data() + blockStart[b], blockObjects.data() + blockStart[b + 1]};
+    }
+    RunSpan columnRuns(size_t o, int32_t i, int32_t j) const {
+        if (i < 0 || j < 0 || i >= grid.dims.x || j >= grid.dims.y) return RunSpan{};
+        const auto [b, e] = ctx[o].inside.column(i, j);
+        return RunSpan(b, e);
+    }
+};
+
+VoxelizePrelude::VoxelizePrelude() : mImpl(std::make_unique<Impl>()) {}
+VoxelizePrelude::~VoxelizePrelude() = default;
+const VoxelizePlan& VoxelizePrelude::plan() const {
+    return mImpl->plan;
+}
+const std::vector<ObjectInfo>& VoxelizePrelude::objects() const {
+    return mImpl->info;
+}
+std::pair<int32_t, int32_t> VoxelizePrelude::ownedSlices(size_t index) const {
+    return mImpl->ownedZ.at(index);
+}
+
+std::unique_ptr<VoxelizePrelude> prepareVoxelization(std::vector<VoxelizeObject>& objects,
+                                                     const VoxelizeSettings& settings,
+                                                     TextureSampler& textures) {
+    auto prelude = std::make_unique<VoxelizePrelude>();
+    VoxelizePrelude::Impl& P = *prelude->mImpl;
+    P.objects = &objects;
+    P.settings = settings;
+    P.plan = planVoxelization(objects, settings);
+    const VoxelizePlan& plan = P.plan;
+    P.grid = PrintGrid{plan.originMm, settings.voxelSize, plan.dims};
+    const PrintGrid& grid = P.grid;
     const size_t n = objects.size();
-    std::vector<ObjectContext> ctx(n);
+    P.ctx.resize(n);
+    std::vector<ObjectContext>& ctx = P.ctx;
 
     {
         StageTimer timer("repair");
@@ -361,50 +421,129 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
         return volume[a] < volume[b];
     });
 
-    // Blocks of 8 × 8 columns that hold any inside voxel.
-    std::vector<uint64_t> blocks;
-    for (const auto& c : ctx)
-        c.inside.forEachRunColumn([&](int32_t i, int32_t j) {
-            blocks.push_back((uint64_t(uint32_t(j / kLeaf)) << 32) | uint32_t(i / kLeaf));
-        });
-    std::sort(blocks.begin(), blocks.end());
-    blocks.erase(std::unique(blocks.begin(), blocks.end()), blocks.end());
+    std::vector<uint64_t>& blocks = P.blocks;
+    std::vector<uint32_t>& blockStart = P.blockStart;
+    std::vector<uint32_t>& blockObjects = P.blockObjects;
+    {
+        std::vector<uint32_t> rank(n);
+        for (size_t r = 0; r < n; ++r) rank[order[r]] = uint32_t(r);
+        std::vector<std::pair<uint64_t, uint32_t>> pairs; // (block, rank)
+        std::vector<uint64_t> own;
+        for (size_t o = 0; o < n; ++o) {
+            own.clear();
+            ctx[o].inside.forEachRunColumn([&](int32_t i, int32_t j) {
+                const uint64_t key = (uint64_t(uint32_t(j / kLeaf)) << 32) | uint32_t(i / kLeaf);
+                if (own.empty() || own.back() != key) own.push_back(key);
+            });
+            std::sort(own.begin(), own.end());
+            own.erase(std::unique(own.begin(), own.end()), own.end());
+            for (const uint64_t key : own) pairs.emplace_back(key, rank[o]);
+        }
+        std::sort(pairs.begin(), pairs.end());
+        blockObjects.reserve(pairs.size());
+        for (size_t k = 0; k < pairs.size(); ++k) {
+            if (k == 0 || pairs[k].first != pairs[k - 1].first) {
+                blocks.push_back(pairs[k].first);
+                blockStart.push_back(uint32_t(blockObjects.size()));
+            }
+            blockObjects.push_back(uint32_t(order[pairs[k].second]));
+        }
+        blockStart.push_back(uint32_t(blockObjects.size()));
+    }
+    auto objectsOf = [&](size_t b) { return P.objectsOf(b); };
+    auto columnRuns = [&](size_t o, int32_t i, int32_t j) { return P.columnRuns(o, i, j); };
 
-    auto columnRuns = [&](size_t o, int32_t i, int32_t j) {
-        if (i < 0 || j < 0 || i >= grid.dims.x || j >= grid.dims.y) return RunSpan{};
-        const auto [b, e] = ctx[o].inside.column(i, j);
-        return RunSpan(b, e);
-    };
-
-    // Which objects lose voxels to higher-priority ones: those get a solid grid.
+    // The ownership geometry of the whole print, from the column runs alone (no voxel is
+    // made): which objects lose voxels to higher-priority ones (those get a solid grid),
+    // whose boundary layer others own, how many voxels each owns and has on its surface, and
+    // the slices each block and object spans. voxelizeSlices then needs none of it from the
+    // slices it is not asked for.
     {
         StageTimer timer("overlap");
-        std::vector<char> overlapped(n, 0);
-        tbb::enumerable_thread_specific<std::vector<char>> local(std::vector<char>(n, 0));
+        struct Counts {
+            std::vector<char> lost, shared;
+            std::vector<uint64_t> owned, surface;
+            std::vector<std::pair<int32_t, int32_t>> ownedZ;
+        };
+        tbb::enumerable_thread_specific<Counts> local([n] {
+            Counts c;
+            c.lost.assign(n, 0);
+            c.shared.assign(n, 0);
+            c.owned.assign(n, 0);
+            c.surface.assign(n, 0);
+            c.ownedZ.assign(n, {INT32_MAX, INT32_MIN});
+            return c;
+        });
+        P.blockZ.assign(blocks.size(), {INT32_MAX, INT32_MIN});
         tbb::parallel_for(size_t(0), blocks.size(), [&](size_t b) {
-            auto& lost = local.local();
-            Runs covered, next, common;
+            Counts& counts = local.local();
+            Runs covered, next, common, owned, interior, boundary;
             const int32_t bi = int32_t(blocks[b] & 0xffffffffu), bj = int32_t(blocks[b] >> 32);
+            const auto [first, last] = objectsOf(b);
+            std::pair<int32_t, int32_t>& span = P.blockZ[b];
             for (int c = 0; c < kLeaf * kLeaf; ++c) {
                 const int32_t i = bi * kLeaf + (c >> 3), j = bj * kLeaf + (c & 7);
                 covered.clear();
-                for (const size_t o : order) {
+                for (const uint32_t* it = first; it != last; ++it) {
+                    const size_t o = *it;
                     const RunSpan s = columnRuns(o, i, j);
                     if (s.empty()) continue;
-                    if (!lost[o]) {
+                    span.first = std::min(span.first, s.begin()->k0);
+                    span.second = std::max(span.second, (s.end() - 1)->k1);
+                    if (!counts.lost[o]) {
                         intersect(s, covered, common);
-                        if (!common.empty()) lost[o] = 1;
+                        if (!common.empty()) counts.lost[o] = 1;
                     }
+                    subtract(s, covered, owned);
                     unite(covered, s, next);
                     covered.swap(next);
+                    erodeZ(s, interior);
+                    const int32_t di[4] = {-1, 1, 0, 0}, dj[4] = {0, 0, -1, 1};
+                    for (int n4 = 0; n4 < 4 && !interior.empty(); ++n4) {
+                        intersect(interior, columnRuns(o, i + di[n4], j + dj[n4]), next);
+                        interior.swap(next);
+                    }
+                    if (!counts.shared[o]) {
+                        // The solid's boundary layer minus what o owns: owned by others.
+                        subtract(s, interior, next);
+                        subtract(next, owned, boundary);
+                        if (!boundary.empty()) counts.shared[o] = 1;
+                    }
+                    if (owned.empty()) continue;
+                    for (const ZRun& r : owned) counts.owned[o] += uint64_t(r.k1 - r.k0);
+                    counts.ownedZ[o].first = std::min(counts.ownedZ[o].first, owned.front().k0);
+                    counts.ownedZ[o].second = std::max(counts.ownedZ[o].second, owned.back().k1);
+                    subtract(owned, interior, next);
+                    for (const ZRun& r : next) counts.surface[o] += uint64_t(r.k1 - r.k0);
                 }
             }
         });
-        for (const auto& l : local)
-            for (size_t o = 0; o < n; ++o) overlapped[o] |= l[o];
+        P.info.resize(n);
+        P.ownedZ.assign(n, {INT32_MAX, INT32_MIN});
+        for (size_t o = 0; o < n; ++o) {
+            ObjectInfo& info = P.info[o];
+            info.id = int32_t(o + 1);
+            info.name = objects[o].name;
+            info.priority = objects[o].priority;
+            info.source = objects[o].source;
+        }
+        std::vector<char> overlapped(n, 0);
+        for (const Counts& c : local)
+            for (size_t o = 0; o < n; ++o) {
+                overlapped[o] |= c.lost[o];
+                P.info[o].boundaryShared = P.info[o].boundaryShared || c.shared[o];
+                P.info[o].ownedVoxels += c.owned[o];
+                P.info[o].surfaceVoxels += c.surface[o];
+                P.ownedZ[o].first = std::min(P.ownedZ[o].first, c.ownedZ[o].first);
+                P.ownedZ[o].second = std::max(P.ownedZ[o].second, c.ownedZ[o].second);
+            }
         int slots = 0;
         for (size_t o = 0; o < n; ++o)
-            if (overlapped[o]) ctx[o].solidSlot = slots++;
+            if (overlapped[o]) {
+                ctx[o].solidSlot = slots++;
+                P.info[o].hasSolidGrid = true;
+            }
+        P.solidSlots = slots;
     }
 
     {
@@ -415,14 +554,37 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
         }
     }
 
-    const bool anyTone = std::any_of(objects.begin(), objects.end(),
-                                     [](const VoxelizeObject& o) { return bool(o.cmykg); });
+    P.anyTone = std::any_of(objects.begin(), objects.end(),
+                            [](const VoxelizeObject& o) { return bool(o.cmykg); });
+    return prelude;
+}
+
+SurfaceVolume voxelizeSlices(const VoxelizePrelude& prelude, int32_t z0, int32_t z1,
+                             const std::vector<char>& include) {
+    const VoxelizePrelude::Impl& P = *prelude.mImpl;
+    const std::vector<VoxelizeObject>& objects = *P.objects;
+    const VoxelizeSettings& settings = P.settings;
+    const VoxelizePlan& plan = P.plan;
+    const PrintGrid& grid = P.grid;
+    const std::vector<ObjectContext>& ctx = P.ctx;
+    const std::vector<uint64_t>& blocks = P.blocks;
+    const size_t n = objects.size();
+    if (!include.empty() && include.size() != n)
+        throw Error("voxelize: the object selection has " + std::to_string(include.size()) +
+                    " entries for " + std::to_string(n) + " objects");
+    z0 = std::max(z0, 0);
+    z1 = std::min(z1, plan.dims.z);
+    auto objectsOf = [&](size_t b) { return P.objectsOf(b); };
+    auto columnRuns = [&](size_t o, int32_t i, int32_t j) { return P.columnRuns(o, i, j); };
+    auto included = [&](size_t o) { return include.empty() || include[o] != 0; };
+    // Runs clipped to the slices asked for.
+    auto clipped = [&](const ZRun& r) { return ZRun{std::max(r.k0, z0), std::min(r.k1, z1)}; };
+    const bool anyTone = P.anyTone;
     const glm::dvec3 vs = settings.voxelSize;
     const double reach = std::max({vs.x, vs.y, vs.z}) * (1.0 + 1e-6);
     const glm::dvec3 printLo = plan.originMm;
     const glm::dvec3 printSize = glm::dvec3(plan.dims) * vs;
-    int solidSlots = 0;
-    for (const auto& c : ctx) solidSlots += c.solidSlot >= 0;
+    const int solidSlots = P.solidSlots;
 
     std::vector<BlockResult> results(blocks.size());
     {
@@ -438,9 +600,12 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
             for (size_t b = range.begin(); b != range.end(); ++b) {
                 BlockResult& res = results[b];
                 res.solids.resize(size_t(solidSlots));
-                res.owned.assign(n, 0);
-                res.surfaceCount.assign(n, 0);
-                res.boundaryShared.assign(n, 0);
+                if (P.blockZ[b].second <= z0 || P.blockZ[b].first >= z1) {
+                    progress.advance(); // no run of the block reaches the slices asked for
+                    continue;
+                }
+                const auto [first, last] = objectsOf(b);
+                const size_t k = size_t(last - first);
                 const int32_t bi = int32_t(blocks[b] & 0xffffffffu);
                 const int32_t bj = int32_t(blocks[b] >> 32);
 
@@ -452,37 +617,38 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
                     const int32_t i = bi * kLeaf + (c >> 3), j = bj * kLeaf + (c & 7);
                     if (i >= grid.dims.x || j >= grid.dims.y) continue;
                     covered.clear();
-                    for (const size_t o : order) {
+                    for (size_t q = 0; q < k; ++q) {
+                        const size_t o = first[q];
                         const RunSpan s = columnRuns(o, i, j);
                         if (s.empty()) continue;
                         subtract(s, covered, owned);
                         unite(covered, s, next);
                         covered.swap(next);
+                        if (!included(o)) continue;
                         if (ctx[o].solidSlot >= 0)
-                            for (const ZRun& r : s)
-                                solidCols[size_t(ctx[o].solidSlot) * 64 + size_t(c)].push_back(
-                                    {r.k0, r.k1, true});
+                            for (const ZRun& r : s) {
+                                const ZRun w = clipped(r);
+                                if (w.k0 < w.k1)
+                                    solidCols[size_t(ctx[o].solidSlot) * 64 + size_t(c)]
+                                        .push_back({w.k0, w.k1, true});
+                            }
+                        if (owned.empty()) continue;
                         erodeZ(s, interior);
                         const int32_t di[4] = {-1, 1, 0, 0}, dj[4] = {0, 0, -1, 1};
                         for (int n4 = 0; n4 < 4 && !interior.empty(); ++n4) {
                             intersect(interior, columnRuns(o, i + di[n4], j + dj[n4]), next);
                             interior.swap(next);
                         }
-                        if (!res.boundaryShared[o]) {
-                            // The solid's boundary layer minus what o owns: owned by others.
-                            subtract(s, interior, next);
-                            subtract(next, owned, boundary);
-                            if (!boundary.empty()) res.boundaryShared[o] = 1;
-                        }
-                        if (owned.empty()) continue;
                         for (const ZRun& r : owned) {
-                            ownerCols[c].push_back({r.k0, r.k1, int32_t(o + 1)});
-                            res.owned[o] += uint64_t(r.k1 - r.k0);
+                            const ZRun w = clipped(r);
+                            if (w.k0 < w.k1) ownerCols[c].push_back({w.k0, w.k1, int32_t(o + 1)});
                         }
                         subtract(owned, interior, next);
-                        for (const ZRun& r : next)
-                            for (int32_t k = r.k0; k < r.k1; ++k)
-                                surfaceVoxels.push_back({openvdb::Coord(i, j, k), int32_t(o)});
+                        for (const ZRun& r : next) {
+                            const ZRun w = clipped(r);
+                            for (int32_t z = w.k0; z < w.k1; ++z)
+                                surfaceVoxels.push_back({openvdb::Coord(i, j, z), int32_t(o)});
+                        }
                     }
                     std::sort(ownerCols[c].begin(), ownerCols[c].end(),
                               [](const auto& x, const auto& y) { return x.k0 < y.k0; });
@@ -618,11 +784,9 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
                     }
                     if (objects[size_t(o)].shader)
                         objects[size_t(o)].shader->shade(samples.data(), samples.size());
-                    for (size_t v = s; v < e; ++v) {
+                    for (size_t v = s; v < e; ++v)
                         rgba[v] = glm::clamp(samples[v - s].rgba, glm::vec4(0.0f),
                                              glm::vec4(1.0f));
-                        res.surfaceCount[size_t(o)]++;
-                    }
                     s = e;
                 }
 
@@ -710,15 +874,7 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
             g->setName("solid." + std::to_string(o + 1));
             out.solids.push_back(g);
         }
-        for (size_t o = 0; o < n; ++o) {
-            ObjectInfo info;
-            info.id = int32_t(o + 1);
-            info.name = objects[o].name;
-            info.priority = objects[o].priority;
-            info.source = objects[o].source;
-            info.hasSolidGrid = ctx[o].solidSlot >= 0;
-            out.objects.push_back(info);
-        }
+        out.objects = P.info;
         // Each grid takes its pieces from every block in block order, the grids side by side.
         std::vector<std::function<void()>> grids;
         auto pieces = [&](auto member, auto& tree, bool prune) {
@@ -782,12 +938,7 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
                 out.surfaceRgba->finish();
             });
         tbb::parallel_for(size_t(0), grids.size(), [&](size_t g) { grids[g](); });
-        for (const BlockResult& r : results)
-            for (size_t o = 0; o < n; ++o) {
-                out.objects[o].ownedVoxels += r.owned[o];
-                out.objects[o].surfaceVoxels += r.surfaceCount[o];
-                out.objects[o].boundaryShared = out.objects[o].boundaryShared || r.boundaryShared[o];
-            }
+
         results.clear();
     }
     out.object->setName("object");
@@ -806,6 +957,13 @@ SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSetti
         }
     out.object->setGridClass(openvdb::GRID_UNKNOWN);
     return out;
+}
+
+SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSettings& settings,
+                       TextureSampler& textures) {
+    const std::unique_ptr<VoxelizePrelude> prelude =
+        prepareVoxelization(objects, settings, textures);
+    return voxelizeSlices(*prelude, 0, prelude->plan().dims.z);
 }
 
 } // namespace metamer

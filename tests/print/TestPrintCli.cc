@@ -80,6 +80,53 @@ void expectPrintEqualsTheChain(const CliSandbox& box) {
     EXPECT_TRUE(contains(p.err, "layers")) << p.err;
 }
 
+// Objects of one known tone are streamed in bands of 256 slices, each voxelized with the
+// slices within the cap's reach: at 9 mm the nested scene has 333 slices, two bands, and the
+// chain (one stream over the whole surface) is the oracle.
+TEST(PrintCli, LayersEqualTheChainedToolsAcrossBands) {
+    CliSandbox box;
+    writeNestedScene(box, 9.0);
+    expectPrintEqualsTheChain(box);
+}
+
+/// A tube (square, outer half-width a, inner b, slices z0..z1) with outward triangles.
+TextMesh tubeMesh(double a, double b, double z0, double z1) {
+    TextMesh m;
+    const double xs[4] = {-1, 1, 1, -1}, ys[4] = {-1, -1, 1, 1}; // counter-clockwise from +z
+    for (const double r : {a, b})
+        for (const double z : {z0, z1})
+            for (int k = 0; k < 4; ++k) m.positions.push_back({r * xs[k], r * ys[k], z});
+    // Vertex of ring (outer 0 / inner 1), end (z0 0 / z1 1), corner k.
+    auto v = [](unsigned ring, unsigned end, unsigned k) { return ring * 8 + end * 4 + k % 4; };
+    auto quad = [&](unsigned p, unsigned q, unsigned r, unsigned s) {
+        m.triangles.push_back({p, q, r});
+        m.triangles.push_back({p, r, s});
+    };
+    for (unsigned k = 0; k < 4; ++k) {
+        quad(v(0, 0, k), v(0, 0, k + 1), v(0, 1, k + 1), v(0, 1, k)); // outer wall, outward
+        quad(v(1, 0, k), v(1, 1, k), v(1, 1, k + 1), v(1, 0, k + 1)); // inner wall, inward
+        quad(v(0, 1, k), v(0, 1, k + 1), v(1, 1, k + 1), v(1, 1, k)); // top ring, up
+        quad(v(0, 0, k), v(1, 0, k), v(1, 0, k + 1), v(0, 0, k + 1)); // bottom ring, down
+    }
+    return m;
+}
+
+// A tall core whose sides a tube of higher priority owns: its only surface voxels are its top
+// and bottom, so the middle band's voxelization holds none of them, and its deep voxels must
+// still take its tone (a stand-in payload of the band), as the chain gives them.
+TEST(PrintCli, ABandWithoutAnObjectsSurfaceStillCapsItsDeepVoxels) {
+    CliSandbox box;
+    box.write("core.obj", objText(boxMesh({-1, -1, -10}, {1, 1, 10})));
+    box.write("tube.obj", objText(tubeMesh(1.2, 0.8, -9, 9)));
+    box.write("scene.json",
+              "{\"size\": 20, \"objects\": ["
+              "{\"mesh\": \"core.obj\", \"priority\": 0, \"cmykg\": [0.1, 0.2, 0.3, 0.0, 0.9]},"
+              "{\"mesh\": \"tube.obj\", \"priority\": 1, \"rgba\": [0.2, 0.5, 0.8, 0.6]}]}");
+    // (γ 0.9: a deep voxel is clear with probability 0.8, so white in place of the stand-in
+    // payload's threshold would change every middle layer.)
+    expectPrintEqualsTheChain(box);
+}
+
 TEST(PrintCli, ShardsAndThreadCountsGiveTheSameLayers) {
     CliSandbox box;
     writeNestedScene(box);

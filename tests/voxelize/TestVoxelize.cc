@@ -404,3 +404,76 @@ TEST(Voxelize, AgreesWithMeshToVolumeOnARealClosedMesh) {
     ASSERT_GT(compared, 500000u);
     EXPECT_GE(double(agree) / double(compared), 0.999) << agree << " of " << compared;
 }
+
+// voxelizeSlices(z0, z1, include) is voxelize() clipped: the same surface voxels with the same
+// colours, the same owners and solids, in the window and for the chosen objects only; nothing
+// elsewhere; the whole print's object table.
+TEST(Voxelize, SlicesOfAVoxelizationAreTheWholeOneClipped) {
+    std::vector<VoxelizeObject> objects = {
+        object("shell", makeBox({0, 0, 0}, {1, 1, 1})),
+        object("core", makeSphere({0.5, 0.45, 0.55}, 0.3, 3))};
+    objects[0].rgba = glm::vec4(0.2f, 0.4f, 0.6f, 0.5f);
+    objects[1].mesh.vertexColors.assign(objects[1].mesh.positions.size(),
+                                       glm::vec4(0.9f, 0.1f, 0.3f, 1));
+    for (size_t i = 0; i < objects[1].mesh.positions.size(); ++i)
+        objects[1].mesh.vertexColors[i].g = float(objects[1].mesh.positions[i].z);
+    VoxelizeSettings settings;
+    settings.voxelSize = glm::dvec3(0.02, 0.025, 0.015);
+    TextureSampler textures;
+    std::vector<VoxelizeObject> copy = objects;
+    const SurfaceVolume whole = voxelize(copy, settings, textures);
+    const auto prelude = prepareVoxelization(objects, settings, textures);
+    ASSERT_EQ(prelude->objects().size(), 2u);
+    const int32_t D = whole.dims.z;
+    for (size_t o = 0; o < 2; ++o) {
+        EXPECT_EQ(prelude->objects()[o].surfaceVoxels, whole.objects[o].surfaceVoxels);
+        EXPECT_EQ(prelude->objects()[o].ownedVoxels, whole.objects[o].ownedVoxels);
+        EXPECT_EQ(prelude->objects()[o].hasSolidGrid, whole.objects[o].hasSolidGrid);
+        EXPECT_EQ(prelude->objects()[o].boundaryShared, whole.objects[o].boundaryShared);
+    }
+    const struct {
+        int32_t z0, z1;
+        std::vector<char> include;
+    } windows[] = {{0, D, {}}, {-5, 17, {}}, {20, 41, {1, 1}}, {23, 47, {0, 1}},
+                   {31, D + 9, {1, 0}}, {D / 2, D / 2 + 1, {}}};
+    for (const auto& w : windows) {
+        const SurfaceVolume part = voxelizeSlices(*prelude, w.z0, w.z1, w.include);
+        auto wanted = [&](const openvdb::Coord& q, int32_t id) {
+            return q.z() >= w.z0 && q.z() < w.z1 && id > 0 &&
+                   (w.include.empty() || w.include[size_t(id - 1)]);
+        };
+        uint64_t expected = 0, matched = 0;
+        const auto color = part.color->getConstAccessor();
+        const auto alpha = part.alpha->getConstAccessor();
+        const auto owner = part.object->getConstAccessor();
+        for (auto it = whole.surface->cbeginValueOn(); it; ++it) {
+            const openvdb::Coord q = it.getCoord();
+            if (!wanted(q, whole.object->tree().getValue(q))) continue;
+            ++expected;
+            matched += part.surface->tree().isValueOn(q) &&
+                       color.getValue(q) == whole.color->tree().getValue(q) &&
+                       alpha.getValue(q) == whole.alpha->tree().getValue(q) &&
+                       owner.getValue(q) == whole.object->tree().getValue(q);
+        }
+        EXPECT_GT(expected, 0u) << w.z0 << ":" << w.z1;
+        EXPECT_EQ(matched, expected) << w.z0 << ":" << w.z1;
+        EXPECT_EQ(uint64_t(part.surface->activeVoxelCount()), expected) << w.z0 << ":" << w.z1;
+        // Owners and the shell's solid, voxel by voxel over the whole box.
+        uint64_t ownerDiffs = 0, solidDiffs = 0;
+        const auto solid = part.solids.at(0)->getConstAccessor();
+        for (int32_t k = 0; k < D; ++k)
+            for (int32_t j = 0; j < whole.dims.y; ++j)
+                for (int32_t i = 0; i < whole.dims.x; ++i) {
+                    const openvdb::Coord q(i, j, k);
+                    const int32_t id = whole.object->tree().getValue(q);
+                    ownerDiffs += owner.getValue(q) != (wanted(q, id) ? id : 0);
+                    const bool inShell = whole.solids[0]->tree().getValue(q) && wanted(q, 1);
+                    solidDiffs += solid.getValue(q) != inShell;
+                }
+        EXPECT_EQ(ownerDiffs, 0u) << w.z0 << ":" << w.z1;
+        EXPECT_EQ(solidDiffs, 0u) << w.z0 << ":" << w.z1;
+        ASSERT_EQ(part.objects.size(), 2u);
+        EXPECT_EQ(part.objects[0].surfaceVoxels, whole.objects[0].surfaceVoxels);
+        EXPECT_EQ(part.objects[1].boundaryShared, whole.objects[1].boundaryShared);
+    }
+}

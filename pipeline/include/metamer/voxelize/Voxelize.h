@@ -23,6 +23,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace metamer {
@@ -69,12 +70,65 @@ struct VoxelizePlan {
     double boundingBoxVoxels = 0;
     double estimatedSurfaceVoxels = 0;
     double estimatedBytes = 0;
+    /// Per object (index = ID − 1): its share of estimatedSurfaceVoxels, and the slices its
+    /// mesh spans (first, one past the last; from its vertices' z).
+    std::vector<double> objectSurfaceVoxels;
+    std::vector<std::pair<double, double>> objectSlices;
+    double meshBytes = 0; ///< the meshes and their triangles' records
 };
 
 /// Computes the grid and the memory estimate; throws InputError if the work cannot fit
 /// (saying what voxel size would).
 VoxelizePlan planVoxelization(const std::vector<VoxelizeObject>& objects,
                               const VoxelizeSettings& settings);
+
+/// The part of a voxelization that does not depend on which slices are made: the repaired
+/// meshes' inside/outside per z-column, the priority order, the nearest-triangle search
+/// structures and colour sources, and the whole print's ownership geometry (which objects get
+/// a solid grid or share their boundary, how many voxels each owns and has on its surface),
+/// found from the column runs alone. Memory: the meshes and their column crossings, not the
+/// surface voxels. It keeps a pointer to the objects, which must outlive it.
+class VoxelizePrelude {
+public:
+    VoxelizePrelude();
+    ~VoxelizePrelude();
+    VoxelizePrelude(const VoxelizePrelude&) = delete;
+    VoxelizePrelude& operator=(const VoxelizePrelude&) = delete;
+
+    const VoxelizePlan& plan() const;
+    /// The whole print's object table (IDs 1..n), as voxelize() gives it.
+    const std::vector<ObjectInfo>& objects() const;
+    /// Slices [first, second) that object `index` (its ID − 1) owns voxels in; first ≥ second
+    /// if it owns none.
+    std::pair<int32_t, int32_t> ownedSlices(size_t index) const;
+
+    struct Impl;
+
+private:
+    std::unique_ptr<Impl> mImpl;
+    friend std::unique_ptr<VoxelizePrelude> prepareVoxelization(std::vector<VoxelizeObject>&,
+                                                                const VoxelizeSettings&,
+                                                                TextureSampler&);
+    friend SurfaceVolume voxelizeSlices(const VoxelizePrelude&, int32_t, int32_t,
+                                        const std::vector<char>&);
+};
+
+/// Everything of voxelize() before the first surface voxel: repair, classification, priority,
+/// ownership geometry, search structures. textures as for voxelize().
+/// @throw InputError as planVoxelization.
+std::unique_ptr<VoxelizePrelude> prepareVoxelization(std::vector<VoxelizeObject>& objects,
+                                                     const VoxelizeSettings& settings,
+                                                     TextureSampler& textures);
+
+/// The surface volume of slices [z0, z1) only (clamped to the print), of the objects whose
+/// entry in include (indexed by ID − 1) is nonzero, or of all when include is empty: the
+/// surface voxels, their RGBA (and raw tones), the owner runs or object grid and the solid
+/// grids of those objects in those slices, exactly as voxelize() has them there; nothing
+/// elsewhere. The volume's dims, transform and object table are the whole print's. A caller
+/// that needs every voxel of the slices [a, b) of some object and every surface voxel within
+/// r slices of them asks for [a − r, b + r).
+SurfaceVolume voxelizeSlices(const VoxelizePrelude& prelude, int32_t z0, int32_t z1,
+                             const std::vector<char>& include = {});
 
 /// Voxelizes objects (IDs 1..n in the given order). If any object has cmykg, the volume gets
 /// the five tone grids (background kNoTone): active with the object's tones on the surface
