@@ -309,15 +309,19 @@ struct LayeredHalftoner::Impl {
     int32_t lastZ = std::numeric_limits<int32_t>::min();
     const std::array<float, 5>* checkedTable = nullptr;
     size_t checkedSize = 0;
+    uint64_t checkedVersion = 0;
     // Per payload of thresholdTable: the deep white → clear threshold (0: never clear), so
     // the deep pass needs one gather per voxel instead of a γ and a τ.
     std::vector<uint64_t> payloadThreshold;
     const std::array<float, 5>* thresholdTable = nullptr;
     size_t thresholdSize = 0;
+    uint64_t thresholdVersion = 0;
     bool uniformThreshold = false; // all of payloadThreshold is payloadThreshold[0]
 
-    void preparePayloadThresholds(const std::array<float, 5>* table, size_t size) {
-        if (table == thresholdTable && size == thresholdSize) return;
+    void preparePayloadThresholds(const std::array<float, 5>* table, size_t size,
+                                  uint64_t version) {
+        if (table == thresholdTable && size == thresholdSize && version == thresholdVersion)
+            return;
         payloadThreshold.resize(size);
         const double t = opt.threshold;
         float lastGamma = -1.0f;
@@ -338,6 +342,7 @@ struct LayeredHalftoner::Impl {
                                        [&](uint64_t v) { return v == payloadThreshold[0]; });
         thresholdTable = table;
         thresholdSize = size;
+        thresholdVersion = version;
     }
 
     /// u(x, y, z) < τ with u = uniformAtVoxel(x, y, z, seed) = k / 2^53, computed from the
@@ -854,7 +859,8 @@ void LayeredHalftoner::process(const HalftoneSlice& current, const HalftoneSlice
             if (s->toneTableSize == 0 || !s->toneTable)
                 throw InputError("halftone: the surface has no tonal values (tone_c … "
                                  "tone_gamma); run metamer separate first");
-            if (s->toneTable != I.checkedTable || s->toneTableSize != I.checkedSize) {
+            if (s->toneTable != I.checkedTable || s->toneTableSize != I.checkedSize ||
+                s->toneTableVersion != I.checkedVersion) {
                 for (size_t k = 0; k < s->toneTableSize; ++k)
                     for (float v : s->toneTable[k])
                         if (!inUnit(v))
@@ -865,6 +871,7 @@ void LayeredHalftoner::process(const HalftoneSlice& current, const HalftoneSlice
                                 "separate first)");
                 I.checkedTable = s->toneTable;
                 I.checkedSize = s->toneTableSize;
+                I.checkedVersion = s->toneTableVersion;
             }
         } else if (std::find(s->tonePlanes.begin(), s->tonePlanes.end(), nullptr) !=
                    s->tonePlanes.end()) {
@@ -888,7 +895,8 @@ void LayeredHalftoner::process(const HalftoneSlice& current, const HalftoneSlice
         other->z = std::numeric_limits<int32_t>::min();
 
     if (current.payload) {
-        I.preparePayloadThresholds(current.toneTable, current.toneTableSize);
+        I.preparePayloadThresholds(current.toneTable, current.toneTableSize,
+                                   current.toneTableVersion);
         I.run(current, *cur, PayloadTones{current.payload, current.toneTable},
               wantNext ? next : nullptr, nm, material);
     } else {

@@ -34,7 +34,6 @@
 #include <tbb/parallel_pipeline.h>
 
 #include <algorithm>
-#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -369,14 +368,31 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
         (known[o] ? anyBanded : anyHeld) = true;
     }
 
-    // The held objects: voxelized whole, one stream over all slices, their tones once.
+    // The held objects: voxelized whole when the first slice they own is reached, one stream
+    // over the slices they own, their tones once. With banded objects beside them, the slices
+    // before and after need no held stream.
+    int32_t heldStart = streamEnd, heldEnd = streamEnd;
+    if (anyHeld && anyBanded) {
+        int32_t first = INT32_MAX, last = INT32_MIN;
+        for (size_t o = 0; o < objects.size(); ++o)
+            if (held[o]) {
+                first = std::min(first, prelude->ownedSlices(o).first);
+                last = std::max(last, prelude->ownedSlices(o).second);
+            }
+        heldStart = std::max(first, plan.streamBegin);
+        heldEnd = std::min(last, streamEnd);
+        if (heldStart >= heldEnd) heldStart = heldEnd = streamEnd; // none in this range
+    } else if (anyHeld) {
+        heldStart = plan.streamBegin;
+    }
     std::unique_ptr<SliceStream> heldStream;
     std::vector<ToneValues> heldTones;
-    if (anyHeld) {
+    int heldGeneration = 0; // counts the held streams opened, for the band tables' copies
+    auto openHeld = [&] {
         SurfaceVolume volume = voxelizeSlices(*prelude, 0, dims.z, held);
         SliceStreamOptions range;
-        range.zBegin = plan.streamBegin;
-        range.zEnd = streamEnd;
+        range.zBegin = heldStart;
+        range.zEnd = heldEnd;
         range.payloadRgba = false; // separated from volume.surfaceRgba below
         {
             StageTimer timer("columns");
@@ -390,27 +406,45 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
         const std::vector<uint32_t> cap =
             capPayloads(heldStream->payloads(), heldTones, settings.halftone.threshold);
         heldStream->setDistanceCap(capMm, cap);
+        heldGeneration++;
         logVerbose("print: " + std::to_string(std::count(held.begin(), held.end(), 1)) +
-                   " objects held whole (their surface tones vary), distances exact up to " +
-                   formatShort(capMm) + " mm for " +
+                   " objects held whole from slice " + std::to_string(heldStart) + " to " +
+                   std::to_string(heldEnd - 1) + " (their surface tones vary), distances exact "
+                   "up to " + formatShort(capMm) + " mm for " +
                    std::to_string(std::count_if(cap.begin(), cap.end(),
                                                 [](uint32_t p) { return p != kNoPayload; })) +
                    " of them");
-    }
+    };
+    auto closeHeld = [&] {
+        heldStream.reset();
+        heldTones = std::vector<ToneValues>();
+        heldGeneration++;
+    };
 
     // The banded objects: a stream per band of slices, from a voxelization of the band and
     // the slices within the cap's reach of it. Its payloads follow the held ones in a tone
-    // table of the band; bands alternate between two tables, so that one band's table is
-    // rewritten only after every slice of the band before it has been halftoned.
+    // table of the band. A band's table reuses the buffer of an earlier band none of whose
+    // slices is in the ring any more (so none is being halftoned), and carries the band's
+    // number as its version, so that the halftoner sees a new table. Bands also end where the
+    // held stream starts or ends, so that a band's payloads come after the held ones that its
+    // slices meet.
     const int32_t reach = bandReach(capMm, voxelSize.z);
-    const uint32_t heldCount = uint32_t(heldTones.size());
-    std::array<std::vector<ToneValues>, 2> bandTones;
+    struct ToneBuffer {
+        std::vector<ToneValues> tones;
+        int generation = -1;      // the held tones it starts with (heldGeneration)
+        int32_t lastZ = INT32_MIN; // the last slice of the band that used it
+    };
+    std::vector<std::unique_ptr<ToneBuffer>> toneBuffers;
+    ToneBuffer* bandBuffer = nullptr;
     std::unique_ptr<SliceStream> bandStream;
     int32_t bandEnd = plan.streamBegin, bandIndex = -1;
     auto openBand = [&](int32_t b0) {
-        const int32_t b1 = std::min(streamEnd, b0 + kBandSlices);
+        int32_t b1 = std::min(streamEnd, b0 + kBandSlices);
+        if (b0 < heldStart) b1 = std::min(b1, heldStart);
+        else if (b0 < heldEnd) b1 = std::min(b1, heldEnd);
         bandStream.reset();
         SurfaceVolume volume = voxelizeSlices(*prelude, b0 - reach, b1 + reach, banded);
+        const uint32_t heldCount = heldStream ? uint32_t(heldTones.size()) : 0;
         SliceStreamOptions range;
         range.zBegin = b0;
         range.zEnd = b1;
@@ -422,8 +456,19 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
         }
         releaseGrids(volume);
         bandIndex++;
-        std::vector<ToneValues>& tones = bandTones[size_t(bandIndex % 2)];
-        if (tones.size() < heldCount) tones = heldTones;
+        bandBuffer = nullptr;
+        for (const auto& b : toneBuffers)
+            if (b->lastZ < b0 - kRing) bandBuffer = b.get();
+        if (!bandBuffer) {
+            toneBuffers.push_back(std::make_unique<ToneBuffer>());
+            bandBuffer = toneBuffers.back().get();
+        }
+        bandBuffer->lastZ = b1 - 1;
+        std::vector<ToneValues>& tones = bandBuffer->tones;
+        if (bandBuffer->generation != heldGeneration) {
+            tones.assign(heldTones.begin(), heldTones.begin() + heldCount);
+            bandBuffer->generation = heldGeneration;
+        }
         tones.resize(heldCount);
         {
             StageTimer timer("separate");
@@ -460,7 +505,11 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
 
     std::vector<Slice> ring(kRing);
     // The tone table each ring slot's payloads index.
-    std::vector<const std::vector<ToneValues>*> ringTones(kRing, nullptr);
+    struct SliceTones {
+        const std::vector<ToneValues>* table = nullptr;
+        uint64_t version = 0; // the band's, since its table reuses an earlier band's buffer
+    };
+    std::vector<SliceTones> ringTones(kRing);
     auto slotOf = [&](int32_t z) { return size_t(z - plan.streamBegin) % kRing; };
     auto sliceOf = [&](int32_t z) -> Slice& { return ring[slotOf(z)]; };
     Slice heldSlice; // the held objects' slice, laid over the banded one
@@ -478,7 +527,8 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
     }
     auto view = [&](int32_t z) {
         const Slice& s = sliceOf(z);
-        const std::vector<ToneValues>& tones = *ringTones[slotOf(z)];
+        const SliceTones& t = ringTones[slotOf(z)];
+        const std::vector<ToneValues>& tones = *t.table;
         HalftoneSlice h;
         h.z = s.z;
         h.object = s.object.data();
@@ -486,6 +536,7 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
         h.payload = s.payload.data();
         h.toneTable = tones.data();
         h.toneTableSize = tones.size();
+        h.toneTableVersion = t.version;
         return h;
     };
 
@@ -503,11 +554,13 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
             tbb::filter_mode::serial_in_order,
             [&](tbb::flow_control& fc) -> int32_t {
                 if (nextZ < streamEnd) {
+                    if (heldStream && nextZ == heldEnd) closeHeld();
+                    if (!heldStream && nextZ == heldStart && heldStart < heldEnd) openHeld();
                     if (anyBanded && nextZ >= bandEnd) openBand(nextZ);
                     const Clock::time_point t0 = Clock::now();
                     Slice& slice = sliceOf(nextZ);
                     const bool ok = anyBanded ? bandStream->next(slice) : heldStream->next(slice);
-                    if (ok && anyBanded && anyHeld) {
+                    if (ok && anyBanded && heldStream) {
                         if (!heldStream->next(heldSlice) || heldSlice.z != nextZ)
                             throw Error("print: the held objects' stream is not at slice " +
                                         std::to_string(nextZ));
@@ -517,7 +570,8 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
                         throw Error("print: the slice stream ended before slice " +
                                     std::to_string(nextZ));
                     ringTones[slotOf(nextZ)] =
-                        anyBanded ? &bandTones[size_t(bandIndex % 2)] : &heldTones;
+                        anyBanded ? SliceTones{&bandBuffer->tones, uint64_t(bandIndex) + 1}
+                                  : SliceTones{&heldTones, 0};
                     distanceSeconds +=
                         std::chrono::duration<double>(Clock::now() - t0).count();
                     return nextZ++;

@@ -127,6 +127,26 @@ TEST(PrintCli, ABandWithoutAnObjectsSurfaceStillCapsItsDeepVoxels) {
     expectPrintEqualsTheChain(box);
 }
 
+// A held object (its shader's α varies) inside a banded one, owning only middle slices: the
+// held stream starts and ends there, and bands are cut at both ends (their payloads follow
+// the held ones only where the held stream is open).
+TEST(PrintCli, LayersEqualTheChainedToolsWhereAHeldObjectStartsAndEnds) {
+    CliSandbox box;
+    box.write("core.obj", objText(boxMesh({-1, -1, -5}, {1, 1, 5})));
+    box.write("ball.obj", objText(icosphereMesh(3, 0.6, {0.1, 0, 1.2})));
+    box.write("scene.json",
+              "{\"size\": 10, \"objects\": ["
+              "{\"mesh\": \"core.obj\", \"cmykg\": [0.1, 0.2, 0.3, 0.0, 0.7]},"
+              "{\"mesh\": \"ball.obj\", \"priority\": 1, \"rgba\": [0.9, 0.3, 0.2, 1], "
+              "\"shader\": {\"type\": \"gradient\", \"axis\": \"z\", \"from\": 0.5, "
+              "\"to\": 0.7, \"alpha_from\": 1, \"alpha_to\": 0.1}}]}");
+    expectPrintEqualsTheChain(box);
+    const CliResult v = box.run({"print", "scene.json", "--seed", "7", "-v", "-o", "v/"}, 300);
+    ASSERT_TRUE(v.exited && v.exitCode == 0) << v.describe();
+    EXPECT_TRUE(contains(v.err, "held whole from slice")) << v.err; // not from slice 0
+    EXPECT_FALSE(contains(v.err, "held whole from slice 0 ")) << v.err;
+}
+
 TEST(PrintCli, ShardsAndThreadCountsGiveTheSameLayers) {
     CliSandbox box;
     writeNestedScene(box);

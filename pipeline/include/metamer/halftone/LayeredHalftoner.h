@@ -63,6 +63,11 @@ struct HalftoneSlice {
     const uint32_t* payload = nullptr;  ///< with toneTable
     const std::array<float, 5>* toneTable = nullptr;
     size_t toneTableSize = 0;
+    /// Tells tables apart that share an address and a size: the halftoner keeps what it
+    /// derives from a table (checks, deep thresholds) until the pointer, the size or this
+    /// changes, so a caller that rewrites a table in place, or frees one and allocates
+    /// another, gives each contents its own version.
+    uint64_t toneTableVersion = 0;
     std::array<const float*, 5> tonePlanes{}; ///< used when payload is null
 
     /// A view of a slice-stream slice whose tones come from payloads.tone (which must be set).
