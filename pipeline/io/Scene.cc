@@ -4,13 +4,19 @@
 // object on top.
 #include <metamer/io/Scene.h>
 
+#include <metamer/core/AtomicOutput.h>
 #include <metamer/core/Error.h>
 #include <metamer/core/Registry.h>
 #include <metamer/io/SurfaceShader.h>
 
+#include <glm/mat3x3.hpp>
+#include <glm/matrix.hpp>
+
 #include <algorithm>
 #include <cctype>
+#include <charconv>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -24,8 +30,9 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 const std::vector<std::string> sTopKeys = {"voxel", "scale", "size", "objects"};
-const std::vector<std::string> sObjectKeys = {"mesh",  "name",   "priority", "rgba",
-                                              "alpha", "shader", "cmykg"};
+const std::vector<std::string> sObjectKeys = {"mesh",   "name",  "priority", "rgba",
+                                              "alpha",  "shader", "cmykg", "transform"};
+const std::vector<std::string> sTransformKeys = {"translate", "rotate", "scale", "matrix"};
 
 /// Reports errors as "read scene: <file>: <json path>: <what>".
 class SceneErrors {
@@ -222,6 +229,92 @@ ShaderSpec readShader(const json& v, const std::string& jsonPath, const SceneErr
     return spec;
 }
 
+/// Three finite numbers.
+glm::dvec3 finiteTriple(const json& v, const std::string& jsonPath, const std::string& what,
+                        const SceneErrors& errors) {
+    if (!v.is_array() || v.size() != 3 || !std::all_of(v.begin(), v.end(), isFiniteNumber))
+        errors.fail(jsonPath, "expected an array of 3 finite numbers (" + what + ")");
+    return {v[0].get<double>(), v[1].get<double>(), v[2].get<double>()};
+}
+
+/// The matrix of a "matrix" value: 16 numbers or 4 rows of 4, row-major, affine, not singular.
+glm::dmat4 readMatrix(const json& v, const std::string& jsonPath, const SceneErrors& errors) {
+    std::vector<double> a;
+    if (v.is_array() && v.size() == 16 && std::all_of(v.begin(), v.end(), isFiniteNumber)) {
+        for (const auto& x : v) a.push_back(x.get<double>());
+    } else if (v.is_array() && v.size() == 4 &&
+               std::all_of(v.begin(), v.end(), [](const json& row) {
+                   return row.is_array() && row.size() == 4 &&
+                          std::all_of(row.begin(), row.end(), isFiniteNumber);
+               })) {
+        for (const auto& row : v)
+            for (const auto& x : row) a.push_back(x.get<double>());
+    } else {
+        errors.fail(jsonPath, "expected a 4 × 4 matrix of finite numbers, row-major: 16 numbers "
+                              "or 4 rows of 4");
+    }
+    if (a[12] != 0.0 || a[13] != 0.0 || a[14] != 0.0 || a[15] != 1.0)
+        errors.fail(jsonPath, "the last row must be [0, 0, 0, 1]: only affine transforms place "
+                              "an object (a projective one would bend its triangles)");
+    glm::dmat4 m(1.0);
+    for (int r = 0; r < 4; ++r)
+        for (int c = 0; c < 4; ++c) m[c][r] = a[size_t(4 * r + c)];
+    // |det| <= the product of the row lengths (Hadamard), so the ratio is 0..1: 1e-12 means the
+    // rows are parallel to working precision and the object would collapse to a plane or less.
+    const glm::dmat3 linear(m);
+    const double det = glm::determinant(linear);
+    double bound = 1.0;
+    for (int r = 0; r < 3; ++r)
+        bound *= std::sqrt(a[size_t(4 * r)] * a[size_t(4 * r)] +
+                           a[size_t(4 * r + 1)] * a[size_t(4 * r + 1)] +
+                           a[size_t(4 * r + 2)] * a[size_t(4 * r + 2)]);
+    if (!(std::fabs(det) > 1e-12 * bound))
+        errors.fail(jsonPath, "the matrix is singular (its 3 × 3 part has determinant " +
+                                  std::to_string(det) + "): it would flatten the object");
+    return m;
+}
+
+ObjectTransform readTransform(const json& v, const std::string& jsonPath,
+                              const SceneErrors& errors) {
+    if (!v.is_object())
+        errors.fail(jsonPath, "expected an object with \"translate\", \"rotate\", \"scale\" or "
+                              "\"matrix\"");
+    checkKeys(v, sTransformKeys, jsonPath, errors);
+    ObjectTransform t;
+    if (v.contains("matrix")) {
+        if (v.contains("translate") || v.contains("rotate") || v.contains("scale"))
+            errors.fail(jsonPath, "give either \"matrix\" or \"translate\"/\"rotate\"/\"scale\", "
+                                  "not both");
+        t.matrix = readMatrix(v.at("matrix"), join(jsonPath, "matrix"), errors);
+        return t;
+    }
+    if (v.contains("translate"))
+        t.translate = finiteTriple(v.at("translate"), join(jsonPath, "translate"),
+                                   "x, y, z in scene units", errors);
+    if (v.contains("rotate"))
+        t.rotate = finiteTriple(v.at("rotate"), join(jsonPath, "rotate"),
+                                "degrees about x, then y, then z", errors);
+    if (v.contains("scale")) {
+        const json& sc = v.at("scale");
+        const std::string where = join(jsonPath, "scale");
+        const auto positive = [](const json& x) {
+            return isFiniteNumber(x) && x.get<double>() > 0.0;
+        };
+        if (sc.is_number()) {
+            if (!positive(sc))
+                errors.fail(where, "expected a positive finite number or 3 of them (to mirror, "
+                                   "give a \"matrix\")");
+            t.scale = glm::dvec3(sc.get<double>());
+        } else if (sc.is_array() && sc.size() == 3 && std::all_of(sc.begin(), sc.end(), positive)) {
+            t.scale = glm::dvec3(sc[0].get<double>(), sc[1].get<double>(), sc[2].get<double>());
+        } else {
+            errors.fail(where, "expected a positive finite number or 3 of them (to mirror, give "
+                               "a \"matrix\")");
+        }
+    }
+    return t;
+}
+
 SceneObject readObject(const json& v, const std::string& jsonPath, const fs::path& sceneDir,
                        const SceneErrors& errors) {
     if (!v.is_object()) errors.fail(jsonPath, "expected an object with a \"mesh\"");
@@ -274,6 +367,8 @@ SceneObject readObject(const json& v, const std::string& jsonPath, const fs::pat
     }
     if (v.contains("shader"))
         object.shader = readShader(v.at("shader"), join(jsonPath, "shader"), errors);
+    if (v.contains("transform"))
+        object.transform = readTransform(v.at("transform"), join(jsonPath, "transform"), errors);
     return object;
 }
 
@@ -314,6 +409,144 @@ Scene readScene(const std::string& path) {
         scene.objects.push_back(
             readObject(objects[i], "objects[" + std::to_string(i) + "]", sceneDir, errors));
     return scene;
+}
+
+namespace {
+
+/// cos and sin of an angle in degrees, exact (0, ±1) at multiples of 90° so that quarter turns
+/// move vertices without rounding.
+void cosSinDegrees(double degrees, double& c, double& s) {
+    const double r = std::fmod(degrees, 360.0); // exact
+    const double quarters = r / 90.0;           // exact when r is a multiple of 90
+    if (quarters == std::floor(quarters)) {
+        static const double kCos[4] = {1, 0, -1, 0}, kSin[4] = {0, 1, 0, -1};
+        const int k = ((int(quarters) % 4) + 4) % 4;
+        c = kCos[k];
+        s = kSin[k];
+        return;
+    }
+    constexpr double kPi = 3.14159265358979323846;
+    c = std::cos(r * (kPi / 180.0));
+    s = std::sin(r * (kPi / 180.0));
+}
+
+/// A float as the shortest decimal that reads back to it, as a double (0.92f → 0.92, not
+/// 0.920000016689), so written scenes stay readable and read back to the same floats.
+double shortestDouble(float x) {
+    char buf[64];
+    const auto res = std::to_chars(buf, buf + sizeof buf, x);
+    return std::strtod(std::string(buf, res.ptr).c_str(), nullptr);
+}
+
+nlohmann::ordered_json triple(const glm::dvec3& v) {
+    return nlohmann::ordered_json::array({v.x, v.y, v.z});
+}
+
+std::string meshPathFrom(const std::string& mesh, const std::string& folder) {
+    std::error_code ec;
+    fs::path abs = fs::weakly_canonical(fs::absolute(mesh), ec);
+    if (ec) abs = fs::absolute(mesh).lexically_normal();
+    fs::path base = fs::weakly_canonical(fs::absolute(folder.empty() ? "." : folder), ec);
+    if (ec) base = fs::absolute(folder.empty() ? "." : folder).lexically_normal();
+    const fs::path rel = abs.lexically_relative(base);
+    return rel.empty() ? abs.string() : rel.generic_string();
+}
+
+} // namespace
+
+glm::dmat4 transformMatrix(const ObjectTransform& t) {
+    if (t.matrix) return *t.matrix;
+    glm::dmat4 m(1.0);
+    if (t.scale) {
+        glm::dmat4 s(1.0);
+        s[0][0] = t.scale->x;
+        s[1][1] = t.scale->y;
+        s[2][2] = t.scale->z;
+        m = s * m;
+    }
+    if (t.rotate) {
+        for (int axis = 0; axis < 3; ++axis) { // x, then y, then z
+            double c, s;
+            cosSinDegrees((*t.rotate)[axis], c, s);
+            glm::dmat4 r(1.0);
+            const int a = (axis + 1) % 3, b = (axis + 2) % 3; // the plane turned: a → b
+            r[a][a] = c;
+            r[a][b] = s;
+            r[b][a] = -s;
+            r[b][b] = c;
+            m = r * m;
+        }
+    }
+    if (t.translate) {
+        glm::dmat4 tr(1.0);
+        tr[3] = glm::dvec4(*t.translate, 1.0);
+        m = tr * m;
+    }
+    return m;
+}
+
+std::string sceneJson(const Scene& scene, const std::string& folder) {
+    using ojson = nlohmann::ordered_json;
+    std::string out = "{\n";
+    if (scene.voxel) out += "  \"voxel\": " + triple(*scene.voxel).dump() + ",\n";
+    if (scene.scale) out += "  \"scale\": " + ojson(*scene.scale).dump() + ",\n";
+    if (scene.size) out += "  \"size\": " + ojson(*scene.size).dump() + ",\n";
+    out += "  \"objects\": [\n";
+    for (size_t k = 0; k < scene.objects.size(); ++k) {
+        const SceneObject& o = scene.objects[k];
+        ojson j;
+        j["mesh"] = meshPathFrom(o.mesh, folder);
+        if (!o.name.empty()) j["name"] = o.name;
+        if (o.priority) j["priority"] = *o.priority;
+        if (o.rgba) {
+            j["rgba"] = ojson::array();
+            for (int c = 0; c < 4; ++c) j["rgba"].push_back(shortestDouble((*o.rgba)[c]));
+        }
+        if (o.alpha) j["alpha"] = shortestDouble(*o.alpha);
+        if (o.cmykg) {
+            j["cmykg"] = ojson::array();
+            for (float x : *o.cmykg) j["cmykg"].push_back(shortestDouble(x));
+        }
+        if (o.shader) {
+            ojson sh;
+            sh["type"] = o.shader->type;
+            for (auto it = o.shader->params.begin(); it != o.shader->params.end(); ++it)
+                sh[it.key()] = it.value();
+            j["shader"] = sh;
+        }
+        if (o.transform) {
+            const ObjectTransform& t = *o.transform;
+            ojson tj = ojson::object();
+            if (t.matrix) {
+                tj["matrix"] = ojson::array();
+                for (int r = 0; r < 4; ++r)
+                    tj["matrix"].push_back(ojson::array(
+                        {(*t.matrix)[0][r], (*t.matrix)[1][r], (*t.matrix)[2][r], (*t.matrix)[3][r]}));
+            } else {
+                if (t.translate) tj["translate"] = triple(*t.translate);
+                if (t.rotate) tj["rotate"] = triple(*t.rotate);
+                if (t.scale) {
+                    const glm::dvec3 sc = *t.scale;
+                    tj["scale"] = sc.x == sc.y && sc.y == sc.z ? ojson(sc.x) : triple(sc);
+                }
+            }
+            j["transform"] = tj;
+        }
+        out += "    " + j.dump() + (k + 1 < scene.objects.size() ? ",\n" : "\n");
+    }
+    out += "  ]\n}\n";
+    return out;
+}
+
+void writeScene(const std::string& path, const Scene& scene) {
+    const std::string text = sceneJson(scene, fs::path(path).parent_path().string());
+    AtomicOutput out(path);
+    {
+        std::ofstream file(out.tempPath(), std::ios::binary);
+        file << text;
+        if (!file.flush()) throw Error("write scene: " + path + ": cannot write the file");
+    }
+    out.commit();
 }
 
 Scene sceneFromMeshFiles(const std::vector<std::string>& meshes) {

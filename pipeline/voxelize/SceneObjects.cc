@@ -3,11 +3,15 @@
 #include <metamer/voxelize/SceneObjects.h>
 
 #include <glm/common.hpp>
+#include <glm/mat3x3.hpp>
+#include <glm/matrix.hpp>
 
 #include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <filesystem>
+#include <map>
+#include <utility>
 
 namespace metamer {
 
@@ -20,7 +24,27 @@ bool isGltf(const std::string& path) {
                    [](unsigned char c) { return char(std::tolower(c)); });
     return ext == ".gltf" || ext == ".glb";
 }
+/// The key under which a mesh file is read once: its canonical path where it exists.
+std::string meshKey(const std::string& path) {
+    std::error_code ec;
+    const fs::path canonical = fs::weakly_canonical(path, ec);
+    return ec ? fs::absolute(path).lexically_normal().string() : canonical.string();
+}
 } // namespace
+
+void transformMesh(MeshPart& part, const glm::dmat4& m) {
+    for (auto& v : part.positions) {
+        const glm::dvec3 p = v;
+        v = glm::dvec3(m[0][0] * p.x + m[1][0] * p.y + m[2][0] * p.z + m[3][0],
+                       m[0][1] * p.x + m[1][1] * p.y + m[2][1] * p.z + m[3][1],
+                       m[0][2] * p.x + m[1][2] * p.y + m[2][2] * p.z + m[3][2]);
+    }
+    if (glm::determinant(glm::dmat3(m)) < 0.0) {
+        for (auto& t : part.triangles) std::swap(t[1], t[2]);
+        for (size_t k = 0; k + 2 < part.cornerTexcoords.size(); k += 3)
+            std::swap(part.cornerTexcoords[k + 1], part.cornerTexcoords[k + 2]);
+    }
+}
 
 LoadedScene loadScene(const Scene& scene, const SceneOverrides& overrides) {
     LoadedScene out;
@@ -38,11 +62,30 @@ LoadedScene loadScene(const Scene& scene, const SceneOverrides& overrides) {
     // A plain value for later (GCC 12 takes *size below for a maybe-uninitialised read).
     const double sizeMm = size.value_or(0.0);
 
+    // One read per distinct file: how many objects use each, so the last one takes the parts
+    // instead of a copy (a file used once is never copied).
+    std::map<std::string, size_t> uses;
+    for (const auto& so : scene.objects) ++uses[meshKey(so.mesh)];
+    std::map<std::string, std::vector<MeshPart>> cache;
+
     for (size_t k = 0; k < scene.objects.size(); ++k) {
         const SceneObject& so = scene.objects[k];
-        std::vector<MeshPart> parts = readMesh(so.mesh, overrides.read);
-        out.inputs.push_back(so.mesh);
-        const double unit = (isGltf(so.mesh) ? 1000.0 : 1.0) * out.scale;
+        const std::string key = meshKey(so.mesh);
+        auto cached = cache.find(key);
+        if (cached == cache.end()) {
+            cached = cache.emplace(key, readMesh(so.mesh, overrides.read)).first;
+            ++out.meshReads;
+            out.inputs.push_back(so.mesh);
+        }
+        std::vector<MeshPart> parts;
+        if (--uses[key] == 0) {
+            parts = std::move(cached->second);
+            cache.erase(cached);
+        } else {
+            parts = cached->second;
+        }
+        const double fileUnit = isGltf(so.mesh) ? 1000.0 : 1.0;
+        const double unit = fileUnit * out.scale;
         std::shared_ptr<const SurfaceShader> shader;
         if (so.shader)
             shader = SurfaceShaderRegistry::instance().create("shader", so.shader->type,
@@ -62,7 +105,14 @@ LoadedScene loadScene(const Scene& scene, const SceneOverrides& overrides) {
             obj.cmykg = so.cmykg;
             obj.shader = shader;
             obj.mesh = std::move(parts[p]);
-            for (auto& v : obj.mesh.positions) v *= unit;
+            if (so.transform) {
+                // Placed in scene units, then scaled to mm.
+                for (auto& v : obj.mesh.positions) v *= fileUnit;
+                transformMesh(obj.mesh, transformMatrix(*so.transform));
+                for (auto& v : obj.mesh.positions) v *= out.scale;
+            } else {
+                for (auto& v : obj.mesh.positions) v *= unit; // as before transforms existed
+            }
             out.objects.push_back(std::move(obj));
         }
     }
@@ -80,6 +130,7 @@ LoadedScene loadScene(const Scene& scene, const SceneOverrides& overrides) {
         for (auto& o : out.objects)
             for (auto& v : o.mesh.positions) v = lo + (v - lo) * f;
         out.scale *= f;
+        out.offset = lo * (1.0 - f);
     }
     return out;
 }

@@ -9,6 +9,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <string>
 
 using namespace metamer;
@@ -341,6 +342,138 @@ TEST_F(SceneTest, RawTonesCmykg) {
                         "scene.json: objects[0].cmykg: expected an array of 5 numbers in [0, 1]");
     EXPECT_CONTAINS(readError(R"({"objects": [{"mesh": "cube.obj", "cmykq": [0, 0, 0, 0, 0]}]})"),
                     "did you mean 'cmykg'");
+}
+
+} // namespace
+
+namespace {
+
+TEST_F(SceneTest, TransformsInEachForm) {
+    const Scene s = readScene(write("scene.json", R"({"objects": [
+        {"mesh": "cube.obj", "transform": {"translate": [1, 2, 3], "rotate": [0, 0, 90],
+                                           "scale": 2}},
+        {"mesh": "cube.obj", "transform": {"scale": [1, 2, 3]}},
+        {"mesh": "cube.obj", "transform": {"matrix": [[0, -1, 0, 4], [1, 0, 0, 5],
+                                                      [0, 0, 2, 6], [0, 0, 0, 1]]}},
+        {"mesh": "cube.obj", "transform": {"matrix": [1, 0, 0, 0, 0, 1, 0, 0,
+                                                      0, 0, 1, 0, 0, 0, 0, 1]}},
+        {"mesh": "cube.obj"}]})"));
+    ASSERT_EQ(s.objects.size(), 5u);
+    const ObjectTransform& a = *s.objects[0].transform;
+    EXPECT_EQ(*a.translate, glm::dvec3(1, 2, 3));
+    EXPECT_EQ(*a.rotate, glm::dvec3(0, 0, 90));
+    EXPECT_EQ(*a.scale, glm::dvec3(2, 2, 2));
+    EXPECT_FALSE(a.matrix);
+    EXPECT_EQ(*s.objects[1].transform->scale, glm::dvec3(1, 2, 3));
+    EXPECT_FALSE(s.objects[1].transform->translate);
+    // T · Rz(90) · S(2) sends x to 2y, y to −2x, z to 2z, then adds (1, 2, 3); the matrix of the
+    // third object is the same rotation with scale (1, 1, 2), and rows are rows.
+    const glm::dmat4 m = transformMatrix(a);
+    EXPECT_EQ(glm::dvec3(m * glm::dvec4(1, 0, 0, 1)), glm::dvec3(1, 4, 3));
+    EXPECT_EQ(glm::dvec3(m * glm::dvec4(0, 1, 0, 1)), glm::dvec3(-1, 2, 3));
+    EXPECT_EQ(glm::dvec3(m * glm::dvec4(0, 0, 1, 1)), glm::dvec3(1, 2, 5));
+    const glm::dmat4 n = transformMatrix(*s.objects[2].transform);
+    EXPECT_EQ(glm::dvec3(n * glm::dvec4(1, 0, 0, 1)), glm::dvec3(4, 6, 6));
+    EXPECT_EQ(glm::dvec3(n * glm::dvec4(0, 0, 1, 1)), glm::dvec3(4, 5, 8));
+    EXPECT_EQ(transformMatrix(*s.objects[3].transform), glm::dmat4(1.0));
+    EXPECT_FALSE(s.objects[4].transform);
+    // Rotations by any multiple of 90° are exact, negative ones and beyond 360° included.
+    ObjectTransform quarter;
+    quarter.rotate = glm::dvec3(-270, 450, 180);
+    const glm::dmat4 q = transformMatrix(quarter);
+    for (int c = 0; c < 4; ++c)
+        for (int r = 0; r < 4; ++r)
+            EXPECT_TRUE(q[c][r] == 0 || q[c][r] == 1 || q[c][r] == -1) << c << " " << r;
+}
+
+TEST_F(SceneTest, BadTransformsNameThePathAndTheProblem) {
+    const auto error = [&](const std::string& transform) {
+        return readError(R"({"objects": [{"mesh": "cube.obj"}, {"mesh": "cube.obj", "transform": )" +
+                         transform + "}]}");
+    };
+    EXPECT_CONTAINS(error(R"([1, 2, 3])"), "scene.json: objects[1].transform: expected an object");
+    EXPECT_CONTAINS(error(R"({"translat": [1, 2, 3]})"),
+                    "objects[1].transform: unknown key 'translat' (did you mean 'translate'?)");
+    EXPECT_CONTAINS(error(R"({"translate": [1, 2]})"),
+                    "objects[1].transform.translate: expected an array of 3 finite numbers");
+    EXPECT_CONTAINS(error(R"({"translate": [1, "2", 3]})"),
+                    "objects[1].transform.translate: expected an array of 3 finite numbers");
+    EXPECT_CONTAINS(error(R"({"rotate": 90})"),
+                    "objects[1].transform.rotate: expected an array of 3 finite numbers (degrees");
+    EXPECT_CONTAINS(error(R"({"rotate": [0, 0, 1e999]})"), "invalid JSON");
+    for (const char* scale : {"0", "-1", "[1, 0, 1]", "[1, -2, 1]", "[1, 1]", "\"2\""})
+        EXPECT_CONTAINS(error(std::string(R"({"scale": )") + scale + "}"),
+                        "objects[1].transform.scale: expected a positive finite number or 3 of "
+                        "them (to mirror, give a \"matrix\")");
+    EXPECT_CONTAINS(error(R"({"matrix": [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1],
+                              "translate": [1, 2, 3]})"),
+                    "objects[1].transform: give either \"matrix\" or");
+    EXPECT_CONTAINS(error(R"({"matrix": [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0]})"),
+                    "objects[1].transform.matrix: expected a 4 × 4 matrix");
+    EXPECT_CONTAINS(error(R"({"matrix": [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1], [0, 0, 0, 1]]})"),
+                    "objects[1].transform.matrix: expected a 4 × 4 matrix");
+    EXPECT_CONTAINS(error(R"({"matrix": [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0.5, 1]})"),
+                    "objects[1].transform.matrix: the last row must be [0, 0, 0, 1]");
+    EXPECT_CONTAINS(error(R"({"matrix": [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 2]})"),
+                    "the last row must be [0, 0, 0, 1]");
+    EXPECT_CONTAINS(error(R"({"matrix": [1, 2, 3, 0, 2, 4, 6, 0, 0, 0, 1, 0, 0, 0, 0, 1]})"),
+                    "objects[1].transform.matrix: the matrix is singular");
+    EXPECT_CONTAINS(error(R"({"matrix": [1e-9, 0, 0, 0, 0, 1e-9, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1]})"),
+                    "the matrix is singular");
+    // A tiny but regular matrix is not singular: the test is relative.
+    EXPECT_NO_THROW(readScene(write("tiny.json", R"({"objects": [{"mesh": "cube.obj", "transform":
+        {"matrix": [1e-9, 0, 0, 0, 0, 1e-9, 0, 0, 0, 0, 1e-9, 0, 0, 0, 0, 1]}}]})")));
+}
+
+TEST_F(SceneTest, WrittenScenesReadBackEqual) {
+    write("parts/cube.obj", kCubeObj);
+    const std::string path = write("scene.json", R"({"voxel": [0.1, 0.2, 0.3], "scale": 2,
+        "objects": [
+        {"mesh": "parts/cube.obj", "name": "a", "priority": -3, "rgba": [0.92, 0.76, 0.66, 0.1],
+         "alpha": 0.2, "cmykg": [0.1, 0.2, 0.3, 0.4, 0.5],
+         "shader": {"type": "plane-cut", "axis": "z", "position": 0.25, "alpha": 0},
+         "transform": {"translate": [1.5, -2, 1e-3], "rotate": [10, 20, 30.5], "scale": [1, 2, 3]}},
+        {"mesh": "cube.obj", "transform": {"matrix": [[0, -1, 0, 4], [1, 0, 0, 5],
+                                                      [0, 0, 2, 6], [0, 0, 0, 1]]}},
+        {"mesh": "cube.obj", "transform": {"scale": 0.1}}]})");
+    const Scene s = readScene(path);
+    const fs::path other = mDir / "elsewhere" / "deeper";
+    fs::create_directories(other);
+    const std::string text = sceneJson(s, other.string());
+    EXPECT_CONTAINS(text, "\"mesh\":\"../../parts/cube.obj\"");
+    EXPECT_CONTAINS(text, "\"rgba\":[0.92,0.76,0.66,0.1]");
+    EXPECT_CONTAINS(text, "\"scale\":0.1}");
+    writeScene((other / "copy.json").string(), s);
+    EXPECT_EQ(text, [&] {
+        std::ifstream in(other / "copy.json", std::ios::binary);
+        return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    }());
+    const Scene r = readScene((other / "copy.json").string());
+    EXPECT_EQ(r.voxel, s.voxel);
+    EXPECT_EQ(r.scale, s.scale);
+    EXPECT_EQ(r.size, s.size);
+    ASSERT_EQ(r.objects.size(), s.objects.size());
+    for (size_t k = 0; k < s.objects.size(); ++k) {
+        const SceneObject &a = s.objects[k], &b = r.objects[k];
+        EXPECT_TRUE(fs::equivalent(a.mesh, b.mesh)) << k;
+        EXPECT_EQ(a.name, b.name);
+        EXPECT_EQ(a.priority, b.priority);
+        EXPECT_EQ(a.rgba, b.rgba);
+        EXPECT_EQ(a.alpha, b.alpha);
+        EXPECT_EQ(a.cmykg, b.cmykg);
+        EXPECT_EQ(bool(a.shader), bool(b.shader));
+        if (a.shader) {
+            EXPECT_EQ(a.shader->type, b.shader->type);
+            EXPECT_EQ(a.shader->params, b.shader->params);
+        }
+        ASSERT_TRUE(a.transform && b.transform);
+        EXPECT_EQ(a.transform->translate, b.transform->translate);
+        EXPECT_EQ(a.transform->rotate, b.transform->rotate);
+        EXPECT_EQ(a.transform->scale, b.transform->scale);
+        EXPECT_EQ(a.transform->matrix, b.transform->matrix);
+    }
+    // Written again from what was read: the same bytes.
+    EXPECT_EQ(sceneJson(r, other.string()), text);
 }
 
 } // namespace
