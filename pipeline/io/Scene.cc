@@ -448,8 +448,14 @@ std::string meshPathFrom(const std::string& mesh, const std::string& folder) {
     if (ec) abs = fs::absolute(mesh).lexically_normal();
     fs::path base = fs::weakly_canonical(fs::absolute(folder.empty() ? "." : folder), ec);
     if (ec) base = fs::absolute(folder.empty() ? "." : folder).lexically_normal();
+    // Relative within a common folder below the root; otherwise ("/tmp/a.json" naming
+    // "/work/m.obj") the absolute path says more than "../../work/m.obj".
+    size_t common = 0;
+    for (auto a = abs.begin(), b = base.begin(); a != abs.end() && b != base.end() && *a == *b;
+         ++a, ++b)
+        ++common;
     const fs::path rel = abs.lexically_relative(base);
-    return rel.empty() ? abs.string() : rel.generic_string();
+    return rel.empty() || common < 2 ? abs.string() : rel.generic_string();
 }
 
 } // namespace

@@ -443,6 +443,9 @@ TEST_F(SceneTest, WrittenScenesReadBackEqual) {
     EXPECT_CONTAINS(text, "\"mesh\":\"../../parts/cube.obj\"");
     EXPECT_CONTAINS(text, "\"rgba\":[0.92,0.76,0.66,0.1]");
     EXPECT_CONTAINS(text, "\"scale\":0.1}");
+    // Paths that share no folder below the root stay absolute.
+    EXPECT_CONTAINS(sceneJson(s, "/"),
+                    "\"mesh\":\"" + fs::weakly_canonical(mDir / "parts/cube.obj").string() + "\"");
     writeScene((other / "copy.json").string(), s);
     EXPECT_EQ(text, [&] {
         std::ifstream in(other / "copy.json", std::ios::binary);

@@ -84,7 +84,8 @@ Scene readScene(const std::string& path);
 
 /// The scene as the JSON text readScene() reads back to an equal Scene (one object per line,
 /// same bytes for the same scene). Mesh paths are written relative to `folder` (the folder the
-/// file will be in), or absolute where no relative path exists; shader "where" is not written.
+/// file will be in) when both lie in one folder below the root, else absolute; shader "where"
+/// is not written.
 std::string sceneJson(const Scene& scene, const std::string& folder);
 
 /// Writes sceneJson(scene, path's folder) to path atomically (complete or not at all). Throws
