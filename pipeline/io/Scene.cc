@@ -31,7 +31,8 @@ using nlohmann::json;
 
 const std::vector<std::string> sTopKeys = {"voxel", "scale", "size", "objects"};
 const std::vector<std::string> sObjectKeys = {"mesh",   "name",  "priority", "rgba",
-                                              "alpha",  "shader", "cmykg", "transform"};
+                                              "alpha",  "shader", "cmykg", "transform",
+                                              "shader_box"};
 const std::vector<std::string> sTransformKeys = {"translate", "rotate", "scale", "matrix"};
 
 /// Reports errors as "read scene: <file>: <json path>: <what>".
@@ -369,6 +370,21 @@ SceneObject readObject(const json& v, const std::string& jsonPath, const fs::pat
         object.shader = readShader(v.at("shader"), join(jsonPath, "shader"), errors);
     if (v.contains("transform"))
         object.transform = readTransform(v.at("transform"), join(jsonPath, "transform"), errors);
+    if (v.contains("shader_box")) {
+        const std::string where = join(jsonPath, "shader_box");
+        if (!object.shader)
+            errors.fail(where, "a shader box needs a \"shader\" (it sets where the shader's "
+                               "normalised coordinates run)");
+        const json& b = v.at("shader_box");
+        if (!b.is_array() || b.size() != 2)
+            errors.fail(where, "expected [[x0, y0, z0], [x1, y1, z1]], the box's low and high "
+                               "corner in scene units");
+        const glm::dvec3 lo = finiteTriple(b[0], where + "[0]", "the low corner", errors);
+        const glm::dvec3 hi = finiteTriple(b[1], where + "[1]", "the high corner", errors);
+        if (!(lo.x < hi.x && lo.y < hi.y && lo.z < hi.z))
+            errors.fail(where, "the high corner must be above the low one on every axis");
+        object.shaderBox = std::array<glm::dvec3, 2>{lo, hi};
+    }
     return object;
 }
 
@@ -520,6 +536,8 @@ std::string sceneJson(const Scene& scene, const std::string& folder) {
                 sh[it.key()] = it.value();
             j["shader"] = sh;
         }
+        if (o.shaderBox)
+            j["shader_box"] = ojson::array({triple((*o.shaderBox)[0]), triple((*o.shaderBox)[1])});
         if (o.transform) {
             const ObjectTransform& t = *o.transform;
             ojson tj = ojson::object();

@@ -5,7 +5,6 @@
 // laid out by hand; no Debian package offers rectangle packing as a C++ library, and the rule
 // is a few lines.
 #include <metamer/core/Error.h>
-#include <metamer/core/Log.h>
 #include <metamer/layout/Layout.h>
 #include <metamer/voxelize/SceneObjects.h>
 
@@ -143,13 +142,6 @@ LayoutResult layoutScenes(const std::vector<Scene>& inputs, const LayoutSettings
             throw InputError("layout: " + inputName(scene) + ": it is " + mm(e.z) +
                              " mm tall, more than the plate's " + mm(*settings.plateHeight) +
                              " mm");
-        bool anyShader = false;
-        for (const auto& o : scene.objects) anyShader = anyShader || bool(o.shader);
-        if (anyShader && (settings.copies > 1 || inputs.size() > 1))
-            logWarning("layout: " + inputName(scene) +
-                       ": its shaders see the whole tray's normalised print coordinates, not "
-                       "this scene's, so position-based ones (plane-cut, gradient) will not cut "
-                       "or fade each copy as they do the scene alone");
     }
 
     std::vector<glm::dvec2> sizes;
@@ -192,6 +184,12 @@ LayoutResult layoutScenes(const std::vector<Scene>& inputs, const LayoutSettings
                 o.name = base + "#" + std::to_string(item.copy);
             }
             o.transform = placedTransform(so.transform, g.loaded.scale, c);
+            // Shaders keep normalising over their own copy (its bounding box), not the tray.
+            if (so.shader)
+                o.shaderBox = so.shaderBox
+                                  ? std::array<glm::dvec3, 2>{(*so.shaderBox)[0] * g.loaded.scale + c,
+                                                              (*so.shaderBox)[1] * g.loaded.scale + c}
+                                  : std::array<glm::dvec3, 2>{corner, corner + (g.hi - g.lo)};
             result.tray.objects.push_back(std::move(o));
         }
     }

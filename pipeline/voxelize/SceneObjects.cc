@@ -24,6 +24,25 @@ bool isGltf(const std::string& path) {
                    [](unsigned char c) { return char(std::tolower(c)); });
     return ext == ".gltf" || ext == ".glb";
 }
+/// A shader whose normalised print coordinates run over a box of its own (the scene key
+/// "shader_box") rather than the whole print's: it rewrites them from the voxel's position.
+class BoxedShader final : public SurfaceShader {
+public:
+    BoxedShader(std::shared_ptr<const SurfaceShader> inner, const glm::dvec3& lo,
+                const glm::dvec3& hi)
+        : mInner(std::move(inner)), mLo(lo), mSize(hi - lo) {}
+
+    void shade(ShadeSample* samples, size_t n) const override {
+        for (size_t i = 0; i < n; ++i)
+            samples[i].printCoord = (samples[i].positionMm - mLo) / mSize;
+        mInner->shade(samples, n);
+    }
+
+private:
+    std::shared_ptr<const SurfaceShader> mInner;
+    glm::dvec3 mLo, mSize;
+};
+
 /// The key under which a mesh file is read once: its canonical path where it exists.
 std::string meshKey(const std::string& path) {
     std::error_code ec;
@@ -67,6 +86,12 @@ LoadedScene loadScene(const Scene& scene, const SceneOverrides& overrides) {
     std::map<std::string, size_t> uses;
     for (const auto& so : scene.objects) ++uses[meshKey(so.mesh)];
     std::map<std::string, std::vector<MeshPart>> cache;
+    // Per scene object with a shader box: its first object, how many, the box in mm (before size).
+    struct Boxed {
+        size_t first, count;
+        glm::dvec3 lo, hi;
+    };
+    std::vector<Boxed> boxed;
 
     for (size_t k = 0; k < scene.objects.size(); ++k) {
         const SceneObject& so = scene.objects[k];
@@ -90,6 +115,9 @@ LoadedScene loadScene(const Scene& scene, const SceneOverrides& overrides) {
         if (so.shader)
             shader = SurfaceShaderRegistry::instance().create("shader", so.shader->type,
                                                               so.shader->params, so.shader->where);
+        if (shader && so.shaderBox)
+            boxed.push_back({out.objects.size(), parts.size(), (*so.shaderBox)[0] * out.scale,
+                             (*so.shaderBox)[1] * out.scale});
         const std::string baseName =
             so.name.empty() ? fs::path(so.mesh).stem().string() : so.name;
         for (size_t p = 0; p < parts.size(); ++p) {
@@ -131,6 +159,15 @@ LoadedScene loadScene(const Scene& scene, const SceneOverrides& overrides) {
             for (auto& v : o.mesh.positions) v = lo + (v - lo) * f;
         out.scale *= f;
         out.offset = lo * (1.0 - f);
+        for (auto& b : boxed) {
+            b.lo = lo + (b.lo - lo) * f;
+            b.hi = lo + (b.hi - lo) * f;
+        }
+    }
+    for (const auto& b : boxed) {
+        const auto framed = std::make_shared<const BoxedShader>(
+            out.objects[b.first].shader, b.lo, b.hi);
+        for (size_t o = b.first; o < b.first + b.count; ++o) out.objects[o].shader = framed;
     }
     return out;
 }

@@ -432,7 +432,8 @@ TEST_F(SceneTest, WrittenScenesReadBackEqual) {
         {"mesh": "parts/cube.obj", "name": "a", "priority": -3, "rgba": [0.92, 0.76, 0.66, 0.1],
          "alpha": 0.2, "cmykg": [0.1, 0.2, 0.3, 0.4, 0.5],
          "shader": {"type": "plane-cut", "axis": "z", "position": 0.25, "alpha": 0},
-         "transform": {"translate": [1.5, -2, 1e-3], "rotate": [10, 20, 30.5], "scale": [1, 2, 3]}},
+         "transform": {"translate": [1.5, -2, 1e-3], "rotate": [10, 20, 30.5], "scale": [1, 2, 3]},
+         "shader_box": [[0, 0, 0], [1, 2, 3.5]]},
         {"mesh": "cube.obj", "transform": {"matrix": [[0, -1, 0, 4], [1, 0, 0, 5],
                                                       [0, 0, 2, 6], [0, 0, 0, 1]]}},
         {"mesh": "cube.obj", "transform": {"scale": 0.1}}]})");
@@ -469,14 +470,37 @@ TEST_F(SceneTest, WrittenScenesReadBackEqual) {
             EXPECT_EQ(a.shader->type, b.shader->type);
             EXPECT_EQ(a.shader->params, b.shader->params);
         }
+        EXPECT_EQ(a.shaderBox, b.shaderBox);
         ASSERT_TRUE(a.transform && b.transform);
         EXPECT_EQ(a.transform->translate, b.transform->translate);
         EXPECT_EQ(a.transform->rotate, b.transform->rotate);
         EXPECT_EQ(a.transform->scale, b.transform->scale);
         EXPECT_EQ(a.transform->matrix, b.transform->matrix);
     }
+    ASSERT_TRUE(s.objects[0].shaderBox);
+    EXPECT_EQ((*s.objects[0].shaderBox)[1], glm::dvec3(1, 2, 3.5));
     // Written again from what was read: the same bytes.
     EXPECT_EQ(sceneJson(r, other.string()), text);
+}
+
+} // namespace
+
+namespace {
+
+TEST_F(SceneTest, ShaderBoxNeedsAShaderAndTwoOrderedCorners) {
+    const auto error = [&](const std::string& keys) {
+        return readError(R"({"objects": [{"mesh": "cube.obj", )" + keys + "}]}");
+    };
+    const std::string shader = R"("shader": {"type": "plane-cut", "alpha": 0}, )";
+    EXPECT_CONTAINS(error(R"("shader_box": [[0, 0, 0], [1, 1, 1]])"),
+                    "objects[0].shader_box: a shader box needs a \"shader\"");
+    EXPECT_CONTAINS(error(shader + R"("shader_box": [[0, 0, 0]])"),
+                    "objects[0].shader_box: expected [[x0, y0, z0], [x1, y1, z1]]");
+    EXPECT_CONTAINS(error(shader + R"("shader_box": [[0, 0, 0], [1, 1]])"),
+                    "objects[0].shader_box[1]: expected an array of 3 finite numbers");
+    EXPECT_CONTAINS(error(shader + R"("shader_box": [[0, 0, 0], [1, 0, 1]])"),
+                    "objects[0].shader_box: the high corner must be above the low one");
+    EXPECT_CONTAINS(error(R"("shader_bx": 1)"), "did you mean 'shader_box'");
 }
 
 } // namespace

@@ -8,7 +8,9 @@
 #include <metamer/core/Error.h>
 #include <metamer/io/Scene.h>
 #include <metamer/layout/Layout.h>
+#include <metamer/io/TextureSampler.h>
 #include <metamer/voxelize/SceneObjects.h>
+#include <metamer/voxelize/Voxelize.h>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -264,6 +266,52 @@ TEST_F(LayoutTest, RefusesWhatDoesNotFitSayingHowManyDo) {
     const LayoutResult same =
         layoutScenes({readScene(path("voxel.json")), readScene(path("voxel.json"))}, settings);
     EXPECT_EQ(same.tray.voxel, glm::dvec3(0.1));
+}
+
+TEST_F(LayoutTest, ShadersCutEachCopyAsTheyCutTheSceneAlone) {
+    // A 10 mm cube made clear below the middle of its x extent (plane-cut), 3 copies in a row.
+    write("cut.json", R"({"size": 10, "objects": [{"mesh": "parts/cube.obj",
+        "shader": {"type": "plane-cut", "axis": "x", "position": 0.5, "alpha": 0}}]})");
+    LayoutSettings settings;
+    settings.plateWidth = 40;
+    settings.plateDepth = 20;
+    settings.copies = 3;
+    const LayoutResult layout = layoutScenes({readScene(path("cut.json"))}, settings);
+    const LoadedScene tray = reload(layout);
+    ASSERT_EQ(tray.objects.size(), 3u);
+    std::vector<VoxelizeObject> objects = tray.objects;
+    VoxelizeSettings vs;
+    vs.voxelSize = glm::dvec3(0.3);
+    TextureSampler textures;
+    const SurfaceVolume v = voxelize(objects, vs, textures);
+    // Per copy: surface voxels clear (α 0) exactly left of its own middle, opaque right of it.
+    std::vector<Box> boxes;
+    for (size_t c = 0; c < 3; ++c) boxes.push_back(footprint(tray.objects, c, 1));
+    size_t clear[3] = {0, 0, 0}, opaque[3] = {0, 0, 0}, wrong = 0;
+    for (auto it = v.surface->cbeginValueOn(); it; ++it) {
+        const openvdb::Coord ijk = it.getCoord();
+        const int id = v.object->tree().getValue(ijk);
+        ASSERT_GE(id, 1);
+        const size_t c = size_t(id - 1);
+        const double x = v.originMm.x + (ijk.x() + 0.5) * v.voxelSize.x;
+        const double mid = 0.5 * (boxes[c].lo.x + boxes[c].hi.x);
+        if (std::abs(x - mid) < 1e-6) continue; // on the plane (none at this voxel size)
+        const float a = v.alpha->tree().getValue(ijk);
+        const bool left = x < mid;
+        wrong += left != (a == 0.0f);
+        (left ? clear : opaque)[c] += 1;
+    }
+    EXPECT_EQ(wrong, 0u);
+    for (size_t c = 0; c < 3; ++c) {
+        EXPECT_GT(clear[c], 500u) << c;
+        EXPECT_GT(opaque[c], 500u) << c;
+    }
+    // The box written is the copy's bounding box.
+    for (size_t c = 0; c < 3; ++c) {
+        ASSERT_TRUE(layout.tray.objects[c].shaderBox);
+        EXPECT_NEAR((*layout.tray.objects[c].shaderBox)[0].x, boxes[c].lo.x, kRound);
+        EXPECT_NEAR((*layout.tray.objects[c].shaderBox)[1].x, boxes[c].hi.x, kRound);
+    }
 }
 
 TEST_F(LayoutTest, CommandWritesTheSameBytesTwiceAndTheTrayPrintsAtRealSize) {

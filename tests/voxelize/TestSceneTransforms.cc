@@ -327,3 +327,36 @@ TEST_F(SceneTransformTest, AMeshPlacedManyTimesIsReadOnce) {
     EXPECT_EQ(two.inputs, (std::vector<std::string>{(mDir / "tetra.obj").string(),
                                                     (mDir / "other.obj").string()}));
 }
+
+TEST_F(SceneTransformTest, AShaderBoxIsWhereTheShadersCoordinatesRun) {
+    // plane-cut below x = 0.5 of the box [10, 14] scene units, scale 2: below x = 24 mm.
+    const LoadedScene s = load(R"({"scale": 2, "objects": [{"mesh": "tetra.obj",
+        "shader": {"type": "plane-cut", "axis": "x", "position": 0.5, "alpha": 0},
+        "shader_box": [[10, 0, 0], [14, 1, 1]]}]})");
+    ASSERT_TRUE(s.objects.at(0).shader);
+    ShadeSample samples[2];
+    for (auto& x : samples) {
+        x.printCoord = glm::dvec3(0.9); // the whole print's: above the cut, to be replaced
+        x.rgba = glm::vec4(1, 1, 1, 1);
+    }
+    samples[0].positionMm = glm::dvec3(23.9, 0.5, 0.5);
+    samples[1].positionMm = glm::dvec3(24.1, 0.5, 0.5);
+    s.objects[0].shader->shade(samples, 2);
+    EXPECT_EQ(samples[0].rgba.a, 0.0f);
+    EXPECT_EQ(samples[1].rgba.a, 1.0f);
+    // With size, the box is fitted with the print: 3 units → 6 mm, so the cut is at 2 · 12 = 24.
+    const LoadedScene fitted = load(R"({"size": 6, "objects": [{"mesh": "tetra.obj",
+        "shader": {"type": "plane-cut", "axis": "x", "position": 0.5, "alpha": 0},
+        "shader_box": [[10, 0, 0], [14, 1, 1]]}]})");
+    for (auto& x : samples) x.rgba = glm::vec4(1, 1, 1, 1);
+    fitted.objects.at(0).shader->shade(samples, 2);
+    EXPECT_EQ(samples[0].rgba.a, 0.0f);
+    EXPECT_EQ(samples[1].rgba.a, 1.0f);
+    // Without a box the shader sees the print's coordinates as given.
+    const LoadedScene plain = load(R"({"objects": [{"mesh": "tetra.obj",
+        "shader": {"type": "plane-cut", "axis": "x", "position": 0.5, "alpha": 0}}]})");
+    for (auto& x : samples) x.rgba = glm::vec4(1, 1, 1, 1), x.printCoord = glm::dvec3(0.4);
+    plain.objects.at(0).shader->shade(samples, 2);
+    EXPECT_EQ(samples[0].rgba.a, 0.0f);
+    EXPECT_EQ(samples[1].rgba.a, 0.0f);
+}

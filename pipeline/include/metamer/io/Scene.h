@@ -8,7 +8,8 @@
 ///  "objects": [{"mesh": "a.obj", "name": "skin", "priority": 2,
 ///               "rgba": [r, g, b, a], "alpha": a, "cmykg": [c, m, y, k, g],
 ///               "shader": {"type": "plane-cut", ...},
-///               "transform": {"translate": [x, y, z], "rotate": [rx, ry, rz], "scale": s}}]}
+///               "transform": {"translate": [x, y, z], "rotate": [rx, ry, rz], "scale": s},
+///               "shader_box": [[x0, y0, z0], [x1, y1, z1]]}]}
 /// @endcode
 /// "cmykg" gives raw tonal values C, M, Y, K, γ (0..1 each) that bypass the colour profile:
 /// voxelize writes them to the tone grids on that object's surface voxels (docs/formats.md).
@@ -69,6 +70,10 @@ struct SceneObject {
     /// Raw tonal values C, M, Y, K, γ (0..1) for every surface voxel, bypassing the profile.
     std::optional<std::array<float, 5>> cmykg;
     std::optional<ObjectTransform> transform; ///< placement in scene units (before scale/size)
+    /// Where its shader's normalised print coordinates run 0..1: this box (scene units, as
+    /// placed; low and high corner) instead of the whole print's bounding box, so that a scene
+    /// copied into a tray shades each copy as it shaded the scene alone. Needs a shader.
+    std::optional<std::array<glm::dvec3, 2>> shaderBox;
 };
 
 struct Scene {

@@ -8,6 +8,8 @@
 /// (packFootprints) with a gap between footprints, each standing on z = 0. The result is a scene
 /// with one object per placed scene object, its `transform` taking the mesh from its own units
 /// straight to plate millimetres, and neither `scale` nor `size`, so it prints at real size.
+/// Objects with a shader get a `shader_box`: their copy's bounding box, so that position-based
+/// shaders (plane-cut, gradient) cut and fade each copy as they did the scene alone.
 #pragma once
 
 #include <metamer/io/MeshReader.h>
