@@ -345,6 +345,27 @@ TEST_F(LayoutTest, CommandWritesTheSameBytesTwiceAndTheTrayPrintsAtRealSize) {
     EXPECT_EQ(report.at("inputs").size(), 2u) << "the scene, and its one mesh once";
 }
 
+TEST_F(LayoutTest, TheDocumentedTrayOfTheDefaultScene) {
+    // docs/layout.md's example: 12 copies of scenes/default in one row of the J750 tray.
+    const std::string scene = std::string(METAMER_SOURCE_DIR) + "/scenes/default/scene.json";
+    const LoadedScene alone = loadScene(readScene(scene), SceneOverrides{});
+    glm::dvec3 lo, hi;
+    footprint(alone.objects, 0, alone.objects.size(), &lo, &hi);
+    const double width = 12 * (hi.x - lo.x) + 11 * 5.0;
+    ASSERT_LT(width, 490.0);
+    const CliResult layout = mBox.run({"layout", scene, "--copies", "12", "--plate", "490x390",
+                                       "-o", "tray.json"});
+    ASSERT_EQ(layout.exitCode, 0) << layout.describe();
+    EXPECT_EQ(readScene(path("tray.json")).objects.size(), 24u);
+    const CliResult plan = mBox.run({"print", "tray.json", "--dry-run", "--voxel",
+                                     "0.5,0.5,0.5", "-o", "job.gcvf"});
+    ASSERT_EQ(plan.exitCode, 0) << plan.describe();
+    // Real size: the row's width and the scene's own height (40 mm), in 0.5 mm voxels.
+    const std::string dims = std::to_string(int(std::ceil(width / 0.5 - 1e-9))) + " × " +
+                             std::to_string(int(std::ceil((hi.y - lo.y) / 0.5 - 1e-9))) + " × 80";
+    EXPECT_CONTAINS(plan.out, "plan: " + dims + " voxels");
+}
+
 TEST_F(LayoutTest, CommandRefusalsLeaveNoOutput) {
     fs::create_directories(mBox.path("out"));
     const auto before = mBox.files();
