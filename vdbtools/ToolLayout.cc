@@ -26,14 +26,16 @@ void parsePlate(const std::string& text, LayoutSettings& settings) {
         char* end = nullptr;
         const double v = std::strtod(part.c_str(), &end);
         if (part.empty() || *end != '\0' || !std::isfinite(v) || !(v > 0))
-            throw UsageError("--plate " + text + ": expected WIDTHxDEPTH or WIDTHxDEPTHxHEIGHT "
+            throw UsageError("--plate " + text +
+                             ": expected WIDTHxDEPTH or WIDTHxDEPTHxHEIGHT "
                              "in mm, each positive (e.g. 490x390)");
         sides.push_back(v);
         if (x == std::string::npos) break;
         start = x + 1;
     }
     if (sides.size() < 2 || sides.size() > 3)
-        throw UsageError("--plate " + text + ": expected WIDTHxDEPTH or WIDTHxDEPTHxHEIGHT in "
+        throw UsageError("--plate " + text +
+                         ": expected WIDTHxDEPTH or WIDTHxDEPTHxHEIGHT in "
                          "mm (e.g. 490x390)");
     settings.plateWidth = sides[0];
     settings.plateDepth = sides[1];
@@ -59,7 +61,8 @@ int runLayout(const Args& args) {
     std::vector<std::string> meshes;
     for (const auto& in : args.positional()) {
         inputs.push_back(isSceneFile(in) ? readScene(in) : sceneFromMeshFiles({in}));
-        for (const auto& o : inputs.back().objects) meshes.push_back(o.mesh);
+        for (const auto& o : inputs.back().objects)
+            meshes.push_back(o.mesh);
     }
     if (toFile) {
         checkOutputPath(output, args.positional());
@@ -69,7 +72,8 @@ int runLayout(const Args& args) {
     // Phase 2: the work.
     const LayoutResult layout = layoutScenes(inputs, settings);
     auto& report = RunReport::current();
-    for (const auto& in : layout.inputs) report.addInput(in);
+    for (const auto& in : layout.inputs)
+        report.addInput(in);
     if (toFile) {
         writeScene(output, layout.tray);
         report.addOutput(output);
@@ -116,17 +120,23 @@ ToolSpec layoutTool() {
         "whose transform takes its mesh from its own units to plate millimetres, and without "
         "scale or size: `metamer print tray.json` prints it at real size (giving --size or "
         "--scale there would rescale the whole tray). Mesh paths are relative to the output's "
-        "folder (absolute when the two share no folder below the root). Without -o the scene goes to standard output, its paths relative to the "
+        "folder (absolute when the two share no folder below the root). Without -o the scene goes "
+        "to standard output, its paths relative to the "
         "working folder. Each mesh file is read once, however many copies use it.";
     t.options = {
-        {"output", 'o', "FILE.json", "The tray scene to write (written atomically); default: "
-                                     "standard output."},
-        {"plate", 0, "WxD[xH]", "The build plate in mm, width along x by depth along y, and "
-                                "optionally the height along z that every group must fit "
-                                "(a J750 tray: 490x390x200). Required."},
+        {"output", 'o', "FILE.json",
+         "The tray scene to write (written atomically); default: "
+         "standard output."},
+        {"plate", 0, "WxD[xH]",
+         "The build plate in mm, width along x by depth along y, and "
+         "optionally the height along z that every group must fit "
+         "(a J750 tray: 490x390x200). Required."},
         {"copies", 0, "N", "Copies of each input (default 1)."},
-        {"gap", 0, "MM", "Space between the parts' footprints in mm (default " + formatNumber(LayoutSettings{}.gap) + "); the parts may "
-                         "touch the plate's edges."},
+        {"gap", 0, "MM",
+         "Space between the parts' footprints in mm (default " +
+             formatNumber(LayoutSettings{}.gap) +
+             "); the parts may "
+             "touch the plate's edges."},
     };
     for (const auto& o : sceneOptions())
         if (o.name == "missing-texture") t.options.push_back(o);

@@ -30,9 +30,8 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 const std::vector<std::string> sTopKeys = {"voxel", "scale", "size", "objects"};
-const std::vector<std::string> sObjectKeys = {"mesh",   "name",  "priority", "rgba",
-                                              "alpha",  "shader", "cmykg", "transform",
-                                              "shader_box"};
+const std::vector<std::string> sObjectKeys = {"mesh",   "name",  "priority",  "rgba",      "alpha",
+                                              "shader", "cmykg", "transform", "shader_box"};
 const std::vector<std::string> sTransformKeys = {"translate", "rotate", "scale", "matrix"};
 
 /// Reports errors as "read scene: <file>: <json path>: <what>".
@@ -242,14 +241,16 @@ glm::dvec3 finiteTriple(const json& v, const std::string& jsonPath, const std::s
 glm::dmat4 readMatrix(const json& v, const std::string& jsonPath, const SceneErrors& errors) {
     std::vector<double> a;
     if (v.is_array() && v.size() == 16 && std::all_of(v.begin(), v.end(), isFiniteNumber)) {
-        for (const auto& x : v) a.push_back(x.get<double>());
+        for (const auto& x : v)
+            a.push_back(x.get<double>());
     } else if (v.is_array() && v.size() == 4 &&
                std::all_of(v.begin(), v.end(), [](const json& row) {
                    return row.is_array() && row.size() == 4 &&
                           std::all_of(row.begin(), row.end(), isFiniteNumber);
                })) {
         for (const auto& row : v)
-            for (const auto& x : row) a.push_back(x.get<double>());
+            for (const auto& x : row)
+                a.push_back(x.get<double>());
     } else {
         errors.fail(jsonPath, "expected a 4 × 4 matrix of finite numbers, row-major: 16 numbers "
                               "or 4 rows of 4");
@@ -259,7 +260,8 @@ glm::dmat4 readMatrix(const json& v, const std::string& jsonPath, const SceneErr
                               "an object (a projective one would bend its triangles)");
     glm::dmat4 m(1.0);
     for (int r = 0; r < 4; ++r)
-        for (int c = 0; c < 4; ++c) m[c][r] = a[size_t(4 * r + c)];
+        for (int c = 0; c < 4; ++c)
+            m[c][r] = a[size_t(4 * r + c)];
     // |det| <= the product of the row lengths (Hadamard), so the ratio is 0..1: 1e-12 means the
     // rows are parallel to working precision and the object would collapse to a plane or less.
     const glm::dmat3 linear(m);
@@ -522,12 +524,14 @@ std::string sceneJson(const Scene& scene, const std::string& folder) {
         if (o.priority) j["priority"] = *o.priority;
         if (o.rgba) {
             j["rgba"] = ojson::array();
-            for (int c = 0; c < 4; ++c) j["rgba"].push_back(shortestDouble((*o.rgba)[c]));
+            for (int c = 0; c < 4; ++c)
+                j["rgba"].push_back(shortestDouble((*o.rgba)[c]));
         }
         if (o.alpha) j["alpha"] = shortestDouble(*o.alpha);
         if (o.cmykg) {
             j["cmykg"] = ojson::array();
-            for (float x : *o.cmykg) j["cmykg"].push_back(shortestDouble(x));
+            for (float x : *o.cmykg)
+                j["cmykg"].push_back(shortestDouble(x));
         }
         if (o.shader) {
             ojson sh;
@@ -544,8 +548,8 @@ std::string sceneJson(const Scene& scene, const std::string& folder) {
             if (t.matrix) {
                 tj["matrix"] = ojson::array();
                 for (int r = 0; r < 4; ++r)
-                    tj["matrix"].push_back(ojson::array(
-                        {(*t.matrix)[0][r], (*t.matrix)[1][r], (*t.matrix)[2][r], (*t.matrix)[3][r]}));
+                    tj["matrix"].push_back(ojson::array({(*t.matrix)[0][r], (*t.matrix)[1][r],
+                                                         (*t.matrix)[2][r], (*t.matrix)[3][r]}));
             } else {
                 if (t.translate) tj["translate"] = triple(*t.translate);
                 if (t.rotate) tj["rotate"] = triple(*t.rotate);

@@ -39,7 +39,8 @@ ObjectTransform placedTransform(const std::optional<ObjectTransform>& own, doubl
     ObjectTransform t;
     if (own && own->matrix) {
         glm::dmat4 m = *own->matrix;
-        for (int col = 0; col < 3; ++col) m[col] = glm::dvec4(glm::dvec3(m[col]) * k, 0.0);
+        for (int col = 0; col < 3; ++col)
+            m[col] = glm::dvec4(glm::dvec3(m[col]) * k, 0.0);
         m[3] = glm::dvec4(glm::dvec3(m[3]) * k + c, 1.0);
         t.matrix = m;
         return t;
@@ -94,9 +95,10 @@ std::vector<std::optional<glm::dvec2>> packFootprints(const std::vector<glm::dve
 
 LayoutResult layoutScenes(const std::vector<Scene>& inputs, const LayoutSettings& settings) {
     if (inputs.empty()) throw UsageError("layout: give at least one scene or mesh");
-    if (!(settings.plateWidth > 0 && settings.plateDepth > 0 && std::isfinite(settings.plateWidth) &&
-          std::isfinite(settings.plateDepth)) ||
-        (settings.plateHeight && !(*settings.plateHeight > 0 && std::isfinite(*settings.plateHeight))))
+    if (!(settings.plateWidth > 0 && settings.plateDepth > 0 &&
+          std::isfinite(settings.plateWidth) && std::isfinite(settings.plateDepth)) ||
+        (settings.plateHeight &&
+         !(*settings.plateHeight > 0 && std::isfinite(*settings.plateHeight))))
         throw UsageError("layout: the plate's sides must be positive numbers of mm");
     if (!(settings.gap >= 0 && std::isfinite(settings.gap)))
         throw UsageError("layout: the gap must be 0 or more mm");
@@ -126,7 +128,8 @@ LayoutResult layoutScenes(const std::vector<Scene>& inputs, const LayoutSettings
         Group& g = groups[i];
         g.loaded = loadScene(scene, overrides);
         if (!scene.path.empty()) result.inputs.push_back(scene.path);
-        for (const auto& in : g.loaded.inputs) result.inputs.push_back(in);
+        for (const auto& in : g.loaded.inputs)
+            result.inputs.push_back(in);
         for (const auto& o : g.loaded.objects)
             for (const auto& v : o.mesh.positions) {
                 g.lo = glm::min(g.lo, v);
@@ -134,10 +137,9 @@ LayoutResult layoutScenes(const std::vector<Scene>& inputs, const LayoutSettings
             }
         const glm::dvec3 e = g.hi - g.lo;
         if (e.x > settings.plateWidth || e.y > settings.plateDepth)
-            throw InputError("layout: " + inputName(scene) + ": its footprint, " + mm(e.x) +
-                             " × " + mm(e.y) + " mm, is larger than the " +
-                             mm(settings.plateWidth) + " × " + mm(settings.plateDepth) +
-                             " mm plate");
+            throw InputError("layout: " + inputName(scene) + ": its footprint, " + mm(e.x) + " × " +
+                             mm(e.y) + " mm, is larger than the " + mm(settings.plateWidth) +
+                             " × " + mm(settings.plateDepth) + " mm plate");
         if (settings.plateHeight && e.z > *settings.plateHeight)
             throw InputError("layout: " + inputName(scene) + ": it is " + mm(e.z) +
                              " mm tall, more than the plate's " + mm(*settings.plateHeight) +
@@ -153,17 +155,16 @@ LayoutResult layoutScenes(const std::vector<Scene>& inputs, const LayoutSettings
             result.items.push_back(item);
             sizes.push_back(glm::dvec2(groups[i].hi - groups[i].lo));
         }
-    const auto at =
-        packFootprints(sizes, settings.plateWidth, settings.plateDepth, settings.gap);
-    const size_t fit = size_t(std::count_if(at.begin(), at.end(), [](const auto& a) { return bool(a); }));
+    const auto at = packFootprints(sizes, settings.plateWidth, settings.plateDepth, settings.gap);
+    const size_t fit =
+        size_t(std::count_if(at.begin(), at.end(), [](const auto& a) { return bool(a); }));
     if (fit < at.size())
-        throw InputError("layout: only " + std::to_string(fit) + " of the " +
-                         std::to_string(at.size()) + " parts fit on the " +
-                         mm(settings.plateWidth) + " × " + mm(settings.plateDepth) +
-                         " mm plate with a " + mm(settings.gap) + " mm gap" +
-                         (inputs.size() == 1 ? " (give --copies " + std::to_string(fit) +
-                                                   " or a larger plate)"
-                                             : ""));
+        throw InputError(
+            "layout: only " + std::to_string(fit) + " of the " + std::to_string(at.size()) +
+            " parts fit on the " + mm(settings.plateWidth) + " × " + mm(settings.plateDepth) +
+            " mm plate with a " + mm(settings.gap) + " mm gap" +
+            (inputs.size() == 1 ? " (give --copies " + std::to_string(fit) + " or a larger plate)"
+                                : ""));
 
     result.tray.voxel = voxel;
     for (size_t n = 0; n < result.items.size(); ++n) {
@@ -186,10 +187,11 @@ LayoutResult layoutScenes(const std::vector<Scene>& inputs, const LayoutSettings
             o.transform = placedTransform(so.transform, g.loaded.scale, c);
             // Shaders keep normalising over their own copy (its bounding box), not the tray.
             if (so.shader)
-                o.shaderBox = so.shaderBox
-                                  ? std::array<glm::dvec3, 2>{(*so.shaderBox)[0] * g.loaded.scale + c,
-                                                              (*so.shaderBox)[1] * g.loaded.scale + c}
-                                  : std::array<glm::dvec3, 2>{corner, corner + (g.hi - g.lo)};
+                o.shaderBox =
+                    so.shaderBox
+                        ? std::array<glm::dvec3, 2>{(*so.shaderBox)[0] * g.loaded.scale + c,
+                                                    (*so.shaderBox)[1] * g.loaded.scale + c}
+                        : std::array<glm::dvec3, 2>{corner, corner + (g.hi - g.lo)};
             result.tray.objects.push_back(std::move(o));
         }
     }

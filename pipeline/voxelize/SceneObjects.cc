@@ -59,7 +59,8 @@ void transformMesh(MeshPart& part, const glm::dmat4& m) {
                        m[0][2] * p.x + m[1][2] * p.y + m[2][2] * p.z + m[3][2]);
     }
     if (glm::determinant(glm::dmat3(m)) < 0.0) {
-        for (auto& t : part.triangles) std::swap(t[1], t[2]);
+        for (auto& t : part.triangles)
+            std::swap(t[1], t[2]);
         for (size_t k = 0; k + 2 < part.cornerTexcoords.size(); k += 3)
             std::swap(part.cornerTexcoords[k + 1], part.cornerTexcoords[k + 2]);
     }
@@ -84,7 +85,8 @@ LoadedScene loadScene(const Scene& scene, const SceneOverrides& overrides) {
     // One read per distinct file: how many objects use each, so the last one takes the parts
     // instead of a copy (a file used once is never copied).
     std::map<std::string, size_t> uses;
-    for (const auto& so : scene.objects) ++uses[meshKey(so.mesh)];
+    for (const auto& so : scene.objects)
+        ++uses[meshKey(so.mesh)];
     std::map<std::string, std::vector<MeshPart>> cache;
     // Per scene object with a shader box: its first object, how many, the box in mm (before size).
     struct Boxed {
@@ -135,11 +137,14 @@ LoadedScene loadScene(const Scene& scene, const SceneOverrides& overrides) {
             obj.mesh = std::move(parts[p]);
             if (so.transform) {
                 // Placed in scene units, then scaled to mm.
-                for (auto& v : obj.mesh.positions) v *= fileUnit;
+                for (auto& v : obj.mesh.positions)
+                    v *= fileUnit;
                 transformMesh(obj.mesh, transformMatrix(*so.transform));
-                for (auto& v : obj.mesh.positions) v *= out.scale;
+                for (auto& v : obj.mesh.positions)
+                    v *= out.scale;
             } else {
-                for (auto& v : obj.mesh.positions) v *= unit; // as before transforms existed
+                for (auto& v : obj.mesh.positions)
+                    v *= unit; // as before transforms existed
             }
             out.objects.push_back(std::move(obj));
         }
@@ -165,9 +170,10 @@ LoadedScene loadScene(const Scene& scene, const SceneOverrides& overrides) {
         }
     }
     for (const auto& b : boxed) {
-        const auto framed = std::make_shared<const BoxedShader>(
-            out.objects[b.first].shader, b.lo, b.hi);
-        for (size_t o = b.first; o < b.first + b.count; ++o) out.objects[o].shader = framed;
+        const auto framed =
+            std::make_shared<const BoxedShader>(out.objects[b.first].shader, b.lo, b.hi);
+        for (size_t o = b.first; o < b.first + b.count; ++o)
+            out.objects[o].shader = framed;
     }
     return out;
 }

@@ -388,8 +388,9 @@ TEST_F(SceneTest, TransformsInEachForm) {
 
 TEST_F(SceneTest, BadTransformsNameThePathAndTheProblem) {
     const auto error = [&](const std::string& transform) {
-        return readError(R"({"objects": [{"mesh": "cube.obj"}, {"mesh": "cube.obj", "transform": )" +
-                         transform + "}]}");
+        return readError(
+            R"({"objects": [{"mesh": "cube.obj"}, {"mesh": "cube.obj", "transform": )" + transform +
+            "}]}");
     };
     EXPECT_CONTAINS(error(R"([1, 2, 3])"), "scene.json: objects[1].transform: expected an object");
     EXPECT_CONTAINS(error(R"({"translat": [1, 2, 3]})"),

@@ -7,8 +7,8 @@
 
 #include <metamer/core/Error.h>
 #include <metamer/io/Scene.h>
-#include <metamer/layout/Layout.h>
 #include <metamer/io/TextureSampler.h>
+#include <metamer/layout/Layout.h>
 #include <metamer/voxelize/SceneObjects.h>
 #include <metamer/voxelize/Voxelize.h>
 
@@ -45,7 +45,8 @@ TEST(PackFootprints, InsideThePlateApartByTheGapAndNothingLeftThatFits) {
     std::mt19937 rng(7);
     std::uniform_real_distribution<double> side(1.0, 30.0);
     std::vector<glm::dvec2> sizes;
-    for (int k = 0; k < 300; ++k) sizes.push_back({side(rng), side(rng)});
+    for (int k = 0; k < 300; ++k)
+        sizes.push_back({side(rng), side(rng)});
     const double W = 200, D = 150, gap = 2.5;
     const auto at = packFootprints(sizes, W, D, gap);
     ASSERT_EQ(at.size(), sizes.size());
@@ -57,7 +58,8 @@ TEST(PackFootprints, InsideThePlateApartByTheGapAndNothingLeftThatFits) {
         EXPECT_GE(b.lo.y, 0.0);
         EXPECT_LE(b.hi.x, W);
         EXPECT_LE(b.hi.y, D);
-        for (const Box& other : placed) EXPECT_TRUE(apart(b, other, gap)) << k;
+        for (const Box& other : placed)
+            EXPECT_TRUE(apart(b, other, gap)) << k;
         placed.push_back(b);
     }
     EXPECT_GT(placed.size(), 30u);
@@ -96,7 +98,8 @@ TEST(PackFootprints, EqualBoxesFillRowsAsTheClosedFormSays) {
                   expected)
             << w << " " << d << " " << g;
         // The first ones in order are placed (stable order for equal boxes).
-        for (size_t k = 0; k < expected; ++k) EXPECT_TRUE(at[k]) << k;
+        for (size_t k = 0; k < expected; ++k)
+            EXPECT_TRUE(at[k]) << k;
     }
 }
 
@@ -131,7 +134,8 @@ Box footprint(const std::vector<VoxelizeObject>& objects, size_t from, size_t co
               glm::dvec3* lo3 = nullptr, glm::dvec3* hi3 = nullptr) {
     glm::dvec3 lo(1e300), hi(-1e300);
     for (size_t o = from; o < from + count; ++o)
-        for (const auto& v : objects[o].mesh.positions) lo = glm::min(lo, v), hi = glm::max(hi, v);
+        for (const auto& v : objects[o].mesh.positions)
+            lo = glm::min(lo, v), hi = glm::max(hi, v);
     if (lo3) *lo3 = lo;
     if (hi3) *hi3 = hi;
     return {glm::dvec2(lo), glm::dvec2(hi)};
@@ -168,8 +172,10 @@ TEST_F(LayoutTest, CopiesOfAScenePackedAsRigidGroups) {
         EXPECT_LE(b.hi.x, 100 + kRound);
         EXPECT_LE(b.hi.y, 50 + kRound);
         EXPECT_NEAR(lo.z, 0.0, kRound) << "stands on the plate";
-        for (int a = 0; a < 3; ++a) EXPECT_NEAR(hi[a] - lo[a], 20.0, kRound); // real size
-        for (const Box& other : boxes) EXPECT_TRUE(apart(b, other, 5.0, kRound)) << c;
+        for (int a = 0; a < 3; ++a)
+            EXPECT_NEAR(hi[a] - lo[a], 20.0, kRound); // real size
+        for (const Box& other : boxes)
+            EXPECT_TRUE(apart(b, other, 5.0, kRound)) << c;
         boxes.push_back(b);
         // Rigid: every vertex sits where it sat in the scene alone, relative to the group.
         for (size_t o = 0; o < 2; ++o) {
@@ -215,7 +221,8 @@ TEST_F(LayoutTest, FootprintsAreOfTheVerticesAsPlacedAndInputsMix) {
         EXPECT_NEAR(size.y, expect[k / 3].y, kRound) << k;
         EXPECT_GE(b.lo.x, -kRound);
         EXPECT_LE(b.hi.y, 30 + kRound);
-        for (const Box& other : boxes) EXPECT_TRUE(apart(b, other, 1.0, kRound)) << k;
+        for (const Box& other : boxes)
+            EXPECT_TRUE(apart(b, other, 1.0, kRound)) << k;
         boxes.push_back(b);
     }
     // The mirrored copies keep their matrix form, and their triangles outward.
@@ -224,7 +231,8 @@ TEST_F(LayoutTest, FootprintsAreOfTheVerticesAsPlacedAndInputsMix) {
         double volume = 0;
         const MeshPart& m = tray.objects[k].mesh;
         for (const auto& t : m.triangles)
-            volume += glm::dot(m.positions[t[0]], glm::cross(m.positions[t[1]], m.positions[t[2]])) / 6;
+            volume +=
+                glm::dot(m.positions[t[0]], glm::cross(m.positions[t[1]], m.positions[t[2]])) / 6;
         EXPECT_NEAR(volume, k < 3 ? 4.0 : k < 6 ? 8.0 : 1.0, 1e-9) << k;
     }
 }
@@ -286,7 +294,8 @@ TEST_F(LayoutTest, ShadersCutEachCopyAsTheyCutTheSceneAlone) {
     const SurfaceVolume v = voxelize(objects, vs, textures);
     // Per copy: surface voxels clear (α 0) exactly left of its own middle, opaque right of it.
     std::vector<Box> boxes;
-    for (size_t c = 0; c < 3; ++c) boxes.push_back(footprint(tray.objects, c, 1));
+    for (size_t c = 0; c < 3; ++c)
+        boxes.push_back(footprint(tray.objects, c, 1));
     size_t clear[3] = {0, 0, 0}, opaque[3] = {0, 0, 0}, wrong = 0;
     for (auto it = v.surface->cbeginValueOn(); it; ++it) {
         const openvdb::Coord ijk = it.getCoord();
@@ -315,8 +324,8 @@ TEST_F(LayoutTest, ShadersCutEachCopyAsTheyCutTheSceneAlone) {
 }
 
 TEST_F(LayoutTest, CommandWritesTheSameBytesTwiceAndTheTrayPrintsAtRealSize) {
-    const std::vector<std::string> args = {"layout", "scene/scene.json", "--copies", "6",
-                                           "--plate", "100x50", "-o", "out/tray.json"};
+    const std::vector<std::string> args = {
+        "layout", "scene/scene.json", "--copies", "6", "--plate", "100x50", "-o", "out/tray.json"};
     fs::create_directories(mBox.path("out"));
     const CliResult first = mBox.run(args);
     ASSERT_EQ(first.exitCode, 0) << first.describe();
@@ -328,8 +337,8 @@ TEST_F(LayoutTest, CommandWritesTheSameBytesTwiceAndTheTrayPrintsAtRealSize) {
     ASSERT_EQ(second.exitCode, 0) << second.describe();
     EXPECT_EQ(mBox.read("out/tray.json"), bytes);
     // The same to standard output, paths relative to the working folder.
-    const CliResult toStdout = mBox.run({"layout", "scene/scene.json", "--copies", "6",
-                                         "--plate", "100x50", "-q"});
+    const CliResult toStdout =
+        mBox.run({"layout", "scene/scene.json", "--copies", "6", "--plate", "100x50", "-q"});
     ASSERT_EQ(toStdout.exitCode, 0) << toStdout.describe();
     EXPECT_CONTAINS(toStdout.out, "\"mesh\":\"parts/cube.obj\"");
 
@@ -353,12 +362,12 @@ TEST_F(LayoutTest, TheDocumentedTrayOfTheDefaultScene) {
     footprint(alone.objects, 0, alone.objects.size(), &lo, &hi);
     const double width = 12 * (hi.x - lo.x) + 11 * 5.0;
     ASSERT_LT(width, 490.0);
-    const CliResult layout = mBox.run({"layout", scene, "--copies", "12", "--plate", "490x390",
-                                       "-o", "tray.json"});
+    const CliResult layout =
+        mBox.run({"layout", scene, "--copies", "12", "--plate", "490x390", "-o", "tray.json"});
     ASSERT_EQ(layout.exitCode, 0) << layout.describe();
     EXPECT_EQ(readScene(path("tray.json")).objects.size(), 24u);
-    const CliResult plan = mBox.run({"print", "tray.json", "--dry-run", "--voxel",
-                                     "0.5,0.5,0.5", "-o", "job.gcvf"});
+    const CliResult plan =
+        mBox.run({"print", "tray.json", "--dry-run", "--voxel", "0.5,0.5,0.5", "-o", "job.gcvf"});
     ASSERT_EQ(plan.exitCode, 0) << plan.describe();
     // Real size: the row's width and the scene's own height (40 mm), in 0.5 mm voxels.
     const std::string dims = std::to_string(int(std::ceil(width / 0.5 - 1e-9))) + " × " +
@@ -371,16 +380,15 @@ TEST_F(LayoutTest, CommandRefusalsLeaveNoOutput) {
     const auto before = mBox.files();
     // Started together: the binary's start-up is most of each run.
     std::vector<std::vector<std::string>> commands = {
-        {"layout", "scene/scene.json", "--copies", "9", "--plate", "100x50", "-o",
-         "out/tray.json"},
+        {"layout", "scene/scene.json", "--copies", "9", "--plate", "100x50", "-o", "out/tray.json"},
         {"layout", "scene/scene.json"},
         {"layout", "scene/scene.json", "--plate", "100x50", "--copies", "0"},
         {"layout", "scene/scene.json", "--plate", "100x50x19", "-o", "out/tray.json"},
         {"layout", "scene/scene.json", "--plate", "100x50", "-o", "scene/scene.json"}};
-    const std::vector<std::string> plates = {"100", "100x", "100x50x", "0x50", "axb",
-                                             "100x50x20x3", "-1x5"};
-    for (const auto& plate : plates) commands.push_back({"layout", "scene/scene.json",
-                                                         "--plate=" + plate});
+    const std::vector<std::string> plates = {"100", "100x",        "100x50x", "0x50",
+                                             "axb", "100x50x20x3", "-1x5"};
+    for (const auto& plate : plates)
+        commands.push_back({"layout", "scene/scene.json", "--plate=" + plate});
     const std::vector<CliResult> r = mBox.runAll(commands);
     EXPECT_EQ(r[0].exitCode, 1) << r[0].describe();
     EXPECT_CONTAINS(r[0].err, "only 8 of the 9 parts fit");

@@ -50,13 +50,15 @@ std::string tetraObj(const std::vector<Vec>& positions, bool flip = false) {
     std::string s;
     for (size_t k = 0; k < positions.size(); ++k)
         s += "v " + number(positions[k][0]) + " " + number(positions[k][1]) + " " +
-             number(positions[k][2]) + " " + number(kColours[k][0]) + " " +
-             number(kColours[k][1]) + " " + number(kColours[k][2]) + "\n";
-    for (const auto& uv : kUv) s += "vt " + number(uv[0]) + " " + number(uv[1]) + "\n";
+             number(positions[k][2]) + " " + number(kColours[k][0]) + " " + number(kColours[k][1]) +
+             " " + number(kColours[k][2]) + "\n";
+    for (const auto& uv : kUv)
+        s += "vt " + number(uv[0]) + " " + number(uv[1]) + "\n";
     for (auto f : kTetraFaces) {
         if (flip) std::swap(f[1], f[2]);
         s += "f";
-        for (int c : f) s += " " + std::to_string(c + 1) + "/" + std::to_string(c + 1);
+        for (int c : f)
+            s += " " + std::to_string(c + 1) + "/" + std::to_string(c + 1);
         s += "\n";
     }
     return s;
@@ -64,7 +66,8 @@ std::string tetraObj(const std::vector<Vec>& positions, bool flip = false) {
 
 std::vector<Vec> mapped(const std::function<Vec(const Vec&)>& f) {
     std::vector<Vec> out;
-    for (const auto& p : kTetra) out.push_back(f(p));
+    for (const auto& p : kTetra)
+        out.push_back(f(p));
     return out;
 }
 
@@ -96,17 +99,20 @@ protected:
 
 Vec rotX(const Vec& p, int quarters) {
     Vec r = p;
-    for (int k = 0; k < (quarters % 4 + 4) % 4; ++k) r = {r[0], -r[2], r[1]};
+    for (int k = 0; k < (quarters % 4 + 4) % 4; ++k)
+        r = {r[0], -r[2], r[1]};
     return r;
 }
 Vec rotY(const Vec& p, int quarters) {
     Vec r = p;
-    for (int k = 0; k < (quarters % 4 + 4) % 4; ++k) r = {r[2], r[1], -r[0]};
+    for (int k = 0; k < (quarters % 4 + 4) % 4; ++k)
+        r = {r[2], r[1], -r[0]};
     return r;
 }
 Vec rotZ(const Vec& p, int quarters) {
     Vec r = p;
-    for (int k = 0; k < (quarters % 4 + 4) % 4; ++k) r = {-r[1], r[0], r[2]};
+    for (int k = 0; k < (quarters % 4 + 4) % 4; ++k)
+        r = {-r[1], r[0], r[2]};
     return r;
 }
 
@@ -115,8 +121,10 @@ void expectSameVoxels(const LoadedScene& a, const LoadedScene& b) {
     VoxelizeSettings settings;
     settings.voxelSize = glm::dvec3(0.1, 0.1, 0.1);
     std::vector<VoxelizeObject> oa = a.objects, ob = b.objects;
-    for (auto& o : oa) o.source = o.name;
-    for (auto& o : ob) o.source = o.name;
+    for (auto& o : oa)
+        o.source = o.name;
+    for (auto& o : ob)
+        o.source = o.name;
     TextureSampler textures;
     const SurfaceVolume va = voxelize(oa, settings, textures);
     const SurfaceVolume vb = voxelize(ob, settings, textures);
@@ -193,16 +201,19 @@ TEST_F(SceneTransformTest, TranslateRotateScaleIsTheMeshMovedBeforehand) {
     std::string rows, flat;
     for (int r = 0; r < 3; ++r) {
         std::string row;
-        for (int c = 0; c < 4; ++c) row += (c ? ", " : "") + number(columns[size_t(c)][size_t(r)]);
+        for (int c = 0; c < 4; ++c)
+            row += (c ? ", " : "") + number(columns[size_t(c)][size_t(r)]);
         rows += "[" + row + "], ";
         flat += row + ", ";
     }
     rows += "[0, 0, 0, 1]";
     flat += "0, 0, 0, 1";
     const LoadedScene byRows = load(R"({"objects": [{"mesh": "tetra.obj", "name": "a",
-        "transform": {"matrix": [)" + rows + "]}}]}");
+        "transform": {"matrix": [)" +
+                                    rows + "]}}]}");
     const LoadedScene byFlat = load(R"({"objects": [{"mesh": "tetra.obj", "name": "a",
-        "transform": {"matrix": [)" + flat + "]}}]}");
+        "transform": {"matrix": [)" +
+                                    flat + "]}}]}");
     expectSamePositions(byRows, moved);
     expectSamePositions(byFlat, moved);
     expectSameVoxels(byRows, moved);
@@ -220,8 +231,8 @@ TEST_F(SceneTransformTest, AnyAngleMatchesTheRotationWrittenOut) {
                    -std::sin(a) * p[0] + std::cos(a) * p[2]};
     };
     const auto rz = [](const Vec& p, double a) {
-        return Vec{std::cos(a) * p[0] - std::sin(a) * p[1],
-                   std::sin(a) * p[0] + std::cos(a) * p[1], p[2]};
+        return Vec{std::cos(a) * p[0] - std::sin(a) * p[1], std::sin(a) * p[0] + std::cos(a) * p[1],
+                   p[2]};
     };
     const LoadedScene placed = load(R"({"objects": [{"mesh": "tetra.obj", "name": "a",
         "transform": {"rotate": [30, -45, 100], "scale": 1.5, "translate": [1, 2, 3]}}]})");
@@ -255,11 +266,13 @@ TEST_F(SceneTransformTest, MirroringKeepsTrianglesOutwardWithTheirTextureCoordin
         std::set<std::pair<std::array<double, 3>, std::array<float, 2>>> got, want;
         for (int c = 0; c < 3; ++c) {
             const glm::dvec3 p = m.positions[m.triangles[t][c]];
-            got.insert({{p.x, p.y, p.z},
-                        {m.cornerTexcoords[3 * t + size_t(c)].x, m.cornerTexcoords[3 * t + size_t(c)].y}});
+            got.insert(
+                {{p.x, p.y, p.z},
+                 {m.cornerTexcoords[3 * t + size_t(c)].x, m.cornerTexcoords[3 * t + size_t(c)].y}});
             const glm::dvec3 q = o.positions[o.triangles[t][c]];
-            want.insert({{5 - q.x, q.y, q.z},
-                         {o.cornerTexcoords[3 * t + size_t(c)].x, o.cornerTexcoords[3 * t + size_t(c)].y}});
+            want.insert(
+                {{5 - q.x, q.y, q.z},
+                 {o.cornerTexcoords[3 * t + size_t(c)].x, o.cornerTexcoords[3 * t + size_t(c)].y}});
         }
         EXPECT_EQ(got, want) << "triangle " << t;
     }
@@ -273,7 +286,8 @@ TEST_F(SceneTransformTest, SizeFitsThePrintAsPlaced) {
         {"mesh": "tetra.obj", "transform": {"translate": [10, 0, 0]}}]})");
     double lo = 1e300, hi = -1e300;
     for (const auto& o : s.objects)
-        for (const auto& v : o.mesh.positions) lo = std::min(lo, v.x), hi = std::max(hi, v.x);
+        for (const auto& v : o.mesh.positions)
+            lo = std::min(lo, v.x), hi = std::max(hi, v.x);
     EXPECT_DOUBLE_EQ(hi - lo, 26.0);
     EXPECT_DOUBLE_EQ(s.scale, 2.0);
     // And `scale` multiplies the placed scene: the translation is in scene units.
@@ -295,7 +309,8 @@ TEST_F(SceneTransformTest, GltfIsPlacedInMillimetres) {
         const auto& a = s.objects[o].mesh.positions;
         const auto& b = s.objects[o + half].mesh.positions;
         ASSERT_EQ(a.size(), b.size());
-        for (size_t v = 0; v < a.size(); ++v) EXPECT_EQ(b[v], a[v] + glm::dvec3(5, 0, 0));
+        for (size_t v = 0; v < a.size(); ++v)
+            EXPECT_EQ(b[v], a[v] + glm::dvec3(5, 0, 0));
     }
 }
 
@@ -303,7 +318,9 @@ TEST_F(SceneTransformTest, AMeshPlacedManyTimesIsReadOnce) {
     std::string objects;
     for (int k = 0; k < 100; ++k)
         objects += std::string(k ? ", " : "") + R"({"mesh": ")" +
-                   (k % 3 == 0 ? "tetra.obj" : k % 3 == 1 ? "./tetra.obj" : "sub/../tetra.obj") +
+                   (k % 3 == 0   ? "tetra.obj"
+                    : k % 3 == 1 ? "./tetra.obj"
+                                 : "sub/../tetra.obj") +
                    R"(", "transform": {"translate": [)" + std::to_string(4 * k) + ", 0, 0]}}";
     fs::create_directories(mDir / "sub");
     // A symbolic link to the file is the same file.
@@ -348,14 +365,16 @@ TEST_F(SceneTransformTest, AShaderBoxIsWhereTheShadersCoordinatesRun) {
     const LoadedScene fitted = load(R"({"size": 6, "objects": [{"mesh": "tetra.obj",
         "shader": {"type": "plane-cut", "axis": "x", "position": 0.5, "alpha": 0},
         "shader_box": [[10, 0, 0], [14, 1, 1]]}]})");
-    for (auto& x : samples) x.rgba = glm::vec4(1, 1, 1, 1);
+    for (auto& x : samples)
+        x.rgba = glm::vec4(1, 1, 1, 1);
     fitted.objects.at(0).shader->shade(samples, 2);
     EXPECT_EQ(samples[0].rgba.a, 0.0f);
     EXPECT_EQ(samples[1].rgba.a, 1.0f);
     // Without a box the shader sees the print's coordinates as given.
     const LoadedScene plain = load(R"({"objects": [{"mesh": "tetra.obj",
         "shader": {"type": "plane-cut", "axis": "x", "position": 0.5, "alpha": 0}}]})");
-    for (auto& x : samples) x.rgba = glm::vec4(1, 1, 1, 1), x.printCoord = glm::dvec3(0.4);
+    for (auto& x : samples)
+        x.rgba = glm::vec4(1, 1, 1, 1), x.printCoord = glm::dvec3(0.4);
     plain.objects.at(0).shader->shade(samples, 2);
     EXPECT_EQ(samples[0].rgba.a, 0.0f);
     EXPECT_EQ(samples[1].rgba.a, 0.0f);

@@ -25,18 +25,18 @@
 namespace metamer {
 
 struct LayoutSettings {
-    double plateWidth = 490.0;          ///< mm along x (a J750 tray: 490 × 390 × 200 mm)
-    double plateDepth = 390.0;          ///< mm along y
-    std::optional<double> plateHeight;  ///< mm along z: when given, taller groups are refused
-    double gap = 5.0;                   ///< mm between footprints (not at the plate's edges)
-    int copies = 1;                     ///< copies of each input
-    MeshReadOptions read;               ///< how meshes are read (only their geometry is used)
+    double plateWidth = 490.0;         ///< mm along x (a J750 tray: 490 × 390 × 200 mm)
+    double plateDepth = 390.0;         ///< mm along y
+    std::optional<double> plateHeight; ///< mm along z: when given, taller groups are refused
+    double gap = 5.0;                  ///< mm between footprints (not at the plate's edges)
+    int copies = 1;                    ///< copies of each input
+    MeshReadOptions read;              ///< how meshes are read (only their geometry is used)
 };
 
 /// One placed copy of one input.
 struct LayoutItem {
-    size_t input = 0;  ///< index into the inputs
-    int copy = 1;      ///< 1-based
+    size_t input = 0;            ///< index into the inputs
+    int copy = 1;                ///< 1-based
     glm::dvec3 lo{0.0}, hi{0.0}; ///< its bounding box as placed, mm (lo.z = 0)
 };
 
@@ -44,8 +44,8 @@ struct LayoutResult {
     /// The tray: mesh paths as the inputs give them (write it with sceneJson()); voxel from the
     /// inputs when they give one; no scale, no size.
     Scene tray;
-    std::vector<LayoutItem> items; ///< input-major: every copy of input 0, then of input 1, …
-    glm::dvec2 used{0.0};          ///< the packing's extent from the plate's corner, mm
+    std::vector<LayoutItem> items;   ///< input-major: every copy of input 0, then of input 1, …
+    glm::dvec2 used{0.0};            ///< the packing's extent from the plate's corner, mm
     std::vector<std::string> inputs; ///< every file read: scene files, then their meshes
 };
 
