@@ -66,7 +66,7 @@ std::vector<std::optional<glm::dvec2>> packFootprints(const std::vector<glm::dve
         return sizes[a].x > sizes[b].x;
     });
     struct Shelf {
-        double y, depth, x; ///< x: where the next footprint starts (before its gap)
+        double y, depth, x; ///< x: where the row's last footprint ends
     };
     std::vector<Shelf> shelves;
     std::vector<std::optional<glm::dvec2>> at(sizes.size());
@@ -75,7 +75,7 @@ std::vector<std::optional<glm::dvec2>> packFootprints(const std::vector<glm::dve
         if (s.x > plateWidth || s.y > plateDepth) continue;
         bool placed = false;
         for (auto& shelf : shelves) {
-            const double x = shelf.x == 0.0 ? 0.0 : shelf.x + gap;
+            const double x = shelf.x + gap; // a row is never empty
             if (x + s.x <= plateWidth) {
                 at[i] = glm::dvec2(x, shelf.y);
                 shelf.x = x + s.x;
@@ -135,6 +135,7 @@ LayoutResult layoutScenes(const std::vector<Scene>& inputs, const LayoutSettings
                 g.lo = glm::min(g.lo, v);
                 g.hi = glm::max(g.hi, v);
             }
+        g.loaded.objects = {}; // only the box, scale and offset are needed from here on
         const glm::dvec3 e = g.hi - g.lo;
         if (e.x > settings.plateWidth || e.y > settings.plateDepth)
             throw InputError("layout: " + inputName(scene) + ": its footprint, " + mm(e.x) + " × " +
