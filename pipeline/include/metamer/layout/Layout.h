@@ -46,7 +46,7 @@ struct LayoutResult {
     Scene tray;
     std::vector<LayoutItem> items;   ///< input-major: every copy of input 0, then of input 1, …
     glm::dvec2 used{0.0};            ///< the packing's extent from the plate's corner, mm
-    std::vector<std::string> inputs; ///< every file read: scene files, then their meshes
+    std::vector<std::string> inputs; ///< every file read: each scene file, then its meshes
 };
 
 /// Shelf packing of w × d footprints (mm) on a W × D plate with `gap` between footprints:
