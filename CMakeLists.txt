@@ -31,6 +31,8 @@ pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 pkg_check_modules(JEMALLOC REQUIRED IMPORTED_TARGET jemalloc)
 # PNG chunk CRCs.
 find_package(ZLIB REQUIRED)
+# SHA-256 of a print's inputs and settings (print/JobIdentity.cc).
+pkg_check_modules(NETTLE REQUIRED IMPORTED_TARGET nettle)
 
 add_library(metamer_warnings INTERFACE)
 target_compile_options(metamer_warnings INTERFACE -Wall -Wextra -Wno-deprecated-declarations

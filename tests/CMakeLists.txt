@@ -11,3 +11,13 @@ target_compile_definitions(metamer_tests PRIVATE
     METAMER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(metamer_tests metamer)
 gtest_discover_tests(metamer_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+
+# The scheduler flows of docs/shards.md, as real runs (exit 77 = skipped: no root, no Slurm,
+# no GNU parallel). They start daemons, so they run one at a time.
+foreach(flow slurm_array parallel_hosts)
+    add_test(NAME scheduler.${flow}
+             COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scheduler/${flow}.sh $<TARGET_FILE:metamer>
+                     ${PROJECT_SOURCE_DIR}/scenes/default/scene.json 4)
+    set_tests_properties(scheduler.${flow} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 400
+                         RUN_SERIAL TRUE)
+endforeach()

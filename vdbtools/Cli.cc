@@ -4,6 +4,7 @@
 #include <metamer/core/Registry.h>
 #include <metamer/core/Version.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <sstream>
@@ -74,10 +75,29 @@ std::optional<std::string> Args::optional(const std::string& name) const {
     return it->second.back();
 }
 
-std::string Args::outputCommandLine() const {
+std::string Args::outputCommandLine() const { return outputCommandLine({}); }
+
+std::string Args::outputCommandLine(const std::vector<std::string>& without) const {
     std::string out = "metamer";
-    for (const auto& [token, affects] : mTokens)
-        if (affects) out += " " + quote(token);
+    for (const Token& t : mTokens)
+        if (t.affectsOutput &&
+            std::find(without.begin(), without.end(), t.option) == without.end())
+            out += " " + quote(t.text);
+    return out;
+}
+
+std::vector<std::pair<std::string, std::string>>
+Args::outputOptions(const std::vector<std::string>& without) const {
+    std::vector<std::pair<std::string, std::string>> out;
+    for (size_t k = 0; k < mTokens.size(); ++k) {
+        const Token& t = mTokens[k];
+        if (t.option.empty() || t.isValue || !t.affectsOutput ||
+            std::find(without.begin(), without.end(), t.option) != without.end())
+            continue;
+        // A valued option is its "--name" token followed by its value's.
+        const bool valued = k + 1 < mTokens.size() && mTokens[k + 1].isValue;
+        out.emplace_back(t.option, valued ? mTokens[++k].text : std::string());
+    }
     return out;
 }
 
@@ -114,14 +134,14 @@ Args parse(const ToolSpec& spec, const std::vector<std::string>& argv) {
     Args args;
     args.mCommandLine.push_back("metamer");
     args.mCommandLine.push_back(spec.name);
-    args.mTokens.emplace_back(spec.name, true);
+    args.mTokens.push_back({spec.name, true, ""});
     bool optionsDone = false;
     for (size_t k = 0; k < argv.size(); ++k) {
         const std::string& token = argv[k];
         args.mCommandLine.push_back(token);
         if (optionsDone || token == "-" || token.size() < 2 || token[0] != '-') {
             args.mPositional.push_back(token);
-            args.mTokens.emplace_back(token, true);
+            args.mTokens.push_back({token, true, ""});
             continue;
         }
         if (token == "--") {
@@ -158,7 +178,7 @@ Args parse(const ToolSpec& spec, const std::vector<std::string>& argv) {
                 throw UsageError(spec.name + ": --" + opt->name +
                                  " takes no value");
             args.mValues[opt->name].push_back("");
-            args.mTokens.emplace_back(token, affectsOutput(opt->name));
+            args.mTokens.push_back({token, affectsOutput(opt->name), opt->name});
             continue;
         }
         if (!hasInlineValue) {
@@ -169,8 +189,8 @@ Args parse(const ToolSpec& spec, const std::vector<std::string>& argv) {
             args.mCommandLine.push_back(value);
         }
         args.mValues[opt->name].push_back(value);
-        args.mTokens.emplace_back("--" + opt->name, affectsOutput(opt->name));
-        args.mTokens.emplace_back(value, affectsOutput(opt->name));
+        args.mTokens.push_back({"--" + opt->name, affectsOutput(opt->name), opt->name});
+        args.mTokens.push_back({value, affectsOutput(opt->name), opt->name, true});
     }
     if (args.has("help")) return args;
     if (args.mPositional.size() < spec.minPositional)

@@ -45,6 +45,12 @@ public:
     /// The command line without options that do not change outputs (-v, -q, --threads,
     /// --report): recorded in output metadata so equal work gives equal bytes.
     std::string outputCommandLine() const;
+    /// The same without the named options (long names) and their values.
+    std::string outputCommandLine(const std::vector<std::string>& without) const;
+    /// The options that change outputs, (name, value) in command-line order (value "" for a
+    /// flag), without the named ones: what a job's identity hash covers.
+    std::vector<std::pair<std::string, std::string>>
+    outputOptions(const std::vector<std::string>& without) const;
 
     /// Parses "a,b,c" into numbers; throws UsageError naming the option.
     std::vector<double> numbers(const std::string& name, size_t count) const;
@@ -56,7 +62,13 @@ private:
     std::map<std::string, std::vector<std::string>> mValues;
     std::vector<std::string> mPositional;
     std::vector<std::string> mCommandLine;
-    std::vector<std::pair<std::string, bool>> mTokens; // token, affects output
+    struct Token {
+        std::string text;
+        bool affectsOutput = true;
+        std::string option;  ///< the option's long name for it and its value; "" positional
+        bool isValue = false; ///< the value of the option before it
+    };
+    std::vector<Token> mTokens;
 };
 
 /// The options every tool takes.

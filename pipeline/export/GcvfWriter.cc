@@ -1,5 +1,6 @@
 // GrabCAD Voxel Print jobs: plan (resampling, padding), per-slice colouring and PNG encoding,
 // ConfigFile.xml / manifest.json, and the zip container (libzip).
+#include "GcvfZip.h"
 #include "MaterialBackends.h"
 #include "Png.h"
 
@@ -118,12 +119,15 @@ GcvfPlan planGcvf(const MaterialVolumeInfo& info, const GcvfOptions& o) {
 
 struct GcvfWriter::Impl {
     std::string path;
-    MaterialVolumeInfo info;
+    MaterialVolumeInfo info;     // the slices given to writeSlice
+    MaterialVolumeInfo jobInfo;  // the whole job's (info itself unless options.job says more)
     GcvfOptions options;
-    GcvfPlan plan;
+    GcvfPlan plan;               // the whole job's layers
+    int32_t sliceBegin = 0;      // info's first slice within the job
+    int32_t layerBegin = 0, layerEnd = 0;  // the job's layers this writer writes
     std::unique_ptr<AtomicOutput> staging;  // the PNG folder (the output itself without zip)
     std::unique_ptr<AtomicOutput> zipOut;
-    std::vector<int32_t> firstLayer, layerCount;  // per input z
+    std::vector<int32_t> firstLayer, layerCount;  // per input z of info (job layer indices)
     std::vector<uint32_t> table;                  // RGBA per material index, 0 = background
     std::mutex mutex;
     std::vector<uint8_t> received;
@@ -177,11 +181,11 @@ struct GcvfWriter::Impl {
         fs::copy_file(stagingFile(from), stagingFile(to), fs::copy_options::overwrite_existing);
     }
     int32_t layerSourceFile(int32_t layer) const {
-        return layer < plan.modelLayers ? firstLayer[size_t(plan.sourceZ[size_t(layer)])]
-                                        : plan.modelLayers;
+        return layer < plan.modelLayers
+                   ? firstLayer[size_t(plan.sourceZ[size_t(layer)] - sliceBegin)]
+                   : plan.modelLayers;
     }
-    std::string configXml() const;
-    std::string manifestJson() const;
+    nlohmann::ordered_json manifest() const;
     void writeZip() const;
 };
 
@@ -231,7 +235,18 @@ GcvfWriter::GcvfWriter(const std::string& path, const MaterialVolumeInfo& info,
     s.path = fs::path(path).has_filename() ? path : fs::path(path).parent_path().string();
     s.info = info;
     s.options = options;
-    s.plan = planGcvf(info, options);
+    s.jobInfo = info;
+    if (options.job.inputSlices > 0) {
+        if (options.job.sliceBegin < 0 ||
+            int64_t(options.job.sliceBegin) + info.dims.z > options.job.inputSlices)
+            throw Error("export " + s.path + ": slices " + std::to_string(options.job.sliceBegin) +
+                        ".." + std::to_string(int64_t(options.job.sliceBegin) + info.dims.z - 1) +
+                        " do not lie in the job's " + std::to_string(options.job.inputSlices));
+        s.jobInfo.dims.z = options.job.inputSlices;
+        s.jobInfo.originMm = options.job.originMm;
+        s.sliceBegin = options.job.sliceBegin;
+    }
+    s.plan = planGcvf(s.jobInfo, options);
     if (fs::is_directory(s.path) && options.zip)
         throw InputError("export: " + s.path + " is a folder; a .gcvf output must be a file");
     if (fs::exists(s.path) && !fs::is_directory(s.path) && !options.zip)
@@ -239,10 +254,19 @@ GcvfWriter::GcvfWriter(const std::string& path, const MaterialVolumeInfo& info,
     s.table = detail::materialRgbaTable(info);
     s.table[0] = detail::packRgba(options.background.data());
     const int32_t D = info.dims.z;
+    // The job's layers whose input slices are ours (sourceZ ascends); the part that ends the
+    // job also writes the padding layers on top.
+    const int32_t z0 = s.sliceBegin, z1 = s.sliceBegin + D;
+    const auto& source = s.plan.sourceZ;
+    s.layerBegin = int32_t(std::lower_bound(source.begin(), source.end(), z0) - source.begin());
+    s.layerEnd = z1 == s.jobInfo.dims.z
+                     ? s.plan.layers
+                     : int32_t(std::lower_bound(source.begin(), source.end(), z1) -
+                               source.begin());
     s.firstLayer.assign(size_t(D), -1);
     s.layerCount.assign(size_t(D), 0);
-    for (int32_t k = 0; k < s.plan.modelLayers; ++k) {
-        const int32_t z = s.plan.sourceZ[size_t(k)];
+    for (int32_t k = s.layerBegin; k < std::min(s.layerEnd, s.plan.modelLayers); ++k) {
+        const int32_t z = source[size_t(k)] - z0;
         if (s.firstLayer[size_t(z)] < 0) s.firstLayer[size_t(z)] = k;
         ++s.layerCount[size_t(z)];
     }
@@ -323,7 +347,7 @@ void GcvfWriter::finish() {
     for (size_t z = 0; z < s.sliceCounts.size(); ++z)
         for (size_t m = 0; m < s.sliceCounts[z].size(); ++m)
             s.totals[m] += s.sliceCounts[z][m] * uint64_t(s.layerCount[z]);
-    if (p.layers > p.modelLayers) {
+    if (s.layerEnd > p.modelLayers) {
         // Padding on top: empty layers after the model leave the print as it is, while GrabCAD
         // refuses jobs of fewer than 30 slices.
         std::array<uint64_t, 256> histogram{};
@@ -331,53 +355,67 @@ void GcvfWriter::finish() {
         for (int32_t k = p.modelLayers + 1; k < p.layers; ++k) s.copyLayer(p.modelLayers, k);
         s.totals[0] += uint64_t(p.layers - p.modelLayers) * uint64_t(p.width) * uint64_t(p.height);
     }
+    const nlohmann::ordered_json manifest = s.manifest();
+    const std::string config = detail::gcvfConfigXml(manifest, s.layerBegin,
+                                                     s.layerEnd - s.layerBegin,
+                                                     s.options.maxMaterialsPerLayer);
     if (s.options.zip) {
-        s.heldConfig = s.configXml();
-        s.heldManifest = s.manifestJson();
+        s.heldConfig = config;
+        s.heldManifest = manifest.dump(2) + "\n";
         s.writeZip();
         s.zipOut->commit();
         s.staging.reset();  // removes the PNG folder
     } else {
-        writeText(fs::path(s.staging->tempPath()) / "ConfigFile.xml", s.configXml());
-        writeText(fs::path(s.staging->tempPath()) / "manifest.json", s.manifestJson());
+        writeText(fs::path(s.staging->tempPath()) / "ConfigFile.xml", config);
+        writeText(fs::path(s.staging->tempPath()) / "manifest.json", manifest.dump(2) + "\n");
         s.staging->commit();
     }
 }
 
-std::string GcvfWriter::Impl::configXml() const {
+namespace detail {
+
+std::string gcvfConfigXml(const nlohmann::ordered_json& m, int32_t start, int32_t count,
+                          int maxColors) {
+    auto rgba = [](const nlohmann::ordered_json& c) {
+        return std::to_string(c[0].get<int>()) + " " + std::to_string(c[1].get<int>()) + " " +
+               std::to_string(c[2].get<int>()) + " " + std::to_string(c[3].get<int>());
+    };
     std::ostringstream x;
     x << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
-      << "<!-- GCVF - GrabCAD Voxel Print File, written by metamer " << kVersion << " -->\n"
+      << "<!-- GCVF - GrabCAD Voxel Print File, written by metamer "
+      << m.at("version").get<std::string>() << " -->\n"
       << "<GCVF>\n"
       << "    <Version>2</Version>\n"
       << "    <Resolution>\n"
-      << "        <XDpi>" << options.dpiX << "</XDpi>\n"
-      << "        <YDpi>" << options.dpiY << "</YDpi>\n"
-      << "        <SliceThicknessNanoMeter>" << std::llround(options.layerUm * 1000.0)
+      << "        <XDpi>" << m.at("dpi")[0].get<int>() << "</XDpi>\n"
+      << "        <YDpi>" << m.at("dpi")[1].get<int>() << "</YDpi>\n"
+      << "        <SliceThicknessNanoMeter>" << m.at("layer_thickness_nm").get<long long>()
       << "</SliceThicknessNanoMeter>\n"
       << "    </Resolution>\n"
       << "    <SliceDimensions>\n"
-      << "        <SliceWidth>" << plan.width << "</SliceWidth>\n"
-      << "        <SliceHeight>" << plan.height << "</SliceHeight>\n"
+      << "        <SliceWidth>" << m.at("size")[0].get<int32_t>() << "</SliceWidth>\n"
+      << "        <SliceHeight>" << m.at("size")[1].get<int32_t>() << "</SliceHeight>\n"
       << "    </SliceDimensions>\n"
       << "    <SliceRange>\n"
-      << "        <StartIndex>0</StartIndex>\n"
-      << "        <NumberOfSlices>" << plan.layers << "</NumberOfSlices>\n"
+      << "        <StartIndex>" << start << "</StartIndex>\n"
+      << "        <NumberOfSlices>" << count << "</NumberOfSlices>\n"
       << "    </SliceRange>\n"
       << "    <BitDepth>4</BitDepth>\n"  // bytes per pixel: 32-bit RGBA
-      << "    <MaxNumberOfColors>" << options.maxMaterialsPerLayer << "</MaxNumberOfColors>\n"
+      << "    <MaxNumberOfColors>" << maxColors << "</MaxNumberOfColors>\n"
       << "    <DataSemantics>Materials</DataSemantics>\n"
       << "    <CreationMode>MODEL_ONLY</CreationMode>\n"
       << "    <ImageFilePrefix>slice_</ImageFilePrefix>\n"
       << "    <MaterialList>\n"
-      << "        <BackGroundMaterialRGBA>" << rgbaWords(options.background)
+      << "        <BackGroundMaterialRGBA>" << rgba(m.at("background_rgba"))
       << "</BackGroundMaterialRGBA>\n";
-    for (size_t i = 0; i < info.materials.size(); ++i) {
-        if (!totals[i + 1]) continue;  // list what the printer must load
+    for (const auto& material : m.at("materials")) {
+        const uint64_t voxels = material.at("voxel_count").get<uint64_t>();
+        if (!voxels) continue;  // list what the printer must load
         x << "        <Material>\n"
-          << "            <Name>" << xmlEscape(info.materials[i].name) << "</Name>\n"
-          << "            <RGBA>" << rgbaWords(info.materials[i].rgba) << "</RGBA>\n"
-          << "            <VoxelCount>" << totals[i + 1] << "</VoxelCount>\n"
+          << "            <Name>" << xmlEscape(material.at("name").get<std::string>())
+          << "</Name>\n"
+          << "            <RGBA>" << rgba(material.at("rgba")) << "</RGBA>\n"
+          << "            <VoxelCount>" << voxels << "</VoxelCount>\n"
           << "        </Material>\n";
     }
     x << "    </MaterialList>\n"
@@ -385,7 +423,9 @@ std::string GcvfWriter::Impl::configXml() const {
     return x.str();
 }
 
-std::string GcvfWriter::Impl::manifestJson() const {
+} // namespace detail
+
+nlohmann::ordered_json GcvfWriter::Impl::manifest() const {
     nlohmann::ordered_json m;
     m["format"] = "metamer grabcad voxel print";
     m["version"] = kVersion;
@@ -394,7 +434,7 @@ std::string GcvfWriter::Impl::manifestJson() const {
     m["dpi"] = {options.dpiX, options.dpiY};
     m["layer_thickness_nm"] = std::llround(options.layerUm * 1000.0);
     m["voxel_size_mm"] = {plan.targetVoxel.x, plan.targetVoxel.y, plan.targetVoxel.z};
-    m["origin_mm"] = {info.originMm.x, info.originMm.y, info.originMm.z};
+    m["origin_mm"] = {jobInfo.originMm.x, jobInfo.originMm.y, jobInfo.originMm.z};
     m["model_slices"] = plan.modelLayers;
     m["padding_slices"] = plan.layers - plan.modelLayers;
     m["slice_count"] = plan.layers;
@@ -403,72 +443,110 @@ std::string GcvfWriter::Impl::manifestJson() const {
     m["orientation"] = {{"slice_0", "first printed layer (build plate side), input z = 0"},
                         {"columns", "+x, column 0 = minimum x"},
                         {"rows", "row 0 = maximum y (image = top view, +y up)"}};
-    m["input"] = {{"size", {info.dims.x, info.dims.y, info.dims.z}},
-                  {"voxel_size_mm", {info.voxelSize.x, info.voxelSize.y, info.voxelSize.z}},
+    m["input"] = {{"size", {jobInfo.dims.x, jobInfo.dims.y, jobInfo.dims.z}},
+                  {"voxel_size_mm", {jobInfo.voxelSize.x, jobInfo.voxelSize.y, jobInfo.voxelSize.z}},
                   {"resampled", {bool(plan.resampled.x), bool(plan.resampled.y),
                                  bool(plan.resampled.z)}},
-                  {"metadata", info.metadata.is_null() ? nlohmann::json::object() : info.metadata}};
+                  {"metadata", jobInfo.metadata.is_null() ? nlohmann::json::object() : jobInfo.metadata}};
     m["background_rgba"] = {options.background[0], options.background[1], options.background[2],
                             options.background[3]};
     m["background_voxels"] = totals[0];
     nlohmann::ordered_json mats = nlohmann::ordered_json::array();
-    for (size_t i = 0; i < info.materials.size(); ++i) {
-        const auto& c = info.materials[i].rgba;
+    for (size_t i = 0; i < jobInfo.materials.size(); ++i) {
+        const auto& c = jobInfo.materials[i].rgba;
         mats.push_back({{"index", i + 1},
-                        {"name", info.materials[i].name},
+                        {"name", jobInfo.materials[i].name},
                         {"rgba", {c[0], c[1], c[2], c[3]}},
                         {"voxel_count", totals[i + 1]}});
     }
     m["materials"] = mats;
-    return m.dump(2) + "\n";
+    if (!options.job.identity.empty()) {
+        // Which part of which job this is (docs/shards.md); GrabCAD reads ConfigFile.xml only.
+        m["job"] = {{"identity", options.job.identity},
+                    {"input_slices", jobInfo.dims.z},
+                    {"slices", {sliceBegin, sliceBegin + info.dims.z}},
+                    {"layers", {layerBegin, layerEnd}},
+                    {"max_colors_per_layer", options.maxMaterialsPerLayer}};
+    }
+    return m;
 }
 
 void GcvfWriter::Impl::writeZip() const {
-    const std::string& out = zipOut->tempPath();
+    detail::GcvfZip zip(zipOut->tempPath(), "export " + path);
+    const fs::path dir(staging->tempPath());
+    zip.addBuffer("ConfigFile.xml", heldConfig.data(), heldConfig.size());
+    for (int32_t k = layerBegin; k < layerEnd; ++k) {
+        const int32_t source = layerSourceFile(k);
+        const std::vector<uint8_t>& png = held[size_t(source)];
+        if (png.empty())
+            zip.addFile(gcvfLayerFileName(k), (dir / gcvfLayerFileName(source)).string());
+        else
+            zip.addBuffer(gcvfLayerFileName(k), png.data(), png.size());
+    }
+    zip.addBuffer("manifest.json", heldManifest.data(), heldManifest.size());
+    zip.close();
+}
+
+namespace detail {
+
+GcvfZip::GcvfZip(const std::string& path, const std::string& what) : mWhat(what) {
     int error = 0;
-    zip_t* za = zip_open(out.c_str(), ZIP_CREATE | ZIP_TRUNCATE, &error);
-    if (!za) {
+    mZip = zip_open(path.c_str(), ZIP_CREATE | ZIP_TRUNCATE, &error);
+    if (!mZip) {
         zip_error_t e;
         zip_error_init_with_code(&e, error);
         const std::string msg = zip_error_strerror(&e);
         zip_error_fini(&e);
-        throw Error("export: cannot create " + out + ": " + msg);
+        throw Error(what + ": cannot create " + path + ": " + msg);
     }
-    auto fail = [&](const std::string& what) {
-        const std::string msg = what + ": " + zip_strerror(za);
-        zip_discard(za);
-        throw Error("export " + path + ": " + msg);
-    };
-    // bytes: held in memory (kept alive until zip_close), else null and read from file.
-    auto add = [&](const fs::path& file, const void* bytes, size_t size,
-                   const std::string& name) {
-        zip_source_t* src = bytes ? zip_source_buffer(za, bytes, zip_uint64_t(size), 0)
-                                  : zip_source_file(za, file.c_str(), 0, 0);
-        if (!src) fail("cannot read " + (bytes ? name : file.string()));
-        const zip_int64_t idx = zip_file_add(za, name.c_str(), src, ZIP_FL_ENC_UTF_8);
-        if (idx < 0) {
-            zip_source_free(src);
-            fail("cannot add " + name);
-        }
-        // PNGs are deflated already; storing them keeps zipping at disk speed. A fixed time and
-        // mode keep the bytes a function of the content alone.
-        if (zip_set_file_compression(za, zip_uint64_t(idx), ZIP_CM_STORE, 0) != 0 ||
-            zip_file_set_mtime(za, zip_uint64_t(idx), time_t(946728000) /*2000-01-01 12:00 UTC*/, 0) != 0 ||
-            zip_file_set_external_attributes(za, zip_uint64_t(idx), 0, ZIP_OPSYS_UNIX,
-                                             zip_uint32_t(0100644) << 16) != 0)
-            fail("cannot set the attributes of " + name);
-    };
-    const fs::path dir(staging->tempPath());
-    add({}, heldConfig.data(), heldConfig.size(), "ConfigFile.xml");
-    for (int32_t k = 0; k < plan.layers; ++k) {
-        const int32_t source = layerSourceFile(k);
-        const std::vector<uint8_t>& png = held[size_t(source)];
-        add(dir / gcvfLayerFileName(source), png.empty() ? nullptr : png.data(), png.size(),
-            gcvfLayerFileName(k));
-    }
-    add({}, heldManifest.data(), heldManifest.size(), "manifest.json");
-    if (zip_close(za) != 0) fail("cannot write the archive");
 }
+
+GcvfZip::~GcvfZip() {
+    if (mZip) zip_discard(mZip);
+}
+
+void GcvfZip::fail(const std::string& what) {
+    const std::string msg = what + ": " + zip_strerror(mZip);
+    zip_discard(mZip);
+    mZip = nullptr;
+    throw Error(mWhat + ": " + msg);
+}
+
+void GcvfZip::add(const std::string& name, zip_source_t* src, const std::string& from) {
+    if (!src) fail("cannot read " + from);
+    const zip_int64_t idx = zip_file_add(mZip, name.c_str(), src, ZIP_FL_ENC_UTF_8);
+    if (idx < 0) {
+        zip_source_free(src);
+        fail("cannot add " + name);
+    }
+    // PNGs are deflated already; storing them keeps zipping at disk speed. A fixed time and
+    // mode keep the bytes a function of the content alone.
+    if (zip_set_file_compression(mZip, zip_uint64_t(idx), ZIP_CM_STORE, 0) != 0 ||
+        zip_file_set_mtime(mZip, zip_uint64_t(idx), time_t(946728000) /*2000-01-01 12:00 UTC*/,
+                           0) != 0 ||
+        zip_file_set_external_attributes(mZip, zip_uint64_t(idx), 0, ZIP_OPSYS_UNIX,
+                                         zip_uint32_t(0100644) << 16) != 0)
+        fail("cannot set the attributes of " + name);
+}
+
+void GcvfZip::addBuffer(const std::string& name, const void* bytes, size_t size) {
+    add(name, zip_source_buffer(mZip, bytes, zip_uint64_t(size), 0), name);
+}
+
+void GcvfZip::addFile(const std::string& name, const std::string& file) {
+    add(name, zip_source_file(mZip, file.c_str(), 0, 0), file);
+}
+
+void GcvfZip::addEntry(const std::string& name, zip_t* source, zip_uint64_t index) {
+    add(name, zip_source_zip(mZip, source, index, 0, 0, -1), name);
+}
+
+void GcvfZip::close() {
+    if (zip_close(mZip) != 0) fail("cannot write the archive");
+    mZip = nullptr;
+}
+
+} // namespace detail
 
 void exportGcvf(const MaterialSliceReader& input, const std::string& output,
                 const GcvfOptions& options) {

@@ -292,6 +292,9 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
                      halftoner.metadata());
     GcvfOptions gcvfOptions = settings.gcvf;
     gcvfOptions.commandLine = commandLine;
+    gcvfOptions.job.inputSlices = dims.z;  // the writer places these slices' layers in the job
+    gcvfOptions.job.sliceBegin = plan.zBegin;
+    gcvfOptions.job.originMm = volume.originMm;
     GcvfWriter writer(output, info, gcvfOptions);
 
     std::vector<Slice> ring(kRing);

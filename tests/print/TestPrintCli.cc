@@ -91,13 +91,15 @@ TEST(PrintCli, ShardsAndThreadCountsGiveTheSameLayers) {
     for (const auto& r : results) ASSERT_TRUE(r.exited && r.exitCode == 0) << r.describe();
     const auto full = jobFiles(box, "full"), one = jobFiles(box, "one");
     EXPECT_TRUE(full == one) << "--threads 1 changed the job";
-    for (int layer = 0; layer < 30; ++layer) {
-        const std::string shardName = "slice_" + std::to_string(layer) + ".png";
-        const std::string fullName = "slice_" + std::to_string(layer + 40) + ".png";
-        ASSERT_TRUE(fs::exists(box.path("shard/" + shardName))) << shardName;
-        EXPECT_TRUE(box.read("shard/" + shardName) == full.at(fullName))
-            << "shard layer " << layer << " differs from layer " << layer + 40;
+    // A shard holds the job's own layers under their names in the job (docs/shards.md).
+    for (int layer = 40; layer < 70; ++layer) {
+        const std::string name = "slice_" + std::to_string(layer) + ".png";
+        ASSERT_TRUE(fs::exists(box.path("shard/" + name))) << name;
+        EXPECT_TRUE(box.read("shard/" + name) == full.at(name))
+            << "shard layer " << layer << " differs from the full run's";
     }
+    EXPECT_FALSE(fs::exists(box.path("shard/slice_39.png")));
+    EXPECT_FALSE(fs::exists(box.path("shard/slice_70.png")));
 }
 
 TEST(PrintCli, DryRunPrintsThePlanAndWritesNothing) {

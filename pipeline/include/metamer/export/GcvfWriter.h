@@ -31,6 +31,17 @@
 
 namespace metamer {
 
+/// Where the written slices lie in a whole job, so that parts written apart (`metamer print
+/// --slices`, docs/shards.md) hold exactly the job's layers and can be merged (GcvfMerge.h).
+struct GcvfJobPart {
+    int32_t inputSlices = 0;    ///< the whole job's input slices; 0: the volume is the whole job
+    int32_t sliceBegin = 0;     ///< the volume's first slice within the job
+    glm::dvec3 originMm{0.0};   ///< the whole job's origin (used when inputSlices > 0)
+    /// Hash of the job's inputs and settings (print/JobIdentity.h), recorded with the part's
+    /// range in manifest.json's "job" record; empty: no record (a job that cannot be merged).
+    std::string identity;
+};
+
 struct GcvfOptions {
     bool zip = true;            ///< true: one .gcvf file; false: a folder with the same files
     int dpiX = 600;             ///< printer x resolution, dots per inch
@@ -49,6 +60,12 @@ struct GcvfOptions {
     /// small jobs zip without a disk round trip; big ones (a 10^10-voxel job writes ~500 MB)
     /// keep their memory bound.
     size_t heldPngBytes = size_t(64) << 20;
+    /// The job these slices belong to. The writer plans the whole job's layers (resampling in
+    /// z included) and writes those whose input slice is one of its own, under their job names
+    /// slice_<k>.png; the part holding the job's last slice also writes the padding layers.
+    /// ConfigFile.xml's SliceRange gives the part's first layer and count, manifest.json
+    /// describes the whole job, with the part's voxel counts and its "job" record.
+    GcvfJobPart job;
 };
 
 /// How a material volume maps onto printer layers (computed before any work).
