@@ -31,7 +31,8 @@ int runMerge(const Args& args) {
     const std::string target =
         folder && output.back() == '/' ? output.substr(0, output.size() - 1) : output;
     checkOutputPath(target, normalized);
-    for (const auto& in : normalized) RunReport::current().addInput(in);
+    for (const auto& in : normalized)
+        RunReport::current().addInput(in);
     const GcvfMergeResult r = mergeGcvf(normalized, output, !folder);
     RunReport::current().addOutput(output);
     RunReport::current().setCount("parts", uint64_t(r.parts));

@@ -25,7 +25,7 @@ using Json = nlohmann::ordered_json;
 /// One part, open for reading until the merged job is written.
 struct Part {
     std::string path;
-    zip_t* zip = nullptr;  // a .gcvf; else a folder
+    zip_t* zip = nullptr; // a .gcvf; else a folder
     Json manifest;
     std::string identity;
     int32_t inputSlices = 0, sliceBegin = 0, sliceEnd = 0, layerBegin = 0, layerEnd = 0;
@@ -34,7 +34,7 @@ struct Part {
     Part(const Part&) = delete;
     Part& operator=(const Part&) = delete;
     ~Part() {
-        if (zip) zip_discard(zip);  // opened read-only: nothing is written
+        if (zip) zip_discard(zip); // opened read-only: nothing is written
     }
 
     std::string range() const {
@@ -59,8 +59,7 @@ struct Part {
         zip_file_t* f = nullptr;
         if (index < 0 || zip_stat_index(zip, zip_uint64_t(index), 0, &st) != 0 ||
             !(f = zip_fopen_index(zip, zip_uint64_t(index), 0)))
-            throw InputError("merge: " + path + ": cannot read " + name + ": " +
-                             zip_strerror(zip));
+            throw InputError("merge: " + path + ": cannot read " + name + ": " + zip_strerror(zip));
         std::string bytes(size_t(st.size), '\0');
         const zip_int64_t got = zip_fread(f, bytes.data(), st.size);
         zip_fclose(f);
@@ -102,7 +101,8 @@ std::unique_ptr<Part> openPart(const std::string& path) {
     if (!m.is_object() || m.value("format", "") != "metamer grabcad voxel print")
         throw InputError("merge: " + path + " is not a metamer GrabCAD job");
     if (!m.contains("job"))
-        throw InputError("merge: " + path + " has no part record (manifest.json \"job\"); only "
+        throw InputError("merge: " + path +
+                         " has no part record (manifest.json \"job\"); only "
                          "jobs written by metamer print can be merged");
     try {
         const Json& j = m.at("job");
@@ -114,7 +114,8 @@ std::unique_ptr<Part> openPart(const std::string& path) {
         part->layerEnd = j.at("layers").at(1).get<int32_t>();
         j.at("max_colors_per_layer").get<int>();
         m.at("background_voxels").get<uint64_t>();
-        for (const Json& material : m.at("materials")) material.at("voxel_count").get<uint64_t>();
+        for (const Json& material : m.at("materials"))
+            material.at("voxel_count").get<uint64_t>();
         m.at("slice_count").get<int32_t>();
     } catch (const nlohmann::json::exception& e) {
         throw InputError("merge: " + path + ": its manifest.json part record is malformed (" +
@@ -139,7 +140,8 @@ Json jobHeader(const Json& m) {
     Json h = m;
     h.erase("background_voxels");
     h.erase("command_line");
-    for (Json& material : h["materials"]) material.erase("voxel_count");
+    for (Json& material : h["materials"])
+        material.erase("voxel_count");
     h["job"].erase("slices");
     h["job"].erase("layers");
     return h;
@@ -154,9 +156,9 @@ void checkSameJob(const Part& a, const Part& b) {
     const Json ha = jobHeader(a.manifest), hb = jobHeader(b.manifest);
     if (ha == hb) return;
     // The printer geometry first: it says the most about what went wrong.
-    for (const char* key : {"/size", "/dpi", "/layer_thickness_nm", "/voxel_size_mm",
-                            "/origin_mm", "/background_rgba", "/materials", "/input/size",
-                            "/input/voxel_size_mm"}) {
+    for (const char* key :
+         {"/size", "/dpi", "/layer_thickness_nm", "/voxel_size_mm", "/origin_mm",
+          "/background_rgba", "/materials", "/input/size", "/input/voxel_size_mm"}) {
         const Json::json_pointer at(key);
         const Json va = ha.contains(at) ? ha.at(at) : Json();
         const Json vb = hb.contains(at) ? hb.at(at) : Json();
@@ -174,8 +176,7 @@ void checkSameJob(const Part& a, const Part& b) {
     for (const auto& [key, value] : ha.items())
         if (hb.value(key, Json()) != value)
             throw InputError("merge: " + a.path + " and " + b.path +
-                             " are parts of different jobs (their manifests' " + key +
-                             " differ)");
+                             " are parts of different jobs (their manifests' " + key + " differ)");
     throw InputError("merge: " + a.path + " and " + b.path + " are parts of different jobs");
 }
 
@@ -192,12 +193,13 @@ GcvfMergeResult mergeGcvf(const std::vector<std::string>& paths, const std::stri
                           bool zip) {
     if (paths.empty()) throw UsageError("merge: no parts given");
     std::vector<std::unique_ptr<Part>> parts;
-    for (const std::string& p : paths) parts.push_back(openPart(p));
-    std::stable_sort(parts.begin(), parts.end(), [](const auto& a, const auto& b) {
-        return a->sliceBegin < b->sliceBegin;
-    });
+    for (const std::string& p : paths)
+        parts.push_back(openPart(p));
+    std::stable_sort(parts.begin(), parts.end(),
+                     [](const auto& a, const auto& b) { return a->sliceBegin < b->sliceBegin; });
     const Part& first = *parts.front();
-    for (const auto& p : parts) checkSameJob(first, *p);
+    for (const auto& p : parts)
+        checkSameJob(first, *p);
     const int32_t slices = first.inputSlices;
     if (first.sliceBegin != 0)
         throw InputError("merge: slices 0.." + std::to_string(first.sliceBegin - 1) +
@@ -228,8 +230,8 @@ GcvfMergeResult mergeGcvf(const std::vector<std::string>& paths, const std::stri
                          " are missing: the last part given, " + last.named() +
                          ", does not end the job");
     if (first.layerBegin != 0 || last.layerEnd != layers)
-        throw InputError("merge: the parts hold layers " + std::to_string(first.layerBegin) +
-                         ".." + std::to_string(last.layerEnd - 1) + " of the job's " +
+        throw InputError("merge: the parts hold layers " + std::to_string(first.layerBegin) + ".." +
+                         std::to_string(last.layerEnd - 1) + " of the job's " +
                          std::to_string(layers) + "; the parts are inconsistent");
 
     // The job's manifest: the first part's, with the summed counts and the whole range.
@@ -242,12 +244,13 @@ GcvfMergeResult mergeGcvf(const std::vector<std::string>& paths, const std::stri
             counts[i] += p->manifest.at("materials").at(i).at("voxel_count").get<uint64_t>();
     }
     m["background_voxels"] = background;
-    for (size_t i = 0; i < counts.size(); ++i) m["materials"][i]["voxel_count"] = counts[i];
+    for (size_t i = 0; i < counts.size(); ++i)
+        m["materials"][i]["voxel_count"] = counts[i];
     m["job"]["slices"] = {0, slices};
     m["job"]["layers"] = {0, layers};
     const std::string manifest = m.dump(2) + "\n";
-    const std::string config = detail::gcvfConfigXml(
-        m, 0, layers, m.at("job").at("max_colors_per_layer").get<int>());
+    const std::string config =
+        detail::gcvfConfigXml(m, 0, layers, m.at("job").at("max_colors_per_layer").get<int>());
 
     if (zip) {
         if (fs::is_directory(output))

@@ -44,9 +44,11 @@ std::string jobIdentity(const std::vector<std::string>& files,
         in.seekg(0);
         while (in) {
             in.read(buffer.data(), std::streamsize(buffer.size()));
-            sha256_update(&ctx, size_t(in.gcount()), reinterpret_cast<const uint8_t*>(buffer.data()));
+            sha256_update(&ctx, size_t(in.gcount()),
+                          reinterpret_cast<const uint8_t*>(buffer.data()));
         }
-        if (in.bad()) throw InputError("print: cannot read " + path + " (hashing the job's inputs)");
+        if (in.bad())
+            throw InputError("print: cannot read " + path + " (hashing the job's inputs)");
     }
     uint8_t digest[SHA256_DIGEST_SIZE];
     sha256_digest(&ctx, SHA256_DIGEST_SIZE, digest);
@@ -71,9 +73,8 @@ std::vector<std::string> jobInputFiles(const Scene& scene, const LoadedScene& lo
         add(mesh);
         // Material libraries change the colours but are not meshes of their own.
         std::string ext = fs::path(mesh).extension().string();
-        std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) {
-            return char(std::tolower(c));
-        });
+        std::transform(ext.begin(), ext.end(), ext.begin(),
+                       [](unsigned char c) { return char(std::tolower(c)); });
         if (ext != ".obj") continue;
         std::ifstream in(mesh);
         std::string line;
@@ -82,7 +83,8 @@ std::vector<std::string> jobInputFiles(const Scene& scene, const LoadedScene& lo
             std::string keyword, name;
             if (!(words >> keyword) || keyword != "mtllib") continue;
             std::getline(words >> std::ws, name);
-            while (!name.empty() && (name.back() == '\r' || name.back() == ' ')) name.pop_back();
+            while (!name.empty() && (name.back() == '\r' || name.back() == ' '))
+                name.pop_back();
             const fs::path library = fs::path(mesh).parent_path() / name;
             if (fs::is_regular_file(library)) add(library.string());
         }

@@ -12,8 +12,10 @@ namespace {
 
 std::string bytes(double b) {
     char s[64];
-    if (b >= 1e9) std::snprintf(s, sizeof s, "%.2f GB", b / 1e9);
-    else std::snprintf(s, sizeof s, "%.0f MB", std::max(1.0, std::ceil(b / 1e6)));
+    if (b >= 1e9)
+        std::snprintf(s, sizeof s, "%.2f GB", b / 1e9);
+    else
+        std::snprintf(s, sizeof s, "%.0f MB", std::max(1.0, std::ceil(b / 1e6)));
     return s;
 }
 
@@ -67,9 +69,9 @@ std::string shardTable(const std::vector<ShardPlan>& shards) {
         const PrintPlan& p = shards[i].plan;
         const std::string range =
             std::to_string(shards[i].zBegin) + ":" + std::to_string(shards[i].zEnd);
-        std::snprintf(line, sizeof line, "  %-5zu  %-13s  %7.0f s  %11s  %s\n", i,
-                      range.c_str(), std::ceil(p.estimatedSeconds),
-                      bytes(p.estimatedPeakBytes).c_str(), bytes(p.estimatedOutputBytes).c_str());
+        std::snprintf(line, sizeof line, "  %-5zu  %-13s  %7.0f s  %11s  %s\n", i, range.c_str(),
+                      std::ceil(p.estimatedSeconds), bytes(p.estimatedPeakBytes).c_str(),
+                      bytes(p.estimatedOutputBytes).c_str());
         s += line;
     }
     return s;
@@ -96,8 +98,8 @@ std::string sbatchScript(const std::vector<ShardPlan>& shards, const SbatchJob& 
     s += "# A Slurm job array: one metamer print shard per task, written by\n";
     s += "# `metamer print --dry-run --shards " + std::to_string(shards.size()) + " --sbatch`.\n";
     s += "# Submit it:     sbatch --wait THIS_SCRIPT\n";
-    s += "# then merge:    metamer merge " + job.partPrefix + "*" + ext + " -o " + job.output +
-         "\n";
+    s +=
+        "# then merge:    metamer merge " + job.partPrefix + "*" + ext + " -o " + job.output + "\n";
     s += "# A task that is killed is requeued (--requeue) and runs its shard again; running one\n";
     s += "# task again (sbatch --array=N THIS_SCRIPT) repairs a lost or damaged part.\n";
     s += "#SBATCH --job-name=metamer-print\n";
@@ -111,10 +113,12 @@ std::string sbatchScript(const std::vector<ShardPlan>& shards, const SbatchJob& 
     s += "ranges=(" + ranges + " )\n";
     s += "id=${SLURM_ARRAY_TASK_ID:?run this script with sbatch: it is a job array}\n";
     s += "part=\"" + part + "\"\n";
-    s += "# What a killed earlier run of this task left: metamer's temporary (.NAME.partial-PID).\n";
+    s +=
+        "# What a killed earlier run of this task left: metamer's temporary (.NAME.partial-PID).\n";
     s += "rm -rf -- \"$(dirname \"$part\")/.$(basename \"$part\").partial-\"*\n";
     s += "# metamer print writes the part under a temporary name and renames it when complete.\n";
-    s += job.command + " --threads \"${SLURM_CPUS_PER_TASK:-1}\" --slices \"${ranges[$id]}\" -o \"$part" +
+    s += job.command +
+         " --threads \"${SLURM_CPUS_PER_TASK:-1}\" --slices \"${ranges[$id]}\" -o \"$part" +
          (job.zip ? "" : "/") + "\"\n";
     return s;
 }

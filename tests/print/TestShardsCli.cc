@@ -17,10 +17,9 @@ using namespace metamer::test;
 void writeScene(const CliSandbox& box) {
     box.write("skin.obj", objText(icosphereMesh(3, 1.0)));
     box.write("core.obj", objText(boxMesh({-0.35, -0.3, -0.4}, {0.3, 0.35, 0.4})));
-    box.write("scene.json",
-              "{\"size\": 3, \"objects\": ["
-              "{\"mesh\": \"skin.obj\", \"rgba\": [0.9, 0.75, 0.6, 0.3]},"
-              "{\"mesh\": \"core.obj\", \"cmykg\": [0.1, 0.7, 0.6, 0.0, 0.2]}]}");
+    box.write("scene.json", "{\"size\": 3, \"objects\": ["
+                            "{\"mesh\": \"skin.obj\", \"rgba\": [0.9, 0.75, 0.6, 0.3]},"
+                            "{\"mesh\": \"core.obj\", \"cmykg\": [0.1, 0.7, 0.6, 0.0, 0.2]}]}");
 }
 
 std::vector<std::string> printArgs(const std::vector<std::string>& extra) {
@@ -66,8 +65,7 @@ TEST(ShardsCli, MergedShardsEqualASingleRunByteForByte) {
     writeScene(box);
     // Cuts on the bands (32, 64) and off them (45, 80): a shard computes from its band start,
     // so its layers are the full run's either way. One shard with another thread count.
-    runOk(box, {printArgs({"-o", "full.gcvf"}),
-                printArgs({"--slices", "0:32", "-o", "a-0.gcvf"}),
+    runOk(box, {printArgs({"-o", "full.gcvf"}), printArgs({"--slices", "0:32", "-o", "a-0.gcvf"}),
                 printArgs({"--slices", "32:64", "--threads", "1", "-o", "a-1.gcvf"}),
                 printArgs({"--slices", "64:", "-o", "a-2.gcvf"}),
                 printArgs({"--slices", "0:45", "-o", "b-0.gcvf"}),
@@ -99,7 +97,7 @@ TEST(ShardsCli, FolderPartsAndOutputsAndResampledLayers) {
                 {"merge", "p1.gcvf", "p0", "-o", "merged.gcvf"}});
     const auto full = folderFiles(box.path("full"));
     const auto merged = folderFiles(box.path("merged"));
-    ASSERT_GT(full.size(), 200u);  // 112 slices × 27/14 layers, ConfigFile.xml, manifest.json
+    ASSERT_GT(full.size(), 200u); // 112 slices × 27/14 layers, ConfigFile.xml, manifest.json
     EXPECT_EQ(full.size(), merged.size());
     for (const auto& [name, bytes] : full) {
         ASSERT_TRUE(merged.count(name)) << name << " is missing from the merged folder";
@@ -109,8 +107,7 @@ TEST(ShardsCli, FolderPartsAndOutputsAndResampledLayers) {
     // The part's own ConfigFile.xml gives its layers' range in the job.
     const std::string config = box.read("p0/ConfigFile.xml");
     EXPECT_TRUE(contains(config, "<StartIndex>0</StartIndex>")) << config;
-    EXPECT_FALSE(contains(config, "<NumberOfSlices>" + std::to_string(full.size() - 2)))
-        << config;
+    EXPECT_FALSE(contains(config, "<NumberOfSlices>" + std::to_string(full.size() - 2))) << config;
 }
 
 TEST(ShardsCli, MergeRefusesPartsThatDoNotMakeOneJob) {
@@ -124,8 +121,7 @@ TEST(ShardsCli, MergeRefusesPartsThatDoNotMakeOneJob) {
                 printArgs({"--slices", "32:64", "--layer", "14", "-o", "thin.gcvf"})});
     expectRefused(box, {"p0.gcvf", "wide.gcvf", "p2.gcvf"}, {"wide.gcvf", "p2.gcvf"}, "overlap");
     expectRefused(box, {"p0.gcvf", "p1.gcvf", "p1.gcvf", "p2.gcvf"}, {"p1.gcvf"}, "overlap");
-    expectRefused(box, {"p0.gcvf", "p2.gcvf"}, {"p0.gcvf", "p2.gcvf"},
-                  "slices 32..63 are missing");
+    expectRefused(box, {"p0.gcvf", "p2.gcvf"}, {"p0.gcvf", "p2.gcvf"}, "slices 32..63 are missing");
     expectRefused(box, {"p1.gcvf", "p2.gcvf"}, {"p1.gcvf"}, "slices 0..31");
     expectRefused(box, {"p0.gcvf", "p1.gcvf"}, {"p1.gcvf"}, "slices 64..111");
     expectRefused(box, {"p0.gcvf", "seed4.gcvf", "p2.gcvf"}, {"p0.gcvf", "seed4.gcvf"},
@@ -154,15 +150,14 @@ TEST(ShardsCli, MergeRefusesPartsThatDoNotMakeOneJob) {
 TEST(ShardsCli, RerunningOneShardRepairsTheJob) {
     CliSandbox box;
     writeScene(box);
-    runOk(box, {printArgs({"-o", "full.gcvf"}),
-                printArgs({"--slices", "0:32", "-o", "part-0.gcvf"}),
-                printArgs({"--slices", "32:64", "-o", "part-1.gcvf"}),
-                printArgs({"--slices", "64:112", "-o", "part-2.gcvf"})});
+    runOk(box,
+          {printArgs({"-o", "full.gcvf"}), printArgs({"--slices", "0:32", "-o", "part-0.gcvf"}),
+           printArgs({"--slices", "32:64", "-o", "part-1.gcvf"}),
+           printArgs({"--slices", "64:112", "-o", "part-2.gcvf"})});
     // A damaged part: merge refuses and writes nothing.
     const std::string p1 = box.read("part-1.gcvf");
     box.write("part-1.gcvf", p1.substr(0, p1.size() / 2));
-    expectRefused(box, {"part-0.gcvf", "part-1.gcvf", "part-2.gcvf"}, {"part-1.gcvf"},
-                  "truncated");
+    expectRefused(box, {"part-0.gcvf", "part-1.gcvf", "part-2.gcvf"}, {"part-1.gcvf"}, "truncated");
     // Running that shard again (as Slurm's requeue does) and merging again repairs it.
     runOk(box, {printArgs({"--slices", "32:64", "-o", "part-1.gcvf"})});
     runOk(box, {{"merge", "part-0.gcvf", "part-1.gcvf", "part-2.gcvf", "-o", "job.gcvf"}});
@@ -173,8 +168,8 @@ TEST(ShardsCli, DryRunShardsPlanAndTheSbatchScriptMakeTheJob) {
     CliSandbox box;
     writeScene(box);
     const auto before = box.files();
-    const CliResult plan = box.run(printArgs(
-        {"--dry-run", "--shards", "3", "--sbatch", "job.sbatch", "-o", "out/job.gcvf"}));
+    const CliResult plan = box.run(
+        printArgs({"--dry-run", "--shards", "3", "--sbatch", "job.sbatch", "-o", "out/job.gcvf"}));
     // out/ does not exist: the dry run needs no output folder, the script names it.
     ASSERT_TRUE(plan.exited && plan.exitCode == 0) << plan.describe();
     // 112 slices = bands 0, 32, 64, 96: three shards at band starts, together the print.
@@ -201,14 +196,15 @@ TEST(ShardsCli, DryRunShardsPlanAndTheSbatchScriptMakeTheJob) {
     // A killed earlier run's temporary, which the task must clear.
     box.write("out/.part-1.gcvf.partial-99999", "stale");
     for (int task = 0; task < 3; ++task) {
-        const std::string cmd = "cd '" + box.dir().string() + "' && SLURM_ARRAY_TASK_ID=" +
-                                std::to_string(task) + " bash job.sbatch >/dev/null 2>&1";
+        const std::string cmd = "cd '" + box.dir().string() +
+                                "' && SLURM_ARRAY_TASK_ID=" + std::to_string(task) +
+                                " bash job.sbatch >/dev/null 2>&1";
         ASSERT_EQ(std::system(cmd.c_str()), 0) << "task " << task;
     }
     EXPECT_FALSE(box.exists("out/.part-1.gcvf.partial-99999"));
-    runOk(box, {{"merge", "out/part-2.gcvf", "out/part-0.gcvf", "out/part-1.gcvf", "-o",
-                 "out/job.gcvf"},
-                printArgs({"-o", "full.gcvf"})});
+    runOk(box,
+          {{"merge", "out/part-2.gcvf", "out/part-0.gcvf", "out/part-1.gcvf", "-o", "out/job.gcvf"},
+           printArgs({"-o", "full.gcvf"})});
     EXPECT_TRUE(box.read("out/job.gcvf") == box.read("full.gcvf"));
 }
 

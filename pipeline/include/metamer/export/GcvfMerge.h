@@ -19,10 +19,10 @@
 namespace metamer {
 
 struct GcvfMergeResult {
-    int32_t parts = 0;           ///< parts joined
-    int32_t layers = 0;          ///< layers of the job (padding included)
-    int32_t inputSlices = 0;     ///< input slices of the job
-    std::string identity;        ///< the job's identity hash
+    int32_t parts = 0;       ///< parts joined
+    int32_t layers = 0;      ///< layers of the job (padding included)
+    int32_t inputSlices = 0; ///< input slices of the job
+    std::string identity;    ///< the job's identity hash
 };
 
 /// Joins parts (.gcvf files or job folders, in any order) into output, a .gcvf when zip, else

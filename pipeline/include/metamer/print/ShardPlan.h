@@ -16,8 +16,8 @@
 namespace metamer {
 
 struct ShardPlan {
-    int32_t zBegin = 0, zEnd = 0;  ///< the shard's slices: --slices zBegin:zEnd
-    PrintPlan plan;                ///< planPrint for that range
+    int32_t zBegin = 0, zEnd = 0; ///< the shard's slices: --slices zBegin:zEnd
+    PrintPlan plan;               ///< planPrint for that range
 };
 
 /// K shards of the print's slices, as even as the bands allow (settings' own zBegin/zEnd are
@@ -32,11 +32,11 @@ std::string shardTable(const std::vector<ShardPlan>& shards);
 
 /// What an sbatch script runs.
 struct SbatchJob {
-    std::string directory;        ///< absolute; the tasks run there (#SBATCH --chdir)
-    std::string command;          ///< the print command, shell-quoted, without --slices / -o
-    std::string partPrefix;       ///< parts are PREFIX<task>.gcvf, or PREFIX<task>/ when !zip
+    std::string directory;  ///< absolute; the tasks run there (#SBATCH --chdir)
+    std::string command;    ///< the print command, shell-quoted, without --slices / -o
+    std::string partPrefix; ///< parts are PREFIX<task>.gcvf, or PREFIX<task>/ when !zip
     bool zip = true;
-    std::string output;           ///< the merged job, for the merge line in the comment
+    std::string output; ///< the merged job, for the merge line in the comment
     int cpusPerTask = 1;
 };
 
