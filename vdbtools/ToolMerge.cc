@@ -23,14 +23,11 @@ int runMerge(const Args& args) {
     if (!folder && fs::path(output).extension() != ".gcvf")
         throw UsageError("--output " + output +
                          ": give a job.gcvf file or a DIR/ for the layer images");
-    std::vector<std::string> inputs = args.positional();
-    // A folder part given as DIR/ is the same part as DIR.
+    // A folder part given as DIR/ is named DIR in messages.
     std::vector<std::string> normalized;
-    for (const std::string& p : inputs)
+    for (const std::string& p : args.positional())
         normalized.push_back(p.size() > 1 && p.back() == '/' ? p.substr(0, p.size() - 1) : p);
-    const std::string target =
-        folder && output.back() == '/' ? output.substr(0, output.size() - 1) : output;
-    checkOutputPath(target, normalized);
+    checkOutputPath(output, normalized);
     for (const auto& in : normalized)
         RunReport::current().addInput(in);
     const GcvfMergeResult r = mergeGcvf(normalized, output, !folder);
