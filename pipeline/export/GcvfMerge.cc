@@ -62,9 +62,14 @@ struct Part {
             throw InputError("merge: " + path + ": cannot read " + name + ": " + zip_strerror(zip));
         std::string bytes(size_t(st.size), '\0');
         const zip_int64_t got = zip_fread(f, bytes.data(), st.size);
+        // libzip checks the entry's CRC when a read reaches its end.
+        char end;
+        const zip_int64_t after = got == zip_int64_t(st.size) ? zip_fread(f, &end, 1) : -1;
         zip_fclose(f);
-        if (got != zip_int64_t(st.size))
-            throw InputError("merge: " + path + ": " + name + " is damaged (a truncated part?)");
+        if (got != zip_int64_t(st.size) || after != 0)
+            throw InputError("merge: " + path + ": " + name +
+                             " is damaged (its bytes do not match its CRC; a truncated or "
+                             "corrupted part?)");
         return bytes;
     }
 };
@@ -131,6 +136,11 @@ std::unique_ptr<Part> openPart(const std::string& path) {
         if (!part->has(gcvfLayerFileName(k)))
             throw InputError("merge: " + path + ": layer " + gcvfLayerFileName(k) +
                              " is missing (a truncated part?)");
+    // Every entry read once against its CRC, so that a damaged part is named now rather than
+    // failing the archive being written.
+    if (part->zip)
+        for (int32_t k = part->layerBegin; k < part->layerEnd; ++k)
+            part->read(gcvfLayerFileName(k));
     return part;
 }
 

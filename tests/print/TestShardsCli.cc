@@ -137,6 +137,14 @@ TEST(ShardsCli, MergeRefusesPartsThatDoNotMakeOneJob) {
     const std::string p1 = box.read("p1.gcvf");
     box.write("cut.gcvf", p1.substr(0, p1.size() * 2 / 3));
     expectRefused(box, {"p0.gcvf", "cut.gcvf", "p2.gcvf"}, {"cut.gcvf"}, "truncated");
+    // A flipped byte inside a layer entry: the archive reads, the entry's CRC does not match.
+    std::string flipped = p1;
+    const size_t at = flipped.find("IDAT");
+    ASSERT_NE(at, std::string::npos);
+    flipped[at + 8] = char(flipped[at + 8] ^ 0x5a);
+    box.write("flipped.gcvf", flipped);
+    expectRefused(box, {"p0.gcvf", "flipped.gcvf", "p2.gcvf"}, {"flipped.gcvf"}, "damaged");
+    expectRefused(box, {"p0.gcvf", "flipped.gcvf", "p2.gcvf"}, {"flipped.gcvf"}, "damaged", "job/");
     // Not a job, and a job folder without a part record (as metamer export writes them).
     box.write("text.gcvf", "not a zip\n");
     expectRefused(box, {"p0.gcvf", "text.gcvf"}, {"text.gcvf"}, "not a readable .gcvf");

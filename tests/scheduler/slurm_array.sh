@@ -59,7 +59,7 @@ if ! timeout 5 bash -c 'munge -n | unmunge' >/dev/null 2>&1; then
 fi
 
 host=$(hostname -s)
-memory=$(( $(free -m | awk '/^Mem:/ {print $2}') * 9 / 10 ))
+memory=$(awk '/^MemTotal:/ {print int($2 / 1024 * 0.9)}' /proc/meminfo)  # MB, below the total
 mkdir -p "$work/state" "$work/spool" "$work/job"
 cat > "$work/slurm.conf" <<CONF
 ClusterName=metamer-test
