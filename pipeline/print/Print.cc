@@ -292,11 +292,15 @@ PrintPlan planPrint(const std::vector<VoxelizeObject>& objects, const PrintSetti
         bandSurface += s * std::min(1.0, bandSpan / std::max(1.0, z1 - z0));
     }
     const int streams = (heldSurface > 0) + (bandSurface > 0);
+    // Beside held objects, each band's tone table starts with a copy of their tones, and up
+    // to three band tables are alive (the current one and those whose slices are in the ring).
+    const double heldToneCopies = bandSurface > 0 ? 3.0 : 0.0;
     plan.estimatedPeakBytes =
         kProcessBytes + plan.voxelize.meshBytes + 64e6 +
         (heldSurface + bandSurface) * (kVoxelizeBytesPerSurfaceVoxel +
                                        kBytesPerSurfaceVoxelAfterVoxelize +
                                        kToneBytesPerSurfaceVoxel) +
+        heldSurface * kToneBytesPerSurfaceVoxel * heldToneCopies +
         slice * (kRing * kRingSliceBytesPerVoxel + kTokens * kMaterialBytesPerVoxel +
                  kHalftonerBytesPerVoxel + std::max(1, streams) * kStreamBytesPerVoxel);
     const uint64_t limit = settings.voxelize.memoryLimitBytes
@@ -362,10 +366,14 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
     const std::vector<std::optional<ToneValues>> known = knownTones(objects, separator);
     std::vector<char> banded(objects.size(), 0), held(objects.size(), 0);
     bool anyBanded = false, anyHeld = false;
+    // An object that owns voxels but has no surface voxel (others own its whole boundary
+    // layer) has no payload anywhere: its voxels are white at an infinite distance, which a
+    // band's stream gives them without a cap, so it is banded whatever its tone.
     for (size_t o = 0; o < objects.size(); ++o) {
-        if (table[o].surfaceVoxels == 0) continue; // owns no voxel, or none with a payload
-        (known[o] ? banded : held)[o] = 1;
-        (known[o] ? anyBanded : anyHeld) = true;
+        if (table[o].ownedVoxels == 0) continue;
+        const bool band = known[o] || table[o].surfaceVoxels == 0;
+        (band ? banded : held)[o] = 1;
+        (band ? anyBanded : anyHeld) = true;
     }
 
     // The held objects: voxelized whole when the first slice they own is reached, one stream
@@ -480,7 +488,11 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
         // band may hold none of its surface voxels).
         std::vector<uint32_t> cap(objects.size() + 1, kNoPayload);
         for (size_t o = 0; o < objects.size(); ++o)
-            if (banded[o]) {
+            if (banded[o] && table[o].surfaceVoxels > 0) {
+                if (tones.size() >= size_t(kNoPayload))
+                    throw InputError("print: slices " + std::to_string(b0) + ".." +
+                                     std::to_string(b1 - 1) + " need more than 2^32 − 1 "
+                                     "payloads; use a larger --voxel");
                 cap[o + 1] = uint32_t(tones.size());
                 tones.push_back(*known[o]);
             }

@@ -136,9 +136,9 @@ struct Track {
                                  : size_t(footprint.x1 - footprint.x0 + 1) *
                                        size_t(footprint.y1 - footprint.y0 + 1);
     }
-    /// The wake slices of row y (indexed by lane block b, footprint blocks only).
+    /// The wake slices of row y, from the footprint's first lane block (blockX0) on.
     int32_t* wakeRow(std::vector<int32_t>& wake, int32_t y) const {
-        return wake.data() + size_t(y - footprint.y0) * size_t(blocksPerRow) - blockX0;
+        return wake.data() + size_t(y - footprint.y0) * size_t(blocksPerRow);
     }
     // Shared boundary only: the object's surface columns in (y, x) order.
     std::vector<uint32_t> rowStart; // H + 1, into siteX / siteGroup
@@ -152,9 +152,9 @@ struct Track {
 /// One row of a track's solid plane: has(x) is whether (x, y) lies in the solid (false outside
 /// the footprint, and for a track without a solid grid).
 struct SolidRow {
-    const uint8_t* row = nullptr; // indexed by x, valid on [x0, x1]
+    const uint8_t* row = nullptr; // x0's entry; valid on [x0, x1]
     int32_t x0 = 0, x1 = -1;
-    bool has(int32_t x) const { return row && x >= x0 && x <= x1 && row[x]; }
+    bool has(int32_t x) const { return row && x >= x0 && x <= x1 && row[x - x0]; }
 };
 
 /// Per-thread scratch: the lane transform's buffers and eight rows transposed to
@@ -317,7 +317,7 @@ struct SliceStream::Impl {
         SolidRow r;
         if (!t.hasSolid || t.footprint.empty() || y < t.footprint.y0 || y > t.footprint.y1)
             return r;
-        r.row = w.solidPlane[slot].data() + t.planeIndex(t.footprint.x0, y) - t.footprint.x0;
+        r.row = w.solidPlane[slot].data() + t.planeIndex(t.footprint.x0, y);
         r.x0 = t.footprint.x0;
         r.x1 = t.footprint.x1;
         return r;
@@ -514,7 +514,7 @@ void SliceStream::Impl::buildCappedSites(Worker& w, size_t slot, const Rect& box
                 }
                 for (int32_t b = xa / detail::kLanes; b < xe / detail::kLanes; ++b) {
                     flags[b] = 0;
-                    if (wake[b] > zs) continue;
+                    if (wake[b - track.blockX0] > zs) continue;
                     const int32_t x0 = b * detail::kLanes;
                     const int32_t x1 = std::min(x0 + detail::kLanes, width) - 1;
                     int32_t blockWake = INT32_MAX;
@@ -537,7 +537,7 @@ void SliceStream::Impl::buildCappedSites(Worker& w, size_t slot, const Rect& box
                                            ? zs + 1
                                            : above - capSlices);
                     }
-                    wake[b] = blockWake;
+                    wake[b - track.blockX0] = blockWake;
                     flags[b] = anyBelow(f + x0, capMm * capMm);
                 }
                 w.rowX0[size_t(y)] = first;
@@ -932,21 +932,23 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
     }
 
     // Sites of shared-boundary tracks by row: the groups in column order are in (y, x) order.
-    for (Track& t : tracks) {
-        if (!t.shared) continue;
-        t.rowStart.assign(size_t(height) + 1, 0);
-        for (size_t c = 0; c + 1 < lists.columnGroups.size(); ++c) {
-            const uint32_t g = lists.findGroup(c, t.id);
-            if (g == UINT32_MAX) continue;
-            t.siteX.push_back(int32_t(c % size_t(width)));
-            t.siteColumns.add(t.siteX.back(), t.siteX.back(), int32_t(c / size_t(width)),
-                              int32_t(c / size_t(width)));
+    // One pass over the columns for all of them (a pass per track would cost W·H per object).
+    for (Track& t : tracks)
+        if (t.shared) t.rowStart.assign(size_t(height) + 1, 0);
+    for (size_t c = 0; c + 1 < lists.columnGroups.size(); ++c)
+        for (uint32_t g = lists.columnGroups[c]; g < lists.columnGroups[c + 1]; ++g) {
+            Track& t = tracks[size_t(slotOfId[size_t(lists.groups[g].object)])];
+            if (!t.shared) continue;
+            const int32_t x = int32_t(c % size_t(width)), y = int32_t(c / size_t(width));
+            t.siteX.push_back(x);
+            t.siteColumns.add(x, x, y, y);
             t.siteGroup.push_back(g);
-            t.rowStart[c / size_t(width) + 1]++;
+            t.rowStart[size_t(y) + 1]++;
         }
-        for (int32_t y = 0; y < height; ++y)
-            t.rowStart[size_t(y) + 1] += t.rowStart[size_t(y)];
-    }
+    for (Track& t : tracks)
+        if (t.shared)
+            for (int32_t y = 0; y < height; ++y)
+                t.rowStart[size_t(y) + 1] += t.rowStart[size_t(y)];
 
     // Payload indices as the slices carry them: from the caller's base on.
     payloadBase = options.payloadBase;

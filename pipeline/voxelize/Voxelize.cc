@@ -586,24 +586,25 @@ SurfaceVolume voxelizeSlices(const VoxelizePrelude& prelude, int32_t z0, int32_t
     const glm::dvec3 printSize = glm::dvec3(plan.dims) * vs;
     const int solidSlots = P.solidSlots;
 
-    std::vector<BlockResult> results(blocks.size());
+    // The blocks whose runs reach the slices asked for, ascending; results[r] is active[r]'s.
+    std::vector<size_t> active;
+    for (size_t b = 0; b < blocks.size(); ++b)
+        if (P.blockZ[b].second > z0 && P.blockZ[b].first < z1) active.push_back(b);
+    std::vector<BlockResult> results(active.size());
     {
         StageTimer timer("surface");
-        Progress progress("voxelize", blocks.size());
-        tbb::parallel_for(tbb::blocked_range<size_t>(0, blocks.size(), 4),
+        Progress progress("voxelize", active.size());
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, active.size(), 4),
                           [&](const tbb::blocked_range<size_t>& range) {
             std::vector<uint32_t> candidates;
             std::vector<double> candidateBoxes, gaps;
             Runs covered, next, owned, interior, boundary;
             std::vector<ShadeSample> samples;
             std::array<glm::vec4, 512> leafRgba; // with compact: one leaf's, by offset
-            for (size_t b = range.begin(); b != range.end(); ++b) {
-                BlockResult& res = results[b];
+            for (size_t r = range.begin(); r != range.end(); ++r) {
+                const size_t b = active[r];
+                BlockResult& res = results[r];
                 res.solids.resize(size_t(solidSlots));
-                if (P.blockZ[b].second <= z0 || P.blockZ[b].first >= z1) {
-                    progress.advance(); // no run of the block reaches the slices asked for
-                    continue;
-                }
                 const auto [first, last] = objectsOf(b);
                 const size_t k = size_t(last - first);
                 const int32_t bi = int32_t(blocks[b] & 0xffffffffu);
@@ -901,9 +902,10 @@ SurfaceVolume voxelizeSlices(const VoxelizePrelude& prelude, int32_t z0, int32_t
                 const size_t W = size_t(plan.dims.x), H = size_t(plan.dims.y);
                 owners.width = plan.dims.x;
                 owners.columnStart.assign(W * H + 1, 0);
-                auto columnOf = [&](size_t b, int c) {
-                    const size_t x = size_t(blocks[b] & 0xffffffffu) * kLeaf + size_t(c >> 3);
-                    const size_t y = size_t(blocks[b] >> 32) * kLeaf + size_t(c & 7);
+                auto columnOf = [&](size_t r, int c) { // column c of results[r]'s block
+                    const uint64_t key = blocks[active[r]];
+                    const size_t x = size_t(key & 0xffffffffu) * kLeaf + size_t(c >> 3);
+                    const size_t y = size_t(key >> 32) * kLeaf + size_t(c & 7);
                     return x < W && y < H ? y * W + x : SIZE_MAX;
                 };
                 for (size_t b = 0; b < results.size(); ++b)

@@ -127,6 +127,42 @@ TEST(PrintCli, ABandWithoutAnObjectsSurfaceStillCapsItsDeepVoxels) {
     expectPrintEqualsTheChain(box);
 }
 
+// A core whose whole boundary layer higher-priority objects own (a tube round its sides, slabs
+// over its ends) owns voxels but has no surface voxel: its voxels are white at an infinite
+// distance in the chain, and must not vanish from the bands (nor when its tone is unknown).
+TEST(PrintCli, AnObjectWithoutSurfaceVoxelsKeepsItsVoxels) {
+    CliSandbox box;
+    box.write("core.obj", objText(boxMesh({-1, -1, -3}, {1, 1, 3})));
+    box.write("tube.obj", objText(tubeMesh(1.3, 0.8, -4, 4)));
+    box.write("top.obj", objText(boxMesh({-1.3, -1.3, 2.8}, {1.3, 1.3, 3.3})));
+    box.write("bottom.obj", objText(boxMesh({-1.3, -1.3, -3.3}, {1.3, 1.3, -2.8})));
+    for (const std::string core : {"\"cmykg\": [0.1, 0.2, 0.3, 0.0, 0.9]",
+                                   "\"shader\": {\"type\": \"gradient\", \"axis\": \"z\", "
+                                   "\"from\": 0.2, \"to\": 0.8, \"alpha_from\": 1, \"alpha_to\": 0}"}) {
+        box.write("scene.json",
+                  "{\"size\": 8, \"objects\": ["
+                  "{\"mesh\": \"core.obj\", \"priority\": 0, " + core + "},"
+                  "{\"mesh\": \"tube.obj\", \"priority\": 1, \"rgba\": [0.2, 0.5, 0.8, 0.6]},"
+                  "{\"mesh\": \"top.obj\", \"priority\": 1, \"rgba\": [0.8, 0.5, 0.2, 1]},"
+                  "{\"mesh\": \"bottom.obj\", \"priority\": 1, \"rgba\": [0.8, 0.5, 0.2, 1]}]}");
+        fs::remove_all(box.path("chain"));
+        fs::remove_all(box.path("print"));
+        fs::remove_all(box.path("materials"));
+        expectPrintEqualsTheChain(box);
+        // The case is the one meant: the core owns voxels and has no surface voxel.
+        fs::remove(box.path("s.vdb"));
+        const CliResult v = box.run({"voxelize", "scene.json", "-o", "s.vdb", "-q"}, 300);
+        ASSERT_TRUE(v.exited && v.exitCode == 0) << v.describe();
+        const CliResult info = box.run({"info", "s.vdb"});
+        ASSERT_TRUE(info.exited && info.exitCode == 0) << info.describe();
+        const size_t line = info.out.find("\n    1  ");
+        ASSERT_NE(line, std::string::npos) << info.out;
+        const std::string core = info.out.substr(line, info.out.find('\n', line + 1) - line);
+        EXPECT_TRUE(contains(core, " 0 surface")) << core;
+        EXPECT_FALSE(contains(core, " 0 voxels")) << core;
+    }
+}
+
 // A held object (its shader's α varies) inside a banded one, owning only middle slices: the
 // held stream starts and ends there, and bands are cut at both ends (their payloads follow
 // the held ones only where the held stream is open).
@@ -188,7 +224,7 @@ TEST(PrintCli, DryRunPrintsThePlanAndWritesNothing) {
 
 TEST(PrintCli, InterruptLeavesNoJob) {
     CliSandbox box;
-    writeNestedScene(box, 30.0);
+    writeNestedScene(box, 60.0); // long enough to be interrupted on a quiet machine
     auto p = box.start({"print", "scene.json", "-o", "job.gcvf"});
     std::this_thread::sleep_for(std::chrono::milliseconds(3000));
     p->signal(SIGINT);
