@@ -3,6 +3,8 @@
 
 #include <metamer/core/Error.h>
 #include <metamer/core/RunReport.h>
+#include <metamer/io/MeshReader.h>
+#include <metamer/io/MeshSummary.h>
 
 #include <openvdb/io/File.h>
 
@@ -18,6 +20,12 @@ int runInfo(const Args& args) {
     const std::string path = args.positional()[0];
     if (!std::filesystem::exists(path)) throw InputError("info: " + path + ": no such file");
     RunReport::current().addInput(path);
+    if (hasMeshExtension(path)) {
+        // A mesh: what the voxelizer would get from it.
+        const std::vector<MeshPart> parts = readMesh(path);
+        std::fputs(formatMeshSummary(path, summarizeMesh(parts)).c_str(), stdout);
+        return 0;
+    }
     openvdb::initialize();
     openvdb::GridPtrVecPtr grids;
     openvdb::MetaMap::Ptr meta;
@@ -70,13 +78,16 @@ int runInfo(const Args& args) {
 ToolSpec infoTool() {
     ToolSpec t;
     t.name = "info";
-    t.summary = "describe a VDB file: objects, grids, voxel counts, bounding box, memory";
-    t.synopsis = "[options] FILE.vdb";
+    t.summary = "describe a VDB file (objects, grids, voxels, memory) or a mesh file (bodies)";
+    t.synopsis = "[options] FILE.vdb|MESH";
     t.description =
         "Prints, on standard output, the objects of a Metamer surface.vdb (ID, name, priority, "
         "owned and surface voxels), the print's size in mm and voxels, and for every grid of any "
         "OpenVDB file its type, active voxel count, bounding box in index space and in mm, and "
-        "memory when loaded.";
+        "memory when loaded. Given a mesh file (OBJ, PLY, OFF, STL, glTF, 3MF, VRML: by "
+        "extension), it lists the bodies the voxelizer would make objects of, each with "
+        "its triangles, vertices, textures, textured triangles, distinct colours, whether any "
+        "colour is translucent, and its bounding box in the file's units (3MF: mm).";
     t.minPositional = 1;
     t.maxPositional = 1;
     t.run = runInfo;

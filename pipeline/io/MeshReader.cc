@@ -15,6 +15,13 @@ std::string lowerExtension(const std::string& path) {
     if (!ext.empty() && ext[0] == '.') ext.erase(0, 1);
     std::transform(ext.begin(), ext.end(), ext.begin(),
                    [](unsigned char c) { return char(std::tolower(c)); });
+    // A compressed file keeps the extension of what it holds: "scene.wrl.gz" → "wrl.gz".
+    if (ext == "gz") {
+        std::string inner = fs::path(path).stem().extension().string();
+        std::transform(inner.begin(), inner.end(), inner.begin(),
+                       [](unsigned char c) { return char(std::tolower(c)); });
+        if (!inner.empty()) ext = inner.substr(1) + ".gz";
+    }
     return ext;
 }
 
@@ -50,6 +57,16 @@ std::vector<MeshPart> readMesh(const std::string& path, const MeshReadOptions& o
     for (const auto& k : known) list += (list.empty() ? "." : ", .") + k;
     throw InputError("read mesh: " + path + ": unknown extension '" + ext +
                      "'; Metamer reads " + list);
+}
+
+bool hasMeshExtension(const std::string& path) {
+    const std::string ext = lowerExtension(path);
+    const auto& registry = MeshReaderRegistry::instance();
+    for (const auto& name : registry.names()) {
+        const auto exts = registry.create("mesh reader", name)->extensions();
+        if (std::find(exts.begin(), exts.end(), ext) != exts.end()) return true;
+    }
+    return false;
 }
 
 void validateMesh(const MeshPart& part) {

@@ -418,8 +418,15 @@ TEST_F(CliTest, InfoOnMissingFile) {
 }
 
 TEST_F(CliTest, InfoOnNonVdbFile) {
+    sandbox.write("cube.txt", cubeObj());
+    expectFailure({"info", "cube.txt"}, 1, {"cube.txt", "VDB"});
+}
+
+TEST_F(CliTest, InfoOnMeshListsBodies) {
     sandbox.write("cube.obj", cubeObj());
-    expectFailure({"info", "cube.obj"}, 1, {"cube.obj", "VDB"});
+    const CliResult r = expectSuccess({"info", "cube.obj"});
+    EXPECT_CONTAINS(r.out, "body 1 'cube': 12 triangles");
+    EXPECT_CONTAINS(r.out, "bodies: 1");
 }
 
 /// Writes cut.vdb: the first half of a real surface.vdb.

@@ -47,6 +47,10 @@ using MeshReaderRegistry = Registry<MeshReader>;
 /// missing file, an unknown extension, or whatever the reader refuses.
 std::vector<MeshPart> readMesh(const std::string& path, const MeshReadOptions& options = {});
 
+/// Whether some reader is registered for the file's extension (case-insensitive; ".wrl.gz"
+/// counts as the extension "wrl.gz").
+bool hasMeshExtension(const std::string& path);
+
 /// Throws InputError (naming part.sourceFile) unless the part has at least one triangle, all
 /// positions finite, all indices in range, attribute arrays of the right length, colours and
 /// texcoords finite, and material / texture indices in range.
