@@ -13,11 +13,11 @@ std::vector<OptionSpec> sceneOptions() {
     return {
         {"voxel", 0, "X,Y,Z", "Voxel size in mm (default 0.0423,0.0847,0.027: the J750's 600 × "
                               "300 dpi and 27 µm layers). Overrides the scene file's."},
-        {"scale", 0, "S", "Mesh units → mm (default 1; glTF files are in metres, so they get "
-                          "1000 × S)."},
+        {"scale", 0, "S", "Mesh units → mm (default 1; glTF and VRML files are in metres, so "
+                          "they get 1000 × S; 3MF files give their unit)."},
         {"size", 0, "MM", "Scale the whole print so its longest side is MM millimetres."},
-        {"merge-parts", 0, "", "Make each glTF file one object instead of one object per mesh "
-                               "instance."},
+        {"merge-parts", 0, "", "Make each glTF, 3MF or VRML file one object instead of one "
+                               "object per mesh instance, build item or top-level shape."},
         {"missing-texture", 0, "R,G,B,A", "Use this RGBA (0..1) where a texture is missing or "
                                           "unreadable, instead of failing."},
     };

@@ -14,11 +14,14 @@ namespace metamer {
 namespace fs = std::filesystem;
 
 namespace {
-bool isGltf(const std::string& path) {
-    std::string ext = fs::path(path).extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(),
+/// glTF and VRML97 coordinates are metres (3MF readers convert the file's unit to mm).
+bool inMetres(const std::string& path) {
+    std::string name = fs::path(path).filename().string();
+    std::transform(name.begin(), name.end(), name.begin(),
                    [](unsigned char c) { return char(std::tolower(c)); });
-    return ext == ".gltf" || ext == ".glb";
+    const std::string ext = fs::path(name).extension().string();
+    return ext == ".gltf" || ext == ".glb" || ext == ".wrl" || ext == ".wrz" ||
+           (ext == ".gz" && fs::path(name).stem().extension() == ".wrl");
 }
 } // namespace
 
@@ -42,7 +45,7 @@ LoadedScene loadScene(const Scene& scene, const SceneOverrides& overrides) {
         const SceneObject& so = scene.objects[k];
         std::vector<MeshPart> parts = readMesh(so.mesh, overrides.read);
         out.inputs.push_back(so.mesh);
-        const double unit = (isGltf(so.mesh) ? 1000.0 : 1.0) * out.scale;
+        const double unit = (inMetres(so.mesh) ? 1000.0 : 1.0) * out.scale;
         std::shared_ptr<const SurfaceShader> shader;
         if (so.shader)
             shader = SurfaceShaderRegistry::instance().create("shader", so.shader->type,
