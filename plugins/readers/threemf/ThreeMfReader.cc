@@ -36,9 +36,15 @@
 // * texture2dgroup: a Material with the texture2d and the tex2coords as corner texcoords;
 //   v = 0 is the image's bottom row. tilestyle wrap/mirror/clamp → Repeat/MirroredRepeat/
 //   ClampToEdge ("none", which leaves the outside uncoloured, is read as clamp).
-// * multiproperties: the layers' colours are multiplied (blendmethod "multiply"; "mix" is read
-//   as multiply too, with a warning) and the first texture layer is the texture (a second one is
-//   ignored with a warning): Mesh.h has one texture per material.
+// * multiproperties: colour layers blend as the Materials extension says (§5: "mix", the
+//   default, or "multiply", in linear RGB, alpha accumulated). A texture layer's texels are not
+//   known to the reader, so the texture multiplies the colour accumulated before it (exact for
+//   "multiply", and for "mix" where the texture is opaque); a texture "mix"ed over an opaque
+//   colour prints opaque (AlphaMode::Opaque), as the mix would. Only the first texture layer is
+//   printed (Mesh.h has one texture per material); both approximations are warned about.
+// * Alpha is translucency, as for the other formats: a displaycolor's or colour's AA, a
+//   texture's alpha channel. (The Materials extension calls colorgroup colours opaque outside
+//   multiproperties; Metamer reads the alpha the file gives, like glTF BLEND.)
 // * Legacy 0.93 (namespace .../2013/01): <color value="#RRGGBB"> and <material colorid> give
 //   colours; value="tex(N)" with <texturevertices> and cv1..cv3 give textures.
 // * Texture images are written once to a temporary folder (ZipPackage.h) for TextureSampler.
@@ -109,7 +115,7 @@ struct Composite {
 };
 struct Multi {
     std::vector<uint32_t> pids;
-    bool mix = false;
+    std::vector<bool> mix; ///< per layer: blended by "mix" (the default), else "multiply"
     std::vector<std::vector<uint32_t>> pindices;
 };
 /// Legacy 0.93 <color>: a colour, or a texture (tex(N)).
@@ -453,6 +459,7 @@ private:
             Multi m;
             m.pids = indexList(required(e, "pids"));
             if (m.pids.empty()) fail("multiproperties " + std::to_string(id) + " has no pids");
+            m.mix.assign(m.pids.size(), true);
             if (const std::string* b = e.attribute("blendmethods")) {
                 std::vector<std::string_view> tokens;
                 detail::splitTokens(*b, tokens);
@@ -460,11 +467,10 @@ private:
                     fail("multiproperties " + std::to_string(id) + " has " +
                          std::to_string(tokens.size()) + " blendmethods for " +
                          std::to_string(m.pids.size()) + " pids (at most one fewer)");
-                for (const auto& t : tokens) {
-                    if (t == "mix")
-                        m.mix = true;
-                    else if (t != "multiply")
-                        fail("blendmethod '" + std::string(t) + "' is not mix or multiply");
+                for (size_t k = 0; k < tokens.size(); ++k) {
+                    if (tokens[k] != "mix" && tokens[k] != "multiply")
+                        fail("blendmethod '" + std::string(tokens[k]) + "' is not mix or multiply");
+                    m.mix[k + 1] = tokens[k] == "mix";
                 }
             }
             mCurrent = &(mModel.resources[id] = m);
@@ -609,6 +615,8 @@ private:
 
 struct CornerProperty {
     glm::vec4 color{1.0f};
+    /// The texture was "mix"ed over an opaque colour: the result is opaque whatever its alpha.
+    bool opaqueTexture = false;
     /// (model part, texture2d id) or none.
     const Texture2D* texture = nullptr;
     glm::vec2 uv{0.0f};
@@ -638,32 +646,60 @@ public:
             if (!bm)
                 fail("compositematerials " + std::to_string(pid) + " names matid " +
                      std::to_string(m->matid) + ", which is not basematerials");
-            if (values.size() != m->matindices.size())
-                fail("a composite of " + std::to_string(pid) + " has " +
-                     std::to_string(values.size()) + " values for " +
-                     std::to_string(m->matindices.size()) + " matindices");
-            glm::dvec4 sum(0.0);
+            // Missing values are 0, extra ones ignored; all zero means equal parts (§4.1).
+            const size_t n = m->matindices.size();
             double total = 0.0;
-            for (size_t k = 0; k < values.size(); ++k) {
+            for (size_t k = 0; k < n && k < values.size(); ++k) {
                 if (values[k] < 0) fail("a composite value is negative");
-                sum += values[k] * glm::dvec4(at(bm->colors, m->matindices[k], m->matid, "base"));
                 total += values[k];
             }
-            out.color = total > 0 ? glm::vec4(sum / total) : glm::vec4(1.0f);
+            glm::dvec4 sum(0.0);
+            for (size_t k = 0; k < n; ++k) {
+                const double w =
+                    total > 0 ? (k < values.size() ? values[k] : 0.0) / total : 1.0 / double(n);
+                sum += w * glm::dvec4(at(bm->colors, m->matindices[k], m->matid, "base"));
+            }
+            out.color = n > 0 ? glm::vec4(sum) : glm::vec4(1.0f);
         } else if (const auto* m = std::get_if<Multi>(&r)) {
             if (depth > 0) fail("multiproperties " + std::to_string(pid) + " nests another");
+            // Missing pindices are 0, extra ones are ignored (Materials extension §5.1).
             const auto& pindices = at(m->pindices, idx, pid, "multi");
-            if (pindices.size() > m->pids.size())
-                fail("a multi of " + std::to_string(pid) + " has more pindices than pids");
+            glm::dvec4 acc(1.0); // accumulated colour, linear RGB (§5: blending is linear)
             for (size_t l = 0; l < m->pids.size(); ++l) {
                 const uint32_t layerIndex = l < pindices.size() ? pindices[l] : 0;
                 const CornerProperty layer = resolve(m->pids[l], layerIndex, obj, cv, depth + 1);
-                out.color *= layer.color;
-                if (layer.texture && !out.texture) {
+                if (layer.texture) {
+                    // Texels are not known here: the texture multiplies the accumulated colour
+                    // (exact for "multiply"; for "mix" exact where the texture is opaque, and
+                    // a mix over an opaque colour stays opaque).
+                    if (out.texture) {
+                        warnOnce(mWarnedSecondTexture,
+                                 "multiproperties " + std::to_string(pid) +
+                                     " layers several textures; only the first is printed");
+                        continue;
+                    }
                     out.texture = layer.texture;
                     out.uv = layer.uv;
+                    if (l > 0 && m->mix[l]) {
+                        out.opaqueTexture = acc.a >= 1.0;
+                        warnOnce(mWarnedMix, "multiproperties " + std::to_string(pid) +
+                                                 " mixes a texture over a colour; it is printed "
+                                                 "as their product");
+                    }
+                    continue;
                 }
+                const glm::dvec4 n(toLinear(layer.color.r), toLinear(layer.color.g),
+                                   toLinear(layer.color.b), layer.color.a);
+                if (l == 0)
+                    acc = n;
+                else if (m->mix[l])
+                    acc = glm::dvec4(glm::dvec3(n) * n.a + glm::dvec3(acc) * (1.0 - n.a),
+                                     n.a + acc.a * (1.0 - n.a));
+                else
+                    acc *= n;
             }
+            out.color = glm::vec4(toSrgb(acc.r), toSrgb(acc.g), toSrgb(acc.b),
+                                  float(std::clamp(acc.a, 0.0, 1.0)));
         } else if (const auto* lm = std::get_if<LegacyMaterial>(&r)) {
             if (depth > 2) fail("legacy material " + std::to_string(pid) + " loops");
             return resolve(lm->colorid, 0, obj, cv, depth + 1);
@@ -713,6 +749,19 @@ public:
     bool isLegacy() const { return mModel.legacy; }
 
 private:
+    static double toLinear(float s) {
+        return s <= 0.04045f ? s / 12.92 : std::pow((s + 0.055) / 1.055, 2.4);
+    }
+    static float toSrgb(double l) {
+        const double c = std::clamp(l, 0.0, 1.0);
+        return float(c <= 0.0031308 ? 12.92 * c : 1.055 * std::pow(c, 1.0 / 2.4) - 0.055);
+    }
+    void warnOnce(bool& flag, const std::string& what) const {
+        if (flag) return;
+        flag = true;
+        logWarning(mWhere + ": " + what);
+    }
+
     template <class T>
     static const T& at(const std::vector<T>& v, uint32_t i, uint32_t pid, const char* what) {
         if (i >= v.size())
@@ -733,6 +782,7 @@ private:
 
     const Model& mModel;
     std::string mWhere;
+    mutable bool mWarnedMix = false, mWarnedSecondTexture = false;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -873,17 +923,19 @@ private:
             mPart.triangles.push_back(tri);
             if (mHasUv) {
                 const Texture2D* tex = corners[3 * f].texture;
-                mPart.faceMaterial.push_back(tex ? materialFor(*tex) : -1);
+                mPart.faceMaterial.push_back(tex ? materialFor(*tex, corners[3 * f].opaqueTexture)
+                                                 : -1);
                 mPart.cornerTexcoords.insert(mPart.cornerTexcoords.end(), uv, uv + 3);
             }
         }
     }
 
-    int materialFor(const Texture2D& tex) {
-        const auto it = mMaterials.find(&tex);
+    int materialFor(const Texture2D& tex, bool opaque) {
+        const auto it = mMaterials.find({&tex, opaque});
         if (it != mMaterials.end()) return it->second;
         Material m;
         m.name = tex.path;
+        if (opaque) m.alphaMode = Material::AlphaMode::Opaque;
         std::string problem;
         const auto file = mPackage.textureFile(tex, &problem);
         if (file) {
@@ -903,7 +955,7 @@ private:
         }
         const int slot = int(mPart.materials.size());
         mPart.materials.push_back(m);
-        mMaterials.emplace(&tex, slot);
+        mMaterials.emplace(std::make_pair(&tex, opaque), slot);
         return slot;
     }
 
@@ -911,7 +963,7 @@ private:
     const MeshReadOptions& mOptions;
     MeshPart mPart;
     bool mHasColors = false, mHasUv = false;
-    std::map<const Texture2D*, int> mMaterials;
+    std::map<std::pair<const Texture2D*, bool>, int> mMaterials;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -941,7 +993,7 @@ private:
         auto resolverFor = [&](const Model& m) -> const PropertyResolver& {
             auto& slot = resolvers[&m];
             if (!slot) {
-                slot = std::make_unique<PropertyResolver>(m, path);
+                slot = std::make_unique<PropertyResolver>(m, "read mesh: " + path);
                 for (const auto& [id, r] : m.resources)
                     if (const auto* multi = std::get_if<Multi>(&r)) slot->checkMulti(id, *multi);
                 for (const auto& [id, r] : m.resources)

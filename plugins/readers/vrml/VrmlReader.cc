@@ -18,7 +18,9 @@
 // * Geometry: IndexedFaceSet (coord, coordIndex; polygons triangulated: fans when convex, ear
 //   clipping in the polygon's plane when convex FALSE; ccw FALSE reverses them; solid is
 //   irrelevant to printing), and the primitives Box, Sphere, Cylinder, Cone with 128 segments
-//   around (a chord error below 3·10⁻⁴ of the radius: 8 µm on a 50 mm sphere) and
+//   around and 64 from pole to pole (flat faces within 6·10⁻⁴ of the radius of the true
+//   surface: 15 µm on a 50 mm sphere, a third of a J750 voxel; the reader does not know the
+//   voxel size, so this is fixed), and
 //   ElevationGrid, each with VRML97's default texture mapping. Extrusion, Text, IndexedLineSet
 //   and PointSet are skipped with a warning (the last three are not surfaces).
 // * Units: VRML's unit is the metre, like glTF's; the scene layer multiplies by 1000 (use
@@ -423,7 +425,7 @@ private:
         for (size_t j = 0; j < height; ++j)
             for (size_t i = 0; i < width; ++i) {
                 const uint64_t p = uint64_t(n[3 + j * width + i]);
-                uint8_t b[4];
+                uint8_t b[4] = {0, 0, 0, 0};
                 for (size_t k = 0; k < comps; ++k)
                     b[k] = uint8_t(p >> (8 * (comps - 1 - k)));
                 // VRML's first row is the bottom one; the PNG's is the top one.
