@@ -13,7 +13,10 @@
 
 #include <unistd.h>
 
+#include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -305,6 +308,30 @@ TEST_F(SameModel, ObjVrmlAnd3mfGiveTheSameVoxelsAndColours) {
         colours.insert({v.x(), v.y(), v.z()});
     }
     EXPECT_GT(colours.size(), 100u);
+}
+
+} // namespace
+
+namespace {
+
+// A timing, not a check: run with --gtest_also_run_disabled_tests and METAMER_BENCH_DIR holding
+// s.obj, s.3mf and s.wrl (the same mesh; docs/benchmarks.md says how they were made). Prints
+// the best of five readMesh() times of each.
+TEST(FormatVoxels, DISABLED_ReadTimesAgainstObj) {
+    const char* dir = std::getenv("METAMER_BENCH_DIR");
+    if (!dir) GTEST_SKIP() << "METAMER_BENCH_DIR is not set";
+    for (const char* name : {"s.obj", "s.3mf", "s.wrl"}) {
+        double best = 1e9;
+        size_t tris = 0;
+        for (int r = 0; r < 5; ++r) {
+            const auto t0 = std::chrono::steady_clock::now();
+            const auto parts = readMesh(std::string(dir) + "/" + name);
+            best = std::min(
+                best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+            tris = parts.at(0).triangles.size();
+        }
+        std::printf("%s: %zu triangles, best of 5: %.3f s\n", name, tris, best);
+    }
 }
 
 } // namespace

@@ -11,6 +11,8 @@
 #include <cctype>
 #include <exception>
 #include <limits>
+#include <string_view>
+#include <utility>
 #include <vector>
 
 namespace metamer {
@@ -24,9 +26,12 @@ struct ParseState {
     std::string error; ///< first problem found by us
     size_t errorLine = 0;
     std::exception_ptr thrown;
-    std::map<std::string, std::string> attributes;
-    std::string name;
-    std::vector<std::map<std::string, std::string>> scopes; ///< xmlns declarations per element
+    /// xmlns bindings in scope (prefix, uri), innermost last; marks[d] is how many there were
+    /// when the element at depth d started.
+    std::vector<std::pair<std::string, std::string>> bindings;
+    std::vector<size_t> marks;
+    std::vector<XmlAttribute> attributes; ///< reused for every element
+    std::vector<std::string> unbound;     ///< "unbound:PREFIX" names of the current element
 
     void fail(const std::string& what) {
         if (error.empty() && !thrown) {
@@ -36,68 +41,86 @@ struct ParseState {
         XML_StopParser(parser, XML_FALSE);
     }
     bool stopped() const { return !error.empty() || thrown; }
-};
 
-/// "prefix:local" → "uri|local" with the declarations in scope; an unbound prefix gives the
-/// namespace "unbound:prefix" (so its markup reads as some unknown extension's, and is skipped).
-std::string resolve(const ParseState& s, const std::string& qname, bool attribute) {
-    const size_t colon = qname.find(':');
-    const std::string prefix = colon == std::string::npos ? "" : qname.substr(0, colon);
-    const std::string local = colon == std::string::npos ? qname : qname.substr(colon + 1);
-    if (prefix.empty() && attribute) return local; // unprefixed attributes have no namespace
-    if (prefix == "xml") return "http://www.w3.org/XML/1998/namespace|" + local;
-    for (auto it = s.scopes.rbegin(); it != s.scopes.rend(); ++it) {
-        const auto found = it->find(prefix);
-        if (found != it->end()) return found->second.empty() ? local : found->second + "|" + local;
+    /// "prefix:local" → (namespace, local) with the bindings in scope.
+    void resolve(std::string_view qname, bool attribute, std::string_view* ns,
+                 std::string_view* local) {
+        const size_t colon = qname.find(':');
+        const std::string_view prefix =
+            colon == std::string_view::npos ? std::string_view() : qname.substr(0, colon);
+        *local = colon == std::string_view::npos ? qname : qname.substr(colon + 1);
+        *ns = {};
+        if (prefix.empty() && attribute) return; // unprefixed attributes have no namespace
+        if (prefix == "xml") {
+            *ns = "http://www.w3.org/XML/1998/namespace";
+            return;
+        }
+        for (auto it = bindings.rbegin(); it != bindings.rend(); ++it)
+            if (it->first == prefix) {
+                *ns = it->second;
+                return;
+            }
+        if (prefix.empty()) return;
+        unbound.push_back("unbound:" + std::string(prefix));
+        *ns = unbound.back();
     }
-    return prefix.empty() ? local : "unbound:" + prefix + "|" + local;
-}
+
+    void caught() {
+        // An exception may not unwind through expat's C frames: keep it and stop.
+        errorLine = size_t(XML_GetCurrentLineNumber(parser));
+        thrown = std::current_exception();
+        XML_StopParser(parser, XML_FALSE);
+    }
+};
 
 void XMLCALL onStart(void* data, const XML_Char* name, const XML_Char** attrs) {
     auto* s = static_cast<ParseState*>(data);
     if (s->stopped()) return;
-    std::map<std::string, std::string> declared;
+    s->marks.push_back(s->bindings.size());
     for (size_t i = 0; attrs[i] && attrs[i + 1]; i += 2) {
-        const std::string key = attrs[i];
+        const std::string_view key = attrs[i];
         if (key == "xmlns")
-            declared[""] = attrs[i + 1];
-        else if (key.compare(0, 6, "xmlns:") == 0)
-            declared[key.substr(6)] = attrs[i + 1];
+            s->bindings.emplace_back(std::string(), attrs[i + 1]);
+        else if (key.substr(0, 6) == "xmlns:")
+            s->bindings.emplace_back(std::string(key.substr(6)), attrs[i + 1]);
     }
-    s->scopes.push_back(declared);
     if (s->handler->namespaceDecl)
-        for (const auto& [prefix, uri] : declared)
-            s->handler->namespaceDecl(prefix, uri);
-    s->name = resolve(*s, name, false);
+        for (size_t k = s->marks.back(); k < s->bindings.size(); ++k)
+            s->handler->namespaceDecl(s->bindings[k].first, s->bindings[k].second);
+    s->unbound.clear();
+    s->unbound.reserve(16); // views into it must not move
+    std::string_view ns, local;
+    s->resolve(name, false, &ns, &local);
     s->attributes.clear();
     for (size_t i = 0; attrs[i] && attrs[i + 1]; i += 2) {
-        const std::string key = attrs[i];
-        if (key == "xmlns" || key.compare(0, 6, "xmlns:") == 0) continue;
-        s->attributes[resolve(*s, key, true)] = attrs[i + 1];
+        const std::string_view key = attrs[i];
+        if (key == "xmlns" || key.substr(0, 6) == "xmlns:") continue;
+        if (s->unbound.size() >= 15) continue; // more unbound prefixes than anyone needs
+        XmlAttribute a;
+        s->resolve(key, true, &a.ns, &a.local);
+        a.value = attrs[i + 1];
+        s->attributes.push_back(a);
     }
     if (!s->handler->start) return;
     try {
-        s->handler->start(XmlElement{s->name, s->attributes});
+        s->handler->start(XmlElement{ns, local, s->attributes});
     } catch (...) {
-        // An exception may not unwind through expat's C frames: keep it and stop.
-        s->errorLine = size_t(XML_GetCurrentLineNumber(s->parser));
-        s->thrown = std::current_exception();
-        XML_StopParser(s->parser, XML_FALSE);
+        s->caught();
     }
 }
 
-void XMLCALL onEnd(void* data, const XML_Char* name) {
+void XMLCALL onEnd(void* data, const XML_Char*) {
     auto* s = static_cast<ParseState*>(data);
     if (s->stopped()) return;
-    const std::string resolved = resolve(*s, name, false);
-    if (!s->scopes.empty()) s->scopes.pop_back();
+    if (!s->marks.empty()) {
+        s->bindings.resize(s->marks.back());
+        s->marks.pop_back();
+    }
     if (!s->handler->end) return;
     try {
-        s->handler->end(resolved);
+        s->handler->end();
     } catch (...) {
-        s->errorLine = size_t(XML_GetCurrentLineNumber(s->parser));
-        s->thrown = std::current_exception();
-        XML_StopParser(s->parser, XML_FALSE);
+        s->caught();
     }
 }
 

@@ -5,23 +5,29 @@
 #pragma once
 
 #include <functional>
-#include <map>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace metamer {
 namespace threemf {
 
-/// One element as the handler sees it. Names are "namespace-uri|local" when namespaced, else
-/// "local" (unprefixed attributes have no namespace); a prefix that no xmlns declares gives the
-/// namespace "unbound:PREFIX".
+/// One attribute: its namespace URI ("" for an unprefixed attribute), local name and value.
+struct XmlAttribute {
+    std::string_view ns, local, value;
+};
+
+/// One element as the handler sees it; the views are valid during the call only. A prefix that
+/// no xmlns declares gives the namespace "unbound:PREFIX".
 struct XmlElement {
-    const std::string& name;
-    const std::map<std::string, std::string>& attributes;
-    /// The attribute's value, or nullptr.
-    const std::string* attribute(const std::string& key) const {
-        const auto it = attributes.find(key);
-        return it == attributes.end() ? nullptr : &it->second;
+    std::string_view ns, local;
+    const std::vector<XmlAttribute>& attributes;
+
+    /// The value of the attribute with this local name and namespace, or nullptr.
+    const std::string_view* attribute(std::string_view name, std::string_view space = {}) const {
+        for (const XmlAttribute& a : attributes)
+            if (a.local == name && a.ns == space) return &a.value;
+        return nullptr;
     }
 };
 
@@ -29,25 +35,15 @@ struct XmlElement {
 /// is passed on with the line number.
 struct XmlHandler {
     std::function<void(const XmlElement&)> start;
-    std::function<void(const std::string& name)> end;
-    /// Called for each namespace declaration (prefix empty for the default namespace).
-    std::function<void(const std::string& prefix, const std::string& uri)> namespaceDecl;
+    std::function<void()> end;
+    /// Called for each namespace declaration (prefix empty for the default namespace), before
+    /// the start of the element that declares it.
+    std::function<void(std::string_view prefix, std::string_view uri)> namespaceDecl;
 };
 
 /// Parses text (a whole document). Throws InputError "WHERE: line N: what" for malformed XML, a
 /// DOCTYPE, an encoding other than UTF-8 or UTF-16, or what a handler throws.
 void parseXml(const std::string& text, const std::string& where, const XmlHandler& handler);
-
-/// The local part of a "uri|local" name.
-inline std::string localName(const std::string& name) {
-    const size_t bar = name.rfind('|');
-    return bar == std::string::npos ? name : name.substr(bar + 1);
-}
-/// The namespace part of a "uri|local" name, or "".
-inline std::string namespaceOf(const std::string& name) {
-    const size_t bar = name.rfind('|');
-    return bar == std::string::npos ? std::string() : name.substr(0, bar);
-}
 
 } // namespace threemf
 } // namespace metamer

@@ -177,36 +177,35 @@ struct Model {
     throw InputError(what);
 }
 
-const std::string& required(const XmlElement& e, const char* key) {
-    const std::string* v = e.attribute(key);
-    if (!v)
-        fail("<" + threemf::localName(e.name) + "> has no " + key +
-             " attribute, which it must have");
+std::string_view required(const XmlElement& e, const char* key) {
+    const std::string_view* v = e.attribute(key);
+    if (!v) fail("<" + std::string(e.local) + "> has no " + key + " attribute, which it must have");
     return *v;
 }
 
-double number(const std::string& text, const std::string& what) {
+double number(std::string_view text, const std::string& what) {
     double v;
-    if (!detail::parseNumber(detail::trim(text), v)) fail(what + " '" + text + "' is not a number");
-    if (!std::isfinite(v)) fail(what + " is " + text + " (NaN or infinite)");
+    if (!detail::parseNumber(detail::trim(text), v))
+        fail(what + " '" + std::string(text) + "' is not a number");
+    if (!std::isfinite(v)) fail(what + " is " + std::string(text) + " (NaN or infinite)");
     return v;
 }
 
-uint32_t index(const std::string& text, const std::string& what) {
+uint32_t index(std::string_view text, const std::string& what) {
     int64_t v;
     if (!detail::parseInteger(detail::trim(text), v) || v < 0 || v > int64_t(UINT32_MAX))
-        fail(what + " '" + text + "' is not a non-negative integer");
+        fail(what + " '" + std::string(text) + "' is not a non-negative integer");
     return uint32_t(v);
 }
 
 std::optional<uint32_t> optionalIndex(const XmlElement& e, const char* key) {
-    const std::string* v = e.attribute(key);
+    const std::string_view* v = e.attribute(key);
     if (!v) return std::nullopt;
     return index(*v, std::string(key));
 }
 
 /// "#RRGGBB" or "#RRGGBBAA", sRGB.
-glm::vec4 parseColor(const std::string& text) {
+glm::vec4 parseColor(std::string_view text) {
     const std::string t(detail::trim(text));
     auto hex = [](char c) -> int {
         if (c >= '0' && c <= '9') return c - '0';
@@ -215,22 +214,24 @@ glm::vec4 parseColor(const std::string& text) {
         return -1;
     };
     if ((t.size() != 7 && t.size() != 9) || t[0] != '#')
-        fail("colour '" + text + "' is not #RRGGBB or #RRGGBBAA");
+        fail("colour '" + std::string(text) + "' is not #RRGGBB or #RRGGBBAA");
     float c[4] = {1.0f, 1.0f, 1.0f, 1.0f};
     for (size_t k = 0; k + 1 < t.size() / 2 + 1 && 1 + 2 * k + 1 < t.size(); ++k) {
         const int hi = hex(t[1 + 2 * k]), lo = hex(t[2 + 2 * k]);
-        if (hi < 0 || lo < 0) fail("colour '" + text + "' has a character that is not hex");
+        if (hi < 0 || lo < 0)
+            fail("colour '" + std::string(text) + "' has a character that is not hex");
         c[k] = float(hi * 16 + lo) / 255.0f;
     }
     return glm::vec4(c[0], c[1], c[2], c[3]);
 }
 
 /// 3MF's 12-number row-vector affine matrix: p' = (x y z 1) · M.
-glm::dmat4 parseTransform(const std::string& text) {
+glm::dmat4 parseTransform(std::string_view text) {
     std::vector<std::string_view> tokens;
     detail::splitTokens(text, tokens);
     if (tokens.size() != 12)
-        fail("transform '" + text + "' has " + std::to_string(tokens.size()) + " numbers, not 12");
+        fail("transform '" + std::string(text) + "' has " + std::to_string(tokens.size()) +
+             " numbers, not 12");
     double m[12];
     for (size_t i = 0; i < 12; ++i)
         m[i] = number(std::string(tokens[i]), "transform number");
@@ -241,20 +242,21 @@ glm::dmat4 parseTransform(const std::string& text) {
     return out;
 }
 
-TextureWrap tileStyle(const std::string* text) {
+TextureWrap tileStyle(const std::string_view* text) {
     if (!text || *text == "wrap") return TextureWrap::Repeat;
     if (*text == "mirror") return TextureWrap::MirroredRepeat;
     if (*text == "clamp" || *text == "none") return TextureWrap::ClampToEdge;
-    fail("tilestyle '" + *text + "' is not wrap, mirror, clamp or none");
+    fail("tilestyle '" + std::string(*text) + "' is not wrap, mirror, clamp or none");
 }
 
-double unitToMm(const std::string& unit) {
+double unitToMm(std::string_view unit) {
     static const std::map<std::string, double> kUnits = {{"micron", 0.001},    {"millimeter", 1.0},
                                                          {"centimeter", 10.0}, {"inch", 25.4},
                                                          {"foot", 304.8},      {"meter", 1000.0}};
-    const auto it = kUnits.find(unit);
+    const auto it = kUnits.find(std::string(unit));
     if (it == kUnits.end())
-        fail("unit '" + unit + "' is not one of micron, millimeter, centimeter, inch, foot, meter");
+        fail("unit '" + std::string(unit) +
+             "' is not one of micron, millimeter, centimeter, inch, foot, meter");
     return it->second;
 }
 
@@ -265,24 +267,42 @@ class ModelParser {
 public:
     explicit ModelParser(Model& model) : mModel(model) {}
 
-    void namespaceDecl(const std::string& prefix, const std::string& uri) {
-        mPrefixes[prefix] = uri;
+    void namespaceDecl(std::string_view prefix, std::string_view uri) {
+        mPrefixes[std::string(prefix)] = std::string(uri);
     }
 
     void start(const XmlElement& e) {
-        const std::string ns = threemf::namespaceOf(e.name);
-        const std::string name = threemf::localName(e.name);
+        const std::string_view ns = e.ns;
+        const std::string_view name = e.local;
+        // The fast path: nearly every element of a model is a vertex or a triangle.
+        if (mObject && !mStack.empty() && (name == "vertex" || name == "triangle") &&
+            (ns == kCoreNs || ns == kLegacyNs)) {
+            const std::string& parent = mStack.back();
+            if (name == "vertex" && parent == "vertices") {
+                mObject->vertices.emplace_back(number(required(e, "x"), "vertex x"),
+                                               number(required(e, "y"), "vertex y"),
+                                               number(required(e, "z"), "vertex z"));
+                mStack.emplace_back("vertex");
+                return;
+            }
+            if (name == "triangle" && parent == "triangles") {
+                mObject->triangles.push_back(triangle(e));
+                mStack.emplace_back("triangle");
+                return;
+            }
+        }
         const bool core = ns == kCoreNs || ns == kLegacyNs;
         const bool mat = ns == kMaterialNs;
         const std::string parent = mStack.empty() ? "" : mStack.back();
-        mStack.push_back(core || mat ? name : "");
+        mStack.push_back(core || mat ? std::string(name) : std::string());
         if (mStack.size() == 1) {
             if (!core || name != "model")
-                fail("the root element is <" + name + "> in namespace '" + ns +
-                     "', not a 3MF <model>");
+                fail("the root element is <" + std::string(name) + "> in namespace '" +
+                     std::string(ns) + "', not a 3MF <model>");
             mModel.legacy = ns == kLegacyNs;
-            if (const std::string* unit = e.attribute("unit")) mModel.unitMm = unitToMm(*unit);
-            if (const std::string* req = e.attribute("requiredextensions")) checkRequired(*req);
+            if (const std::string_view* unit = e.attribute("unit")) mModel.unitMm = unitToMm(*unit);
+            if (const std::string_view* req = e.attribute("requiredextensions"))
+                checkRequired(*req);
             return;
         }
         if (!core && !mat) return; // other extensions' markup (mc:Ignorable and the like)
@@ -295,7 +315,7 @@ public:
         } else if (core && name == "item" && parent == "build") {
             BuildItem item;
             item.objectid = index(required(e, "objectid"), "objectid");
-            if (const std::string* t = e.attribute("transform"))
+            if (const std::string_view* t = e.attribute("transform"))
                 item.transform = parseTransform(*t);
             mModel.build.push_back(item);
         } else if (parent == "resources") {
@@ -316,9 +336,10 @@ public:
         } else if (core && name == "component" && parent == "components" && mObject) {
             Component c;
             c.objectid = index(required(e, "objectid"), "component objectid");
-            if (const std::string* t = e.attribute("transform")) c.transform = parseTransform(*t);
-            if (const std::string* p = e.attribute(std::string(kProductionNs) + "|path"))
-                c.path = *p;
+            if (const std::string_view* t = e.attribute("transform"))
+                c.transform = parseTransform(*t);
+            if (const std::string_view* p = e.attribute("path", kProductionNs))
+                c.path = std::string(*p);
             mObject->components.push_back(c);
         } else if (name == "color" && parent == "colorgroup") {
             current<ColorList>().colors.push_back(parseColor(required(e, "color")));
@@ -329,7 +350,7 @@ public:
                                                 float(number(required(e, "v"), "tex2coord v")));
         } else if (name == "composite" && parent == "compositematerials") {
             std::vector<std::string_view> tokens;
-            const std::string& text = required(e, "values");
+            const std::string_view text = required(e, "values");
             detail::splitTokens(text, tokens);
             std::vector<double> values;
             for (const auto& t : tokens)
@@ -337,12 +358,12 @@ public:
             current<Composite>().values.push_back(values);
         } else if (name == "multi" && parent == "multiproperties") {
             std::vector<uint32_t> pindices;
-            if (const std::string* text = e.attribute("pindices")) pindices = indexList(*text);
+            if (const std::string_view* text = e.attribute("pindices")) pindices = indexList(*text);
             current<Multi>().pindices.push_back(pindices);
         }
     }
 
-    void end(const std::string&) {
+    void end() {
         if (mStack.size() == 3 && mStack[1] == "resources") {
             mObject = nullptr;
             mCurrent = nullptr;
@@ -351,7 +372,7 @@ public:
     }
 
 private:
-    void checkRequired(const std::string& text) {
+    void checkRequired(std::string_view text) {
         std::vector<std::string_view> tokens;
         detail::splitTokens(text, tokens);
         for (const auto& t : tokens) {
@@ -366,7 +387,7 @@ private:
         }
     }
 
-    std::vector<uint32_t> indexList(const std::string& text) {
+    std::vector<uint32_t> indexList(std::string_view text) {
         std::vector<std::string_view> tokens;
         detail::splitTokens(text, tokens);
         std::vector<uint32_t> out;
@@ -409,12 +430,12 @@ private:
         return id;
     }
 
-    void startResource(const XmlElement& e, const std::string& name, bool core) {
+    void startResource(const XmlElement& e, std::string_view name, bool core) {
         if (core && name == "object") {
             const uint32_t id = newId(e);
             Object o;
-            if (const std::string* n = e.attribute("name")) o.name = *n;
-            if (const std::string* t = e.attribute("type")) o.type = *t;
+            if (const std::string_view* n = e.attribute("name")) o.name = std::string(*n);
+            if (const std::string_view* t = e.attribute("type")) o.type = std::string(*t);
             if (mModel.legacy) {
                 o.pid = optionalIndex(e, "materialid");
                 if (!o.pid) o.pid = optionalIndex(e, "colorid");
@@ -435,8 +456,8 @@ private:
         } else if (!core && name == "texture2d") {
             const uint32_t id = newId(e);
             Texture2D t;
-            t.path = required(e, "path");
-            t.contentType = required(e, "contenttype");
+            t.path = std::string(required(e, "path"));
+            t.contentType = std::string(required(e, "contenttype"));
             if (t.contentType != "image/png" && t.contentType != "image/jpeg")
                 fail("texture2d " + std::to_string(id) + " has content type '" + t.contentType +
                      "'; 3MF allows image/png and image/jpeg");
@@ -460,7 +481,7 @@ private:
             m.pids = indexList(required(e, "pids"));
             if (m.pids.empty()) fail("multiproperties " + std::to_string(id) + " has no pids");
             m.mix.assign(m.pids.size(), true);
-            if (const std::string* b = e.attribute("blendmethods")) {
+            if (const std::string_view* b = e.attribute("blendmethods")) {
                 std::vector<std::string_view> tokens;
                 detail::splitTokens(*b, tokens);
                 if (tokens.size() > m.pids.size() - 1)
@@ -477,7 +498,7 @@ private:
         } else if (core && mModel.legacy && name == "color") {
             const uint32_t id = newId(e);
             LegacyColor c;
-            const std::string& value = required(e, "value");
+            const std::string value(required(e, "value"));
             if (value.rfind("tex(", 0) == 0 && value.back() == ')') {
                 const uint32_t n = index(value.substr(4, value.size() - 5), "tex()");
                 if (n >= mModel.legacyTextureIds.size())
@@ -495,8 +516,9 @@ private:
         } else if (core && mModel.legacy && name == "texture") {
             const uint32_t id = newId(e);
             Texture2D t;
-            t.path = required(e, "path");
-            if (const std::string* c = e.attribute("contenttype")) t.contentType = *c;
+            t.path = std::string(required(e, "path"));
+            if (const std::string_view* c = e.attribute("contenttype"))
+                t.contentType = std::string(*c);
             mModel.resources[id] = t;
             mModel.legacyTextureIds.push_back(id);
         }
@@ -518,11 +540,11 @@ std::vector<std::string> relationshipTargets(const std::string& xml, const std::
     std::vector<std::string> out;
     threemf::XmlHandler h;
     h.start = [&](const XmlElement& e) {
-        if (threemf::localName(e.name) != "Relationship") return;
-        const std::string* t = e.attribute("Type");
-        const std::string* target = e.attribute("Target");
+        if (e.local != "Relationship") return;
+        const std::string_view* t = e.attribute("Type");
+        const std::string_view* target = e.attribute("Target");
         if (!t || !target || *t != type) return;
-        std::string path = *target;
+        std::string path(*target);
         if (path.empty() || path[0] != '/') path = base + path;
         out.push_back(fs::path(path).lexically_normal().generic_string());
     };
@@ -561,8 +583,8 @@ public:
         ModelParser parser(*model);
         threemf::XmlHandler h;
         h.start = [&](const XmlElement& e) { parser.start(e); };
-        h.end = [&](const std::string& n) { parser.end(n); };
-        h.namespaceDecl = [&](const std::string& p, const std::string& u) {
+        h.end = [&]() { parser.end(); };
+        h.namespaceDecl = [&](std::string_view p, std::string_view u) {
             parser.namespaceDecl(p, u);
         };
         threemf::parseXml(mZip.read(entry), "read mesh: " + mPath + ": " + partName, h);
@@ -850,8 +872,13 @@ private:
         const std::string what = "object " + std::to_string(id);
         const size_t nv = obj.vertices.size();
         const bool mirrored = glm::determinant(glm::dmat3(world)) < 0.0;
-        // Corner properties first: they decide whether vertices split.
-        std::vector<CornerProperty> corners(3 * obj.triangles.size());
+        // Corner properties first: they decide whether vertices split. A mesh without any
+        // property (the common uncoloured case) keeps none, to stay as fast as it can.
+        const bool anyProperty =
+            obj.pid || std::any_of(obj.triangles.begin(), obj.triangles.end(),
+                                   [](const Triangle& t) { return t.pid.has_value(); });
+        std::vector<CornerProperty> corners(anyProperty ? 3 * obj.triangles.size() : 0);
+        const CornerProperty kNone;
         bool anyColor = false, anyTexture = false;
         for (size_t f = 0; f < obj.triangles.size(); ++f) {
             const Triangle& t = obj.triangles[f];
@@ -861,7 +888,7 @@ private:
                          std::to_string(t.v[k]) + ", but the mesh has " + std::to_string(nv) +
                          " vertices");
             const std::optional<uint32_t> pid = t.pid ? t.pid : obj.pid;
-            if (!pid) continue;
+            if (!pid || !anyProperty) continue;
             uint32_t p[3];
             if (t.p[0]) {
                 p[0] = *t.p[0];
@@ -910,21 +937,24 @@ private:
             mPart.faceMaterial.assign(mPart.triangles.size(), -1);
             mHasUv = true;
         }
+        mPart.triangles.reserve(mPart.triangles.size() + obj.triangles.size());
+        mPart.positions.reserve(mPart.positions.size() + nv);
         for (size_t f = 0; f < obj.triangles.size(); ++f) {
             const Triangle& t = obj.triangles[f];
+            const CornerProperty* c = anyProperty ? &corners[3 * f] : nullptr;
+            auto corner = [&](int k) -> const CornerProperty& { return c ? c[k] : kNone; };
             glm::uvec3 tri;
             for (int k = 0; k < 3; ++k)
-                tri[k] = vertexFor(t.v[k], corners[3 * f + size_t(k)].color);
-            glm::vec2 uv[3] = {corners[3 * f].uv, corners[3 * f + 1].uv, corners[3 * f + 2].uv};
+                tri[k] = vertexFor(t.v[k], corner(k).color);
+            glm::vec2 uv[3] = {corner(0).uv, corner(1).uv, corner(2).uv};
             if (mirrored) {
                 std::swap(tri[1], tri[2]);
                 std::swap(uv[1], uv[2]);
             }
             mPart.triangles.push_back(tri);
             if (mHasUv) {
-                const Texture2D* tex = corners[3 * f].texture;
-                mPart.faceMaterial.push_back(tex ? materialFor(*tex, corners[3 * f].opaqueTexture)
-                                                 : -1);
+                const Texture2D* tex = corner(0).texture;
+                mPart.faceMaterial.push_back(tex ? materialFor(*tex, corner(0).opaqueTexture) : -1);
                 mPart.cornerTexcoords.insert(mPart.cornerTexcoords.end(), uv, uv + 3);
             }
         }

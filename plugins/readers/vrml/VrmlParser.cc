@@ -45,6 +45,7 @@ public:
 
     std::vector<Token> tokens() {
         std::vector<Token> out;
+        out.reserve(mText.size() / 4); // about one token per 4–8 bytes of real files
         size_t i = headerEnd();
         size_t line = 2;
         const size_t n = mText.size();
