@@ -295,6 +295,36 @@ TEST_F(VrmlReader, PrimitivesAreClosedOutwardAndTheRightSize) {
         EXPECT_NEAR(glm::length(v), 2.0, 1e-12);
 }
 
+TEST_F(VrmlReader, ExtrusionsSweepTheCrossSectionAlongTheSpine) {
+    // The default Extrusion is the square [-1, 1]² swept from y = 0 to 1: a 2 × 1 × 2 box. A
+    // circle of radius 0.25 swept around a closed circular spine of radius 2 is a torus:
+    // Pappus gives 2π·2 · π·0.25² (the inscribed polygons a little less).
+    std::string ring, spine;
+    for (int k = 0; k < 32; ++k) {
+        const double a = 2 * kPi * k / 32;
+        ring +=
+            std::to_string(0.25 * std::cos(a)) + " " + std::to_string(-0.25 * std::sin(a)) + ", ";
+        spine += std::to_string(2 * std::cos(a)) + " 0 " + std::to_string(2 * std::sin(a)) + ", ";
+    }
+    // Closing points exactly equal to the first ones, as VRML writers do.
+    ring += "0.25 0";
+    spine += "2 0 0";
+    const std::string path =
+        write("ext.wrl", "DEF Box Shape { geometry Extrusion { } }\nDEF Torus Shape { geometry "
+                         "Extrusion { crossSection [ " +
+                             ring + " ] spine [ " + spine + " ] } }\n");
+    const auto parts = readMesh(path);
+    ASSERT_EQ(parts.size(), 2u);
+    EXPECT_NEAR(signedVolume(parts[0]), 4.0, 1e-12);
+    const double torus = 2 * kPi * 2 * kPi * 0.0625;
+    EXPECT_GT(signedVolume(parts[1]), torus * 0.98);
+    EXPECT_LT(signedVolume(parts[1]), torus);
+    for (const auto& v : parts[1].positions) {
+        const double r = std::hypot(std::hypot(v.x, v.z) - 2.0, v.y);
+        EXPECT_NEAR(r, 0.25, 1e-5);
+    }
+}
+
 TEST_F(VrmlReader, TransformsNestAndMirroringKeepsTrianglesOutward) {
     const std::string path = write("xf.wrl", R"(
         DEF T Transform { translation 10 0 0 rotation 0 0 1 1.5707963267948966

@@ -21,8 +21,8 @@
 //   around and 64 from pole to pole (flat faces within 6·10⁻⁴ of the radius of the true
 //   surface: 15 µm on a 50 mm sphere, a third of a J750 voxel; the reader does not know the
 //   voxel size, so this is fixed), and
-//   ElevationGrid, each with VRML97's default texture mapping. Extrusion, Text, IndexedLineSet
-//   and PointSet are skipped with a warning (the last three are not surfaces).
+//   ElevationGrid and Extrusion, each with VRML97's default texture mapping. Text,
+//   IndexedLineSet and PointSet are skipped with a warning (they are not surfaces).
 // * Units: VRML's unit is the metre, like glTF's; the scene layer multiplies by 1000 (use
 //   --scale 0.001 for the many printing exports that write mm).
 //
@@ -59,6 +59,7 @@
 #include <zlib.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -881,6 +882,201 @@ ShapeMesh makeElevationGrid(const Fields& f, const Look& look, const std::string
     return m;
 }
 
+/// Rotation of an axis–angle (x, y, z, angle) applied to v.
+glm::dvec3 rotateBy(const glm::dvec4& r, const glm::dvec3& v) {
+    const glm::dvec3 axis(r.x, r.y, r.z);
+    const double len = glm::length(axis);
+    if (len == 0.0 || r.w == 0.0) return v;
+    const glm::dvec3 k = axis / len;
+    const double c = std::cos(r.w), s = std::sin(r.w);
+    return v * c + glm::cross(k, v) * s + k * glm::dot(k, v) * (1.0 - c);
+}
+
+/// VRML97 §6.18 Extrusion: the crossSection (in x, z), scaled and oriented per spine point, is
+/// placed in that point's spine-aligned cross-section plane (Y along the spine, Z from the
+/// spine's bend, X = Y × Z); the sides join consecutive rings, the caps close the ends. Texture:
+/// s along the cross-section, t along the spine (both by length); caps by the cross-section's
+/// bounding box. A closed result is turned outward; an open one follows ccw.
+ShapeMesh makeExtrusion(const Fields& f, const Look& look) {
+    auto pairs = [&](const char* name, std::vector<double> dflt) {
+        const std::vector<double>& v = f.list(name, 2);
+        std::vector<glm::dvec2> out;
+        const std::vector<double>& src = f.get(name) ? v : dflt;
+        for (size_t i = 0; i + 1 < src.size(); i += 2)
+            out.emplace_back(src[i], src[i + 1]);
+        return out;
+    };
+    const std::vector<glm::dvec2> cross = pairs("crossSection", {1, 1, 1, -1, -1, -1, -1, 1, 1, 1});
+    std::vector<glm::dvec2> scale = pairs("scale", {1, 1});
+    std::vector<glm::dvec3> spine;
+    {
+        const std::vector<double> d = {0, 0, 0, 0, 1, 0};
+        const std::vector<double>& v = f.get("spine") ? f.list("spine", 3) : d;
+        for (size_t i = 0; i + 2 < v.size(); i += 3)
+            spine.emplace_back(v[i], v[i + 1], v[i + 2]);
+    }
+    std::vector<glm::dvec4> orient;
+    {
+        const std::vector<double> d = {0, 0, 1, 0};
+        const std::vector<double>& v = f.get("orientation") ? f.list("orientation", 4) : d;
+        for (size_t i = 0; i + 3 < v.size(); i += 4)
+            orient.emplace_back(v[i], v[i + 1], v[i + 2], v[i + 3]);
+    }
+    const bool beginCap = f.boolean("beginCap", true), endCap = f.boolean("endCap", true);
+    const bool ccw = f.boolean("ccw", true), convex = f.boolean("convex", true);
+    f.boolean("solid", true);
+    f.number("creaseAngle", 0.0);
+    ShapeMesh m;
+    const size_t ns = spine.size(), nc = cross.size();
+    if (ns < 2 || nc < 2 || scale.empty() || orient.empty()) return m;
+    if (scale.size() != 1 && scale.size() < ns)
+        f.fail("Extrusion has " + std::to_string(scale.size()) + " scales for " +
+               std::to_string(ns) + " spine points");
+    if (orient.size() != 1 && orient.size() < ns)
+        f.fail("Extrusion has " + std::to_string(orient.size()) + " orientations for " +
+               std::to_string(ns) + " spine points");
+    const bool closedSpine = spine.front() == spine.back();
+    const bool closedCross = cross.front() == cross.back();
+
+    // The cross-section planes.
+    std::vector<glm::dvec3> Y(ns), Z(ns);
+    for (size_t i = 0; i < ns; ++i) {
+        const bool end = i == 0 || i == ns - 1;
+        if (closedSpine && end && ns > 2) {
+            Y[i] = spine[1] - spine[ns - 2];
+            Z[i] = glm::cross(spine[1] - spine[0], spine[ns - 2] - spine[0]);
+        } else if (i == 0) {
+            Y[i] = spine[1] - spine[0];
+        } else if (i == ns - 1) {
+            Y[i] = spine[ns - 1] - spine[ns - 2];
+        } else {
+            Y[i] = spine[i + 1] - spine[i - 1];
+            Z[i] = glm::cross(spine[i + 1] - spine[i], spine[i - 1] - spine[i]);
+        }
+    }
+    if (!closedSpine && ns > 2) {
+        Z[0] = Z[1];
+        Z[ns - 1] = Z[ns - 2];
+    }
+    for (size_t i = 0; i < ns; ++i) // coincident spine points: the previous direction
+        if (glm::length(Y[i]) == 0.0) Y[i] = i > 0 ? Y[i - 1] : glm::dvec3(0, 1, 0);
+    bool anyZ = false;
+    for (size_t i = 0; i < ns; ++i) {
+        if (glm::length(Z[i]) == 0.0) {
+            if (i > 0 && anyZ) Z[i] = Z[i - 1];
+            continue;
+        }
+        if (anyZ && glm::dot(Z[i], Z[i - 1]) < 0) Z[i] = -Z[i];
+        anyZ = true;
+    }
+    if (!anyZ) {
+        // A straight spine: the rotation that takes +Y to the spine's direction takes +Z along.
+        const glm::dvec3 y = glm::normalize(Y[0]);
+        const glm::dvec3 axis = glm::cross(glm::dvec3(0, 1, 0), y);
+        const double angle = std::acos(std::clamp(y.y, -1.0, 1.0));
+        const glm::dvec3 z = glm::length(axis) > 0
+                                 ? rotateBy(glm::dvec4(axis, angle), glm::dvec3(0, 0, 1))
+                                 : glm::dvec3(0, 0, y.y >= 0 ? 1 : -1);
+        for (auto& v : Z)
+            v = z;
+    } else {
+        for (size_t i = 0; i < ns; ++i) // leading points without a bend take the first bend
+            if (glm::length(Z[i]) == 0.0)
+                for (size_t k = i + 1; k < ns; ++k)
+                    if (glm::length(Z[k]) > 0) {
+                        Z[i] = Z[k];
+                        break;
+                    }
+    }
+
+    // Rings of points, s and t by length.
+    std::vector<double> sLen(nc, 0.0), tLen(ns, 0.0);
+    for (size_t j = 1; j < nc; ++j)
+        sLen[j] = sLen[j - 1] + glm::length(cross[j] - cross[j - 1]);
+    for (size_t i = 1; i < ns; ++i)
+        tLen[i] = tLen[i - 1] + glm::length(spine[i] - spine[i - 1]);
+    const double sTotal = sLen.back() > 0 ? sLen.back() : 1.0;
+    const double tTotal = tLen.back() > 0 ? tLen.back() : 1.0;
+    auto ringPoint = [&](size_t i, size_t j) {
+        const glm::dvec3 y = glm::normalize(Y[i]), z = glm::normalize(Z[i]);
+        const glm::dvec3 x = glm::cross(y, z);
+        const glm::dvec2 sc = scale[scale.size() == 1 ? 0 : i];
+        const glm::dvec3 local = rotateBy(orient[orient.size() == 1 ? 0 : i],
+                                          glm::dvec3(cross[j].x * sc.x, 0.0, cross[j].y * sc.y));
+        return spine[i] + x * local.x + y * local.y + z * local.z;
+    };
+    for (size_t i = 0; i < ns; ++i)
+        for (size_t j = 0; j < nc; ++j)
+            m.positions.push_back(ringPoint(i, j));
+    const bool textured = look.texture.has_value();
+    auto uvOf = [&](size_t i, size_t j) {
+        return glm::vec2(float(sLen[j] / sTotal), float(tLen[i] / tTotal));
+    };
+    for (size_t i = 0; i + 1 < ns; ++i)
+        for (size_t j = 0; j + 1 < nc; ++j) {
+            const size_t c[4][2] = {{i, j}, {i, j + 1}, {i + 1, j + 1}, {i + 1, j}};
+            for (const auto& t : {std::array<int, 3>{0, 1, 2}, std::array<int, 3>{0, 2, 3}}) {
+                m.triangles.emplace_back(uint32_t(c[t[0]][0] * nc + c[t[0]][1]),
+                                         uint32_t(c[t[1]][0] * nc + c[t[1]][1]),
+                                         uint32_t(c[t[2]][0] * nc + c[t[2]][1]));
+                if (textured)
+                    for (const int k : t)
+                        m.cornerUv.push_back(uvOf(c[k][0], c[k][1]));
+            }
+        }
+    // Caps: the begin cap walks the cross-section backwards, the end cap forwards, so each
+    // cap's edges run against the sides' and the surface is consistently oriented.
+    const size_t capPoints = closedCross ? nc - 1 : nc;
+    glm::dvec2 lo(1e300), hi(-1e300);
+    for (const auto& c : cross) {
+        lo = glm::min(lo, c);
+        hi = glm::max(hi, c);
+    }
+    const double capSize = std::max({hi.x - lo.x, hi.y - lo.y, 1e-300});
+    auto addCap = [&](size_t ring, bool forward) {
+        if (capPoints < 3) return;
+        std::vector<uint32_t> idx;
+        std::vector<glm::dvec3> pts;
+        for (size_t k = 0; k < capPoints; ++k) {
+            const size_t j = forward ? k : capPoints - 1 - k;
+            idx.push_back(uint32_t(ring * nc + j));
+            pts.push_back(m.positions[ring * nc + j]);
+        }
+        bool fellBack = false;
+        std::vector<glm::uvec3> tris;
+        if (convex)
+            for (uint32_t k = 1; k + 1 < capPoints; ++k)
+                tris.emplace_back(0, k, k + 1);
+        else
+            tris = triangulate(pts, &fellBack);
+        for (const auto& t : tris) {
+            m.triangles.emplace_back(idx[t[0]], idx[t[1]], idx[t[2]]);
+            if (textured)
+                for (int k = 0; k < 3; ++k) {
+                    const glm::dvec2 c = cross[(idx[t[k]]) % nc];
+                    m.cornerUv.emplace_back(float((c.x - lo.x) / capSize),
+                                            float((c.y - lo.y) / capSize));
+                }
+        }
+    };
+    if (beginCap && !closedSpine) addCap(0, false);
+    if (endCap && !closedSpine) addCap(ns - 1, true);
+    const bool closed = closedCross && (closedSpine || (beginCap && endCap));
+    bool flip = !ccw;
+    if (closed) {
+        double volume = 0;
+        for (const auto& t : m.triangles)
+            volume += glm::dot(m.positions[t[0]], glm::cross(m.positions[t[1]], m.positions[t[2]]));
+        flip = volume < 0;
+    }
+    if (flip)
+        for (size_t f = 0; f < m.triangles.size(); ++f) {
+            std::swap(m.triangles[f][1], m.triangles[f][2]);
+            if (textured) std::swap(m.cornerUv[3 * f + 1], m.cornerUv[3 * f + 2]);
+        }
+    return m;
+}
+
 // ---------------------------------------------------------------------------------------------
 // Parts
 
@@ -1156,10 +1352,15 @@ private:
                              "colorPerVertex", "normal", "normalPerVertex", "texCoord", "ccw",
                              "solid", "creaseAngle", "set_height"});
             mesh = makeElevationGrid(gf, look, ctx.where);
+        } else if (g == "Extrusion") {
+            const Fields gf(*geo, ctx.where,
+                            {"beginCap", "ccw", "convex", "creaseAngle", "crossSection", "endCap",
+                             "orientation", "scale", "solid", "spine", "set_crossSection",
+                             "set_orientation", "set_scale", "set_spine"});
+            mesh = makeExtrusion(gf, look);
         } else {
             logWarning(ctx.where + "line " + std::to_string(geo->line) + ": " + g +
-                       (g == "Extrusion" ? " is not read yet; it is left out"
-                                         : " is not a surface and is left out"));
+                       " is not a surface and is left out");
             return;
         }
         // Colours of primitives without a Color node: the look's factor alone.
