@@ -41,18 +41,30 @@ bool endsWord(char c) {
 
 class Lexer {
 public:
-    Lexer(const std::string& text, const std::string& path) : mText(text), mPath(path) {}
+    Lexer(const std::string& text, const std::string& path) : mText(text), mPath(path) {
+        mPos = headerEnd();
+    }
 
-    std::vector<Token> tokens() {
-        std::vector<Token> out;
-        out.reserve(mText.size() / 4); // about one token per 4–8 bytes of real files
-        size_t i = headerEnd();
-        size_t line = 2;
+    /// Where lexing stands: a byte offset and its line.
+    struct State {
+        size_t pos, line;
+    };
+    State state() const { return {mPos, mLine}; }
+    void seek(State s) {
+        mPos = s.pos;
+        mLine = s.line;
+    }
+    /// Offset of a token's first byte in the text.
+    size_t offset(const Token& t) const { return size_t(t.text.data() - mText.data()); }
+
+    /// The next token; Kind::End (again and again) at the end of the text.
+    Token lex() {
         const size_t n = mText.size();
+        size_t& i = mPos;
         while (i < n) {
             const char c = mText[i];
             if (c == '\n') {
-                ++line;
+                ++mLine;
                 ++i;
             } else if (isSpace(c)) {
                 ++i;
@@ -64,35 +76,32 @@ public:
                                : c == '}' ? Kind::RBrace
                                : c == '[' ? Kind::LBracket
                                           : Kind::RBracket;
-                out.push_back({k, std::string_view(mText).substr(i, 1), line});
-                ++i;
+                return {k, std::string_view(mText).substr(i++, 1), mLine};
             } else if (c == '"') {
                 const size_t start = i++;
-                const size_t startLine = line;
+                const size_t startLine = mLine;
                 while (i < n && mText[i] != '"') {
                     if (mText[i] == '\\' && i + 1 < n) ++i;
-                    if (mText[i] == '\n') ++line;
+                    if (mText[i] == '\n') ++mLine;
                     ++i;
                 }
                 if (i >= n) fail(startLine, "a string that is never closed (\")");
                 ++i;
-                out.push_back(
-                    {Kind::String, std::string_view(mText).substr(start, i - start), startLine});
+                return {Kind::String, std::string_view(mText).substr(start, i - start), startLine};
             } else if (static_cast<unsigned char>(c) < 0x20 || c == '\x7f') {
-                fail(line, "a control byte (" + std::to_string(int(c)) +
-                               "): this is not a text VRML file");
+                fail(mLine, "a control byte (" + std::to_string(int(c)) +
+                                "): this is not a text VRML file");
             } else {
                 const size_t start = i;
                 while (i < n && !endsWord(mText[i]))
                     ++i;
-                if (i == start) fail(line, std::string("unexpected character '") + c + "'");
+                if (i == start) fail(mLine, std::string("unexpected character '") + c + "'");
                 const std::string_view word = std::string_view(mText).substr(start, i - start);
                 const bool number = (c >= '0' && c <= '9') || c == '+' || c == '-' || c == '.';
-                out.push_back({number ? Kind::Number : Kind::Word, word, line});
+                return {number ? Kind::Number : Kind::Word, word, mLine};
             }
         }
-        out.push_back({Kind::End, std::string_view(), line});
-        return out;
+        return {Kind::End, std::string_view(mText).substr(n, 0), mLine};
     }
 
 private:
@@ -137,6 +146,7 @@ private:
 
     const std::string& mText;
     const std::string& mPath;
+    size_t mPos = 0, mLine = 2;
 };
 
 struct ProtoField {
@@ -146,7 +156,8 @@ struct ProtoField {
 struct Proto {
     std::string name;
     std::map<std::string, ProtoField> interface;
-    size_t bodyBegin = 0, bodyEnd = 0; ///< token range of the body, inside its braces
+    Lexer::State bodyBegin{0, 0}; ///< where the body starts, inside its braces
+    size_t bodyEnd = 0;           ///< offset of its closing brace
     bool external = false;
 };
 
@@ -157,13 +168,12 @@ struct Bindings {
 
 class Parser {
 public:
-    Parser(std::vector<Token> tokens, const std::string& path)
-        : mTokens(std::move(tokens)), mPath(path) {}
+    Parser(Lexer& lexer, const std::string& path) : mLex(lexer), mPath(path) {}
 
     std::vector<NodePtr> parseFile() {
         std::vector<NodePtr> out;
         Scope scope;
-        parseStatements(scope, mTokens.size() - 1, nullptr, &out, 0);
+        parseStatements(scope, SIZE_MAX, nullptr, &out, 0);
         return out;
     }
 
@@ -181,13 +191,17 @@ private:
                                                  : ", found '" + std::string(t.text) + "'"));
     }
 
-    const Token& peek(size_t ahead = 0) const {
-        const size_t i = std::min(mPos + ahead, mTokens.size() - 1);
-        return mTokens[i];
+    /// The token `ahead` places on (0 or 1), lexed on demand.
+    const Token& peek(size_t ahead = 0) {
+        while (mCount <= ahead)
+            mAhead[mCount++] = mLex.lex();
+        return mAhead[ahead];
     }
-    const Token& next() {
-        const Token& t = mTokens[std::min(mPos, mTokens.size() - 1)];
-        if (mPos < mTokens.size() - 1) ++mPos;
+    Token next() {
+        peek();
+        const Token t = mAhead[0];
+        mAhead[0] = mAhead[1];
+        --mCount;
         return t;
     }
     void expect(Kind k, const char* what) {
@@ -230,14 +244,16 @@ private:
         return out;
     }
 
-    /// Statements until token index `end` (exclusive): nodes, PROTO, EXTERNPROTO, ROUTE.
+    /// Statements until the byte offset `end` (exclusive): nodes, PROTO, EXTERNPROTO, ROUTE.
     void parseStatements(Scope& scope, size_t end, const Bindings* bindings,
                          std::vector<NodePtr>* out, int depth) {
-        while (mPos < end && peek().kind != Kind::End) {
+        while (peek().kind != Kind::End && mLex.offset(peek()) < end) {
             const Token& t = peek();
             if (t.kind != Kind::Word) failAt(t, "expected a node, PROTO or ROUTE");
             if (t.text == "PROTO" || t.text == "EXTERNPROTO") {
-                parseProto(scope, t.text == "EXTERNPROTO", depth);
+                const bool external = t.text == "EXTERNPROTO";
+                next();
+                parseProto(scope, external, depth);
             } else if (t.text == "ROUTE") {
                 next();
                 skipRoute();
@@ -256,8 +272,9 @@ private:
         word("the ROUTE's destination");
     }
 
+    /// After the word PROTO or EXTERNPROTO.
     void parseProto(Scope& scope, bool external, int depth) {
-        const size_t line = next().line;
+        const size_t line = peek().line;
         auto proto = std::make_shared<Proto>();
         proto->name = word("the PROTO's name");
         proto->external = external;
@@ -283,15 +300,15 @@ private:
             parseValue(none, nullptr, depth + 1);
         } else {
             expect(Kind::LBrace, "{ to open the PROTO's body");
-            proto->bodyBegin = mPos;
+            proto->bodyBegin = {mLex.offset(peek()), peek().line};
             int level = 1;
             while (level > 0) {
-                const Token& t = next();
+                const Token t = next();
                 if (t.kind == Kind::End) fail(line, "the PROTO " + proto->name + " never closes");
                 if (t.kind == Kind::LBrace) ++level;
                 if (t.kind == Kind::RBrace) --level;
+                if (level == 0) proto->bodyEnd = mLex.offset(t);
             }
-            proto->bodyEnd = mPos - 1;
         }
         scope.protos[proto->name] = proto;
     }
@@ -358,7 +375,6 @@ private:
                 continue;
             }
             if (name == "PROTO" || name == "EXTERNPROTO") {
-                --mPos;
                 parseProto(scope, name == "EXTERNPROTO", depth);
                 continue;
             }
@@ -471,23 +487,30 @@ private:
             return;
         }
         // The body, with its own DEF names; its first node is the instance.
-        const size_t resume = mPos;
-        mPos = proto.bodyBegin;
+        const Lexer::State resume = mLex.state();
+        const Token ahead[2] = {mAhead[0], mAhead[1]};
+        const size_t count = mCount;
+        mLex.seek(proto.bodyBegin);
+        mCount = 0;
         Scope inner;
         inner.protos = scope.protos;
         std::vector<NodePtr> body;
         if (++mInstances > 100000) fail(node->line, "more than 100000 PROTO instances");
         parseStatements(inner, proto.bodyEnd, &b, &body, depth + 1);
-        mPos = resume;
+        mLex.seek(resume);
+        mAhead[0] = ahead[0];
+        mAhead[1] = ahead[1];
+        mCount = count;
         if (body.empty()) fail(node->line, "the PROTO " + proto.name + " has no node in its body");
         const Node& first = *body.front();
         node->type = first.type;
         node->fields = first.fields;
     }
 
-    std::vector<Token> mTokens;
+    Lexer& mLex;
     const std::string& mPath;
-    size_t mPos = 0;
+    Token mAhead[2] = {{Kind::End, {}, 0}, {Kind::End, {}, 0}};
+    size_t mCount = 0;
     size_t mInstances = 0;
 };
 
@@ -553,7 +576,7 @@ bool isVrml97NodeType(const std::string& type) {
 
 std::vector<NodePtr> parseVrml(const std::string& text, const std::string& path) {
     Lexer lexer(text, path);
-    Parser parser(lexer.tokens(), path);
+    Parser parser(lexer, path);
     return parser.parseFile();
 }
 

@@ -19,7 +19,7 @@
 //   clipping in the polygon's plane when convex FALSE; ccw FALSE reverses them; solid is
 //   irrelevant to printing), and the primitives Box, Sphere, Cylinder, Cone with 128 segments
 //   around and 64 from pole to pole (flat faces within 6·10⁻⁴ of the radius of the true
-//   surface: 15 µm on a 50 mm sphere, a third of a J750 voxel; the reader does not know the
+//   surface: 15 µm on a 50 mm sphere, less than one J750 voxel; the reader does not know the
 //   voxel size, so this is fixed), and
 //   ElevationGrid and Extrusion, each with VRML97's default texture mapping. Text,
 //   IndexedLineSet and PointSet are skipped with a warning (they are not surfaces).
@@ -312,8 +312,7 @@ class Resources {
 public:
     Resources(const MeshReadOptions& options) : mOptions(options) {}
 
-    Look look(const Node* appearance, const fs::path& baseDir, const std::string& where,
-              const std::string& file) {
+    Look look(const Node* appearance, const fs::path& baseDir, const std::string& where) {
         Look l;
         if (!appearance) return l;
         const Fields f(*appearance, where, {"material", "texture", "textureTransform"});
@@ -380,7 +379,6 @@ public:
             l.useColorNode = false;
         }
         if (channels == 2 || channels == 4) l.base.a = 1.0f; // the texture's alpha is A
-        (void)file;
         return l;
     }
 
@@ -733,8 +731,19 @@ ShapeMesh makeIndexedFaceSet(const Fields& f, const Look& look, const std::strin
         throw InputError(where + "line " + std::to_string(line) + ": IndexedFaceSet: " + what);
     };
     // Per-vertex colours split a coordinate where its corners' colours differ.
+    // Without per-vertex colours a coordinate is one vertex (a flat table); with them, one
+    // vertex per (coordinate, colour) pair.
     std::unordered_map<uint64_t, uint32_t> vertexOf;
+    std::vector<uint32_t> plain(coords.size(), UINT32_MAX);
     auto vertex = [&](int64_t c, int64_t color) {
+        if (color < 0) {
+            uint32_t& v = plain[size_t(c)];
+            if (v == UINT32_MAX) {
+                v = uint32_t(m.positions.size());
+                m.positions.push_back(coords[size_t(c)]);
+            }
+            return v;
+        }
         const uint64_t key = (uint64_t(uint32_t(c)) << 32) | uint32_t(color + 1);
         const auto it = vertexOf.find(key);
         if (it != vertexOf.end()) return it->second;
@@ -1326,7 +1335,7 @@ private:
         if (!geo->type.empty() && isChildNode(geo->type))
             throw InputError(ctx.where + "line " + std::to_string(geo->line) + ": " + geo->type +
                              " is not a geometry node");
-        const Look look = mResources.look(app, ctx.baseDir, ctx.where, *ctx.file);
+        const Look look = mResources.look(app, ctx.baseDir, ctx.where);
         const std::string& g = geo->type;
         ShapeMesh mesh;
         if (g == "IndexedFaceSet") {
