@@ -336,9 +336,9 @@ TEST_F(SceneTest, RawTonesCmykg) {
     EXPECT_FALSE(s.objects[1].cmykg);
     for (const char* bad : {R"([0.1, 0.2, 0.3, 0.4])", R"([0, 0, 0, 0, 1.5])",
                             R"([0, 0, 0, -0.1, 1])", R"("cyan")", R"([0, 0, 0, 0, "a"])"})
-        EXPECT_CONTAINS(readError(std::string(R"({"objects": [{"mesh": "cube.obj", "cmykg": )") +
-                                  bad + "}]}"),
-                        "scene.json: objects[0].cmykg: expected an array of 5 numbers in [0, 1]");
+        EXPECT_CONTAINS(
+            readError(std::string(R"({"objects": [{"mesh": "cube.obj", "cmykg": )") + bad + "}]}"),
+            "scene.json: objects[0].cmykg: expected an array of 5 numbers in [0, 1]");
     EXPECT_CONTAINS(readError(R"({"objects": [{"mesh": "cube.obj", "cmykq": [0, 0, 0, 0, 0]}]})"),
                     "did you mean 'cmykg'");
 }

@@ -452,6 +452,22 @@ TEST_F(ThreeMfReader, NanCoordinatesAndBadIndicesAreRefused) {
         {"cycle"});
 }
 
+TEST_F(ThreeMfReader, ComponentExpansionIsBounded) {
+    // Object k + 1 holds object k twice: 2^30 instances of the tetrahedron at the top.
+    std::string model = tetra();
+    std::string objects;
+    for (int k = 1; k <= 30; ++k)
+        objects += "<object id=\"" + std::to_string(k + 1) +
+                   "\" type=\"model\"><components>"
+                   "<component objectid=\"" +
+                   std::to_string(k) + "\"/><component objectid=\"" + std::to_string(k) +
+                   "\"/></components></object>";
+    model.insert(model.find("</resources>"), objects);
+    const std::string item = "<item objectid=\"1\"/>";
+    model.replace(model.find(item), item.size(), "<item objectid=\"31\"/>");
+    expectInputError(makePackage("fanout.3mf", model), {"object instances"});
+}
+
 TEST_F(ThreeMfReader, MissingTextureIsAnErrorUnlessAColourIsGiven) {
     const std::string res = "<m:texture2d id=\"5\" path=\"/3D/Texture/gone.png\" "
                             "contenttype=\"image/png\"/><m:texture2dgroup id=\"6\" texid=\"5\">"

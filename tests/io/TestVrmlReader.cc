@@ -436,6 +436,15 @@ TEST_F(VrmlReader, CyclesNanIndicesAndDepthAreRefused) {
     expectInputError(write("bin.wrl", std::string("Group {\0\x01 }", 11)), {"control byte"});
 }
 
+TEST_F(VrmlReader, UseExpansionIsBounded) {
+    // Each level uses the one below twice: 2^30 instances of one Group.
+    std::string text = "DEF L0 Group { }\n";
+    for (int i = 1; i <= 30; ++i)
+        text += "DEF L" + std::to_string(i) + " Group { children [ USE L" + std::to_string(i - 1) +
+                " USE L" + std::to_string(i - 1) + " ] }\n";
+    expectInputError(write("fanout.wrl", text), {"10 million node instances"});
+}
+
 TEST_F(VrmlReader, ProtoRecursionAndExpansionAreBounded) {
     expectInputError(write("rec.wrl", "PROTO P [] { Group { children [ P {} ] } }\nP {}\n"),
                      {"deeper than 256"});

@@ -838,6 +838,10 @@ public:
                        " is of type '" + obj->type + "' and is not printed as a part");
             return;
         }
+        // Components may share objects, so the instances can double at every level: bound them.
+        if (++mInstances > kMaxInstances)
+            fail("the components expand to more than " + std::to_string(kMaxInstances) +
+                 " object instances");
         path.emplace_back(&model, id);
         if (obj->isMesh) addMesh(*obj, id, world, props);
         for (const Component& c : obj->components) {
@@ -871,6 +875,9 @@ private:
                  const PropertyResolver& props) {
         const std::string what = "object " + std::to_string(id);
         const size_t nv = obj.vertices.size();
+        if (mPart.triangles.size() + obj.triangles.size() > kMaxTriangles)
+            fail("the build expands to more than " + std::to_string(kMaxTriangles) +
+                 " triangles in one part");
         const bool mirrored = glm::determinant(glm::dmat3(world)) < 0.0;
         // Corner properties first: they decide whether vertices split. A mesh without any
         // property (the common uncoloured case) keeps none, to stay as fast as it can.
@@ -937,8 +944,10 @@ private:
             mPart.faceMaterial.assign(mPart.triangles.size(), -1);
             mHasUv = true;
         }
-        mPart.triangles.reserve(mPart.triangles.size() + obj.triangles.size());
-        mPart.positions.reserve(mPart.positions.size() + nv);
+        if (mPart.triangles.empty()) { // not later: exact reserves would defeat the doubling
+            mPart.triangles.reserve(obj.triangles.size());
+            mPart.positions.reserve(nv);
+        }
         for (size_t f = 0; f < obj.triangles.size(); ++f) {
             const Triangle& t = obj.triangles[f];
             const CornerProperty* c = anyProperty ? &corners[3 * f] : nullptr;
@@ -989,8 +998,12 @@ private:
         return slot;
     }
 
+    static constexpr size_t kMaxInstances = 1000000;
+    static constexpr size_t kMaxTriangles = 200000000;
+
     Package& mPackage;
     const MeshReadOptions& mOptions;
+    size_t mInstances = 0;
     MeshPart mPart;
     bool mHasColors = false, mHasUv = false;
     std::map<std::pair<const Texture2D*, bool>, int> mMaterials;

@@ -1271,6 +1271,10 @@ private:
 
     void walk(const Node& n, const glm::dmat4& m, const Context& ctx, bool topLevel) {
         if (++mDepth > 512) detail::failMesh(mPath, "the scene nests deeper than 512 levels");
+        // A USE shares a node, so the instances can double at every level: bound them.
+        if (++mWalked > 10000000)
+            detail::failMesh(mPath, "the scene expands to more than 10 million node instances "
+                                    "(USE of USE of …)");
         const std::string& t = n.type;
         if (t == "Transform") {
             const Fields f(n, ctx.where,
@@ -1397,6 +1401,7 @@ private:
     std::map<std::string, int> mNames;
     int mShapeCount = 0;
     int mDepth = 0;
+    size_t mWalked = 0;
 };
 
 class VrmlReader final : public MeshReader {
