@@ -18,11 +18,14 @@ namespace metamer {
 namespace fs = std::filesystem;
 
 namespace {
-bool isGltf(const std::string& path) {
-    std::string ext = fs::path(path).extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(),
+/// glTF and VRML97 coordinates are metres (3MF readers convert the file's unit to mm).
+bool inMetres(const std::string& path) {
+    std::string name = fs::path(path).filename().string();
+    std::transform(name.begin(), name.end(), name.begin(),
                    [](unsigned char c) { return char(std::tolower(c)); });
-    return ext == ".gltf" || ext == ".glb";
+    const std::string ext = fs::path(name).extension().string();
+    return ext == ".gltf" || ext == ".glb" || ext == ".wrl" || ext == ".wrz" ||
+           (ext == ".gz" && fs::path(name).stem().extension() == ".wrl");
 }
 /// A shader whose normalised print coordinates run over a box of its own (the scene key
 /// "shader_box") rather than the whole print's: it rewrites them from the voxel's position.
@@ -111,7 +114,7 @@ LoadedScene loadScene(const Scene& scene, const SceneOverrides& overrides) {
         } else {
             parts = cached->second;
         }
-        const double fileUnit = isGltf(so.mesh) ? 1000.0 : 1.0;
+        const double fileUnit = inMetres(so.mesh) ? 1000.0 : 1.0;
         const double unit = fileUnit * out.scale;
         std::shared_ptr<const SurfaceShader> shader;
         if (so.shader)
