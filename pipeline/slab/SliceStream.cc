@@ -860,7 +860,15 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
         if (!t.hasSolid) return;
         const auto solid = source.grid<openvdb::BoolGrid>(solidOf[slot]->getName(), solidOf[slot]);
         t.solidEvents.reset(width, height, depth);
-        t.solidEvents.append(solid->tree(), 0, depth - 1);
+        // Only the slices the solid spans, and the one after it, where it ends: before and
+        // after, the planes are empty and have no changes. (A band's solid spans the band, not
+        // the print: reading every slice of the print would cost its depth per band.)
+        openvdb::CoordBBox extent;
+        if (solid->tree().evalActiveVoxelBoundingBox(extent)) {
+            const int32_t z0 = std::max(extent.min().z(), 0);
+            const int32_t z1 = std::min(extent.max().z() + 1, depth - 1);
+            if (z0 <= z1) t.solidEvents.append(solid->tree(), z0, z1);
+        }
         t.solidEvents.finish();
         const int32_t* box = t.solidEvents.nonzeroColumns();
         if (box[0] <= box[1]) t.solidColumns.add(box[0], box[1], box[2], box[3]);
