@@ -1,6 +1,8 @@
 // Voxels from the 3MF and VRML readers: colour transfer against the source texture (a real
 // textured 3MF), and the same textured model written as OBJ+MTL, VRML97 and 3MF giving the same
 // voxels and colours through three independent readers.
+#include "../../pipeline/voxelize/TriangleBvh.h"
+
 #include <metamer/color/ColorMath.h>
 #include <metamer/io/MeshReader.h>
 #include <metamer/io/TextureSampler.h>
@@ -43,38 +45,6 @@ glm::dvec3 srgbToLab(const glm::dvec3& rgb) {
     return xyzToLab(xyz * 100.0);
 }
 
-/// The closest point of triangle abc to p, as barycentric weights (Ericson, Real-Time Collision
-/// Detection §5.1.5).
-glm::dvec3 closestBarycentric(const glm::dvec3& p, const glm::dvec3& a, const glm::dvec3& b,
-                              const glm::dvec3& c) {
-    const glm::dvec3 ab = b - a, ac = c - a, ap = p - a;
-    const double d1 = glm::dot(ab, ap), d2 = glm::dot(ac, ap);
-    if (d1 <= 0 && d2 <= 0) return {1, 0, 0};
-    const glm::dvec3 bp = p - b;
-    const double d3 = glm::dot(ab, bp), d4 = glm::dot(ac, bp);
-    if (d3 >= 0 && d4 <= d3) return {0, 1, 0};
-    const double vc = d1 * d4 - d3 * d2;
-    if (vc <= 0 && d1 >= 0 && d3 <= 0) {
-        const double v = d1 / (d1 - d3);
-        return {1 - v, v, 0};
-    }
-    const glm::dvec3 cp = p - c;
-    const double d5 = glm::dot(ab, cp), d6 = glm::dot(ac, cp);
-    if (d6 >= 0 && d5 <= d6) return {0, 0, 1};
-    const double vb = d5 * d2 - d1 * d6;
-    if (vb <= 0 && d2 >= 0 && d6 <= 0) {
-        const double w = d2 / (d2 - d6);
-        return {1 - w, 0, w};
-    }
-    const double va = d3 * d6 - d5 * d4;
-    if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
-        const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-        return {0, 1 - w, w};
-    }
-    const double denom = 1.0 / (va + vb + vc);
-    const double v = vb * denom, w = vc * denom;
-    return {1 - v - w, v, w};
-}
 
 struct Image {
     int width = 0, height = 0, channels = 0;
@@ -139,8 +109,8 @@ TEST(FormatVoxels, ThreeMfTextureTransfersWithinOneDeltaE) {
         glm::dvec2 uv(0.0);
         for (size_t f = 0; f < mesh.triangles.size(); ++f) {
             const auto& t = mesh.triangles[f];
-            const glm::dvec3 w = closestBarycentric(p, mesh.positions[t[0]], mesh.positions[t[1]],
-                                                    mesh.positions[t[2]]);
+            const glm::dvec3 w = detail::closestPointBarycentric(
+                p, mesh.positions[t[0]], mesh.positions[t[1]], mesh.positions[t[2]]);
             const glm::dvec3 q = w.x * mesh.positions[t[0]] + w.y * mesh.positions[t[1]] +
                                  w.z * mesh.positions[t[2]];
             const double d = glm::dot(q - p, q - p);
