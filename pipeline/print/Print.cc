@@ -292,15 +292,15 @@ PrintPlan planPrint(const std::vector<VoxelizeObject>& objects, const PrintSetti
         bandSurface += s * std::min(1.0, bandSpan / std::max(1.0, z1 - z0));
     }
     const int streams = (heldSurface > 0) + (bandSurface > 0);
-    // Beside held objects, each band's tone table starts with a copy of their tones, and up
-    // to three band tables are alive (the current one and those whose slices are in the ring).
-    const double heldToneCopies = bandSurface > 0 ? 3.0 : 0.0;
+    // Beside held objects, each band's tone table starts with a copy of their tones, and about
+    // two band tables are alive (the current one and the one whose slices are in the ring):
+    // 2 × 20 B per held surface voxel, which come only after the held volume's grids (50 B)
+    // are released, so the voxelization's share above covers them.
     plan.estimatedPeakBytes =
         kProcessBytes + plan.voxelize.meshBytes + 64e6 +
         (heldSurface + bandSurface) * (kVoxelizeBytesPerSurfaceVoxel +
                                        kBytesPerSurfaceVoxelAfterVoxelize +
                                        kToneBytesPerSurfaceVoxel) +
-        heldSurface * kToneBytesPerSurfaceVoxel * heldToneCopies +
         slice * (kRing * kRingSliceBytesPerVoxel + kTokens * kMaterialBytesPerVoxel +
                  kHalftonerBytesPerVoxel + std::max(1, streams) * kStreamBytesPerVoxel);
     const uint64_t limit = settings.voxelize.memoryLimitBytes
