@@ -450,6 +450,9 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
         int32_t b1 = std::min(streamEnd, b0 + kBandSlices);
         if (b0 < heldStart) b1 = std::min(b1, heldStart);
         else if (b0 < heldEnd) b1 = std::min(b1, heldEnd);
+        // The last band's planes are reused; its surface is freed before this band's is made.
+        std::shared_ptr<SliceStreamBuffers> buffers;
+        if (bandStream) buffers = bandStream->releaseBuffers();
         bandStream.reset();
         SurfaceVolume volume = voxelizeSlices(*prelude, b0 - reach, b1 + reach, banded);
         const uint32_t heldCount = heldStream ? uint32_t(heldTones.size()) : 0;
@@ -458,6 +461,7 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
         range.zEnd = b1;
         range.payloadRgba = false;
         range.payloadBase = heldCount;
+        range.buffers = std::move(buffers);
         {
             StageTimer timer("columns");
             bandStream = std::make_unique<SliceStream>(volume, range);

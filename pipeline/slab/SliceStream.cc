@@ -217,6 +217,17 @@ struct Worker {
     }
 };
 
+} // namespace
+
+/// Working memory handed from a finished stream to the next (SliceStream::releaseBuffers).
+struct SliceStreamBuffers {
+    int32_t width = 0, height = 0;
+    std::vector<std::unique_ptr<Worker>> workers;
+    Slice ahead;
+};
+
+namespace {
+
 /// Where the constructor gets its grids: the volume in memory, or the file read grid by grid
 /// (and the payload attributes a leaf layer at a time), so that no more than one grid is held.
 struct GridSource {
@@ -975,11 +986,23 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
         std::min(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism),
                  size_t(tbb::this_task_arena::max_concurrency()));
     const size_t count = threads > 1 && zEnd - zBegin > 1 ? 2 : 1;
+    SliceStreamBuffers* reuse = options.buffers.get();
+    if (reuse && (reuse->width != width || reuse->height != height)) reuse = nullptr;
     for (size_t k = 0; k < count; ++k) {
-        auto w = std::make_unique<Worker>();
+        // An earlier stream's worker keeps its planes' memory (no new pages to fault in);
+        // every field is set again below.
+        std::unique_ptr<Worker> w;
+        if (reuse && !reuse->workers.empty()) {
+            w = std::move(reuse->workers.back());
+            reuse->workers.pop_back();
+        } else {
+            w = std::make_unique<Worker>();
+        }
         const size_t plane = size_t(width) * size_t(height);
+        w->planeZ = -1;
         w->ownerPlane.assign(plane, 0);
-        w->solidPlane.resize(tracks.size());
+        w->solidPlane.assign(tracks.size(), {});
+        w->wake.clear();
         for (size_t slot = 0; slot < tracks.size(); ++slot)
             if (tracks[slot].hasSolid) w->solidPlane[slot].assign(tracks[slot].planeSize(), 0);
         w->cursors = detail::ColumnCursors(lists);
@@ -990,11 +1013,12 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
             w->siteFeature.assign(padded, kNoPayload);
             w->passFeature.assign(padded, kNoPayload);
         }
-        w->rowX0.resize(size_t(height));
-        w->rowX1.resize(size_t(height));
-        w->nearBlock.resize(size_t(paddedWidth / detail::kLanes) * size_t(height));
+        w->rowX0.assign(size_t(height), 0);
+        w->rowX1.assign(size_t(height), 0);
+        w->nearBlock.assign(size_t(paddedWidth / detail::kLanes) * size_t(height), 0);
         workers.push_back(std::move(w));
     }
+    if (reuse) std::swap(ahead, reuse->ahead); // its buffers, resized by the first use
     // The workers hold the group records: the lists keep only what does not change.
     lists.groups = std::vector<detail::ColumnLists::Group>();
 }
@@ -1101,6 +1125,19 @@ void SliceStream::setDistanceCap(double capMm, const std::vector<uint32_t>& capP
                                      INT32_MIN);
         }
     }
+}
+
+std::shared_ptr<SliceStreamBuffers> SliceStream::releaseBuffers() {
+    Impl& m = *mImpl;
+    auto buffers = std::make_shared<SliceStreamBuffers>();
+    buffers->width = m.width;
+    buffers->height = m.height;
+    buffers->workers = std::move(m.workers);
+    std::swap(buffers->ahead, m.ahead);
+    m.workers.clear();
+    m.zNext = m.zEnd; // spent: next() returns false
+    m.aheadZ = -1;
+    return buffers;
 }
 
 bool SliceStream::next(Slice& out) {

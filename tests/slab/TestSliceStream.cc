@@ -284,6 +284,29 @@ TEST(SliceStream, SubRangeEqualsTheSameSlicesOfAFullRun) {
     }
 }
 
+// A stream that takes an earlier stream's working memory (releaseBuffers, as metamer print's
+// bands do) gives the same slices; the one that gave it is spent.
+TEST(SliceStream, ReusedBuffersGiveTheSameSlices) {
+    const SurfaceVolume v = run(randomScene(5));
+    const std::vector<Slice> full = streamAll(v);
+    const int32_t D = v.dims.z;
+    std::shared_ptr<SliceStreamBuffers> buffers;
+    Slice s;
+    for (const auto& range : {std::pair<int32_t, int32_t>{0, D / 2}, {D / 2, D}, {D / 4, D}}) {
+        SliceStreamOptions o;
+        o.zBegin = range.first;
+        o.zEnd = range.second;
+        o.buffers = buffers;
+        SliceStream stream(v, o);
+        for (int32_t z = range.first; z < range.second; ++z) {
+            ASSERT_TRUE(stream.next(s)) << "slice " << z;
+            EXPECT_TRUE(sameBytes(s, full[size_t(z)])) << "slice " << z;
+        }
+        buffers = stream.releaseBuffers();
+        EXPECT_FALSE(stream.next(s));
+    }
+}
+
 TEST(SliceStream, SameBytesForOneAndTwoThreads) {
     for (uint32_t seed : {3u, 6u}) {
         const SurfaceVolume v = run(randomScene(seed));

@@ -58,6 +58,11 @@ struct Slice {
     std::vector<uint32_t> payload;  ///< index into the PayloadTable; kNoPayload if empty
 };
 
+/// A finished stream's per-slice working memory (its workers' planes), which a later stream of
+/// the same W × H can take instead of allocating and touching new pages: SliceStream::
+/// releaseBuffers, SliceStreamOptions::buffers. Opaque.
+struct SliceStreamBuffers;
+
 struct SliceStreamOptions {
     int32_t zBegin = 0;                 ///< first slice
     int32_t zEnd = INT32_MAX;           ///< one past the last slice (clamped to the depth)
@@ -68,6 +73,9 @@ struct SliceStreamOptions {
     /// from 0): for a caller that looks several streams' payloads up in one table of its own,
     /// this stream's entries from payloadBase on.
     uint32_t payloadBase = 0;
+    /// An earlier stream's working memory to reuse (from releaseBuffers; ignored unless it has
+    /// this stream's width and height). The results do not depend on it.
+    std::shared_ptr<SliceStreamBuffers> buffers;
 };
 
 /// Pulls slices in ascending z. Not thread-safe itself; it parallelises internally.
@@ -124,6 +132,10 @@ public:
     /// infinite distance and kNoPayload.
     /// @throw InputError if the slice holds an object ID that the object table lacks.
     bool next(Slice& out);
+
+    /// Ends the stream (next() returns false from now on) and hands its per-slice working
+    /// memory to a later stream through SliceStreamOptions::buffers.
+    std::shared_ptr<SliceStreamBuffers> releaseBuffers();
 
 private:
     struct Impl;
