@@ -345,6 +345,49 @@ struct VoxelizePrelude::Impl {
     }
 };
 
+namespace {
+
+/// The ownership of one column (i, j) of block b, object by object in priority order: the run
+/// algebra that the prelude's geometry pass and voxelizeSlices share. For each object o of the
+/// block with runs s in the column, visit(o, s, covered, owned, interior) is called with
+/// covered = the runs of the objects before it, owned = s minus covered, and interior() = the
+/// voxels of s whose six neighbours all lie in o's solid (computed on the first call).
+struct ColumnWalk {
+    Runs covered, next, owned, interior;
+
+    template <typename Visit>
+    void operator()(const VoxelizePrelude::Impl& P, size_t b, int32_t i, int32_t j,
+                    Visit&& visit) {
+        const auto [first, last] = P.objectsOf(b);
+        covered.clear();
+        for (const uint32_t* it = first; it != last; ++it) {
+            const size_t o = *it;
+            const RunSpan s = P.columnRuns(o, i, j);
+            if (s.empty()) continue;
+            subtract(s, covered, owned);
+            bool ready = false;
+            auto interiorRuns = [&]() -> const Runs& {
+                if (!ready) {
+                    erodeZ(s, interior);
+                    const int32_t di[4] = {-1, 1, 0, 0}, dj[4] = {0, 0, -1, 1};
+                    for (int n4 = 0; n4 < 4 && !interior.empty(); ++n4) {
+                        intersect(interior, P.columnRuns(o, i + di[n4], j + dj[n4]), next);
+                        interior.swap(next);
+                    }
+                    ready = true;
+                }
+                return interior;
+            };
+            visit(o, s, static_cast<const Runs&>(covered), static_cast<const Runs&>(owned),
+                  interiorRuns);
+            unite(covered, s, next);
+            covered.swap(next);
+        }
+    }
+};
+
+} // namespace
+
 VoxelizePrelude::VoxelizePrelude() : mImpl(std::make_unique<Impl>()) {}
 VoxelizePrelude::~VoxelizePrelude() = default;
 const VoxelizePlan& VoxelizePrelude::plan() const {
@@ -450,8 +493,6 @@ std::unique_ptr<VoxelizePrelude> prepareVoxelization(std::vector<VoxelizeObject>
         }
         blockStart.push_back(uint32_t(blockObjects.size()));
     }
-    auto objectsOf = [&](size_t b) { return P.objectsOf(b); };
-    auto columnRuns = [&](size_t o, int32_t i, int32_t j) { return P.columnRuns(o, i, j); };
 
     // The ownership geometry of the whole print, from the column runs alone (no voxel is
     // made): which objects lose voxels to higher-priority ones (those get a solid grid),
@@ -477,45 +518,33 @@ std::unique_ptr<VoxelizePrelude> prepareVoxelization(std::vector<VoxelizeObject>
         P.blockZ.assign(blocks.size(), {INT32_MAX, INT32_MIN});
         tbb::parallel_for(size_t(0), blocks.size(), [&](size_t b) {
             Counts& counts = local.local();
-            Runs covered, next, common, owned, interior, boundary;
+            ColumnWalk walk;
+            Runs common, rest, boundary;
             const int32_t bi = int32_t(blocks[b] & 0xffffffffu), bj = int32_t(blocks[b] >> 32);
-            const auto [first, last] = objectsOf(b);
             std::pair<int32_t, int32_t>& span = P.blockZ[b];
             for (int c = 0; c < kLeaf * kLeaf; ++c) {
                 const int32_t i = bi * kLeaf + (c >> 3), j = bj * kLeaf + (c & 7);
-                covered.clear();
-                for (const uint32_t* it = first; it != last; ++it) {
-                    const size_t o = *it;
-                    const RunSpan s = columnRuns(o, i, j);
-                    if (s.empty()) continue;
+                walk(P, b, i, j, [&](size_t o, RunSpan s, const Runs& covered, const Runs& owned,
+                                     auto&& interior) {
                     span.first = std::min(span.first, s.begin()->k0);
                     span.second = std::max(span.second, (s.end() - 1)->k1);
                     if (!counts.lost[o]) {
                         intersect(s, covered, common);
                         if (!common.empty()) counts.lost[o] = 1;
                     }
-                    subtract(s, covered, owned);
-                    unite(covered, s, next);
-                    covered.swap(next);
-                    erodeZ(s, interior);
-                    const int32_t di[4] = {-1, 1, 0, 0}, dj[4] = {0, 0, -1, 1};
-                    for (int n4 = 0; n4 < 4 && !interior.empty(); ++n4) {
-                        intersect(interior, columnRuns(o, i + di[n4], j + dj[n4]), next);
-                        interior.swap(next);
-                    }
                     if (!counts.shared[o]) {
                         // The solid's boundary layer minus what o owns: owned by others.
-                        subtract(s, interior, next);
-                        subtract(next, owned, boundary);
+                        subtract(s, interior(), rest);
+                        subtract(rest, owned, boundary);
                         if (!boundary.empty()) counts.shared[o] = 1;
                     }
-                    if (owned.empty()) continue;
+                    if (owned.empty()) return;
                     for (const ZRun& r : owned) counts.owned[o] += uint64_t(r.k1 - r.k0);
                     counts.ownedZ[o].first = std::min(counts.ownedZ[o].first, owned.front().k0);
                     counts.ownedZ[o].second = std::max(counts.ownedZ[o].second, owned.back().k1);
-                    subtract(owned, interior, next);
-                    for (const ZRun& r : next) counts.surface[o] += uint64_t(r.k1 - r.k0);
-                }
+                    subtract(owned, interior(), rest);
+                    for (const ZRun& r : rest) counts.surface[o] += uint64_t(r.k1 - r.k0);
+                });
             }
         });
         P.info.resize(n);
@@ -574,8 +603,6 @@ SurfaceVolume voxelizeSlices(const VoxelizePrelude& prelude, int32_t z0, int32_t
                     " entries for " + std::to_string(n) + " objects");
     z0 = std::max(z0, 0);
     z1 = std::min(z1, plan.dims.z);
-    auto objectsOf = [&](size_t b) { return P.objectsOf(b); };
-    auto columnRuns = [&](size_t o, int32_t i, int32_t j) { return P.columnRuns(o, i, j); };
     auto included = [&](size_t o) { return include.empty() || include[o] != 0; };
     // Runs clipped to the slices asked for.
     auto clipped = [&](const ZRun& r) { return ZRun{std::max(r.k0, z0), std::min(r.k1, z1)}; };
@@ -598,15 +625,14 @@ SurfaceVolume voxelizeSlices(const VoxelizePrelude& prelude, int32_t z0, int32_t
                           [&](const tbb::blocked_range<size_t>& range) {
             std::vector<uint32_t> candidates;
             std::vector<double> candidateBoxes, gaps;
-            Runs covered, next, owned, interior, boundary;
+            ColumnWalk walk;
+            Runs rest;
             std::vector<ShadeSample> samples;
             std::array<glm::vec4, 512> leafRgba; // with compact: one leaf's, by offset
             for (size_t r = range.begin(); r != range.end(); ++r) {
                 const size_t b = active[r];
                 BlockResult& res = results[r];
                 res.solids.resize(size_t(solidSlots));
-                const auto [first, last] = objectsOf(b);
-                const size_t k = size_t(last - first);
                 const int32_t bi = int32_t(blocks[b] & 0xffffffffu);
                 const int32_t bj = int32_t(blocks[b] >> 32);
 
@@ -617,15 +643,9 @@ SurfaceVolume voxelizeSlices(const VoxelizePrelude& prelude, int32_t z0, int32_t
                 for (int c = 0; c < kLeaf * kLeaf; ++c) {
                     const int32_t i = bi * kLeaf + (c >> 3), j = bj * kLeaf + (c & 7);
                     if (i >= grid.dims.x || j >= grid.dims.y) continue;
-                    covered.clear();
-                    for (size_t q = 0; q < k; ++q) {
-                        const size_t o = first[q];
-                        const RunSpan s = columnRuns(o, i, j);
-                        if (s.empty()) continue;
-                        subtract(s, covered, owned);
-                        unite(covered, s, next);
-                        covered.swap(next);
-                        if (!included(o)) continue;
+                    walk(P, b, i, j, [&](size_t o, RunSpan s, const Runs&, const Runs& owned,
+                                         auto&& interior) {
+                        if (!included(o)) return;
                         if (ctx[o].solidSlot >= 0)
                             for (const ZRun& r : s) {
                                 const ZRun w = clipped(r);
@@ -633,24 +653,18 @@ SurfaceVolume voxelizeSlices(const VoxelizePrelude& prelude, int32_t z0, int32_t
                                     solidCols[size_t(ctx[o].solidSlot) * 64 + size_t(c)]
                                         .push_back({w.k0, w.k1, true});
                             }
-                        if (owned.empty()) continue;
-                        erodeZ(s, interior);
-                        const int32_t di[4] = {-1, 1, 0, 0}, dj[4] = {0, 0, -1, 1};
-                        for (int n4 = 0; n4 < 4 && !interior.empty(); ++n4) {
-                            intersect(interior, columnRuns(o, i + di[n4], j + dj[n4]), next);
-                            interior.swap(next);
-                        }
+                        if (owned.empty()) return;
                         for (const ZRun& r : owned) {
                             const ZRun w = clipped(r);
                             if (w.k0 < w.k1) ownerCols[c].push_back({w.k0, w.k1, int32_t(o + 1)});
                         }
-                        subtract(owned, interior, next);
-                        for (const ZRun& r : next) {
+                        subtract(owned, interior(), rest);
+                        for (const ZRun& r : rest) {
                             const ZRun w = clipped(r);
                             for (int32_t z = w.k0; z < w.k1; ++z)
                                 surfaceVoxels.push_back({openvdb::Coord(i, j, z), int32_t(o)});
                         }
-                    }
+                    });
                     std::sort(ownerCols[c].begin(), ownerCols[c].end(),
                               [](const auto& x, const auto& y) { return x.k0 < y.k0; });
                 }
