@@ -26,8 +26,6 @@
 #include <metamer/io/TextureSampler.h>
 #include <metamer/slab/SliceStream.h>
 
-#include <glm/common.hpp>
-
 #include <tbb/blocked_range.h>
 #include <tbb/concurrent_queue.h>
 #include <tbb/parallel_for.h>
@@ -165,15 +163,16 @@ int32_t bandReach(double capMm, double voxelZ) {
     return int32_t(std::ceil(capMm / voxelZ)) + 1;
 }
 
-/// Per object: the tone every surface voxel of it gets, where that is known before voxelizing
-/// — raw cmykg tones, or one RGBA (the scene's rgba and alpha, no shader) separated as the
-/// voxels' would be — else nullopt. Such an object's deep voxels all halftone alike, so its
-/// distances are needed only within the cap, and its deep voxels can take this tone.
+/// Whether every surface voxel of obj gets one tone known before voxelizing: raw cmykg tones
+/// (as separatePayloads keeps them), or one RGBA (uniformSurfaceRgba).
 bool toneKnown(const VoxelizeObject& obj) {
-    if (obj.cmykg) return (*obj.cmykg)[0] >= 0.0f; // as separatePayloads keeps them
-    return obj.rgba && !obj.shader;
+    if (obj.cmykg) return (*obj.cmykg)[0] >= 0.0f;
+    return uniformSurfaceRgba(obj).has_value();
 }
 
+/// Per object: that tone (the RGBA separated as the voxels' would be), else nullopt. Such an
+/// object's deep voxels all halftone alike, so its distances are needed only within the cap,
+/// and its deep voxels can take this tone.
 std::vector<std::optional<ToneValues>> knownTones(const std::vector<VoxelizeObject>& objects,
                                                   const Separator& separator) {
     std::vector<std::optional<ToneValues>> tones(objects.size());
@@ -184,9 +183,7 @@ std::vector<std::optional<ToneValues>> knownTones(const std::vector<VoxelizeObje
             tones[o] = *obj.cmykg;
             continue;
         }
-        glm::vec4 c = *obj.rgba;
-        if (obj.alpha) c.a = *obj.alpha;
-        c = glm::clamp(c, glm::vec4(0.0f), glm::vec4(1.0f)); // as voxelize() stores it
+        const glm::vec4 c = *uniformSurfaceRgba(obj);
         ToneValues t;
         separator.rgbaToTone(&c, 1, &t);
         tones[o] = t;

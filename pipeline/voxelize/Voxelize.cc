@@ -226,6 +226,18 @@ void emitToneLeaves(const std::vector<VoxelizeObject>& objects,
         for (size_t c = 0; c < 5; ++c) out[c].leaves.push_back(leaves[c]);
 }
 
+/// A surface point's RGBA after the object's overrides (rgba replaces it, then alpha A).
+glm::vec4 withOverrides(const VoxelizeObject& obj, glm::vec4 c) {
+    if (obj.rgba) c = *obj.rgba;
+    if (obj.alpha) c.a = *obj.alpha;
+    return c;
+}
+
+/// RGBA as the surface stores it: each channel clamped to [0, 1].
+glm::vec4 clampRgba(const glm::vec4& c) {
+    return glm::clamp(c, glm::vec4(0.0f), glm::vec4(1.0f));
+}
+
 double boxVolume(const MeshPart& mesh) {
     glm::dvec3 lo(1e300), hi(-1e300);
     for (const auto& p : mesh.positions) {
@@ -792,16 +804,12 @@ SurfaceVolume voxelizeSlices(const VoxelizePrelude& prelude, int32_t z0, int32_t
                         previous = bestK;
                         glm::vec4 c = found ? ctx[size_t(o)].color->at(candidates[bestK], bestW)
                                             : glm::vec4(1.0f);
-                        const VoxelizeObject& obj = objects[size_t(o)];
-                        if (obj.rgba) c = *obj.rgba;
-                        if (obj.alpha) c.a = *obj.alpha;
-                        samples[v - s] = {p, (p - printLo) / printSize, c};
+                        samples[v - s] = {p, (p - printLo) / printSize,
+                                          withOverrides(objects[size_t(o)], c)};
                     }
                     if (objects[size_t(o)].shader)
                         objects[size_t(o)].shader->shade(samples.data(), samples.size());
-                    for (size_t v = s; v < e; ++v)
-                        rgba[v] = glm::clamp(samples[v - s].rgba, glm::vec4(0.0f),
-                                             glm::vec4(1.0f));
+                    for (size_t v = s; v < e; ++v) rgba[v] = clampRgba(samples[v - s].rgba);
                     s = e;
                 }
 
@@ -973,6 +981,11 @@ SurfaceVolume voxelizeSlices(const VoxelizePrelude& prelude, int32_t z0, int32_t
         }
     out.object->setGridClass(openvdb::GRID_UNKNOWN);
     return out;
+}
+
+std::optional<glm::vec4> uniformSurfaceRgba(const VoxelizeObject& obj) {
+    if (!obj.rgba || obj.shader) return std::nullopt;
+    return clampRgba(withOverrides(obj, glm::vec4(1.0f)));
 }
 
 SurfaceVolume voxelize(std::vector<VoxelizeObject>& objects, const VoxelizeSettings& settings,

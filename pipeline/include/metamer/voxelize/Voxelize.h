@@ -130,6 +130,11 @@ std::unique_ptr<VoxelizePrelude> prepareVoxelization(std::vector<VoxelizeObject>
 SurfaceVolume voxelizeSlices(const VoxelizePrelude& prelude, int32_t z0, int32_t z1,
                              const std::vector<char>& include = {});
 
+/// The RGBA every surface voxel of obj gets whatever its mesh holds (a scene rgba, with its
+/// alpha, and no shader), exactly as voxelize() stores it; nullopt where it depends on the
+/// mesh or a shader.
+std::optional<glm::vec4> uniformSurfaceRgba(const VoxelizeObject& obj);
+
 /// Voxelizes objects (IDs 1..n in the given order). If any object has cmykg, the volume gets
 /// the five tone grids (background kNoTone): active with the object's tones on the surface
 /// voxels of every object with cmykg, inactive (kNoTone) on the surface voxels of the others,
