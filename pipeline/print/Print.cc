@@ -26,6 +26,7 @@
 #include <metamer/io/TextureSampler.h>
 #include <metamer/slab/SliceStream.h>
 
+#include <glm/common.hpp>
 #include <tbb/blocked_range.h>
 #include <tbb/concurrent_queue.h>
 #include <tbb/parallel_for.h>
@@ -64,6 +65,8 @@ constexpr double kProcessBytes = 140e6;
 constexpr double kBytesPerSurfaceVoxelAfterVoxelize = 64.0;  // column lists + payload table
 constexpr double kVoxelizeBytesPerSurfaceVoxel = 50.0;      // planVoxelization's, compact
 constexpr double kToneBytesPerSurfaceVoxel = 20.0;  // the payloads' separated tones
+// A frontier's memory between bands: two remembered voxels of 28 B per column it covers.
+constexpr double kFrontierBytesPerColumn = 2 * 28.0;
 constexpr double kLayerPngBytesPerPixel = 0.08;  // the run encoder's layers (measured: 0.079)
 
 constexpr int kTokens = 4;
@@ -203,21 +206,6 @@ void releaseGrids(SurfaceVolume& volume) {
     for (auto& t : volume.tone) t.reset();
 }
 
-/// Lays the voxels src's objects own over dst (the two streams' objects are disjoint).
-void overlay(const Slice& src, Slice& dst) {
-    const size_t W = size_t(src.width);
-    tbb::parallel_for(tbb::blocked_range<int32_t>(0, src.height, 32),
-                      [&](const tbb::blocked_range<int32_t>& rows) {
-                          for (size_t i = size_t(rows.begin()) * W, e = size_t(rows.end()) * W;
-                               i < e; ++i)
-                              if (src.object[i] != 0) {
-                                  dst.object[i] = src.object[i];
-                                  dst.distance[i] = src.distance[i];
-                                  dst.payload[i] = src.payload[i];
-                              }
-                      });
-}
-
 /// A voxel size `factor` times larger, as --voxel takes it.
 std::string voxelSuggestion(const glm::dvec3& voxel, double factor) {
     char s[96];
@@ -270,36 +258,40 @@ PrintPlan planPrint(const std::vector<VoxelizeObject>& objects, const PrintSetti
     plan.zEnd = std::min(settings.zEnd, dims.z);
     // Memory first: an impossible job is refused before anything of its size is made.
     const double slice = double(dims.x) * dims.y;
-    // The surface held at once: a held object's whole surface, a banded object's share that
-    // one band's voxelization covers. Its grids are still held while the stream builds its
-    // column lists and payload table from them, so the two add up (before the bands, a
-    // 1.04e10-voxel job peaked at 3.19 GB against the 4.00 GB this said; the default scene
-    // at 60 mm 0.98 against 1.11 GB, at 20 mm 0.26 against 0.31 GB).
+    // The surface held at once: each object's share that one band's voxelization covers
+    // and, for an object whose tones vary, its frontier (two surface voxels per column it
+    // covers, at most) and what the frontier remembers between bands. The band's grids are
+    // still held while the stream builds its column lists and payload table from them, so the
+    // two add up (before the bands, a 1.04e10-voxel job peaked at 3.19 GB against the 4.00 GB
+    // this said; the default scene at 60 mm 0.98 against 1.11 GB, at 20 mm 0.26 against
+    // 0.31 GB).
     const double bandSpan =
         kBandSlices + 2.0 * bandReach(distanceCap(settings.halftone.nearDepthMm),
                                       settings.voxelize.voxelSize.z);
-    double heldSurface = 0, bandSurface = 0;
+    const glm::dvec3 vs = settings.voxelize.voxelSize;
+    double bandSurface = 0, frontierColumns = 0;
     for (size_t o = 0; o < objects.size(); ++o) {
         const double s = plan.voxelize.objectSurfaceVoxels[o];
-        if (!toneKnown(objects[o])) {
-            heldSurface += s;
-            continue;
-        }
         const auto [z0, z1] = plan.voxelize.objectSlices[o];
         bandSurface += s * std::min(1.0, bandSpan / std::max(1.0, z1 - z0));
+        if (toneKnown(objects[o]) || objects[o].mesh.positions.empty()) continue;
+        glm::dvec3 lo(1e300), hi(-1e300);
+        for (const glm::dvec3& p : objects[o].mesh.positions) {
+            lo = glm::min(lo, p);
+            hi = glm::max(hi, p);
+        }
+        const double columns = std::min(slice, (std::ceil((hi.x - lo.x) / vs.x) + 1) *
+                                                   (std::ceil((hi.y - lo.y) / vs.y) + 1));
+        frontierColumns += std::min(columns, s);
     }
-    const int streams = (heldSurface > 0) + (bandSurface > 0);
-    // Beside held objects, each band's tone table starts with a copy of their tones, and about
-    // two band tables are alive (the current one and the one whose slices are in the ring):
-    // 2 × 20 B per held surface voxel, which come only after the held volume's grids (50 B)
-    // are released, so the voxelization's share above covers them.
     plan.estimatedPeakBytes =
         kProcessBytes + plan.voxelize.meshBytes + 64e6 +
-        (heldSurface + bandSurface) * (kVoxelizeBytesPerSurfaceVoxel +
-                                       kBytesPerSurfaceVoxelAfterVoxelize +
-                                       kToneBytesPerSurfaceVoxel) +
+        (bandSurface + 2 * frontierColumns) *
+            (kVoxelizeBytesPerSurfaceVoxel + kBytesPerSurfaceVoxelAfterVoxelize +
+             kToneBytesPerSurfaceVoxel) +
+        frontierColumns * kFrontierBytesPerColumn +
         slice * (kRing * kRingSliceBytesPerVoxel + kTokens * kMaterialBytesPerVoxel +
-                 kHalftonerBytesPerVoxel + std::max(1, streams) * kStreamBytesPerVoxel);
+                 kHalftonerBytesPerVoxel + kStreamBytesPerVoxel);
     const uint64_t limit = settings.voxelize.memoryLimitBytes
                                ? settings.voxelize.memoryLimitBytes
                                : uint64_t(double(availableMemoryBytes()) * 0.8);
@@ -358,85 +350,32 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
     // The halftoner looks one slice ahead, so the stream runs one past the last slice.
     const int32_t streamEnd = std::min(plan.zEnd + 1, dims.z);
 
-    // Objects whose every surface voxel has one tone known now are streamed in bands; the
-    // others are held whole (docs/banded-stream.md).
+    // Every object is streamed in bands (docs/banded-stream.md). An object whose every surface
+    // voxel has one tone known now needs its distances only within the cap, and its deep
+    // voxels take that tone. Every other object's deep voxels need their exact nearest surface
+    // voxel, which may lie far from the band: the band's voxelization adds, per column, the
+    // object's nearest surface voxels beyond it (its frontier).
     const std::vector<std::optional<ToneValues>> known = knownTones(objects, separator);
-    std::vector<char> banded(objects.size(), 0), held(objects.size(), 0);
-    bool anyBanded = false, anyHeld = false;
-    // An object that owns voxels but has no surface voxel (others own its whole boundary
-    // layer) has no payload anywhere: its voxels are white at an infinite distance, which a
-    // band's stream gives them without a cap, so it is banded whatever its tone.
+    std::vector<char> include(objects.size(), 0), beyond(objects.size(), 0);
     for (size_t o = 0; o < objects.size(); ++o) {
         if (table[o].ownedVoxels == 0) continue;
-        const bool band = known[o] || table[o].surfaceVoxels == 0;
-        (band ? banded : held)[o] = 1;
-        (band ? anyBanded : anyHeld) = true;
+        include[o] = 1;
+        // An object that owns voxels but has no surface voxel (others own its whole boundary
+        // layer) has no payload anywhere: its voxels are white at an infinite distance, which
+        // a band's stream gives them without a cap.
+        beyond[o] = !known[o] && table[o].surfaceVoxels > 0;
     }
+    const bool anyBeyond = std::count(beyond.begin(), beyond.end(), 1) > 0;
+    SliceFrontier frontier(beyond);
+    uint64_t frontierVoxels = 0, frontierRemembered = 0;
 
-    // The held objects: voxelized whole when the first slice they own is reached, one stream
-    // over the slices they own, their tones once. With banded objects beside them, the slices
-    // before and after need no held stream.
-    int32_t heldStart = streamEnd, heldEnd = streamEnd;
-    if (anyHeld && anyBanded) {
-        int32_t first = INT32_MAX, last = INT32_MIN;
-        for (size_t o = 0; o < objects.size(); ++o)
-            if (held[o]) {
-                first = std::min(first, prelude->ownedSlices(o).first);
-                last = std::max(last, prelude->ownedSlices(o).second);
-            }
-        heldStart = std::max(first, plan.streamBegin);
-        heldEnd = std::min(last, streamEnd);
-        if (heldStart >= heldEnd) heldStart = heldEnd = streamEnd; // none in this range
-    } else if (anyHeld) {
-        heldStart = plan.streamBegin;
-    }
-    std::unique_ptr<SliceStream> heldStream;
-    std::vector<ToneValues> heldTones;
-    int heldGeneration = 0; // counts the held streams opened, for the band tables' copies
-    auto openHeld = [&] {
-        SurfaceVolume volume = voxelizeSlices(*prelude, 0, dims.z, held);
-        SliceStreamOptions range;
-        range.zBegin = heldStart;
-        range.zEnd = heldEnd;
-        range.payloadRgba = false; // separated from volume.surfaceRgba below
-        {
-            StageTimer timer("columns");
-            heldStream = std::make_unique<SliceStream>(volume, range);
-        }
-        releaseGrids(volume);
-        {
-            StageTimer timer("separate");
-            heldTones = separatePayloads(separator, heldStream->payloads(), *volume.surfaceRgba);
-        }
-        const std::vector<uint32_t> cap =
-            capPayloads(heldStream->payloads(), heldTones, settings.halftone.threshold);
-        heldStream->setDistanceCap(capMm, cap);
-        heldGeneration++;
-        logVerbose("print: " + std::to_string(std::count(held.begin(), held.end(), 1)) +
-                   " objects held whole from slice " + std::to_string(heldStart) + " to " +
-                   std::to_string(heldEnd - 1) + " (their surface tones vary), distances exact "
-                   "up to " + formatShort(capMm) + " mm for " +
-                   std::to_string(std::count_if(cap.begin(), cap.end(),
-                                                [](uint32_t p) { return p != kNoPayload; })) +
-                   " of them");
-    };
-    auto closeHeld = [&] {
-        heldStream.reset();
-        heldTones = std::vector<ToneValues>();
-        heldGeneration++;
-    };
-
-    // The banded objects: a stream per band of slices, from a voxelization of the band and
-    // the slices within the cap's reach of it. Its payloads follow the held ones in a tone
-    // table of the band. A band's table reuses the buffer of an earlier band none of whose
+    // A stream per band of slices, from a voxelization of the band and the slices within the
+    // cap's reach of it. A band's table reuses the buffer of an earlier band none of whose
     // slices is in the ring any more (so none is being halftoned), and carries the band's
-    // number as its version, so that the halftoner sees a new table. Bands also end where the
-    // held stream starts or ends, so that a band's payloads come after the held ones that its
-    // slices meet.
+    // number as its version, so that the halftoner sees a new table.
     const int32_t reach = bandReach(capMm, voxelSize.z);
     struct ToneBuffer {
         std::vector<ToneValues> tones;
-        int generation = -1;      // the held tones it starts with (heldGeneration)
         int32_t lastZ = INT32_MIN; // the last slice of the band that used it
     };
     std::vector<std::unique_ptr<ToneBuffer>> toneBuffers;
@@ -444,20 +383,20 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
     std::unique_ptr<SliceStream> bandStream;
     int32_t bandEnd = plan.streamBegin, bandIndex = -1;
     auto openBand = [&](int32_t b0) {
-        int32_t b1 = std::min(streamEnd, b0 + kBandSlices);
-        if (b0 < heldStart) b1 = std::min(b1, heldStart);
-        else if (b0 < heldEnd) b1 = std::min(b1, heldEnd);
+        const int32_t b1 = std::min(streamEnd, b0 + kBandSlices);
         // The last band's planes are reused; its surface is freed before this band's is made.
         std::shared_ptr<SliceStreamBuffers> buffers;
         if (bandStream) buffers = bandStream->releaseBuffers();
         bandStream.reset();
-        SurfaceVolume volume = voxelizeSlices(*prelude, b0 - reach, b1 + reach, banded);
-        const uint32_t heldCount = heldStream ? uint32_t(heldTones.size()) : 0;
+        frontier.nextZ0 = b1 - reach;
+        SurfaceVolume volume = voxelizeSlices(*prelude, b0 - reach, b1 + reach, include,
+                                              anyBeyond ? &frontier : nullptr);
+        frontierVoxels += frontier.lastVoxels;
+        frontierRemembered += frontier.lastRemembered;
         SliceStreamOptions range;
         range.zBegin = b0;
         range.zEnd = b1;
         range.payloadRgba = false;
-        range.payloadBase = heldCount;
         range.buffers = std::move(buffers);
         {
             StageTimer timer("columns");
@@ -466,30 +405,31 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
         releaseGrids(volume);
         bandIndex++;
         bandBuffer = nullptr;
-        for (const auto& b : toneBuffers)
-            if (b->lastZ < b0 - kRing) bandBuffer = b.get();
+        for (const auto& buffer : toneBuffers)
+            if (buffer->lastZ < b0 - kRing) bandBuffer = buffer.get();
         if (!bandBuffer) {
             toneBuffers.push_back(std::make_unique<ToneBuffer>());
             bandBuffer = toneBuffers.back().get();
         }
         bandBuffer->lastZ = b1 - 1;
         std::vector<ToneValues>& tones = bandBuffer->tones;
-        if (bandBuffer->generation != heldGeneration) {
-            tones.assign(heldTones.begin(), heldTones.begin() + heldCount);
-            bandBuffer->generation = heldGeneration;
-        }
-        tones.resize(heldCount);
         {
             StageTimer timer("separate");
-            const std::vector<ToneValues> own =
-                separatePayloads(separator, bandStream->payloads(), *volume.surfaceRgba);
-            tones.insert(tones.end(), own.begin(), own.end());
+            tones = separatePayloads(separator, bandStream->payloads(), *volume.surfaceRgba);
         }
-        // Deep voxels of a banded object take its known tone, from an entry of its own (the
-        // band may hold none of its surface voxels).
+        // Deep voxels of an object of known tone take it, from an entry of its own (the band
+        // may hold none of its surface voxels). A frontier object's deep voxels can take one
+        // of its payloads where all of them in the band (which hold every nearest surface
+        // voxel of its voxels here) halftone deep voxels alike.
         std::vector<uint32_t> cap(objects.size() + 1, kNoPayload);
+        if (anyBeyond) {
+            const std::vector<uint32_t> uniform =
+                capPayloads(bandStream->payloads(), tones, settings.halftone.threshold);
+            for (size_t o = 0; o < objects.size(); ++o)
+                if (beyond[o] && o + 1 < uniform.size()) cap[o + 1] = uniform[o + 1];
+        }
         for (size_t o = 0; o < objects.size(); ++o)
-            if (banded[o] && table[o].surfaceVoxels > 0) {
+            if (include[o] && known[o] && table[o].surfaceVoxels > 0) {
                 if (tones.size() >= size_t(kNoPayload))
                     throw InputError("print: slices " + std::to_string(b0) + ".." +
                                      std::to_string(b1 - 1) + " need more than 2^32 − 1 "
@@ -500,12 +440,12 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
         bandStream->setDistanceCap(capMm, cap);
         bandEnd = b1;
     };
-    if (anyBanded)
-        logVerbose("print: " + std::to_string(std::count(banded.begin(), banded.end(), 1)) +
-                   " objects of one known tone each, streamed in bands of " +
-                   std::to_string(kBandSlices) + " slices (voxelized " + std::to_string(reach) +
-                   " slices beyond each band), distances exact up to " + formatShort(capMm) +
-                   " mm");
+    logVerbose("print: " + std::to_string(std::count(include.begin(), include.end(), 1)) +
+               " objects streamed in bands of " + std::to_string(kBandSlices) +
+               " slices (voxelized " + std::to_string(reach) + " slices beyond each band), " +
+               std::to_string(std::count(beyond.begin(), beyond.end(), 1)) +
+               " of them with their nearest surface voxels beyond the band (their tones "
+               "vary); distances of the others exact up to " + formatShort(capMm) + " mm");
 
     MaterialVolumeInfo info =
         materialInfo(settings.printer, glm::ivec3(W, H, plan.zEnd - plan.zBegin),
@@ -528,7 +468,6 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
     std::vector<SliceTones> ringTones(kRing);
     auto slotOf = [&](int32_t z) { return size_t(z - plan.streamBegin) % kRing; };
     auto sliceOf = [&](int32_t z) -> Slice& { return ring[slotOf(z)]; };
-    Slice heldSlice; // the held objects' slice, laid over the banded one
     // A material slice in flight between stages 2 and 3 (z < 0: none).
     struct Material {
         int32_t z = -1;
@@ -570,24 +509,14 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
             tbb::filter_mode::serial_in_order,
             [&](tbb::flow_control& fc) -> int32_t {
                 if (nextZ < streamEnd) {
-                    if (heldStream && nextZ == heldEnd) closeHeld();
-                    if (!heldStream && nextZ == heldStart && heldStart < heldEnd) openHeld();
-                    if (anyBanded && nextZ >= bandEnd) openBand(nextZ);
+                    if (nextZ >= bandEnd) openBand(nextZ);
                     const Clock::time_point t0 = Clock::now();
                     Slice& slice = sliceOf(nextZ);
-                    const bool ok = anyBanded ? bandStream->next(slice) : heldStream->next(slice);
-                    if (ok && anyBanded && heldStream) {
-                        if (!heldStream->next(heldSlice) || heldSlice.z != nextZ)
-                            throw Error("print: the held objects' stream is not at slice " +
-                                        std::to_string(nextZ));
-                        overlay(heldSlice, slice);
-                    }
-                    if (!ok || slice.z != nextZ)
+                    if (!bandStream->next(slice) || slice.z != nextZ)
                         throw Error("print: the slice stream ended before slice " +
                                     std::to_string(nextZ));
                     ringTones[slotOf(nextZ)] =
-                        anyBanded ? SliceTones{&bandBuffer->tones, uint64_t(bandIndex) + 1}
-                                  : SliceTones{&heldTones, 0};
+                        SliceTones{&bandBuffer->tones, uint64_t(bandIndex) + 1};
                     distanceSeconds +=
                         std::chrono::duration<double>(Clock::now() - t0).count();
                     return nextZ++;
@@ -651,6 +580,10 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
     report.addStageSeconds("halftone", halftoneSeconds);
     report.addStageSeconds("export", exportSeconds.load());
     report.setValue("seconds_to_first_slice", result.secondsToFirstSlice);
+    if (anyBeyond) {
+        report.setValue("frontier_voxels", double(frontierVoxels));
+        report.setValue("frontier_voxels_remembered", double(frontierRemembered));
+    }
     result.materialVoxels = writer.voxelCounts();
     return result;
 }

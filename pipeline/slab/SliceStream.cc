@@ -319,7 +319,6 @@ struct SliceStream::Impl {
     SurfaceVolume info; // the volume's layout: metadata and objects, no grids held
     double readSeconds = 0;
     double capMm = kInf; // setDistanceCap: exact only below capMm, for the capped tracks
-    uint32_t payloadBase = 0; // SliceStreamOptions::payloadBase
     bool started = false; // next() was called
 
     void build(const SurfaceVolume& v, const SliceStreamOptions& options, const GridSource& source);
@@ -969,16 +968,9 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
             for (int32_t y = 0; y < height; ++y)
                 t.rowStart[size_t(y) + 1] += t.rowStart[size_t(y)];
 
-    // Payload indices as the slices carry them: from the caller's base on.
-    payloadBase = options.payloadBase;
-    if (uint64_t(payloadBase) + payloads.size() >= uint64_t(kNoPayload))
+    if (payloads.size() >= uint64_t(kNoPayload))
         throw InputError("distance: " + std::to_string(payloads.size()) +
-                         " surface voxels from payload index " + std::to_string(payloadBase) +
-                         " exceed the payload index range");
-    if (payloadBase != 0) {
-        for (uint32_t& p : lists.entryPayload) p += payloadBase;
-        for (detail::ColumnLists::Group& g : lists.groups) g.payload += payloadBase;
-    }
+                         " surface voxels exceed the payload index range");
 
     // The workers: a second one only where there is a second thread and a second slice.
     paddedWidth = (width + detail::kLanes - 1) / detail::kLanes * detail::kLanes;
@@ -1109,9 +1101,7 @@ void SliceStream::setDistanceCap(double capMm, const std::vector<uint32_t>& capP
         t.capPayload = size_t(t.id) < capPayloadOfId.size() ? capPayloadOfId[size_t(t.id)]
                                                             : kNoPayload;
         if (t.capPayload == kNoPayload) continue;
-        const uint64_t own = uint64_t(t.capPayload) - m.payloadBase; // in the stream's table
-        if (t.capPayload < m.payloadBase ||
-            (own < m.payloads.size() && m.payloads.object[own] != t.id))
+        if (t.capPayload < m.payloads.size() && m.payloads.object[t.capPayload] != t.id)
             throw Error("distance: cap payload " + std::to_string(t.capPayload) +
                         " is not a surface voxel of object " + std::to_string(t.id));
     }

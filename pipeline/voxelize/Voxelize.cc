@@ -23,6 +23,8 @@
 #include <cstdio>
 #include <functional>
 #include <numeric>
+#include <tuple>
+#include <atomic>
 
 #include <emmintrin.h> // SSE2, part of x86-64
 
@@ -178,7 +180,9 @@ void emitRuns(const std::vector<ValueRun<typename TreeT::ValueType>> (&columns)[
 
 struct SurfaceVoxel {
     openvdb::Coord ijk;
-    int32_t object; // index into objects
+    int32_t object;                 // index into objects
+    uint32_t preset = UINT32_MAX;   // its RGBA, remembered by a frontier (index), if known
+    uint32_t memoSlot = UINT32_MAX; // where the frontier remembers its RGBA for the next window
 };
 
 struct BlockResult {
@@ -400,6 +404,25 @@ struct ColumnWalk {
 
 } // namespace
 
+struct SliceFrontier::Memo {
+    /// A remembered surface voxel: z in column `column` (c = x·8 + y) of its block, object
+    /// index, final RGBA.
+    struct Entry {
+        int32_t z;
+        uint32_t object;
+        uint32_t column;
+        glm::vec4 rgba;
+        bool operator<(const Entry& o) const {
+            return std::tie(column, object, z) < std::tie(o.column, o.object, o.z);
+        }
+    };
+    std::vector<std::vector<Entry>> byBlock; // by the prelude's block index, sorted
+};
+
+SliceFrontier::SliceFrontier(std::vector<char> objects)
+    : mObjects(std::move(objects)), mMemo(std::make_unique<Memo>()) {}
+SliceFrontier::~SliceFrontier() = default;
+
 VoxelizePrelude::VoxelizePrelude() : mImpl(std::make_unique<Impl>()) {}
 VoxelizePrelude::~VoxelizePrelude() = default;
 const VoxelizePlan& VoxelizePrelude::plan() const {
@@ -601,7 +624,7 @@ std::unique_ptr<VoxelizePrelude> prepareVoxelization(std::vector<VoxelizeObject>
 }
 
 SurfaceVolume voxelizeSlices(const VoxelizePrelude& prelude, int32_t z0, int32_t z1,
-                             const std::vector<char>& include) {
+                             const std::vector<char>& include, SliceFrontier* frontier) {
     const VoxelizePrelude::Impl& P = *prelude.mImpl;
     const std::vector<VoxelizeObject>& objects = *P.objects;
     const VoxelizeSettings& settings = P.settings;
@@ -616,6 +639,23 @@ SurfaceVolume voxelizeSlices(const VoxelizePrelude& prelude, int32_t z0, int32_t
     z0 = std::max(z0, 0);
     z1 = std::min(z1, plan.dims.z);
     auto included = [&](size_t o) { return include.empty() || include[o] != 0; };
+    // The objects whose nearest surface voxels beyond the window are added, and what the
+    // frontier remembers of earlier windows.
+    static const std::vector<char> kNone;
+    const std::vector<char>& beyond = frontier ? frontier->objects() : kNone;
+    if (frontier) {
+        if (beyond.size() != n)
+            throw Error("voxelize: the frontier has " + std::to_string(beyond.size()) +
+                        " entries for " + std::to_string(n) + " objects");
+        for (size_t o = 0; o < n; ++o)
+            if (beyond[o] && !included(o))
+                throw Error("voxelize: the frontier covers object " + std::to_string(o + 1) +
+                            ", which the window leaves out");
+        frontier->memo().byBlock.resize(blocks.size());
+    }
+    auto isBeyond = [&](size_t o) { return !beyond.empty() && beyond[o] != 0; };
+    const int32_t nextZ0 = frontier ? frontier->nextZ0 : INT32_MAX;
+    std::atomic<uint64_t> beyondVoxels{0}, beyondRemembered{0};
     // Runs clipped to the slices asked for.
     auto clipped = [&](const ZRun& r) { return ZRun{std::max(r.k0, z0), std::min(r.k1, z1)}; };
     const bool anyTone = P.anyTone;
@@ -626,9 +666,15 @@ SurfaceVolume voxelizeSlices(const VoxelizePrelude& prelude, int32_t z0, int32_t
     const int solidSlots = P.solidSlots;
 
     // The blocks whose runs reach the slices asked for, ascending; results[r] is active[r]'s.
+    // With a frontier, also every block that holds an object it covers: the nearest surface
+    // voxel of a slice's voxel may lie in any column of its object.
     std::vector<size_t> active;
-    for (size_t b = 0; b < blocks.size(); ++b)
-        if (P.blockZ[b].second > z0 && P.blockZ[b].first < z1) active.push_back(b);
+    for (size_t b = 0; b < blocks.size(); ++b) {
+        bool wanted = P.blockZ[b].second > z0 && P.blockZ[b].first < z1;
+        for (auto [it, end] = P.objectsOf(b); !wanted && !beyond.empty() && it != end; ++it)
+            wanted = isBeyond(*it);
+        if (wanted) active.push_back(b);
+    }
     std::vector<BlockResult> results(active.size());
     {
         StageTimer timer("surface");
@@ -652,6 +698,13 @@ SurfaceVolume voxelizeSlices(const VoxelizePrelude& prelude, int32_t z0, int32_t
                 std::vector<std::vector<ValueRun<bool>>> solidCols(size_t(solidSlots) *
                                                                    kLeaf * kLeaf);
                 std::vector<SurfaceVoxel> surfaceVoxels;
+                // The frontier's remembered voxels of this block (sorted), what it will
+                // remember after this window, and the remembered RGBA used now.
+                using MemoEntry = SliceFrontier::Memo::Entry;
+                std::vector<MemoEntry>* memo =
+                    frontier ? &frontier->memo().byBlock[b] : nullptr;
+                std::vector<MemoEntry> remember;
+                std::vector<glm::vec4> presetRgba;
                 for (int c = 0; c < kLeaf * kLeaf; ++c) {
                     const int32_t i = bi * kLeaf + (c >> 3), j = bj * kLeaf + (c & 7);
                     if (i >= grid.dims.x || j >= grid.dims.y) continue;
@@ -671,11 +724,43 @@ SurfaceVolume voxelizeSlices(const VoxelizePrelude& prelude, int32_t z0, int32_t
                             if (w.k0 < w.k1) ownerCols[c].push_back({w.k0, w.k1, int32_t(o + 1)});
                         }
                         subtract(owned, interior(), rest);
+                        // Beyond the window (a frontier's object): the column's nearest surface
+                        // voxel below z0 (zb) and at or above z1 (za), and its last below the
+                        // next window's start (zn), remembered with za when coloured now.
+                        int32_t zb = INT32_MIN, za = INT32_MAX, zn = INT32_MIN;
+                        const bool far = isBeyond(o);
+                        if (far)
+                            for (const ZRun& r : rest) {
+                                if (r.k0 < z0) zb = std::min(r.k1, z0) - 1;
+                                if (r.k0 < nextZ0) zn = std::min(r.k1, nextZ0) - 1;
+                                if (r.k1 > z1 && za == INT32_MAX) za = std::max(r.k0, z1);
+                            }
+                        auto rememberSlot = [&](int32_t z) {
+                            remember.push_back({z, uint32_t(o), uint32_t(c), glm::vec4(0.0f)});
+                            return uint32_t(remember.size() - 1);
+                        };
+                        auto addBeyond = [&](int32_t z) {
+                            SurfaceVoxel v{openvdb::Coord(i, j, z), int32_t(o)};
+                            const MemoEntry key{z, uint32_t(o), uint32_t(c), glm::vec4(0.0f)};
+                            const auto hit = std::lower_bound(memo->begin(), memo->end(), key);
+                            if (hit != memo->end() && !(key < *hit)) {
+                                v.preset = uint32_t(presetRgba.size());
+                                presetRgba.push_back(hit->rgba);
+                            }
+                            if (z == za || z == zn) v.memoSlot = rememberSlot(z);
+                            surfaceVoxels.push_back(v);
+                            ownerCols[c].push_back({z, z + 1, int32_t(o + 1)});
+                        };
+                        if (zb != INT32_MIN) addBeyond(zb);
                         for (const ZRun& r : rest) {
                             const ZRun w = clipped(r);
-                            for (int32_t z = w.k0; z < w.k1; ++z)
+                            for (int32_t z = w.k0; z < w.k1; ++z) {
                                 surfaceVoxels.push_back({openvdb::Coord(i, j, z), int32_t(o)});
+                                if (far && z == zn)
+                                    surfaceVoxels.back().memoSlot = rememberSlot(z);
+                            }
                         }
+                        if (za != INT32_MAX) addBeyond(za);
                     });
                     std::sort(ownerCols[c].begin(), ownerCols[c].end(),
                               [](const auto& x, const auto& y) { return x.k0 < y.k0; });
@@ -697,9 +782,12 @@ SurfaceVolume voxelizeSlices(const VoxelizePrelude& prelude, int32_t z0, int32_t
 
                 // RGBA of the nearest surface point, per object and 8³ chunk: the candidate
                 // triangles of a chunk are few, and any closer than the reach bound can win.
+                // Voxels whose RGBA a frontier remembers form groups of their own.
+                auto known = [](const SurfaceVoxel& v) { return v.preset != UINT32_MAX; };
                 std::stable_sort(surfaceVoxels.begin(), surfaceVoxels.end(),
-                                 [](const SurfaceVoxel& x, const SurfaceVoxel& y) {
+                                 [&](const SurfaceVoxel& x, const SurfaceVoxel& y) {
                                      if (x.object != y.object) return x.object < y.object;
+                                     if (known(x) != known(y)) return known(y);
                                      return x.ijk.z() / kLeaf < y.ijk.z() / kLeaf;
                                  });
                 std::vector<glm::vec4> rgba(surfaceVoxels.size());
@@ -707,8 +795,17 @@ SurfaceVolume voxelizeSlices(const VoxelizePrelude& prelude, int32_t z0, int32_t
                     size_t e = s;
                     const int32_t o = surfaceVoxels[s].object;
                     const int32_t chunk = surfaceVoxels[s].ijk.z() / kLeaf;
+                    if (known(surfaceVoxels[s])) {
+                        for (; e < surfaceVoxels.size() && surfaceVoxels[e].object == o &&
+                               known(surfaceVoxels[e]);
+                             ++e)
+                            rgba[e] = presetRgba[surfaceVoxels[e].preset];
+                        s = e;
+                        continue;
+                    }
                     detail::Box box;
                     while (e < surfaceVoxels.size() && surfaceVoxels[e].object == o &&
+                           !known(surfaceVoxels[e]) &&
                            surfaceVoxels[e].ijk.z() / kLeaf == chunk) {
                         const openvdb::Coord& q = surfaceVoxels[e].ijk;
                         box.extend(printLo + (glm::dvec3(q.x(), q.y(), q.z()) + 0.5) * vs);
@@ -813,6 +910,20 @@ SurfaceVolume voxelizeSlices(const VoxelizePrelude& prelude, int32_t z0, int32_t
                     s = e;
                 }
 
+                if (memo) {
+                    uint64_t beyondCount = 0;
+                    for (size_t v = 0; v < surfaceVoxels.size(); ++v) {
+                        const SurfaceVoxel& sv = surfaceVoxels[v];
+                        if (sv.memoSlot != UINT32_MAX) remember[sv.memoSlot].rgba = rgba[v];
+                        const int32_t z = sv.ijk.z();
+                        if (z < z0 || z >= z1) ++beyondCount;
+                    }
+                    beyondVoxels += beyondCount;
+                    beyondRemembered += presetRgba.size();
+                    std::sort(remember.begin(), remember.end());
+                    *memo = std::move(remember);
+                }
+
                 // Surface, colour and alpha leaves, one per 8³ chunk that holds surface voxels.
                 std::vector<std::pair<int32_t, size_t>> chunkOf; // (chunk z, voxel index)
                 chunkOf.reserve(surfaceVoxels.size());
@@ -865,6 +976,11 @@ SurfaceVolume voxelizeSlices(const VoxelizePrelude& prelude, int32_t z0, int32_t
                 progress.advance();
             }
         });
+    }
+
+    if (frontier) {
+        frontier->lastVoxels = beyondVoxels.load();
+        frontier->lastRemembered = beyondRemembered.load();
     }
 
     SurfaceVolume out;

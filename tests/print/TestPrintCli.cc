@@ -163,10 +163,9 @@ TEST(PrintCli, AnObjectWithoutSurfaceVoxelsKeepsItsVoxels) {
     }
 }
 
-// A held object (its shader's α varies) inside a banded one, owning only middle slices: the
-// held stream starts and ends there, and bands are cut at both ends (their payloads follow
-// the held ones only where the held stream is open).
-TEST(PrintCli, LayersEqualTheChainedToolsWhereAHeldObjectStartsAndEnds) {
+// An object whose tones vary (its shader's α varies) inside one of a known tone, owning only
+// middle slices: its bands carry its frontier from where it starts to where it ends.
+TEST(PrintCli, LayersEqualTheChainedToolsWhereAVaryingObjectStartsAndEnds) {
     CliSandbox box;
     box.write("core.obj", objText(boxMesh({-1, -1, -5}, {1, 1, 5})));
     box.write("ball.obj", objText(icosphereMesh(3, 0.6, {0.1, 0, 1.2})));
@@ -179,8 +178,33 @@ TEST(PrintCli, LayersEqualTheChainedToolsWhereAHeldObjectStartsAndEnds) {
     expectPrintEqualsTheChain(box);
     const CliResult v = box.run({"print", "scene.json", "--seed", "7", "-v", "-o", "v/"}, 300);
     ASSERT_TRUE(v.exited && v.exitCode == 0) << v.describe();
-    EXPECT_TRUE(contains(v.err, "held whole from slice")) << v.err; // not from slice 0
-    EXPECT_FALSE(contains(v.err, "held whole from slice 0 ")) << v.err;
+    EXPECT_TRUE(contains(v.err, "1 of them with their nearest surface voxels beyond the band"))
+        << v.err;
+}
+
+// A wide, flat slab whose α runs from 1 at its bottom to 0 at its top (so its deep voxels'
+// white → clear thresholds differ): deep in its middle, the nearest surface voxel is its top or
+// bottom, up to 150 slices away, beyond the band's reach. The bands' frontiers must give those
+// voxels the same nearest surface voxel as the chain's one stream over the whole surface, in
+// a whole run and in a shard.
+TEST(PrintCli, LayersEqualTheChainedToolsWhereTheNearestSurfaceIsBeyondTheBand) {
+    CliSandbox box;
+    box.write("slab.obj", objText(boxMesh({-6, -6, -4}, {6, 6, 4})));
+    box.write("scene.json",
+              "{\"size\": 12, \"objects\": ["
+              "{\"mesh\": \"slab.obj\", \"rgba\": [0.3, 0.6, 0.8, 1], "
+              "\"shader\": {\"type\": \"gradient\", \"axis\": \"z\", \"from\": 0, "
+              "\"to\": 1, \"alpha_from\": 1, \"alpha_to\": 0}}]}");
+    expectPrintEqualsTheChain(box);
+    const CliResult shard =
+        box.run({"print", "scene.json", "--seed", "7", "--slices", "140:160", "-o", "shard/"}, 300);
+    ASSERT_TRUE(shard.exited && shard.exitCode == 0) << shard.describe();
+    const auto whole = jobFiles(box, "print"), part = jobFiles(box, "shard");
+    for (int layer = 140; layer < 160; ++layer) {
+        const std::string name = "slice_" + std::to_string(layer) + ".png";
+        ASSERT_TRUE(part.count(name) && whole.count(name)) << name;
+        EXPECT_TRUE(part.at(name) == whole.at(name)) << name << " differs in the shard";
+    }
 }
 
 TEST(PrintCli, ShardsAndThreadCountsGiveTheSameLayers) {

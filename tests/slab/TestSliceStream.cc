@@ -823,3 +823,56 @@ TEST(SliceStream, CompactVolumeGivesTheGridsValues) {
         EXPECT_FALSE(std::filesystem::exists(tempVdb("compact")));
     }
 }
+
+// metamer print streams every object in bands; an object whose deep voxels need their exact
+// nearest surface voxel gets the band's frontier (voxelizeSlices). A stream over a window of
+// slices and its frontier gives the whole stream's slices: the same owners, the same distances
+// bit for bit and the same nearest surface voxels, at every depth (no cap).
+TEST(SliceStream, AWindowWithItsFrontierGivesTheWholeStreamsSlices) {
+    for (uint32_t seed : {2u, 3u, 5u}) {
+        SCOPED_TRACE("seed " + std::to_string(seed));
+        std::vector<VoxelizeObject> objects = randomScene(seed);
+        VoxelizeSettings settings;
+        settings.voxelSize = kVoxel;
+        TextureSampler textures;
+        std::vector<VoxelizeObject> copy = objects;
+        const SurfaceVolume whole = voxelize(copy, settings, textures);
+        SliceStream full(whole);
+        std::vector<Slice> expected;
+        for (Slice s; full.next(s);) expected.push_back(s);
+        const auto prelude = prepareVoxelization(objects, settings, textures);
+        const int32_t D = whole.dims.z;
+        SliceFrontier frontier(std::vector<char>(objects.size(), 1));
+        uint64_t beyond = 0;
+        for (const auto& [z0, z1] : {std::pair<int32_t, int32_t>{0, D / 4},
+                                     {D / 4, D / 2}, {D / 2, D / 2 + 3}, {D / 2 + 3, D}}) {
+            frontier.nextZ0 = z1;
+            const SurfaceVolume part = voxelizeSlices(*prelude, z0, z1, {}, &frontier);
+            beyond += frontier.lastVoxels;
+            SliceStreamOptions range;
+            range.zBegin = z0;
+            range.zEnd = z1;
+            SliceStream stream(part, range);
+            const PayloadTable& table = stream.payloads();
+            const PayloadTable& wholeTable = full.payloads();
+            int32_t z = z0;
+            for (Slice s; stream.next(s); ++z) {
+                const Slice& e = expected[size_t(z)];
+                ASSERT_EQ(s.z, e.z);
+                uint64_t differ = 0;
+                for (size_t i = 0; i < s.object.size(); ++i) {
+                    const bool samePayload =
+                        s.payload[i] == kNoPayload
+                            ? e.payload[i] == kNoPayload
+                            : e.payload[i] != kNoPayload &&
+                                  table.voxel[s.payload[i]] == wholeTable.voxel[e.payload[i]];
+                    differ += s.object[i] != e.object[i] || !samePayload ||
+                              std::memcmp(&s.distance[i], &e.distance[i], 4) != 0;
+                }
+                EXPECT_EQ(differ, 0u) << "slice " << z;
+            }
+            EXPECT_EQ(z, z1);
+        }
+        EXPECT_GT(beyond, 0u);
+    }
+}

@@ -17,7 +17,10 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <random>
+#include <set>
+#include <tuple>
 
 using namespace metamer;
 using namespace metamer::test;
@@ -475,5 +478,81 @@ TEST(Voxelize, SlicesOfAVoxelizationAreTheWholeOneClipped) {
         ASSERT_EQ(part.objects.size(), 2u);
         EXPECT_EQ(part.objects[0].surfaceVoxels, whole.objects[0].surfaceVoxels);
         EXPECT_EQ(part.objects[1].boundaryShared, whole.objects[1].boundaryShared);
+    }
+}
+
+// A frontier adds, per column and covered object, the nearest surface voxel below the window
+// and the nearest at or above its end — found here by brute force from the whole volume —
+// with the whole volume's colours and owners, also where it remembers them from the windows
+// before (which it must do for some).
+TEST(Voxelize, AFrontierAddsEachColumnsNearestSurfaceVoxelsBeyondTheWindow) {
+    std::vector<VoxelizeObject> objects = {
+        object("shell", makeBox({0, 0, 0}, {1, 1, 1})),
+        object("core", makeSphere({0.5, 0.45, 0.55}, 0.3, 3))};
+    objects[0].rgba = glm::vec4(0.2f, 0.4f, 0.6f, 0.5f);
+    objects[1].mesh.vertexColors.assign(objects[1].mesh.positions.size(),
+                                       glm::vec4(0.9f, 0.1f, 0.3f, 1));
+    for (size_t i = 0; i < objects[1].mesh.positions.size(); ++i)
+        objects[1].mesh.vertexColors[i].g = float(objects[1].mesh.positions[i].z);
+    VoxelizeSettings settings;
+    settings.voxelSize = glm::dvec3(0.02, 0.025, 0.015);
+    TextureSampler textures;
+    std::vector<VoxelizeObject> copy = objects;
+    const SurfaceVolume whole = voxelize(copy, settings, textures);
+    const auto prelude = prepareVoxelization(objects, settings, textures);
+    const int32_t D = whole.dims.z;
+    // Surface z per (column, object ID), ascending.
+    std::map<std::tuple<int32_t, int32_t, int32_t>, std::vector<int32_t>> columns;
+    for (auto it = whole.surface->cbeginValueOn(); it; ++it) {
+        const openvdb::Coord q = it.getCoord();
+        columns[{q.x(), q.y(), whole.object->tree().getValue(q)}].push_back(q.z());
+    }
+    for (auto& [key, zs] : columns) std::sort(zs.begin(), zs.end());
+    const std::vector<char> include = {1, 1};
+    for (const std::vector<char> covered : {std::vector<char>{0, 1}, std::vector<char>{1, 1}}) {
+        SliceFrontier frontier(covered);
+        uint64_t remembered = 0;
+        // Windows moving up the print as print's bands do (overlapping by 2 × 4 slices), and
+        // one that jumps back, which what is remembered must not spoil.
+        const std::pair<int32_t, int32_t> windows[] = {
+            {0, 14}, {6, 26}, {18, 38}, {30, 50}, {42, D}, {10, 20}};
+        for (size_t k = 0; k < std::size(windows); ++k) {
+            const auto [z0, z1] = windows[k];
+            frontier.nextZ0 = k + 1 < std::size(windows) ? windows[k + 1].first : INT32_MAX;
+            const SurfaceVolume part = voxelizeSlices(*prelude, z0, z1, include, &frontier);
+            remembered += frontier.lastRemembered;
+            std::set<std::tuple<int32_t, int32_t, int32_t>> expected;
+            for (const auto& [key, zs] : columns) {
+                const auto [x, y, id] = key;
+                if (!covered[size_t(id - 1)]) continue;
+                const auto above = std::lower_bound(zs.begin(), zs.end(), z1);
+                if (above != zs.end()) expected.insert({x, y, *above});
+                const auto below = std::lower_bound(zs.begin(), zs.end(), z0);
+                if (below != zs.begin()) expected.insert({x, y, *(below - 1)});
+            }
+            std::set<std::tuple<int32_t, int32_t, int32_t>> got;
+            uint64_t differ = 0;
+            for (auto it = part.surface->cbeginValueOn(); it; ++it) {
+                const openvdb::Coord q = it.getCoord();
+                differ += part.color->tree().getValue(q) != whole.color->tree().getValue(q) ||
+                          part.alpha->tree().getValue(q) != whole.alpha->tree().getValue(q) ||
+                          part.object->tree().getValue(q) != whole.object->tree().getValue(q);
+                if (q.z() < z0 || q.z() >= z1) got.insert({q.x(), q.y(), q.z()});
+            }
+            EXPECT_FALSE(expected.empty()) << z0 << ":" << z1;
+            EXPECT_TRUE(got == expected) << z0 << ":" << z1 << ": " << got.size() << " beyond, "
+                                         << expected.size() << " expected";
+            EXPECT_EQ(frontier.lastVoxels, uint64_t(expected.size()));
+            EXPECT_EQ(differ, 0u) << z0 << ":" << z1;
+            // Beyond the window the volume holds the frontier's voxels, nothing else of theirs.
+            uint64_t strayOwners = 0;
+            for (auto it = part.object->cbeginValueOn(); it; ++it) {
+                const openvdb::Coord q = it.getCoord();
+                if (q.z() >= z0 && q.z() < z1) continue;
+                strayOwners += it.isVoxelValue() ? !got.count({q.x(), q.y(), q.z()}) : 1;
+            }
+            EXPECT_EQ(strayOwners, 0u) << z0 << ":" << z1;
+        }
+        EXPECT_GT(remembered, 0u) << "no window reused a remembered RGBA";
     }
 }

@@ -69,10 +69,6 @@ struct SliceStreamOptions {
     /// Fill the payload table's RGBA. metamer print turns a compact volume's SurfaceRgba into
     /// tones itself and keeps no RGBA column (16 B per surface voxel).
     bool payloadRgba = true;
-    /// Added to every payload index the slices carry (the stream's own table stays indexed
-    /// from 0): for a caller that looks several streams' payloads up in one table of its own,
-    /// this stream's entries from payloadBase on.
-    uint32_t payloadBase = 0;
     /// An earlier stream's working memory to reuse (from releaseBuffers; ignored unless it has
     /// this stream's width and height). The results do not depend on it.
     std::shared_ptr<SliceStreamBuffers> buffers;
@@ -119,12 +115,11 @@ public:
     /// within capMm of the object's surface, which the halftoner needs exactly (below
     /// d_near); a caller that gives P only where every payload of the object halftones deep
     /// voxels alike (one γ) gets the same material slices as without the cap.
-    /// P is in the slices' index space (payloadBase added). It may also lie past the stream's
-    /// own entries (≥ payloadBase + payloads().size()): an entry of the caller's table that
-    /// stands for the object, for an object with no surface voxel in the stream's table.
+    /// P may also lie past the stream's own entries (≥ payloads().size()): an entry of the
+    /// caller's table that stands for the object, for an object with no surface voxel in the
+    /// stream's table.
     /// @throw Error if called after next(), or if P is one of the stream's own entries but not
-    /// a surface voxel of its object, or lies below payloadBase; UsageError if capMm is not
-    /// positive.
+    /// a surface voxel of its object; UsageError if capMm is not positive.
     void setDistanceCap(double capMm, const std::vector<uint32_t>& capPayloadOfId);
 
     /// Fills out with the next slice; returns false after the last one. out's buffers are

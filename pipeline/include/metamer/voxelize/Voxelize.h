@@ -29,6 +29,7 @@
 namespace metamer {
 
 class TextureSampler;
+class SliceFrontier;
 
 /// One object to voxelize: a mesh in mm (world coordinates) and how to colour it.
 struct VoxelizeObject {
@@ -110,7 +111,7 @@ private:
                                                                 const VoxelizeSettings&,
                                                                 TextureSampler&);
     friend SurfaceVolume voxelizeSlices(const VoxelizePrelude&, int32_t, int32_t,
-                                        const std::vector<char>&);
+                                        const std::vector<char>&, SliceFrontier*);
 };
 
 /// Everything of voxelize() before the first surface voxel: repair, classification, priority,
@@ -120,6 +121,40 @@ std::unique_ptr<VoxelizePrelude> prepareVoxelization(std::vector<VoxelizeObject>
                                                      const VoxelizeSettings& settings,
                                                      TextureSampler& textures);
 
+/// The surface voxels beyond a window that its slices need for exact nearest surface voxels
+/// everywhere, not only near the surface (docs/banded-stream.md): for each object it names and
+/// each column where that object has surface voxels outside the window, the nearest one below
+/// the window and the nearest one at or above its end. The distance transform's first pass
+/// along z sees, in every column, only the surface voxel nearest to the slice, and for a slice
+/// of the window that is one of the window's or one of these two.
+///
+/// It also remembers, between windows that move up the print, the RGBA of such voxels (and of
+/// the window's last surface voxel below nextZ0 in each column), so that a voxel beyond many
+/// windows is coloured once, not once per window. The memory is O(columns the objects cover).
+/// Results never depend on what it remembers: a voxel's RGBA depends on the voxel alone.
+class SliceFrontier {
+public:
+    /// objects: by ID − 1, nonzero for the objects to cover (they must also be included).
+    explicit SliceFrontier(std::vector<char> objects);
+    ~SliceFrontier();
+    SliceFrontier(const SliceFrontier&) = delete;
+    SliceFrontier& operator=(const SliceFrontier&) = delete;
+
+    /// Where the next window will start; what is remembered is chosen for it.
+    int32_t nextZ0 = INT32_MAX;
+    /// Surface voxels beyond the window in the last voxelizeSlices, and how many of them had
+    /// their RGBA remembered (for the run report).
+    uint64_t lastVoxels = 0, lastRemembered = 0;
+
+    const std::vector<char>& objects() const { return mObjects; }
+    struct Memo;
+    Memo& memo() const { return *mMemo; }
+
+private:
+    std::vector<char> mObjects;
+    std::unique_ptr<Memo> mMemo;
+};
+
 /// The surface volume of slices [z0, z1) only (clamped to the print), of the objects whose
 /// entry in include (indexed by ID − 1) is nonzero, or of all when include is empty: the
 /// surface voxels, their RGBA (and raw tones), the owner runs or object grid and the solid
@@ -127,8 +162,14 @@ std::unique_ptr<VoxelizePrelude> prepareVoxelization(std::vector<VoxelizeObject>
 /// elsewhere. The volume's dims, transform and object table are the whole print's. A caller
 /// that needs every voxel of the slices [a, b) of some object and every surface voxel within
 /// r slices of them asks for [a − r, b + r).
+///
+/// With a frontier, the volume also holds the frontier's voxels beyond [z0, z1) for the
+/// objects it covers: surface voxels with their RGBA and one-voxel owner runs (no solid
+/// voxels). A stream of slices [z0, z1) of this volume then gives those objects the exact
+/// distance and nearest surface voxel that the whole volume gives, at every depth.
 SurfaceVolume voxelizeSlices(const VoxelizePrelude& prelude, int32_t z0, int32_t z1,
-                             const std::vector<char>& include = {});
+                             const std::vector<char>& include = {},
+                             SliceFrontier* frontier = nullptr);
 
 /// The RGBA every surface voxel of obj gets whatever its mesh holds (a scene rgba, with its
 /// alpha, and no shader), exactly as voxelize() stores it; nullopt where it depends on the
