@@ -25,8 +25,11 @@ find_package(PkgConfig REQUIRED)
 # OpenImageIO's CMake config points at OpenCV headers; its pkg-config module does not.
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
 pkg_check_modules(LCMS2 REQUIRED IMPORTED_TARGET lcms2)
-# GrabCAD .gcvf jobs are zip archives.
+# GrabCAD .gcvf jobs are zip archives: read with libzip, written as a stream with minizip
+# (export/GcvfZip.h says why). Only minizip's library is linked: its pkg-config include folder
+# holds a zip.h of its own, which would hide libzip's; the code includes <minizip/zip.h>.
 pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
+pkg_check_modules(MINIZIP REQUIRED minizip)
 # The metamer command's allocator (vdbtools/Allocator.cc says why).
 pkg_check_modules(JEMALLOC REQUIRED IMPORTED_TARGET jemalloc)
 # PNG chunk CRCs.

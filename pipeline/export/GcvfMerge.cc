@@ -3,10 +3,13 @@
 // copied in order, ConfigFile.xml and manifest.json from the summed voxel counts.
 #include "GcvfZip.h"
 
+#include <zip.h>
 #include <metamer/core/AtomicOutput.h>
 #include <metamer/core/Error.h>
 #include <metamer/export/GcvfMerge.h>
 #include <metamer/export/GcvfWriter.h>
+
+#include <zip.h>
 
 #include <algorithm>
 #include <filesystem>
@@ -266,18 +269,17 @@ GcvfMergeResult mergeGcvf(const std::vector<std::string>& paths, const std::stri
         if (fs::is_directory(output))
             throw InputError("merge: " + output + " is a folder; a .gcvf output must be a file");
         AtomicOutput out(output);
+        // The same archive as a single run writes (GcvfWriter): the layers in order, then
+        // ConfigFile.xml and manifest.json.
         detail::GcvfZip archive(out.tempPath(), "merge " + output);
-        archive.addBuffer("ConfigFile.xml", config.data(), config.size());
         for (const auto& p : parts)
             for (int32_t k = p->layerBegin; k < p->layerEnd; ++k) {
                 const std::string name = gcvfLayerFileName(k);
-                if (p->zip)
-                    archive.addEntry(name, p->zip,
-                                     zip_uint64_t(zip_name_locate(p->zip, name.c_str(), 0)));
-                else
-                    archive.addFile(name, (fs::path(p->path) / name).string());
+                const std::string bytes = p->read(name);
+                archive.add(name, bytes.data(), bytes.size());
             }
-        archive.addBuffer("manifest.json", manifest.data(), manifest.size());
+        archive.add("ConfigFile.xml", config.data(), config.size());
+        archive.add("manifest.json", manifest.data(), manifest.size());
         archive.close();
         out.commit();
     } else {

@@ -1,5 +1,5 @@
 // GrabCAD Voxel Print jobs: plan (resampling, padding), per-slice colouring and PNG encoding,
-// ConfigFile.xml / manifest.json, and the zip container (libzip).
+// ConfigFile.xml / manifest.json, and the zip container written as layers come (GcvfZip).
 #include "GcvfZip.h"
 #include "MaterialBackends.h"
 #include "Png.h"
@@ -12,7 +12,8 @@
 
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
-#include <zip.h>
+#include <OpenImageIO/filesystem.h>
+#include <OpenImageIO/imageio.h>
 
 #include <algorithm>
 #include <atomic>
@@ -20,6 +21,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <mutex>
 #include <sstream>
 
@@ -125,8 +127,8 @@ struct GcvfWriter::Impl {
     GcvfPlan plan;               // the whole job's layers
     int32_t sliceBegin = 0;      // info's first slice within the job
     int32_t layerBegin = 0, layerEnd = 0;  // the job's layers this writer writes
-    std::unique_ptr<AtomicOutput> staging;  // the PNG folder (the output itself without zip)
-    std::unique_ptr<AtomicOutput> zipOut;
+    std::unique_ptr<AtomicOutput> staging;  // the folder form: the job's folder
+    std::unique_ptr<AtomicOutput> zipOut;   // the .gcvf form: the archive's file
     std::vector<int32_t> firstLayer, layerCount;  // per input z of info (job layer indices)
     std::vector<uint32_t> table;                  // RGBA per material index, 0 = background
     std::mutex mutex;
@@ -135,13 +137,14 @@ struct GcvfWriter::Impl {
     bool finished = false;
     std::vector<std::vector<uint64_t>> sliceCounts;  // per input z, per material index
     std::vector<uint64_t> totals;
-    // The .gcvf form keeps each layer's PNG bytes in memory, up to options.heldPngBytes in
-    // all, and zips them from there: finish() runs after the last slice, alone on one core,
-    // and writing, reopening and reading back one staging file per layer made it a large
-    // share of the halftone + export time. Past the cap, layers spill to staging files.
-    std::vector<std::vector<uint8_t>> held;  // per output layer; empty: a staging file
-    std::atomic<size_t> heldBytes{0};
-    std::string heldConfig, heldManifest;
+    // The .gcvf form writes each layer into the archive as soon as every layer before it is
+    // in (so that the bytes do not depend on which thread finished first): an encoded layer
+    // waits here, under its first job layer, only until then, and leaves once its last copy
+    // is written.
+    std::unique_ptr<detail::GcvfZip> zip;
+    std::mutex zipMutex;
+    std::map<int32_t, std::vector<uint8_t>> waiting;
+    int32_t nextLayer = 0;  // the next job layer the archive takes
     // The PNG encoder's work buffers, one set per thread, reused for every layer.
     mutable tbb::enumerable_thread_specific<detail::IndexedPngEncoder::Scratch> pngScratch;
 
@@ -157,25 +160,37 @@ struct GcvfWriter::Impl {
     /// Resamples, colours and encodes one input slice (nullptr: an empty layer), counting the
     /// pixels of each material index.
     LayerImage encodeLayer(const uint8_t* material, std::array<uint64_t, 256>& histogram) const;
-    /// Each layer is written by one thread only, so its held slot needs no lock.
     void writeLayerImage(int32_t layer, LayerImage&& image) {
-        if (options.zip && !image.png.empty()) {
-            const size_t bytes = image.png.size();
-            if (heldBytes.fetch_add(bytes) + bytes <= options.heldPngBytes) {
-                held[size_t(layer)] = std::move(image.png);
-                return;
-            }
-            heldBytes.fetch_sub(bytes);
+        if (!options.zip) {
+            const std::string file = stagingFile(layer).string();
+            if (!image.png.empty())
+                detail::writeFileBytes(file, image.png, "export " + path);
+            else
+                detail::writeRgbaPng(file, plan.width, plan.height,
+                                     reinterpret_cast<const uint8_t*>(image.rgba.data()),
+                                     options.pngCompression, "export " + path);
+            return;
         }
-        const std::string file = stagingFile(layer).string();
-        if (!image.png.empty())
-            detail::writeFileBytes(file, image.png, "export " + path);
-        else
-            detail::writeRgbaPng(file, plan.width, plan.height,
-                                 reinterpret_cast<const uint8_t*>(image.rgba.data()),
-                                 options.pngCompression, "export " + path);
+        std::vector<uint8_t> png = !image.png.empty() ? std::move(image.png) : encodeRgba(image);
+        std::lock_guard<std::mutex> lock(zipMutex);
+        waiting[layer] = std::move(png);
+        writeWaiting(layerEnd);
     }
-    /// The folder form needs every layer as its own file; the zip refers to the first copy.
+    /// The zlib levels' PNG in memory (OpenImageIO through an in-memory proxy).
+    std::vector<uint8_t> encodeRgba(const LayerImage& image) const;
+    /// Writes the waiting layers that come next, up to job layer `end` (zipMutex held).
+    void writeWaiting(int32_t end) {
+        while (nextLayer < end) {
+            const int32_t source = layerSourceFile(nextLayer);
+            const auto it = waiting.find(source);
+            if (it == waiting.end()) return;
+            zip->add(gcvfLayerFileName(nextLayer), it->second.data(), it->second.size());
+            ++nextLayer;
+            if (nextLayer >= end || layerSourceFile(nextLayer) != source) waiting.erase(it);
+        }
+    }
+    /// The folder form needs every layer as its own file; the archive writes each copy from
+    /// the first's bytes.
     void copyLayer(int32_t from, int32_t to) const {
         if (options.zip) return;
         fs::copy_file(stagingFile(from), stagingFile(to), fs::copy_options::overwrite_existing);
@@ -186,8 +201,23 @@ struct GcvfWriter::Impl {
                    : plan.modelLayers;
     }
     nlohmann::ordered_json manifest() const;
-    void writeZip() const;
 };
+
+std::vector<uint8_t> GcvfWriter::Impl::encodeRgba(const LayerImage& image) const {
+    const std::string what = "export " + path;
+    OIIO::ImageSpec spec(plan.width, plan.height, 4, OIIO::TypeDesc::UINT8);
+    spec.attribute("oiio:UnassociatedAlpha", 1);
+    spec.attribute("png:compressionLevel", options.pngCompression);
+    spec.attribute("png:filter", 8); // none, as detail::writeRgbaPng (Png.cc says why)
+    std::vector<unsigned char> bytes;
+    OIIO::Filesystem::IOVecOutput proxy(bytes);
+    auto out = OIIO::ImageOutput::create("png");
+    if (!out || !out->set_ioproxy(&proxy) || !out->open("layer.png", spec) ||
+        !out->write_image(OIIO::TypeDesc::UINT8, image.rgba.data()) || !out->close())
+        throw Error(what + ": cannot encode a layer: " +
+                    (out ? out->geterror() : OIIO::geterror()));
+    return std::vector<uint8_t>(bytes.begin(), bytes.end());
+}
 
 GcvfWriter::Impl::LayerImage GcvfWriter::Impl::encodeLayer(
     const uint8_t* material, std::array<uint64_t, 256>& histogram) const {
@@ -272,10 +302,10 @@ GcvfWriter::GcvfWriter(const std::string& path, const MaterialVolumeInfo& info,
     }
     s.received.assign(size_t(D), 0);
     s.sliceCounts.assign(size_t(D), {});
-    if (options.zip) s.held.resize(size_t(s.plan.layers));
+    s.nextLayer = s.layerBegin;
     if (options.zip) {
         s.zipOut = std::make_unique<AtomicOutput>(s.path);
-        s.staging = std::make_unique<AtomicOutput>(s.path + ".layers", /*directory=*/true);
+        s.zip = std::make_unique<detail::GcvfZip>(s.zipOut->tempPath(), "export " + s.path);
     } else {
         s.staging = std::make_unique<AtomicOutput>(s.path, /*directory=*/true);
     }
@@ -360,11 +390,19 @@ void GcvfWriter::finish() {
                                                      s.layerEnd - s.layerBegin,
                                                      s.options.maxMaterialsPerLayer);
     if (s.options.zip) {
-        s.heldConfig = config;
-        s.heldManifest = manifest.dump(2) + "\n";
-        s.writeZip();
+        // Every layer is in the archive now; ConfigFile.xml and manifest.json, which carry
+        // the totals, come last.
+        std::lock_guard<std::mutex> lock(s.zipMutex);
+        s.writeWaiting(s.layerEnd);
+        if (s.nextLayer != s.layerEnd)
+            throw Error("export " + s.path + ": layer " + std::to_string(s.nextLayer) +
+                        " was never encoded");
+        const std::string manifestText = manifest.dump(2) + "\n";
+        s.zip->add("ConfigFile.xml", config.data(), config.size());
+        s.zip->add("manifest.json", manifestText.data(), manifestText.size());
+        s.zip->close();
+        s.zip.reset();
         s.zipOut->commit();
-        s.staging.reset();  // removes the PNG folder
     } else {
         writeText(fs::path(s.staging->tempPath()) / "ConfigFile.xml", config);
         writeText(fs::path(s.staging->tempPath()) / "manifest.json", manifest.dump(2) + "\n");
@@ -471,80 +509,7 @@ nlohmann::ordered_json GcvfWriter::Impl::manifest() const {
     return m;
 }
 
-void GcvfWriter::Impl::writeZip() const {
-    detail::GcvfZip zip(zipOut->tempPath(), "export " + path);
-    const fs::path dir(staging->tempPath());
-    zip.addBuffer("ConfigFile.xml", heldConfig.data(), heldConfig.size());
-    for (int32_t k = layerBegin; k < layerEnd; ++k) {
-        const int32_t source = layerSourceFile(k);
-        const std::vector<uint8_t>& png = held[size_t(source)];
-        if (png.empty())
-            zip.addFile(gcvfLayerFileName(k), (dir / gcvfLayerFileName(source)).string());
-        else
-            zip.addBuffer(gcvfLayerFileName(k), png.data(), png.size());
-    }
-    zip.addBuffer("manifest.json", heldManifest.data(), heldManifest.size());
-    zip.close();
-}
-
 namespace detail {
-
-GcvfZip::GcvfZip(const std::string& path, const std::string& what) : mWhat(what) {
-    int error = 0;
-    mZip = zip_open(path.c_str(), ZIP_CREATE | ZIP_TRUNCATE, &error);
-    if (!mZip) {
-        zip_error_t e;
-        zip_error_init_with_code(&e, error);
-        const std::string msg = zip_error_strerror(&e);
-        zip_error_fini(&e);
-        throw Error(what + ": cannot create " + path + ": " + msg);
-    }
-}
-
-GcvfZip::~GcvfZip() {
-    if (mZip) zip_discard(mZip);
-}
-
-void GcvfZip::fail(const std::string& what) {
-    const std::string msg = what + ": " + zip_strerror(mZip);
-    zip_discard(mZip);
-    mZip = nullptr;
-    throw Error(mWhat + ": " + msg);
-}
-
-void GcvfZip::add(const std::string& name, zip_source_t* src, const std::string& from) {
-    if (!src) fail("cannot read " + from);
-    const zip_int64_t idx = zip_file_add(mZip, name.c_str(), src, ZIP_FL_ENC_UTF_8);
-    if (idx < 0) {
-        zip_source_free(src);
-        fail("cannot add " + name);
-    }
-    // PNGs are deflated already; storing them keeps zipping at disk speed. A fixed time and
-    // mode keep the bytes a function of the content alone.
-    if (zip_set_file_compression(mZip, zip_uint64_t(idx), ZIP_CM_STORE, 0) != 0 ||
-        zip_file_set_mtime(mZip, zip_uint64_t(idx), time_t(946728000) /*2000-01-01 12:00 UTC*/,
-                           0) != 0 ||
-        zip_file_set_external_attributes(mZip, zip_uint64_t(idx), 0, ZIP_OPSYS_UNIX,
-                                         zip_uint32_t(0100644) << 16) != 0)
-        fail("cannot set the attributes of " + name);
-}
-
-void GcvfZip::addBuffer(const std::string& name, const void* bytes, size_t size) {
-    add(name, zip_source_buffer(mZip, bytes, zip_uint64_t(size), 0), name);
-}
-
-void GcvfZip::addFile(const std::string& name, const std::string& file) {
-    add(name, zip_source_file(mZip, file.c_str(), 0, 0), file);
-}
-
-void GcvfZip::addEntry(const std::string& name, zip_t* source, zip_uint64_t index) {
-    add(name, zip_source_zip(mZip, source, index, 0, 0, -1), name);
-}
-
-void GcvfZip::close() {
-    if (zip_close(mZip) != 0) fail("cannot write the archive");
-    mZip = nullptr;
-}
 
 } // namespace detail
 

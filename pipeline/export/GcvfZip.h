@@ -4,7 +4,6 @@
 #pragma once
 
 #include <nlohmann/json.hpp>
-#include <zip.h>
 
 #include <cstdint>
 #include <string>
@@ -12,9 +11,15 @@
 namespace metamer {
 namespace detail {
 
-/// A zip archive being written to path (a temporary: the caller commits it). Entries are
-/// added in the order they will appear; close() writes them, after which the buffers and
-/// source archives given to add*() may go. Without close() the archive is discarded.
+/// A zip archive written as it goes, to path (a temporary: the caller commits it): each entry
+/// goes to the file when it is added, so a job's layers leave memory as they come and nothing
+/// is staged. Entries are stored, in the order they are added, and the central directory at
+/// close() lists them in that order. Without close() the file holds what was added so far and
+/// must be discarded (the caller's temporary output removes it). Not thread-safe.
+///
+/// Written with minizip (Debian's libminizip, zlib's contrib), not libzip: libzip writes an
+/// archive only in zip_close, from sources that must all stay readable until then, so every
+/// layer of a job would wait in memory or in a staging file.
 class GcvfZip {
 public:
     /// what: the output named in messages.
@@ -23,18 +28,15 @@ public:
     GcvfZip(const GcvfZip&) = delete;
     GcvfZip& operator=(const GcvfZip&) = delete;
 
-    /// bytes must stay valid until close().
-    void addBuffer(const std::string& name, const void* bytes, size_t size);
-    void addFile(const std::string& name, const std::string& file);
-    /// Entry index of source (open until close()), its content uncompressed and stored again.
-    void addEntry(const std::string& name, zip_t* source, zip_uint64_t index);
+    /// Writes one entry; bytes may go when it returns. Throws Error (naming the output and
+    /// the entry) if it cannot be written, e.g. on a full disk.
+    void add(const std::string& name, const void* bytes, size_t size);
+    /// Writes the central directory and closes the file, checking both.
     void close();
 
 private:
-    void add(const std::string& name, zip_source_t* src, const std::string& from);
-    [[noreturn]] void fail(const std::string& what);
-    zip_t* mZip = nullptr;
-    std::string mWhat;
+    void* mZip = nullptr; // minizip's zipFile
+    std::string mPath, mWhat;
 };
 
 /// ConfigFile.xml of a job (or of the part holding layers start..start+count−1) from its

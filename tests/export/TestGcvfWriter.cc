@@ -65,10 +65,12 @@ TEST(GcvfWriter, ZippedJobHasConfigPngsAndCountsOfTheInput) {
     GcvfOptions o;
     exportVolume(d, tmp, "job.gcvf", o);
     const std::vector<ZipEntry> entries = readZip(tmp / "job.gcvf");
+    // The layers in order, as they were written, then the files that carry the totals.
     ASSERT_EQ(entries.size(), 34u + 2u);
-    EXPECT_EQ(entries.front().name, "ConfigFile.xml");
+    for (int32_t k = 0; k < 34; ++k) EXPECT_EQ(entries[size_t(k)].name, gcvfLayerFileName(k));
+    EXPECT_EQ(entries[34].name, "ConfigFile.xml");
     EXPECT_EQ(entries.back().name, "manifest.json");
-    const std::string& xml = entries.front().bytes;
+    const std::string& xml = entries[34].bytes;
     EXPECT_EQ(xmlValue(xml, "XDpi"), "600");
     EXPECT_EQ(xmlValue(xml, "YDpi"), "300");
     EXPECT_EQ(xmlValue(xml, "SliceThicknessNanoMeter"), "27000");
@@ -98,7 +100,7 @@ TEST(GcvfWriter, ZippedJobHasConfigPngsAndCountsOfTheInput) {
     // Every layer: stored PNG, 8-bit RGBA, 45 × 23, ≤ 6 colours besides the background, and
     // pixel (c, r) = colour of voxel (c, H − 1 − r, k).
     for (int32_t k = 0; k < 34; ++k) {
-        const ZipEntry& e = entries[size_t(k) + 1];
+        const ZipEntry& e = entries[size_t(k)];
         ASSERT_EQ(e.name, "slice_" + std::to_string(k) + ".png");
         EXPECT_EQ(e.method, ZIP_CM_STORE);
         EXPECT_EQ(pngBitDepthAndColorType(e.bytes), std::make_pair(8, 6));
@@ -198,14 +200,16 @@ TEST(GcvfWriter, FourteenMicronLayersRepeatEachSliceByItsThickness) {
     const std::vector<ZipEntry> e = readZip(tmp / "job.gcvf");
     const int L = int(std::lround(40 * 27.0 / 14.0));  // 77 layers
     ASSERT_EQ(e.size(), size_t(L) + 2);
-    EXPECT_EQ(xmlValue(e.front().bytes, "SliceThicknessNanoMeter"), "14000");
-    EXPECT_EQ(xmlValue(e.front().bytes, "NumberOfSlices"), std::to_string(L));
+    ASSERT_EQ(e[size_t(L)].name, "ConfigFile.xml");
+    EXPECT_EQ(xmlValue(e[size_t(L)].bytes, "SliceThicknessNanoMeter"), "14000");
+    EXPECT_EQ(xmlValue(e[size_t(L)].bytes, "NumberOfSlices"), std::to_string(L));
     std::vector<int> repeats(40, 0);
     for (int k = 0; k < L; ++k) {
         const int32_t z = nearestSource(k, 0.014, 0.027, 40);
         ++repeats[size_t(z)];
         const efs::path png = tmp / "layer.png";
-        std::ofstream(png, std::ios::binary) << e[size_t(k) + 1].bytes;
+        ASSERT_EQ(e[size_t(k)].name, gcvfLayerFileName(k));
+        std::ofstream(png, std::ios::binary) << e[size_t(k)].bytes;
         const RgbaImage img = readImage(png);
         for (int r = 0; r < 7; ++r)
             for (int c = 0; c < 9; ++c)
@@ -260,11 +264,12 @@ TEST(GcvfWriter, StreamedSlicesMustAllArrive) {
     EXPECT_TRUE(tmp.list().empty());
 }
 
-// The zip takes layer PNGs held in memory up to GcvfOptions::heldPngBytes and the rest from
-// staging files: the archive must not depend on where each layer waited. 14 µm layers repeat
-// input slices and the short job gets padding layers, so repeated and padding entries are
-// covered too; the folder form (always files) gives the oracle for every entry's bytes.
-TEST(GcvfWriter, ArchiveBytesDoNotDependOnHeldMemory) {
+// A .gcvf is written as a stream: each layer enters the archive once the layers before it
+// are in, so the archive grows while slices come and no staging folder exists; slices handed
+// in any order give the same bytes. 14 µm layers repeat input slices and the short job gets
+// padding layers, so repeated and padding entries are covered too; the folder form gives the
+// oracle for every entry's bytes.
+TEST(GcvfWriter, ArchiveIsWrittenAsTheSlicesComeInLayerOrder) {
     const DenseMaterials d = randomMaterials({21, 13, 12}, kJ750Voxel, 23, /*maxMaterial=*/6);
     TempDir tmp;
     GcvfOptions o;
@@ -272,28 +277,46 @@ TEST(GcvfWriter, ArchiveBytesDoNotDependOnHeldMemory) {
     GcvfOptions folder = o;
     folder.zip = false;
     exportVolume(d, tmp, "folder", folder);
-    exportVolume(d, tmp, "held.gcvf", o);
-    const std::vector<ZipEntry> entries = readZip(tmp / "held.gcvf");
+    exportVolume(d, tmp, "job.gcvf", o);
+    const std::vector<ZipEntry> entries = readZip(tmp / "job.gcvf");
     ASSERT_EQ(entries.size(), 30u + 2u);
-    EXPECT_EQ(entries.front().name, "ConfigFile.xml");
-    EXPECT_EQ(entries.back().name, "manifest.json");
-    size_t pngBytes = 0;
+    for (size_t k = 0; k < 30; ++k) EXPECT_EQ(entries[k].name, gcvfLayerFileName(int32_t(k)));
+    EXPECT_EQ(entries[30].name, "ConfigFile.xml");
+    EXPECT_EQ(entries[31].name, "manifest.json");
     for (const ZipEntry& e : entries) {
         EXPECT_EQ(e.bytes, fileBytes(tmp / "folder" / e.name)) << e.name;
         EXPECT_EQ(e.method, ZIP_CM_STORE) << e.name;
-        if (e.name.rfind("slice_", 0) == 0) pngBytes += e.bytes.size();
     }
-    // None held (every layer from a staging file) and about half held.
-    o.heldPngBytes = 0;
-    exportVolume(d, tmp, "none.gcvf", o);
-    o.heldPngBytes = pngBytes / 4;  // distinct layers are ~12 of 30 entries: about half
-    exportVolume(d, tmp, "some.gcvf", o);
-    const std::string held = fileBytes(tmp / "held.gcvf");
-    EXPECT_EQ(fileBytes(tmp / "none.gcvf"), held);
-    EXPECT_EQ(fileBytes(tmp / "some.gcvf"), held);
-    // No staging folder is left behind.
-    EXPECT_EQ(tmp.list(), (std::vector<std::string>{"folder", "held.gcvf", "in", "none.gcvf",
-                                                    "some.gcvf"}));
+    // Slices in reverse order, and one at a time with the archive checked in between: its
+    // file grows only once the first slice is in (the layers before a missing one wait), and
+    // then by every layer that can go.
+    const std::string expected = fileBytes(tmp / "job.gcvf");
+    auto partial = [&] {
+        uint64_t bytes = 0;
+        int files = 0;
+        for (const auto& e : efs::directory_iterator(tmp.path()))
+            if (e.path().filename().string().find("reversed.gcvf") != std::string::npos) {
+                ++files;
+                if (e.is_regular_file()) bytes += uint64_t(e.file_size());
+                else ADD_FAILURE() << "a folder beside the output: " << e.path();
+            }
+        EXPECT_EQ(files, 1) << "one temporary archive and nothing else";
+        return bytes;
+    };
+    {
+        GcvfWriter w((tmp / "reversed.gcvf").string(), d.info, o);
+        uint64_t before = partial();
+        for (int32_t z = d.info.dims.z - 1; z >= 1; --z) w.writeSlice(z, d.slice(z));
+        EXPECT_EQ(partial(), before) << "a layer was written before the layers under it";
+        w.writeSlice(0, d.slice(0));
+        const uint64_t written = partial();
+        uint64_t layerBytes = 0;
+        for (size_t k = 0; k < 23; ++k) layerBytes += entries[k].bytes.size();
+        EXPECT_GE(written, before + layerBytes) << "the model layers are not in the archive yet";
+        w.finish();
+    }
+    EXPECT_TRUE(fileBytes(tmp / "reversed.gcvf") == expected);
+    EXPECT_EQ(tmp.list(), (std::vector<std::string>{"folder", "in", "job.gcvf", "reversed.gcvf"}));
 }
 
 TEST(GcvfWriter, RejectsImpossibleOptions) {

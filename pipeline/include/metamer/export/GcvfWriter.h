@@ -55,11 +55,6 @@ struct GcvfOptions {
                                 ///< docs/export.md); 0, 2..9: that zlib level (smaller files
                                 ///< for noisy layers, several times slower)
     std::string commandLine;    ///< recorded in manifest.json
-    /// .gcvf only: layer PNG bytes kept in memory until finish() zips them (the rest go to
-    /// staging files next to the output). The archive's bytes do not depend on it. 64 MiB:
-    /// small jobs zip without a disk round trip; big ones (a 10^10-voxel job writes ~500 MB)
-    /// keep their memory bound.
-    size_t heldPngBytes = size_t(64) << 20;
     /// The job these slices belong to. The writer plans the whole job's layers (resampling in
     /// z included) and writes those whose input slice is one of its own, under their job names
     /// slice_<k>.png; the part holding the job's last slice also writes the padding layers.
@@ -88,10 +83,14 @@ GcvfPlan planGcvf(const MaterialVolumeInfo& info, const GcvfOptions& options);
 /// Writes a GrabCAD Voxel Print job from material slices, streamed: writeSlice may be called
 /// from several threads, for each input z in [0, info.dims.z) exactly once, in any order (the
 /// print stage hands them in ascending z). Each slice is resampled, coloured and encoded to PNG
-/// at once (in the calling thread) into a staging folder beside the output, so memory stays at a
-/// few slices whatever the job size; finish() writes ConfigFile.xml and manifest.json and zips
-/// (PNG entries stored, not deflated again) or renames the folder into place. Nothing that looks
-/// complete exists before finish() returns.
+/// at once (in the calling thread). A .gcvf is written as a stream: each layer goes into the
+/// archive (a temporary file beside the output; PNG entries stored, not deflated again) as
+/// soon as the layers before it are in, so memory stays at a few layers whatever the job size
+/// and each byte is written once; finish() adds ConfigFile.xml and manifest.json (their totals
+/// are known only then, so they come last, in the bytes and in the central directory) and
+/// renames the archive into place. The folder form writes each layer as a file into a
+/// temporary folder that finish() renames. Nothing that looks complete exists before finish()
+/// returns.
 class GcvfWriter {
 public:
     GcvfWriter(const std::string& path, const MaterialVolumeInfo& info,
