@@ -416,7 +416,16 @@ struct SliceFrontier::Memo {
             return std::tie(column, object, z) < std::tie(o.column, o.object, o.z);
         }
     };
-    std::vector<std::vector<Entry>> byBlock; // by the prelude's block index, sorted
+    /// A block's remembered voxels. A block that lies wholly below its window (and below the
+    /// next one's start) remembers exactly each of its columns' highest surface voxel per
+    /// covered object (side −1); one wholly above its window (and above the next one's start),
+    /// each column's lowest (side +1): those are its whole frontier for every later window on
+    /// the same side, which then takes them without walking the block's columns.
+    struct Block {
+        std::vector<Entry> entries; // sorted
+        int side = 0;
+    };
+    std::vector<Block> byBlock; // by the prelude's block index
 };
 
 SliceFrontier::SliceFrontier(std::vector<char> objects)
@@ -701,11 +710,31 @@ SurfaceVolume voxelizeSlices(const VoxelizePrelude& prelude, int32_t z0, int32_t
                 // The frontier's remembered voxels of this block (sorted), what it will
                 // remember after this window, and the remembered RGBA used now.
                 using MemoEntry = SliceFrontier::Memo::Entry;
-                std::vector<MemoEntry>* memo =
+                SliceFrontier::Memo::Block* memoBlock =
                     frontier ? &frontier->memo().byBlock[b] : nullptr;
+                const std::vector<MemoEntry>* memo = memoBlock ? &memoBlock->entries : nullptr;
                 std::vector<MemoEntry> remember;
                 std::vector<glm::vec4> presetRgba;
-                for (int c = 0; c < kLeaf * kLeaf; ++c) {
+                int side = 0;
+                if (memoBlock) {
+                    const auto [first, last] = P.blockZ[b];
+                    side = last <= z0 && nextZ0 >= last ? -1 : first >= z1 && nextZ0 <= first ? 1 : 0;
+                }
+                const bool reuse = side != 0 && memoBlock->side == side;
+                if (reuse) {
+                    // The block's whole frontier, as remembered (see SliceFrontier::Memo::Block).
+                    for (const MemoEntry& e : *memo) {
+                        const int32_t i = bi * kLeaf + int32_t(e.column >> 3);
+                        const int32_t j = bj * kLeaf + int32_t(e.column & 7);
+                        SurfaceVoxel v{openvdb::Coord(i, j, e.z), int32_t(e.object)};
+                        v.preset = uint32_t(presetRgba.size());
+                        presetRgba.push_back(e.rgba);
+                        surfaceVoxels.push_back(v);
+                        ownerCols[e.column].push_back({e.z, e.z + 1, int32_t(e.object + 1)});
+                    }
+                    remember = *memo;
+                }
+                for (int c = 0; c < kLeaf * kLeaf && !reuse; ++c) {
                     const int32_t i = bi * kLeaf + (c >> 3), j = bj * kLeaf + (c & 7);
                     if (i >= grid.dims.x || j >= grid.dims.y) continue;
                     walk(P, b, i, j, [&](size_t o, RunSpan s, const Runs&, const Runs& owned,
@@ -762,9 +791,10 @@ SurfaceVolume voxelizeSlices(const VoxelizePrelude& prelude, int32_t z0, int32_t
                         }
                         if (za != INT32_MAX) addBeyond(za);
                     });
+                }
+                for (int c = 0; c < kLeaf * kLeaf; ++c)
                     std::sort(ownerCols[c].begin(), ownerCols[c].end(),
                               [](const auto& x, const auto& y) { return x.k0 < y.k0; });
-                }
                 if (settings.compact) {
                     for (int c = 0; c < kLeaf * kLeaf; ++c) {
                         for (const auto& r : ownerCols[c]) res.ownerRuns.push_back({r.k0, r.k1, r.value});
@@ -921,7 +951,8 @@ SurfaceVolume voxelizeSlices(const VoxelizePrelude& prelude, int32_t z0, int32_t
                     beyondVoxels += beyondCount;
                     beyondRemembered += presetRgba.size();
                     std::sort(remember.begin(), remember.end());
-                    *memo = std::move(remember);
+                    memoBlock->entries = std::move(remember);
+                    memoBlock->side = side;
                 }
 
                 // Surface, colour and alpha leaves, one per 8³ chunk that holds surface voxels.

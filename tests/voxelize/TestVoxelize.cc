@@ -486,10 +486,24 @@ TEST(Voxelize, SlicesOfAVoxelizationAreTheWholeOneClipped) {
 // with the whole volume's colours and owners, also where it remembers them from the windows
 // before (which it must do for some).
 TEST(Voxelize, AFrontierAddsEachColumnsNearestSurfaceVoxelsBeyondTheWindow) {
-    std::vector<VoxelizeObject> objects = {
-        object("shell", makeBox({0, 0, 0}, {1, 1, 1})),
-        object("core", makeSphere({0.5, 0.45, 0.55}, 0.3, 3))};
-    objects[0].rgba = glm::vec4(0.2f, 0.4f, 0.6f, 0.5f);
+    // A shell with a core (every block meets every window), and two parts apart in z and in
+    // x, y (their blocks lie wholly below or above most windows: the frontier takes their
+    // voxels from what it remembers there without walking their columns).
+    for (int scene = 0; scene < 2; ++scene) {
+    SCOPED_TRACE("scene " + std::to_string(scene));
+    std::vector<VoxelizeObject> objects;
+    if (scene == 0) {
+        objects = {object("shell", makeBox({0, 0, 0}, {1, 1, 1})),
+                   object("core", makeSphere({0.5, 0.45, 0.55}, 0.3, 3))};
+        objects[0].rgba = glm::vec4(0.2f, 0.4f, 0.6f, 0.5f);
+    } else {
+        objects = {object("low", makeSphere({0.25, 0.25, 0.2}, 0.18, 3)),
+                   object("high", makeSphere({0.75, 0.7, 0.8}, 0.18, 3))};
+        objects[0].mesh.vertexColors.assign(objects[0].mesh.positions.size(),
+                                           glm::vec4(0.3f, 0.6f, 0.1f, 0.8f));
+        for (size_t i = 0; i < objects[0].mesh.positions.size(); ++i)
+            objects[0].mesh.vertexColors[i].b = float(objects[0].mesh.positions[i].x);
+    }
     objects[1].mesh.vertexColors.assign(objects[1].mesh.positions.size(),
                                        glm::vec4(0.9f, 0.1f, 0.3f, 1));
     for (size_t i = 0; i < objects[1].mesh.positions.size(); ++i)
@@ -554,5 +568,6 @@ TEST(Voxelize, AFrontierAddsEachColumnsNearestSurfaceVoxelsBeyondTheWindow) {
             EXPECT_EQ(strayOwners, 0u) << z0 << ":" << z1;
         }
         EXPECT_GT(remembered, 0u) << "no window reused a remembered RGBA";
+    }
     }
 }
