@@ -14,6 +14,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <numeric>
 #include <unordered_map>
@@ -24,6 +25,13 @@ namespace {
 
 /// Tones are compared on a 1e-4 grid (CGATS files carry 0..100 with a few decimals).
 int64_t quantise(double t) { return int64_t(std::llround(t * 10000.0)); }
+
+/// A quantised tone (1e-4 units) as a percentage for messages: "0.17", "100".
+std::string percent(int64_t q) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.4g", double(q) / 100.0);
+    return b;
+}
 
 using Key = std::array<int64_t, 5>;
 
@@ -81,56 +89,100 @@ void forEachNode(const std::array<std::vector<double>, 5>& levels, int dims, F&&
 /// a time, the level whose slice of the grid is least covered by measurements (as a fraction,
 /// so dimensions with many candidate values do not dominate), until every node is measured.
 /// The end levels (the smallest and largest value) are never dropped.
+///
+/// The measured nodes of the current grid are counted from the distinct measured tones (a tone
+/// is a node when each of its values is a level still kept), not by visiting the grid's nodes:
+/// scattered data (`metamer chart --random`) start from a product of ~N⁵ candidate nodes, so a
+/// walk over the grid would not end, while the tones are N. Each drop costs O(N · dims).
 std::array<std::vector<double>, 5> detectLevels(const PatchSet& set, int dims,
                                                 const PatchIndex& index) {
-    std::array<std::vector<double>, 5> levels;
+    std::array<std::vector<int64_t>, 5> values; // candidate values per dimension, sorted
     for (int d = 0; d < dims; ++d) {
-        std::vector<int64_t> q;
+        std::vector<int64_t>& q = values[size_t(d)];
         for (const Patch& p : set.patches) q.push_back(quantise(p.tone[size_t(d)]));
         std::sort(q.begin(), q.end());
         q.erase(std::unique(q.begin(), q.end()), q.end());
-        for (int64_t v : q) levels[size_t(d)].push_back(double(v) / 10000.0);
     }
+    // Each distinct tone as its per-dimension value index.
+    std::vector<std::array<uint32_t, 5>> tones;
+    tones.reserve(index.size());
+    for (const auto& entry : index) {
+        std::array<uint32_t, 5> t{};
+        for (int d = 0; d < dims; ++d) {
+            const auto& q = values[size_t(d)];
+            t[size_t(d)] = uint32_t(std::lower_bound(q.begin(), q.end(), entry.first[size_t(d)]) -
+                                    q.begin());
+        }
+        tones.push_back(t);
+    }
+    static const char* names[] = {"C", "M", "Y", "K", "GAMMA"};
+    for (int d = 0; d < dims; ++d)
+        if (values[size_t(d)].size() < 2)
+            throw InputError("profile: " + set.source + ": every patch has " + names[d] + " " +
+                             percent(values[size_t(d)].front()) +
+                             "; the printer model needs at least two levels of each colorant" +
+                             std::string(dims == 5 ? " and of GAMMA" : ""));
+    std::array<std::vector<char>, 5> kept;
+    std::array<size_t, 5> keptCount{};
+    for (int d = 0; d < dims; ++d) {
+        kept[size_t(d)].assign(values[size_t(d)].size(), 1);
+        keptCount[size_t(d)] = values[size_t(d)].size();
+    }
+    std::array<std::vector<size_t>, 5> present;
     for (;;) {
-        std::array<std::vector<size_t>, 5> present;
-        for (int d = 0; d < dims; ++d) present[size_t(d)].assign(levels[size_t(d)].size(), 0);
-        size_t total = 0, totalPresent = 0;
-        forEachNode(levels, dims, [&](const std::array<int, 5>& k) {
-            Key key{};
-            for (int d = 0; d < dims; ++d)
-                key[size_t(d)] = quantise(levels[size_t(d)][size_t(k[size_t(d)])]);
-            ++total;
-            if (!index.count(key)) return;
+        // Node counts in double: the product of candidate levels can pass 2⁶⁴.
+        double total = 1.0;
+        for (int d = 0; d < dims; ++d) total *= double(keptCount[size_t(d)]);
+        for (int d = 0; d < dims; ++d) present[size_t(d)].assign(values[size_t(d)].size(), 0);
+        size_t totalPresent = 0;
+        for (const auto& t : tones) {
+            bool node = true;
+            for (int d = 0; d < dims && node; ++d) node = kept[size_t(d)][t[size_t(d)]] != 0;
+            if (!node) continue;
             ++totalPresent;
-            for (int d = 0; d < dims; ++d) ++present[size_t(d)][size_t(k[size_t(d)])];
-        });
-        if (totalPresent == total) return levels;
+            for (int d = 0; d < dims; ++d) ++present[size_t(d)][t[size_t(d)]];
+        }
+        if (double(totalPresent) == total) break;
         int bestD = -1;
         size_t bestK = 0;
         double bestCoverage = 2.0;
         for (int d = 0; d < dims; ++d) {
-            const double sliceSize = double(total) / double(levels[size_t(d)].size());
-            for (size_t k = 1; k + 1 < levels[size_t(d)].size(); ++k) {
+            const double sliceSize = total / double(keptCount[size_t(d)]);
+            for (size_t k = 1; k + 1 < values[size_t(d)].size(); ++k) {
+                if (!kept[size_t(d)][k]) continue;
                 const double coverage = double(present[size_t(d)][k]) / sliceSize;
                 if (coverage < bestCoverage) bestCoverage = coverage, bestD = d, bestK = k;
             }
         }
         if (bestD < 0) {
-            static const char* names[] = {"C", "M", "Y", "K", "GAMMA"};
             std::string corners;
             for (int d = 0; d < dims; ++d)
                 corners += std::string(d ? ", " : "") + names[d] + " " +
-                           std::to_string(levels[size_t(d)].front() * 100) + "/" +
-                           std::to_string(levels[size_t(d)].back() * 100);
-            throw InputError("profile: " + set.source +
-                             ": the patches hold no complete grid of tonal levels; even the "
-                             "corners (" + corners + ") are not all measured");
+                           percent(values[size_t(d)].front()) + "/" +
+                           percent(values[size_t(d)].back());
+            throw InputError(
+                "profile: " + set.source +
+                ": the patches hold no complete grid of tonal levels; even the corners (" +
+                corners + ") are not all measured (" + std::to_string(totalPresent) + " of " +
+                std::to_string(size_t(total)) +
+                "). The printer model needs measurements on a grid: every combination of a "
+                "few levels per colorant" + std::string(dims == 5 ? " and GAMMA" : "") +
+                ", at least 0 and 100 each, as `metamer chart` writes (scattered patches such "
+                "as `metamer chart --random` are for `metamer profile check`)");
         }
-        levels[size_t(bestD)].erase(levels[size_t(bestD)].begin() + long(bestK));
+        kept[size_t(bestD)][bestK] = 0;
+        --keptCount[size_t(bestD)];
     }
+    std::array<std::vector<double>, 5> levels;
+    for (int d = 0; d < dims; ++d)
+        for (size_t k = 0; k < values[size_t(d)].size(); ++k)
+            if (kept[size_t(d)][k])
+                levels[size_t(d)].push_back(double(values[size_t(d)][k]) / 10000.0);
+    return levels;
 }
 
 double clamp01(double v) { return std::min(1.0, std::max(0.0, v)); }
+
 
 glm::dvec3 powN(const glm::dvec3& v, double inv) {
     return {std::pow(std::max(0.0, v.x), inv), std::pow(std::max(0.0, v.y), inv),
