@@ -33,6 +33,7 @@
 #include <metamer/color/ColorMath.h>
 #include <metamer/color/Profile.h>
 #include <metamer/color/Separator.h>
+#include <metamer/color/VirtualPrinter.h>
 #include <metamer/core/Memory.h>
 
 #include <lcms2.h>
@@ -121,7 +122,7 @@ int main(int argc, char** argv) {
     std::vector<char> exact(size_t(n) * n * n * n, 0);
     {
         size_t candidates = 0;
-        const auto nodes = test::inGamutNodes(model, n, 13, &candidates);
+        const auto nodes = test::inGamutNodes(model, n, 13, &candidates, alphaNodes(link));
         std::vector<double> nodeDE, nodeDA;
         for (const auto& node : nodes) {
             exact[node.index] = 1;
@@ -234,12 +235,14 @@ int main(int argc, char** argv) {
     // interpolates their tones; where the nodes sit on different pieces of the family of tones,
     // that tone gives another colour or α than the halfway input.
     std::printf("halfway between neighbouring in-gamut nodes, through p and h:\n");
+    const std::vector<double> alphas = alphaNodes(link); // the α of each α node
     for (int axis = 0; axis < 4; ++axis) {
-        std::vector<double> mE, mA;
+        std::vector<double> mE, mA, topE; // topE: pairs across the top α cell
         forEachNeighbourPair(axis, [&](const int* c, const int* d) {
             if (!(exact[nodeIndex(c)] && exact[nodeIndex(d)])) return;
             double q[4];
-            for (int k = 0; k < 4; ++k) q[k] = 0.5 * (c[k] + d[k]) / (n - 1);
+            for (int k = 0; k < 3; ++k) q[k] = 0.5 * (c[k] + d[k]) / (n - 1);
+            q[3] = 0.5 * (alphas[size_t(c[3])] + alphas[size_t(d[3])]);
             const glm::dvec3 want{100.0 * q[0], 255.0 * q[1] - 128.0, 255.0 * q[2] - 128.0};
             const ToneValues p = separator.labAlphaToTone(
                 glm::vec4(float(want.x), float(want.y), float(want.z), float(q[3])));
@@ -250,6 +253,7 @@ int main(int argc, char** argv) {
             model.labAlpha(t, lab, alpha);
             mE.push_back(deltaE2000(want, lab));
             mA.push_back(std::abs(alpha - q[3]));
+            if (axis == 3 && d[3] == n - 1) topE.push_back(mE.back());
             if (std::getenv("BENCH_LINK_LIST") && (mE.back() > 3 || mA.back() > 0.05))
             {
                 std::printf("    halfway along %s at (%.2f %.2f %.2f %.4f): dE00 %.2f "
@@ -268,6 +272,63 @@ int main(int argc, char** argv) {
                     "p95 %.4f max %.4f (%zu pairs)\n",
                     inputs[axis], quantile(mE, 0.5), quantile(mE, 0.95), quantile(mE, 1.0),
                     quantile(mA, 0.5), quantile(mA, 0.95), quantile(mA, 1.0), mE.size());
+        if (axis == 3)
+            std::printf("    of which across the top alpha cell (%.4f .. 1, halfway at %.4f): "
+                        "dE00 median %.3f max %.3f (%zu pairs)\n",
+                        alphas[size_t(n - 2)], 0.5 * (alphas[size_t(n - 2)] + 1.0),
+                        quantile(topE, 0.5), quantile(topE, 1.0), topE.size());
+    }
+
+    // α in 8-bit steps (issue 21), as a texture's α channel gives it: for colours across the
+    // gamut (L* 30, 50, 70; a*, b* 0 and ±20), each code 0 … 255 through p and h. The largest
+    // ΔE00 and |Δα| between neighbouring codes, those of the codes at the table's top: against
+    // the colour at code 255 over codes 239 … 254 (255 · 15/16 = 239.06: the top cell of a
+    // uniform 17-node α grid) and the step 254 → 255.
+    if (model.translucent()) {
+        double stepE = 0, stepA = 0, stepEBelow = 0, topAgainstOpaque = 0, lastStep = 0;
+        int stepAt = 0, stepAAt = 0;
+        for (double L : {30.0, 50.0, 70.0})
+            for (const auto& ab : std::vector<std::pair<double, double>>{
+                     {0, 0}, {20, 0}, {-20, 0}, {0, 20}, {0, -20}}) {
+                glm::dvec3 prevLab{0.0}, opaqueLab{0.0};
+                double prevAlpha = 0;
+                {
+                    const ToneValues p = separator.labAlphaToTone(
+                        glm::vec4(float(L), float(ab.first), float(ab.second), 1.0f));
+                    double alpha;
+                    model.labAlpha({p[0], p[1], p[2], p[3], p[4]}, opaqueLab, alpha);
+                }
+                for (int code = 0; code <= 255; ++code) {
+                    const ToneValues p = separator.labAlphaToTone(glm::vec4(
+                        float(L), float(ab.first), float(ab.second), float(code / 255.0)));
+                    Tone t;
+                    for (size_t k = 0; k < 5; ++k) t[k] = p[k];
+                    glm::dvec3 lab;
+                    double alpha;
+                    model.labAlpha(t, lab, alpha);
+                    if (code > 0) {
+                        const double e = deltaE2000(prevLab, lab), a = std::abs(alpha - prevAlpha);
+                        if (e > stepE) stepE = e, stepAt = code;
+                        if (a > stepA) stepA = a, stepAAt = code;
+                        if (code < 255) stepEBelow = std::max(stepEBelow, e);
+                        else lastStep = std::max(lastStep, e);
+                    }
+                    // Against the colour p gives at α = 1 (the gamut-mapped colour where the
+                    // input lies outside the opaque gamut; every α shares it).
+                    const double off = deltaE2000(opaqueLab, lab);
+                    if (code >= 239 && code <= 254) topAgainstOpaque = std::max(topAgainstOpaque, off);
+                    if (std::getenv("BENCH_LINK_LIST") && code >= 239 && off > 2)
+                        std::printf("    alpha code %d at L %.0f a %.0f b %.0f: dE00 %.2f against "
+                                    "alpha 1, gamma %.3f\n",
+                                    code, L, ab.first, ab.second, off, t[4]);
+                    prevLab = lab, prevAlpha = alpha;
+                }
+            }
+        std::printf("alpha in 8-bit steps (15 colours, L* 30/50/70, a*, b* 0/+-20, through p and "
+                    "h): largest step dE00 %.3f (at code %d), |dalpha| %.4f (at code %d); "
+                    "steps below 255: dE00 %.3f; step 254 -> 255: dE00 %.3f; codes 239..254 "
+                    "against code 255's colour: dE00 max %.3f\n",
+                    stepE, stepAt, stepA, stepAAt, stepEBelow, lastStep, topAgainstOpaque);
     }
 
     // Slices of the table at one α (α = 1: the opaque separations; also 0.75 and 0.5), and
@@ -293,10 +354,18 @@ int main(int argc, char** argv) {
             return lab;
         };
         std::vector<Slice> slices;
-        for (int al : {n - 1, 3 * (n - 1) / 4, (n - 1) / 2}) {
+        // The α nodes nearest 1, 0.75 and 0.5 (the α grid need not be uniform).
+        auto nearestAlphaNode = [&](double alpha) {
+            int best = 0;
+            for (int i = 1; i < n; ++i)
+                if (std::abs(alphas[size_t(i)] - alpha) < std::abs(alphas[size_t(best)] - alpha))
+                    best = i;
+            return best;
+        };
+        for (int al : {n - 1, nearestAlphaNode(0.75), nearestAlphaNode(0.5)}) {
             char name[64];
             std::snprintf(name, sizeof name, "alpha = %.4g slice, this table, through h",
-                          double(al) / (n - 1));
+                          alphas[size_t(al)]);
             Slice sl{name, al, std::vector<Tone>(n3), ours};
             for (size_t i = 0; i < n3; ++i)
                 for (size_t k = 0; k < 5; ++k)
@@ -409,6 +478,30 @@ int main(int argc, char** argv) {
         cmsDeleteTransform(toRgb);
         cmsCloseProfile(srgb);
         cmsCloseProfile(lab);
+    }
+
+    // Grey-ramp neutrality (issue 21's black generation): the opaque greys L* 10 … 95 through
+    // the table, media-relative, as the profile's model predicts them and as the virtual
+    // printer prints them (meaningful for profiles made from it, as the default is).
+    {
+        const glm::dvec3 white = link.printer.xyz({0, 0, 0, 0, 0});
+        const GreyRampNeutrality m = greyRampNeutrality(separator, [&](const Tone& t) {
+            const glm::dvec3 lab = xyzToLab(link.printer.xyz(t) * kD50White / white);
+            return std::array<double, 3>{lab.x, lab.y, lab.z};
+        });
+        const VirtualPrinter printer;
+        const auto w = printer.measure({0, 0, 0, 0, 0}).xyz;
+        const glm::dvec3 vpWhite{w[0], w[1], w[2]};
+        const GreyRampNeutrality v = greyRampNeutrality(separator, [&](const Tone& t) {
+            const auto x = printer.measure(t).xyz;
+            const glm::dvec3 lab = xyzToLab(glm::dvec3{x[0], x[1], x[2]} * kD50White / vpWhite);
+            return std::array<double, 3>{lab.x, lab.y, lab.z};
+        });
+        std::printf("grey ramp L* 10..95, alpha 1 (mean K %.3f): through the model mean |a*| %.3f "
+                    "|b*| %.3f (max %.3f %.3f); on the virtual printer mean |a*| %.3f |b*| %.3f "
+                    "(max %.3f %.3f)\n",
+                    m.meanK, m.meanAbsA, m.meanAbsB, m.maxAbsA, m.maxAbsB, v.meanAbsA, v.meanAbsB,
+                    v.maxAbsA, v.maxAbsB);
     }
 
     // LUT application speed.

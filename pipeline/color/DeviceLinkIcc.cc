@@ -1,6 +1,7 @@
 // The DeviceLink as an ICC v2 profile written and read with lcms2 (ALGORITHMS §6): lut16Type
-// (identity curves, one 16-bit CLUT with the same grid size for all inputs, identity curves),
-// so ArgyllCMS 2.3, which refuses v4, reads it too. The printer model rides along in a
+// (input curves: identity for L, a, b and the α curve that places the α nodes; one 16-bit CLUT
+// with the same grid size for all inputs; identity output curves), so ArgyllCMS 2.3, which
+// refuses v4, reads it too. The printer model rides along in a
 // private tag of ICC dataType (ASCII JSON); unknown tags are ignored by other CMMs.
 #include <metamer/color/Profile.h>
 
@@ -10,6 +11,7 @@
 #include <lcms2.h>
 #include <lcms2_plugin.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -77,11 +79,22 @@ int sampleTable(const cmsUInt16Number in[], cmsUInt16Number out[], void* cargo) 
 /// little of the neighbouring nodes.
 bool copyClut(const cmsPipeline* pipeline, DeviceLink& link) {
     const _cmsStageCLutData* clut = nullptr;
+    std::vector<uint16_t> alphaCurve;
     for (cmsStage* s = cmsPipelineGetPtrToFirstStage(pipeline); s; s = cmsStageNext(s)) {
         if (cmsStageType(s) == cmsSigCurveSetElemType) {
             const auto* curves = static_cast<const _cmsStageToneCurvesData*>(cmsStageData(s));
-            for (cmsUInt32Number i = 0; i < curves->nCurves; ++i)
-                if (!cmsIsToneCurveLinear(curves->TheCurves[i])) return false;
+            for (cmsUInt32Number i = 0; i < curves->nCurves; ++i) {
+                const cmsToneCurve* curve = curves->TheCurves[i];
+                if (cmsIsToneCurveLinear(curve)) continue;
+                // The α input curve of our links (issue 21): kept as its table, so the CLUT
+                // is still copied exactly and the Separator applies the curve as lcms2 does.
+                const bool alphaInput = !clut && curves->nCurves == 4 && i == 3;
+                const cmsUInt32Number entries = cmsGetToneCurveEstimatedTableEntries(curve);
+                const cmsUInt16Number* table = cmsGetToneCurveEstimatedTable(curve);
+                if (!alphaInput || entries != cmsUInt32Number(kAlphaCurveEntries) || !table)
+                    return false;
+                alphaCurve.assign(table, table + entries);
+            }
         } else if (cmsStageType(s) == cmsSigCLutElemType && !clut) {
             clut = static_cast<const _cmsStageCLutData*>(cmsStageData(s));
             if (clut->HasFloatValues) return false;
@@ -92,6 +105,7 @@ bool copyClut(const cmsPipeline* pipeline, DeviceLink& link) {
     const size_t count = size_t(link.gridSize) * link.gridSize * link.gridSize * link.gridSize * 5;
     if (!clut || clut->nEntries != count) return false;
     link.table.assign(clut->Tab.T, clut->Tab.T + count);
+    link.alphaCurve = std::move(alphaCurve);
     return true;
 }
 
@@ -117,6 +131,64 @@ void sampleNodes(const cmsPipeline* pipeline, DeviceLink& link) {
 
 bool hasPrinterModel(const DeviceLink& link) { return !link.printer.levels(0).empty(); }
 
+std::vector<double> topStepAlphaNodes(int n) {
+    std::vector<double> nodes;
+    if (n <= 2) {
+        for (int i = 0; i < n; ++i) nodes.push_back(n > 1 ? double(i) / (n - 1) : 0.0);
+        return nodes;
+    }
+    for (int i = 0; i <= n - 2; ++i) {
+        const double u = 1.0 - double(i) / (n - 2);
+        nodes.push_back(double(std::lround(254.0 * (1.0 - u * u))) / 255.0);
+    }
+    nodes.push_back(1.0);
+    return nodes;
+}
+
+std::vector<uint16_t> alphaCurveFor(const std::vector<double>& nodes) {
+    const size_t n = nodes.size();
+    if (n < 2 || nodes.front() != 0.0 || nodes.back() != 1.0)
+        throw Error("alpha curve: the nodes must run from 0 to 1");
+    std::vector<uint16_t> curve(kAlphaCurveEntries);
+    size_t i = 0;
+    for (int j = 0; j < kAlphaCurveEntries; ++j) {
+        const double alpha = double(j) / (kAlphaCurveEntries - 1);
+        while (i + 2 < n && nodes[i + 1] <= alpha) ++i;
+        const double span = nodes[i + 1] - nodes[i];
+        if (!(span > 0.0)) throw Error("alpha curve: the nodes must increase");
+        const double x = double(i) + std::clamp((alpha - nodes[i]) / span, 0.0, 1.0);
+        curve[size_t(j)] = uint16_t(std::lround(x * 65535.0 / double(n - 1)));
+    }
+    return curve;
+}
+
+std::vector<double> alphaNodes(const DeviceLink& link) {
+    const int n = link.gridSize;
+    std::vector<double> nodes;
+    for (int i = 0; i < n; ++i) {
+        if (link.alphaCurve.empty() || n < 2) {
+            nodes.push_back(n > 1 ? double(i) / (n - 1) : 0.0);
+            continue;
+        }
+        // Where the curve reaches node i: an entry that holds it exactly (the curves we
+        // write), else linear between the entries around it.
+        const std::vector<uint16_t>& c = link.alphaCurve;
+        const double position = double(i) * 65535.0 / double(n - 1);
+        const double last = double(c.size() - 1);
+        const auto exact = std::find(c.begin(), c.end(), uint16_t(std::lround(position)));
+        double alpha = c.back() < position ? 1.0 : 0.0;
+        if (exact != c.end()) alpha = double(exact - c.begin()) / last;
+        else
+            for (size_t j = 0; j + 1 < c.size(); ++j)
+                if (c[j] <= position && c[j + 1] > position) {
+                    alpha = (double(j) + (position - c[j]) / double(c[j + 1] - c[j])) / last;
+                    break;
+                }
+        nodes.push_back(alpha);
+    }
+    return nodes;
+}
+
 std::vector<uint8_t> deviceLinkBytes(const DeviceLink& link) {
     Context c;
     ProfileHandle h(cmsCreateProfilePlaceholder(c.ctx));
@@ -135,7 +207,30 @@ std::vector<uint8_t> deviceLinkBytes(const DeviceLink& link) {
     SamplerCargo cargo{&link};
     if (!pipeline || !clut || !cmsStageSampleCLut16bit(clut, sampleTable, &cargo, 0))
         throw Error("write profile: lcms2 cannot build the lookup table " + c.message);
-    cmsPipelineInsertStage(pipeline, cmsAT_BEGIN, cmsStageAllocToneCurves(c.ctx, 4, nullptr));
+    if (link.alphaCurve.empty()) {
+        cmsPipelineInsertStage(pipeline, cmsAT_BEGIN, cmsStageAllocToneCurves(c.ctx, 4, nullptr));
+    } else {
+        // lut16 holds one table length for all inputs: L, a, b get identity tables of the α
+        // curve's length (entries j · 257, which lcms2 interpolates back to the input exactly).
+        if (link.alphaCurve.size() != size_t(kAlphaCurveEntries))
+            throw Error("write profile: the alpha curve needs " +
+                        std::to_string(kAlphaCurveEntries) + " entries");
+        std::vector<uint16_t> identity(static_cast<size_t>(kAlphaCurveEntries));
+        for (size_t j = 0; j < identity.size(); ++j)
+            identity[j] = uint16_t(std::lround(double(j) * 65535.0 / double(identity.size() - 1)));
+        cmsToneCurve* curves[4] = {};
+        for (int d = 0; d < 4; ++d)
+            curves[d] = cmsBuildTabulatedToneCurve16(
+                c.ctx, cmsUInt32Number(kAlphaCurveEntries),
+                d == 3 ? link.alphaCurve.data() : identity.data());
+        cmsStage* stage = curves[0] && curves[1] && curves[2] && curves[3]
+                              ? cmsStageAllocToneCurves(c.ctx, 4, curves)
+                              : nullptr;
+        for (cmsToneCurve* curve : curves)
+            if (curve) cmsFreeToneCurve(curve);
+        if (!stage) throw Error("write profile: lcms2 cannot build the input curves " + c.message);
+        cmsPipelineInsertStage(pipeline, cmsAT_BEGIN, stage);
+    }
     cmsPipelineInsertStage(pipeline, cmsAT_END, clut);
     cmsPipelineInsertStage(pipeline, cmsAT_END, cmsStageAllocToneCurves(c.ctx, 5, nullptr));
     const bool ok = cmsWriteTag(h.get(), cmsSigAToB0Tag, pipeline);

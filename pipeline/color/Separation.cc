@@ -764,6 +764,14 @@ DeviceLink buildDeviceLink(const PrinterModel& printer, const ProfileOptions& op
     for (int g = 0; g < gammaLevels; ++g)
         seeds.emplace_back(solver, gammaLevels > 1 ? double(g) / (gammaLevels - 1) : 0.0);
     const ForwardIndex index(solver, gammaLevels);
+    // The α of each α node: the top cell one 8-bit step wide (topStepAlphaNodes), placed by
+    // the lut16's α input curve. A model without α has no use for α nodes: uniform, no curve.
+    std::vector<double> alphaAt(static_cast<size_t>(n));
+    for (int i = 0; i < n; ++i) alphaAt[size_t(i)] = double(i) / (n - 1);
+    if (model.translucent() && n > 2) {
+        alphaAt = topStepAlphaNodes(n);
+        link.alphaCurve = alphaCurveFor(alphaAt);
+    }
 
     tbb::parallel_for(0, n, [&](int li) {
         Tone gamutWarm{0.2, 0.2, 0.2, 0.0, 0.0};
@@ -795,14 +803,14 @@ DeviceLink buildDeviceLink(const PrinterModel& printer, const ProfileOptions& op
                     std::vector<std::pair<double, Tone>> previous;
                     for (int alphaIndex = 0; alphaIndex < n; ++alphaIndex)
                         if (solved[size_t(alphaIndex)])
-                            previous.push_back({double(alphaIndex) / (n - 1),
+                            previous.push_back({alphaAt[size_t(alphaIndex)],
                                                 column[size_t(alphaIndex)]});
                     const AlphaRange range =
                         alphaRange(solver, seeds, index, target, opaque, previous);
                     const double opaqueAlpha = err <= kReachable ? alphaOf(solver, opaque) : -1.0;
                     // α nodes beyond the reachable range take its end's tone (or a near miss).
                     for (int alphaIndex = 0; alphaIndex < n; ++alphaIndex) {
-                        const double want = double(alphaIndex) / (n - 1);
+                        const double want = alphaAt[size_t(alphaIndex)];
                         Tone& out = column[size_t(alphaIndex)];
                         NodeRole& r = role[size_t(alphaIndex)];
                         if (!range.any) out = opaque; // not reached: least squares at γ = 0

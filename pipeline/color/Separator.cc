@@ -1,5 +1,6 @@
 // The LUT applier. The DeviceLink's 16-bit nodes are kept as floats; each input is quantised
-// to 16 bits as lcms2 does (round half up, clamp), the cell and fraction found in lcms2's 16.16
+// to 16 bits as lcms2 does (round half up, clamp), α put through the link's α input curve as
+// lcms2 evaluates it (a table made by lcms2), the cell and fraction found in lcms2's 16.16
 // fixed point, and the 4-D table interpolated like lcms2's Eval4Inputs: tetrahedral in the last three inputs
 // (a, b, α) on the two L slices, then linear in L. lcms2 rounds its intermediate results to
 // 16 bits; we do not, so the two differ by at most about one 16-bit step.
@@ -33,6 +34,10 @@ struct Separator::Impl {
     std::string source, description;
     cmsContext context = nullptr;
     cmsHTRANSFORM srgbToLab = nullptr;
+    /// The α input curve evaluated by lcms2 at every 16-bit α (empty: identity), so the CLUT
+    /// position of an α is lcms2's own, rounding included: in the top α cell (one 8-bit step
+    /// wide) one 16-bit step of α moves the position by (n − 1)·255/65535 of a cell.
+    std::vector<uint16_t> alphaCurve;
 
     explicit Impl(const DeviceLink& link) {
         n = link.gridSize;
@@ -57,6 +62,15 @@ struct Separator::Impl {
         cmsCloseProfile(srgb);
         cmsCloseProfile(lab);
         if (!srgbToLab) throw Error("separate: lcms2 cannot build the sRGB → Lab transform");
+        if (!link.alphaCurve.empty()) {
+            cmsToneCurve* curve = cmsBuildTabulatedToneCurve16(
+                context, cmsUInt32Number(link.alphaCurve.size()), link.alphaCurve.data());
+            if (!curve) throw Error("separate: lcms2 cannot build the alpha input curve");
+            alphaCurve.resize(65536);
+            for (uint32_t q = 0; q < 65536; ++q)
+                alphaCurve[q] = cmsEvalToneCurve16(curve, cmsUInt16Number(q));
+            cmsFreeToneCurve(curve);
+        }
     }
     ~Impl() {
         if (srgbToLab) cmsDeleteTransform(srgbToLab);
@@ -66,9 +80,10 @@ struct Separator::Impl {
     /// 16-bit quantisation of an encoded input (round half up, clamp), then its cell and
     /// fraction in lcms2's 16.16 fixed point (q·(n−1) spread over 0..65535), so cells and
     /// fractions are lcms2's own.
-    void locate(float v, int& cell, float& frac, bool& top) const {
+    void locate(float v, int& cell, float& frac, bool& top, bool alpha = false) const {
         const float scaled = v * 65535.0f + 0.5f;
-        const int q = !(scaled > 0.0f) ? 0 : scaled >= 65535.0f ? 65535 : int(scaled);
+        int q = !(scaled > 0.0f) ? 0 : scaled >= 65535.0f ? 65535 : int(scaled);
+        if (alpha && !alphaCurve.empty()) q = alphaCurve[size_t(q)];
         const int a = q * (n - 1);
         const int fixed = a + (a + 0x7fff) / 0xffff;
         cell = fixed >> 16;
@@ -82,7 +97,7 @@ struct Separator::Impl {
         int c[4];
         float f[4];
         bool top[4];
-        for (int d = 0; d < 4; ++d) locate(enc[d], c[d], f[d], top[d]);
+        for (int d = 0; d < 4; ++d) locate(enc[d], c[d], f[d], top[d], d == 3);
         const size_t X0 = size_t(c[1]) * stride[1], X1 = X0 + (top[1] ? 0 : stride[1]);
         const size_t Y0 = size_t(c[2]) * stride[2], Y1 = Y0 + (top[2] ? 0 : stride[2]);
         const size_t Z0 = size_t(c[3]) * stride[3], Z1 = Z0 + (top[3] ? 0 : stride[3]);
@@ -229,6 +244,27 @@ ToneValues Separator::labAlphaToTone(const glm::vec4& labAlpha) const {
     ToneValues t;
     mImpl->apply(labAlpha, t);
     return t;
+}
+
+GreyRampNeutrality greyRampNeutrality(
+    const Separator& separator,
+    const std::function<std::array<double, 3>(const std::array<double, 5>&)>& mediaRelativeLab) {
+    GreyRampNeutrality g;
+    for (int L = 10; L <= 95; ++L) {
+        const ToneValues t = separator.labAlphaToTone(glm::vec4(float(L), 0.0f, 0.0f, 1.0f));
+        const std::array<double, 5> tone{t[0], t[1], t[2], t[3], t[4]};
+        const std::array<double, 3> lab = mediaRelativeLab(tone);
+        g.meanAbsA += std::abs(lab[1]);
+        g.meanAbsB += std::abs(lab[2]);
+        g.maxAbsA = std::max(g.maxAbsA, std::abs(lab[1]));
+        g.maxAbsB = std::max(g.maxAbsB, std::abs(lab[2]));
+        g.meanK += tone[3];
+        ++g.steps;
+    }
+    g.meanAbsA /= g.steps;
+    g.meanAbsB /= g.steps;
+    g.meanK /= g.steps;
+    return g;
 }
 
 const std::string& Separator::source() const { return mImpl->source; }

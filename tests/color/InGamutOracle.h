@@ -124,8 +124,20 @@ struct InGamutNode {
 /// has q tones per dimension; each node tries the 4 lattice tones nearest to it among those
 /// binned to it or a neighbour. Also counts the nodes that had any lattice tone
 /// nearby (candidates).
+/// alphas: the α of each α node (alphaNodes(link)); empty: uniform, i / (n − 1).
 inline std::vector<InGamutNode> inGamutNodes(const DeviceModel& model, int n, int q,
-                                             size_t* candidates = nullptr) {
+                                             size_t* candidates = nullptr,
+                                             std::vector<double> alphas = {}) {
+    if (alphas.empty())
+        for (int i = 0; i < n; ++i) alphas.push_back(double(i) / (n - 1));
+    // The α node nearest an α.
+    auto alphaNode = [&](double alpha) {
+        const auto it = std::lower_bound(alphas.begin(), alphas.end(), alpha);
+        if (it == alphas.begin()) return 0;
+        if (it == alphas.end()) return n - 1;
+        const int k = int(it - alphas.begin());
+        return alpha - alphas[size_t(k - 1)] < alphas[size_t(k)] - alpha ? k - 1 : k;
+    };
     auto nodeIndex = [&](const int c[4]) {
         return ((size_t(c[0]) * n + size_t(c[1])) * n + size_t(c[2])) * n + size_t(c[3]);
     };
@@ -146,7 +158,7 @@ inline std::vector<InGamutNode> inGamutNodes(const DeviceModel& model, int n, in
         int c[4];
         bool inside = true;
         for (int d = 0; d < 4; ++d) {
-            c[d] = int(std::lround(enc[d] * (n - 1)));
+            c[d] = d == 3 ? alphaNode(enc[3]) : int(std::lround(enc[d] * (n - 1)));
             inside = inside && c[d] >= 0 && c[d] < n;
         }
         if (!inside) continue;
@@ -186,7 +198,7 @@ inline std::vector<InGamutNode> inGamutNodes(const DeviceModel& model, int n, in
                     const std::array<double, 4> want{100.0 * c[0] / (n - 1),
                                                      255.0 * c[1] / (n - 1) - 128.0,
                                                      255.0 * c[2] / (n - 1) - 128.0,
-                                                     double(c[3]) / (n - 1)};
+                                                     alphas[size_t(c[3])]};
                     std::vector<std::pair<double, uint32_t>> close;
                     for (int k = 0; k < 81; ++k) {
                         int d[4];

@@ -83,6 +83,12 @@ TEST(ColorDeviceLink, WrittenLinkReadsBackExactly) {
     const DeviceLink back = readDeviceLink(bytes, "test");
     EXPECT_EQ(back.gridSize, link.gridSize);
     EXPECT_EQ(back.table, link.table) << "the CLUT nodes must come back as written";
+    // The α nodes (issue 21): 0, 111, 191, 238, 254 and 255 / 255, via the α input curve.
+    ASSERT_EQ(link.alphaCurve.size(), size_t(kAlphaCurveEntries));
+    EXPECT_EQ(back.alphaCurve, link.alphaCurve);
+    const std::vector<double> want{0.0, 111 / 255.0, 191 / 255.0, 238 / 255.0, 254 / 255.0, 1.0};
+    EXPECT_EQ(topStepAlphaNodes(6), want);
+    EXPECT_EQ(alphaNodes(back), want);
     EXPECT_EQ(back.description, "test link");
     ASSERT_TRUE(hasPrinterModel(back));
     EXPECT_EQ(back.printer.toJson(), link.printer.toJson());
@@ -102,7 +108,16 @@ TEST(ColorDeviceLink, Lcms2CmsDoTransformAgreesWithTheSeparator) {
     cmsHTRANSFORM t = cmsCreateTransform(h, in4, nullptr, out5, INTENT_PERCEPTUAL,
                                          cmsFLAGS_NOOPTIMIZE | cmsFLAGS_NOCACHE);
     ASSERT_TRUE(t);
-    const auto inputs = randomInputs(20000);
+    auto inputs = randomInputs(20000);
+    // α at every 8-bit code and at every 16-bit value of the top α cell (254/255 … 1, where
+    // one 16-bit step of α moves the CLUT position by 51/13107 of the cell), other inputs
+    // random: the α input curve must be applied as lcms2 applies it.
+    {
+        std::mt19937 rng(11);
+        std::uniform_int_distribution<int> u(0, 65535);
+        for (int q = 0; q < 65536; q += (q >= 254 * 257 ? 1 : 257))
+            inputs.push_back({uint16_t(u(rng)), uint16_t(u(rng)), uint16_t(u(rng)), uint16_t(q)});
+    }
     std::vector<uint16_t> lcms(inputs.size() * 5);
     cmsDoTransform(t, inputs.data(), lcms.data(), cmsUInt32Number(inputs.size()));
     cmsDeleteTransform(t);
@@ -160,9 +175,14 @@ TEST(ColorDeviceLink, ArgyllXiccluAgreesWithTheSeparator) {
     // one input lies between nodes. So the checked inputs are the nodes and points on the
     // cells' edges (where every scheme is linear between two nodes); random interior points
     // are only reported.
+    // α nodes sit where the α input curve puts them, each at an 8-bit code (an entry of the
+    // curve, read alike by both CMMs): points on α edges are the 8-bit codes between two α
+    // nodes. The top α cell has no code inside (254 → 255): its nodes are checked, its
+    // inside only by lcms2 above.
     std::vector<std::array<uint16_t, 4>> inputs;
     std::mt19937 rng(3);
     const int n1 = link.gridSize - 1;
+    const std::vector<double> alphas = alphaNodes(link);
     std::uniform_int_distribution<int> node(0, n1), axis(0, 3);
     std::uniform_real_distribution<double> frac(0.0, 1.0);
     const size_t checked = 3000;
@@ -171,7 +191,18 @@ TEST(ColorDeviceLink, ArgyllXiccluAgreesWithTheSeparator) {
         const int a = axis(rng);
         for (int d = 0; d < 4; ++d) {
             double t = node(rng);
-            if (d == a && i % 2 == 1) t = std::min(t, n1 - 1.0) + frac(rng);
+            const bool edge = d == a && i % 2 == 1;
+            if (d == 3) {
+                const int k = edge ? std::min(int(t), n1 - 2) : int(t);
+                long code = std::lround(alphas[size_t(k)] * 255.0);
+                if (edge) {
+                    const long next = std::lround(alphas[size_t(k + 1)] * 255.0);
+                    code += std::uniform_int_distribution<long>(1, next - code - 1)(rng);
+                }
+                q[3] = uint16_t(code * 257);
+                continue;
+            }
+            if (edge) t = std::min(t, n1 - 1.0) + frac(rng);
             q[size_t(d)] = uint16_t(std::lround(t * 65535.0 / n1));
         }
         inputs.push_back(q);
@@ -222,7 +253,7 @@ TEST(ColorDeviceLink, InGamutNodesRoundTrip) {
     o.gammaSamples = 5;
     const DeviceLink link = buildDeviceLink(virtualPrinterModel(), o);
     const DeviceModel model(link.printer);
-    const auto nodes = test::inGamutNodes(model, link.gridSize, 11);
+    const auto nodes = test::inGamutNodes(model, link.gridSize, 11, nullptr, alphaNodes(link));
     ASSERT_GE(nodes.size(), 20u) << "the oracle must find a real part of the grid in gamut";
     std::vector<double> dE, dA;
     for (const auto& node : nodes) {
@@ -383,4 +414,108 @@ TEST(ColorDeviceLink, SameTableOnOneThreadAsOnMany) {
         one = buildDeviceLink(virtualPrinterModel(), many.options);
     }
     EXPECT_TRUE(one.table == many.table);
+}
+
+// Issue 21: α = 1 stays the opaque separation (γ = 0), and only the last 8-bit α code switches
+// to it. α node n − 2 sits at the code 254, so the codes up to 254 interpolate between
+// translucent tones solved for their α, and the cell from 254 to 255 holds no 8-bit code.
+// Checked on a table the builder makes now (6⁴) and on the shipped 17⁴ table; on the latter
+// also what a texture's α channel gives at the top: with uniform α nodes (the shipped table
+// until 2026-12-22, top cell 0.9375 → 1) the codes 240 … 254 blended a γ ≈ 0.8 tone with the
+// γ = 0 one.
+TEST(ColorDeviceLink, OnlyTheLastAlphaCodeSwitchesToTheOpaqueSeparation) {
+    const DeviceLink shipped = readDeviceLink(
+        std::vector<uint8_t>(defaultProfileBytes().begin(), defaultProfileBytes().end()),
+        "default profile");
+    for (const DeviceLink* link : {&smallLink(), &shipped}) {
+        const DeviceModel model(link->printer);
+        const Separator separator(*link);
+        const int n = link->gridSize;
+        SCOPED_TRACE(std::to_string(n) + "^4 table");
+        const std::vector<double> alphas = alphaNodes(*link);
+        EXPECT_EQ(alphas, topStepAlphaNodes(n));
+        EXPECT_EQ(alphas[size_t(n - 2)], 254 / 255.0);
+        // The last α node at or below the code 239.
+        int first = 0;
+        while (first + 1 < n && alphas[size_t(first + 1)] <= 239 / 255.0 + 1e-12) ++first;
+        size_t opaqueColours = 0, colours = 0;
+        double worstStep = 0, worstStepAlpha = 0, worstAgainstOpaque = 0;
+        for (size_t colour = 0; colour < size_t(n) * n * n; ++colour) {
+            const int c0 = int(colour / size_t(n * n)), c1 = int(colour / size_t(n) % size_t(n)),
+                      c2 = int(colour % size_t(n));
+            const glm::vec3 node{float(100.0 * c0 / (n - 1)), float(255.0 * c1 / (n - 1) - 128.0),
+                                 float(255.0 * c2 / (n - 1) - 128.0)};
+            auto stored = [&](int al) {
+                Tone t;
+                for (size_t k = 0; k < 5; ++k)
+                    t[k] = link->table[(colour * size_t(n) + size_t(al)) * 5 + k] / 65535.0;
+                return t;
+            };
+            auto tone = [&](int code) {
+                const ToneValues p =
+                    separator.labAlphaToTone(glm::vec4(node, float(code / 255.0)));
+                return Tone{p[0], p[1], p[2], p[3], p[4]};
+            };
+            // Code 255 is the α = 1 node (the opaque separation wherever it reaches the
+            // colour); code 254 is node n − 2 alone, no blend of the opaque one.
+            // (At 6 nodes every node is an exact 16-bit input; at 17 an L, a, b node is not, and
+            // a lookup there blends in ~5·10⁻⁵ of each neighbouring node, whose tones can differ
+            // by up to 1: hence 10⁻³. A blend with the opaque node across the top cell would
+            // move γ by a large part of the cell's jump.)
+            const double tolerance = n == 6 ? 1e-6 : 1e-3;
+            const Tone top = tone(255), below = tone(254);
+            for (size_t k = 0; k < 5; ++k) {
+                ASSERT_NEAR(top[k], stored(n - 1)[k], tolerance) << "colour " << colour;
+                ASSERT_NEAR(below[k], stored(n - 2)[k], tolerance) << "colour " << colour;
+            }
+            glm::dvec3 opaqueLab;
+            double opaqueAlpha;
+            model.labAlpha(top, opaqueLab, opaqueAlpha);
+            if (top[4] != 0.0 || deltaE2000(glm::dvec3(node), opaqueLab) > 0.5) continue;
+            ++opaqueColours;
+            // Colours whose α nodes from the old top cell's start (code 239) up reproduce the
+            // colour and their α: a texture can ask for every α there, and p must follow it.
+            bool reproduced = true;
+            for (int al = first; al <= n - 2; ++al) {
+                glm::dvec3 lab;
+                double alpha;
+                model.labAlpha(stored(al), lab, alpha);
+                reproduced = reproduced && deltaE2000(glm::dvec3(node), lab) <= 0.5 &&
+                             std::abs(alpha - alphas[size_t(al)]) <= 0.005;
+            }
+            if (!reproduced) continue;
+            ++colours;
+            glm::dvec3 previous{0.0};
+            double previousAlpha = 0;
+            const int from = int(std::lround(alphas[size_t(first)] * 255.0));
+            for (int code = from; code <= 255; ++code) {
+                glm::dvec3 lab;
+                double alpha;
+                model.labAlpha(tone(code), lab, alpha);
+                if (code > from) {
+                    worstStep = std::max(worstStep, deltaE2000(previous, lab));
+                    worstStepAlpha = std::max(worstStepAlpha, std::abs(alpha - previousAlpha));
+                }
+                worstAgainstOpaque = std::max(worstAgainstOpaque, deltaE2000(opaqueLab, lab));
+                previous = lab, previousAlpha = alpha;
+            }
+        }
+        std::printf("%d^4: %zu colours opaque at code 255, %zu reproduced at alpha nodes %d.."
+                    "%d: codes %ld..255 step dE00 max %.3f, |dalpha| max %.4f; against code "
+                    "255's colour max %.3f\n",
+                    n, opaqueColours, colours, first, n - 2,
+                    std::lround(alphas[size_t(first)] * 255.0), worstStep, worstStepAlpha,
+                    worstAgainstOpaque);
+        EXPECT_GT(opaqueColours, 0u);
+        if (n < 17) continue; // the coarse table's cells are too wide to judge between nodes
+        // The uniform table gave 9.76 ΔE00 in one step (at code 241, γ 0.81 → 0.75), |Δα| 0.050,
+        // and 12.5 against code 255's colour on these colours; this one 3.10, 0.012 and 4.66.
+        // Issue 21's target (1.0 per step) is not reached: inside the top cells the tones for a
+        // colour curve away from the straight line between nodes (γ 0.76 → 0.64 over codes 245
+        // … 254), see docs/color.md.
+        ASSERT_GE(colours, 50u) << "too few colours reproduced at the top of alpha to judge";
+        EXPECT_LE(worstStep, 3.5);
+        EXPECT_LE(worstStepAlpha, 0.02);
+        EXPECT_LE(worstAgainstOpaque, 5.0);
+    }
 }

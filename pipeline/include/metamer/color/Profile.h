@@ -98,10 +98,35 @@ struct DeviceLink {
     /// gridSize⁴ nodes × 5 outputs, 16-bit (0..65535 = 0..1); inputs (L, a, b, α), the last
     /// varying fastest (ICC order).
     std::vector<uint16_t> table;
+    /// The lut16's input curve of α: kAlphaCurveEntries 16-bit entries at α = j / 255, each the
+    /// CLUT position (0..65535 = α node 0..gridSize − 1) of that α; between entries lcms2 and
+    /// ArgyllCMS interpolate linearly. Empty: identity (uniform α nodes; links written before
+    /// 2026-12-22). See alphaNodes and topStepAlphaNodes.
+    std::vector<uint16_t> alphaCurve;
     PrinterModel printer;
     ProfileOptions options;
     std::string description;
 };
+
+/// Entries of the α input curve: one per 8-bit α code, so every 8-bit α is an entry and the
+/// curve's breaks lie on entries (the L, a, b curves then hold the same number of identity
+/// entries j · 257, which lcms2's 16-bit interpolation reproduces exactly).
+constexpr int kAlphaCurveEntries = 256;
+
+/// Where buildDeviceLink puts the α nodes of an n-node table: node i ≤ n − 2 at the 8-bit code
+/// round(254 · (1 − (1 − i/(n − 2))²)), denser towards the top, where the tones for a colour
+/// change fastest with α (γ falls from about 0.8 to 0.65 over the last tenth of α); node n − 1
+/// at 255 (α = 1). So every α ≤ 254/255 interpolates between translucent tones continuous in
+/// α, and only the last 8-bit step (a cell that 16-bit inputs alone fall inside) switches to
+/// the opaque separation (issue 21). At 17 nodes: codes 0, 33, 63, 91, 117, 141, 163, 182,
+/// 199, 213, 226, 236, 244, 249, 253, 254, 255. Uniform for n = 2.
+std::vector<double> topStepAlphaNodes(int n);
+/// The α input curve that puts CLUT α node i at α nodes[i] (nodes increasing, nodes[0] = 0,
+/// the last 1, each at an 8-bit code): linear between nodes, kAlphaCurveEntries entries.
+std::vector<uint16_t> alphaCurveFor(const std::vector<double>& nodes);
+/// The α of each CLUT α node of a link (gridSize values): i / (n − 1) without an α curve,
+/// else where its curve reaches node i (linear between entries).
+std::vector<double> alphaNodes(const DeviceLink& link);
 
 /// Builds p over the DeviceLink grid (parallel, deterministic for any thread count).
 DeviceLink buildDeviceLink(const PrinterModel& printer, const ProfileOptions& options);

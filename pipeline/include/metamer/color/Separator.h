@@ -12,6 +12,7 @@
 
 #include <array>
 #include <cstddef>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -52,6 +53,20 @@ private:
     struct Impl;
     std::unique_ptr<Impl> mImpl;
 };
+
+/// How neutral a table's opaque greys print (issue 21's black generation): the ramp L* 10, 11,
+/// …, 95 at a* = b* = 0 and α = 1 through the table as `metamer separate` applies it, each tone
+/// judged by `mediaRelativeLab` (media-relative CIELAB D50 of a tone C, M, Y, K, γ: the
+/// profile's model, or a printer).
+struct GreyRampNeutrality {
+    int steps = 0;
+    double meanAbsA = 0, meanAbsB = 0; ///< mean |a*|, |b*| over the ramp
+    double maxAbsA = 0, maxAbsB = 0;
+    double meanK = 0;                  ///< mean K of the ramp's tones
+};
+GreyRampNeutrality greyRampNeutrality(
+    const Separator& separator,
+    const std::function<std::array<double, 3>(const std::array<double, 5>&)>& mediaRelativeLab);
 
 /// The ICC bytes of the default profile shipped with Metamer (built from the virtual printer).
 const std::vector<unsigned char>& defaultProfileBytes();
