@@ -2,7 +2,9 @@
 // `metamer profile check` measures the stored model's prediction error (like profcheck).
 #include "Tools.h"
 
+#include <metamer/color/ColorMath.h>
 #include <metamer/color/Profile.h>
+#include <metamer/color/Separator.h>
 #include <metamer/core/Error.h>
 #include <metamer/core/Log.h>
 #include <metamer/core/RunReport.h>
@@ -31,11 +33,16 @@ ProfileOptions profileOptions(const Args& args) {
         if (o.gridSize < 2 || o.gridSize > 33)
             throw UsageError("--grid " + args.get("grid") + ": expected 2..33 nodes per input");
     }
-    if (args.has("black-generation")) {
-        o.blackGeneration = args.number("black-generation");
-        if (o.blackGeneration < 0 || o.blackGeneration > 1)
-            throw UsageError("--black-generation " + args.get("black-generation") +
-                             ": expected 0..1");
+    if (args.has("black")) {
+        const std::string b = args.get("black");
+        if (b == "min") o.blackGeneration = 0.0;
+        else if (b == "medium") o.blackGeneration = 0.5;
+        else if (b == "max") o.blackGeneration = 1.0;
+        else {
+            o.blackGeneration = args.number("black");
+            if (o.blackGeneration < 0 || o.blackGeneration > 1)
+                throw UsageError("--black " + b + ": expected min, medium, max or 0..1");
+        }
     }
     if (args.has("gamma-levels")) {
         o.gammaSamples = args.integer("gamma-levels");
@@ -127,6 +134,17 @@ int runProfile(const Args& args) {
         writeDeviceLink(output, link);
     }
     RunReport::current().addOutput(output);
+    // Neutrality of the opaque greys as the model predicts them (a printer's own tinge shows
+    // only in a print: docs/benchmarks.md measures it on the virtual printer).
+    const glm::dvec3 white = model.xyz({0, 0, 0, 0, 0});
+    const GreyRampNeutrality grey = greyRampNeutrality(Separator(link), [&](const Tone& t) {
+        const glm::dvec3 lab = xyzToLab(model.xyz(t) * kD50White / white); // media-relative
+        return std::array<double, 3>{lab.x, lab.y, lab.z};
+    });
+    logInfo("profile: grey ramp L* 10-95 at alpha 1 through the model: mean |a*| " +
+            fixed(grey.meanAbsA, 3) + ", |b*| " + fixed(grey.meanAbsB, 3) + " (max " +
+            fixed(grey.maxAbsA, 3) + ", " + fixed(grey.maxAbsB, 3) + "), mean K " +
+            fixed(grey.meanK, 3));
     const ModelCheck fit = checkPrinterModel(model, measured);
     logInfo("profile: model vs its own measurements: dE00 mean " + fixed(fit.dE00Mean, 3) +
             ", max " + fixed(fit.dE00Max, 3) + "; wrote " + output);
@@ -160,11 +178,11 @@ ToolSpec profileTool() {
     t.options = {
         {"output", 'o', "PRINTER.icc", "Where to write the profile (atomically)."},
         {"grid", 0, "N", "Nodes per input of the lookup table, 2..33 (default 17: 17^4 nodes)."},
-        {"black-generation", 0, "G",
-         "Black generation 0..1: K = Kmin + G (Kmax - Kmin), where [Kmin, Kmax] is the range of "
-         "K with which the other tones still reach the colour and its α. Default 0: black only "
-         "where the colour and α cannot be reached without it (the paper's choice); 1 is "
-         "maximum black."},
+        {"black", 0, "min|medium|max|G",
+         "Black generation: K = Kmin + G (Kmax - Kmin), where [Kmin, Kmax] is the range of K "
+         "with which the other tones still reach the colour and its α; min is G = 0 (the "
+         "default and the paper's choice: black only where the colour and α cannot be reached "
+         "without it), medium 0.5, max 1 (maximum black, full GCR), or G itself, 0..1."},
         {"gamma-levels", 0, "N",
          "γ levels of the lattice of forward samples that seed the solves (and bound the search "
          "for each colour's α range), 2..101 (default 11)."},

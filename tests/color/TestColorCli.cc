@@ -230,3 +230,25 @@ TEST_F(SeparateCli, BadInputAndOptionsFailWithoutOutput) {
     EXPECT_TRUE(contains(runs[4].err, "junk.vdb")) << runs[4].err;
     EXPECT_FALSE(sandbox.exists("out.vdb"));
 }
+
+// Issue 22: `metamer profile` on the tool's own hold-out patches (`chart --random`, no grid)
+// spun in PrinterModel::fit for over 300 s. It must refuse them within seconds, naming the file
+// and what it needs, and write nothing. Bad --black values are usage errors.
+TEST(ProfileCli, ScatteredPatchesAreRefusedWithinSeconds) {
+    CliSandbox sandbox;
+    ASSERT_EQ(sandbox.run({"chart", "-q", "--random", "300", "-o", "random.ti1"}).exitCode, 0);
+    ASSERT_EQ(sandbox.run({"simulate", "-q", "random.ti1", "-o", "random.ti3"}).exitCode, 0);
+    const CliResult r = sandbox.run({"profile", "-q", "random.ti3", "-o", "random.icc"}, 30.0);
+    EXPECT_FALSE(r.timedOut) << r.describe();
+    EXPECT_TRUE(r.exited && r.exitCode == 1) << r.describe();
+    EXPECT_LT(r.seconds, 10.0);
+    EXPECT_TRUE(contains(r.err, "random.ti3")) << r.err;
+    EXPECT_TRUE(contains(r.err, "no complete grid")) << r.err;
+    EXPECT_FALSE(sandbox.exists("random.icc"));
+    for (const char* bad : {"least", "1.5", "-0.1"}) {
+        const CliResult b = sandbox.run({"profile", "--black", bad, "random.ti3", "-o", "x.icc"});
+        EXPECT_TRUE(b.exited && b.exitCode == 2) << bad << " " << b.describe();
+        EXPECT_TRUE(contains(b.err, "--black")) << b.err;
+    }
+    EXPECT_FALSE(sandbox.exists("x.icc"));
+}
