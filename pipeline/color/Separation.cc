@@ -365,10 +365,18 @@ Tone separate(const LabSolver& solver, const SeedLattice& seeds, const Tone& war
     if (blackGeneration <= 0.0) return low;
     Tone high;
     if (!extremeBlack(solver, seeds, low, target, true, high)) return low;
-    Tone t = blackGeneration < 0.5 ? low : high;
-    solveCmy(solver, seeds, t, target, low[3] + blackGeneration * (high[3] - low[3]));
-    err = glm::length(solver.lab(t) - target);
-    return t;
+    // The rule's K, from the nearer end and then the other; the K that reach a colour need
+    // not form one interval, so if neither solve reaches it, the least K (which does).
+    const double k = low[3] + blackGeneration * (high[3] - low[3]);
+    for (const Tone& from : blackGeneration < 0.5 ? std::array<Tone, 2>{low, high}
+                                                   : std::array<Tone, 2>{high, low}) {
+        Tone t = from;
+        if (solveCmy(solver, seeds, t, target, k) <= kReachable) {
+            err = glm::length(solver.lab(t) - target);
+            return t;
+        }
+    }
+    return low;
 }
 
 /// Whether the model reaches a colour in the opaque gamut G_0, which after q every γ level

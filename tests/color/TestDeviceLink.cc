@@ -519,3 +519,42 @@ TEST(ColorDeviceLink, OnlyTheLastAlphaCodeSwitchesToTheOpaqueSeparation) {
         EXPECT_LE(worstAgainstOpaque, 5.0);
     }
 }
+
+// Black generation (`metamer profile --black min|medium|max`): more black on the opaque grey
+// ramp at each step, the ramp still reproduced through the model (media-relative a*, b* near
+// 0), and the α = 1 nodes still the opaque separations (γ = 0).
+TEST(ColorDeviceLink, BlackGenerationRaisesTheGreyRampsBlack) {
+    const PrinterModel& printer = virtualPrinterModel();
+    const glm::dvec3 white = printer.xyz({0, 0, 0, 0, 0});
+    auto mediaRelative = [&](const Tone& t) {
+        const glm::dvec3 lab = xyzToLab(printer.xyz(t) * kD50White / white);
+        return std::array<double, 3>{lab.x, lab.y, lab.z};
+    };
+    // 5⁴ nodes: an odd grid has nodes at a* = b* = −0.5, so the ramp interpolates along L
+    // between grey nodes only (on the 6⁴ table it would blend nodes 25 units off grey).
+    std::vector<GreyRampNeutrality> ramps;
+    for (double g : {0.0, 0.5, 1.0}) {
+        ProfileOptions o;
+        o.gridSize = 5;
+        o.gammaSamples = 5;
+        o.blackGeneration = g;
+        const DeviceLink link = buildDeviceLink(printer, o);
+        ramps.push_back(greyRampNeutrality(Separator(link), mediaRelative));
+        const size_t n = size_t(link.gridSize);
+        size_t translucent = 0;
+        for (size_t colour = 0; colour < n * n * n; ++colour)
+            translucent += link.table[((colour + 1) * n - 1) * 5 + 4] != 0;
+        EXPECT_EQ(translucent, 0u) << "black generation " << g;
+        std::printf("black generation %.1f: grey ramp mean K %.3f, mean |a*| %.3f |b*| %.3f "
+                    "(max %.3f %.3f)\n",
+                    g, ramps.back().meanK, ramps.back().meanAbsA, ramps.back().meanAbsB,
+                    ramps.back().maxAbsA, ramps.back().maxAbsB);
+    }
+    EXPECT_EQ(ramps[0].steps, 86);
+    EXPECT_LT(ramps[0].meanK + 0.02, ramps[1].meanK);
+    EXPECT_LT(ramps[1].meanK + 0.02, ramps[2].meanK);
+    for (const auto& r : ramps) {
+        EXPECT_LE(r.meanAbsA, 1.0);
+        EXPECT_LE(r.meanAbsB, 1.0);
+    }
+}
