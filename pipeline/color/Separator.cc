@@ -36,7 +36,7 @@ struct Separator::Impl {
     cmsHTRANSFORM srgbToLab = nullptr;
     /// The α input curve evaluated by lcms2 at every 16-bit α (empty: identity), so the CLUT
     /// position of an α is lcms2's own, rounding included: in the top α cell (one 8-bit step
-    /// wide) one 16-bit step of α moves the position by (n − 1)·255/65535 of a cell.
+    /// wide) one 16-bit step of α moves the position by 1/257 of the cell.
     std::vector<uint16_t> alphaCurve;
 
     explicit Impl(const DeviceLink& link) {
