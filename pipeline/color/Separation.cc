@@ -365,10 +365,18 @@ Tone separate(const LabSolver& solver, const SeedLattice& seeds, const Tone& war
     if (blackGeneration <= 0.0) return low;
     Tone high;
     if (!extremeBlack(solver, seeds, low, target, true, high)) return low;
-    Tone t = blackGeneration < 0.5 ? low : high;
-    solveCmy(solver, seeds, t, target, low[3] + blackGeneration * (high[3] - low[3]));
-    err = glm::length(solver.lab(t) - target);
-    return t;
+    // The rule's K, from the nearer end and then the other; the K that reach a colour need
+    // not form one interval, so if neither solve reaches it, the least K (which does).
+    const double k = low[3] + blackGeneration * (high[3] - low[3]);
+    for (const Tone& from : blackGeneration < 0.5 ? std::array<Tone, 2>{low, high}
+                                                   : std::array<Tone, 2>{high, low}) {
+        Tone t = from;
+        if (solveCmy(solver, seeds, t, target, k) <= kReachable) {
+            err = glm::length(solver.lab(t) - target);
+            return t;
+        }
+    }
+    return low;
 }
 
 /// Whether the model reaches a colour in the opaque gamut G_0, which after q every γ level
@@ -764,6 +772,14 @@ DeviceLink buildDeviceLink(const PrinterModel& printer, const ProfileOptions& op
     for (int g = 0; g < gammaLevels; ++g)
         seeds.emplace_back(solver, gammaLevels > 1 ? double(g) / (gammaLevels - 1) : 0.0);
     const ForwardIndex index(solver, gammaLevels);
+    // The α of each α node: the top cell one 8-bit step wide (topStepAlphaNodes), placed by
+    // the lut16's α input curve. A model without α has no use for α nodes: uniform, no curve.
+    std::vector<double> alphaAt(static_cast<size_t>(n));
+    for (int i = 0; i < n; ++i) alphaAt[size_t(i)] = double(i) / (n - 1);
+    if (model.translucent() && n > 2) {
+        alphaAt = topStepAlphaNodes(n);
+        link.alphaCurve = alphaCurveFor(alphaAt);
+    }
 
     tbb::parallel_for(0, n, [&](int li) {
         Tone gamutWarm{0.2, 0.2, 0.2, 0.0, 0.0};
@@ -795,14 +811,14 @@ DeviceLink buildDeviceLink(const PrinterModel& printer, const ProfileOptions& op
                     std::vector<std::pair<double, Tone>> previous;
                     for (int alphaIndex = 0; alphaIndex < n; ++alphaIndex)
                         if (solved[size_t(alphaIndex)])
-                            previous.push_back({double(alphaIndex) / (n - 1),
+                            previous.push_back({alphaAt[size_t(alphaIndex)],
                                                 column[size_t(alphaIndex)]});
                     const AlphaRange range =
                         alphaRange(solver, seeds, index, target, opaque, previous);
                     const double opaqueAlpha = err <= kReachable ? alphaOf(solver, opaque) : -1.0;
                     // α nodes beyond the reachable range take its end's tone (or a near miss).
                     for (int alphaIndex = 0; alphaIndex < n; ++alphaIndex) {
-                        const double want = double(alphaIndex) / (n - 1);
+                        const double want = alphaAt[size_t(alphaIndex)];
                         Tone& out = column[size_t(alphaIndex)];
                         NodeRole& r = role[size_t(alphaIndex)];
                         if (!range.any) out = opaque; // not reached: least squares at γ = 0
