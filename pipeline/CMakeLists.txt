@@ -1,6 +1,6 @@
 # metamer::pipeline — the library. One folder per stage; sources are picked up per folder so a
 # new file in a stage needs no edit here. Dependencies between stages run one way (DESIGN §2).
-set(METAMER_STAGES core io voxelize layout slab color halftone export print)
+set(METAMER_STAGES core io voxelize layout slab color halftone export proof print)
 set(sources)
 foreach(stage IN LISTS METAMER_STAGES)
     file(GLOB stage_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${stage}/*.cc)

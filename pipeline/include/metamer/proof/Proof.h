@@ -1,0 +1,86 @@
+/// @file Proof.h
+/// @brief `metamer proof`: a physically based soft proof of a print (docs/proof.md). The material
+/// arrangement (material.vdb or material slice stack) is rendered by spectral volumetric path
+/// tracing (proof/Transport.h) with the optical constants of the virtual printer
+/// (proof/ProofOptics.h), under one of two lights, by an orthographic camera.
+///
+/// - **front**: a distant disc light of D65 (angular radius 20°, centred 35° above the view
+///   direction, on the camera's side) and a white Lambertian backdrop (reflectance 1) behind
+///   the part, facing the camera. The light's radiance is set so that a perfect white diffuser
+///   facing the camera renders as exactly 1.0: the backdrop, where unshadowed, is one.
+/// - **back**: the backdrop is instead a D65 light box with a checker pattern (radiance 1 on
+///   its light squares, 0 on the dark ones; squares of 1/8 of the part's largest projected
+///   extent) and there is no other light: the light squares seen directly render as 1.0.
+///
+/// Each path carries one of the 31 bands (400–700 nm), stratified over a pixel's samples; its
+/// radiance factor is weighted by D65 · CIE 1931 2° and the pixel's mean XYZ is turned into
+/// white-balanced linear sRGB (white = 1), then encoded with the sRGB curve into an 8-bit PNG.
+/// Direct lighting is sampled at every diffuse event outside the media (matte surface
+/// reflections and exits, the backdrop); paths are at most `maxBounces` diffuse events long.
+///
+/// Deterministic: sample s of pixel (x, y) uses PathRng(seed, y · W + x, s), and pixels are
+/// summed in sample order, so the image is the same for any thread count.
+#pragma once
+
+#include <metamer/halftone/Printer.h>
+#include <metamer/proof/Transport.h>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace metamer {
+
+enum class ProofView { Front, Side, Top, Iso };
+enum class ProofLight { Front, Back };
+
+/// "front", "side", "top", "iso" / "front", "back"; UsageError with the choices otherwise.
+ProofView proofViewFromName(const std::string& name);
+ProofLight proofLightFromName(const std::string& name);
+
+struct ProofSettings {
+    int width = 512, height = 512;
+    int samplesPerPixel = 64;
+    uint64_t seed = 1;
+    ProofView view = ProofView::Front;
+    ProofLight light = ProofLight::Front;
+    SurfaceFinish finish = SurfaceFinish::Matte;
+    int maxBounces = 8;             ///< diffuse events per path (surface and backdrop)
+    uint32_t maxCollisions = 1u << 20; ///< scattering events per kernel call before truncation
+};
+
+/// Throws UsageError for sizes outside 1..16384 per side (and 2^26 pixels in all), sample
+/// counts outside 1..65536, or maxBounces < 1.
+void validateProofSettings(const ProofSettings& settings);
+
+/// The rendered proof.
+struct ProofImage {
+    int width = 0, height = 0;
+    std::vector<float> linearRgb;   ///< 3 per pixel, row 0 at the top; white diffuser = 1
+    std::vector<float> standardError; ///< per pixel: standard error of its luminance Y
+    /// Summary of standardError: mean, largest, and the mean relative error (SE / max(Y, 0.05)).
+    double meanStandardError = 0, maxStandardError = 0, meanRelativeError = 0;
+    uint64_t paths = 0;             ///< samples traced (pixels × spp)
+    uint64_t collisions = 0;        ///< scattering events in media, all paths
+    uint64_t truncated = 0;         ///< paths cut at the collision limit
+    /// sRGB-encoded 8-bit RGBA (alpha 255), row 0 at the top.
+    std::vector<uint8_t> rgba8() const;
+};
+
+/// Renders the volume. Uses tbb's threads; the result does not depend on their number.
+ProofImage renderProof(const OpticalVolume& volume, const ProofSettings& settings);
+
+/// Reads a material volume (material.vdb or slice-stack folder, export/MaterialStack.h) and
+/// turns it into an OpticalVolume: every material of its table is looked up by name in the
+/// printer description (halftone/Printer.h) and takes the optics of its role. The printer is
+/// `printer` if given, else the one the halftoner recorded in the volume's metadata
+/// ("printer"), else defaultPrinter(). InputError naming the file for an unreadable input, a
+/// material the printer does not know or one without an optical role (support), or a volume
+/// over `maxVoxels`.
+OpticalVolume readOpticalVolume(const std::string& path, const Printer* printer,
+                                const ProofOptics& optics, uint64_t maxVoxels = 4ull << 30);
+
+/// Writes the image as an 8-bit RGBA PNG, atomically (no partial file on failure).
+void writeProofPng(const ProofImage& image, const std::string& path);
+
+} // namespace metamer

@@ -1,0 +1,382 @@
+// The soft proof: camera, lights and backdrop around the transport kernel, spectral
+// accumulation into white-balanced sRGB, per-pixel noise, the material volume reader and the
+// PNG output.
+#include <metamer/proof/Proof.h>
+
+#include <metamer/core/AtomicOutput.h>
+#include <metamer/core/Error.h>
+#include <metamer/core/Hash.h>
+#include <metamer/export/MaterialStack.h>
+
+#include <OpenImageIO/imageio.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+namespace metamer {
+
+ProofView proofViewFromName(const std::string& name) {
+    if (name == "front") return ProofView::Front;
+    if (name == "side") return ProofView::Side;
+    if (name == "top") return ProofView::Top;
+    if (name == "iso") return ProofView::Iso;
+    throw UsageError("--view " + name + ": expected front, side, top or iso");
+}
+
+ProofLight proofLightFromName(const std::string& name) {
+    if (name == "front") return ProofLight::Front;
+    if (name == "back") return ProofLight::Back;
+    throw UsageError("--light " + name + ": expected front or back");
+}
+
+void validateProofSettings(const ProofSettings& s) {
+    if (s.width < 1 || s.height < 1 || s.width > 16384 || s.height > 16384 ||
+        int64_t(s.width) * s.height > (int64_t(1) << 26))
+        throw UsageError("proof: the image must be 1..16384 pixels a side and at most 2^26 "
+                         "pixels, not " +
+                         std::to_string(s.width) + "x" + std::to_string(s.height));
+    if (s.samplesPerPixel < 1 || s.samplesPerPixel > 65536)
+        throw UsageError("proof: samples per pixel must be 1..65536, not " +
+                         std::to_string(s.samplesPerPixel));
+    if (s.maxBounces < 1) throw UsageError("proof: at least one diffuse bounce is needed");
+}
+
+namespace {
+
+// The lights' geometry (docs/proof.md, "Scene").
+constexpr double kLightRadiusDeg = 20.0;    // angular radius of the front disc light
+constexpr double kLightElevationDeg = 35.0; // its centre, above the view direction
+constexpr double kMargin = 1.15;            // image extent over the part's projected extent
+constexpr double kCheckerDivisions = 8.0;   // checker squares across the largest extent
+
+/// Everything about the scene that does not depend on the path.
+struct Scene {
+    glm::dvec3 forward, up, right, centre;
+    double halfWidth = 1, halfHeight = 1, cameraDistance = 1;
+    double backdropDistance = 1;            // from the centre along forward
+    glm::dvec3 toLight;
+    double cosLight = 1, solidAngle = 0, lightRadiance = 0;
+    double checkerSize = 1;
+    bool front = true;
+};
+
+Scene makeScene(const OpticalVolume& vol, const ProofSettings& s) {
+    Scene sc;
+    switch (s.view) {
+    case ProofView::Front: sc.forward = {0, 1, 0}, sc.up = {0, 0, 1}; break;
+    case ProofView::Side: sc.forward = {-1, 0, 0}, sc.up = {0, 0, 1}; break;
+    case ProofView::Top: sc.forward = {0, 0, -1}, sc.up = {0, 1, 0}; break;
+    case ProofView::Iso: {
+        sc.forward = glm::dvec3(1, 1, -1) / std::sqrt(3.0);
+        const glm::dvec3 z(0, 0, 1);
+        sc.up = z - glm::dot(z, sc.forward) * sc.forward;
+        sc.up /= std::sqrt(glm::dot(sc.up, sc.up));
+        break;
+    }
+    }
+    const glm::dvec3 f = sc.forward, u = sc.up;
+    sc.right = glm::dvec3(f.y * u.z - f.z * u.y, f.z * u.x - f.x * u.z, f.x * u.y - f.y * u.x);
+    const glm::dvec3 lo = vol.minCorner(), hi = vol.maxCorner();
+    sc.centre = 0.5 * (lo + hi);
+    double extentR = 0, extentU = 0, extentF = 0;
+    for (int c = 0; c < 8; ++c) {
+        const glm::dvec3 corner((c & 1) ? hi.x : lo.x, (c & 2) ? hi.y : lo.y, (c & 4) ? hi.z : lo.z);
+        const glm::dvec3 r = corner - sc.centre;
+        extentR = std::max(extentR, std::fabs(glm::dot(r, sc.right)));
+        extentU = std::max(extentU, std::fabs(glm::dot(r, sc.up)));
+        extentF = std::max(extentF, std::fabs(glm::dot(r, sc.forward)));
+    }
+    double hw = kMargin * extentR, hh = kMargin * extentU;
+    const double aspect = double(s.width) / double(s.height);
+    if (hw / hh < aspect)
+        hw = hh * aspect;
+    else
+        hh = hw / aspect;
+    sc.halfWidth = hw;
+    sc.halfHeight = hh;
+    const double radius = glm::length(hi - lo);
+    sc.cameraDistance = radius + 1.0;
+    // The backdrop sits behind the part by a fifth of the part's size (plus 1 mm).
+    sc.backdropDistance = extentF + 0.2 * radius + 1.0;
+    const double elev = kLightElevationDeg * M_PI / 180.0, rad = kLightRadiusDeg * M_PI / 180.0;
+    sc.toLight = -std::cos(elev) * f + std::sin(elev) * u;
+    sc.cosLight = std::cos(rad);
+    sc.solidAngle = 2.0 * M_PI * (1.0 - sc.cosLight);
+    // A surface facing the camera (normal −forward) sees the whole cap above its horizon, so
+    // its irradiance is L π sin²(radius) cos(elevation); a white diffuser returns E/π = 1.
+    sc.lightRadiance = 1.0 / (std::sin(rad) * std::sin(rad) * std::cos(elev));
+    sc.checkerSize = 2.0 * std::max(extentR, extentU) / kCheckerDivisions;
+    sc.front = s.light == ProofLight::Front;
+    return sc;
+}
+
+void completeFrame(const glm::dvec3& d, glm::dvec3& t, glm::dvec3& b) {
+    const double sign = std::copysign(1.0, d.z);
+    const double a = -1.0 / (sign + d.z);
+    const double c = d.x * d.y * a;
+    t = glm::dvec3(1.0 + sign * d.x * d.x * a, sign * c, -sign * d.x);
+    b = glm::dvec3(c, sign + d.y * d.y * a, -d.y);
+}
+
+glm::dvec3 cosineAround(const glm::dvec3& n, PathRng& rng) {
+    const double u1 = rng.uniform(), u2 = rng.uniform();
+    const double r = std::sqrt(u1), phi = 2.0 * M_PI * u2;
+    glm::dvec3 t, b;
+    completeFrame(n, t, b);
+    const glm::dvec3 d = r * std::cos(phi) * t + r * std::sin(phi) * b + std::sqrt(std::max(0.0, 1.0 - u1)) * n;
+    return d / glm::length(d);
+}
+
+/// Direct light from the front disc at a diffuse point: one direction uniform in the disc's
+/// solid angle, the shadow test through the volume, times the point's density of sending
+/// light that way (the backdrop: Lambertian, cos θ / π; a matte event: its lobe).
+double directLight(const Scene& sc, const VolumeTracer& tracer, const glm::dvec3& x,
+                   const glm::ivec3& voxel, const glm::dvec3& n, const PathResult* matte,
+                   PathRng& rng) {
+    const double cosT = 1.0 - rng.uniform() * (1.0 - sc.cosLight);
+    const double sinT = std::sqrt(std::max(0.0, 1.0 - cosT * cosT));
+    const double phi = 2.0 * M_PI * rng.uniform();
+    glm::dvec3 t, b;
+    completeFrame(sc.toLight, t, b);
+    const glm::dvec3 w = sinT * std::cos(phi) * t + sinT * std::sin(phi) * b + cosT * sc.toLight;
+    const double density = matte ? tracer.matteDensity(*matte, w) : std::max(0.0, glm::dot(w, n)) / M_PI;
+    if (density <= 0.0) return 0.0;
+    PathState shadow;
+    shadow.position = x;
+    shadow.direction = w;
+    shadow.voxel = voxel;
+    if (tracer.occluded(shadow)) return 0.0;
+    return sc.lightRadiance * density * sc.solidAngle;
+}
+
+struct SampleStats {
+    uint64_t collisions = 0, truncated = 0;
+};
+
+/// The radiance factor of one path at one band.
+double tracePath(const Scene& sc, const VolumeTracer& tracer, const ProofSettings& s,
+                 const glm::dvec3& origin, int band, PathRng& rng, SampleStats& stats) {
+    PathState state;
+    state.position = origin;
+    state.direction = sc.forward;
+    double radiance = 0.0;
+    bool afterDiffuse = false; // the path's last event was a diffuse one (its direct light is
+                               // counted there, so hitting the light now would count it twice)
+    int bounces = 0;
+    for (;;) {
+        const PathResult r = tracer.trace(state, band, rng);
+        stats.collisions += r.collisions;
+        if (r.end == PathEnd::Absorbed) break;
+        if (r.end == PathEnd::Truncated) {
+            ++stats.truncated;
+            break;
+        }
+        if (r.end == PathEnd::Diffuse) {
+            if (sc.front)
+                radiance += directLight(sc, tracer, r.state.position, r.state.voxel, r.normal, &r, rng);
+            if (++bounces > s.maxBounces) break;
+            state = r.state;
+            afterDiffuse = true;
+            continue;
+        }
+        // Escaped from the volume's box: the backdrop (or light box), the light, or nothing.
+        if (r.interacted) afterDiffuse = false;
+        const glm::dvec3 o = r.state.position, d = r.state.direction;
+        const double towards = glm::dot(d, sc.forward);
+        if (towards > 1e-12) {
+            const double t = (sc.backdropDistance - glm::dot(o - sc.centre, sc.forward)) / towards;
+            const glm::dvec3 hit = o + d * std::max(0.0, t);
+            if (!sc.front) {
+                const glm::dvec3 rel = hit - sc.centre;
+                const long a = long(std::floor(glm::dot(rel, sc.right) / sc.checkerSize));
+                const long b = long(std::floor(glm::dot(rel, sc.up) / sc.checkerSize));
+                if (((a + b) & 1) == 0) radiance += 1.0;
+                break;
+            }
+            const glm::dvec3 n = -sc.forward;
+            radiance += directLight(sc, tracer, hit, glm::ivec3(-1), n, nullptr, rng);
+            if (++bounces > s.maxBounces) break;
+            state.position = hit;
+            state.direction = cosineAround(n, rng);
+            state.voxel = glm::ivec3(-1);
+            afterDiffuse = true;
+            continue;
+        }
+        if (sc.front && !afterDiffuse && glm::dot(d, sc.toLight) >= sc.cosLight)
+            radiance += sc.lightRadiance;
+        break;
+    }
+    return radiance;
+}
+
+} // namespace
+
+std::vector<uint8_t> ProofImage::rgba8() const {
+    std::vector<uint8_t> out(size_t(width) * size_t(height) * 4);
+    for (size_t i = 0; i < size_t(width) * size_t(height); ++i) {
+        for (size_t c = 0; c < 3; ++c)
+            out[4 * i + c] =
+                uint8_t(std::lround(255.0 * proofcolor::encodeSrgb(double(linearRgb[3 * i + c]))));
+        out[4 * i + 3] = 255;
+    }
+    return out;
+}
+
+ProofImage renderProof(const OpticalVolume& volume, const ProofSettings& settings) {
+    validateProofSettings(settings);
+    const VolumeTracer tracer(volume, settings.finish, settings.maxCollisions);
+    const Scene sc = makeScene(volume, settings);
+    const int W = settings.width, H = settings.height, N = settings.samplesPerPixel;
+    const auto& weights = proofcolor::xyzWeightsD65();
+
+    ProofImage img;
+    img.width = W;
+    img.height = H;
+    img.linearRgb.assign(size_t(W) * size_t(H) * 3, 0.0f);
+    img.standardError.assign(size_t(W) * size_t(H), 0.0f);
+    std::vector<SampleStats> rowStats(static_cast<size_t>(H));
+    std::vector<double> rowRelative(size_t(H), 0.0);
+
+    tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rows) {
+        for (int y = rows.begin(); y < rows.end(); ++y) {
+            SampleStats& stats = rowStats[size_t(y)];
+            for (int x = 0; x < W; ++x) {
+                const uint64_t pixel = uint64_t(y) * uint64_t(W) + uint64_t(x);
+                // Bands are stratified over the pixel's samples with a random shift.
+                const int shift = int(mix64(mix64(settings.seed) ^ (pixel + 0x5bd1e995ull)) %
+                                      uint64_t(kSpectralBands));
+                glm::dvec3 xyz(0.0);
+                double sumY = 0.0, sumY2 = 0.0;
+                for (int s = 0; s < N; ++s) {
+                    PathRng rng(settings.seed, pixel, uint64_t(s));
+                    const int band = (s + shift) % kSpectralBands;
+                    const double px = (x + rng.uniform()) / W * 2.0 - 1.0;
+                    const double py = 1.0 - (y + rng.uniform()) / H * 2.0;
+                    const glm::dvec3 origin = sc.centre - sc.forward * sc.cameraDistance +
+                                              sc.right * (px * sc.halfWidth) +
+                                              sc.up * (py * sc.halfHeight);
+                    const double L = tracePath(sc, tracer, settings, origin, band, rng, stats);
+                    const glm::dvec3 c = double(kSpectralBands) * L * weights[size_t(band)];
+                    xyz += c;
+                    sumY += c.y;
+                    sumY2 += c.y * c.y;
+                }
+                xyz /= double(N);
+                const glm::dvec3 rgb = proofcolor::xyzToLinearSrgb(xyz);
+                for (int c = 0; c < 3; ++c) img.linearRgb[3 * pixel + size_t(c)] = float(rgb[c]);
+                const double mean = sumY / N;
+                const double var = N > 1 ? std::max(0.0, (sumY2 - N * mean * mean) / (N - 1)) : 0.0;
+                const double se = std::sqrt(var / N);
+                img.standardError[pixel] = float(se);
+                rowRelative[size_t(y)] += se / std::max(mean, 0.05);
+            }
+        }
+    });
+    double sumSe = 0.0, sumRel = 0.0;
+    for (const float se : img.standardError) {
+        sumSe += se;
+        img.maxStandardError = std::max(img.maxStandardError, double(se));
+    }
+    for (const double r : rowRelative) sumRel += r;
+    for (const auto& st : rowStats) {
+        img.collisions += st.collisions;
+        img.truncated += st.truncated;
+    }
+    const double pixels = double(W) * double(H);
+    img.meanStandardError = sumSe / pixels;
+    img.meanRelativeError = sumRel / pixels;
+    img.paths = uint64_t(W) * uint64_t(H) * uint64_t(N);
+    return img;
+}
+
+namespace {
+
+int opticalIndex(MaterialRole role) {
+    switch (role) {
+    case MaterialRole::Cyan: return kOpticalCyan;
+    case MaterialRole::Magenta: return kOpticalMagenta;
+    case MaterialRole::Yellow: return kOpticalYellow;
+    case MaterialRole::Black: return kOpticalBlack;
+    case MaterialRole::White: return kOpticalWhite;
+    case MaterialRole::Clear: return kOpticalClear;
+    case MaterialRole::None: break;
+    }
+    return -1;
+}
+
+} // namespace
+
+OpticalVolume readOpticalVolume(const std::string& path, const Printer* given,
+                                const ProofOptics& optics, uint64_t maxVoxels) {
+    const MaterialSliceReader reader(path);
+    const MaterialVolumeInfo& info = reader.info();
+    Printer printer;
+    if (given)
+        printer = *given;
+    else if (info.metadata.is_object() && info.metadata.contains("printer"))
+        printer = printerFromJson(info.metadata["printer"], path + " (its recorded printer)");
+    else
+        printer = defaultPrinter();
+    // Material index → medium index + 1, by name through the printer description's roles.
+    std::array<uint8_t, 256> lut{};
+    for (size_t i = 0; i < info.materials.size(); ++i) {
+        const std::string& name = info.materials[i].name;
+        const auto it = std::find_if(printer.materials.begin(), printer.materials.end(),
+                                     [&](const PrinterMaterial& m) { return m.name == name; });
+        if (it == printer.materials.end())
+            throw InputError("proof: " + path + ": material '" + name +
+                             "' is not in the printer description '" + printer.name +
+                             "' (give the printer it was made for with --printer)");
+        const int k = opticalIndex(it->role);
+        if (k < 0)
+            throw InputError("proof: " + path + ": material '" + name +
+                             "' has no optical role (cyan, magenta, yellow, black, white or "
+                             "clear) in the printer description '" + printer.name + "'");
+        lut[i + 1] = uint8_t(k + 1);
+    }
+    const uint64_t count = uint64_t(info.dims.x) * uint64_t(info.dims.y) * uint64_t(info.dims.z);
+    if (count > maxVoxels)
+        throw InputError("proof: " + path + ": " + std::to_string(count) +
+                         " voxels; the proof holds the arrangement in memory, one byte a voxel, "
+                         "and takes at most " + std::to_string(maxVoxels));
+    OpticalVolume vol;
+    vol.dims = info.dims;
+    vol.voxelSize = info.voxelSize;
+    vol.originMm = info.originMm;
+    vol.voxels.assign(size_t(count), 0);
+    vol.media.assign(optics.media.begin(), optics.media.end());
+    vol.anisotropy = optics.anisotropy;
+    vol.refractiveIndex = optics.refractiveIndex;
+    const size_t plane = size_t(info.dims.x) * size_t(info.dims.y);
+    tbb::parallel_for(tbb::blocked_range<int32_t>(reader.zBegin(), reader.zEnd()),
+                      [&](const tbb::blocked_range<int32_t>& zs) {
+                          for (int32_t z = zs.begin(); z < zs.end(); ++z) {
+                              uint8_t* slice = vol.voxels.data() + size_t(z) * plane;
+                              reader.readSlice(z, slice);
+                              for (size_t i = 0; i < plane; ++i) slice[i] = lut[slice[i]];
+                          }
+                      });
+    return vol;
+}
+
+void writeProofPng(const ProofImage& image, const std::string& path) {
+    const std::vector<uint8_t> rgba = image.rgba8();
+    std::vector<uint8_t> rgb(size_t(image.width) * size_t(image.height) * 3);
+    for (size_t i = 0; i < rgb.size() / 3; ++i)
+        for (size_t c = 0; c < 3; ++c) rgb[3 * i + c] = rgba[4 * i + c];
+    AtomicOutput out(path);
+    // The temporary's name has no .png extension, so the format is named explicitly.
+    auto writer = OIIO::ImageOutput::create("png");
+    OIIO::ImageSpec spec(image.width, image.height, 3, OIIO::TypeDesc::UINT8);
+    if (!writer || !writer->open(out.tempPath(), spec))
+        throw Error("proof: cannot write " + path + ": " +
+                    (writer ? writer->geterror() : OIIO::geterror()));
+    if (!writer->write_image(OIIO::TypeDesc::UINT8, rgb.data()) || !writer->close())
+        throw Error("proof: cannot write " + path + ": " + writer->geterror());
+    out.commit();
+}
+
+} // namespace metamer
