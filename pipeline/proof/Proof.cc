@@ -5,7 +5,6 @@
 
 #include <metamer/core/AtomicOutput.h>
 #include <metamer/core/Error.h>
-#include <metamer/core/Hash.h>
 #include <metamer/export/MaterialStack.h>
 
 #include <OpenImageIO/imageio.h>
@@ -245,14 +244,16 @@ ProofImage renderProof(const OpticalVolume& volume, const ProofSettings& setting
             SampleStats& stats = rowStats[size_t(y)];
             for (int x = 0; x < W; ++x) {
                 const uint64_t pixel = uint64_t(y) * uint64_t(W) + uint64_t(x);
-                // Bands are stratified over the pixel's samples with a random shift.
-                const int shift = int(mix64(mix64(settings.seed) ^ (pixel + 0x5bd1e995ull)) %
-                                      uint64_t(kSpectralBands));
                 glm::dvec3 xyz(0.0);
                 double sumY = 0.0, sumY2 = 0.0;
                 for (int s = 0; s < N; ++s) {
                     PathRng rng(settings.seed, pixel, uint64_t(s));
-                    const int band = (s + shift) % kSpectralBands;
+                    // Bands are stratified over the pixel's samples: sample s draws uniformly
+                    // from the s-th of N equal parts of the 31 bands (each band is still drawn
+                    // with probability 1/31), so a few samples already span the spectrum.
+                    const int band = std::min(
+                        kSpectralBands - 1,
+                        int((s + rng.uniform()) * double(kSpectralBands) / double(N)));
                     const double px = (x + rng.uniform()) / W * 2.0 - 1.0;
                     const double py = 1.0 - (y + rng.uniform()) / H * 2.0;
                     const glm::dvec3 origin = sc.centre - sc.forward * sc.cameraDistance +

@@ -6,6 +6,9 @@
 #include <metamer/core/Error.h>
 #include <metamer/core/Hash.h>
 
+#include <glm/common.hpp>
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -159,6 +162,22 @@ VolumeTracer::VolumeTracer(const OpticalVolume& volume, SurfaceFinish finish,
                            uint32_t maxCollisions)
     : mVolume(volume), mFinish(finish), mMaxCollisions(maxCollisions) {
     mVolume.validate();
+    // Which bricks of kBrick³ voxels hold any material (for skipping air).
+    mBricks = (mVolume.dims + kBrick - 1) / kBrick;
+    mBrickFilled.assign(size_t(mBricks.x) * size_t(mBricks.y) * size_t(mBricks.z), 0);
+    tbb::parallel_for(0, mBricks.z, [&](int bz) {
+        for (int z = bz * kBrick; z < std::min(mVolume.dims.z, (bz + 1) * kBrick); ++z)
+            for (int y = 0; y < mVolume.dims.y; ++y) {
+                const uint8_t* row = mVolume.voxels.data() +
+                                     (size_t(z) * size_t(mVolume.dims.y) + size_t(y)) *
+                                         size_t(mVolume.dims.x);
+                uint8_t* bricks = mBrickFilled.data() +
+                                  (size_t(bz) * size_t(mBricks.y) + size_t(y / kBrick)) *
+                                      size_t(mBricks.x);
+                for (int x = 0; x < mVolume.dims.x; ++x)
+                    if (row[x] != 0) bricks[x / kBrick] = 1;
+            }
+    });
     mMeanExternal = meanFresnelReflectance(1.0, mVolume.refractiveIndex);
     mMeanInternal = meanFresnelReflectance(mVolume.refractiveIndex, 1.0);
     const size_t stride = mVolume.media.size() + 1;
@@ -171,6 +190,44 @@ VolumeTracer::VolumeTracer(const OpticalVolume& volume, SurfaceFinish finish,
             mSigmaT[b * stride + m + 1] = sa + ss;
             mAlbedo[b * stride + m + 1] = sa + ss > 0.0 ? ss / (sa + ss) : 1.0;
         }
+}
+
+int VolumeTracer::airStep(const glm::ivec3& v, glm::dvec3& p, const glm::dvec3& d,
+                          glm::ivec3& nv) const {
+    const OpticalVolume& vol = mVolume;
+    int axis;
+    if (inBox(vol, v)) {
+        const glm::ivec3 b = v / kBrick;
+        if (mBrickFilled[(size_t(b.z) * size_t(mBricks.y) + size_t(b.y)) * size_t(mBricks.x) +
+                         size_t(b.x)] == 0) {
+            // An empty brick: leave it in one step. Its voxels are all air, so nothing is
+            // skipped but air; nv is the voxel beyond the face it leaves through.
+            const glm::ivec3 lo = b * kBrick, hi = glm::min(lo + kBrick, vol.dims) - 1;
+            double best = kInf;
+            axis = 0;
+            for (int a = 0; a < 3; ++a) {
+                if (d[a] == 0.0) continue;
+                const double bound =
+                    vol.originMm[a] + double(d[a] > 0.0 ? hi[a] + 1 : lo[a]) * vol.voxelSize[a];
+                const double t = std::max(0.0, (bound - p[a]) / d[a]);
+                if (t < best) {
+                    best = t;
+                    axis = a;
+                }
+            }
+            p += d * best;
+            for (int a = 0; a < 3; ++a)
+                nv[a] = a == axis ? (d[a] > 0.0 ? hi[a] + 1 : lo[a] - 1)
+                                  : std::clamp(int(std::floor((p[a] - vol.originMm[a]) /
+                                                              vol.voxelSize[a])),
+                                               lo[a], hi[a]);
+            return axis;
+        }
+    }
+    p += d * nextFace(vol, v, p, d, axis);
+    nv = v;
+    nv[axis] += d[axis] > 0.0 ? 1 : -1;
+    return axis;
 }
 
 bool VolumeTracer::enter(const PathState& start, glm::dvec3& p, glm::ivec3& v) const {
@@ -240,11 +297,8 @@ PathResult VolumeTracer::trace(const PathState& start, int band, PathRng& rng) c
         // ---- in air: walk to the next filled voxel or out of the box ----
         bool entered = false;
         while (!entered) {
-            int axis;
-            const double t = nextFace(vol, v, p, d, axis);
-            p += d * t;
-            glm::ivec3 nv = v;
-            nv[axis] += d[axis] > 0.0 ? 1 : -1;
+            glm::ivec3 nv;
+            const int axis = airStep(v, p, d, nv);
             if (!inBox(vol, nv)) {
                 // A straight ray that leaves a box never comes back; a start outside it may
                 // graze along a face for a step or two before it enters.
@@ -343,10 +397,8 @@ bool VolumeTracer::occluded(const PathState& start) const {
     if (!enter(start, p, v)) return false;
     int outsideSteps = 0;
     for (;;) {
-        int axis;
-        p += d * nextFace(vol, v, p, d, axis);
-        glm::ivec3 nv = v;
-        nv[axis] += d[axis] > 0.0 ? 1 : -1;
+        glm::ivec3 nv;
+        airStep(v, p, d, nv);
         if (!inBox(vol, nv)) {
             if (inBox(vol, v) || ++outsideSteps > 4) return false;
         } else if (vol.at(nv) != 0) {

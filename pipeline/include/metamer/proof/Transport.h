@@ -126,6 +126,11 @@ private:
     /// The voxel a start state is in, and its position on the box when it starts outside;
     /// false if the ray misses the box.
     bool enter(const PathState& start, glm::dvec3& p, glm::ivec3& v) const;
+    /// One step through air from voxel v: to the next voxel face, or out of v's brick at once
+    /// when the brick holds no material. Moves p, sets the voxel beyond; returns the face's axis.
+    int airStep(const glm::ivec3& v, glm::dvec3& p, const glm::dvec3& d, glm::ivec3& nv) const;
+
+    static constexpr int kBrick = 8;
 
     const OpticalVolume& mVolume;
     SurfaceFinish mFinish;
@@ -133,6 +138,8 @@ private:
     /// σ_t and albedo per band and medium: [band · (media + 1) + index], index 0 unused.
     std::vector<double> mSigmaT, mAlbedo;
     double mMeanExternal = 0, mMeanInternal = 0;
+    glm::ivec3 mBricks{0};
+    std::vector<uint8_t> mBrickFilled; ///< per brick: any voxel filled
 };
 
 /// ∫ F(θ) 2 cos θ sin θ dθ over the hemisphere, light going from index n1 into n2.
