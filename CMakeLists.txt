@@ -46,6 +46,7 @@ if(METAMER_BENCHMARKS)
     add_subdirectory(bench/distance)
     add_subdirectory(bench/halftone)
     add_subdirectory(bench/export)
+    add_subdirectory(bench/proof)
 endif()
 
 if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR)

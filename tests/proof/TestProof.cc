@@ -274,16 +274,16 @@ TEST(ProofTransport, AgreesWithTheVirtualPrintersKubelkaMunk) {
         const auto labKm = vp.measure(c.tone).lab;
         const double de = deltaE2000(glm::dvec3(labMc[0], labMc[1], labMc[2]),
                                      glm::dvec3(labKm[0], labKm[1], labKm[2]));
-        // Measured: ΔE00 0.3 (white), 0.9 (cyan), 1.0 (magenta). Kubelka–Munk's two fluxes
-        // overestimate the reflectance where a band absorbs strongly (cyan at 650 nm: 0.059
-        // against 0.041), and 1500 photons a band add about 0.3 of noise; 2.0 is the issue's
-        // agreement target with `metamer simulate`. A wrong conversion (σ_a = K, say) or a
-        // wrong boundary misses it by far.
+        // Measured: ΔE00 0.3 (white), 0.9 (cyan), 1.0 (magenta), mostly the noise of 1500
+        // photons a band (±0.013 in R at 0.5); Kubelka–Munk is a little higher where a band is
+        // absorbed strongly (cyan at 650 nm: 0.059 against 0.055). 2.0 is the agreement
+        // target with `metamer simulate`; a wrong conversion (σ_a = K, say) or a boundary that
+        // loses light misses it by far.
         EXPECT_LT(de, 2.0) << c.name << ": transport Lab " << labMc[0] << " " << labMc[1] << " "
                            << labMc[2] << ", Kubelka–Munk " << labKm[0] << " " << labKm[1] << " "
                            << labKm[2];
         for (int b = 0; b < kSpectralBands; ++b)
-            EXPECT_NEAR(mc[size_t(b)], km[size_t(b)], 0.06) << c.name << " band " << b;
+            EXPECT_NEAR(mc[size_t(b)], km[size_t(b)], 0.04) << c.name << " band " << b; // 3 SE
     }
 }
 
