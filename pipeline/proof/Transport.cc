@@ -162,20 +162,26 @@ VolumeTracer::VolumeTracer(const OpticalVolume& volume, SurfaceFinish finish,
                            uint32_t maxCollisions)
     : mVolume(volume), mFinish(finish), mMaxCollisions(maxCollisions) {
     mVolume.validate();
-    // Which bricks of kBrick³ voxels hold any material (for skipping air).
+    // Per brick of kBrick³ voxels: the one value all its voxels have (0: air), or kMixed —
+    // for crossing uniform air and uniform material in one step.
     mBricks = (mVolume.dims + kBrick - 1) / kBrick;
-    mBrickFilled.assign(size_t(mBricks.x) * size_t(mBricks.y) * size_t(mBricks.z), 0);
+    mBrickValue.assign(size_t(mBricks.x) * size_t(mBricks.y) * size_t(mBricks.z), kUnset);
     tbb::parallel_for(0, mBricks.z, [&](int bz) {
         for (int z = bz * kBrick; z < std::min(mVolume.dims.z, (bz + 1) * kBrick); ++z)
             for (int y = 0; y < mVolume.dims.y; ++y) {
                 const uint8_t* row = mVolume.voxels.data() +
                                      (size_t(z) * size_t(mVolume.dims.y) + size_t(y)) *
                                          size_t(mVolume.dims.x);
-                uint8_t* bricks = mBrickFilled.data() +
-                                  (size_t(bz) * size_t(mBricks.y) + size_t(y / kBrick)) *
-                                      size_t(mBricks.x);
-                for (int x = 0; x < mVolume.dims.x; ++x)
-                    if (row[x] != 0) bricks[x / kBrick] = 1;
+                uint16_t* bricks = mBrickValue.data() +
+                                   (size_t(bz) * size_t(mBricks.y) + size_t(y / kBrick)) *
+                                       size_t(mBricks.x);
+                for (int x = 0; x < mVolume.dims.x; ++x) {
+                    uint16_t& b = bricks[x / kBrick];
+                    if (b == kUnset)
+                        b = row[x];
+                    else if (b != row[x])
+                        b = kMixed;
+                }
             }
     });
     mMeanExternal = meanFresnelReflectance(1.0, mVolume.refractiveIndex);
@@ -192,37 +198,54 @@ VolumeTracer::VolumeTracer(const OpticalVolume& volume, SurfaceFinish finish,
         }
 }
 
+uint16_t VolumeTracer::brickValue(const glm::ivec3& v) const {
+    const glm::ivec3 b = v / kBrick;
+    return mBrickValue[(size_t(b.z) * size_t(mBricks.y) + size_t(b.y)) * size_t(mBricks.x) +
+                       size_t(b.x)];
+}
+
+double VolumeTracer::brickExit(const glm::ivec3& v, const glm::dvec3& p, const glm::dvec3& d,
+                               glm::ivec3& lo, glm::ivec3& hi, int& axis) const {
+    const OpticalVolume& vol = mVolume;
+    lo = (v / kBrick) * kBrick;
+    hi = glm::min(lo + kBrick, vol.dims) - 1;
+    double best = kInf;
+    axis = 0;
+    for (int a = 0; a < 3; ++a) {
+        if (d[a] == 0.0) continue;
+        const double bound =
+            vol.originMm[a] + double(d[a] > 0.0 ? hi[a] + 1 : lo[a]) * vol.voxelSize[a];
+        const double t = std::max(0.0, (bound - p[a]) / d[a]);
+        if (t < best) {
+            best = t;
+            axis = a;
+        }
+    }
+    return best;
+}
+
+glm::ivec3 VolumeTracer::voxelIn(const glm::dvec3& p, const glm::ivec3& lo,
+                                 const glm::ivec3& hi) const {
+    const OpticalVolume& vol = mVolume;
+    glm::ivec3 v;
+    for (int a = 0; a < 3; ++a)
+        v[a] = std::clamp(int(std::floor((p[a] - vol.originMm[a]) / vol.voxelSize[a])), lo[a],
+                          hi[a]);
+    return v;
+}
+
 int VolumeTracer::airStep(const glm::ivec3& v, glm::dvec3& p, const glm::dvec3& d,
                           glm::ivec3& nv) const {
     const OpticalVolume& vol = mVolume;
     int axis;
-    if (inBox(vol, v)) {
-        const glm::ivec3 b = v / kBrick;
-        if (mBrickFilled[(size_t(b.z) * size_t(mBricks.y) + size_t(b.y)) * size_t(mBricks.x) +
-                         size_t(b.x)] == 0) {
-            // An empty brick: leave it in one step. Its voxels are all air, so nothing is
-            // skipped but air; nv is the voxel beyond the face it leaves through.
-            const glm::ivec3 lo = b * kBrick, hi = glm::min(lo + kBrick, vol.dims) - 1;
-            double best = kInf;
-            axis = 0;
-            for (int a = 0; a < 3; ++a) {
-                if (d[a] == 0.0) continue;
-                const double bound =
-                    vol.originMm[a] + double(d[a] > 0.0 ? hi[a] + 1 : lo[a]) * vol.voxelSize[a];
-                const double t = std::max(0.0, (bound - p[a]) / d[a]);
-                if (t < best) {
-                    best = t;
-                    axis = a;
-                }
-            }
-            p += d * best;
-            for (int a = 0; a < 3; ++a)
-                nv[a] = a == axis ? (d[a] > 0.0 ? hi[a] + 1 : lo[a] - 1)
-                                  : std::clamp(int(std::floor((p[a] - vol.originMm[a]) /
-                                                              vol.voxelSize[a])),
-                                               lo[a], hi[a]);
-            return axis;
-        }
+    if (inBox(vol, v) && brickValue(v) == 0) {
+        // A brick of air: leave it in one step (nothing but air is skipped); nv is the voxel
+        // beyond the face it leaves through.
+        glm::ivec3 lo, hi;
+        p += d * brickExit(v, p, d, lo, hi, axis);
+        nv = voxelIn(p, lo, hi);
+        nv[axis] = d[axis] > 0.0 ? hi[axis] + 1 : lo[axis] - 1;
+        return axis;
     }
     p += d * nextFace(vol, v, p, d, axis);
     nv = v;
@@ -337,19 +360,43 @@ PathResult VolumeTracer::trace(const PathState& start, int band, PathRng& rng) c
             const uint8_t m = vol.at(v);
             const double st = sigmaT[m];
             int axis;
-            const double t = nextFace(vol, v, p, d, axis);
-            if (st * t > tau) {
-                p += d * (tau / st);
-                if (++result.collisions > mMaxCollisions) return finish(PathEnd::Truncated, v);
-                if (rng.uniform() >= albedo[m]) return finish(PathEnd::Absorbed, v);
-                d = scatterHG(d, g, rng);
-                tau = exponentialDepth(rng);
-                continue;
-            }
-            tau -= st * t;
-            p += d * t;
             glm::ivec3 nv = v;
-            nv[axis] += d[axis] > 0.0 ? 1 : -1;
+            if (brickValue(v) == m) {
+                // A brick of this one material: the flight either ends inside it or crosses it
+                // in one step (no face inside it changes σ).
+                glm::ivec3 lo, hi;
+                const double t = brickExit(v, p, d, lo, hi, axis);
+                if (st * t > tau) {
+                    p += d * (tau / st);
+                    v = voxelIn(p, lo, hi);
+                    if (++result.collisions > mMaxCollisions) return finish(PathEnd::Truncated, v);
+                    if (rng.uniform() >= albedo[m]) return finish(PathEnd::Absorbed, v);
+                    d = scatterHG(d, g, rng);
+                    tau = exponentialDepth(rng);
+                    continue;
+                }
+                tau -= st * t;
+                p += d * t;
+                nv = voxelIn(p, lo, hi);
+                // The voxel just inside the brick's face, then the one beyond it.
+                v = nv;
+                v[axis] = d[axis] > 0.0 ? hi[axis] : lo[axis];
+                nv = v;
+                nv[axis] += d[axis] > 0.0 ? 1 : -1;
+            } else {
+                const double t = nextFace(vol, v, p, d, axis);
+                if (st * t > tau) {
+                    p += d * (tau / st);
+                    if (++result.collisions > mMaxCollisions) return finish(PathEnd::Truncated, v);
+                    if (rng.uniform() >= albedo[m]) return finish(PathEnd::Absorbed, v);
+                    d = scatterHG(d, g, rng);
+                    tau = exponentialDepth(rng);
+                    continue;
+                }
+                tau -= st * t;
+                p += d * t;
+                nv[axis] += d[axis] > 0.0 ? 1 : -1;
+            }
             if (vol.at(nv) != 0) {
                 v = nv; // into the next voxel: same index, no boundary
                 continue;

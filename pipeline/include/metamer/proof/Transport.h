@@ -129,8 +129,16 @@ private:
     /// One step through air from voxel v: to the next voxel face, or out of v's brick at once
     /// when the brick holds no material. Moves p, sets the voxel beyond; returns the face's axis.
     int airStep(const glm::ivec3& v, glm::dvec3& p, const glm::dvec3& d, glm::ivec3& nv) const;
+    /// The value of voxel v's brick (all its voxels' value, or kMixed); v in the box.
+    uint16_t brickValue(const glm::ivec3& v) const;
+    /// Distance from p along d out of v's brick [lo, hi] (voxels), and the face's axis.
+    double brickExit(const glm::ivec3& v, const glm::dvec3& p, const glm::dvec3& d,
+                     glm::ivec3& lo, glm::ivec3& hi, int& axis) const;
+    /// The voxel of [lo, hi] that holds p (clamped: p may lie on the range's faces).
+    glm::ivec3 voxelIn(const glm::dvec3& p, const glm::ivec3& lo, const glm::ivec3& hi) const;
 
     static constexpr int kBrick = 8;
+    static constexpr uint16_t kMixed = 256, kUnset = 0xffff;
 
     const OpticalVolume& mVolume;
     SurfaceFinish mFinish;
@@ -139,7 +147,7 @@ private:
     std::vector<double> mSigmaT, mAlbedo;
     double mMeanExternal = 0, mMeanInternal = 0;
     glm::ivec3 mBricks{0};
-    std::vector<uint8_t> mBrickFilled; ///< per brick: any voxel filled
+    std::vector<uint16_t> mBrickValue; ///< per brick: its voxels' one value, or kMixed
 };
 
 /// ∫ F(θ) 2 cos θ sin θ dθ over the hemisphere, light going from index n1 into n2.
