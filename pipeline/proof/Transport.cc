@@ -316,6 +316,7 @@ PathResult VolumeTracer::trace(const PathState& start, int band, PathRng& rng) c
     }
 
     int outsideSteps = 0;
+    uint32_t surfaceEvents = 0;
     for (;;) {
         // ---- in air: walk to the next filled voxel or out of the box ----
         bool entered = false;
@@ -402,7 +403,9 @@ PathResult VolumeTracer::trace(const PathState& start, int band, PathRng& rng) c
                 continue;
             }
             // Medium → air: the remaining optical depth stays valid after a reflection (the
-            // exponential has no memory).
+            // exponential has no memory). Surface events count against the limit too: in a
+            // medium that hardly interacts, total internal reflection could go on and on.
+            if (++surfaceEvents > mMaxCollisions) return finish(PathEnd::Truncated, v);
             const double s = d[axis] > 0.0 ? 1.0 : -1.0;
             // Matte: the diffuse internal reflectance F̄ (Saunderson's k2) whatever the arrival
             // angle, back into a cosine lobe; polished: Fresnel at the arrival angle.

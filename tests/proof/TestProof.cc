@@ -435,3 +435,25 @@ TEST(ProofRender, SameBytesForOneAndTwoThreads) {
     s.seed = 2;
     EXPECT_NE(renderProof(v, s).linearRgb, one.linearRgb);
 }
+
+TEST(ProofTransport, EndlessTotalInternalReflectionIsTruncated) {
+    // A polished cube of index 3 (critical angle 19.5°) that hardly scatters: once scattered,
+    // light is trapped by total internal reflection for hundreds of faces until it scatters
+    // again. Surface events count against the limit, so such paths end.
+    OpticalVolume v = block({greyMedium("almost nothing", 0.0, 0.01)}, {4, 4, 4}, 1.0,
+                            [](int, int, int) { return uint8_t(1); });
+    v.refractiveIndex = 3.0;
+    const VolumeTracer tracer(v, SurfaceFinish::Polished, 200);
+    int truncated = 0, escaped = 0;
+    for (int i = 0; i < 400; ++i) {
+        PathRng rng(1, 0, uint64_t(i));
+        PathState s;
+        s.position = glm::dvec3(-1.0, 1.7, 2.3);
+        s.direction = glm::dvec3(1.0, 0.0, 0.0);
+        const PathResult r = tracer.trace(s, 0, rng);
+        truncated += r.end == PathEnd::Truncated;
+        escaped += r.end == PathEnd::Escaped;
+    }
+    EXPECT_GT(truncated, 0);
+    EXPECT_EQ(truncated + escaped, 400);
+}

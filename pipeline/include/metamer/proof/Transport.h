@@ -78,7 +78,7 @@ enum class PathEnd {
     Escaped,   ///< left the grid's box (position on the box or where it started, direction)
     Diffuse,   ///< a matte surface event: at position, leaving along direction (already sampled)
     Absorbed,  ///< absorbed in a medium
-    Truncated, ///< more than the event limit (counted, treated as absorbed)
+    Truncated, ///< more collisions, or inner surface events, than the limit (treated as absorbed)
 };
 
 struct PathState {
