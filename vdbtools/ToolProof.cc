@@ -67,6 +67,10 @@ int runProof(const Args& args) {
             throw UsageError("--finish " + f + ": expected matte or polished");
     }
     validateProofSettings(settings);
+    const bool relative = args.has("relative");
+    if (relative && settings.light != ProofLight::Front)
+        throw UsageError("--relative needs --light front: it divides by the proof of the "
+                         "print's white under the same light");
     ProofOpticsParams opticsParams;
     if (args.has("anisotropy")) opticsParams.anisotropy = args.number("anisotropy");
     const ProofOptics optics =
@@ -88,6 +92,16 @@ int runProof(const Args& args) {
         StageTimer timer("render");
         image = renderProof(volume, settings);
         seconds = timer.elapsed();
+    }
+    if (relative) {
+        StageTimer timer("white");
+        // The print's white: the opaque white (γ = 0) of the same printer, front-lit.
+        const glm::dvec3 white = proofOfWhite(optics.media[kOpticalWhite], optics.refractiveIndex,
+                                              optics.anisotropy, settings);
+        makeRelative(image, white);
+        RunReport::current().setValue("relative_white_r", white.x);
+        RunReport::current().setValue("relative_white_g", white.y);
+        RunReport::current().setValue("relative_white_b", white.z);
     }
     {
         StageTimer timer("write");
@@ -152,6 +166,10 @@ ToolSpec proofTool() {
                                     "else the J750)."},
         {"optics", 0, "NAME", "Virtual printer whose material constants are used: " +
                                   opticsList() + " (default j750-synthetic)."},
+        {"relative", 0, "", "Render relative to the proof of the print's white (an opaque white "
+                            "block, same light and finish), per channel, as media-relative "
+                            "colour: an opaque in-gamut patch then shows its input colour. "
+                            "Front light only."},
         {"anisotropy", 0, "G", "Henyey-Greenstein g of every material, in (-1, 1) (default "
                                "0); sigma_s' is kept, so sigma_s = (4S/3)/(1 - g)."},
     };

@@ -293,6 +293,42 @@ ProofImage renderProof(const OpticalVolume& volume, const ProofSettings& setting
     return img;
 }
 
+glm::dvec3 proofOfWhite(const ProofMedium& white, double refractiveIndex, double anisotropy,
+                        const ProofSettings& settings) {
+    // 40 × 40 mm facing the front camera, 4 mm deep (the virtual printer's patch depth), in
+    // voxels of 0.5 mm (the medium is uniform, so the voxel size only sets the faces). So wide
+    // that hardly any light diffuses out of the sides: a 12 mm block loses 2 % that way.
+    OpticalVolume v;
+    v.dims = {80, 8, 80};
+    v.voxelSize = glm::dvec3(0.5);
+    v.voxels.assign(size_t(80) * 8 * 80, 1);
+    v.media = {white};
+    v.refractiveIndex = refractiveIndex;
+    v.anisotropy = anisotropy;
+    ProofSettings s = settings;
+    s.width = s.height = 4;
+    s.samplesPerPixel = 31 * 128;
+    s.view = ProofView::Front;
+    s.light = ProofLight::Front;
+    const ProofImage img = renderProof(v, s);
+    // The middle 2 × 2 pixels: within 11.5 mm of the centre, 8.5 mm from the edges.
+    glm::dvec3 sum(0.0);
+    for (const size_t i : {5, 6, 9, 10})
+        sum += glm::dvec3(img.linearRgb[3 * i], img.linearRgb[3 * i + 1], img.linearRgb[3 * i + 2]);
+    return sum / 4.0;
+}
+
+void makeRelative(ProofImage& image, const glm::dvec3& white) {
+    if (!(white.x > 0 && white.y > 0 && white.z > 0))
+        throw Error("proof: the white to make the proof relative to has a channel <= 0");
+    for (size_t i = 0; i < image.linearRgb.size(); ++i)
+        image.linearRgb[i] = float(double(image.linearRgb[i]) / white[i % 3]);
+    const double y = proofcolor::linearSrgbToXyz(white).y;
+    for (float& se : image.standardError) se = float(double(se) / y);
+    image.meanStandardError /= y;
+    image.maxStandardError /= y;
+}
+
 namespace {
 
 int opticalIndex(MaterialRole role) {

@@ -457,3 +457,40 @@ TEST(ProofTransport, EndlessTotalInternalReflectionIsTruncated) {
     EXPECT_GT(truncated, 0);
     EXPECT_EQ(truncated + escaped, 400);
 }
+
+TEST(ProofRender, RelativeToThePrintsWhite) {
+    // Relative to the proof of the print's white, the cyan patch's face is the virtual
+    // printer's cyan relative to its white (both seen through the matte surface), per channel.
+    const ProofOptics& o = j750();
+    std::vector<ProofMedium> media(o.media.begin(), o.media.end());
+    const glm::ivec3 n(96, 32, 96);
+    const OpticalVolume v = block(media, n, 0.125, [&](int x, int y, int z) {
+        const int d = std::min({x, y, z, n.x - 1 - x, n.y - 1 - y, n.z - 1 - z});
+        return uint8_t((d < 4 ? kOpticalCyan : kOpticalWhite) + 1);
+    });
+    const ProofSettings s = smallProof(ProofLight::Front, SurfaceFinish::Matte, 12, 31 * 20);
+    ProofImage img = renderProof(v, s);
+    const glm::dvec3 white =
+        proofOfWhite(o.media[kOpticalWhite], o.refractiveIndex, o.anisotropy, s);
+    const double absoluteSe = img.meanStandardError;
+    makeRelative(img, white);
+    EXPECT_GT(img.meanStandardError, absoluteSe); // white's Y < 1
+    const glm::dvec3 rgb = meanRgb(img, 3, 3, 9, 9);
+
+    const VirtualPrinter vp;
+    auto seen = [&](const std::array<double, 5>& tone) {
+        Spectrum r = vp.optics(tone).reflectance;
+        for (double& x : r) x = matteRadianceFactor(x);
+        return proofcolor::reflectanceToLinearSrgb(r);
+    };
+    const glm::dvec3 predictedWhite = seen({0, 0, 0, 0, 0});
+    const glm::dvec3 want = seen({1, 0, 0, 0, 0}) / predictedWhite;
+    // Measured 0.947, 0.946, 0.941 against 0.938, 0.944, 0.925: the backdrop behind the block
+    // returns what the 4 mm let through, where the virtual printer's black backing keeps it.
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(white[c], predictedWhite[c], 0.03) << c;
+    const double de = deltaE2000(proofcolor::linearSrgbToLab(rgb), proofcolor::linearSrgbToLab(want));
+    // Measured 1.16: the absolute patch's 0.25 and the whites' 1–2 % difference above.
+    EXPECT_LT(de, 1.5) << "proof " << rgb.x << " " << rgb.y << " " << rgb.z << ", predicted "
+                       << want.x << " " << want.y << " " << want.z;
+    EXPECT_THROW(makeRelative(img, glm::dvec3(1.0, 0.0, 1.0)), Error);
+}

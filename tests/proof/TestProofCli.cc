@@ -52,7 +52,8 @@ TEST(ProofCli, RendersAVdbAndAStackTheSameForAnyThreadCount) {
                                cmd({"proof", "m.vdb", "-o", "b.png", "--threads", "2"}),
                                cmd({"proof", "stack", "-o", "c.png"}),
                                cmd({"proof", "m.vdb", "-o", "d.png", "--light", "back", "--finish",
-                                    "polished"})});
+                                    "polished"}),
+                               cmd({"proof", "m.vdb", "-o", "e.png", "--relative"})});
     for (const auto& x : r) ASSERT_EQ(x.exitCode, 0) << x.describe();
     const std::string a = box.read("a.png");
     EXPECT_EQ(a.substr(1, 3), "PNG");
@@ -66,6 +67,7 @@ TEST(ProofCli, RendersAVdbAndAStackTheSameForAnyThreadCount) {
     EXPECT_TRUE(a == box.read("b.png")) << "--threads 1 and 2 differ";
     EXPECT_TRUE(a == box.read("c.png")) << "the slice stack and the material.vdb differ";
     EXPECT_FALSE(a == box.read("d.png"));
+    EXPECT_FALSE(a == box.read("e.png")); // relative: brighter than absolute
     const auto report = nlohmann::json::parse(box.read("r.json"));
     EXPECT_EQ(report["counts"]["paths"].get<uint64_t>(), 20u * 16u * 8u);
     EXPECT_GT(report["values"]["noise_mean_standard_error"].get<double>(), 0.0);
@@ -96,6 +98,7 @@ TEST(ProofCli, BadInputFailsCleanly) {
         {{"proof", "m.vdb", "-o", "p.png", "--light", "side"}, 2, {"--light", "front or back"}},
         {{"proof", "m.vdb", "-o", "p.png", "--anisotropy", "1"}, 2, {"anisotropy"}},
         {{"proof", "m.vdb", "-o", "p.png", "--optics", "j760"}, 2, {"j760"}},
+        {{"proof", "m.vdb", "-o", "p.png", "--relative", "--light", "back"}, 2, {"--relative"}},
     };
     const auto before = box.files();
     std::vector<std::vector<std::string>> commands;

@@ -70,6 +70,18 @@ struct ProofImage {
 /// Renders the volume. Uses tbb's threads; the result does not depend on their number.
 ProofImage renderProof(const OpticalVolume& volume, const ProofSettings& settings);
 
+/// The proof of the print's own white: a 40 × 40 × 4 mm block of `white` (index n,
+/// anisotropy g), rendered front-lit with the settings' finish and seed at 4 × 4 pixels and
+/// 31 · 128 samples; the mean linear sRGB of the middle 2 × 2 pixels (a standard error of
+/// about 0.3 %). What `--relative` divides by.
+glm::dvec3 proofOfWhite(const ProofMedium& white, double refractiveIndex, double anisotropy,
+                        const ProofSettings& settings);
+
+/// Makes an absolute proof relative to a white (linear sRGB, per channel: the media-relative
+/// rendering of colour management, done as a von Kries scaling in linear sRGB). The standard
+/// errors are divided by the white's luminance. Throws Error for a white with a channel ≤ 0.
+void makeRelative(ProofImage& image, const glm::dvec3& white);
+
 /// Reads a material volume (material.vdb or slice-stack folder, export/MaterialStack.h) and
 /// turns it into an OpticalVolume: every material of its table is looked up by name in the
 /// printer description (halftone/Printer.h) and takes the optics of its role. The printer is
