@@ -36,7 +36,8 @@ std::pair<int, int> parseResolution(const std::string& text) {
 
 std::string opticsList() {
     std::string s;
-    for (const auto& n : virtualPrinterNames()) s += (s.empty() ? "" : ", ") + n;
+    for (const auto& n : virtualPrinterNames())
+        s += (s.empty() ? "" : ", ") + n;
     return s;
 }
 
@@ -73,9 +74,8 @@ int runProof(const Args& args) {
                          "print's white under the same light");
     ProofOpticsParams opticsParams;
     if (args.has("anisotropy")) opticsParams.anisotropy = args.number("anisotropy");
-    const ProofOptics optics =
-        proofOptics(virtualPrinterPreset(args.optional("optics").value_or("j750-synthetic")),
-                    opticsParams);
+    const ProofOptics optics = proofOptics(
+        virtualPrinterPreset(args.optional("optics").value_or("j750-synthetic")), opticsParams);
     std::optional<Printer> printer;
     if (args.has("printer")) printer = readPrinter(args.get("printer"));
 
@@ -152,26 +152,33 @@ ToolSpec proofTool() {
         "seed give the same bytes for any --threads. See docs/proof.md.";
     t.options = {
         {"output", 'o', "FILE.png", "Where to write the proof (atomically)."},
-        {"light", 0, "front|back", "Lighting: front (D65 disc light, white backdrop; default) "
-                                   "or back (checker light box behind the part)."},
-        {"view", 0, "front|side|top|iso", "Camera: front (looking along +y, default), side "
-                                          "(along -x), top (down the build direction) or iso."},
+        {"light", 0, "front|back",
+         "Lighting: front (D65 disc light, white backdrop; default) "
+         "or back (checker light box behind the part)."},
+        {"view", 0, "front|side|top|iso",
+         "Camera: front (looking along +y, default), side "
+         "(along -x), top (down the build direction) or iso."},
         {"resolution", 0, "WxH", "Image size in pixels (default 512x512)."},
         {"spp", 0, "N", "Samples (paths) per pixel (default 64)."},
         {"seed", 0, "N", "Seed of the path sampling (default 1)."},
-        {"finish", 0, "matte|polished", "Surface: matte as printed (rough, default) or "
-                                        "polished (smooth Fresnel)."},
-        {"printer", 0, "FILE.json", "Printer description that maps the input's material "
-                                    "names to roles (default: the one recorded in the input, "
-                                    "else the J750)."},
-        {"optics", 0, "NAME", "Virtual printer whose material constants are used: " +
-                                  opticsList() + " (default j750-synthetic)."},
-        {"relative", 0, "", "Render relative to the proof of the print's white (an opaque white "
-                            "block, same light and finish), per channel, as media-relative "
-                            "colour: an opaque in-gamut patch then shows its input colour. "
-                            "Front light only."},
-        {"anisotropy", 0, "G", "Henyey-Greenstein g of every material, in (-1, 1) (default "
-                               "0); sigma_s' is kept, so sigma_s = (4S/3)/(1 - g)."},
+        {"finish", 0, "matte|polished",
+         "Surface: matte as printed (rough, default) or "
+         "polished (smooth Fresnel)."},
+        {"printer", 0, "FILE.json",
+         "Printer description that maps the input's material "
+         "names to roles (default: the one recorded in the input, "
+         "else the J750)."},
+        {"optics", 0, "NAME",
+         "Virtual printer whose material constants are used: " + opticsList() +
+             " (default j750-synthetic)."},
+        {"relative", 0, "",
+         "Render relative to the proof of the print's white (an opaque white "
+         "block, same light and finish), per channel, as media-relative "
+         "colour: an opaque in-gamut patch then shows its input colour. "
+         "Front light only."},
+        {"anisotropy", 0, "G",
+         "Henyey-Greenstein g of every material, in (-1, 1) (default "
+         "0); sigma_s' is kept, so sigma_s = (4S/3)/(1 - g)."},
     };
     t.minPositional = 1;
     t.maxPositional = 1;

@@ -18,8 +18,7 @@ using namespace metamer;
 
 namespace {
 
-template <class F>
-OpticalVolume arrangement(glm::ivec3 n, glm::dvec3 voxel, F material) {
+template <class F> OpticalVolume arrangement(glm::ivec3 n, glm::dvec3 voxel, F material) {
     const ProofOptics o = proofOptics(virtualPrinterPreset("j750-synthetic"));
     OpticalVolume v;
     v.media.assign(o.media.begin(), o.media.end());
@@ -41,8 +40,9 @@ void run(const char* name, const OpticalVolume& v, ProofSettings s) {
     const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::printf("%-28s %9.3f s  %8.0f ns/path  %7.1f collisions/path  noise: mean SE %.4f, "
                 "relative %.1f %%\n",
-                name, sec, sec * 1e9 / double(img.paths), double(img.collisions) / double(img.paths),
-                img.meanStandardError, 100.0 * img.meanRelativeError);
+                name, sec, sec * 1e9 / double(img.paths),
+                double(img.collisions) / double(img.paths), img.meanStandardError,
+                100.0 * img.meanRelativeError);
 }
 
 } // namespace
@@ -60,7 +60,8 @@ int main(int argc, char** argv) {
     });
     const glm::ivec3 c(int(4 / j750.x), int(4 / j750.y), int(4 / j750.z));
     const OpticalVolume nested = arrangement(c, j750, [&](int x, int y, int z) {
-        const double dx = (x + 0.5) * j750.x - 2, dy = (y + 0.5) * j750.y - 2, dz = (z + 0.5) * j750.z - 2;
+        const double dx = (x + 0.5) * j750.x - 2, dy = (y + 0.5) * j750.y - 2,
+                     dz = (z + 0.5) * j750.z - 2;
         return dx * dx + dy * dy + dz * dz < 1.0 ? kOpticalWhite : kOpticalClear;
     });
     std::printf("%d x %d pixels, %d samples per pixel; J750 voxels\n", size, size, spp);

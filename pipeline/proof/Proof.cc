@@ -55,7 +55,7 @@ constexpr double kCheckerDivisions = 8.0;   // checker squares across the larges
 struct Scene {
     glm::dvec3 forward, up, right, centre;
     double halfWidth = 1, halfHeight = 1, cameraDistance = 1;
-    double backdropDistance = 1;            // from the centre along forward
+    double backdropDistance = 1; // from the centre along forward
     glm::dvec3 toLight;
     double cosLight = 1, solidAngle = 0, lightRadiance = 0;
     double checkerSize = 1;
@@ -65,9 +65,15 @@ struct Scene {
 Scene makeScene(const OpticalVolume& vol, const ProofSettings& s) {
     Scene sc;
     switch (s.view) {
-    case ProofView::Front: sc.forward = {0, 1, 0}, sc.up = {0, 0, 1}; break;
-    case ProofView::Side: sc.forward = {-1, 0, 0}, sc.up = {0, 0, 1}; break;
-    case ProofView::Top: sc.forward = {0, 0, -1}, sc.up = {0, 1, 0}; break;
+    case ProofView::Front:
+        sc.forward = {0, 1, 0}, sc.up = {0, 0, 1};
+        break;
+    case ProofView::Side:
+        sc.forward = {-1, 0, 0}, sc.up = {0, 0, 1};
+        break;
+    case ProofView::Top:
+        sc.forward = {0, 0, -1}, sc.up = {0, 1, 0};
+        break;
     case ProofView::Iso: {
         sc.forward = glm::dvec3(1, 1, -1) / std::sqrt(3.0);
         const glm::dvec3 z(0, 0, 1);
@@ -82,7 +88,8 @@ Scene makeScene(const OpticalVolume& vol, const ProofSettings& s) {
     sc.centre = 0.5 * (lo + hi);
     double extentR = 0, extentU = 0, extentF = 0;
     for (int c = 0; c < 8; ++c) {
-        const glm::dvec3 corner((c & 1) ? hi.x : lo.x, (c & 2) ? hi.y : lo.y, (c & 4) ? hi.z : lo.z);
+        const glm::dvec3 corner((c & 1) ? hi.x : lo.x, (c & 2) ? hi.y : lo.y,
+                                (c & 4) ? hi.z : lo.z);
         const glm::dvec3 r = corner - sc.centre;
         extentR = std::max(extentR, std::fabs(glm::dot(r, sc.right)));
         extentU = std::max(extentU, std::fabs(glm::dot(r, sc.up)));
@@ -125,7 +132,8 @@ glm::dvec3 cosineAround(const glm::dvec3& n, PathRng& rng) {
     const double r = std::sqrt(u1), phi = 2.0 * M_PI * u2;
     glm::dvec3 t, b;
     completeFrame(n, t, b);
-    const glm::dvec3 d = r * std::cos(phi) * t + r * std::sin(phi) * b + std::sqrt(std::max(0.0, 1.0 - u1)) * n;
+    const glm::dvec3 d =
+        r * std::cos(phi) * t + r * std::sin(phi) * b + std::sqrt(std::max(0.0, 1.0 - u1)) * n;
     return d / glm::length(d);
 }
 
@@ -141,7 +149,8 @@ double directLight(const Scene& sc, const VolumeTracer& tracer, const glm::dvec3
     glm::dvec3 t, b;
     completeFrame(sc.toLight, t, b);
     const glm::dvec3 w = sinT * std::cos(phi) * t + sinT * std::sin(phi) * b + cosT * sc.toLight;
-    const double density = matte ? tracer.matteDensity(*matte, w) : std::max(0.0, glm::dot(w, n)) / M_PI;
+    const double density =
+        matte ? tracer.matteDensity(*matte, w) : std::max(0.0, glm::dot(w, n)) / M_PI;
     if (density <= 0.0) return 0.0;
     PathState shadow;
     shadow.position = x;
@@ -175,7 +184,8 @@ double tracePath(const Scene& sc, const VolumeTracer& tracer, const ProofSetting
         }
         if (r.end == PathEnd::Diffuse) {
             if (sc.front)
-                radiance += directLight(sc, tracer, r.state.position, r.state.voxel, r.normal, &r, rng);
+                radiance +=
+                    directLight(sc, tracer, r.state.position, r.state.voxel, r.normal, &r, rng);
             if (++bounces > s.maxBounces) break;
             state = r.state;
             afterDiffuse = true;
@@ -251,9 +261,9 @@ ProofImage renderProof(const OpticalVolume& volume, const ProofSettings& setting
                     // Bands are stratified over the pixel's samples: sample s draws uniformly
                     // from the s-th of N equal parts of the 31 bands (each band is still drawn
                     // with probability 1/31), so a few samples already span the spectrum.
-                    const int band = std::min(
-                        kSpectralBands - 1,
-                        int((s + rng.uniform()) * double(kSpectralBands) / double(N)));
+                    const int band =
+                        std::min(kSpectralBands - 1,
+                                 int((s + rng.uniform()) * double(kSpectralBands) / double(N)));
                     const double px = (x + rng.uniform()) / W * 2.0 - 1.0;
                     const double py = 1.0 - (y + rng.uniform()) / H * 2.0;
                     const glm::dvec3 origin = sc.centre - sc.forward * sc.cameraDistance +
@@ -267,7 +277,8 @@ ProofImage renderProof(const OpticalVolume& volume, const ProofSettings& setting
                 }
                 xyz /= double(N);
                 const glm::dvec3 rgb = proofcolor::xyzToLinearSrgb(xyz);
-                for (int c = 0; c < 3; ++c) img.linearRgb[3 * pixel + size_t(c)] = float(rgb[c]);
+                for (int c = 0; c < 3; ++c)
+                    img.linearRgb[3 * pixel + size_t(c)] = float(rgb[c]);
                 const double mean = sumY / N;
                 const double var = N > 1 ? std::max(0.0, (sumY2 - N * mean * mean) / (N - 1)) : 0.0;
                 const double se = std::sqrt(var / N);
@@ -281,7 +292,8 @@ ProofImage renderProof(const OpticalVolume& volume, const ProofSettings& setting
         sumSe += se;
         img.maxStandardError = std::max(img.maxStandardError, double(se));
     }
-    for (const double r : rowRelative) sumRel += r;
+    for (const double r : rowRelative)
+        sumRel += r;
     for (const auto& st : rowStats) {
         img.collisions += st.collisions;
         img.truncated += st.truncated;
@@ -324,7 +336,8 @@ void makeRelative(ProofImage& image, const glm::dvec3& white) {
     for (size_t i = 0; i < image.linearRgb.size(); ++i)
         image.linearRgb[i] = float(double(image.linearRgb[i]) / white[i % 3]);
     const double y = proofcolor::linearSrgbToXyz(white).y;
-    for (float& se : image.standardError) se = float(double(se) / y);
+    for (float& se : image.standardError)
+        se = float(double(se) / y);
     image.meanStandardError /= y;
     image.maxStandardError /= y;
 }
@@ -333,13 +346,20 @@ namespace {
 
 int opticalIndex(MaterialRole role) {
     switch (role) {
-    case MaterialRole::Cyan: return kOpticalCyan;
-    case MaterialRole::Magenta: return kOpticalMagenta;
-    case MaterialRole::Yellow: return kOpticalYellow;
-    case MaterialRole::Black: return kOpticalBlack;
-    case MaterialRole::White: return kOpticalWhite;
-    case MaterialRole::Clear: return kOpticalClear;
-    case MaterialRole::None: break;
+    case MaterialRole::Cyan:
+        return kOpticalCyan;
+    case MaterialRole::Magenta:
+        return kOpticalMagenta;
+    case MaterialRole::Yellow:
+        return kOpticalYellow;
+    case MaterialRole::Black:
+        return kOpticalBlack;
+    case MaterialRole::White:
+        return kOpticalWhite;
+    case MaterialRole::Clear:
+        return kOpticalClear;
+    case MaterialRole::None:
+        break;
     }
     return -1;
 }
@@ -371,14 +391,16 @@ OpticalVolume readOpticalVolume(const std::string& path, const Printer* given,
         if (k < 0)
             throw InputError("proof: " + path + ": material '" + name +
                              "' has no optical role (cyan, magenta, yellow, black, white or "
-                             "clear) in the printer description '" + printer.name + "'");
+                             "clear) in the printer description '" +
+                             printer.name + "'");
         lut[i + 1] = uint8_t(k + 1);
     }
     const uint64_t count = uint64_t(info.dims.x) * uint64_t(info.dims.y) * uint64_t(info.dims.z);
     if (count > maxVoxels)
         throw InputError("proof: " + path + ": " + std::to_string(count) +
                          " voxels; the proof holds the arrangement in memory, one byte a voxel, "
-                         "and takes at most " + std::to_string(maxVoxels));
+                         "and takes at most " +
+                         std::to_string(maxVoxels));
     OpticalVolume vol;
     vol.dims = info.dims;
     vol.voxelSize = info.voxelSize;
@@ -393,7 +415,8 @@ OpticalVolume readOpticalVolume(const std::string& path, const Printer* given,
                           for (int32_t z = zs.begin(); z < zs.end(); ++z) {
                               uint8_t* slice = vol.voxels.data() + size_t(z) * plane;
                               reader.readSlice(z, slice);
-                              for (size_t i = 0; i < plane; ++i) slice[i] = lut[slice[i]];
+                              for (size_t i = 0; i < plane; ++i)
+                                  slice[i] = lut[slice[i]];
                           }
                       });
     return vol;
@@ -403,7 +426,8 @@ void writeProofPng(const ProofImage& image, const std::string& path) {
     const std::vector<uint8_t> rgba = image.rgba8();
     std::vector<uint8_t> rgb(size_t(image.width) * size_t(image.height) * 3);
     for (size_t i = 0; i < rgb.size() / 3; ++i)
-        for (size_t c = 0; c < 3; ++c) rgb[3 * i + c] = rgba[4 * i + c];
+        for (size_t c = 0; c < 3; ++c)
+            rgb[3 * i + c] = rgba[4 * i + c];
     AtomicOutput out(path);
     // The temporary's name has no .png extension, so the format is named explicitly.
     auto writer = OIIO::ImageOutput::create("png");

@@ -51,11 +51,12 @@ const std::array<glm::dvec3, kSpectralBands>& xyzWeightsD65() {
         std::array<glm::dvec3, kSpectralBands> w{};
         const Spectrum& s = illuminantD65();
         double ySum = 0.0;
-        for (size_t b = 0; b < size_t(kSpectralBands); ++b) ySum += s[b] * colorimetry::cmfY()[b];
         for (size_t b = 0; b < size_t(kSpectralBands); ++b)
-            w[b] = glm::dvec3(colorimetry::cmfX()[b], colorimetry::cmfY()[b],
-                              colorimetry::cmfZ()[b]) *
-                   (s[b] / ySum);
+            ySum += s[b] * colorimetry::cmfY()[b];
+        for (size_t b = 0; b < size_t(kSpectralBands); ++b)
+            w[b] =
+                glm::dvec3(colorimetry::cmfX()[b], colorimetry::cmfY()[b], colorimetry::cmfZ()[b]) *
+                (s[b] / ySum);
         return w;
     }();
     return weights;
@@ -63,7 +64,8 @@ const std::array<glm::dvec3, kSpectralBands>& xyzWeightsD65() {
 
 glm::dvec3 whiteD65() {
     glm::dvec3 w(0.0);
-    for (const auto& v : xyzWeightsD65()) w += v;
+    for (const auto& v : xyzWeightsD65())
+        w += v;
     return w;
 }
 
@@ -82,14 +84,16 @@ const glm::dvec3& whiteRgb() {
 
 } // namespace
 
-glm::dvec3 xyzToLinearSrgb(const glm::dvec3& xyz) { return srgbMatrix(xyz) / whiteRgb(); }
+glm::dvec3 xyzToLinearSrgb(const glm::dvec3& xyz) {
+    return srgbMatrix(xyz) / whiteRgb();
+}
 
 glm::dvec3 linearSrgbToXyz(const glm::dvec3& rgb) {
     const glm::dvec3 r = rgb * whiteRgb();
     // Inverse of the IEC 61966-2-1 matrix (computed from it, to double precision by Cramer's
     // rule, rather than typed: the round trip must be exact).
-    const double m[3][3] = {{3.2406, -1.5372, -0.4986}, {-0.9689, 1.8758, 0.0415},
-                            {0.0557, -0.2040, 1.0570}};
+    const double m[3][3] = {
+        {3.2406, -1.5372, -0.4986}, {-0.9689, 1.8758, 0.0415}, {0.0557, -0.2040, 1.0570}};
     const double det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) -
                        m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
                        m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);

@@ -27,8 +27,8 @@ void OpticalVolume::validate() const {
     if (media.empty() || media.size() > 255) throw UsageError("proof: 1 to 255 media needed");
     for (const uint8_t m : voxels)
         if (m > media.size())
-            throw UsageError("proof: a voxel refers to medium " + std::to_string(m) +
-                             " of " + std::to_string(media.size()));
+            throw UsageError("proof: a voxel refers to medium " + std::to_string(m) + " of " +
+                             std::to_string(media.size()));
     if (!(anisotropy > -1.0 && anisotropy < 1.0))
         throw UsageError("proof: the anisotropy g must lie in (-1, 1)");
     if (!(refractiveIndex >= 1.0)) throw UsageError("proof: the refractive index must be >= 1");
@@ -61,7 +61,8 @@ double meanFresnelReflectance(double n1, double n2) {
     // With μ = cos²θ the weight 2 cos θ sin θ dθ is dμ: the midpoint rule on μ.
     const int steps = 4000;
     double sum = 0.0;
-    for (int i = 0; i < steps; ++i) sum += fresnelReflectance(n1, n2, std::sqrt((i + 0.5) / steps));
+    for (int i = 0; i < steps; ++i)
+        sum += fresnelReflectance(n1, n2, std::sqrt((i + 0.5) / steps));
     return sum / steps;
 }
 
@@ -78,7 +79,8 @@ inline double nextFace(const OpticalVolume& vol, const glm::ivec3& v, const glm:
     axis = 0;
     for (int a = 0; a < 3; ++a) {
         if (d[a] == 0.0) continue;
-        const double bound = vol.originMm[a] + double(v[a] + (d[a] > 0.0 ? 1 : 0)) * vol.voxelSize[a];
+        const double bound =
+            vol.originMm[a] + double(v[a] + (d[a] > 0.0 ? 1 : 0)) * vol.voxelSize[a];
         const double t = std::max(0.0, (bound - p[a]) / d[a]);
         if (t < best) {
             best = t;
@@ -140,7 +142,8 @@ glm::dvec3 scatterHG(const glm::dvec3& d, double g, PathRng& rng) {
     const double sinTheta = std::sqrt(std::max(0.0, 1.0 - cosTheta * cosTheta));
     glm::dvec3 t, b;
     frame(d, t, b);
-    const glm::dvec3 out = sinTheta * std::cos(phi) * t + sinTheta * std::sin(phi) * b + cosTheta * d;
+    const glm::dvec3 out =
+        sinTheta * std::cos(phi) * t + sinTheta * std::sin(phi) * b + cosTheta * d;
     return out / std::sqrt(glm::dot(out, out));
 }
 
@@ -154,7 +157,9 @@ glm::dvec3 refract(const glm::dvec3& d, int axis, double eta) {
     return out / std::sqrt(glm::dot(out, out));
 }
 
-double exponentialDepth(PathRng& rng) { return -std::log(1.0 - rng.uniform()); }
+double exponentialDepth(PathRng& rng) {
+    return -std::log(1.0 - rng.uniform());
+}
 
 } // namespace
 
@@ -169,12 +174,12 @@ VolumeTracer::VolumeTracer(const OpticalVolume& volume, SurfaceFinish finish,
     tbb::parallel_for(0, mBricks.z, [&](int bz) {
         for (int z = bz * kBrick; z < std::min(mVolume.dims.z, (bz + 1) * kBrick); ++z)
             for (int y = 0; y < mVolume.dims.y; ++y) {
-                const uint8_t* row = mVolume.voxels.data() +
-                                     (size_t(z) * size_t(mVolume.dims.y) + size_t(y)) *
-                                         size_t(mVolume.dims.x);
-                uint16_t* bricks = mBrickValue.data() +
-                                   (size_t(bz) * size_t(mBricks.y) + size_t(y / kBrick)) *
-                                       size_t(mBricks.x);
+                const uint8_t* row =
+                    mVolume.voxels.data() +
+                    (size_t(z) * size_t(mVolume.dims.y) + size_t(y)) * size_t(mVolume.dims.x);
+                uint16_t* bricks =
+                    mBrickValue.data() +
+                    (size_t(bz) * size_t(mBricks.y) + size_t(y / kBrick)) * size_t(mBricks.x);
                 for (int x = 0; x < mVolume.dims.x; ++x) {
                     uint16_t& b = bricks[x / kBrick];
                     if (b == kUnset)
@@ -229,8 +234,8 @@ glm::ivec3 VolumeTracer::voxelIn(const glm::dvec3& p, const glm::ivec3& lo,
     const OpticalVolume& vol = mVolume;
     glm::ivec3 v;
     for (int a = 0; a < 3; ++a)
-        v[a] = std::clamp(int(std::floor((p[a] - vol.originMm[a]) / vol.voxelSize[a])), lo[a],
-                          hi[a]);
+        v[a] =
+            std::clamp(int(std::floor((p[a] - vol.originMm[a]) / vol.voxelSize[a])), lo[a], hi[a]);
     return v;
 }
 
@@ -286,7 +291,8 @@ bool VolumeTracer::enter(const PathState& start, glm::dvec3& p, glm::ivec3& v) c
     if (!(tIn <= tOut) || tOut < 0.0) return false;
     p = p + d * std::max(0.0, tIn);
     const glm::dvec3 r = (p - lo) / vol.voxelSize;
-    for (int a = 0; a < 3; ++a) v[a] = std::clamp(int(std::floor(r[a])), 0, vol.dims[a] - 1);
+    for (int a = 0; a < 3; ++a)
+        v[a] = std::clamp(int(std::floor(r[a])), 0, vol.dims[a] - 1);
     // Start in the (virtual, empty) voxel just outside the face it enters through.
     v[entryAxis] = d[entryAxis] > 0.0 ? -1 : vol.dims[entryAxis];
     return true;
@@ -326,7 +332,8 @@ PathResult VolumeTracer::trace(const PathState& start, int band, PathRng& rng) c
             if (!inBox(vol, nv)) {
                 // A straight ray that leaves a box never comes back; a start outside it may
                 // graze along a face for a step or two before it enters.
-                if (inBox(vol, v) || ++outsideSteps > 4) return finish(PathEnd::Escaped, glm::ivec3(-1));
+                if (inBox(vol, v) || ++outsideSteps > 4)
+                    return finish(PathEnd::Escaped, glm::ivec3(-1));
                 v = nv;
                 continue;
             }
@@ -435,8 +442,7 @@ double VolumeTracer::matteDensity(const PathResult& event, const glm::dvec3& w) 
     const double c = glm::dot(w, event.normal);
     if (c <= 0.0) return 0.0;
     const double F = fresnelReflectance(1.0, mVolume.refractiveIndex, c);
-    if (event.surfaceReflection)
-        return mMeanExternal > 0.0 ? F * c / (M_PI * mMeanExternal) : 0.0;
+    if (event.surfaceReflection) return mMeanExternal > 0.0 ? F * c / (M_PI * mMeanExternal) : 0.0;
     return (1.0 - F) * c / (M_PI * (1.0 - mMeanExternal));
 }
 

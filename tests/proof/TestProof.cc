@@ -32,14 +32,16 @@ OpticalVolume slab(const std::vector<ProofMedium>& media,
     OpticalVolume v;
     v.media = media;
     int n = 0;
-    for (const auto& l : layersFromTop) n += l.second;
+    for (const auto& l : layersFromTop)
+        n += l.second;
     v.dims = {1, 1, n};
     v.voxelSize = {1e4, 1e4, dz};
     v.originMm = {-5e3, -5e3, 0.0};
     v.voxels.resize(size_t(n));
     int z = n;
     for (const auto& l : layersFromTop)
-        for (int i = 0; i < l.second; ++i) v.voxels[size_t(--z)] = l.first;
+        for (int i = 0; i < l.second; ++i)
+            v.voxels[size_t(--z)] = l.first;
     return v;
 }
 
@@ -110,8 +112,8 @@ double luminance(const ProofImage& img, int x0, int y0, int x1, int y1) {
     for (int y = y0; y < y1; ++y)
         for (int x = x0; x < x1; ++x) {
             const size_t i = 3 * (size_t(y) * size_t(img.width) + size_t(x));
-            sum += proofcolor::linearSrgbToXyz({img.linearRgb[i], img.linearRgb[i + 1],
-                                                img.linearRgb[i + 2]})
+            sum += proofcolor::linearSrgbToXyz(
+                       {img.linearRgb[i], img.linearRgb[i + 1], img.linearRgb[i + 2]})
                        .y;
             ++n;
         }
@@ -131,8 +133,8 @@ glm::dvec3 meanRgb(const ProofImage& img, int x0, int y0, int x1, int y1) {
 }
 
 /// A box of nx × ny × nz voxels of size h; material(x, y, z) gives each voxel's value.
-template <class F> OpticalVolume block(const std::vector<ProofMedium>& media, glm::ivec3 n, double h,
-                                       F material) {
+template <class F>
+OpticalVolume block(const std::vector<ProofMedium>& media, glm::ivec3 n, double h, F material) {
     OpticalVolume v;
     v.media = media;
     v.dims = n;
@@ -153,7 +155,8 @@ template <class F> double overLight(F f) {
     const double elev = 35 * M_PI / 180, rad = 20 * M_PI / 180;
     for (int i = 0; i < 300; ++i)
         for (int j = 0; j < 300; ++j) {
-            const double ct = 1 - (i + 0.5) / 300 * (1 - std::cos(rad)), st = std::sqrt(1 - ct * ct);
+            const double ct = 1 - (i + 0.5) / 300 * (1 - std::cos(rad)),
+                         st = std::sqrt(1 - ct * ct);
             const double phi = 2 * M_PI * (j + 0.5) / 300;
             const double c = ct * std::cos(elev) + st * std::cos(phi) * std::sin(elev);
             sum += c * f(c);
@@ -184,7 +187,8 @@ TEST(ProofColor, WhiteIsOneAndTheConversionRoundTrips) {
     Spectrum one;
     one.fill(1.0);
     const glm::dvec3 w = proofcolor::reflectanceToLinearSrgb(one);
-    for (int c = 0; c < 3; ++c) EXPECT_NEAR(w[c], 1.0, 1e-12);
+    for (int c = 0; c < 3; ++c)
+        EXPECT_NEAR(w[c], 1.0, 1e-12);
     // The typed D65 table against the published white point of D65 and the 2° observer
     // (CIE 15: x = 0.31272, y = 0.32903), which a typo in either table would move.
     const glm::dvec3 white = proofcolor::whiteD65();
@@ -192,7 +196,8 @@ TEST(ProofColor, WhiteIsOneAndTheConversionRoundTrips) {
     EXPECT_NEAR(white.y / (white.x + white.y + white.z), 0.32903, 0.0008);
     const glm::dvec3 xyz(0.3, 0.2, 0.5);
     const glm::dvec3 back = proofcolor::linearSrgbToXyz(proofcolor::xyzToLinearSrgb(xyz));
-    for (int c = 0; c < 3; ++c) EXPECT_NEAR(back[c], xyz[c], 1e-12);
+    for (int c = 0; c < 3; ++c)
+        EXPECT_NEAR(back[c], xyz[c], 1e-12);
     EXPECT_NEAR(proofcolor::encodeSrgb(0.5), 0.7354, 1e-4);
 }
 
@@ -310,7 +315,8 @@ TEST(ProofRender, WhiteBackdropAndWhiteDiffuserRenderOne) {
     // face (a finite block is no perfect diffuser) is about 0.3 %; at 20/mm and 4 mm it is 3 %.
     const OpticalVolume v = block({greyMedium("white diffuser", 0.0, 60.0)}, {20, 20, 20}, 0.4,
                                   [](int, int, int) { return uint8_t(1); });
-    const ProofImage img = renderProof(v, smallProof(ProofLight::Front, SurfaceFinish::Matte, 12, 31 * 8));
+    const ProofImage img =
+        renderProof(v, smallProof(ProofLight::Front, SurfaceFinish::Matte, 12, 31 * 8));
     // The block spans pixels 12·(1 − 1/1.15)/2 ≈ 0.8 … 11.2; its face's middle:
     const double face = luminance(img, 2, 2, 10, 10);
     const glm::dvec3 faceRgb = meanRgb(img, 2, 2, 10, 10);
@@ -320,7 +326,8 @@ TEST(ProofRender, WhiteBackdropAndWhiteDiffuserRenderOne) {
     // the block's sides losing about 0.3 %. A Lambertian surface would give 1.000.
     EXPECT_NEAR(face, want, 0.025);
     EXPECT_EQ(img.truncated, 0u);
-    for (int c = 0; c < 3; ++c) EXPECT_NEAR(faceRgb[c], want, 0.035);
+    for (int c = 0; c < 3; ++c)
+        EXPECT_NEAR(faceRgb[c], want, 0.035);
     // The backdrop beside a black, index-matched part (nothing reflects off it) is 1.0 too.
     OpticalVolume black = block({greyMedium("black", 50.0, 0.0)}, {20, 20, 20}, 0.2,
                                 [](int, int, int) { return uint8_t(1); });
@@ -333,9 +340,10 @@ TEST(ProofRender, WhiteBackdropAndWhiteDiffuserRenderOne) {
     // An absorbing block is darker: the test can fail.
     const OpticalVolume grey = block({greyMedium("grey", 0.5, 20.0)}, {20, 20, 20}, 0.2,
                                      [](int, int, int) { return uint8_t(1); });
-    EXPECT_LT(luminance(renderProof(grey, smallProof(ProofLight::Front, SurfaceFinish::Matte, 12, 31)),
-                        3, 3, 9, 9),
-              0.7);
+    EXPECT_LT(
+        luminance(renderProof(grey, smallProof(ProofLight::Front, SurfaceFinish::Matte, 12, 31)), 3,
+                  3, 9, 9),
+        0.7);
 }
 
 TEST(ProofRender, OpaquePatchRendersTheVirtualPrintersColour) {
@@ -352,13 +360,16 @@ TEST(ProofRender, OpaquePatchRendersTheVirtualPrintersColour) {
         const int d = std::min({x, y, z, n.x - 1 - x, n.y - 1 - y, n.z - 1 - z});
         return uint8_t((d < 4 ? kOpticalCyan : kOpticalWhite) + 1);
     });
-    const ProofImage img = renderProof(v, smallProof(ProofLight::Front, SurfaceFinish::Matte, 12, 31 * 20));
+    const ProofImage img =
+        renderProof(v, smallProof(ProofLight::Front, SurfaceFinish::Matte, 12, 31 * 20));
     const glm::dvec3 rgb = meanRgb(img, 3, 3, 9, 9);
 
     Spectrum predicted = VirtualPrinter().optics({1, 0, 0, 0, 0}).reflectance;
-    for (double& r : predicted) r = matteRadianceFactor(r);
+    for (double& r : predicted)
+        r = matteRadianceFactor(r);
     const glm::dvec3 want = proofcolor::reflectanceToLinearSrgb(predicted);
-    const double de = deltaE2000(proofcolor::linearSrgbToLab(rgb), proofcolor::linearSrgbToLab(want));
+    const double de =
+        deltaE2000(proofcolor::linearSrgbToLab(rgb), proofcolor::linearSrgbToLab(want));
     // Measured ΔE00 0.25. The slab test above puts Kubelka–Munk and the transport 0.9 apart
     // for this patch, and the 36-pixel mean has about 0.3 of noise.
     EXPECT_LT(de, 1.5) << "proof " << rgb.x << " " << rgb.y << " " << rgb.z << ", predicted "
@@ -370,7 +381,8 @@ TEST(ProofRender, BackLitClearShowsTheCheckerAndWhiteHidesIt) {
     std::vector<ProofMedium> media(o.media.begin(), o.media.end());
     // A 4 × 4 mm plate, 1 mm thick along the view, polished (a matte clear print is frosted).
     auto plate = [&](int material) {
-        return block(media, {32, 8, 32}, 0.125, [=](int, int, int) { return uint8_t(material + 1); });
+        return block(media, {32, 8, 32}, 0.125,
+                     [=](int, int, int) { return uint8_t(material + 1); });
     };
     // Michelson contrast (L − D)/(L + D) of the mean luminance of the pixels over the plate
     // whose straight line of sight ends on a light square (L) or a dark one (D); pixels within
@@ -480,15 +492,18 @@ TEST(ProofRender, RelativeToThePrintsWhite) {
     const VirtualPrinter vp;
     auto seen = [&](const std::array<double, 5>& tone) {
         Spectrum r = vp.optics(tone).reflectance;
-        for (double& x : r) x = matteRadianceFactor(x);
+        for (double& x : r)
+            x = matteRadianceFactor(x);
         return proofcolor::reflectanceToLinearSrgb(r);
     };
     const glm::dvec3 predictedWhite = seen({0, 0, 0, 0, 0});
     const glm::dvec3 want = seen({1, 0, 0, 0, 0}) / predictedWhite;
     // Measured 0.947, 0.946, 0.941 against 0.938, 0.944, 0.925: the backdrop behind the block
     // returns what the 4 mm let through, where the virtual printer's black backing keeps it.
-    for (int c = 0; c < 3; ++c) EXPECT_NEAR(white[c], predictedWhite[c], 0.03) << c;
-    const double de = deltaE2000(proofcolor::linearSrgbToLab(rgb), proofcolor::linearSrgbToLab(want));
+    for (int c = 0; c < 3; ++c)
+        EXPECT_NEAR(white[c], predictedWhite[c], 0.03) << c;
+    const double de =
+        deltaE2000(proofcolor::linearSrgbToLab(rgb), proofcolor::linearSrgbToLab(want));
     // Measured 1.16: the absolute patch's 0.25 and the whites' 1–2 % difference above.
     EXPECT_LT(de, 1.5) << "proof " << rgb.x << " " << rgb.y << " " << rgb.z << ", predicted "
                        << want.x << " " << want.y << " " << want.z;

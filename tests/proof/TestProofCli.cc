@@ -34,7 +34,8 @@ void writeCube(const fs::path& path, const std::vector<MaterialInfo>& materials)
 
 std::vector<MaterialInfo> j750Materials() {
     std::vector<MaterialInfo> m;
-    for (const auto& p : defaultPrinter().materials) m.push_back({p.name, p.rgba});
+    for (const auto& p : defaultPrinter().materials)
+        m.push_back({p.name, p.rgba});
     return m;
 }
 
@@ -42,19 +43,20 @@ TEST(ProofCli, RendersAVdbAndAStackTheSameForAnyThreadCount) {
     CliSandbox box;
     writeCube(box.path("m.vdb"), j750Materials());
     writeCube(box.path("stack"), j750Materials());
-    const std::vector<std::string> common = {"--resolution", "20x16", "--spp", "8", "--view", "iso"};
+    const std::vector<std::string> common = {"--resolution", "20x16", "--spp", "8",
+                                             "--view",       "iso"};
     auto cmd = [&](std::vector<std::string> head) {
         head.insert(head.end(), common.begin(), common.end());
         return head;
     };
-    const auto r = box.runAll({cmd({"proof", "m.vdb", "-o", "a.png", "--threads", "1", "--report",
-                                    "r.json"}),
-                               cmd({"proof", "m.vdb", "-o", "b.png", "--threads", "2"}),
-                               cmd({"proof", "stack", "-o", "c.png"}),
-                               cmd({"proof", "m.vdb", "-o", "d.png", "--light", "back", "--finish",
-                                    "polished"}),
-                               cmd({"proof", "m.vdb", "-o", "e.png", "--relative"})});
-    for (const auto& x : r) ASSERT_EQ(x.exitCode, 0) << x.describe();
+    const auto r = box.runAll(
+        {cmd({"proof", "m.vdb", "-o", "a.png", "--threads", "1", "--report", "r.json"}),
+         cmd({"proof", "m.vdb", "-o", "b.png", "--threads", "2"}),
+         cmd({"proof", "stack", "-o", "c.png"}),
+         cmd({"proof", "m.vdb", "-o", "d.png", "--light", "back", "--finish", "polished"}),
+         cmd({"proof", "m.vdb", "-o", "e.png", "--relative"})});
+    for (const auto& x : r)
+        ASSERT_EQ(x.exitCode, 0) << x.describe();
     const std::string a = box.read("a.png");
     EXPECT_EQ(a.substr(1, 3), "PNG");
     // IHDR: width and height, big-endian, at bytes 16 and 20.
@@ -102,7 +104,8 @@ TEST(ProofCli, BadInputFailsCleanly) {
     };
     const auto before = box.files();
     std::vector<std::vector<std::string>> commands;
-    for (const auto& c : cases) commands.push_back(c.args);
+    for (const auto& c : cases)
+        commands.push_back(c.args);
     const auto results = box.runAll(commands);
     for (size_t i = 0; i < cases.size(); ++i) {
         EXPECT_EQ(results[i].exitCode, cases[i].exit) << results[i].describe();

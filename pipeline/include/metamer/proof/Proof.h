@@ -45,7 +45,7 @@ struct ProofSettings {
     ProofView view = ProofView::Front;
     ProofLight light = ProofLight::Front;
     SurfaceFinish finish = SurfaceFinish::Matte;
-    int maxBounces = 8;             ///< diffuse events per path (surface and backdrop)
+    int maxBounces = 8;                ///< diffuse events per path (surface and backdrop)
     uint32_t maxCollisions = 1u << 20; ///< scattering events per kernel call before truncation
 };
 
@@ -56,13 +56,13 @@ void validateProofSettings(const ProofSettings& settings);
 /// The rendered proof.
 struct ProofImage {
     int width = 0, height = 0;
-    std::vector<float> linearRgb;   ///< 3 per pixel, row 0 at the top; white diffuser = 1
+    std::vector<float> linearRgb;     ///< 3 per pixel, row 0 at the top; white diffuser = 1
     std::vector<float> standardError; ///< per pixel: standard error of its luminance Y
     /// Summary of standardError: mean, largest, and the mean relative error (SE / max(Y, 0.05)).
     double meanStandardError = 0, maxStandardError = 0, meanRelativeError = 0;
-    uint64_t paths = 0;             ///< samples traced (pixels × spp)
-    uint64_t collisions = 0;        ///< scattering events in media, all paths
-    uint64_t truncated = 0;         ///< paths cut at the collision limit
+    uint64_t paths = 0;      ///< samples traced (pixels × spp)
+    uint64_t collisions = 0; ///< scattering events in media, all paths
+    uint64_t truncated = 0;  ///< paths cut at the collision limit
     /// sRGB-encoded 8-bit RGBA (alpha 255), row 0 at the top.
     std::vector<uint8_t> rgba8() const;
 };

@@ -40,7 +40,7 @@ struct ProofOpticsParams {
 /// The six printer materials (C, M, Y, K, W, T in OpticalMaterialIndex order) as proof media,
 /// and the printer's refractive index.
 struct ProofOptics {
-    std::string printer;                            ///< the virtual printer preset's name
+    std::string printer; ///< the virtual printer preset's name
     std::array<ProofMedium, kOpticalMaterials> media;
     double anisotropy = 0.0;
     double refractiveIndex = 1.5;

@@ -38,20 +38,19 @@ namespace metamer {
 
 /// A voxel material arrangement with the media of its voxels.
 struct OpticalVolume {
-    glm::ivec3 dims{0};               ///< voxels along x, y, z
-    glm::dvec3 voxelSize{1.0};        ///< mm
-    glm::dvec3 originMm{0.0};         ///< minimum corner of voxel (0, 0, 0)
+    glm::ivec3 dims{0};        ///< voxels along x, y, z
+    glm::dvec3 voxelSize{1.0}; ///< mm
+    glm::dvec3 originMm{0.0};  ///< minimum corner of voxel (0, 0, 0)
     /// voxels[(z·H + y)·W + x]: 0 = empty, i + 1 = media[i].
     std::vector<uint8_t> voxels;
-    std::vector<ProofMedium> media;   ///< at most 255
-    double anisotropy = 0.0;          ///< Henyey–Greenstein g of every medium
-    double refractiveIndex = 1.5;     ///< of every medium (air outside: 1)
+    std::vector<ProofMedium> media; ///< at most 255
+    double anisotropy = 0.0;        ///< Henyey–Greenstein g of every medium
+    double refractiveIndex = 1.5;   ///< of every medium (air outside: 1)
 
     uint8_t at(const glm::ivec3& v) const {
         if (v.x < 0 || v.y < 0 || v.z < 0 || v.x >= dims.x || v.y >= dims.y || v.z >= dims.z)
             return 0;
-        return voxels[(size_t(v.z) * size_t(dims.y) + size_t(v.y)) * size_t(dims.x) +
-                      size_t(v.x)];
+        return voxels[(size_t(v.z) * size_t(dims.y) + size_t(v.y)) * size_t(dims.x) + size_t(v.x)];
     }
     glm::dvec3 minCorner() const { return originMm; }
     glm::dvec3 maxCorner() const { return originMm + glm::dvec3(dims) * voxelSize; }
@@ -91,20 +90,21 @@ struct PathState {
 
 struct PathResult {
     PathEnd end = PathEnd::Escaped;
-    PathState state;          ///< where and how it goes on (Escaped, Diffuse)
-    glm::dvec3 normal{0.0};   ///< Diffuse: the surface's outward normal there
-    bool interacted = false;  ///< the path met the part at all (any boundary event)
+    PathState state;         ///< where and how it goes on (Escaped, Diffuse)
+    glm::dvec3 normal{0.0};  ///< Diffuse: the surface's outward normal there
+    bool interacted = false; ///< the path met the part at all (any boundary event)
     /// Diffuse: true for the matte surface's own reflection (the path never went in), false
     /// for light leaving the medium through it.
     bool surfaceReflection = false;
-    uint32_t collisions = 0;  ///< scattering events inside media
+    uint32_t collisions = 0; ///< scattering events inside media
 };
 
 /// Traces one path that starts in air (or outside the box) until it leaves the box, is
 /// absorbed, or meets a matte surface event. Band b selects σ_a, σ_s of every medium.
 class VolumeTracer {
 public:
-    VolumeTracer(const OpticalVolume& volume, SurfaceFinish finish, uint32_t maxCollisions = 1u << 20);
+    VolumeTracer(const OpticalVolume& volume, SurfaceFinish finish,
+                 uint32_t maxCollisions = 1u << 20);
 
     PathResult trace(const PathState& start, int band, PathRng& rng) const;
     /// True if the straight ray from a point in air (voxel as in PathState) meets any filled
@@ -132,8 +132,8 @@ private:
     /// The value of voxel v's brick (all its voxels' value, or kMixed); v in the box.
     uint16_t brickValue(const glm::ivec3& v) const;
     /// Distance from p along d out of v's brick [lo, hi] (voxels), and the face's axis.
-    double brickExit(const glm::ivec3& v, const glm::dvec3& p, const glm::dvec3& d,
-                     glm::ivec3& lo, glm::ivec3& hi, int& axis) const;
+    double brickExit(const glm::ivec3& v, const glm::dvec3& p, const glm::dvec3& d, glm::ivec3& lo,
+                     glm::ivec3& hi, int& axis) const;
     /// The voxel of [lo, hi] that holds p (clamped: p may lie on the range's faces).
     glm::ivec3 voxelIn(const glm::dvec3& p, const glm::ivec3& lo, const glm::ivec3& hi) const;
 
