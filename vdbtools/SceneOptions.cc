@@ -79,6 +79,23 @@ void checkOutputPath(const std::string& output, const std::vector<std::string>& 
             throw UsageError(option + " " + output + ": is an input; refusing to overwrite it");
 }
 
+void checkDistinctOutputs(const std::vector<std::pair<std::string, std::string>>& outputs) {
+    namespace fs = std::filesystem;
+    const auto normal = [](const std::string& path) {
+        fs::path p = fs::absolute(path).lexically_normal();
+        if (!p.has_filename()) p = p.parent_path(); // "DIR/"
+        return p;
+    };
+    std::error_code ec;
+    for (size_t i = 0; i < outputs.size(); ++i)
+        for (size_t j = i + 1; j < outputs.size(); ++j) {
+            const fs::path a = normal(outputs[i].second), b = normal(outputs[j].second);
+            if (a == b || (fs::exists(a, ec) && fs::exists(b, ec) && fs::equivalent(a, b, ec)))
+                throw UsageError(outputs[j].first + " " + outputs[j].second + ": is also the " +
+                                 outputs[i].first + " output; give each output its own path");
+        }
+}
+
 std::string planSummary(const VoxelizePlan& plan, const glm::dvec3& voxel) {
     char buf[512];
     std::snprintf(buf, sizeof buf,

@@ -27,7 +27,10 @@ int runChart(const Args& args) {
     const std::string output = args.get("output");
     checkOutputPath(output, {});
     const std::optional<std::string> layoutDir = args.optional("layout");
-    if (layoutDir) checkOutputPath(*layoutDir, {}, "--layout");
+    if (layoutDir) {
+        checkOutputPath(*layoutDir, {}, "--layout");
+        checkDistinctOutputs({{"--output", output}, {"--layout", *layoutDir}});
+    }
     ChartLayoutOptions layout;
     if (args.has("patch-size")) layout.patchMm = args.number("patch-size");
     if (args.has("seed") && !args.has("random"))

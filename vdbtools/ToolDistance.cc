@@ -7,6 +7,7 @@
 #include <metamer/core/Progress.h>
 #include <metamer/core/RunReport.h>
 #include <metamer/io/SliceStackWriter.h>
+#include <metamer/io/VdbFile.h>
 #include <metamer/slab/SliceStream.h>
 
 #include <openvdb/io/File.h>
@@ -165,12 +166,7 @@ public:
         meta.insertMeta("metamer:dims", openvdb::Vec3IMetadata(openvdb::Vec3i(
                                             mVolume.dims.x, mVolume.dims.y, mVolume.dims.z)));
         AtomicOutput out(path);
-        {
-            openvdb::io::File file(out.tempPath());
-            file.write(grids, meta);
-            file.close();
-        }
-        makeVdbUuidDeterministic(out.tempPath());
+        writeVdbFile(path, out.tempPath(), grids, meta);
         out.commit();
         RunReport::current().setCount("volume_vdb_memory_bytes", memoryBytes());
     }

@@ -5,6 +5,7 @@
 #include <metamer/core/RunReport.h>
 #include <metamer/io/MeshReader.h>
 #include <metamer/io/MeshSummary.h>
+#include <metamer/io/VdbFile.h>
 
 #include <openvdb/io/File.h>
 
@@ -29,6 +30,7 @@ int runInfo(const Args& args) {
     openvdb::initialize();
     openvdb::GridPtrVecPtr grids;
     openvdb::MetaMap::Ptr meta;
+    checkVdbFile(path);
     try {
         openvdb::io::File file(path);
         file.open(/*delayLoad=*/false);
@@ -37,7 +39,7 @@ int runInfo(const Args& args) {
         file.close();
     } catch (const openvdb::Exception& e) {
         throw InputError("info: " + path + ": cannot read it as an OpenVDB file; it is damaged, "
-                         "truncated or not a VDB (OpenVDB: " + std::string(e.what()) + ")");
+                         "truncated or not a VDB (OpenVDB: " + excerpt(e.what(), 300) + ")");
     }
     std::string out = path + "\n";
     const auto format = meta->getMetadata<openvdb::StringMetadata>("metamer:format");
@@ -46,10 +48,10 @@ int runInfo(const Args& args) {
         out += "format: Metamer surface.vdb\n" + volumeSummary(v);
         reportVolumeCounts(v);
     } else if (format) {
-        out += "format: Metamer " + format->value() + "\n";
+        out += "format: Metamer " + excerpt(format->value(), 80) + "\n";
     }
     if (const auto cmd = meta->getMetadata<openvdb::StringMetadata>("metamer:command_line"))
-        out += "made by: " + cmd->value() + "\n";
+        out += "made by: " + excerpt(cmd->value(), 2000) + "\n";
     out += "grids:\n";
     char buf[512];
     uint64_t memory = 0;

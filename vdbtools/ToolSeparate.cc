@@ -7,6 +7,7 @@
 #include <metamer/core/Error.h>
 #include <metamer/core/Log.h>
 #include <metamer/core/RunReport.h>
+#include <metamer/io/VdbFile.h>
 
 #include <openvdb/io/File.h>
 
@@ -23,6 +24,7 @@ namespace fs = std::filesystem;
 
 std::string vdbFormat(const std::string& path) {
     openvdb::initialize();
+    checkVdbFile(path);
     try {
         openvdb::io::File file(path);
         file.open(/*delayLoad=*/true);
@@ -31,7 +33,7 @@ std::string vdbFormat(const std::string& path) {
         return meta->metaValue<std::string>("metamer:format");
     } catch (const openvdb::Exception& e) {
         throw InputError("separate: " + path + ": not a metamer surface.vdb or volume.vdb (" +
-                         e.what() + ")");
+                         excerpt(e.what(), 300) + ")");
     }
 }
 

@@ -29,6 +29,11 @@ Scene sceneFromInputs(const std::vector<std::string>& inputs);
 void checkOutputPath(const std::string& output, const std::vector<std::string>& inputs,
                      const std::string& option = "--output");
 
+/// Phase-1 check that no two outputs of one run are the same path (each is an (option, path)
+/// pair, e.g. {"--output", "a.vdb"}, {"--report", "./a.vdb"}): the second would overwrite the
+/// first. Compares absolute, normalised paths, and existing files by identity (links).
+void checkDistinctOutputs(const std::vector<std::pair<std::string, std::string>>& outputs);
+
 /// "A:B" → slices [A, B); either side may be empty (0, the end).
 std::pair<int32_t, int32_t> parseSliceRange(const std::string& text);
 /// "%g" of a number, for help texts.

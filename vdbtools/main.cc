@@ -83,8 +83,11 @@ int runTool(const ToolSpec& tool, const std::vector<std::string>& argv) {
         threads = std::make_unique<tbb::global_control>(
             tbb::global_control::max_allowed_parallelism, size_t(n));
     }
-    if (const auto report = args.optional("report"))
+    if (const auto report = args.optional("report")) {
         checkOutputPath(*report, args.positional(), "--report");
+        if (const auto output = args.optional("output"))
+            checkDistinctOutputs({{"--output", *output}, {"--report", *report}});
+    }
     RunReport::current().setTool(tool.name, args.commandLine());
     const int status = tool.run(args);
     if (const auto report = args.optional("report")) RunReport::current().write(*report);
@@ -132,13 +135,14 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "metamer: error: %s\n", e.what());
         return 1;
     } catch (const openvdb::Exception& e) {
-        std::fprintf(stderr, "metamer: error: %s\n", e.what());
+        // OpenVDB's messages can quote what a damaged file declares (a 1 GB type name).
+        std::fprintf(stderr, "metamer: error: %s\n", excerpt(e.what(), 300).c_str());
         return 1;
     } catch (const std::bad_alloc&) {
         std::fprintf(stderr, "metamer: error: out of memory; try a larger --voxel\n");
         return 1;
     } catch (const std::exception& e) {
-        std::fprintf(stderr, "metamer: internal error: %s\n", e.what());
+        std::fprintf(stderr, "metamer: internal error: %s\n", excerpt(e.what(), 300).c_str());
         return 1;
     }
 }

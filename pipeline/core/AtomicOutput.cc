@@ -2,10 +2,13 @@
 #include <metamer/core/Error.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <csignal>
 #include <cstring>
+#include <fcntl.h>
 #include <filesystem>
 #include <mutex>
+#include <sys/stat.h>
 #include <unistd.h>
 #include <vector>
 
@@ -48,6 +51,32 @@ void removeTree(const char* path) {
     fs::remove_all(path, ec); // not strictly signal-safe; acceptable on the way out
 }
 
+// Removes ".NAME.partial-PID" siblings left by processes that no longer run (killed with
+// SIGKILL, or a crash). A PID that runs (or that we may not signal: EPERM) keeps its temporary;
+// a reused PID only delays the clean-up to a later run.
+void removeStaleTemporaries(const fs::path& parent, const std::string& name) {
+    const std::string prefix = "." + name + ".partial-";
+    std::error_code ec;
+    fs::directory_iterator it(parent, ec), end;
+    std::vector<fs::path> stale;
+    for (; !ec && it != end; it.increment(ec)) {
+        const std::string f = it->path().filename().string();
+        if (f.size() <= prefix.size() || f.compare(0, prefix.size(), prefix) != 0) continue;
+        const std::string digits = f.substr(prefix.size());
+        if (digits.size() > 9 || !std::all_of(digits.begin(), digits.end(),
+                                              [](char c) { return c >= '0' && c <= '9'; }))
+            continue;
+        const pid_t pid = pid_t(std::stol(digits));
+        if (pid <= 0 || pid == getpid()) continue;
+        if (kill(pid, 0) == -1 && errno == ESRCH) stale.push_back(it->path());
+    }
+    for (const fs::path& p : stale) fs::remove_all(p, ec);
+}
+
+[[noreturn]] void writeFailed(const std::string& what, const std::string& why, int err) {
+    throw InputError(what + ": " + why + (err ? std::string(": ") + std::strerror(err) : ""));
+}
+
 extern "C" void onInterrupt(int sig) {
     for (int i = 0; i < kMaxPending; ++i)
         if (sPendingUsed[i]) removeTree(sPending[i]);
@@ -62,9 +91,13 @@ AtomicOutput::AtomicOutput(std::string finalPath, bool directory)
     const fs::path parent = p.has_parent_path() ? p.parent_path() : fs::path(".");
     if (!fs::is_directory(parent))
         throw InputError("write " + mFinal + ": folder " + parent.string() + " does not exist");
+    if (::access(parent.c_str(), W_OK | X_OK) != 0)
+        throw InputError("write " + mFinal + ": folder " + parent.string() +
+                         " is not writable: " + std::strerror(errno));
     std::string name = p.filename().string();
     if (name.empty()) name = p.parent_path().filename().string();
     mTemp = (parent / ("." + name + ".partial-" + std::to_string(getpid()))).string();
+    removeStaleTemporaries(parent, name);
     std::error_code ec;
     fs::remove_all(mTemp, ec);
     if (mDirectory && !fs::create_directory(mTemp, ec))
@@ -86,6 +119,44 @@ void AtomicOutput::commit() {
     if (ec) throw InputError("write " + mFinal + ": cannot rename temporary: " + ec.message());
     removePending(mTemp);
     mCommitted = true;
+}
+
+void writeFileChecked(const std::string& path, const void* data, size_t size,
+                      const std::string& what) {
+    const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+    if (fd < 0) writeFailed(what, "cannot create " + path, errno);
+    const char* p = static_cast<const char*>(data);
+    size_t left = size;
+    while (left > 0) {
+        const ssize_t n = ::write(fd, p, std::min<size_t>(left, size_t(1) << 30));
+        if (n < 0 && errno == EINTR) continue;
+        if (n <= 0) {
+            const int err = n < 0 ? errno : ENOSPC;
+            ::close(fd);
+            writeFailed(what, "cannot write " + path, err);
+        }
+        p += n;
+        left -= size_t(n);
+    }
+    // close() reports errors of deferred writes (NFS, quotas); a failed close loses data.
+    if (::close(fd) != 0) writeFailed(what, "cannot finish " + path, errno);
+    requireFileSize(path, size, what);
+}
+
+void writeFileAtomically(const std::string& path, std::string_view bytes,
+                         const std::string& what) {
+    AtomicOutput out(path);
+    writeFileChecked(out.tempPath(), bytes.data(), bytes.size(), what);
+    out.commit();
+}
+
+void requireFileSize(const std::string& path, unsigned long long size, const std::string& what) {
+    struct stat st;
+    if (::stat(path.c_str(), &st) != 0) writeFailed(what, "cannot check " + path, errno);
+    if ((unsigned long long)(st.st_size) != size)
+        writeFailed(what, path + " holds " + std::to_string(st.st_size) + " of " +
+                              std::to_string(size) + " bytes (is the disk full?)",
+                    0);
 }
 
 void installInterruptCleanup() {

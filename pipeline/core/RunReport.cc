@@ -97,13 +97,7 @@ std::string RunReport::toJson() const {
 
 void RunReport::write(const std::string& path) const {
     const std::string text = toJson();
-    AtomicOutput out(path);
-    {
-        std::ofstream f(out.tempPath(), std::ios::binary);
-        f << text;
-        if (!f) throw InputError("write report: " + path + ": cannot write");
-    }
-    out.commit();
+    writeFileAtomically(path, text, "write report: " + path);
 }
 
 StageTimer::StageTimer(std::string stage)

@@ -191,10 +191,7 @@ void checkSameJob(const Part& a, const Part& b) {
 }
 
 void writeText(const fs::path& path, const std::string& text) {
-    std::ofstream f(path, std::ios::binary);
-    f << text;
-    f.close();
-    if (!f) throw Error("merge: cannot write " + path.string());
+    writeFileChecked(path.string(), text.data(), text.size(), "merge");
 }
 
 } // namespace

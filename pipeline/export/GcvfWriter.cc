@@ -71,10 +71,7 @@ std::string xmlEscape(const std::string& s) {
 }
 
 void writeText(const fs::path& path, const std::string& text) {
-    std::ofstream f(path, std::ios::binary);
-    f << text;
-    f.close();
-    if (!f) throw Error("export: cannot write " + path.string());
+    writeFileChecked(path.string(), text.data(), text.size(), "export");
 }
 
 } // namespace

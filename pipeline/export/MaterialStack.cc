@@ -153,10 +153,8 @@ public:
         m["slice_file_pattern"] = kSlicePattern;
         m["metadata"] = mInfo.metadata.is_null() ? nlohmann::json::object() : mInfo.metadata;
         const fs::path manifest = fs::path(mOutput.tempPath()) / "manifest.json";
-        std::ofstream f(manifest);
-        f << m.dump(2) << "\n";
-        f.close();
-        if (!f) throw Error("write material slices: cannot write " + manifest.string());
+        const std::string text = m.dump(2) + "\n";
+        writeFileChecked(manifest.string(), text.data(), text.size(), "write material slices");
         mOutput.commit();
     }
 

@@ -6,6 +6,7 @@
 #include <metamer/core/Error.h>
 #include <metamer/core/Version.h>
 #include <metamer/io/SurfaceVolume.h>
+#include <metamer/io/VdbFile.h>
 
 #include <openvdb/io/File.h>
 #include <openvdb/tools/Dense.h>
@@ -128,12 +129,7 @@ public:
                         openvdb::StringMetadata(
                             (mInfo.metadata.is_null() ? nlohmann::json::object() : mInfo.metadata)
                                 .dump()));
-        {
-            openvdb::io::File file(mOutput.tempPath());
-            file.write(grids, meta);
-            file.close();
-        }
-        makeVdbUuidDeterministic(mOutput.tempPath());
+        writeVdbFile(mOutput.finalPath(), mOutput.tempPath(), grids, meta);
         mOutput.commit();
     }
 
@@ -233,6 +229,7 @@ public:
         openvdb::initialize();
         const std::string where = "read materials: " + path;
         openvdb::MetaMap::Ptr meta;
+        checkVdbFile(path);
         try {
             openvdb::io::File file(path);
             file.open(/*delayLoad=*/false);
@@ -251,7 +248,7 @@ public:
                                  ", expected int32");
             file.close();
         } catch (const openvdb::Exception& e) {
-            throw InputError(where + ": " + e.what());
+            throw InputError(where + ": " + excerpt(e.what(), 300));
         }
         const openvdb::Vec3d vs = requireMeta<openvdb::Vec3DMetadata>(*meta,
                                                                       "metamer:voxel_size_mm", where);

@@ -5,6 +5,7 @@
 
 #include <metamer/core/Error.h>
 #include <metamer/io/SurfaceVolume.h>
+#include <metamer/io/VdbFile.h>
 #include <metamer/slab/SliceStream.h>
 
 #include <OpenImageIO/imageio.h>
@@ -48,6 +49,7 @@ struct PlanarSlice {
 
 std::string vdbFormat(const std::string& path) {
     openvdb::initialize();
+    checkVdbFile(path);
     try {
         openvdb::io::File file(path);
         file.open(/*delayLoad=*/false);
@@ -57,7 +59,7 @@ std::string vdbFormat(const std::string& path) {
         return format ? format->value() : "";
     } catch (const openvdb::Exception& e) {
         throw InputError("halftone: " + path + ": cannot read it as an OpenVDB file (OpenVDB: " +
-                         e.what() + ")");
+                         excerpt(e.what(), 300) + ")");
     }
 }
 
@@ -146,7 +148,8 @@ struct HalftoneInput::Impl {
             }
             file.close();
         } catch (const openvdb::Exception& e) {
-            fail(std::string("cannot read it as an OpenVDB file (OpenVDB: ") + e.what() + ")");
+            fail(std::string("cannot read it as an OpenVDB file (OpenVDB: ") + excerpt(e.what(), 300) +
+                 ")");
         }
         if (!(dims.x > 0 && dims.y > 0 && dims.z > 0)) fail("metamer:dims is not positive");
         clampRange();
@@ -181,7 +184,7 @@ struct HalftoneInput::Impl {
                               ? " (no tonal values: run metamer separate, then metamer distance)"
                               : ""));
         } catch (const nlohmann::json::exception& e) {
-            fail(std::string("manifest.json: ") + e.what());
+            fail(std::string("manifest.json: ") + excerpt(e.what(), 300));
         }
         if (!(dims.x > 0 && dims.y > 0 && dims.z > 0)) fail("manifest.json: size is not positive");
         clampRange();

@@ -168,13 +168,7 @@ void writeCgats(const std::string& path, const CgatsTable& table) {
     if (!cmsIT8SaveToMem(it8.get(), text.data(), &bytes)) fail("cannot serialise the table");
     while (!text.empty() && text.back() == '\0') text.pop_back();
 
-    AtomicOutput out(path);
-    {
-        std::ofstream file(out.tempPath(), std::ios::binary);
-        file << text;
-        if (!file.flush()) throw Error("write CGATS: " + path + ": cannot write the file");
-    }
-    out.commit();
+    writeFileAtomically(path, text, "write CGATS: " + path);
 }
 
 } // namespace metamer

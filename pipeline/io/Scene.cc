@@ -568,13 +568,7 @@ std::string sceneJson(const Scene& scene, const std::string& folder) {
 
 void writeScene(const std::string& path, const Scene& scene) {
     const std::string text = sceneJson(scene, fs::path(path).parent_path().string());
-    AtomicOutput out(path);
-    {
-        std::ofstream file(out.tempPath(), std::ios::binary);
-        file << text;
-        if (!file.flush()) throw Error("write scene: " + path + ": cannot write the file");
-    }
-    out.commit();
+    writeFileAtomically(path, text, "write scene: " + path);
 }
 
 Scene sceneFromMeshFiles(const std::vector<std::string>& meshes) {

@@ -86,10 +86,9 @@ void SliceStackWriter::finish() {
     m["last_slice"] = mCount ? mLast : -1;
     m["slice_file_pattern"] = "slice_%06d.exr";
     for (auto it = mExtra.begin(); it != mExtra.end(); ++it) m[it.key()] = it.value();
-    std::ofstream f(fs::path(mOutput.tempPath()) / "manifest.json");
-    f << m.dump(2) << "\n";
-    if (!f) throw InputError("write slice stack: cannot write the manifest");
-    f.close();
+    const std::string text = m.dump(2) + "\n";
+    writeFileChecked((fs::path(mOutput.tempPath()) / "manifest.json").string(), text.data(),
+                     text.size(), "write slice stack");
     mOutput.commit();
 }
 

@@ -2,14 +2,19 @@
 #include <metamer/core/Error.h>
 #include <metamer/core/Version.h>
 #include <metamer/io/SurfaceVolume.h>
+#include <metamer/io/VdbFile.h>
 
 #include <nlohmann/json.hpp>
 #include <openvdb/io/File.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <mutex>
+#include <string_view>
+#include <vector>
 
 namespace metamer {
 
@@ -26,7 +31,7 @@ void initVdb() {
 constexpr std::streamoff kUuidOffset = 21;
 constexpr size_t kUuidLength = 36;
 
-uint64_t fnv1a(const std::string& bytes, uint64_t h) {
+uint64_t fnv1a(std::string_view bytes, uint64_t h) {
     for (unsigned char c : bytes) h = (h ^ c) * 0x100000001b3ull;
     return h;
 }
@@ -44,12 +49,24 @@ openvdb::math::Transform::Ptr printTransform(const glm::dvec3& voxelSize,
 
 void makeVdbUuidDeterministic(const std::string& path) {
     std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
-    std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-    if (bytes.size() < size_t(kUuidOffset) + kUuidLength || bytes[size_t(kUuidOffset) + 8] != '-')
+    if (!f) throw InputError("write " + path + ": cannot reopen it: " + std::strerror(errno));
+    char head[kUuidOffset + kUuidLength];
+    if (!f.read(head, sizeof head) || head[size_t(kUuidOffset) + 8] != '-')
         throw Error("write " + path + ": unexpected OpenVDB header layout");
-    const std::string body = bytes.substr(size_t(kUuidOffset) + kUuidLength);
-    const uint64_t a = fnv1a(body, 0xcbf29ce484222325ull);
-    const uint64_t b = fnv1a(body, a ^ 0x9e3779b97f4a7c15ull);
+    // Two passes over the body, streamed (the file may be larger than memory).
+    const auto hashBody = [&](uint64_t h) {
+        f.clear();
+        f.seekg(kUuidOffset + std::streamoff(kUuidLength));
+        std::vector<char> buf(size_t(1) << 20);
+        while (f.read(buf.data(), std::streamsize(buf.size())) || f.gcount() > 0) {
+            h = fnv1a(std::string_view(buf.data(), size_t(f.gcount())), h);
+            if (f.eof()) break;
+        }
+        if (f.bad()) throw InputError("write " + path + ": cannot read it back");
+        return h;
+    };
+    const uint64_t a = hashBody(0xcbf29ce484222325ull);
+    const uint64_t b = hashBody(a ^ 0x9e3779b97f4a7c15ull);
     char uuid[40];
     // Version-8 (custom) UUID layout: 8-4-4-4-12 hex digits.
     std::snprintf(uuid, sizeof uuid, "%08x-%04x-8%03x-%04x-%012llx", unsigned(a >> 32),
@@ -59,7 +76,11 @@ void makeVdbUuidDeterministic(const std::string& path) {
     f.clear();
     f.seekp(kUuidOffset);
     f.write(uuid, kUuidLength);
-    if (!f) throw Error("write " + path + ": cannot finish the file header");
+    f.flush();
+    if (!f) throw InputError("write " + path + ": cannot finish the file header: " +
+                             std::strerror(errno));
+    f.close();
+    if (f.fail()) throw InputError("write " + path + ": cannot finish it: " + std::strerror(errno));
 }
 
 void SurfaceRgba::add(const openvdb::Coord& origin, const std::array<uint64_t, 8>& mask,
@@ -154,14 +175,7 @@ void writeSurfaceVolume(const std::string& path, const SurfaceVolume& volume,
     meta.insertMeta("metamer:objects", openvdb::StringMetadata(objects.dump()));
 
     AtomicOutput out(path);
-    try {
-        openvdb::io::File file(out.tempPath());
-        file.write(grids, meta);
-        file.close();
-    } catch (const openvdb::Exception& e) {
-        throw InputError("write " + path + ": " + e.what());
-    }
-    makeVdbUuidDeterministic(out.tempPath());
+    writeVdbFile(path, out.tempPath(), grids, meta);
     out.commit();
 }
 
@@ -184,6 +198,7 @@ typename GridT::Ptr requireGrid(openvdb::io::File& file, const std::string& path
 SurfaceVolume readSurfaceVolumeAs(const std::string& path, bool layoutOnly) {
     initVdb();
     SurfaceVolume v;
+    checkVdbFile(path);
     try {
         openvdb::io::File file(path);
         file.open(/*delayLoad=*/false);
@@ -222,7 +237,7 @@ SurfaceVolume readSurfaceVolumeAs(const std::string& path, bool layoutOnly) {
             }
         } catch (const nlohmann::json::exception& e) {
             throw InputError("read " + path + ": metamer:objects metadata is malformed: " +
-                             e.what());
+                             excerpt(e.what(), 300));
         }
         v.object = requireGrid<openvdb::Int32Grid>(file, path, "object", "int32", layoutOnly);
         v.surface = requireGrid<openvdb::BoolGrid>(file, path, "surface", "bool", layoutOnly);
@@ -246,7 +261,7 @@ SurfaceVolume readSurfaceVolumeAs(const std::string& path, bool layoutOnly) {
         file.close();
     } catch (const openvdb::Exception& e) {
         throw InputError("read " + path + ": cannot read it as an OpenVDB file; it is damaged, "
-                         "truncated or not a VDB (OpenVDB: " + std::string(e.what()) + ")");
+                         "truncated or not a VDB (OpenVDB: " + excerpt(e.what(), 300) + ")");
     }
     v.transform = printTransform(v.voxelSize, v.originMm);
     std::vector<openvdb::GridBase::Ptr> all{v.object, v.surface, v.color, v.alpha};
@@ -273,6 +288,7 @@ SurfaceVolume readSurfaceVolumeLayout(const std::string& path) {
 openvdb::GridBase::Ptr readSurfaceGrid(const std::string& path, const std::string& name,
                                        bool delayLoad) {
     initVdb();
+    checkVdbFile(path, /*forDelayedLoading=*/delayLoad);
     try {
         openvdb::io::File file(path);
         file.setCopyMaxBytes(0); // map the file itself: a private copy would cost its size again
@@ -283,8 +299,8 @@ openvdb::GridBase::Ptr readSurfaceGrid(const std::string& path, const std::strin
         file.close(); // a delayed grid keeps the mapping alive
         return grid;
     } catch (const openvdb::Exception& e) {
-        throw InputError("read " + path + ": cannot read grid '" + name + "' (OpenVDB: " +
-                         std::string(e.what()) + ")");
+        throw InputError("read " + path + ": cannot read grid '" + excerpt(name) +
+                         "' (OpenVDB: " + excerpt(e.what(), 300) + ")");
     }
 }
 

@@ -5,9 +5,15 @@
 /// then commit() renames it over the final path. If the object is destroyed without commit()
 /// (an exception), or the process gets SIGINT/SIGTERM/SIGHUP, the temporary is removed, so a
 /// failed or interrupted run never leaves a file that looks complete.
+///
+/// A process killed with SIGKILL cannot clean up; its temporary stays. The next AtomicOutput
+/// for the same final path removes every ".NAME.partial-PID" sibling whose PID is no running
+/// process on this host (see docs/reliability.md for folders shared between hosts).
 #pragma once
 
+#include <cstddef>
 #include <string>
+#include <string_view>
 
 namespace metamer {
 
@@ -31,6 +37,21 @@ private:
     bool mDirectory;
     bool mCommitted = false;
 };
+
+/// Writes size bytes to path (created or truncated), checking every write and the close, and
+/// that the file then holds exactly size bytes; a full disk or a failing device is an InputError
+/// naming what (e.g. "write profile: out.icc") and the system's reason. For files inside an
+/// AtomicOutput's temporary (a folder output), or the temporary itself.
+void writeFileChecked(const std::string& path, const void* data, size_t size,
+                      const std::string& what);
+
+/// writeFileChecked through an AtomicOutput: path appears complete or not at all.
+void writeFileAtomically(const std::string& path, std::string_view bytes, const std::string& what);
+
+/// Checks that path holds exactly size bytes (a writer that cannot report its own errors, such
+/// as a library writing through its own stream, is checked this way before the rename).
+/// @throw InputError naming what otherwise.
+void requireFileSize(const std::string& path, unsigned long long size, const std::string& what);
 
 /// Installs the SIGINT/SIGTERM/SIGHUP handlers that remove pending temporaries (the CLI calls
 /// this once at start).

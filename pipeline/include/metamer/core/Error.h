@@ -6,8 +6,10 @@
 /// The CLI maps InputError and Error to exit status 1 and UsageError to exit status 2.
 #pragma once
 
+#include <cstddef>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 
 namespace metamer {
 
@@ -28,5 +30,11 @@ class UsageError : public Error {
 public:
     explicit UsageError(const std::string& message) : Error(message) {}
 };
+
+/// What a message may quote of a file's contents (a name, a type, a library's message that
+/// echoes them): at most maxBytes of text, control bytes and broken UTF-8 escaped as \xNN, and
+/// past the limit "… (N bytes)". A damaged file can declare a 1 GB string; its error message
+/// must stay one line.
+std::string excerpt(std::string_view text, size_t maxBytes = 120);
 
 } // namespace metamer
