@@ -10,6 +10,7 @@ packages=(
     libglm-dev liblcms2-dev libtinygltf-dev nlohmann-json3-dev libgtest-dev
     libzip-dev zlib1g-dev libexpat1-dev libjemalloc-dev libopenvdb-tools python3-numpy python3-scipy argyll icc-profiles-free
     nettle-dev slurm-wlm munge parallel
+    clang libclang-rt-14-dev
 )
 missing=()
 for p in "${packages[@]}"; do

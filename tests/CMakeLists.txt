@@ -21,3 +21,9 @@ foreach(flow slurm_array parallel_hosts)
     set_tests_properties(scheduler.${flow} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 400
                          RUN_SERIAL TRUE)
 endforeach()
+
+# libFuzzer harnesses (tests/fuzz): scripts/fuzz.sh --ci builds them with clang (ASan + UBSan),
+# replays the kept regressions and runs each a few seconds on its corpus (77 = no clang).
+add_test(NAME fuzz.short COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/fuzz.sh --ci)
+set_tests_properties(fuzz.short PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600
+                     ENVIRONMENT "FUZZ_BUILD=${CMAKE_BINARY_DIR}/fuzz")

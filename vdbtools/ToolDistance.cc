@@ -24,6 +24,7 @@
 #include <deque>
 #include <exception>
 #include <functional>
+#include <memory>
 #include <mutex>
 #include <thread>
 #include <cstdio>
@@ -314,7 +315,19 @@ int runDistance(const Args& args) {
 
     double distanceSeconds = 0;
     auto t0 = std::chrono::steady_clock::now();
-    SliceStream stream(input, options);
+    // The stream's checks of the surface (pipeline/slab) do not all name the file; a damaged
+    // surface.vdb's refusal must.
+    std::unique_ptr<SliceStream> streamPtr;
+    try {
+        streamPtr = std::make_unique<SliceStream>(input, options);
+    } catch (const InputError& e) {
+        std::string m = e.what();
+        if (m.find(input) != std::string::npos) throw;
+        const std::string prefix = "distance: ";
+        if (m.compare(0, prefix.size(), prefix) == 0) m = m.substr(prefix.size());
+        throw InputError("distance: " + input + ": " + m);
+    }
+    SliceStream& stream = *streamPtr;
     distanceSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const double readSeconds = stream.readSeconds();
     distanceSeconds -= readSeconds;

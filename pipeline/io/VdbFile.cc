@@ -24,9 +24,9 @@ namespace metamer {
 namespace {
 
 // The layout checked here is OpenVDB's file format, versions 222 to 224 (OpenVDB 3 to 11); it
-// is summarised in docs/reliability.md. Older files get the header, metadata and descriptor
-// checks only. Nothing here allocates by a size the file declares, except per-leaf tables of
-// the file's own leaf count (bounded by the file size / 64).
+// is summarised in docs/reliability.md; other versions are refused. Nothing here allocates by
+// a size the file declares beyond what the file holds (a blosc chunk, a leaf's values), except
+// per-leaf tables of the file's own leaf count (bounded by the file size / 64).
 
 constexpr int64_t kMagic = 0x56444220;
 constexpr uint32_t kVersionNodeMaskCompression = 222;
@@ -332,7 +332,10 @@ private:
         const uint64_t n = maskCompressed && flag != 6 ? active : count;
         const uint64_t bytes = n * (mHalf ? mT.halfSize : vs);
         const uint64_t chunkStart = mS.pos();
-        if (mCompression & (kCompressZip | kCompressBlosc)) {
+        if (mHalf && n == 0) {
+            // io::HalfReader reads nothing for no values (the full-size reader still reads the
+            // chunk's size).
+        } else if (mCompression & (kCompressZip | kCompressBlosc)) {
             const int64_t chunk = mS.get<int64_t>(mWhere + " compressed chunk size");
             if (chunk <= 0) {
                 if (uint64_t(-chunk) != bytes)
@@ -405,7 +408,12 @@ void checkDelayedLoad(const DelayedLoad& d, const TreeScan& tree, const TreeType
         throw Damaged{where + "'s delayed-load table has no chunk sizes"};
     openvdb::io::DelayedLoadMetadata table;
     std::istringstream in(d.raw);
-    table.read(in);
+    try {
+        table.read(in);
+    } catch (const openvdb::Exception& e) {
+        throw Damaged{where + "'s delayed-load table cannot be read (" + excerpt(e.what(), 120) +
+                      ")"};
+    }
     if (!in) throw Damaged{where + "'s delayed-load table cannot be read"};
     const auto& chunks = tree.chunks();
     for (size_t i = 0; i < chunks.size(); ++i) {
@@ -424,8 +432,7 @@ struct Descriptor {
 };
 
 // Archive::readGrid: compression, metadata, transform, topology, buffers.
-void scanGrid(Scan& s, uint32_t version, const Descriptor& d, bool decompress) {
-    if (version < kVersionNodeMaskCompression) return;  // older layouts: offsets checks only
+void scanGrid(Scan& s, const Descriptor& d, bool decompress) {
     const std::string where = "grid '" + excerpt(d.name, 60) + "'";
     const uint32_t compression = s.get<uint32_t>(where + " compression");
     DelayedLoad delayed;
@@ -453,11 +460,15 @@ void scanFile(std::ifstream& in, uint64_t size, bool decompress) {
     if (s.get<int64_t>("the header") != kMagic)
         throw Damaged{"it does not start with OpenVDB's magic number"};
     const uint32_t version = s.get<uint32_t>("the format version");
-    if (version < 211) return;  // older than OpenVDB 1: OpenVDB's own checks apply
+    // OpenVDB reads older layouts (and tries newer ones) by rules this scan does not follow;
+    // files older than OpenVDB 3 (2014) are refused rather than read unchecked.
+    if (version < kVersionNodeMaskCompression || version > openvdb::OPENVDB_FILE_VERSION)
+        throw Damaged{"its format version is " + std::to_string(version) + "; Metamer reads " +
+                      std::to_string(kVersionNodeMaskCompression) + " to " +
+                      std::to_string(openvdb::OPENVDB_FILE_VERSION) + " (OpenVDB 3 and later)"};
     s.skip(8, "the library version");
     const bool offsets = s.get<char>("the header") != 0;
-    if (version >= 220 && version < 222) s.skip(1, "the header");
-    s.skip(version >= 218 ? 36 : 16, "the header UUID");
+    s.skip(36, "the header UUID");
     scanMetaMap(s, "the file's");
     const uint32_t grids = s.get<uint32_t>("the grid count");
     if (uint64_t(grids) * 8 > s.left())
@@ -467,22 +478,25 @@ void scanFile(std::ifstream& in, uint64_t size, bool decompress) {
         Descriptor d;
         d.name = s.string("grid " + std::to_string(g + 1) + " name");
         d.type = s.string("grid '" + excerpt(d.name, 60) + "' type");
-        if (version >= 216) d.instance = !s.string("grid '" + excerpt(d.name, 60) + "' parent").empty();
-        if (!offsets) {
-            scanGrid(s, version, d, decompress);
-            continue;
-        }
+        d.instance = !s.string("grid '" + excerpt(d.name, 60) + "' parent").empty();
+        // The three offsets are written in either case (zeros in a stream).
         const int64_t gridPos = s.get<int64_t>("grid offsets");
         const int64_t blockPos = s.get<int64_t>("grid offsets");
         const int64_t endPos = s.get<int64_t>("grid offsets");
-        if (gridPos < int64_t(s.pos()) || blockPos < gridPos || endPos < blockPos ||
+        if (!offsets) {
+            scanGrid(s, d, decompress);
+            continue;
+        }
+        // An instance has no blocks of its own (blockPos 0).
+        const int64_t blocks = d.instance && blockPos == 0 ? gridPos : blockPos;
+        if (gridPos < int64_t(s.pos()) || blocks < gridPos || endPos < blocks ||
             uint64_t(endPos) > size)
             throw Damaged{"grid '" + excerpt(d.name, 60) + "' has offsets " +
                           std::to_string(gridPos) + ", " + std::to_string(blockPos) + ", " +
                           std::to_string(endPos) + " that do not fit the file (" +
                           std::to_string(size) + " bytes)"};
         s.seek(uint64_t(gridPos), "grid '" + excerpt(d.name, 60) + "'");
-        scanGrid(s, version, d, decompress);
+        scanGrid(s, d, decompress);
         s.seek(uint64_t(endPos), "grid '" + excerpt(d.name, 60) + "' end");
     }
 }
@@ -517,6 +531,9 @@ void checkVdbFile(const std::string& path, bool forDelayedLoading) {
         scanFile(in, uint64_t(st.st_size), forDelayedLoading);
     } catch (const Damaged& d) {
         throw InputError("read " + path + ": damaged or truncated VDB: " + d.what);
+    } catch (const openvdb::Exception& e) {
+        throw InputError("read " + path + ": damaged or truncated VDB (OpenVDB: " +
+                         excerpt(e.what(), 200) + ")");
     }
     const std::lock_guard<std::mutex> lock(sMutex);
     sChecked.insert(key);
