@@ -253,8 +253,13 @@ public:
         for (uint32_t c = 0; c < children; ++c) {
             int32_t origin[3];
             mS.read(origin, sizeof origin, mWhere + " root child origin");
-            std::vector<LeafMask>& leaves = mRootChildren[{origin[0], origin[1], origin[2]}];
-            leaves.clear();  // a repeated origin replaces the earlier child, as in OpenVDB
+            const auto key = std::make_tuple(origin[0], origin[1], origin[2]);
+            // OpenVDB would replace (and leak) the earlier child of a repeated origin.
+            if (mRootChildren.count(key))
+                throw Damaged{mWhere + " has two root children at (" +
+                              std::to_string(origin[0]) + ", " + std::to_string(origin[1]) +
+                              ", " + std::to_string(origin[2]) + ")"};
+            std::vector<LeafMask>& leaves = mRootChildren[key];
             internal(4096, 32768, 2, leaves);
         }
     }
@@ -343,10 +348,12 @@ private:
                                   "-byte raw chunk where " + std::to_string(bytes) +
                                   " bytes belong"};
                 mS.skip(bytes, mWhere + " values");
-            } else if (mLeaf && mDecompress) {
+            } else if (!mLeaf || mDecompress) {
                 // A delay-loaded leaf whose chunk fails to decompress later crashes OpenVDB
                 // 10 when the tree is freed (its buffer stays marked out of core), so such
-                // readers have every leaf chunk decompressed here first, one at a time.
+                // readers have every leaf chunk decompressed here first, one at a time. An
+                // internal node's chunk that fails leaks the node (RootNode::readTopology holds
+                // it by a raw pointer): those are few, and always decompressed here.
                 mS.need(uint64_t(chunk), mWhere + " compressed values (declared " +
                                              std::to_string(chunk) + " bytes)");
                 std::string packed(8 + size_t(chunk), '\0');
