@@ -42,7 +42,7 @@ struct DelayedLoad {
     bool present = false;
     uint32_t leaves = 0;
     bool hasSizes = false;
-    std::string raw;  // the entry's size and value, as Metadata::read reads them
+    std::string raw; // the entry's size and value, as Metadata::read reads them
 };
 
 using LeafMask = std::array<uint64_t, 8>;
@@ -50,7 +50,7 @@ using LeafMask = std::array<uint64_t, 8>;
 /// One leaf's value chunk as the file holds it.
 struct LeafChunk {
     int8_t flag = 0;
-    uint64_t bytes = 0;  // from the chunk's size field to its end
+    uint64_t bytes = 0; // from the chunk's size field to its end
 };
 
 /// Bounds-checked little reader over the file (std::ifstream, so GB files are not loaded).
@@ -108,10 +108,9 @@ private:
 
 size_t fixedMetadataSize(const std::string& type) {
     static const std::map<std::string, size_t> sizes{
-        {"bool", 1},   {"int32", 4},  {"int64", 8},  {"float", 4},   {"double", 8},
-        {"vec2i", 8},  {"vec2s", 8},  {"vec2d", 16}, {"vec3i", 12},  {"vec3s", 12},
-        {"vec3d", 24}, {"vec4i", 16}, {"vec4s", 16}, {"vec4d", 32},  {"mat4s", 64},
-        {"mat4d", 128}};
+        {"bool", 1},   {"int32", 4},  {"int64", 8},  {"float", 4},  {"double", 8}, {"vec2i", 8},
+        {"vec2s", 8},  {"vec2d", 16}, {"vec3i", 12}, {"vec3s", 12}, {"vec3d", 24}, {"vec4i", 16},
+        {"vec4s", 16}, {"vec4d", 32}, {"mat4s", 64}, {"mat4d", 128}};
     const auto it = sizes.find(type);
     return it == sizes.end() ? 0 : it->second;
 }
@@ -211,18 +210,21 @@ size_t mapSize(const std::string& type) {
 }
 
 struct TreeType {
-    size_t valueSize = 0;  // bytes per value in memory
-    size_t halfSize = 0;   // bytes per value stored as half (the _HalfFloat suffix); 0: not real
+    size_t valueSize = 0; // bytes per value in memory
+    size_t halfSize = 0;  // bytes per value stored as half (the _HalfFloat suffix); 0: not real
     bool isBool = false, isMask = false;
 };
 
 bool treeType(std::string type, TreeType& t) {
-    static const std::map<std::string, TreeType> types{
-        {"Tree_bool_5_4_3", {1, 0, true, false}},  {"Tree_mask_5_4_3", {1, 0, false, true}},
-        {"Tree_int32_5_4_3", {4, 0}},              {"Tree_int64_5_4_3", {8, 0}},
-        {"Tree_float_5_4_3", {4, 2}},              {"Tree_double_5_4_3", {8, 2}},
-        {"Tree_vec3i_5_4_3", {12, 0}},             {"Tree_vec3s_5_4_3", {12, 6}},
-        {"Tree_vec3d_5_4_3", {24, 6}}};
+    static const std::map<std::string, TreeType> types{{"Tree_bool_5_4_3", {1, 0, true, false}},
+                                                       {"Tree_mask_5_4_3", {1, 0, false, true}},
+                                                       {"Tree_int32_5_4_3", {4, 0}},
+                                                       {"Tree_int64_5_4_3", {8, 0}},
+                                                       {"Tree_float_5_4_3", {4, 2}},
+                                                       {"Tree_double_5_4_3", {8, 2}},
+                                                       {"Tree_vec3i_5_4_3", {12, 0}},
+                                                       {"Tree_vec3s_5_4_3", {12, 6}},
+                                                       {"Tree_vec3d_5_4_3", {24, 6}}};
     const auto it = types.find(type);
     if (it == types.end()) return false;
     t = it->second;
@@ -256,9 +258,9 @@ public:
             const auto key = std::make_tuple(origin[0], origin[1], origin[2]);
             // OpenVDB would replace (and leak) the earlier child of a repeated origin.
             if (mRootChildren.count(key))
-                throw Damaged{mWhere + " has two root children at (" +
-                              std::to_string(origin[0]) + ", " + std::to_string(origin[1]) +
-                              ", " + std::to_string(origin[2]) + ")"};
+                throw Damaged{mWhere + " has two root children at (" + std::to_string(origin[0]) +
+                              ", " + std::to_string(origin[1]) + ", " + std::to_string(origin[2]) +
+                              ")"};
             std::vector<LeafMask>& leaves = mRootChildren[key];
             internal(4096, 32768, 2, leaves);
         }
@@ -266,21 +268,22 @@ public:
 
     void buffers() {
         for (const auto& child : mRootChildren)
-            for (const LeafMask& mask : child.second) leafBuffer(mask);
+            for (const LeafMask& mask : child.second)
+                leafBuffer(mask);
     }
 
     /// Leaves in buffer order, with the chunk each holds (bool and mask leaves: none).
     const std::vector<LeafChunk>& chunks() const { return mChunks; }
     uint64_t leafCount() const {
         uint64_t n = 0;
-        for (const auto& child : mRootChildren) n += child.second.size();
+        for (const auto& child : mRootChildren)
+            n += child.second.size();
         return n;
     }
 
 private:
     // One internal node: child mask, value mask (maskBytes each), its values, its children.
-    void internal(size_t maskBytes, uint32_t numValues, int level,
-                  std::vector<LeafMask>& leaves) {
+    void internal(size_t maskBytes, uint32_t numValues, int level, std::vector<LeafMask>& leaves) {
         std::vector<uint64_t> childMask(maskBytes / 8), valueMask(maskBytes / 8);
         mS.read(childMask.data(), maskBytes, mWhere + " node child mask");
         mS.read(valueMask.data(), maskBytes, mWhere + " node value mask");
@@ -290,7 +293,8 @@ private:
             if (kids * (2 * 512) > mS.left())
                 throw Damaged{mWhere + " node declares " + std::to_string(kids) +
                               " children, more than the file can hold"};
-            for (uint64_t k = 0; k < kids; ++k) internal(512, 4096, 1, leaves);
+            for (uint64_t k = 0; k < kids; ++k)
+                internal(512, 4096, 1, leaves);
         } else {
             if (kids * 64 > mS.left())
                 throw Damaged{mWhere + " node declares " + std::to_string(kids) +
@@ -386,7 +390,8 @@ private:
     }
     static uint64_t popcount(const uint64_t* words, size_t n) {
         uint64_t c = 0;
-        for (size_t i = 0; i < n; ++i) c += uint64_t(__builtin_popcountll(words[i]));
+        for (size_t i = 0; i < n; ++i)
+            c += uint64_t(__builtin_popcountll(words[i]));
         return c;
     }
 
@@ -409,10 +414,9 @@ void checkDelayedLoad(const DelayedLoad& d, const TreeScan& tree, const TreeType
     if (d.leaves != tree.leafCount())
         throw Damaged{where + "'s delayed-load table lists " + std::to_string(d.leaves) +
                       " leaves; the tree has " + std::to_string(tree.leafCount())};
-    if (t.isBool || t.isMask) return;  // their leaves are never delay-loaded
+    if (t.isBool || t.isMask) return; // their leaves are never delay-loaded
     const bool sized = compression & (kCompressZip | kCompressBlosc);
-    if (sized && !d.hasSizes)
-        throw Damaged{where + "'s delayed-load table has no chunk sizes"};
+    if (sized && !d.hasSizes) throw Damaged{where + "'s delayed-load table has no chunk sizes"};
     openvdb::io::DelayedLoadMetadata table;
     std::istringstream in(d.raw);
     try {
@@ -425,11 +429,11 @@ void checkDelayedLoad(const DelayedLoad& d, const TreeScan& tree, const TreeType
     const auto& chunks = tree.chunks();
     for (size_t i = 0; i < chunks.size(); ++i) {
         if ((compression & kCompressActiveMask) && table.getMask(i) != chunks[i].flag)
-            throw Damaged{where + "'s delayed-load table disagrees with leaf " +
-                          std::to_string(i) + " (mask flag)"};
+            throw Damaged{where + "'s delayed-load table disagrees with leaf " + std::to_string(i) +
+                          " (mask flag)"};
         if (sized && uint64_t(table.getCompressedSize(i)) != chunks[i].bytes)
-            throw Damaged{where + "'s delayed-load table disagrees with leaf " +
-                          std::to_string(i) + " (chunk size)"};
+            throw Damaged{where + "'s delayed-load table disagrees with leaf " + std::to_string(i) +
+                          " (chunk size)"};
     }
 }
 
@@ -446,7 +450,7 @@ void scanGrid(Scan& s, const Descriptor& d, bool decompress) {
     scanMetaMap(s, where, &delayed);
     const std::string map = s.string(where + " transform type");
     const size_t mapBytes = mapSize(map);
-    if (!mapBytes) return;  // a map without a fixed layout: OpenVDB checks the rest
+    if (!mapBytes) return; // a map without a fixed layout: OpenVDB checks the rest
     s.skip(mapBytes, where + " transform");
     if (d.instance) return;
     static const std::string kHalf = "_HalfFloat";
@@ -526,8 +530,7 @@ void checkVdbFile(const std::string& path, bool forDelayedLoading) {
     using Key = std::tuple<std::string, off_t, long, long, bool>;
     static std::mutex sMutex;
     static std::set<Key> sChecked;
-    const Key key{path, st.st_size, long(st.st_mtim.tv_sec), st.st_mtim.tv_nsec,
-                  forDelayedLoading};
+    const Key key{path, st.st_size, long(st.st_mtim.tv_sec), st.st_mtim.tv_nsec, forDelayedLoading};
     {
         const std::lock_guard<std::mutex> lock(sMutex);
         if (sChecked.count(key)) return;
@@ -539,8 +542,8 @@ void checkVdbFile(const std::string& path, bool forDelayedLoading) {
     } catch (const Damaged& d) {
         throw InputError("read " + path + ": damaged or truncated VDB: " + d.what);
     } catch (const openvdb::Exception& e) {
-        throw InputError("read " + path + ": damaged or truncated VDB (OpenVDB: " +
-                         excerpt(e.what(), 200) + ")");
+        throw InputError("read " + path +
+                         ": damaged or truncated VDB (OpenVDB: " + excerpt(e.what(), 200) + ")");
     }
     const std::lock_guard<std::mutex> lock(sMutex);
     sChecked.insert(key);

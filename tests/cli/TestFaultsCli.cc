@@ -2,8 +2,8 @@
 // output folder, one path given for two outputs, thread counts at the edges, temporaries of
 // killed runs, and damaged VDB inputs under a memory cap. Each run must end with a clear
 // message and a non-zero status, or succeed, and never leave an output that looks complete.
-#include "CliTestUtil.h"
 #include "../export/ExportTestUtil.h"
+#include "CliTestUtil.h"
 
 #include <metamer/export/MaterialStack.h>
 
@@ -82,7 +82,8 @@ TEST_F(FaultsCli, AFullDiskFailsEveryOutputKindAndLeavesNothing) {
     const DenseMaterials d = randomMaterials({60, 40, 30}, {0.0423, 0.0847, 0.027}, 3);
     {
         MaterialSliceWriter w(box.path("stack").string(), d.info, "test");
-        for (int32_t z = 0; z < d.info.dims.z; ++z) w.writeSlice(z, d.slice(z));
+        for (int32_t z = 0; z < d.info.dims.z; ++z)
+            w.writeSlice(z, d.slice(z));
         w.finish();
     }
     ASSERT_EQ(box.run({"chart", "-q", "-o", "c.ti1"}).exitCode, 0);
@@ -94,7 +95,7 @@ TEST_F(FaultsCli, AFullDiskFailsEveryOutputKindAndLeavesNothing) {
         std::string kind;
         std::vector<std::string> args;
         std::string output;
-        bool saysWhy;  // the message gives the system's reason (ENOSPC)
+        bool saysWhy; // the message gives the system's reason (ENOSPC)
     };
     // The ICC writer (pipeline/color/DeviceLinkIcc.cc) still says only "cannot write the file";
     // docs/reliability.md lists it.
@@ -107,7 +108,8 @@ TEST_F(FaultsCli, AFullDiskFailsEveryOutputKindAndLeavesNothing) {
         {"report", {"info", "surface.vdb", "--report", "full/r.json"}, "r.json", true},
     };
     std::vector<std::vector<std::string>> commands;
-    for (const auto& c : cases) commands.push_back(c.args);
+    for (const auto& c : cases)
+        commands.push_back(c.args);
     const auto results = box.runAll(commands, 120);
     for (size_t i = 0; i < cases.size(); ++i) {
         SCOPED_TRACE(cases[i].kind);
@@ -157,9 +159,9 @@ TEST_F(FaultsCli, AReadOnlyOrMissingOutputFolderIsRefusedUpFront) {
     if (root) {
         ro = std::make_unique<SmallDisk>(box.path("ro"), "size=1m");
         if (!ro->mounted()) GTEST_SKIP() << "cannot mount a tmpfs as root";
-        ASSERT_EQ(::mount("tmpfs", box.path("ro").c_str(), "tmpfs", MS_REMOUNT | MS_RDONLY,
-                          "size=1m"),
-                  0);
+        ASSERT_EQ(
+            ::mount("tmpfs", box.path("ro").c_str(), "tmpfs", MS_REMOUNT | MS_RDONLY, "size=1m"),
+            0);
     } else {
         fs::create_directory(box.path("ro"));
         fs::permissions(box.path("ro"), fs::perms::owner_read | fs::perms::owner_exec);
@@ -183,10 +185,11 @@ TEST_F(FaultsCli, AReadOnlyOrMissingOutputFolderIsRefusedUpFront) {
 TEST_F(FaultsCli, OnePathForTwoOutputsIsRefusedBeforeAnyWork) {
     fs::create_directory(box.path("sub"));
     const auto before = box.files();
-    const auto r = box.runAll({{"distance", "surface.vdb", "-o", "out.vdb", "--report", "out.vdb"},
-                               {"distance", "surface.vdb", "-o", "out.vdb", "--report", "./sub/../out.vdb"},
-                               {"distance", "surface.vdb", "-o", "surface.vdb"},
-                               {"chart", "-o", "c.ti1", "--layout", "c.ti1"}});
+    const auto r =
+        box.runAll({{"distance", "surface.vdb", "-o", "out.vdb", "--report", "out.vdb"},
+                    {"distance", "surface.vdb", "-o", "out.vdb", "--report", "./sub/../out.vdb"},
+                    {"distance", "surface.vdb", "-o", "surface.vdb"},
+                    {"chart", "-o", "c.ti1", "--layout", "c.ti1"}});
     expectRefused(r[0], 2, "is also the --output output");
     expectRefused(r[1], 2, "is also the --output output");
     expectRefused(r[2], 2, "is an input");

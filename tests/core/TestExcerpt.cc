@@ -9,8 +9,8 @@ namespace {
 TEST(Excerpt, KeepsShortTextAndEscapesControlBytes) {
     EXPECT_EQ(excerpt("Tree_float_5_4_3"), "Tree_float_5_4_3");
     EXPECT_EQ(excerpt(std::string("a\nb\0c\\", 6)), "a\\x0ab\\x00c\\\\");
-    EXPECT_EQ(excerpt("Würfel"), "Würfel");                // valid UTF-8 stays
-    EXPECT_EQ(excerpt("a\xc3"), "a\\xc3");                 // a cut sequence is escaped
+    EXPECT_EQ(excerpt("Würfel"), "Würfel"); // valid UTF-8 stays
+    EXPECT_EQ(excerpt("a\xc3"), "a\\xc3");  // a cut sequence is escaped
     EXPECT_EQ(excerpt("\xff\xfe"), "\\xff\\xfe");
 }
 

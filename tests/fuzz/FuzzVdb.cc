@@ -28,11 +28,14 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
             for (const auto& g : *grids) {
                 g->evalActiveVoxelBoundingBox();
                 if (auto f = openvdb::gridPtrCast<openvdb::FloatGrid>(g))
-                    for (auto it = f->tree().cbeginLeaf(); it; ++it) (void)it->getValue(0);
+                    for (auto it = f->tree().cbeginLeaf(); it; ++it)
+                        (void)it->getValue(0);
                 if (auto i = openvdb::gridPtrCast<openvdb::Int32Grid>(g))
-                    for (auto it = i->tree().cbeginLeaf(); it; ++it) (void)it->getValue(0);
+                    for (auto it = i->tree().cbeginLeaf(); it; ++it)
+                        (void)it->getValue(0);
                 if (auto v = openvdb::gridPtrCast<openvdb::Vec3SGrid>(g))
-                    for (auto it = v->tree().cbeginLeaf(); it; ++it) (void)it->getValue(0);
+                    for (auto it = v->tree().cbeginLeaf(); it; ++it)
+                        (void)it->getValue(0);
             }
         } catch (const openvdb::Exception&) {
         }

@@ -14,9 +14,9 @@
 
 #include <sys/resource.h>
 
+#include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <cstring>
 #include <random>
 #include <sstream>
 
@@ -84,7 +84,7 @@ openvdb::GridPtrVec sampleGrids() {
     }
     f->tree().addTile(1, openvdb::Coord(800, 0, 0), 2.0f, true);
     i->tree().addTile(2, openvdb::Coord(4096, 4096, 0), 7, true);
-    auto inst = f->copyGrid();  // shares the tree: written as an instance
+    auto inst = f->copyGrid(); // shares the tree: written as an instance
     inst->setName("instance");
     f->setTransform(openvdb::math::Transform::createLinearTransform(0.25));
     v->setTransform(printTransform({0.1, 0.2, 0.3}, {1, 2, 3}));
@@ -189,11 +189,13 @@ TEST(VdbFile, ScanRefusesDamagedCopiesBeforeOpenVdbAllocates) {
                     openvdb::io::File file(q.string());
                     file.open(delay);
                     auto grids = file.getGrids();
-                    for (auto& g : *grids) (void)g->memUsage();
+                    for (auto& g : *grids)
+                        (void)g->memUsage();
                     if (delay)
                         for (auto& g : *grids)
                             if (auto f = openvdb::gridPtrCast<openvdb::FloatGrid>(g))
-                                for (auto it = f->tree().cbeginLeaf(); it; ++it) (void)it->getValue(0);
+                                for (auto it = f->tree().cbeginLeaf(); it; ++it)
+                                    (void)it->getValue(0);
                 } catch (const openvdb::Exception&) {
                 }
             }
