@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer harnesses of tests/fuzz with clang (ASan + UBSan) and runs them.
 #   scripts/fuzz.sh                 each harness for 1 hour (FUZZ_SECONDS to change), 2 jobs
-#   scripts/fuzz.sh --ci            each harness for FUZZ_SECONDS (default 5) on its corpus;
-#                                   CI runs this (ctest: fuzz.short)
+#   scripts/fuzz.sh --ci            each harness for FUZZ_RUNS inputs (default 2000) from a fixed
+#                                   seed on its corpus, so that CI's run is the same every time
+#                                   (ctest: fuzz.short)
 #   scripts/fuzz.sh NAME [ARGS...]  one harness (vdb, cgats) with libFuzzer's own arguments
 # Corpora live in tests/fuzz/corpus/NAME (seeds from tests/data); new inputs found by long runs
 # go to build-fuzz/corpus/NAME, crashes to build-fuzz/crashes/. A crash found: fix it, and add
@@ -56,7 +57,7 @@ fi
 status=0
 for h in "${harnesses[@]}"; do
     if [ $ci = 1 ]; then
-        run "$h" "${FUZZ_SECONDS:-5}" || status=1
+        run "$h" "${FUZZ_SECONDS:-600}" -seed=1 -runs="${FUZZ_RUNS:-2000}" || status=1
     else
         run "$h" "${FUZZ_SECONDS:-3600}" -jobs=2 -workers=2 || status=1
     fi

@@ -112,7 +112,8 @@ CgatsTable readCgats(const std::string& path) {
 
     char** samples = nullptr;
     const int nFields = cmsIT8EnumDataFormat(it8.get(), &samples);
-    if (nFields <= 0) throw InputError("read CGATS: " + path + ": no DATA_FORMAT section");
+    if (nFields <= 0 || !samples)
+        throw InputError("read CGATS: " + path + ": no DATA_FORMAT section");
     for (int i = 0; i < nFields; ++i) {
         if (!samples[i])
             throw InputError("read CGATS: " + path + ": DATA_FORMAT names fewer fields than "

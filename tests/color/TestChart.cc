@@ -3,6 +3,7 @@
 #include "../cli/CliTestUtil.h"
 
 #include <metamer/color/Chart.h>
+#include <metamer/core/Error.h>
 #include <metamer/color/VirtualPrinter.h>
 #include <metamer/io/Cgats.h>
 #include <metamer/io/Scene.h>
@@ -218,4 +219,18 @@ TEST(ColorChartCli, BadInputsFailCleanly) {
     EXPECT_TRUE(s.exited && s.exitCode == 2) << s.describe();
     const CliResult p = sandbox.run({"chart", "-o", "c.ti1", "--layout", "l/", "--patch-size", "5"});
     EXPECT_TRUE(p.exited && p.exitCode == 2) << p.describe();
+}
+
+// Inputs the CGATS fuzzer (tests/fuzz, scripts/fuzz.sh) found: each crashed or read past the
+// end before it was fixed; each must now be refused with an input error.
+TEST(ColorChart, CgatsFuzzRegressionsAreRefused) {
+    const std::filesystem::path dir =
+        std::filesystem::path(METAMER_SOURCE_DIR) / "tests/fuzz/regressions/cgats";
+    int n = 0;
+    for (const auto& e : std::filesystem::directory_iterator(dir)) {
+        SCOPED_TRACE(e.path().string());
+        EXPECT_THROW(readCgats(e.path().string()), InputError);
+        ++n;
+    }
+    EXPECT_GE(n, 1);
 }
