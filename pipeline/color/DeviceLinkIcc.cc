@@ -280,13 +280,9 @@ std::vector<uint8_t> deviceLinkBytes(const DeviceLink& link) {
 
 void writeDeviceLink(const std::string& path, const DeviceLink& link) {
     const std::vector<uint8_t> bytes = deviceLinkBytes(link);
-    AtomicOutput out(path);
-    {
-        std::ofstream file(out.tempPath(), std::ios::binary);
-        file.write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
-        if (!file.flush()) throw Error("write profile: " + path + ": cannot write the file");
-    }
-    out.commit();
+    writeFileAtomically(path,
+                        std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()),
+                        "write profile: " + path);
 }
 
 DeviceLink readDeviceLink(const std::vector<uint8_t>& bytes, const std::string& name) {

@@ -97,14 +97,12 @@ TEST_F(FaultsCli, AFullDiskFailsEveryOutputKindAndLeavesNothing) {
         std::string output;
         bool saysWhy; // the message gives the system's reason (ENOSPC)
     };
-    // The ICC writer (pipeline/color/DeviceLinkIcc.cc) still says only "cannot write the file";
-    // docs/reliability.md lists it.
     const std::vector<Case> cases = {
         {"VDB", {"distance", "-q", "surface.vdb", "-o", "full/volume.vdb"}, "volume.vdb", true},
         {"slice stack", {"distance", "-q", "surface.vdb", "-o", "full/stack/"}, "stack", true},
         {".gcvf", {"export", "-q", "stack", "-o", "full/job.gcvf"}, "job.gcvf", true},
         {"CGATS", {"simulate", "-q", "c.ti1", "-o", "full/m.ti3"}, "m.ti3", true},
-        {"ICC", {"profile", "-q", "m.ti3", "--grid", "5", "-o", "full/p.icc"}, "p.icc", false},
+        {"ICC", {"profile", "-q", "m.ti3", "--grid", "5", "-o", "full/p.icc"}, "p.icc", true},
         {"report", {"info", "surface.vdb", "--report", "full/r.json"}, "r.json", true},
     };
     std::vector<std::vector<std::string>> commands;
