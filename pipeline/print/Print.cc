@@ -311,8 +311,18 @@ PrintPlan planPrint(const std::vector<VoxelizeObject>& objects, const PrintSetti
                          settings.gcvf);
     const double box = double(dims.x) * dims.y * (plan.zEnd - plan.streamBegin);
     const double cores = double(std::max(1u, std::thread::hardware_concurrency()));
-    plan.estimatedSeconds = (plan.voxelize.estimatedSurfaceVoxels * kSurfaceVoxelSeconds +
-                             box * kBoxVoxelSeconds) *
+    // The surface a run voxelizes: each object's share in the slices it computes (a shard's,
+    // with the halftoner's restart band before them), plus the bands' overlap.
+    double surface = 0;
+    for (size_t o = 0; o < objects.size(); ++o) {
+        const auto [z0, z1] = plan.voxelize.objectSlices[o];
+        const double inRange = std::min<double>(z1, plan.zEnd) -
+                               std::max<double>(z0, plan.streamBegin);
+        surface += plan.voxelize.objectSurfaceVoxels[o] *
+                   std::clamp(inRange / std::max(1.0, z1 - z0), 0.0, 1.0);
+    }
+    surface *= bandSpan / kBandSlices;
+    plan.estimatedSeconds = (surface * kSurfaceVoxelSeconds + box * kBoxVoxelSeconds) *
                             2.0 / std::min(cores, 8.0);
     plan.estimatedOutputBytes =
         double(plan.gcvf.width) * plan.gcvf.height * plan.gcvf.layers * kLayerPngBytesPerPixel;
