@@ -53,10 +53,8 @@ Slab backing(double reflectance) {
     return s;
 }
 
-namespace {
-
-/// Unpolarised Fresnel reflectance for light going from index n1 into n2 at angle θ1.
-double fresnel(double n1, double n2, double cos1) {
+double fresnelReflectance(double n1, double n2, double cosIncident) {
+    const double cos1 = std::min(1.0, std::fabs(cosIncident));
     const double sin1 = std::sqrt(std::max(0.0, 1.0 - cos1 * cos1));
     const double sin2 = n1 / n2 * sin1;
     if (sin2 >= 1.0) return 1.0; // total internal reflection
@@ -66,19 +64,16 @@ double fresnel(double n1, double n2, double cos1) {
     return 0.5 * (rs * rs + rp * rp);
 }
 
-/// Fresnel reflectance averaged over a Lambertian hemisphere: ∫ R(θ) 2 sinθ cosθ dθ.
 double diffuseReflectance(double n1, double n2) {
     const int steps = 4000;
     double sum = 0.0;
     for (int i = 0; i < steps; ++i) {
         // Substituting μ = cos²θ makes the weight uniform: ∫₀¹ R(√μ) dμ (midpoint rule).
         const double mu = (i + 0.5) / steps;
-        sum += fresnel(n1, n2, std::sqrt(mu));
+        sum += fresnelReflectance(n1, n2, std::sqrt(mu));
     }
     return sum / steps;
 }
-
-} // namespace
 
 double internalDiffuseReflectance(double n) { return diffuseReflectance(n, 1.0); }
 

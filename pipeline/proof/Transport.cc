@@ -3,6 +3,7 @@
 // and material (smooth, or rough with cosine-distributed directions).
 #include <metamer/proof/Transport.h>
 
+#include <metamer/color/VirtualPrinter.h>
 #include <metamer/core/Error.h>
 #include <metamer/core/Hash.h>
 
@@ -47,25 +48,6 @@ double PathRng::uniform() {
     return double(z >> 11) * (1.0 / 9007199254740992.0);
 }
 
-double fresnelReflectance(double n1, double n2, double cos1) {
-    const double c1 = std::min(1.0, std::fabs(cos1));
-    const double sin2 = n1 / n2 * std::sqrt(std::max(0.0, 1.0 - c1 * c1));
-    if (sin2 >= 1.0) return 1.0; // total internal reflection
-    const double c2 = std::sqrt(1.0 - sin2 * sin2);
-    const double rs = (n1 * c1 - n2 * c2) / (n1 * c1 + n2 * c2);
-    const double rp = (n1 * c2 - n2 * c1) / (n1 * c2 + n2 * c1);
-    return 0.5 * (rs * rs + rp * rp);
-}
-
-double meanFresnelReflectance(double n1, double n2) {
-    // With μ = cos²θ the weight 2 cos θ sin θ dθ is dμ: the midpoint rule on μ.
-    const int steps = 4000;
-    double sum = 0.0;
-    for (int i = 0; i < steps; ++i)
-        sum += fresnelReflectance(n1, n2, std::sqrt((i + 0.5) / steps));
-    return sum / steps;
-}
-
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -107,14 +89,14 @@ glm::dvec3 cosineHemisphere(int axis, double s, PathRng& rng) {
 }
 
 /// A direction of the matte interface's lobe on the side (axis, s): density ∝ F(θ) cos θ
-/// (reflect = true) or ∝ (1 − F(θ)) cos θ, F = fresnelReflectance(nFrom, nTo, cos θ) for
+/// (reflect = true) or ∝ (1 − F(θ)) cos θ, F = km::fresnelReflectance(nFrom, nTo, cos θ) for
 /// light arriving from that side. Rejection from the cosine lobe, so the path's weight stays 1:
 /// F ≤ 1 always and 1 − F ≤ 1 − F(0), which bounds the acceptance ratios.
 glm::dvec3 matteLobe(int axis, double s, bool reflect, double nFrom, double nTo, PathRng& rng) {
     const double r0 = (nFrom - nTo) / (nFrom + nTo), maxTransmit = 1.0 - r0 * r0;
     for (;;) {
         const glm::dvec3 d = cosineHemisphere(axis, s, rng);
-        const double F = fresnelReflectance(nFrom, nTo, d[axis]);
+        const double F = km::fresnelReflectance(nFrom, nTo, d[axis]);
         const double accept = reflect ? F : (1.0 - F) / maxTransmit;
         if (rng.uniform() < accept) return d;
     }
@@ -189,8 +171,8 @@ VolumeTracer::VolumeTracer(const OpticalVolume& volume, SurfaceFinish finish,
                 }
             }
     });
-    mMeanExternal = meanFresnelReflectance(1.0, mVolume.refractiveIndex);
-    mMeanInternal = meanFresnelReflectance(mVolume.refractiveIndex, 1.0);
+    mMeanExternal = km::diffuseReflectance(1.0, mVolume.refractiveIndex);
+    mMeanInternal = km::diffuseReflectance(mVolume.refractiveIndex, 1.0);
     const size_t stride = mVolume.media.size() + 1;
     mSigmaT.assign(size_t(kSpectralBands) * stride, 0.0);
     mAlbedo.assign(size_t(kSpectralBands) * stride, 1.0);
@@ -344,7 +326,7 @@ PathResult VolumeTracer::trace(const PathState& start, int band, PathRng& rng) c
             // Air → medium through the face of `axis`.
             result.interacted = true;
             const double s = d[axis] > 0.0 ? 1.0 : -1.0;
-            const double F = fresnelReflectance(1.0, n, d[axis]);
+            const double F = km::fresnelReflectance(1.0, n, d[axis]);
             if (rng.uniform() < F) {
                 if (matte) {
                     // Reflected into air: lobe ∝ F(air → medium) cos θ.
@@ -416,7 +398,7 @@ PathResult VolumeTracer::trace(const PathState& start, int band, PathRng& rng) c
             const double s = d[axis] > 0.0 ? 1.0 : -1.0;
             // Matte: the diffuse internal reflectance F̄ (Saunderson's k2) whatever the arrival
             // angle, back into a cosine lobe; polished: Fresnel at the arrival angle.
-            const double F = matte ? mMeanInternal : fresnelReflectance(n, 1.0, d[axis]);
+            const double F = matte ? mMeanInternal : km::fresnelReflectance(n, 1.0, d[axis]);
             if (rng.uniform() < F) {
                 if (matte)
                     d = cosineHemisphere(axis, -s, rng);
@@ -441,7 +423,7 @@ PathResult VolumeTracer::trace(const PathState& start, int band, PathRng& rng) c
 double VolumeTracer::matteDensity(const PathResult& event, const glm::dvec3& w) const {
     const double c = glm::dot(w, event.normal);
     if (c <= 0.0) return 0.0;
-    const double F = fresnelReflectance(1.0, mVolume.refractiveIndex, c);
+    const double F = km::fresnelReflectance(1.0, mVolume.refractiveIndex, c);
     if (event.surfaceReflection) return mMeanExternal > 0.0 ? F * c / (M_PI * mMeanExternal) : 0.0;
     return (1.0 - F) * c / (M_PI * (1.0 - mMeanExternal));
 }

@@ -170,9 +170,9 @@ template <class F> double overLight(F f) {
 /// counts it): light leaves through the lobe (1 − F) cos θ / (π (1 − F̄)), and the surface's
 /// own reflection F(0) goes out through F cos θ / (π F̄) (Transport.h).
 double matteRadianceFactor(double r, double n = 1.5) {
-    const double Fbar = meanFresnelReflectance(1.0, n), F0 = fresnelReflectance(1.0, n, 1.0);
-    const double out = overLight([&](double c) { return 1.0 - fresnelReflectance(1.0, n, c); });
-    const double sheen = overLight([&](double c) { return fresnelReflectance(1.0, n, c); });
+    const double Fbar = km::diffuseReflectance(1.0, n), F0 = km::fresnelReflectance(1.0, n, 1.0);
+    const double out = overLight([&](double c) { return 1.0 - km::fresnelReflectance(1.0, n, c); });
+    const double sheen = overLight([&](double c) { return km::fresnelReflectance(1.0, n, c); });
     return r * out / (1.0 - Fbar) + F0 * sheen / Fbar;
 }
 
@@ -216,10 +216,10 @@ TEST(ProofTransport, ConversionFromTheVirtualPrintersConstants) {
 TEST(ProofTransport, MeanFresnelReflectances) {
     // The colour stage's own integral of the internal one (Saunderson's k2 = 0.596), and the
     // relation 1 − F̄_int = (1 − F̄_ext) / n² between the two sides.
-    EXPECT_NEAR(meanFresnelReflectance(1.5, 1.0), km::internalDiffuseReflectance(1.5), 1e-6);
-    EXPECT_NEAR(1.0 - meanFresnelReflectance(1.5, 1.0),
-                (1.0 - meanFresnelReflectance(1.0, 1.5)) / 2.25, 1e-4);
-    EXPECT_NEAR(meanFresnelReflectance(1.0, 1.5), 0.0918, 5e-4);
+    EXPECT_NEAR(km::diffuseReflectance(1.5, 1.0), km::internalDiffuseReflectance(1.5), 1e-6);
+    EXPECT_NEAR(1.0 - km::diffuseReflectance(1.5, 1.0),
+                (1.0 - km::diffuseReflectance(1.0, 1.5)) / 2.25, 1e-4);
+    EXPECT_NEAR(km::diffuseReflectance(1.0, 1.5), 0.0918, 5e-4);
 }
 
 TEST(ProofTransport, NonAbsorbingSlabConservesEnergy) {

@@ -109,8 +109,14 @@ Slab interfaceAirToMedium(double n);
 Slab interfaceMediumToAir(double n);
 /// Reflectance of an infinitely thick layer, 1 + K/S − sqrt((K/S)² + 2K/S).
 double infiniteReflectance(double absorption, double scattering);
+/// Unpolarised Fresnel reflectance for light going from index n1 into n2 at cos θ1 (its
+/// absolute value; 1 beyond the critical angle).
+double fresnelReflectance(double n1, double n2, double cosIncident);
+/// Fresnel reflectance averaged over a Lambertian hemisphere, ∫ F(θ) 2 sin θ cos θ dθ, for
+/// light going from index n1 into n2 (midpoint rule on μ = cos²θ, 4000 steps).
+double diffuseReflectance(double n1, double n2);
 /// Hemispherical (diffuse) reflectance of a dielectric interface for light inside a medium of
-/// index n going out into air, by integrating the unpolarised Fresnel reflectance.
+/// index n going out into air: diffuseReflectance(n, 1).
 double internalDiffuseReflectance(double n);
 
 } // namespace km

@@ -150,11 +150,4 @@ private:
     std::vector<uint16_t> mBrickValue; ///< per brick: its voxels' one value, or kMixed
 };
 
-/// ∫ F(θ) 2 cos θ sin θ dθ over the hemisphere, light going from index n1 into n2.
-double meanFresnelReflectance(double n1, double n2);
-
-/// Unpolarised Fresnel reflectance for light going from index n1 into n2 at cos θ1 (1 beyond
-/// the critical angle).
-double fresnelReflectance(double n1, double n2, double cosIncident);
-
 } // namespace metamer
