@@ -50,7 +50,9 @@ TEST(ColorPrinterModel, Fogra39HeldOutAccuracy) {
             const double t = p.tone[size_t(h)];
             node = node && (t == 0.0 || std::abs(t - 0.4) < 1e-9 || t == 1.0);
         }
-        if (node) EXPECT_LT(deltaE2000(xyzToLab(model.xyz(p.tone)), xyzToLab(p.xyz)), 1e-6) << p.id;
+        if (node) {
+            EXPECT_LT(deltaE2000(xyzToLab(model.xyz(p.tone)), xyzToLab(p.xyz)), 1e-6) << p.id;
+        }
     }
 }
 

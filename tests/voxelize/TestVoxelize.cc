@@ -92,6 +92,23 @@ std::pair<uint64_t, uint64_t> agreementWithMeshToVolume(const MeshPart& m, const
     return {compared, agree};
 }
 
+/// Gives o vertex colours that vary along axis (its coordinate in the channel given).
+void colourAlong(VoxelizeObject& o, glm::vec4 base, int axis, int channel) {
+    o.mesh.vertexColors.assign(o.mesh.positions.size(), base);
+    for (size_t i = 0; i < o.mesh.positions.size(); ++i)
+        o.mesh.vertexColors[i][channel] = float(o.mesh.positions[i][axis]);
+}
+
+/// A box shell of one colour with a sphere inside whose colour varies along z.
+std::vector<VoxelizeObject> shellAndCore() {
+    std::vector<VoxelizeObject> objects = {
+        object("shell", makeBox({0, 0, 0}, {1, 1, 1})),
+        object("core", makeSphere({0.5, 0.45, 0.55}, 0.3, 3))};
+    objects[0].rgba = glm::vec4(0.2f, 0.4f, 0.6f, 0.5f);
+    colourAlong(objects[1], glm::vec4(0.9f, 0.1f, 0.3f, 1), 2, 1);
+    return objects;
+}
+
 } // namespace
 
 TEST(Voxelize, BoxOwnsExactlyTheVoxelCentresInside) {
@@ -412,14 +429,7 @@ TEST(Voxelize, AgreesWithMeshToVolumeOnARealClosedMesh) {
 // colours, the same owners and solids, in the window and for the chosen objects only; nothing
 // elsewhere; the whole print's object table.
 TEST(Voxelize, SlicesOfAVoxelizationAreTheWholeOneClipped) {
-    std::vector<VoxelizeObject> objects = {
-        object("shell", makeBox({0, 0, 0}, {1, 1, 1})),
-        object("core", makeSphere({0.5, 0.45, 0.55}, 0.3, 3))};
-    objects[0].rgba = glm::vec4(0.2f, 0.4f, 0.6f, 0.5f);
-    objects[1].mesh.vertexColors.assign(objects[1].mesh.positions.size(),
-                                       glm::vec4(0.9f, 0.1f, 0.3f, 1));
-    for (size_t i = 0; i < objects[1].mesh.positions.size(); ++i)
-        objects[1].mesh.vertexColors[i].g = float(objects[1].mesh.positions[i].z);
+    std::vector<VoxelizeObject> objects = shellAndCore();
     VoxelizeSettings settings;
     settings.voxelSize = glm::dvec3(0.02, 0.025, 0.015);
     TextureSampler textures;
@@ -481,33 +491,13 @@ TEST(Voxelize, SlicesOfAVoxelizationAreTheWholeOneClipped) {
     }
 }
 
+namespace {
+
 // A frontier adds, per column and covered object, the nearest surface voxel below the window
 // and the nearest at or above its end — found here by brute force from the whole volume —
 // with the whole volume's colours and owners, also where it remembers them from the windows
 // before (which it must do for some).
-TEST(Voxelize, AFrontierAddsEachColumnsNearestSurfaceVoxelsBeyondTheWindow) {
-    // A shell with a core (every block meets every window), and two parts apart in z and in
-    // x, y (their blocks lie wholly below or above most windows: the frontier takes their
-    // voxels from what it remembers there without walking their columns).
-    for (int scene = 0; scene < 2; ++scene) {
-    SCOPED_TRACE("scene " + std::to_string(scene));
-    std::vector<VoxelizeObject> objects;
-    if (scene == 0) {
-        objects = {object("shell", makeBox({0, 0, 0}, {1, 1, 1})),
-                   object("core", makeSphere({0.5, 0.45, 0.55}, 0.3, 3))};
-        objects[0].rgba = glm::vec4(0.2f, 0.4f, 0.6f, 0.5f);
-    } else {
-        objects = {object("low", makeSphere({0.25, 0.25, 0.2}, 0.18, 3)),
-                   object("high", makeSphere({0.75, 0.7, 0.8}, 0.18, 3))};
-        objects[0].mesh.vertexColors.assign(objects[0].mesh.positions.size(),
-                                           glm::vec4(0.3f, 0.6f, 0.1f, 0.8f));
-        for (size_t i = 0; i < objects[0].mesh.positions.size(); ++i)
-            objects[0].mesh.vertexColors[i].b = float(objects[0].mesh.positions[i].x);
-    }
-    objects[1].mesh.vertexColors.assign(objects[1].mesh.positions.size(),
-                                       glm::vec4(0.9f, 0.1f, 0.3f, 1));
-    for (size_t i = 0; i < objects[1].mesh.positions.size(); ++i)
-        objects[1].mesh.vertexColors[i].g = float(objects[1].mesh.positions[i].z);
+void expectFrontierMatchesBruteForce(std::vector<VoxelizeObject> objects) {
     VoxelizeSettings settings;
     settings.voxelSize = glm::dvec3(0.02, 0.025, 0.015);
     TextureSampler textures;
@@ -523,7 +513,7 @@ TEST(Voxelize, AFrontierAddsEachColumnsNearestSurfaceVoxelsBeyondTheWindow) {
     }
     for (auto& [key, zs] : columns) std::sort(zs.begin(), zs.end());
     const std::vector<char> include = {1, 1};
-    for (const std::vector<char> covered : {std::vector<char>{0, 1}, std::vector<char>{1, 1}}) {
+    for (const std::vector<char>& covered : {std::vector<char>{0, 1}, std::vector<char>{1, 1}}) {
         SliceFrontier frontier(covered);
         uint64_t remembered = 0;
         // Windows moving up the print as print's bands do (overlapping by 2 × 4 slices), and
@@ -569,5 +559,22 @@ TEST(Voxelize, AFrontierAddsEachColumnsNearestSurfaceVoxelsBeyondTheWindow) {
         }
         EXPECT_GT(remembered, 0u) << "no window reused a remembered RGBA";
     }
+}
+
+} // namespace
+
+// A shell with a core (every block meets every window), and two parts apart in z and in x, y
+// (their blocks lie wholly below or above most windows: the frontier takes their voxels from
+// what it remembers there without walking their columns).
+TEST(Voxelize, AFrontierAddsEachColumnsNearestSurfaceVoxelsBeyondTheWindow) {
+    {
+        SCOPED_TRACE("shell and core");
+        expectFrontierMatchesBruteForce(shellAndCore());
     }
+    SCOPED_TRACE("two parts apart");
+    std::vector<VoxelizeObject> parts = {object("low", makeSphere({0.25, 0.25, 0.2}, 0.18, 3)),
+                                         object("high", makeSphere({0.75, 0.7, 0.8}, 0.18, 3))};
+    colourAlong(parts[0], glm::vec4(0.3f, 0.6f, 0.1f, 0.8f), 0, 2);
+    colourAlong(parts[1], glm::vec4(0.9f, 0.1f, 0.3f, 1), 2, 1);
+    expectFrontierMatchesBruteForce(std::move(parts));
 }
