@@ -26,7 +26,6 @@
 #include <metamer/io/TextureSampler.h>
 #include <metamer/slab/SliceStream.h>
 
-#include <glm/common.hpp>
 #include <tbb/blocked_range.h>
 #include <tbb/concurrent_queue.h>
 #include <tbb/parallel_for.h>
@@ -268,21 +267,13 @@ PrintPlan planPrint(const std::vector<VoxelizeObject>& objects, const PrintSetti
     const double bandSpan =
         kBandSlices + 2.0 * bandReach(distanceCap(settings.halftone.nearDepthMm),
                                       settings.voxelize.voxelSize.z);
-    const glm::dvec3 vs = settings.voxelize.voxelSize;
     double bandSurface = 0, frontierColumns = 0;
     for (size_t o = 0; o < objects.size(); ++o) {
         const double s = plan.voxelize.objectSurfaceVoxels[o];
         const auto [z0, z1] = plan.voxelize.objectSlices[o];
         bandSurface += s * std::min(1.0, bandSpan / std::max(1.0, z1 - z0));
-        if (toneKnown(objects[o]) || objects[o].mesh.positions.empty()) continue;
-        glm::dvec3 lo(1e300), hi(-1e300);
-        for (const glm::dvec3& p : objects[o].mesh.positions) {
-            lo = glm::min(lo, p);
-            hi = glm::max(hi, p);
-        }
-        const double columns = std::min(slice, (std::ceil((hi.x - lo.x) / vs.x) + 1) *
-                                                   (std::ceil((hi.y - lo.y) / vs.y) + 1));
-        frontierColumns += std::min(columns, s);
+        if (toneKnown(objects[o])) continue;
+        frontierColumns += std::min({slice, plan.voxelize.objectColumns[o], s});
     }
     plan.estimatedPeakBytes =
         kProcessBytes + plan.voxelize.meshBytes + 64e6 +

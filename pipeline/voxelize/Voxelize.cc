@@ -271,17 +271,22 @@ VoxelizePlan planVoxelization(const std::vector<VoxelizeObject>& objects,
     double surfaceEstimate = 0, meshBytes = 0;
     std::vector<double> objectSurface;
     std::vector<std::pair<double, double>> objectZ;
+    std::vector<double> objectColumns;
     for (const auto& o : objects) {
         const MeshPart& m = o.mesh;
         const double before = surfaceEstimate;
-        double zlo = 1e300, zhi = -1e300;
+        glm::dvec3 olo(1e300), ohi(-1e300);
         for (const auto& p : m.positions) {
-            lo = glm::min(lo, p);
-            hi = glm::max(hi, p);
-            zlo = std::min(zlo, p.z);
-            zhi = std::max(zhi, p.z);
+            olo = glm::min(olo, p);
+            ohi = glm::max(ohi, p);
         }
-        objectZ.emplace_back(zlo, zhi);
+        lo = glm::min(lo, olo);
+        hi = glm::max(hi, ohi);
+        objectZ.emplace_back(olo.z, ohi.z);
+        objectColumns.push_back(m.positions.empty()
+                                    ? 0.0
+                                    : (std::ceil((ohi.x - olo.x) / v.x) + 1) *
+                                          (std::ceil((ohi.y - olo.y) / v.y) + 1));
         for (const auto& t : m.triangles) {
             // Area projected on each axis over the voxel face it pierces: about the number of
             // surface voxels this triangle makes.
@@ -296,6 +301,7 @@ VoxelizePlan planVoxelization(const std::vector<VoxelizeObject>& objects,
     VoxelizePlan plan;
     plan.originMm = lo;
     plan.objectSurfaceVoxels = std::move(objectSurface);
+    plan.objectColumns = std::move(objectColumns);
     for (const auto& [zlo, zhi] : objectZ)
         plan.objectSlices.emplace_back(std::max(0.0, std::floor((zlo - lo.z) / v.z)),
                                        std::ceil((zhi - lo.z) / v.z));

@@ -75,6 +75,8 @@ struct VoxelizePlan {
     /// mesh spans (first, one past the last; from its vertices' z).
     std::vector<double> objectSurfaceVoxels;
     std::vector<std::pair<double, double>> objectSlices;
+    /// Per object: the z-columns its mesh's bounding box covers (0 without vertices).
+    std::vector<double> objectColumns;
     double meshBytes = 0; ///< the meshes and their triangles' records
 };
 
