@@ -1,4 +1,4 @@
-// The fast indexed PNG encoder of export (pipeline/export/Png.h): every image it writes must
+// The fast indexed PNG encoder of export (pipeline/export/IndexedPngEncoder.h): every image it writes must
 // decode, through OpenImageIO's libpng/zlib (an independent decoder that checks the zlib
 // Adler-32 and the chunk CRCs), to exactly the table colours of its indices.
 #include "../../pipeline/export/Png.h"
