@@ -20,6 +20,7 @@ find_package(OpenVDB REQUIRED)
 find_package(OpenMesh REQUIRED)
 find_package(glm REQUIRED)
 find_package(nlohmann_json REQUIRED)
+find_package(fmt CONFIG REQUIRED)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 # OpenImageIO's CMake config points at OpenCV headers; its pkg-config module does not.

@@ -16,6 +16,6 @@ target_include_directories(metamer_pipeline PUBLIC
 target_link_libraries(metamer_pipeline
     PUBLIC OpenVDB::openvdb TBB::tbb glm::glm nlohmann_json::nlohmann_json
     PRIVATE OpenMeshCore PkgConfig::OIIO PkgConfig::LCMS2 PkgConfig::LIBZIP ${MINIZIP_LINK_LIBRARIES} ZLIB::ZLIB
-            PkgConfig::NETTLE
+            PkgConfig::NETTLE fmt::fmt
             Threads::Threads metamer_warnings)
 target_compile_definitions(metamer_pipeline PRIVATE _USE_MATH_DEFINES)

@@ -7,7 +7,7 @@ cd "$(dirname "$0")/.."
 packages=(
     build-essential cmake pkg-config
     libopenvdb-dev libboost-iostreams-dev libopenmesh-dev libopenimageio-dev libtbb-dev
-    libglm-dev liblcms2-dev libtinygltf-dev nlohmann-json3-dev libgtest-dev
+    libglm-dev liblcms2-dev libtinygltf-dev nlohmann-json3-dev libfmt-dev libgtest-dev
     libzip-dev libminizip-dev zlib1g-dev libexpat1-dev libjemalloc-dev libopenvdb-tools python3-numpy python3-scipy argyll icc-profiles-free
     nettle-dev slurm-wlm munge parallel
     clang libclang-rt-14-dev

@@ -5,6 +5,7 @@
 #include <metamer/core/Version.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdlib>
 #include <sstream>
@@ -128,6 +129,20 @@ int Args::integer(const std::string& name) const {
     if (text.empty() || end != text.c_str() + text.size() || v < -2147483647L || v > 2147483647L)
         throw UsageError("--" + name + " " + text + ": expected an integer");
     return int(v);
+}
+
+uint64_t parseUnsigned(const std::string& option, const std::string& text) {
+    char* end = nullptr;
+    errno = 0;
+    const unsigned long long v = std::strtoull(text.c_str(), &end, 10);
+    if (text.empty() || text[0] == '-' || text[0] == '+' || end != text.c_str() + text.size() ||
+        errno == ERANGE)
+        throw UsageError("--" + option + " " + text + ": expected a non-negative integer");
+    return uint64_t(v);
+}
+
+uint64_t Args::unsignedInteger(const std::string& name) const {
+    return parseUnsigned(name, get(name));
 }
 
 Args parse(const ToolSpec& spec, const std::vector<std::string>& argv) {

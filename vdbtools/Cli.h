@@ -3,6 +3,7 @@
 /// <tool>` and the manual pages are generated from that declaration, so they cannot drift.
 #pragma once
 
+#include <cstdint>
 #include <functional>
 #include <map>
 #include <optional>
@@ -56,6 +57,8 @@ public:
     std::vector<double> numbers(const std::string& name, size_t count) const;
     double number(const std::string& name) const;
     int integer(const std::string& name) const;
+    /// A non-negative whole number (a seed, a count); throws UsageError naming the option.
+    uint64_t unsignedInteger(const std::string& name) const;
 
 private:
     friend Args parse(const ToolSpec&, const std::vector<std::string>&);
@@ -70,6 +73,10 @@ private:
     };
     std::vector<Token> mTokens;
 };
+
+/// "N" → N, a non-negative whole number, for options whose values have parts (e.g. WxH);
+/// throws UsageError naming --option and the text.
+uint64_t parseUnsigned(const std::string& option, const std::string& text);
 
 /// The options every tool takes.
 const std::vector<OptionSpec>& commonOptions();

@@ -1,10 +1,13 @@
 #include "Tools.h"
 
+#include <metamer/voxelize/Voxelize.h>
+
 #include <metamer/core/Error.h>
 #include <metamer/core/RunReport.h>
 
 #include <cstdio>
 #include <filesystem>
+#include <fmt/format.h>
 
 namespace metamer {
 namespace cli {
@@ -63,10 +66,12 @@ Scene sceneFromInputs(const std::vector<std::string>& inputs) {
 }
 
 void checkOutputPath(const std::string& output, const std::vector<std::string>& inputs,
-                     const std::string& option) {
+                     const std::string& option, bool standardOutput) {
     namespace fs = std::filesystem;
-    if (output == "-")
+    if (output == "-") {
+        if (standardOutput) return;
         throw UsageError(option + " -: this output cannot go to standard output; name a file");
+    }
     fs::path p(output);
     if (!p.has_filename()) p = p.parent_path(); // "DIR/"
     const fs::path parent = p.has_parent_path() ? p.parent_path() : fs::path(".");
@@ -97,44 +102,32 @@ void checkDistinctOutputs(const std::vector<std::pair<std::string, std::string>>
 }
 
 std::string planSummary(const VoxelizePlan& plan, const glm::dvec3& voxel) {
-    char buf[512];
-    std::snprintf(buf, sizeof buf,
-                  "plan: %d x %d x %d voxels of %.4g x %.4g x %.4g mm (%.3g in the bounding "
-                  "box), about %.3g surface voxels, about %.0f MB",
-                  plan.dims.x, plan.dims.y, plan.dims.z, voxel.x, voxel.y, voxel.z,
-                  plan.boundingBoxVoxels, plan.estimatedSurfaceVoxels,
-                  plan.estimatedBytes / 1e6);
-    return buf;
+    return fmt::format("plan: {} x {} x {} voxels of {:.4g} x {:.4g} x {:.4g} mm ({:.3g} in the "
+                       "bounding box), about {:.3g} surface voxels, about {:.0f} MB",
+                       plan.dims.x, plan.dims.y, plan.dims.z, voxel.x, voxel.y, voxel.z,
+                       plan.boundingBoxVoxels, plan.estimatedSurfaceVoxels,
+                       plan.estimatedBytes / 1e6);
 }
 
 std::string volumeSummary(const SurfaceVolume& v) {
     std::string s;
-    char buf[512];
     const glm::dvec3 size = glm::dvec3(v.dims) * v.voxelSize;
-    std::snprintf(buf, sizeof buf,
-                  "print: %.2f x %.2f x %.2f mm from (%.3f, %.3f, %.3f) mm\n"
-                  "grid:  %d x %d x %d voxels of %.4g x %.4g x %.4g mm (%.4g in the bounding "
-                  "box)\n",
-                  size.x, size.y, size.z, v.originMm.x, v.originMm.y, v.originMm.z, v.dims.x,
-                  v.dims.y, v.dims.z, v.voxelSize.x, v.voxelSize.y, v.voxelSize.z,
-                  double(v.dims.x) * v.dims.y * v.dims.z);
-    s += buf;
+    s += fmt::format("print: {:.2f} x {:.2f} x {:.2f} mm from ({:.3f}, {:.3f}, {:.3f}) mm\n"
+                     "grid:  {} x {} x {} voxels of {:.4g} x {:.4g} x {:.4g} mm ({:.4g} in the "
+                     "bounding box)\n",
+                     size.x, size.y, size.z, v.originMm.x, v.originMm.y, v.originMm.z, v.dims.x,
+                     v.dims.y, v.dims.z, v.voxelSize.x, v.voxelSize.y, v.voxelSize.z,
+                     double(v.dims.x) * v.dims.y * v.dims.z);
     uint64_t owned = 0, surface = 0;
     s += "objects:\n";
     for (const auto& o : v.objects) {
-        std::snprintf(buf, sizeof buf, "  %3d  %-32s priority %3d  %12llu voxels  %10llu surface%s\n",
-                      o.id, o.name.c_str(), o.priority,
-                      static_cast<unsigned long long>(o.ownedVoxels),
-                      static_cast<unsigned long long>(o.surfaceVoxels),
-                      o.hasSolidGrid ? "  (solid grid)" : "");
-        s += buf;
+        s += fmt::format("  {:3}  {:<32} priority {:3}  {:12} voxels  {:10} surface{}\n", o.id,
+                         o.name, o.priority, o.ownedVoxels, o.surfaceVoxels,
+                         o.hasSolidGrid ? "  (solid grid)" : "");
         owned += o.ownedVoxels;
         surface += o.surfaceVoxels;
     }
-    std::snprintf(buf, sizeof buf, "total: %llu owned voxels, %llu surface voxels\n",
-                  static_cast<unsigned long long>(owned),
-                  static_cast<unsigned long long>(surface));
-    s += buf;
+    s += fmt::format("total: {} owned voxels, {} surface voxels\n", owned, surface);
     return s;
 }
 
@@ -152,6 +145,18 @@ void reportVolumeCounts(const SurfaceVolume& v) {
     r.setCount("dims_x", uint64_t(v.dims.x));
     r.setCount("dims_y", uint64_t(v.dims.y));
     r.setCount("dims_z", uint64_t(v.dims.z));
+}
+
+int withMemoryRemedy(const std::function<int()>& work) {
+    try {
+        return work();
+    } catch (const MemoryLimitError& e) {
+        if (!(e.voxel.x > 0)) throw;
+        throw MemoryLimitError(fmt::format("{}; use --voxel {:.4g},{:.4g},{:.4g} or a smaller "
+                                           "--size",
+                                           e.what(), e.voxel.x, e.voxel.y, e.voxel.z),
+                               e.voxel);
+    }
 }
 
 } // namespace cli

@@ -6,15 +6,12 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <fmt/format.h>
 
 namespace metamer {
 namespace cli {
 
-std::string formatNumber(double v) {
-    char s[32];
-    std::snprintf(s, sizeof s, "%g", v);
-    return s;
-}
+std::string formatNumber(double v) { return fmt::format("{:g}", v); }
 
 std::pair<int32_t, int32_t> parseSliceRange(const std::string& text) {
     const size_t colon = text.find(':');
@@ -40,12 +37,38 @@ OptionSpec profileOption() {
             "(default: the profile shipped with Metamer, built from the virtual J750)."};
 }
 
+std::string pipesParagraph() {
+    return "\n\nA VDB input or output given as - is standard input or output, so tools chain "
+           "through pipes: metamer voxelize scene.json -o - | metamer distance - -o - | metamer "
+           "separate - -o - | metamer halftone - -o job/. Standard output gets the file once it "
+           "is complete; messages and progress go to standard error.";
+}
+
+OptionSpec slicesOption() {
+    return {"slices", 0, "A:B",
+            "Only slices A to B−1 (either may be left out); they equal the same slices of a "
+            "full run."};
+}
+
+OptionSpec nearDepthOption(double defaultMm) {
+    return {"near-depth", 0, "MM",
+            "Halftone C, M, Y, K only up to this depth below the surface; deeper voxels are "
+            "white (default " + formatNumber(defaultMm) + " mm)."};
+}
+
+double nearDepthSetting(const Args& args, double fallbackMm, double maxMm) {
+    if (!args.has("near-depth")) return fallbackMm;
+    const double mm = args.number("near-depth");
+    if (!(mm > 0 && mm <= maxMm))
+        throw UsageError("--near-depth " + args.get("near-depth") + ": expected a depth in (0, " +
+                         formatNumber(maxMm) + "] mm");
+    return mm;
+}
+
 std::vector<OptionSpec> halftoneOptions() {
     const HalftoneOptions d;
     return {
-        {"near-depth", 0, "MM",
-         "Halftone C, M, Y, K only up to this depth below the surface; deeper voxels are white "
-         "(default " + formatNumber(d.nearDepthMm) + " mm)."},
+        nearDepthOption(d.nearDepthMm),
         {"threshold", 0, "T",
          "t of the paper's eq. 3, in (0, 1): translucency up to γ = t is made near the surface, "
          "the rest deeper (default " + formatNumber(d.threshold) + ")."},
@@ -58,23 +81,13 @@ std::vector<OptionSpec> halftoneOptions() {
 
 HalftoneOptions halftoneSettings(const Args& args) {
     HalftoneOptions o;
-    if (args.has("near-depth")) {
-        o.nearDepthMm = args.number("near-depth");
-        if (!(o.nearDepthMm > 0)) throw UsageError("--near-depth must be a positive number of mm");
-    }
+    o.nearDepthMm = nearDepthSetting(args, o.nearDepthMm, 1000.0);
     if (args.has("threshold")) {
         o.threshold = args.number("threshold");
         if (!(o.threshold > 0 && o.threshold < 1))
             throw UsageError("--threshold must lie strictly between 0 and 1");
     }
-    if (args.has("seed")) {
-        const std::string& s = args.get("seed");
-        char* end = nullptr;
-        const unsigned long long v = std::strtoull(s.c_str(), &end, 10);
-        if (s.empty() || s[0] == '-' || end != s.c_str() + s.size())
-            throw UsageError("--seed " + s + ": expected a non-negative integer");
-        o.seed = uint64_t(v);
-    }
+    if (args.has("seed")) o.seed = args.unsignedInteger("seed");
     return o;
 }
 
@@ -85,8 +98,8 @@ Printer printerSettings(const Args& args) {
 std::vector<OptionSpec> exportOptions() {
     return {
         {"layer", 0, "UM",
-         "Printer layer thickness in µm: 27 (default) or 14; slices are repeated or resampled "
-         "to it."},
+         "Printer layer thickness in µm (default 27; 14 for the J750's high-quality mode); "
+         "slices are repeated or resampled to it."},
     };
 }
 
@@ -95,8 +108,9 @@ GcvfOptions gcvfSettings(const Args& args, bool zip) {
     o.zip = zip;
     if (args.has("layer")) {
         o.layerUm = args.number("layer");
-        if (o.layerUm != 27.0 && o.layerUm != 14.0)
-            throw UsageError("--layer must be 27 or 14 (µm)");
+        if (!(o.layerUm > 0 && o.layerUm <= 1000))
+            throw UsageError("--layer " + args.get("layer") + ": expected a thickness in µm "
+                             "above 0 and up to 1000, e.g. 27 (high mix) or 14 (high quality)");
     }
     return o;
 }

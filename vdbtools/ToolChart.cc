@@ -8,20 +8,11 @@
 #include <metamer/core/RunReport.h>
 #include <metamer/io/Cgats.h>
 
-#include <cstdlib>
 
 namespace metamer {
 namespace cli {
 
 namespace {
-
-uint64_t parseSeed(const std::string& text, const std::string& option) {
-    char* end = nullptr;
-    const unsigned long long v = std::strtoull(text.c_str(), &end, 10);
-    if (text.empty() || text[0] == '-' || end != text.c_str() + text.size())
-        throw UsageError("--" + option + " " + text + ": expected a non-negative integer");
-    return uint64_t(v);
-}
 
 int runChart(const Args& args) {
     const std::string output = args.get("output");
@@ -35,7 +26,7 @@ int runChart(const Args& args) {
     if (args.has("patch-size")) layout.patchMm = args.number("patch-size");
     if (args.has("seed") && !args.has("random"))
         throw UsageError("--seed: only with --random");
-    const uint64_t seed = args.has("seed") ? parseSeed(args.get("seed"), "seed") : 1;
+    const uint64_t seed = args.has("seed") ? args.unsignedInteger("seed") : 1;
     long long randomCount = -1;
     if (args.has("random")) {
         randomCount = args.integer("random");

@@ -7,6 +7,8 @@
 #include <metamer/core/RunReport.h>
 #include <metamer/export/GcvfWriter.h>
 
+#include <fmt/format.h>
+
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -26,18 +28,13 @@ bool endsWith(const std::string& s, const std::string& suffix) {
 
 /// Phase 1: every option into GcvfOptions, before any file is opened.
 GcvfOptions optionsFrom(const Args& args, const std::string& output) {
-    GcvfOptions o;
     std::string format = endsWith(output, ".gcvf") ? "gcvf" : "png";
     if (args.has("format")) format = args.get("format");
     if (format != "gcvf" && format != "png")
         throw UsageError("--format " + format + ": expected gcvf or png");
-    o.zip = format == "gcvf";
+    GcvfOptions o = gcvfSettings(args, format == "gcvf");
     if (o.zip && (output.empty() || output.back() == '/'))
         throw UsageError("--format gcvf: -o " + output + " names a folder; give FILE.gcvf");
-    if (args.has("layer")) o.layerUm = args.number("layer");
-    if (!(o.layerUm > 0 && o.layerUm <= 1000))
-        throw UsageError("--layer " + args.get("layer") + ": expected a thickness in µm, "
-                         "e.g. 27 (high mix) or 14 (high quality)");
     if (args.has("dpi")) {
         const std::vector<double> d = args.numbers("dpi", 2);
         if (d[0] != std::floor(d[0]) || d[1] != std::floor(d[1]) || d[0] < 1 || d[1] < 1 ||
@@ -93,13 +90,10 @@ int runExport(const Args& args) {
                 " empty layers on top (GrabCAD needs at least " +
                 std::to_string(options.minSlices) + ")");
     if (plan.resampled.x || plan.resampled.y || plan.resampled.z) {
-        char line[256];
-        std::snprintf(line, sizeof line,
-                      "export: resampling %.4g x %.4g x %.4g mm voxels to the printer's %.4g x "
-                      "%.4g x %.4g mm (nearest neighbour)",
-                      info.voxelSize.x, info.voxelSize.y, info.voxelSize.z, plan.targetVoxel.x,
-                      plan.targetVoxel.y, plan.targetVoxel.z);
-        logInfo(line);
+        logInfo(fmt::format("export: resampling {:.4g} x {:.4g} x {:.4g} mm voxels to the "
+                            "printer's {:.4g} x {:.4g} x {:.4g} mm (nearest neighbour)",
+                            info.voxelSize.x, info.voxelSize.y, info.voxelSize.z,
+                            plan.targetVoxel.x, plan.targetVoxel.y, plan.targetVoxel.z));
     }
 
     const auto t0 = std::chrono::steady_clock::now();
@@ -116,13 +110,9 @@ int runExport(const Args& args) {
     report.setCount("layers", uint64_t(plan.layers));
     report.setCount("layer_width", uint64_t(plan.width));
     report.setCount("layer_height", uint64_t(plan.height));
-    char line[256];
-    std::snprintf(line, sizeof line,
-                  "export: %d layers of %d x %d pixels (%s); %.2f s (%.2f ns per bounding-box "
-                  "voxel)",
-                  plan.layers, plan.width, plan.height, options.zip ? "gcvf" : "png folder",
-                  seconds, 1e9 * seconds / double(voxels));
-    logInfo(line);
+    logInfo(fmt::format("export: {} layers of {} x {} pixels ({}); {}", plan.layers, plan.width,
+                        plan.height, options.zip ? "gcvf" : "png folder",
+                        stageTiming("export", seconds, double(voxels))));
     return 0;
 }
 
@@ -132,7 +122,7 @@ ToolSpec exportTool() {
     ToolSpec t;
     t.name = "export";
     t.summary = "materials to a GrabCAD Voxel Print job (.gcvf or PNG layers)";
-    t.synopsis = "[options] MATERIALS(DIR/|.vdb) -o JOB.gcvf|DIR/";
+    t.synopsis = "[options] MATERIALS(DIR/|.vdb|-) -o JOB.gcvf|DIR/";
     t.description =
         "Turns a material volume (a material slice stack or a material.vdb, as written by "
         "metamer halftone) into a job for GrabCAD Voxel Print: one 8-bit RGBA PNG per printed "
@@ -149,13 +139,12 @@ ToolSpec exportTool() {
         "are resampled by nearest neighbour; a 27 µm volume exported with --layer 14 writes "
         "most slices twice. Jobs shorter than --min-slices get empty layers on top. A layer "
         "that needs more than 6 materials is an error. Layers are encoded in parallel; the job "
-        "appears only when complete.";
+        "appears only when complete." +
+        pipesParagraph();
     t.options = {
         {"output", 'o', "JOB.gcvf|DIR/", "Where to write (atomically)."},
         {"format", 0, "gcvf|png", "A zipped .gcvf or a folder of PNG layers (default: gcvf if "
                                   "the output ends in .gcvf, else png)."},
-        {"layer", 0, "UM", "Layer thickness in µm (default 27; 14 for the J750's high-quality "
-                           "mode)."},
         {"dpi", 0, "X,Y", "Printer resolution in dots per inch (default 600,300)."},
         {"background", 0, "R,G,B,A", "Colour of empty pixels, 0..255 (default 0,0,0,0); must "
                                      "differ from every material's colour."},
@@ -165,6 +154,7 @@ ToolSpec exportTool() {
                               "instead of being resampled (default 0.005)."},
         {"png-compression", 0, "N", "Layer PNG encoding: 1 (default) the fast run encoder; 0, 2..9 that zlib level."},
     };
+    for (const auto& o : exportOptions()) t.options.push_back(o);
     t.minPositional = 1;
     t.maxPositional = 1;
     t.run = runExport;

@@ -2,51 +2,41 @@
 // stack) → one material per voxel (material.vdb or a material slice stack).
 #include "Tools.h"
 
+#include <metamer/core/AtomicOutput.h>
 #include <metamer/core/Error.h>
 #include <metamer/core/Log.h>
 #include <metamer/core/Progress.h>
 #include <metamer/core/RunReport.h>
 #include <metamer/export/MaterialStack.h>
+#include <metamer/halftone/HalftoneFeed.h>
 #include <metamer/halftone/HalftoneInput.h>
 #include <metamer/halftone/LayeredHalftoner.h>
 
+#include <fmt/format.h>
+
 #include <chrono>
 #include <cmath>
-#include <cstdio>
 
 namespace metamer {
 namespace cli {
 
 namespace {
 
-MaterialVolumeInfo materialInfo(const HalftoneInput& in, const Printer& printer,
-                                const LayeredHalftoner& ht, const std::string& input) {
-    MaterialVolumeInfo info;
-    info.dims = in.dims();
-    info.voxelSize = in.voxelSize();
-    info.originMm = in.originMm();
-    for (const auto& m : printer.materials) info.materials.push_back({m.name, m.rgba});
-    info.metadata = ht.metadata();
-    info.metadata["printer"] = printer.toJson();
-    info.metadata["input"] = input;
-    return info;
-}
-
-int runHalftone(const Args& args) {
+int halftone(const Args& args) {
     // Phase 1: options, printer and output path, before any work.
     const std::string input = args.positional()[0];
     const std::string output = args.get("output");
-    checkOutputPath(output, args.positional());
+    checkOutputPath(output, args.positional(), "--output", /*standardOutput=*/true);
+    isFolderOutput(output, ".vdb"); // a FILE.vdb or a DIR/, nothing else
     const HalftoneOptions options = halftoneSettings(args);
     const Printer printer = printerSettings(args);
     int32_t first = 0, last = INT32_MAX;
     if (args.has("slices")) std::tie(first, last) = parseSliceRange(args.get("slices"));
     const bool preview = args.has("preview-grids");
 
-    // Phase 2: open the input over the slices needed: from the band start of the first slice
-    // to one past the last (its layers decide where the last slice's error goes).
-    const int32_t band = options.restartSlices;
-    const int32_t feedBegin = first - first % band;
+    // Phase 2: open the input over the slices the feed needs (HalftoneFeed.h): from the
+    // restart band of the first slice to the last one's look-ahead.
+    const int32_t feedBegin = first - first % options.restartSlices;
     const int32_t feedEnd = last == INT32_MAX ? INT32_MAX : last + 1;
     std::unique_ptr<HalftoneInput> in;
     {
@@ -67,8 +57,11 @@ int runHalftone(const Args& args) {
                    " × " + std::to_string(in->voxelSize().y) + " × " +
                    std::to_string(in->voxelSize().z) + " mm, not the printer's");
     LayeredHalftoner ht(options, printer, dims, in->voxelSize());
-    MaterialSliceWriter writer(output, materialInfo(*in, printer, ht, input),
-                               args.outputCommandLine(), preview, first, last);
+    HalftoneFeed feed(ht, first, last, dims.z);
+    MaterialVolumeInfo info =
+        halftoneOutputInfo(ht, printer, dims, in->voxelSize(), in->originMm());
+    info.metadata["input"] = input;
+    MaterialSliceWriter writer(output, info, args.outputCommandLine(), preview, first, last);
 
     const size_t n = size_t(dims.x) * size_t(dims.y);
     std::vector<uint8_t> material(n);
@@ -77,36 +70,33 @@ int runHalftone(const Args& args) {
     auto seconds = [](Clock::time_point a, Clock::time_point b) {
         return std::chrono::duration<double>(b - a).count();
     };
-    Progress progress("halftone", uint64_t(last - feedBegin));
-    const int32_t readEnd = std::min(dims.z, feedEnd);
-    auto t0 = Clock::now();
-    HalftoneSlice slot[2];
-    int k = 0;
-    slot[k] = in->read(feedBegin, k);
-    readSeconds += seconds(t0, Clock::now());
-    for (int32_t z = feedBegin; z < last; ++z) {
-        t0 = Clock::now();
-        const bool hasNext = z + 1 < readEnd;
-        if (hasNext) slot[1 - k] = in->read(z + 1, 1 - k);
+    Progress progress("halftone", uint64_t(feed.end() - feed.begin()));
+    // Two buffer slots: the slice being read and the one before it, which the feed halftones.
+    for (int32_t z = feed.begin(); z <= feed.end(); ++z) {
+        const auto t0 = Clock::now();
+        HalftoneSlice slice;
+        if (z < feed.end()) slice = in->read(z, z & 1);
         const auto t1 = Clock::now();
+        int32_t done = -1;
         try {
-            ht.process(slot[k], hasNext ? &slot[1 - k] : nullptr, material.data());
+            done = z < feed.end() ? feed.feed(slice, material.data())
+                                  : feed.finish(material.data());
+        } catch (const MissingTonesError& e) {
+            throw MissingTonesError(std::string(e.what()) + " (in " + input + ")");
         } catch (const InputError& e) {
             throw InputError(std::string(e.what()) + " (in " + input + ")");
         }
         const auto t2 = Clock::now();
-        if (z >= first) writer.writeSlice(z, material.data());
-        const auto t3 = Clock::now();
+        if (done >= 0) writer.writeSlice(done, material.data());
         readSeconds += seconds(t0, t1);
         halftoneSeconds += seconds(t1, t2);
-        writeSeconds += seconds(t2, t3);
-        k = 1 - k;
-        progress.advance();
+        writeSeconds += seconds(t2, Clock::now());
+        if (z < feed.end()) progress.advance();
     }
     progress.finish();
-    t0 = Clock::now();
+    const auto t3 = Clock::now();
     writer.finish();
-    writeSeconds += seconds(t0, Clock::now());
+    writeSeconds += seconds(t3, Clock::now());
 
     auto& report = RunReport::current();
     report.addStageSeconds("input", readSeconds);
@@ -116,14 +106,21 @@ int runHalftone(const Args& args) {
     const uint64_t voxels = uint64_t(n) * uint64_t(last - first);
     report.setCount("slices", uint64_t(last - first));
     report.setCount("bounding_box_voxels", voxels);
-    char line[256];
-    std::snprintf(line, sizeof line,
-                  "halftone: %d slices from a %s; %.2f s halftone (%.2f ns per bounding-box "
-                  "voxel), %.2f s input, %.2f s output",
-                  int(last - first), in->kind().c_str(), halftoneSeconds,
-                  1e9 * halftoneSeconds / double(voxels), readSeconds, writeSeconds);
-    logInfo(line);
+    logInfo(fmt::format("halftone: {} slices from a {}; {}, {:.2f} s input, {:.2f} s output",
+                        last - first, in->kind(),
+                        stageTiming("halftone", halftoneSeconds, double(voxels)), readSeconds,
+                        writeSeconds));
     return 0;
+}
+
+int runHalftone(const Args& args) {
+    try {
+        return halftone(args);
+    } catch (const MissingTonesError& e) {
+        throw MissingTonesError(std::string(e.what()) +
+                                "; run metamer separate on the surface first, or give the "
+                                "scene's objects raw \"cmykg\" tones");
+    }
 }
 
 } // namespace
@@ -132,7 +129,7 @@ ToolSpec halftoneTool() {
     ToolSpec t;
     t.name = "halftone";
     t.summary = "layered halftoning and white-to-clear: tonal values to one material per voxel";
-    t.synopsis = "[options] surface.vdb|volume.vdb|STACK/ -o material.vdb|DIR/";
+    t.synopsis = "[options] surface.vdb|volume.vdb|STACK/|- -o material.vdb|DIR/|-";
     t.description =
         "Turns tonal values C, M, Y, K, gamma into one printer material per voxel (the paper's "
         "section 4.2). Voxels closer to their object's surface than --near-depth are halftoned "
@@ -150,21 +147,15 @@ ToolSpec halftoneTool() {
         "stack of RGBA PNGs. The settings are recorded in the output's metadata.\n"
         "\n"
         "The error diffusion restarts every 32 slices, so any --slices range gives exactly the "
-        "same slices as a full run, for any --threads.";
+        "same slices as a full run, for any --threads." +
+        pipesParagraph();
     t.options = {
         {"output", 'o', "FILE.vdb|DIR/", "Where to write (atomically)."},
-        {"printer", 0, "FILE", "Printer description (JSON: materials, roles, voxel, layer "
-                               "modes); default the Stratasys J750 set C, M, Y, K, W, T."},
-        {"near-depth", 0, "MM", "Depth below the surface to which colour is halftoned; deeper "
-                                "voxels are white (default 0.5)."},
-        {"threshold", 0, "T", "The t of eq. 3 in (0, 1): gamma up to t is made near the "
-                              "surface, the rest deeper (default 0.5)."},
-        {"seed", 0, "N", "Seed of the white-to-clear hash (default 0)."},
-        {"slices", 0, "A:B", "Only slices A to B-1 (either may be left out); they equal the "
-                             "same slices of a full run."},
         {"preview-grids", 0, "", "Also write Float density and Vec3s color grids (material.vdb "
                                  "only) that Blender and Houdini show without setup."},
     };
+    for (const auto& o : halftoneOptions()) t.options.push_back(o);
+    t.options.push_back(slicesOption());
     t.minPositional = 1;
     t.maxPositional = 1;
     t.run = runHalftone;

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <fmt/format.h>
 
 namespace metamer {
 namespace cli {
@@ -83,14 +84,13 @@ int runLayout(const Args& args) {
     report.setCount("parts", layout.items.size());
     report.setCount("objects", layout.tray.objects.size());
     if (verbosity() >= Verbosity::Normal) {
-        char buf[512];
-        std::snprintf(buf, sizeof buf,
-                      "layout: %zu parts (%zu scene objects) on the %g × %g mm plate, using "
-                      "%.1f × %.1f mm%s%s\n",
-                      layout.items.size(), layout.tray.objects.size(), settings.plateWidth,
-                      settings.plateDepth, layout.used.x, layout.used.y, toFile ? " → " : "",
-                      output.c_str());
-        std::fputs(buf, stderr);
+        std::fputs(fmt::format("layout: {} parts ({} scene objects) on the {:g} × {:g} mm plate, "
+                               "using {:.1f} × {:.1f} mm{}{}\n",
+                               layout.items.size(), layout.tray.objects.size(),
+                               settings.plateWidth, settings.plateDepth, layout.used.x,
+                               layout.used.y, toFile ? " → " : "", output)
+                       .c_str(),
+                   stderr);
     }
     return 0;
 }

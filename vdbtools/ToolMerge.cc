@@ -2,6 +2,7 @@
 #include "Cli.h"
 #include "Tools.h"
 
+#include <metamer/core/AtomicOutput.h>
 #include <metamer/core/Error.h>
 #include <metamer/core/Log.h>
 #include <metamer/core/RunReport.h>
@@ -19,10 +20,7 @@ namespace fs = std::filesystem;
 
 int runMerge(const Args& args) {
     const std::string output = args.get("output");
-    const bool folder = (!output.empty() && output.back() == '/') || fs::is_directory(output);
-    if (!folder && fs::path(output).extension() != ".gcvf")
-        throw UsageError("--output " + output +
-                         ": give a job.gcvf file or a DIR/ for the layer images");
+    const bool folder = isFolderOutput(output, ".gcvf");
     // A folder part given as DIR/ is named DIR in messages.
     std::vector<std::string> normalized;
     for (const std::string& p : args.positional())

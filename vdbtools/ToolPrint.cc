@@ -25,16 +25,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-/// A job is a .gcvf file, or a folder of layer PNGs when the output ends in '/' or is a folder.
-bool zipOutput(const std::string& output) {
-    if (!output.empty() && output.back() == '/') return false;
-    if (fs::is_directory(output)) return false;
-    if (fs::path(output).extension() != ".gcvf")
-        throw UsageError("--output " + output + ": give a job.gcvf file or a DIR/ for the layer "
-                         "images");
-    return true;
-}
-
 /// Options that say which part of the job to make or where to put it, not what the job is:
 /// left out of its identity and of the command line its manifest records, so that every
 /// shard and a single run record the same (docs/shards.md).
@@ -90,13 +80,13 @@ void planShardsForScheduler(const Args& args, const std::vector<VoxelizeObject>&
                  output.c_str());
 }
 
-int runPrint(const Args& args) {
+int runPrintJob(const Args& args) {
     // Phase 1: everything the command line says is checked before any work starts.
     const std::string output = args.get("output");
     const bool dryRun = args.has("dry-run");
     if (!dryRun) checkOutputPath(output, args.positional());
     PrintSettings settings;
-    settings.gcvf = gcvfSettings(args, zipOutput(output));
+    settings.gcvf = gcvfSettings(args, !isFolderOutput(output, ".gcvf"));
     settings.halftone = halftoneSettings(args);
     settings.printer = printerSettings(args);
     if (args.has("profile")) settings.profile = args.get("profile");
@@ -152,6 +142,10 @@ int runPrint(const Args& args) {
         std::fputs(s.c_str(), stderr);
     }
     return 0;
+}
+
+int runPrint(const Args& args) {
+    return withMemoryRemedy([&] { return runPrintJob(args); });
 }
 
 } // namespace

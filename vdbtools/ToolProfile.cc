@@ -14,6 +14,7 @@
 
 #include <cstdio>
 #include <iostream>
+#include <fmt/format.h>
 
 namespace metamer {
 namespace cli {
@@ -21,9 +22,7 @@ namespace cli {
 namespace {
 
 std::string fixed(double v, int digits) {
-    char b[64];
-    std::snprintf(b, sizeof b, "%.*f", digits, v);
-    return b;
+    return fmt::format("{:.{}f}", v, digits);
 }
 
 ProfileOptions profileOptions(const Args& args) {

@@ -7,20 +7,12 @@
 #include <metamer/proof/Proof.h>
 
 #include <cstdio>
-#include <cstdlib>
+#include <fmt/format.h>
 
 namespace metamer {
 namespace cli {
 
 namespace {
-
-uint64_t parseUnsigned(const std::string& option, const std::string& text) {
-    char* end = nullptr;
-    const unsigned long long v = std::strtoull(text.c_str(), &end, 10);
-    if (text.empty() || text[0] == '-' || end != text.c_str() + text.size())
-        throw UsageError("--" + option + " " + text + ": expected a non-negative integer");
-    return uint64_t(v);
-}
 
 /// "WxH" → (W, H).
 std::pair<int, int> parseResolution(const std::string& text) {
@@ -50,14 +42,22 @@ int runProof(const Args& args) {
     if (args.has("resolution"))
         std::tie(settings.width, settings.height) = parseResolution(args.get("resolution"));
     if (args.has("spp")) {
-        const uint64_t spp = parseUnsigned("spp", args.get("spp"));
+        const uint64_t spp = args.unsignedInteger("spp");
         if (spp < 1 || spp > 65536)
             throw UsageError("--spp " + args.get("spp") + ": expected 1..65536 samples per pixel");
         settings.samplesPerPixel = int(spp);
     }
-    if (args.has("seed")) settings.seed = parseUnsigned("seed", args.get("seed"));
-    if (args.has("view")) settings.view = proofViewFromName(args.get("view"));
-    if (args.has("light")) settings.light = proofLightFromName(args.get("light"));
+    if (args.has("seed")) settings.seed = args.unsignedInteger("seed");
+    // The library names the value; the option goes in front.
+    auto named = [&](const char* option, auto parse) {
+        try {
+            return parse(args.get(option));
+        } catch (const UsageError& e) {
+            throw UsageError(std::string("--") + option + ": " + e.what());
+        }
+    };
+    if (args.has("view")) settings.view = named("view", proofViewFromName);
+    if (args.has("light")) settings.light = named("light", proofLightFromName);
     if (args.has("finish")) {
         const std::string f = args.get("finish");
         if (f == "matte")
@@ -117,13 +117,10 @@ int runProof(const Args& args) {
     report.setValue("noise_max_standard_error", image.maxStandardError);
     report.setValue("noise_mean_relative_error", image.meanRelativeError);
     report.setValue("ns_per_path", image.paths ? seconds * 1e9 / double(image.paths) : 0.0);
-    char buf[256];
-    std::snprintf(buf, sizeof buf,
-                  "proof: %dx%d, %d samples per pixel, mean standard error %.4f (relative "
-                  "%.2f %%), written to %s",
-                  image.width, image.height, settings.samplesPerPixel, image.meanStandardError,
-                  100.0 * image.meanRelativeError, output.c_str());
-    logInfo(buf);
+    logInfo(fmt::format("proof: {}x{}, {} samples per pixel, mean standard error {:.4f} "
+                        "(relative {:.2f} %), written to {}",
+                        image.width, image.height, settings.samplesPerPixel,
+                        image.meanStandardError, 100.0 * image.meanRelativeError, output));
     return 0;
 }
 

@@ -4,6 +4,7 @@
 
 #include <metamer/color/SeparateGrids.h>
 #include <metamer/color/Separator.h>
+#include <metamer/core/AtomicOutput.h>
 #include <metamer/core/Error.h>
 #include <metamer/core/Log.h>
 #include <metamer/core/RunReport.h>
@@ -14,6 +15,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <fmt/format.h>
 
 namespace metamer {
 namespace cli {
@@ -26,7 +28,7 @@ std::string vdbFormat(const std::string& path) {
     openvdb::initialize();
     checkVdbFile(path);
     try {
-        openvdb::io::File file(path);
+        openvdb::io::File file(inputPath(path));
         file.open(/*delayLoad=*/true);
         const auto meta = file.getMetadata();
         file.close();
@@ -38,10 +40,9 @@ std::string vdbFormat(const std::string& path) {
 }
 
 void printTone(const ToneValues& t) {
-    char line[160];
-    std::snprintf(line, sizeof line, "C %.6f M %.6f Y %.6f K %.6f gamma %.6f", t[0], t[1], t[2],
-                  t[3], t[4]);
-    std::cout << line << "\n";
+    std::cout << fmt::format("C {:.6f} M {:.6f} Y {:.6f} K {:.6f} gamma {:.6f}", t[0], t[1],
+                             t[2], t[3], t[4])
+              << "\n";
 }
 
 int runSeparate(const Args& args) {
@@ -62,8 +63,8 @@ int runSeparate(const Args& args) {
     if (args.positional().size() != 1) throw UsageError("separate: expected one input");
     const std::string input = args.positional()[0];
     const std::string output = args.get("output");
-    checkOutputPath(output, args.positional());
-    if (!fs::exists(input)) throw InputError("separate: " + input + ": no such file or folder");
+    checkOutputPath(output, args.positional(), "--output", /*standardOutput=*/true);
+    if (input != "-" && !fs::exists(input)) throw InputError("separate: " + input + ": no such file or folder");
     const bool stack = fs::is_directory(input);
     const std::string kind = stack ? "slice stack" : vdbFormat(input);
     if (!stack && kind != "surface" && kind != "volume")
@@ -98,7 +99,7 @@ ToolSpec separateTool() {
     ToolSpec t;
     t.name = "separate";
     t.summary = "RGBA → CMYKγ tonal values through a profile (surface, volume or slice stack)";
-    t.synopsis = "[options] surface.vdb|volume.vdb|STACK/ -o OUT | --lab L,a,b,alpha | --rgba r,g,b,a";
+    t.synopsis = "[options] surface.vdb|volume.vdb|STACK/|- -o OUT | --lab L,a,b,alpha | --rgba r,g,b,a";
     t.description =
         "Converts sRGB to CIELAB D50 with lcms2 and applies the profile's lookup table to "
         "CIELAB and relative α (the paper's §5.4), giving C, M, Y, K, γ in 0..1. On a "
@@ -109,7 +110,8 @@ ToolSpec separateTool() {
         "channels added. Tone grids or channels already present (raw tones from the scene key "
         "cmykg, written by voxelize) are kept where they hold a tone and filled only where "
         "they hold none (kNoTone, -1), as `metamer print` does. --lab and --rgba print the "
-        "five values of one colour.";
+        "five values of one colour." +
+        pipesParagraph();
     t.options = {
         {"output", 'o', "OUT", "Where to write (atomically): a .vdb, or a folder for a stack."},
         {"profile", 0, "PRINTER.icc",

@@ -7,20 +7,11 @@
 #include <metamer/core/RunReport.h>
 #include <metamer/io/Cgats.h>
 
-#include <cstdlib>
 
 namespace metamer {
 namespace cli {
 
 namespace {
-
-uint64_t parseSeed(const std::string& text) {
-    char* end = nullptr;
-    const unsigned long long v = std::strtoull(text.c_str(), &end, 10);
-    if (text.empty() || text[0] == '-' || end != text.c_str() + text.size())
-        throw UsageError("--seed " + text + ": expected a non-negative integer");
-    return uint64_t(v);
-}
 
 int runSimulate(const Args& args) {
     const std::string input = args.positional()[0];
@@ -47,7 +38,7 @@ int runSimulate(const Args& args) {
             throw UsageError("--alpha-noise " + args.get("alpha-noise") +
                              ": expected 0 ≤ SIGMA < 0.5");
     }
-    if (args.has("seed")) options.seed = parseSeed(args.get("seed"));
+    if (args.has("seed")) options.seed = args.unsignedInteger("seed");
     options.commandLine = args.outputCommandLine();
 
     CgatsTable target;

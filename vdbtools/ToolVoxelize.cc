@@ -15,15 +15,15 @@ namespace cli {
 
 namespace {
 
-int runVoxelize(const Args& args) {
+int runVoxelizeJob(const Args& args) {
     // Phase 1: everything the command line says is checked before any work starts.
     const std::string output = args.get("output");
-    checkOutputPath(output, args.positional());
+    checkOutputPath(output, args.positional(), "--output", /*standardOutput=*/true);
     SceneOverrides overrides = sceneOverrides(args);
     const Scene scene = sceneFromInputs(args.positional());
     std::vector<std::string> meshes;
     for (const auto& o : scene.objects) meshes.push_back(o.mesh);
-    checkOutputPath(output, meshes);
+    checkOutputPath(output, meshes, "--output", /*standardOutput=*/true);
 
     // Phase 2: the work.
     LoadedScene loaded;
@@ -49,13 +49,17 @@ int runVoxelize(const Args& args) {
     return 0;
 }
 
+int runVoxelize(const Args& args) {
+    return withMemoryRemedy([&] { return runVoxelizeJob(args); });
+}
+
 } // namespace
 
 ToolSpec voxelizeTool() {
     ToolSpec t;
     t.name = "voxelize";
     t.summary = "turn meshes with RGBA into a sparse surface.vdb";
-    t.synopsis = "[options] MESH...|SCENE.json -o surface.vdb";
+    t.synopsis = "[options] MESH...|SCENE.json -o surface.vdb|-";
     t.description =
         "Reads meshes (OBJ+MTL, PLY, OFF, STL, glTF 2.0) or a JSON scene file, classifies every "
         "voxel centre inside or outside each object, resolves overlaps by priority (higher wins; "
@@ -67,7 +71,8 @@ ToolSpec voxelizeTool() {
         "The output holds OpenVDB grids object (Int32), surface (Bool), color (Vec3s), alpha "
         "(Float) and solid.<ID> (Bool) for objects partly owned by others, with a transform in "
         "millimetres; vdb_print and vdb_view open it. Several mesh files are several objects. "
-        "Meshes that are not closed are repaired (holes capped) with a warning.";
+        "Meshes that are not closed are repaired (holes capped) with a warning." +
+        pipesParagraph();
     t.options = {
         {"output", 'o', "FILE.vdb", "The surface.vdb to write (written atomically)."},
     };

@@ -4,6 +4,8 @@
 
 #include "Cli.h"
 
+#include <functional>
+
 #include <metamer/export/GcvfWriter.h>
 #include <metamer/halftone/LayeredHalftoner.h>
 #include <metamer/halftone/Printer.h>
@@ -21,18 +23,26 @@ ToolSpec distanceTool();
 /// --voxel, --scale, --size, --merge-parts, --missing-texture.
 std::vector<OptionSpec> sceneOptions();
 SceneOverrides sceneOverrides(const Args& args);
+/// Runs work(); a MemoryLimitError from it gets its remedy in this command line's terms
+/// ("use --voxel X,Y,Z or a smaller --size").
+int withMemoryRemedy(const std::function<int()>& work);
+
 /// One scene file, or one object per mesh file.
 Scene sceneFromInputs(const std::vector<std::string>& inputs);
 
-/// Phase-1 checks of an output path, before any work: its folder exists, it is not "-" (VDB and
-/// slice-stack outputs need a seekable file or a folder), and it is none of the inputs.
+/// Phase-1 checks of an output path, before any work: its folder exists, it is none of the
+/// inputs, and it is not "-" unless standardOutput (a VDB file, which goes to standard output
+/// once complete: core/AtomicOutput.h).
 void checkOutputPath(const std::string& output, const std::vector<std::string>& inputs,
-                     const std::string& option = "--output");
+                     const std::string& option = "--output", bool standardOutput = false);
 
 /// Phase-1 check that no two outputs of one run are the same path (each is an (option, path)
 /// pair, e.g. {"--output", "a.vdb"}, {"--report", "./a.vdb"}): the second would overwrite the
 /// first. Compares absolute, normalised paths, and existing files by identity (links).
 void checkDistinctOutputs(const std::vector<std::pair<std::string, std::string>>& outputs);
+
+/// The paragraph of every VDB tool's description on `-` (standard input and output).
+std::string pipesParagraph();
 
 /// "A:B" → slices [A, B); either side may be empty (0, the end).
 std::pair<int32_t, int32_t> parseSliceRange(const std::string& text);
@@ -41,11 +51,16 @@ std::string formatNumber(double v);
 
 /// --profile (colour separation).
 OptionSpec profileOption();
+/// --slices A:B (distance, halftone and print).
+OptionSpec slicesOption();
+/// --near-depth MM (halftone, print, simulate) and its one check: (0, maxMm].
+OptionSpec nearDepthOption(double defaultMm);
+double nearDepthSetting(const Args& args, double fallbackMm, double maxMm);
 /// --near-depth, --threshold, --seed, --printer (halftone and print).
 std::vector<OptionSpec> halftoneOptions();
 HalftoneOptions halftoneSettings(const Args& args);
 Printer printerSettings(const Args& args);
-/// --layer (export and print).
+/// --layer (export and print): any thickness in (0, 1000] µm.
 std::vector<OptionSpec> exportOptions();
 GcvfOptions gcvfSettings(const Args& args, bool zip);
 

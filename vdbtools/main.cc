@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <memory>
 #include <new>
+#include <fmt/format.h>
 
 namespace metamer {
 namespace cli {
@@ -49,9 +50,7 @@ void printOverview() {
                     " — 3D printing colour and translucency\n\nUsage: metamer <tool> [options] "
                     "inputs...\n       metamer help <tool>\n       metamer --version\n\nTools:\n";
     for (const auto& t : tools()) {
-        char line[256];
-        std::snprintf(line, sizeof line, "  %-12s %s\n", t.name.c_str(), t.summary.c_str());
-        s += line;
+        s += fmt::format("  {:<12} {}\n", t.name, t.summary);
     }
     std::fputs(s.c_str(), stdout);
 }
@@ -89,7 +88,22 @@ int runTool(const ToolSpec& tool, const std::vector<std::string>& argv) {
             checkDistinctOutputs({{"--output", *output}, {"--report", *report}});
     }
     RunReport::current().setTool(tool.name, args.commandLine());
-    const int status = tool.run(args);
+    // The library's messages state the problem and the file; the tool's name goes in front
+    // here, once, for whichever stage of a tool raised it.
+    auto named = [&](const char* message) {
+        const std::string m = message;
+        return m.rfind(tool.name + ":", 0) == 0 ? m : tool.name + ": " + m;
+    };
+    int status = 0;
+    try {
+        status = tool.run(args);
+    } catch (const UsageError& e) {
+        throw UsageError(named(e.what()));
+    } catch (const InputError& e) {
+        throw InputError(named(e.what()));
+    } catch (const Error& e) {
+        throw Error(named(e.what()));
+    }
     if (const auto report = args.optional("report")) RunReport::current().write(*report);
     return status;
 }

@@ -25,6 +25,7 @@
 #include <metamer/core/Memory.h>
 #include <metamer/export/GcvfWriter.h>
 #include <metamer/export/MaterialStack.h>
+#include <metamer/halftone/HalftoneFeed.h>
 #include <metamer/halftone/LayeredHalftoner.h>
 #include <metamer/io/TextureSampler.h>
 #include <metamer/slab/SliceStream.h>
@@ -137,7 +138,7 @@ int main(int argc, char** argv) {
         }
     const double prepare = now() - t0;
     const PayloadTable& payloads = stream.payloads();
-    auto view = [&](int32_t z) { return HalftoneSlice::fromStream(slices[size_t(z)], payloads); };
+    auto view = [&](int32_t z) { return HalftoneSlice::fromStream(slices[size_t(z)], payloads.tone); };
     const double voxels = double(n) * dims.z;
     std::printf("bench_halftone: %d x %d x %d = %.3g bounding-box voxels, %zu surface voxels, "
                 "%d threads, gamma %.2f\n",
@@ -147,13 +148,10 @@ int main(int argc, char** argv) {
                 prepare, keptRss / 1e6);
 
     MaterialVolumeInfo info;
-    info.dims = dims;
-    info.voxelSize = volume.voxelSize;
-    info.originMm = volume.originMm;
-    for (const auto& m : defaultPrinter().materials) info.materials.push_back({m.name, m.rgba});
     {
         const LayeredHalftoner probe(HalftoneOptions{}, defaultPrinter(), dims, volume.voxelSize);
-        info.metadata = probe.metadata();
+        info = halftoneOutputInfo(probe, defaultPrinter(), dims, volume.voxelSize,
+                                  volume.originMm);
     }
 
     std::vector<uint8_t> materials(n * size_t(dims.z));
@@ -162,11 +160,11 @@ int main(int argc, char** argv) {
         // 1. Halftone alone, in order, as the print stage's serial filter runs it.
         const Timing halftone = timed([&] {
             LayeredHalftoner ht(HalftoneOptions{}, defaultPrinter(), dims, volume.voxelSize);
-            for (int32_t z = 0; z < dims.z; ++z) {
-                const HalftoneSlice cur = view(z);
-                const HalftoneSlice next = z + 1 < dims.z ? view(z + 1) : HalftoneSlice{};
-                ht.process(cur, z + 1 < dims.z ? &next : nullptr, materials.data() + n * size_t(z));
-            }
+            HalftoneFeed feed(ht, 0, dims.z, dims.z);
+            // Feeding slice z halftones slice z − 1.
+            for (int32_t z = 0; z < dims.z; ++z)
+                feed.feed(view(z), materials.data() + n * size_t(std::max(z - 1, 0)));
+            feed.finish(materials.data() + n * size_t(dims.z - 1));
         });
         // FNV-1a of every material byte: equal output of two builds is equal checksums.
         uint64_t checksum = 0xcbf29ce484222325ull;
@@ -216,13 +214,14 @@ int main(int argc, char** argv) {
         }
         const Timing both = timed([&] {
             LayeredHalftoner ht(HalftoneOptions{}, defaultPrinter(), dims, volume.voxelSize);
+            HalftoneFeed feed(ht, 0, dims.z, dims.z);
             GcvfWriter writer(gcvf, info, GcvfOptions{});
-            int32_t nextZ = 0;
+            int32_t nextZ = 0; // dims.z: the token that finishes the feed
             tbb::parallel_pipeline(
                 kTokens,
                 tbb::make_filter<void, int32_t>(tbb::filter_mode::serial_in_order,
                                                 [&](tbb::flow_control& fc) -> int32_t {
-                                                    if (nextZ < dims.z) return nextZ++;
+                                                    if (nextZ <= dims.z) return nextZ++;
                                                     fc.stop();
                                                     return -1;
                                                 }) &
@@ -235,15 +234,12 @@ int main(int argc, char** argv) {
                                 std::fprintf(stderr, "bench_halftone: no free material buffer\n");
                                 std::abort();
                             }
-                            m->z = z;
-                            const HalftoneSlice cur = view(z);
-                            const HalftoneSlice next =
-                                z + 1 < dims.z ? view(z + 1) : HalftoneSlice{};
-                            ht.process(cur, z + 1 < dims.z ? &next : nullptr, m->voxels.data());
+                            m->z = z < dims.z ? feed.feed(view(z), m->voxels.data())
+                                              : feed.finish(m->voxels.data());
                             return m;
                         }) &
                     tbb::make_filter<Material*, void>(tbb::filter_mode::parallel, [&](Material* m) {
-                        writer.writeSlice(m->z, m->voxels.data());
+                        if (m->z >= 0) writer.writeSlice(m->z, m->voxels.data());
                         pool.push(m);
                     }));
             writer.finish();

@@ -18,6 +18,7 @@
 #include <map>
 #include <numeric>
 #include <unordered_map>
+#include <fmt/format.h>
 
 namespace metamer {
 
@@ -28,9 +29,7 @@ int64_t quantise(double t) { return int64_t(std::llround(t * 10000.0)); }
 
 /// A quantised tone (1e-4 units) as a percentage for messages: "0.17", "100".
 std::string percent(int64_t q) {
-    char b[32];
-    std::snprintf(b, sizeof b, "%.4g", double(q) / 100.0);
-    return b;
+    return fmt::format("{:.4g}", double(q) / 100.0);
 }
 
 using Key = std::array<int64_t, 5>;
@@ -118,7 +117,7 @@ std::array<std::vector<double>, 5> detectLevels(const PatchSet& set, int dims,
     static const char* names[] = {"C", "M", "Y", "K", "GAMMA"};
     for (int d = 0; d < dims; ++d)
         if (values[size_t(d)].size() < 2)
-            throw InputError("profile: " + set.source + ": every patch has " + names[d] + " " +
+            throw InputError(set.source + ": every patch has " + names[d] + " " +
                              percent(values[size_t(d)].front()) +
                              "; the printer model needs at least two levels of each colorant" +
                              std::string(dims == 5 ? " and of GAMMA" : ""));
@@ -161,14 +160,14 @@ std::array<std::vector<double>, 5> detectLevels(const PatchSet& set, int dims,
                            percent(values[size_t(d)].front()) + "/" +
                            percent(values[size_t(d)].back());
             throw InputError(
-                "profile: " + set.source +
+                set.source +
                 ": the patches hold no complete grid of tonal levels; even the corners (" +
                 corners + ") are not all measured (" + std::to_string(totalPresent) + " of " +
                 std::to_string(size_t(total)) +
                 "). The printer model needs measurements on a grid: every combination of a "
                 "few levels per colorant" + std::string(dims == 5 ? " and GAMMA" : "") +
-                ", at least 0 and 100 each, as `metamer chart` writes (scattered patches such "
-                "as `metamer chart --random` are for `metamer profile check`)");
+                ", at least 0 and 100 each, as the grid chart has (scattered patches, such as a "
+                "random chart's, can check a profile but cannot build one)");
         }
         kept[size_t(bestD)][bestK] = 0;
         --keptCount[size_t(bestD)];

@@ -78,7 +78,7 @@ size_t separateVolumeFile(const std::string& input, const std::string& output,
     openvdb::GridPtrVecPtr grids;
     openvdb::MetaMap::Ptr meta;
     try {
-        openvdb::io::File file(input);
+        openvdb::io::File file(inputPath(input));
         file.open();
         grids = file.getGrids();
         meta = file.getMetadata();

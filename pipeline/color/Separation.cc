@@ -754,7 +754,7 @@ void smoothAcrossNodes(const LabSolver& solver, int n, bool translucent,
 
 DeviceLink buildDeviceLink(const PrinterModel& printer, const ProfileOptions& options) {
     if (options.gridSize < 2 || options.gridSize > 33)
-        throw InputError("profile: grid size " + std::to_string(options.gridSize) +
+        throw InputError("grid size " + std::to_string(options.gridSize) +
                          " is outside 2..33");
     const DeviceModel model(printer);
     const LabSolver solver(model);

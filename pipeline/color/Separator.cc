@@ -61,11 +61,11 @@ struct Separator::Impl {
                                           cmsFLAGS_NOCACHE);
         cmsCloseProfile(srgb);
         cmsCloseProfile(lab);
-        if (!srgbToLab) throw Error("separate: lcms2 cannot build the sRGB → Lab transform");
+        if (!srgbToLab) throw Error("lcms2 cannot build the sRGB → Lab transform");
         if (!link.alphaCurve.empty()) {
             cmsToneCurve* curve = cmsBuildTabulatedToneCurve16(
                 context, cmsUInt32Number(link.alphaCurve.size()), link.alphaCurve.data());
-            if (!curve) throw Error("separate: lcms2 cannot build the alpha input curve");
+            if (!curve) throw Error("lcms2 cannot build the alpha input curve");
             alphaCurve.resize(65536);
             for (uint32_t q = 0; q < 65536; ++q)
                 alphaCurve[q] = cmsEvalToneCurve16(curve, cmsUInt16Number(q));

@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cerrno>
 #include <csignal>
+#include <cstdlib>
+#include <cstdint>
 #include <cstring>
 #include <fcntl.h>
 #include <filesystem>
@@ -77,6 +79,51 @@ void removeStaleTemporaries(const fs::path& parent, const std::string& name) {
     throw InputError(what + ": " + why + (err ? std::string(": ") + std::strerror(err) : ""));
 }
 
+fs::path temporaryFolder() {
+    const char* t = std::getenv("TMPDIR");
+    return fs::path(t && *t ? t : "/tmp");
+}
+
+void copyToStandardOutput(const std::string& path) {
+    const int in = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (in < 0) writeFailed("write standard output", "cannot reopen " + path, errno);
+    std::vector<char> buffer(size_t(1) << 20);
+    while (true) {
+        const ssize_t n = ::read(in, buffer.data(), buffer.size());
+        if (n < 0 && errno == EINTR) continue;
+        if (n < 0) {
+            const int err = errno;
+            ::close(in);
+            writeFailed("write standard output", "cannot read " + path, err);
+        }
+        if (n == 0) break;
+        for (ssize_t done = 0; done < n;) {
+            const ssize_t w = ::write(STDOUT_FILENO, buffer.data() + done, size_t(n - done));
+            if (w < 0 && errno == EINTR) continue;
+            if (w <= 0) {
+                const int err = w < 0 ? errno : EIO;
+                ::close(in);
+                writeFailed("write standard output", "the pipe or file took no more", err);
+            }
+            done += w;
+        }
+    }
+    ::close(in);
+}
+
+/// Standard input's spooled copy: made once, removed when the process ends.
+struct StandardInputCopy {
+    std::mutex mutex;
+    std::string path;
+    ~StandardInputCopy() {
+        if (path.empty()) return;
+        std::error_code ec;
+        fs::remove(path, ec);
+        removePending(path);
+    }
+};
+StandardInputCopy sStandardInput;
+
 extern "C" void onInterrupt(int sig) {
     for (int i = 0; i < kMaxPending; ++i)
         if (sPendingUsed[i]) removeTree(sPending[i]);
@@ -87,6 +134,13 @@ extern "C" void onInterrupt(int sig) {
 
 AtomicOutput::AtomicOutput(std::string finalPath, bool directory)
     : mFinal(std::move(finalPath)), mDirectory(directory) {
+    if (mFinal == "-") {
+        if (mDirectory) throw InputError("write -: a folder output cannot go to standard output");
+        mTemp = (temporaryFolder() / (".metamer-stdout.partial-" + std::to_string(getpid())))
+                    .string();
+        addPending(mTemp);
+        return;
+    }
     const fs::path p(mFinal);
     const fs::path parent = p.has_parent_path() ? p.parent_path() : fs::path(".");
     if (!fs::is_directory(parent))
@@ -114,6 +168,13 @@ AtomicOutput::~AtomicOutput() {
 
 void AtomicOutput::commit() {
     std::error_code ec;
+    if (mFinal == "-") {
+        copyToStandardOutput(mTemp);
+        fs::remove(mTemp, ec);
+        removePending(mTemp);
+        mCommitted = true;
+        return;
+    }
     if (mDirectory && fs::exists(mFinal)) fs::remove_all(mFinal, ec);
     fs::rename(mTemp, mFinal, ec);
     if (ec) throw InputError("write " + mFinal + ": cannot rename temporary: " + ec.message());
@@ -163,6 +224,58 @@ void installInterruptCleanup() {
     std::signal(SIGINT, onInterrupt);
     std::signal(SIGTERM, onInterrupt);
     std::signal(SIGHUP, onInterrupt);
+}
+
+std::string inputPath(const std::string& path) {
+    if (path != "-") return path;
+    const std::lock_guard<std::mutex> lock(sStandardInput.mutex);
+    if (!sStandardInput.path.empty()) return sStandardInput.path;
+    const std::string copy =
+        (temporaryFolder() / (".metamer-stdin.partial-" + std::to_string(getpid()))).string();
+    addPending(copy);
+    const int out = ::open(copy.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
+    if (out < 0) writeFailed("read standard input", "cannot create " + copy, errno);
+    std::vector<char> buffer(size_t(1) << 20);
+    uint64_t total = 0;
+    while (true) {
+        const ssize_t n = ::read(STDIN_FILENO, buffer.data(), buffer.size());
+        if (n < 0 && errno == EINTR) continue;
+        if (n < 0) {
+            const int err = errno;
+            ::close(out);
+            fs::remove(copy);
+            writeFailed("read standard input", "cannot read", err);
+        }
+        if (n == 0) break;
+        for (ssize_t done = 0; done < n;) {
+            const ssize_t w = ::write(out, buffer.data() + done, size_t(n - done));
+            if (w < 0 && errno == EINTR) continue;
+            if (w <= 0) {
+                const int err = w < 0 ? errno : ENOSPC;
+                ::close(out);
+                fs::remove(copy);
+                writeFailed("read standard input", "cannot copy it to " + copy, err);
+            }
+            done += w;
+        }
+        total += uint64_t(n);
+    }
+    if (::close(out) != 0) writeFailed("read standard input", "cannot close " + copy, errno);
+    sStandardInput.path = copy;
+    if (total == 0) throw InputError("-: standard input is empty");
+    return copy;
+}
+
+bool isFolderOutput(const std::string& path, const std::string& fileExtension) {
+    if (path == "-") return false;
+    if (!path.empty() && path.back() == '/') return true;
+    std::error_code ec;
+    if (std::filesystem::is_directory(path, ec)) return true;
+    if (path.size() > fileExtension.size() &&
+        path.compare(path.size() - fileExtension.size(), fileExtension.size(), fileExtension) == 0)
+        return false;
+    throw UsageError(path + ": give a FILE" + fileExtension + " or a folder DIR/ (a trailing "
+                     "slash or an existing folder)");
 }
 
 } // namespace metamer

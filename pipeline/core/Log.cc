@@ -1,5 +1,7 @@
 #include <metamer/core/Log.h>
 
+#include <fmt/format.h>
+
 #include <atomic>
 #include <cstdio>
 #include <mutex>
@@ -28,6 +30,11 @@ void logInfo(const std::string& message) {
 }
 void logVerbose(const std::string& message) {
     if (verbosity() >= Verbosity::Verbose) emit(message);
+}
+
+std::string stageTiming(const std::string& stage, double seconds, double boundingBoxVoxels) {
+    return fmt::format("{:.2f} s {} ({:.2f} ns per bounding-box voxel)", seconds, stage,
+                       boundingBoxVoxels > 0 ? 1e9 * seconds / boundingBoxVoxels : 0.0);
 }
 
 } // namespace metamer

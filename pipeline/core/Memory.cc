@@ -1,5 +1,10 @@
 #include <metamer/core/Memory.h>
 
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+
 #include <fstream>
 #include <string>
 
@@ -24,5 +29,10 @@ uint64_t readKb(const char* file, const std::string& key) {
 
 uint64_t peakRssBytes() { return readKb("/proc/self/status", "VmHWM:"); }
 uint64_t availableMemoryBytes() { return readKb("/proc/meminfo", "MemAvailable:"); }
+
+std::string bytesText(double bytes) {
+    if (bytes >= 1e9) return fmt::format("{:.2f} GB", bytes / 1e9);
+    return fmt::format("{:.0f} MB", std::max(1.0, std::ceil(bytes / 1e6)));
+}
 
 } // namespace metamer

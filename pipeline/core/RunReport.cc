@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <fstream>
 #include <mutex>
+#include <fmt/format.h>
 
 namespace metamer {
 
@@ -106,9 +107,7 @@ StageTimer::StageTimer(std::string stage)
 StageTimer::~StageTimer() {
     const double s = elapsed();
     RunReport::current().addStageSeconds(mStage, s);
-    char line[128];
-    std::snprintf(line, sizeof line, "  %-16s %9.3f s", mStage.c_str(), s);
-    logVerbose(line);
+    logVerbose(fmt::format("  {:<16} {:9.3f} s", mStage, s));
 }
 
 double StageTimer::elapsed() const {

@@ -54,7 +54,7 @@ struct Part {
             std::ifstream in(fs::path(path) / name, std::ios::binary);
             std::ostringstream ss;
             ss << in.rdbuf();
-            if (!in) throw InputError("merge: " + path + ": cannot read " + name);
+            if (!in) throw InputError(path + ": cannot read " + name);
             return ss.str();
         }
         const zip_int64_t index = zip_name_locate(zip, name.c_str(), 0);
@@ -62,7 +62,7 @@ struct Part {
         zip_file_t* f = nullptr;
         if (index < 0 || zip_stat_index(zip, zip_uint64_t(index), 0, &st) != 0 ||
             !(f = zip_fopen_index(zip, zip_uint64_t(index), 0)))
-            throw InputError("merge: " + path + ": cannot read " + name + ": " + zip_strerror(zip));
+            throw InputError(path + ": cannot read " + name + ": " + zip_strerror(zip));
         std::string bytes(size_t(st.size), '\0');
         const zip_int64_t got = zip_fread(f, bytes.data(), st.size);
         // libzip checks the entry's CRC when a read reaches its end.
@@ -70,7 +70,7 @@ struct Part {
         const zip_int64_t after = got == zip_int64_t(st.size) ? zip_fread(f, &end, 1) : -1;
         zip_fclose(f);
         if (got != zip_int64_t(st.size) || after != 0)
-            throw InputError("merge: " + path + ": " + name +
+            throw InputError(path + ": " + name +
                              " is damaged (its bytes do not match its CRC; a truncated or "
                              "corrupted part?)");
         return bytes;
@@ -82,7 +82,7 @@ std::unique_ptr<Part> openPart(const std::string& path) {
     part->path = path;
     if (fs::is_directory(path)) {
         if (!part->has("manifest.json"))
-            throw InputError("merge: " + path + " is not a metamer job folder (no manifest.json)");
+            throw InputError(path + " is not a metamer job folder (no manifest.json)");
     } else if (fs::is_regular_file(path)) {
         int error = 0;
         part->zip = zip_open(path.c_str(), ZIP_RDONLY | ZIP_CHECKCONS, &error);
@@ -91,25 +91,25 @@ std::unique_ptr<Part> openPart(const std::string& path) {
             zip_error_init_with_code(&e, error);
             const std::string msg = zip_error_strerror(&e);
             zip_error_fini(&e);
-            throw InputError("merge: " + path + " is not a readable .gcvf job (" + msg +
+            throw InputError(path + " is not a readable .gcvf job (" + msg +
                              "); a truncated or partial file?");
         }
         if (!part->has("manifest.json"))
-            throw InputError("merge: " + path + " is not a metamer job (no manifest.json)");
+            throw InputError(path + " is not a metamer job (no manifest.json)");
     } else {
-        throw InputError("merge: " + path + " does not exist");
+        throw InputError(path + " does not exist");
     }
     try {
         part->manifest = Json::parse(part->read("manifest.json"));
     } catch (const nlohmann::json::exception& e) {
-        throw InputError("merge: " + path + ": manifest.json is not valid JSON (" +
+        throw InputError(path + ": manifest.json is not valid JSON (" +
                          std::string(e.what()) + ")");
     }
     const Json& m = part->manifest;
     if (!m.is_object() || m.value("format", "") != "metamer grabcad voxel print")
-        throw InputError("merge: " + path + " is not a metamer GrabCAD job");
+        throw InputError(path + " is not a metamer GrabCAD job");
     if (!m.contains("job"))
-        throw InputError("merge: " + path +
+        throw InputError(path +
                          " has no part record (manifest.json \"job\"); only "
                          "jobs written by metamer print can be merged");
     try {
@@ -126,18 +126,18 @@ std::unique_ptr<Part> openPart(const std::string& path) {
             material.at("voxel_count").get<uint64_t>();
         m.at("slice_count").get<int32_t>();
     } catch (const nlohmann::json::exception& e) {
-        throw InputError("merge: " + path + ": its manifest.json part record is malformed (" +
+        throw InputError(path + ": its manifest.json part record is malformed (" +
                          std::string(e.what()) + ")");
     }
     if (part->sliceBegin < 0 || part->sliceEnd <= part->sliceBegin ||
         part->sliceEnd > part->inputSlices || part->layerBegin < 0 ||
         part->layerEnd < part->layerBegin)
-        throw InputError("merge: " + path + ": its part record gives impossible ranges");
+        throw InputError(path + ": its part record gives impossible ranges");
     if (!part->has("ConfigFile.xml"))
-        throw InputError("merge: " + path + " has no ConfigFile.xml (a truncated part?)");
+        throw InputError(path + " has no ConfigFile.xml (a truncated part?)");
     for (int32_t k = part->layerBegin; k < part->layerEnd; ++k)
         if (!part->has(gcvfLayerFileName(k)))
-            throw InputError("merge: " + path + ": layer " + gcvfLayerFileName(k) +
+            throw InputError(path + ": layer " + gcvfLayerFileName(k) +
                              " is missing (a truncated part?)");
     // Every entry read once against its CRC, so that a damaged part is named now rather than
     // failing the archive being written.
@@ -176,21 +176,21 @@ void checkSameJob(const Part& a, const Part& b) {
         const Json va = ha.contains(at) ? ha.at(at) : Json();
         const Json vb = hb.contains(at) ? hb.at(at) : Json();
         if (va != vb)
-            throw InputError("merge: " + a.path + " and " + b.path +
+            throw InputError(a.path + " and " + b.path +
                              " are parts of different jobs: their printer geometry differs (" +
                              std::string(key + 1) + " " + shortened(va) + " against " +
                              shortened(vb) + ")");
     }
     if (a.identity != b.identity)
-        throw InputError("merge: " + a.path + " and " + b.path +
+        throw InputError(a.path + " and " + b.path +
                          " come from different inputs or settings (job identity " +
                          a.identity.substr(0, 16) + "… against " + b.identity.substr(0, 16) +
                          "…); rerun the odd part with the job's inputs and options");
     for (const auto& [key, value] : ha.items())
         if (hb.value(key, Json()) != value)
-            throw InputError("merge: " + a.path + " and " + b.path +
+            throw InputError(a.path + " and " + b.path +
                              " are parts of different jobs (their manifests' " + key + " differ)");
-    throw InputError("merge: " + a.path + " and " + b.path + " are parts of different jobs");
+    throw InputError(a.path + " and " + b.path + " are parts of different jobs");
 }
 
 void writeText(const fs::path& path, const std::string& text) {
@@ -201,7 +201,7 @@ void writeText(const fs::path& path, const std::string& text) {
 
 GcvfMergeResult mergeGcvf(const std::vector<std::string>& paths, const std::string& output,
                           bool zip) {
-    if (paths.empty()) throw UsageError("merge: no parts given");
+    if (paths.empty()) throw UsageError("no parts given");
     std::vector<std::unique_ptr<Part>> parts;
     for (const std::string& p : paths)
         parts.push_back(openPart(p));
@@ -212,7 +212,7 @@ GcvfMergeResult mergeGcvf(const std::vector<std::string>& paths, const std::stri
         checkSameJob(first, *p);
     const int32_t slices = first.inputSlices;
     if (first.sliceBegin != 0)
-        throw InputError("merge: slices 0.." + std::to_string(first.sliceBegin - 1) +
+        throw InputError("slices 0.." + std::to_string(first.sliceBegin - 1) +
                          " of the job's " + std::to_string(slices) +
                          " are missing: the first part given, " + first.named() +
                          ", does not start the job");
@@ -220,14 +220,14 @@ GcvfMergeResult mergeGcvf(const std::vector<std::string>& paths, const std::stri
         const Part& a = *parts[i - 1];
         const Part& b = *parts[i];
         if (b.sliceBegin < a.sliceEnd)
-            throw InputError("merge: " + a.named() + " and " + b.named() +
+            throw InputError(a.named() + " and " + b.named() +
                              " overlap; give each slice once");
         if (b.sliceBegin > a.sliceEnd)
-            throw InputError("merge: slices " + std::to_string(a.sliceEnd) + ".." +
+            throw InputError("slices " + std::to_string(a.sliceEnd) + ".." +
                              std::to_string(b.sliceBegin - 1) + " are missing between " +
                              a.named() + " and " + b.named());
         if (b.layerBegin != a.layerEnd)
-            throw InputError("merge: " + a.named() + " ends at layer " +
+            throw InputError(a.named() + " ends at layer " +
                              std::to_string(a.layerEnd) + " but " + b.named() +
                              " starts at layer " + std::to_string(b.layerBegin) +
                              "; the parts are inconsistent");
@@ -235,12 +235,12 @@ GcvfMergeResult mergeGcvf(const std::vector<std::string>& paths, const std::stri
     const Part& last = *parts.back();
     const int32_t layers = first.manifest.at("slice_count").get<int32_t>();
     if (last.sliceEnd != slices)
-        throw InputError("merge: slices " + std::to_string(last.sliceEnd) + ".." +
+        throw InputError("slices " + std::to_string(last.sliceEnd) + ".." +
                          std::to_string(slices - 1) + " of the job's " + std::to_string(slices) +
                          " are missing: the last part given, " + last.named() +
                          ", does not end the job");
     if (first.layerBegin != 0 || last.layerEnd != layers)
-        throw InputError("merge: the parts hold layers " + std::to_string(first.layerBegin) + ".." +
+        throw InputError("the parts hold layers " + std::to_string(first.layerBegin) + ".." +
                          std::to_string(last.layerEnd - 1) + " of the job's " +
                          std::to_string(layers) + "; the parts are inconsistent");
 
@@ -264,7 +264,7 @@ GcvfMergeResult mergeGcvf(const std::vector<std::string>& paths, const std::stri
 
     if (zip) {
         if (fs::is_directory(output))
-            throw InputError("merge: " + output + " is a folder; a .gcvf output must be a file");
+            throw InputError(output + " is a folder; a .gcvf output must be a file");
         AtomicOutput out(output);
         // The same archive as a single run writes (GcvfWriter): the layers in order, then
         // ConfigFile.xml and manifest.json.
@@ -283,7 +283,7 @@ GcvfMergeResult mergeGcvf(const std::vector<std::string>& paths, const std::stri
         const std::string dir =
             fs::path(output).has_filename() ? output : fs::path(output).parent_path().string();
         if (fs::exists(dir) && !fs::is_directory(dir))
-            throw InputError("merge: " + dir + " exists and is not a folder");
+            throw InputError(dir + " exists and is not a folder");
         AtomicOutput out(dir, /*directory=*/true);
         const fs::path tmp(out.tempPath());
         for (const auto& p : parts)

@@ -44,7 +44,7 @@ bool planAxis(int32_t n, double input, double target, double tolerance,
     }
     const int64_t out = std::max<int64_t>(1, std::llround(double(n) * input / target));
     if (out > int64_t(1) << 30)
-        throw UsageError("export: resampling to " + std::to_string(out) +
+        throw UsageError("resampling to " + std::to_string(out) +
                          " voxels on one axis is too large; check the voxel size");
     source.resize(size_t(out));
     for (int64_t k = 0; k < out; ++k)
@@ -83,22 +83,22 @@ std::string gcvfLayerFileName(int32_t n) { return "slice_" + std::to_string(n) +
 GcvfPlan planGcvf(const MaterialVolumeInfo& info, const GcvfOptions& o) {
     validateMaterialVolumeInfo(info, "export");
     if (o.dpiX < 1 || o.dpiX > 10000 || o.dpiY < 1 || o.dpiY > 10000)
-        throw UsageError("export: dpi must be 1..10000, not " + std::to_string(o.dpiX) + "," +
+        throw UsageError("dpi must be 1..10000, not " + std::to_string(o.dpiX) + "," +
                          std::to_string(o.dpiY));
     if (!(o.layerUm > 0 && o.layerUm <= 1000))
-        throw UsageError("export: the layer thickness must be in (0, 1000] µm");
+        throw UsageError("the layer thickness must be in (0, 1000] µm");
     if (!(o.matchTolerance >= 0 && o.matchTolerance <= 0.1))
-        throw UsageError("export: the voxel-size tolerance must be in [0, 0.1]");
+        throw UsageError("the voxel-size tolerance must be in [0, 0.1]");
     if (o.minSlices < 0 || o.minSlices > 1000000)
-        throw UsageError("export: the minimum slice count must be 0..1000000");
+        throw UsageError("the minimum slice count must be 0..1000000");
     if (o.maxMaterialsPerLayer < 1 || o.maxMaterialsPerLayer > 255)
-        throw UsageError("export: the material limit per layer must be 1..255");
+        throw UsageError("the material limit per layer must be 1..255");
     if (o.pngCompression < 0 || o.pngCompression > 9)
-        throw UsageError("export: the PNG compression level must be 0..9");
+        throw UsageError("the PNG compression level must be 0..9");
     for (const MaterialInfo& m : info.materials)
         if (m.rgba == o.background)
-            throw UsageError("export: material " + m.name + " has the background colour " +
-                             rgbaWords(o.background) + "; choose another --background");
+            throw UsageError("material " + m.name + " has the background colour " +
+                             rgbaWords(o.background) + "; another background colour is needed");
     GcvfPlan p;
     p.inputDims = info.dims;
     p.targetVoxel = {kMmPerInch / o.dpiX, kMmPerInch / o.dpiY, o.layerUm / 1000.0};
@@ -275,9 +275,9 @@ GcvfWriter::GcvfWriter(const std::string& path, const MaterialVolumeInfo& info,
     }
     s.plan = planGcvf(s.jobInfo, options);
     if (fs::is_directory(s.path) && options.zip)
-        throw InputError("export: " + s.path + " is a folder; a .gcvf output must be a file");
+        throw InputError(s.path + " is a folder; a .gcvf output must be a file");
     if (fs::exists(s.path) && !fs::is_directory(s.path) && !options.zip)
-        throw InputError("export: " + s.path + " exists and is not a folder");
+        throw InputError(s.path + " exists and is not a folder");
     s.table = detail::materialRgbaTable(info);
     s.table[0] = detail::packRgba(options.background.data());
     const int32_t D = info.dims.z;
@@ -514,7 +514,7 @@ void exportGcvf(const MaterialSliceReader& input, const std::string& output,
                 const GcvfOptions& options) {
     const MaterialVolumeInfo& info = input.info();
     if (input.zBegin() != 0 || input.zEnd() != info.dims.z)
-        throw InputError("export: the input holds slices " + std::to_string(input.zBegin()) +
+        throw InputError("the input holds slices " + std::to_string(input.zBegin()) +
                          ".." + std::to_string(input.zEnd() - 1) + " of 0.." +
                          std::to_string(info.dims.z - 1) + "; a printer job needs them all");
     GcvfWriter writer(output, info, options);

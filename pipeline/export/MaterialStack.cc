@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <mutex>
+#include <fmt/format.h>
 
 namespace metamer {
 
@@ -36,7 +37,20 @@ std::string materialSliceFileName(int32_t z) {
 }
 
 bool isMaterialVdbPath(const std::string& path) {
-    return path.size() >= 4 && path.compare(path.size() - 4, 4, ".vdb") == 0;
+    return path == "-" || (path.size() >= 4 && path.compare(path.size() - 4, 4, ".vdb") == 0);
+}
+
+MaterialVolumeInfo halftoneOutputInfo(const LayeredHalftoner& halftoner, const Printer& printer,
+                                      glm::ivec3 dims, glm::dvec3 voxelSize,
+                                      glm::dvec3 originMm) {
+    MaterialVolumeInfo info;
+    info.dims = dims;
+    info.voxelSize = voxelSize;
+    info.originMm = originMm;
+    for (const auto& m : printer.materials) info.materials.push_back({m.name, m.rgba});
+    info.metadata = halftoner.metadata();
+    info.metadata["printer"] = printer.toJson();
+    return info;
 }
 
 void validateMaterialVolumeInfo(const MaterialVolumeInfo& info, const std::string& what) {
@@ -246,13 +260,11 @@ private:
         if (c == 0) return 0;
         for (size_t i = 0; i < mColors.size(); ++i)
             if (mColors[i] == c) return uint8_t(i + 1);
-        char text[160];
-        std::snprintf(text, sizeof text,
-                      ": pixel (%zu, %zu) has colour (%u, %u, %u, %u), which is no material of "
-                      "the manifest and not empty (0, 0, 0, 0)",
-                      p % size_t(info.dims.x), p / size_t(info.dims.x), c & 255u,
-                      (c >> 8) & 255u, (c >> 16) & 255u, c >> 24);
-        throw InputError("read material slices: " + file + text);
+        throw InputError(fmt::format(
+            "read material slices: {}: pixel ({}, {}) has colour ({}, {}, {}, {}), which is no "
+            "material of the manifest and not empty (0, 0, 0, 0)",
+            file, p % size_t(info.dims.x), p / size_t(info.dims.x), c & 255u, (c >> 8) & 255u,
+            (c >> 16) & 255u, c >> 24));
     }
 
     fs::path mFolder;
@@ -359,7 +371,8 @@ struct MaterialSliceReader::Impl {
 
 MaterialSliceReader::MaterialSliceReader(const std::string& path)
     : mImpl(std::make_unique<Impl>()) {
-    if (!fs::exists(path)) throw InputError("read materials: " + path + " does not exist");
+    if (path != "-" && !fs::exists(path))
+        throw InputError("read materials: " + path + " does not exist");
     mImpl->source = isMaterialVdbPath(path) ? detail::openVdbSource(path)
                                             : detail::openStackSource(path);
 }

@@ -231,7 +231,7 @@ public:
         openvdb::MetaMap::Ptr meta;
         checkVdbFile(path);
         try {
-            openvdb::io::File file(path);
+            openvdb::io::File file(inputPath(path));
             file.open(/*delayLoad=*/false);
             meta = file.getMetadata();
             const auto format =

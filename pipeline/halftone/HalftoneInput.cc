@@ -3,6 +3,7 @@
 // at a time into planar buffers, so memory stays O(W·H) apart from a volume.vdb's own grids.
 #include <metamer/halftone/HalftoneInput.h>
 
+#include <metamer/core/AtomicOutput.h>
 #include <metamer/core/Error.h>
 #include <metamer/io/SurfaceVolume.h>
 #include <metamer/io/VdbFile.h>
@@ -17,6 +18,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <fmt/format.h>
 
 namespace metamer {
 
@@ -51,14 +53,14 @@ std::string vdbFormat(const std::string& path) {
     openvdb::initialize();
     checkVdbFile(path);
     try {
-        openvdb::io::File file(path);
+        openvdb::io::File file(inputPath(path));
         file.open(/*delayLoad=*/false);
         const auto meta = file.getMetadata();
         file.close();
         const auto format = meta->getMetadata<openvdb::StringMetadata>("metamer:format");
         return format ? format->value() : "";
     } catch (const openvdb::Exception& e) {
-        throw InputError("halftone: " + path + ": cannot read it as an OpenVDB file (OpenVDB: " +
+        throw InputError(path + ": cannot read it as an OpenVDB file (OpenVDB: " +
                          excerpt(e.what(), 300) + ")");
     }
 }
@@ -82,15 +84,17 @@ struct HalftoneInput::Impl {
     PlanarSlice planar[2];
 
     [[noreturn]] void fail(const std::string& what) const {
-        throw InputError("halftone: " + path + ": " + what);
+        throw InputError(path + ": " + what);
+    }
+    [[noreturn]] void failNoTones(const std::string& what) const {
+        throw MissingTonesError(path + ": " + what);
     }
 
     void openSurface() {
         kind = "surface";
         const SurfaceVolume v = readSurfaceVolume(path);
         if (!v.hasTone())
-            fail("the surface has no tone grids (tone_c … tone_gamma); run metamer separate on "
-                 "it first, or give objects raw \"cmykg\" tones in the scene");
+            failNoTones("the surface has no tone grids (tone_c … tone_gamma)");
         dims = v.dims;
         voxel = v.voxelSize;
         origin = v.originMm;
@@ -105,21 +109,20 @@ struct HalftoneInput::Impl {
                 const float t = p.tone[k][c];
                 if (t >= 0.0f && t <= 1.0f) continue;
                 const openvdb::Coord q = p.voxel[k];
-                char where[160];
-                std::snprintf(where, sizeof where, "surface voxel (%d, %d, %d) of object %d",
-                              q.x(), q.y(), q.z(), p.object[k]);
-                fail(std::string(where) +
-                     (t == -1.0f ? " has no tonal values (an object without \"cmykg\"); run "
-                                   "metamer separate on the surface first"
-                                 : " has " + std::string(toneNames()[c]) + " = " +
-                                       std::to_string(t) + ", outside [0, 1]"));
+                const std::string where = fmt::format("surface voxel ({}, {}, {}) of object {}",
+                                                      q.x(), q.y(), q.z(), p.object[k]);
+                if (t == -1.0f)
+                    failNoTones(std::string(where) +
+                                " has no tonal values (an object without \"cmykg\")");
+                fail(std::string(where) + " has " + std::string(toneNames()[c]) + " = " +
+                     std::to_string(t) + ", outside [0, 1]");
             }
     }
 
     void openVolume() {
         kind = "volume";
         try {
-            openvdb::io::File file(path);
+            openvdb::io::File file(inputPath(path));
             file.open(/*delayLoad=*/false);
             const auto meta = file.getMetadata();
             const auto d = meta->getMetadata<openvdb::Vec3IMetadata>("metamer:dims");
@@ -132,10 +135,9 @@ struct HalftoneInput::Impl {
             auto grid = [&](const char* name) {
                 if (!file.hasGrid(name)) {
                     const bool isTone = std::string(name).rfind("tone_", 0) == 0;
-                    fail(std::string("the volume has no '") + name + "' grid" +
-                         (isTone ? " (no tonal values: run metamer separate, then metamer "
-                                   "distance)"
-                                 : ""));
+                    const std::string what = std::string("the volume has no '") + name + "' grid";
+                    if (isTone) failNoTones(what + " (no tonal values)");
+                    fail(what);
                 }
                 return file.readGrid(name);
             };
@@ -179,10 +181,11 @@ struct HalftoneInput::Impl {
             for (const char* t : toneNames()) needed.push_back(t);
             for (const auto& n : needed)
                 if (std::find(channels.begin(), channels.end(), n) == channels.end())
-                    fail("manifest.json: the stack has no channel '" + n + "'" +
-                         (n.rfind("tone_", 0) == 0
-                              ? " (no tonal values: run metamer separate, then metamer distance)"
-                              : ""));
+                {
+                    const std::string what = "manifest.json: the stack has no channel '" + n + "'";
+                    if (n.rfind("tone_", 0) == 0) failNoTones(what + " (no tonal values)");
+                    fail(what);
+                }
         } catch (const nlohmann::json::exception& e) {
             fail(std::string("manifest.json: ") + excerpt(e.what(), 300));
         }
@@ -223,19 +226,19 @@ struct HalftoneInput::Impl {
         std::snprintf(name, sizeof name, "slice_%06d.exr", z);
         const std::string file = (fs::path(path) / name).string();
         auto in = OIIO::ImageInput::open(file);
-        if (!in) throw InputError("halftone: " + file + ": cannot open: " + OIIO::geterror());
+        if (!in) throw InputError(file + ": cannot open: " + OIIO::geterror());
         const OIIO::ImageSpec& spec = in->spec();
         if (spec.width != dims.x || spec.height != dims.y)
-            throw InputError("halftone: " + file + ": the slice is " + std::to_string(spec.width) +
+            throw InputError(file + ": the slice is " + std::to_string(spec.width) +
                              " × " + std::to_string(spec.height) + ", the manifest says " +
                              std::to_string(dims.x) + " × " + std::to_string(dims.y));
         auto channel = [&](const std::string& n, OIIO::TypeDesc type, void* data) {
             const auto it = std::find(spec.channelnames.begin(), spec.channelnames.end(), n);
             if (it == spec.channelnames.end())
-                throw InputError("halftone: " + file + ": no channel '" + n + "'");
+                throw InputError(file + ": no channel '" + n + "'");
             const int c = int(it - spec.channelnames.begin());
             if (!in->read_image(0, 0, c, c + 1, type, data))
-                throw InputError("halftone: " + file + ": " + in->geterror());
+                throw InputError(file + ": " + in->geterror());
         };
         channel("object", OIIO::TypeDesc::UINT32, s.object.data());
         channel("distance", OIIO::TypeDesc::FLOAT, s.distance.data());
@@ -245,21 +248,21 @@ struct HalftoneInput::Impl {
 
 HalftoneInput::HalftoneInput(const std::string& path, int32_t zBegin, int32_t zEnd)
     : mImpl(std::make_unique<Impl>()) {
-    Impl& I = *mImpl;
-    I.path = path;
-    I.zBegin = zBegin;
-    I.zEnd = zEnd;
+    Impl& impl = *mImpl;
+    impl.path = path;
+    impl.zBegin = zBegin;
+    impl.zEnd = zEnd;
     std::error_code ec;
-    if (fs::is_directory(path, ec)) {
-        I.openStack();
+    if (path != "-" && fs::is_directory(path, ec)) {
+        impl.openStack();
     } else {
-        if (!fs::exists(path, ec)) I.fail("no such file or folder");
+        if (path != "-" && !fs::exists(path, ec)) impl.fail("no such file or folder");
         const std::string format = vdbFormat(path);
-        if (format == "surface") I.openSurface();
-        else if (format == "volume") I.openVolume();
-        else I.fail("not a surface.vdb or volume.vdb (metamer:format is '" + format + "')");
+        if (format == "surface") impl.openSurface();
+        else if (format == "volume") impl.openVolume();
+        else impl.fail("not a surface.vdb or volume.vdb (metamer:format is '" + format + "')");
     }
-    for (auto& p : I.planar) p.resize(size_t(I.dims.x) * size_t(I.dims.y));
+    for (auto& p : impl.planar) p.resize(size_t(impl.dims.x) * size_t(impl.dims.y));
 }
 
 HalftoneInput::~HalftoneInput() = default;
@@ -270,17 +273,17 @@ glm::dvec3 HalftoneInput::voxelSize() const { return mImpl->voxel; }
 glm::dvec3 HalftoneInput::originMm() const { return mImpl->origin; }
 
 HalftoneSlice HalftoneInput::read(int32_t z, int slot) {
-    Impl& I = *mImpl;
-    if (I.stream) {
-        Slice& s = I.streamed[slot];
-        if (!I.stream->next(s) || s.z != z)
-            throw Error("halftone: slices of a surface must be read in order from " +
-                        std::to_string(I.zBegin));
-        return HalftoneSlice::fromStream(s, I.stream->payloads());
+    Impl& impl = *mImpl;
+    if (impl.stream) {
+        Slice& s = impl.streamed[slot];
+        if (!impl.stream->next(s) || s.z != z)
+            throw Error("slices of a surface must be read in order from " +
+                        std::to_string(impl.zBegin));
+        return HalftoneSlice::fromStream(s, impl.stream->payloads().tone);
     }
-    PlanarSlice& s = I.planar[slot];
-    if (I.kind == "volume") I.readVolumeSlice(z, s);
-    else I.readStackSlice(z, s);
+    PlanarSlice& s = impl.planar[slot];
+    if (impl.kind == "volume") impl.readVolumeSlice(z, s);
+    else impl.readStackSlice(z, s);
     return s.view(z);
 }
 

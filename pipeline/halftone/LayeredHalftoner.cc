@@ -266,14 +266,17 @@ struct Tap {
 
 } // namespace
 
-HalftoneSlice HalftoneSlice::fromStream(const Slice& slice, const PayloadTable& payloads) {
+HalftoneSlice HalftoneSlice::fromStream(const Slice& slice,
+                                        const std::vector<std::array<float, 5>>& tones,
+                                        uint64_t tableVersion) {
     HalftoneSlice s;
     s.z = slice.z;
     s.object = slice.object.data();
     s.distance = slice.distance.data();
     s.payload = slice.payload.data();
-    s.toneTable = payloads.tone.data();
-    s.toneTableSize = payloads.tone.size();
+    s.toneTable = tones.data();
+    s.toneTableSize = tones.size();
+    s.toneTableVersion = tableVersion;
     return s;
 }
 
@@ -288,10 +291,10 @@ std::array<float, 5> materialProbabilities(const std::array<float, 5>& tone) {
 struct LayeredHalftoner::Impl {
     HalftoneOptions opt;
     std::string printerName;
-    int32_t W, H, D;
-    size_t n;
-    double h;      // layer thickness, mm
-    int L;         // layers
+    int32_t width, height, depth;
+    size_t sliceVoxels;
+    double layerMm;      // layer thickness, mm
+    int layerCount;         // layers
     uint8_t index[5]; // C, M, Y, K, W material indices
     uint8_t clear;
     // Filter: in-slice taps relative to the traversal direction (dx is multiplied by it) and
@@ -348,7 +351,7 @@ struct LayeredHalftoner::Impl {
     /// u(x, y, z) < τ with u = uniformAtVoxel(x, y, z, seed) = k / 2^53, computed from the
     /// hash plane, as k < ⌈τ 2^53⌉ (threshold53): exact, and τ is computed once per γ.
     bool clearAt(int32_t x, int32_t y, int32_t z, uint64_t threshold) const {
-        const uint64_t v = mix64(hashPlane[size_t(y) * size_t(W) + size_t(x)] ^ uint32_t(z));
+        const uint64_t v = mix64(hashPlane[size_t(y) * size_t(width) + size_t(x)] ^ uint32_t(z));
         return (v >> 11) < threshold;
     }
     static uint64_t threshold53(double tau) {
@@ -363,17 +366,17 @@ struct LayeredHalftoner::Impl {
 
     void prepareMap(const HalftoneSlice& s, LayerMap& m) const {
         m.z = s.z;
-        m.layer.resize(n);
-        m.key.resize(n);
-        m.runs.resize(size_t(H));
-        m.first.resize(size_t(H) * size_t(L + 1));
-        m.objLo.resize(size_t(H));
-        m.objHi.resize(size_t(H));
+        m.layer.resize(sliceVoxels);
+        m.key.resize(sliceVoxels);
+        m.runs.resize(size_t(height));
+        m.first.resize(size_t(height) * size_t(layerCount + 1));
+        m.objLo.resize(size_t(height));
+        m.objHi.resize(size_t(height));
     }
 
     void buildMap(const HalftoneSlice& s, LayerMap& m) const {
         prepareMap(s, m);
-        tbb::parallel_for(tbb::blocked_range<int32_t>(0, H, 16),
+        tbb::parallel_for(tbb::blocked_range<int32_t>(0, height, 16),
                           [&](const tbb::blocked_range<int32_t>& rows) {
                               buildMapRows(s, m, rows.begin(), rows.end());
                           });
@@ -384,27 +387,27 @@ struct LayeredHalftoner::Impl {
     /// runs found by skipping 8 non-near voxels per step (the deep core of an object), then
     /// grouped by layer (a counting sort, stable in x).
     void buildMapRows(const HalftoneSlice& s, LayerMap& m, int32_t y0, int32_t y1) const {
-        const double invH = 1.0 / h, dNear = opt.nearDepthMm, maxLayer = double(L - 1);
+        const double invH = 1.0 / layerMm, dNear = opt.nearDepthMm, maxLayer = double(layerCount - 1);
         std::vector<Run> found;
-        std::vector<uint32_t> count(size_t(L) + 1);
+        std::vector<uint32_t> count(size_t(layerCount) + 1);
         for (int32_t y = y0; y < y1; ++y) {
-            const size_t row = size_t(y) * size_t(W);
+            const size_t row = size_t(y) * size_t(width);
             std::vector<Run>& runs = m.runs[size_t(y)];
-            uint32_t* first = m.first.data() + size_t(y) * size_t(L + 1);
+            uint32_t* first = m.first.data() + size_t(y) * size_t(layerCount + 1);
             runs.clear();
-            std::fill(first, first + L + 1, 0u);
+            std::fill(first, first + layerCount + 1, 0u);
             const int32_t* object = s.object + row;
             uint8_t* layer = m.layer.data() + row;
             uint32_t* key = m.key.data() + row;
             // Four IDs per test across the empty ends of the row.
-            int32_t lo = 0, hi = W - 1;
-            while (lo + 4 <= W &&
+            int32_t lo = 0, hi = width - 1;
+            while (lo + 4 <= width &&
                    (object[lo] | object[lo + 1] | object[lo + 2] | object[lo + 3]) == 0)
                 lo += 4;
-            while (lo < W && object[lo] == 0) ++lo;
-            if (lo == W) {
-                std::memset(layer, kNotNear, size_t(W));
-                std::memset(key, 0, size_t(W) * sizeof *key);
+            while (lo < width && object[lo] == 0) ++lo;
+            if (lo == width) {
+                std::memset(layer, kNotNear, size_t(width));
+                std::memset(key, 0, size_t(width) * sizeof *key);
                 m.objLo[size_t(y)] = std::numeric_limits<int32_t>::max();
                 m.objHi[size_t(y)] = -1;
                 continue;
@@ -414,12 +417,12 @@ struct LayeredHalftoner::Impl {
                 hi -= 4;
             while (object[hi] == 0) --hi;
             std::memset(layer, kNotNear, size_t(lo));
-            std::memset(layer + hi + 1, kNotNear, size_t(W - 1 - hi));
+            std::memset(layer + hi + 1, kNotNear, size_t(width - 1 - hi));
             std::memset(key, 0, size_t(lo) * sizeof *key);
-            std::memset(key + hi + 1, 0, size_t(W - 1 - hi) * sizeof *key);
+            std::memset(key + hi + 1, 0, size_t(width - 1 - hi) * sizeof *key);
             if (layerRow(object + lo, s.distance + row + size_t(lo), hi - lo + 1, invH, dNear,
                          maxLayer, layer + lo, key + lo) != 0)
-                throw InputError("halftone: slice " + std::to_string(s.z) +
+                throw InputError("slice " + std::to_string(s.z) +
                                  " has an object ID outside 1 … 16777215");
             found.clear();
             std::fill(count.begin(), count.end(), 0u);
@@ -430,9 +433,9 @@ struct LayeredHalftoner::Impl {
                 found.push_back({x0, x - 1, l});
                 ++count[l];
             }
-            for (int l = 0; l < L; ++l) first[l + 1] = first[l] + count[size_t(l)];
+            for (int l = 0; l < layerCount; ++l) first[l + 1] = first[l] + count[size_t(l)];
             runs.resize(found.size());
-            std::copy(first, first + L, count.begin()); // next free place per layer
+            std::copy(first, first + layerCount, count.begin()); // next free place per layer
             for (const Run& r : found) runs[count[r.layer]++] = r;
             m.objLo[size_t(y)] = lo;
             m.objHi[size_t(y)] = hi;
@@ -447,16 +450,16 @@ struct LayeredHalftoner::Impl {
                   int32_t y1, uint8_t* out) const {
         const double t = opt.threshold;
         bool good = true;
-        std::vector<uint64_t> rowThreshold(static_cast<size_t>(W));
+        std::vector<uint64_t> rowThreshold(static_cast<size_t>(width));
         for (int32_t y = y0; y < y1; ++y) {
-            const size_t row = size_t(y) * size_t(W);
+            const size_t row = size_t(y) * size_t(width);
             const int32_t lo = m.objLo[size_t(y)], hi = m.objHi[size_t(y)];
             if (lo > hi) {
-                std::memset(out + row, 0, size_t(W));
+                std::memset(out + row, 0, size_t(width));
                 continue;
             }
             std::memset(out + row, 0, size_t(lo));
-            std::memset(out + row + size_t(hi) + 1, 0, size_t(W - 1 - hi));
+            std::memset(out + row + size_t(hi) + 1, 0, size_t(width - 1 - hi));
             if constexpr (std::is_same_v<Tones, PayloadTones>) {
                 // γ was range-checked with the whole table (process()).
                 const size_t at = row + size_t(lo);
@@ -539,8 +542,8 @@ struct LayeredHalftoner::Impl {
         // process() makes errNext is all zero without a pass of its own.
         bool good = true;
         NearClear near;
-        for (int32_t y = 0; y < H; ++y) {
-            const uint32_t* first = m.first.data() + size_t(y) * size_t(L + 1) + l;
+        for (int32_t y = 0; y < height; ++y) {
+            const uint32_t* first = m.first.data() + size_t(y) * size_t(layerCount + 1) + l;
             if (first[0] == first[1]) continue;
             const Run* begin = m.runs[size_t(y)].data() + first[0];
             const Run* end = m.runs[size_t(y)].data() + first[1];
@@ -548,10 +551,10 @@ struct LayeredHalftoner::Impl {
             // and slices do not share a scan direction.
             const int dir = ((y + s.z + l) & 1) ? -1 : 1;
             // A run off the slice border needs no per-voxel border test.
-            const bool innerRow = y > 0 && y < H - 1;
+            const bool innerRow = y > 0 && y < height - 1;
             if (dir > 0) {
                 for (const Run* r = begin; r != end; ++r) {
-                    const bool inner = innerRow && r->x0 > 0 && r->x1 < W - 1;
+                    const bool inner = innerRow && r->x0 > 0 && r->x1 < width - 1;
                     for (int32_t x = r->x0, x1 = r->x1; x <= x1; ++x) {
                         prefetchTone(tones, y, x + kToneAhead);
                         good &= diffuseVoxel(x, y, dir, inner, s, m, tones, nm, near, out);
@@ -560,7 +563,7 @@ struct LayeredHalftoner::Impl {
             } else {
                 for (const Run* r = end; r != begin;) {
                     --r;
-                    const bool inner = innerRow && r->x0 > 0 && r->x1 < W - 1;
+                    const bool inner = innerRow && r->x0 > 0 && r->x1 < width - 1;
                     for (int32_t x = r->x1, x0 = r->x0; x >= x0; --x) {
                         prefetchTone(tones, y, x - kToneAhead);
                         good &= diffuseVoxel(x, y, dir, inner, s, m, tones, nm, near, out);
@@ -580,8 +583,8 @@ struct LayeredHalftoner::Impl {
         if constexpr (std::is_same_v<Tones, PayloadTones>) {
             // Without branches (conditional moves): the row ends and the voxels without a
             // payload come and go along the row. A clamped x or payload 0 is a harmless hint.
-            const int32_t xc = std::min(std::max(x, 0), W - 1);
-            const uint32_t p = tones.payload[size_t(y) * size_t(W) + size_t(xc)];
+            const int32_t xc = std::min(std::max(x, 0), width - 1);
+            const uint32_t p = tones.payload[size_t(y) * size_t(width) + size_t(xc)];
             __builtin_prefetch(&tones.table[p != kNoPayload ? p : 0u]);
         }
     }
@@ -597,7 +600,7 @@ struct LayeredHalftoner::Impl {
         const double t = opt.threshold;
         {
             {
-                const size_t i = size_t(y) * size_t(W) + size_t(x);
+                const size_t i = size_t(y) * size_t(width) + size_t(x);
                 const uint32_t key = m.key[i];
                 const std::array<float, 5> tone = tones.tone(i);
                 if (!Tones::kPrechecked)
@@ -647,7 +650,7 @@ struct LayeredHalftoner::Impl {
                 float totalIn = 0.0f, totalUp = 0.0f;
                 // Away from the slice border (almost every voxel) the taps need no bounds
                 // test: precomputed index offsets, in the same tap order as the border path.
-                const bool interior = innerRun || (x > 0 && x < W - 1 && y > 0 && y < H - 1);
+                const bool interior = innerRun || (x > 0 && x < width - 1 && y > 0 && y < height - 1);
                 if (interior) {
                     const ptrdiff_t* off = inOffset[dir > 0 ? 0 : 1];
                     for (int k = 0; k < 4; ++k) {
@@ -669,8 +672,8 @@ struct LayeredHalftoner::Impl {
                 } else {
                     for (const Tap& tap : inSlice) {
                         const int32_t xx = x + tap.dx * dir, yy = y + tap.dy;
-                        if (xx < 0 || xx >= W || yy >= H) continue;
-                        const size_t j = size_t(yy) * size_t(W) + size_t(xx);
+                        if (xx < 0 || xx >= width || yy >= height) continue;
+                        const size_t j = size_t(yy) * size_t(width) + size_t(xx);
                         if (m.key[j] != key) continue;
                         inTarget[nIn] = &errCur[4 * j];
                         inWeight[nIn++] = tap.weight;
@@ -679,8 +682,8 @@ struct LayeredHalftoner::Impl {
                     if (nm) {
                         for (const Tap& tap : nextSlice) {
                             const int32_t xx = x + tap.dx, yy = y + tap.dy;
-                            if (xx < 0 || xx >= W || yy < 0 || yy >= H) continue;
-                            const size_t j = size_t(yy) * size_t(W) + size_t(xx);
+                            if (xx < 0 || xx >= width || yy < 0 || yy >= height) continue;
+                            const size_t j = size_t(yy) * size_t(width) + size_t(xx);
                             if (nm->key[j] != key) continue;
                             upTarget[nUp] = &errNext[4 * j];
                             upWeight[nUp++] = tap.weight;
@@ -723,64 +726,64 @@ struct LayeredHalftoner::Impl {
     void run(const HalftoneSlice& s, const LayerMap& m, const Tones& tones,
              const HalftoneSlice* next, LayerMap* nextMap, uint8_t* out) {
         constexpr int32_t kRowsPerTask = 16;
-        const int blocks = int((H + kRowsPerTask - 1) / kRowsPerTask);
+        const int blocks = int((height + kRowsPerTask - 1) / kRowsPerTask);
         const int mapTasks = nextMap ? blocks : 0;
         if (nextMap) prepareMap(*next, *nextMap);
-        std::vector<char> ok(size_t(L + blocks), 1);
+        std::vector<char> ok(size_t(layerCount + blocks), 1);
         tbb::parallel_for(0, mapTasks + blocks, [&](int task) {
             const int block = task < mapTasks ? task : task - mapTasks;
-            const int32_t y0 = int32_t(block) * kRowsPerTask, y1 = std::min(H, y0 + kRowsPerTask);
+            const int32_t y0 = int32_t(block) * kRowsPerTask, y1 = std::min(height, y0 + kRowsPerTask);
             if (task < mapTasks)
                 buildMapRows(*next, *nextMap, y0, y1);
             else
-                ok[size_t(L + block)] = fillDeep(s, m, tones, y0, y1, out);
+                ok[size_t(layerCount + block)] = fillDeep(s, m, tones, y0, y1, out);
         });
         const LayerMap* nm = nextMap;
-        tbb::parallel_for(0, L, [&](int l) {
+        tbb::parallel_for(0, layerCount, [&](int l) {
             ok[size_t(l)] = diffuseLayer(l, s, m, tones, nm, out);
         });
         if (std::find(ok.begin(), ok.end(), 0) != ok.end())
-            throw InputError("halftone: slice " + std::to_string(s.z) +
+            throw InputError("slice " + std::to_string(s.z) +
                              " has a tonal value outside [0, 1] (−1 marks a surface voxel "
-                             "without tones: run metamer separate on the surface first)");
+                             "without tones, one that was not separated)");
     }
 };
 
 LayeredHalftoner::LayeredHalftoner(const HalftoneOptions& options, const Printer& printer,
                                    glm::ivec3 dims, glm::dvec3 voxelSize)
     : mImpl(std::make_unique<Impl>()) {
-    Impl& I = *mImpl;
-    I.opt = options;
-    I.printerName = printer.name;
+    Impl& impl = *mImpl;
+    impl.opt = options;
+    impl.printerName = printer.name;
     if (!(dims.x > 0 && dims.y > 0 && dims.z > 0))
-        throw UsageError("halftone: the volume has no voxels");
+        throw UsageError("the volume has no voxels");
     if (!(voxelSize.x > 0 && voxelSize.y > 0 && voxelSize.z > 0))
-        throw UsageError("halftone: the voxel size must be positive");
-    I.W = dims.x;
-    I.H = dims.y;
-    I.D = dims.z;
-    I.n = size_t(dims.x) * size_t(dims.y);
+        throw UsageError("the voxel size must be positive");
+    impl.width = dims.x;
+    impl.height = dims.y;
+    impl.depth = dims.z;
+    impl.sliceVoxels = size_t(dims.x) * size_t(dims.y);
     // A layer at least one voxel step thick in every direction has no holes under 6-neighbour
     // moves (ALGORITHMS §1).
-    I.h = std::max({voxelSize.x, voxelSize.y, voxelSize.z});
+    impl.layerMm = std::max({voxelSize.x, voxelSize.y, voxelSize.z});
     if (!(options.nearDepthMm > 0) || !std::isfinite(options.nearDepthMm))
-        throw UsageError("halftone: --near-depth must be a positive number of mm");
-    const double layers = std::ceil(options.nearDepthMm / I.h - 1e-9);
+        throw UsageError("the near depth must be a positive number of mm");
+    const double layers = std::ceil(options.nearDepthMm / impl.layerMm - 1e-9);
     if (layers > 254)
-        throw UsageError("halftone: --near-depth " + std::to_string(options.nearDepthMm) +
-                         " mm makes more than 254 layers of " + std::to_string(I.h) + " mm");
-    I.L = std::max(1, int(layers));
+        throw UsageError("a near depth of " + std::to_string(options.nearDepthMm) +
+                         " mm makes more than 254 layers of " + std::to_string(impl.layerMm) + " mm");
+    impl.layerCount = std::max(1, int(layers));
     if (!(options.threshold > 0 && options.threshold < 1))
-        throw UsageError("halftone: --threshold must lie strictly between 0 and 1");
-    if (options.restartSlices < 1) throw UsageError("halftone: restartSlices must be ≥ 1");
+        throw UsageError("the threshold must lie strictly between 0 and 1");
+    if (options.restartSlices < 1) throw UsageError("restartSlices must be ≥ 1");
     if (!(options.crossSliceShare >= 0 && options.crossSliceShare < 1))
-        throw UsageError("halftone: the cross-slice share must lie in [0, 1)");
+        throw UsageError("the cross-slice share must lie in [0, 1)");
     const MaterialRole roles[5] = {MaterialRole::Cyan, MaterialRole::Magenta,
                                    MaterialRole::Yellow, MaterialRole::Black, MaterialRole::White};
-    for (int k = 0; k < 5; ++k) I.index[k] = printer.materialIndex(roles[k]);
-    I.clear = printer.materialIndex(MaterialRole::Clear);
-    if (std::find(I.index, I.index + 5, 0) != I.index + 5 || I.clear == 0)
-        throw UsageError("halftone: printer '" + printer.name + "' lacks one of the roles cyan, "
+    for (int k = 0; k < 5; ++k) impl.index[k] = printer.materialIndex(roles[k]);
+    impl.clear = printer.materialIndex(MaterialRole::Clear);
+    if (std::find(impl.index, impl.index + 5, 0) != impl.index + 5 || impl.clear == 0)
+        throw UsageError("printer '" + printer.name + "' lacks one of the roles cyan, "
                          "magenta, yellow, black, white, clear");
 
     // Floyd–Steinberg in the slice (7 ahead; 3, 5, 1 on the next row, behind to ahead) and a
@@ -801,32 +804,32 @@ LayeredHalftoner::LayeredHalftoner(const HalftoneOptions& options, const Printer
             sumNext += binom(dx, dy) * scale(dx, dy, 1);
     const double beta = options.crossSliceShare;
     for (int k = 0; k < 4; ++k)
-        I.inSlice[size_t(k)] = {fs[k][0], fs[k][1],
+        impl.inSlice[size_t(k)] = {fs[k][0], fs[k][1],
                                 float(fs[k][2] * scale(fs[k][0], fs[k][1], 0) / sumIn)};
     int t = 0;
     for (int dy = -1; dy <= 1; ++dy)
         for (int dx = -1; dx <= 1; ++dx)
-            I.nextSlice[size_t(t++)] = {
+            impl.nextSlice[size_t(t++)] = {
                 dx, dy,
                 float(binom(dx, dy) * scale(dx, dy, 1) / sumNext)};
-    I.crossShare = float(beta);
+    impl.crossShare = float(beta);
     for (int k = 0; k < 4; ++k) {
-        const Tap& tap = I.inSlice[size_t(k)];
-        I.inOffset[0][k] = ptrdiff_t(tap.dy) * I.W + tap.dx;
-        I.inOffset[1][k] = ptrdiff_t(tap.dy) * I.W - tap.dx;
+        const Tap& tap = impl.inSlice[size_t(k)];
+        impl.inOffset[0][k] = ptrdiff_t(tap.dy) * impl.width + tap.dx;
+        impl.inOffset[1][k] = ptrdiff_t(tap.dy) * impl.width - tap.dx;
     }
     for (int k = 0; k < 9; ++k)
-        I.nextOffset[k] = ptrdiff_t(I.nextSlice[size_t(k)].dy) * I.W + I.nextSlice[size_t(k)].dx;
+        impl.nextOffset[k] = ptrdiff_t(impl.nextSlice[size_t(k)].dy) * impl.width + impl.nextSlice[size_t(k)].dx;
 
-    std::vector<uint64_t> prefix(size_t(I.W));
-    for (int32_t x = 0; x < I.W; ++x) prefix[size_t(x)] = mix64(mix64(options.seed) ^ uint32_t(x));
-    I.hashPlane.resize(I.n);
-    tbb::parallel_for(int32_t(0), I.H, [&](int32_t y) {
-        uint64_t* row = I.hashPlane.data() + size_t(y) * size_t(I.W);
-        for (int32_t x = 0; x < I.W; ++x) row[x] = mix64(prefix[size_t(x)] ^ uint32_t(y));
+    std::vector<uint64_t> prefix(size_t(impl.width));
+    for (int32_t x = 0; x < impl.width; ++x) prefix[size_t(x)] = mix64(mix64(options.seed) ^ uint32_t(x));
+    impl.hashPlane.resize(impl.sliceVoxels);
+    tbb::parallel_for(int32_t(0), impl.height, [&](int32_t y) {
+        uint64_t* row = impl.hashPlane.data() + size_t(y) * size_t(impl.width);
+        for (int32_t x = 0; x < impl.width; ++x) row[x] = mix64(prefix[size_t(x)] ^ uint32_t(y));
     });
-    I.errCur.assign(4 * I.n, 0.0f);
-    I.errNext.assign(4 * I.n, 0.0f);
+    impl.errCur.assign(4 * impl.sliceVoxels, 0.0f);
+    impl.errNext.assign(4 * impl.sliceVoxels, 0.0f);
 
 }
 
@@ -836,57 +839,57 @@ int32_t LayeredHalftoner::bandStart(int32_t z) const {
     return z - z % mImpl->opt.restartSlices;
 }
 
-double LayeredHalftoner::layerThicknessMm() const { return mImpl->h; }
-int LayeredHalftoner::layerCount() const { return mImpl->L; }
+double LayeredHalftoner::layerThicknessMm() const { return mImpl->layerMm; }
+int LayeredHalftoner::layerCount() const { return mImpl->layerCount; }
 
 void LayeredHalftoner::process(const HalftoneSlice& current, const HalftoneSlice* next,
                                uint8_t* material) {
-    Impl& I = *mImpl;
-    const int32_t z = current.z, R = I.opt.restartSlices;
-    if (z < 0 || z >= I.D) throw Error("halftone: slice " + std::to_string(z) + " is outside the volume");
+    Impl& impl = *mImpl;
+    const int32_t z = current.z, R = impl.opt.restartSlices;
+    if (z < 0 || z >= impl.depth) throw Error("slice " + std::to_string(z) + " is outside the volume");
     const bool restart = z % R == 0;
-    if (!restart && z != I.lastZ + 1)
-        throw Error("halftone: slice " + std::to_string(z) + " must follow slice " +
+    if (!restart && z != impl.lastZ + 1)
+        throw Error("slice " + std::to_string(z) + " must follow slice " +
                     std::to_string(z - 1) + " or start a band (a multiple of " +
                     std::to_string(R) + ")");
-    const bool wantNext = z + 1 < I.D && (z + 1) % R != 0;
+    const bool wantNext = z + 1 < impl.depth && (z + 1) % R != 0;
     if (wantNext && (!next || next->z != z + 1))
-        throw Error("halftone: slice " + std::to_string(z) + " needs slice " +
+        throw Error("slice " + std::to_string(z) + " needs slice " +
                     std::to_string(z + 1) + " as its next slice");
     for (const HalftoneSlice* s : {&current, wantNext ? next : nullptr}) {
         if (!s) continue;
         if (s->payload) {
             if (s->toneTableSize == 0 || !s->toneTable)
-                throw InputError("halftone: the surface has no tonal values (tone_c … "
-                                 "tone_gamma); run metamer separate first");
-            if (s->toneTable != I.checkedTable || s->toneTableSize != I.checkedSize ||
-                s->toneTableVersion != I.checkedVersion) {
+                throw MissingTonesError("the surface has no tonal values (tone_c … "
+                                        "tone_gamma)");
+            if (s->toneTable != impl.checkedTable || s->toneTableSize != impl.checkedSize ||
+                s->toneTableVersion != impl.checkedVersion) {
                 for (size_t k = 0; k < s->toneTableSize; ++k)
                     for (float v : s->toneTable[k])
                         if (!inUnit(v))
                             throw InputError(
-                                "halftone: surface voxel " + std::to_string(k) +
+                                "surface voxel " + std::to_string(k) +
                                 " has a tonal value " + std::to_string(v) +
                                 " outside [0, 1] (−1 marks one without tones: run metamer "
                                 "separate first)");
-                I.checkedTable = s->toneTable;
-                I.checkedSize = s->toneTableSize;
-                I.checkedVersion = s->toneTableVersion;
+                impl.checkedTable = s->toneTable;
+                impl.checkedSize = s->toneTableSize;
+                impl.checkedVersion = s->toneTableVersion;
             }
         } else if (std::find(s->tonePlanes.begin(), s->tonePlanes.end(), nullptr) !=
                    s->tonePlanes.end()) {
-            throw Error("halftone: slice " + std::to_string(s->z) + " has no tonal values");
+            throw Error("slice " + std::to_string(s->z) + " has no tonal values");
         }
     }
 
     // The layer map of this slice was built as the previous call's next slice, if any.
-    LayerMap* cur = &I.maps[0];
-    LayerMap* other = &I.maps[1];
-    if (I.maps[1].z == z) std::swap(cur, other);
-    if (cur->z != z || restart) I.buildMap(current, *cur);
+    LayerMap* cur = &impl.maps[0];
+    LayerMap* other = &impl.maps[1];
+    if (impl.maps[1].z == z) std::swap(cur, other);
+    if (cur->z != z || restart) impl.buildMap(current, *cur);
     if (restart) { // errNext too: a slice that threw skipped the swap below
-        std::fill(I.errCur.begin(), I.errCur.end(), 0.0f);
-        std::fill(I.errNext.begin(), I.errNext.end(), 0.0f);
+        std::fill(impl.errCur.begin(), impl.errCur.end(), 0.0f);
+        std::fill(impl.errNext.begin(), impl.errNext.end(), 0.0f);
     }
     LayerMap* nm = nullptr; // built by run(), alongside this slice's deep voxels
     if (wantNext)
@@ -895,29 +898,29 @@ void LayeredHalftoner::process(const HalftoneSlice& current, const HalftoneSlice
         other->z = std::numeric_limits<int32_t>::min();
 
     if (current.payload) {
-        I.preparePayloadThresholds(current.toneTable, current.toneTableSize,
+        impl.preparePayloadThresholds(current.toneTable, current.toneTableSize,
                                    current.toneTableVersion);
-        I.run(current, *cur, PayloadTones{current.payload, current.toneTable},
+        impl.run(current, *cur, PayloadTones{current.payload, current.toneTable},
               wantNext ? next : nullptr, nm, material);
     } else {
-        I.run(current, *cur, PlanarTones{current.tonePlanes}, wantNext ? next : nullptr, nm,
+        impl.run(current, *cur, PlanarTones{current.tonePlanes}, wantNext ? next : nullptr, nm,
               material);
     }
-    std::swap(I.errCur, I.errNext);
-    I.lastZ = z;
+    std::swap(impl.errCur, impl.errNext);
+    impl.lastZ = z;
 }
 
 nlohmann::json LayeredHalftoner::metadata() const {
-    const Impl& I = *mImpl;
+    const Impl& impl = *mImpl;
     return {{"halftoner", "layered vector error diffusion"},
-            {"near_depth_mm", I.opt.nearDepthMm},
-            {"threshold", I.opt.threshold},
-            {"seed", I.opt.seed},
-            {"restart_slices", I.opt.restartSlices},
-            {"cross_slice_share", I.opt.crossSliceShare},
-            {"layer_thickness_mm", I.h},
-            {"layers", I.L},
-            {"printer", I.printerName}};
+            {"near_depth_mm", impl.opt.nearDepthMm},
+            {"threshold", impl.opt.threshold},
+            {"seed", impl.opt.seed},
+            {"restart_slices", impl.opt.restartSlices},
+            {"cross_slice_share", impl.opt.crossSliceShare},
+            {"layer_thickness_mm", impl.layerMm},
+            {"layers", impl.layerCount},
+            {"printer", impl.printerName}};
 }
 
 } // namespace metamer

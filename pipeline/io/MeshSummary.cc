@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <cstring>
 #include <set>
+#include <fmt/format.h>
 
 namespace metamer {
 
@@ -67,26 +68,23 @@ std::string formatMeshSummary(const std::string& path, const std::vector<MeshBod
     std::string out = path + "\n";
     size_t triangles = 0, textured = 0;
     std::set<std::string> textures;
-    char buf[512];
     for (size_t i = 0; i < bodies.size(); ++i) {
         const MeshBodySummary& b = bodies[i];
         triangles += b.triangles;
         textured += b.texturedTriangles;
         textures.insert(b.textures.begin(), b.textures.end());
-        std::snprintf(buf, sizeof buf,
-                      "  body %zu '%s': %zu triangles, %zu vertices, %zu textures (%zu textured "
-                      "triangles), %zu colours%s, box (%.4g, %.4g, %.4g)..(%.4g, %.4g, %.4g)\n",
-                      i + 1, b.name.c_str(), b.triangles, b.vertices, b.textures.size(),
-                      b.texturedTriangles, b.distinctColors, b.translucent ? ", translucent" : "",
-                      b.bboxMin[0], b.bboxMin[1], b.bboxMin[2], b.bboxMax[0], b.bboxMax[1],
-                      b.bboxMax[2]);
-        out += buf;
+        out += fmt::format("  body {} '{}': {} triangles, {} vertices, {} textures ({} textured "
+                           "triangles), {} colours{}, box ({:.4g}, {:.4g}, {:.4g})..({:.4g}, "
+                           "{:.4g}, {:.4g})\n",
+                           i + 1, b.name, b.triangles, b.vertices, b.textures.size(),
+                           b.texturedTriangles, b.distinctColors,
+                           b.translucent ? ", translucent" : "", b.bboxMin[0], b.bboxMin[1],
+                           b.bboxMin[2], b.bboxMax[0], b.bboxMax[1], b.bboxMax[2]);
         for (const auto& t : b.textures)
             out += "    texture " + t + "\n";
     }
-    std::snprintf(buf, sizeof buf, "bodies: %zu\ntriangles: %zu (%zu textured)\ntextures: %zu\n",
-                  bodies.size(), triangles, textured, textures.size());
-    out += buf;
+    out += fmt::format("bodies: {}\ntriangles: {} ({} textured)\ntextures: {}\n",
+                       bodies.size(), triangles, textured, textures.size());
     return out;
 }
 

@@ -140,7 +140,7 @@ void writeSurfaceVolume(const std::string& path, const SurfaceVolume& volume,
     initVdb();
     if (volume.surfaceRgba)
         throw Error("write " + path + ": this surface volume keeps its RGBA outside the color "
-                    "and alpha grids (voxelized for metamer print) and cannot be written");
+                    "and alpha grids (voxelized for a print in one process) and cannot be written");
     openvdb::GridPtrVec grids{volume.object, volume.surface, volume.color, volume.alpha};
     for (const auto& g : volume.solids) grids.push_back(g);
     for (size_t c = 0; c < 5; ++c)
@@ -200,7 +200,7 @@ SurfaceVolume readSurfaceVolumeAs(const std::string& path, bool layoutOnly) {
     SurfaceVolume v;
     checkVdbFile(path);
     try {
-        openvdb::io::File file(path);
+        openvdb::io::File file(inputPath(path));
         file.open(/*delayLoad=*/false);
         const openvdb::MetaMap::Ptr meta = file.getMetadata();
         const auto format = meta->getMetadata<openvdb::StringMetadata>("metamer:format");
@@ -290,7 +290,7 @@ openvdb::GridBase::Ptr readSurfaceGrid(const std::string& path, const std::strin
     initVdb();
     checkVdbFile(path, /*forDelayedLoading=*/delayLoad);
     try {
-        openvdb::io::File file(path);
+        openvdb::io::File file(inputPath(path));
         file.setCopyMaxBytes(0); // map the file itself: a private copy would cost its size again
         file.open(delayLoad);
         if (!file.hasGrid(name))

@@ -1,3 +1,4 @@
+#include <metamer/core/AtomicOutput.h>
 #include <metamer/core/Error.h>
 #include <metamer/io/SurfaceVolume.h>
 #include <metamer/io/VdbFile.h>
@@ -523,10 +524,12 @@ public:
 
 } // namespace
 
-void checkVdbFile(const std::string& path, bool forDelayedLoading) {
+void checkVdbFile(const std::string& name, bool forDelayedLoading) {
+    // "-": standard input's spooled copy; messages keep the name given.
+    const std::string path = inputPath(name);
     struct stat st;
     if (::stat(path.c_str(), &st) != 0)
-        throw InputError("read " + path + ": " + std::strerror(errno));
+        throw InputError("read " + name + ": " + std::strerror(errno));
     using Key = std::tuple<std::string, off_t, long, long, bool>;
     static std::mutex sMutex;
     static std::set<Key> sChecked;
@@ -536,13 +539,13 @@ void checkVdbFile(const std::string& path, bool forDelayedLoading) {
         if (sChecked.count(key)) return;
     }
     std::ifstream in(path, std::ios::binary);
-    if (!in) throw InputError("read " + path + ": cannot open it: " + std::strerror(errno));
+    if (!in) throw InputError("read " + name + ": cannot open it: " + std::strerror(errno));
     try {
         scanFile(in, uint64_t(st.st_size), forDelayedLoading);
     } catch (const Damaged& d) {
-        throw InputError("read " + path + ": damaged or truncated VDB: " + d.what);
+        throw InputError("read " + name + ": damaged or truncated VDB: " + d.what);
     } catch (const openvdb::Exception& e) {
-        throw InputError("read " + path +
+        throw InputError("read " + name +
                          ": damaged or truncated VDB (OpenVDB: " + excerpt(e.what(), 200) + ")");
     }
     const std::lock_guard<std::mutex> lock(sMutex);

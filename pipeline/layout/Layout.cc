@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <numeric>
+#include <fmt/format.h>
 
 namespace metamer {
 
@@ -22,11 +23,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string mm(double v) {
-    char buf[64];
-    std::snprintf(buf, sizeof buf, "%.4g", v);
-    return buf;
-}
+std::string mm(double v) { return fmt::format("{:.4g}", v); }
 
 std::string inputName(const Scene& scene) {
     return scene.path.empty() ? scene.objects.front().mesh : scene.path;
@@ -94,15 +91,15 @@ std::vector<std::optional<glm::dvec2>> packFootprints(const std::vector<glm::dve
 }
 
 LayoutResult layoutScenes(const std::vector<Scene>& inputs, const LayoutSettings& settings) {
-    if (inputs.empty()) throw UsageError("layout: give at least one scene or mesh");
+    if (inputs.empty()) throw UsageError("give at least one scene or mesh");
     if (!(settings.plateWidth > 0 && settings.plateDepth > 0 &&
           std::isfinite(settings.plateWidth) && std::isfinite(settings.plateDepth)) ||
         (settings.plateHeight &&
          !(*settings.plateHeight > 0 && std::isfinite(*settings.plateHeight))))
-        throw UsageError("layout: the plate's sides must be positive numbers of mm");
+        throw UsageError("the plate's sides must be positive numbers of mm");
     if (!(settings.gap >= 0 && std::isfinite(settings.gap)))
-        throw UsageError("layout: the gap must be 0 or more mm");
-    if (settings.copies < 1) throw UsageError("layout: the number of copies must be at least 1");
+        throw UsageError("the gap must be 0 or more mm");
+    if (settings.copies < 1) throw UsageError("the number of copies must be at least 1");
 
     // Each input as it would print alone, and its bounding box in mm.
     struct Group {
@@ -119,7 +116,7 @@ LayoutResult layoutScenes(const std::vector<Scene>& inputs, const LayoutSettings
         const Scene& scene = inputs[i];
         if (scene.voxel) {
             if (voxel && *voxel != *scene.voxel)
-                throw InputError("layout: " + inputName(scene) + " and " + voxelFrom +
+                throw InputError(inputName(scene) + " and " + voxelFrom +
                                  " give different voxel sizes; one tray is printed with one "
                                  "(give them the same \"voxel\", or leave it out)");
             voxel = scene.voxel;
@@ -138,11 +135,11 @@ LayoutResult layoutScenes(const std::vector<Scene>& inputs, const LayoutSettings
         g.loaded.objects = {}; // only the box, scale and offset are needed from here on
         const glm::dvec3 e = g.hi - g.lo;
         if (e.x > settings.plateWidth || e.y > settings.plateDepth)
-            throw InputError("layout: " + inputName(scene) + ": its footprint, " + mm(e.x) + " × " +
+            throw InputError(inputName(scene) + ": its footprint, " + mm(e.x) + " × " +
                              mm(e.y) + " mm, is larger than the " + mm(settings.plateWidth) +
                              " × " + mm(settings.plateDepth) + " mm plate");
         if (settings.plateHeight && e.z > *settings.plateHeight)
-            throw InputError("layout: " + inputName(scene) + ": it is " + mm(e.z) +
+            throw InputError(inputName(scene) + ": it is " + mm(e.z) +
                              " mm tall, more than the plate's " + mm(*settings.plateHeight) +
                              " mm");
     }
@@ -161,10 +158,10 @@ LayoutResult layoutScenes(const std::vector<Scene>& inputs, const LayoutSettings
         size_t(std::count_if(at.begin(), at.end(), [](const auto& a) { return bool(a); }));
     if (fit < at.size())
         throw InputError(
-            "layout: only " + std::to_string(fit) + " of the " + std::to_string(at.size()) +
+            "only " + std::to_string(fit) + " of the " + std::to_string(at.size()) +
             " parts fit on the " + mm(settings.plateWidth) + " × " + mm(settings.plateDepth) +
             " mm plate with a " + mm(settings.gap) + " mm gap" +
-            (inputs.size() == 1 ? " (give --copies " + std::to_string(fit) + " or a larger plate)"
+            (inputs.size() == 1 ? " (" + std::to_string(fit) + " copies or a larger plate would fit)"
                                 : ""));
 
     result.tray.voxel = voxel;

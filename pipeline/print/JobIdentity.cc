@@ -39,7 +39,7 @@ std::string jobIdentity(const std::vector<std::string>& files,
     std::vector<char> buffer(size_t(1) << 20);
     for (const std::string& path : files) {
         std::ifstream in(path, std::ios::binary | std::ios::ate);
-        if (!in) throw InputError("print: cannot read " + path + " (hashing the job's inputs)");
+        if (!in) throw InputError("cannot read " + path + " (hashing the job's inputs)");
         add(std::to_string(uint64_t(in.tellg())) + ":");
         in.seekg(0);
         while (in) {
@@ -48,7 +48,7 @@ std::string jobIdentity(const std::vector<std::string>& files,
                           reinterpret_cast<const uint8_t*>(buffer.data()));
         }
         if (in.bad())
-            throw InputError("print: cannot read " + path + " (hashing the job's inputs)");
+            throw InputError("cannot read " + path + " (hashing the job's inputs)");
     }
     uint8_t digest[SHA256_DIGEST_SIZE];
     sha256_digest(&ctx, SHA256_DIGEST_SIZE, digest);

@@ -2,8 +2,9 @@
 //
 // Data flow per slice:
 //   stage 1 (serial, in order)   SliceStream::next        → ring slot z: object, distance, payload
-//   stage 2 (serial, in order)   LayeredHalftoner::process (slice z − 1, looking at slice z)
-//                                                         → a material buffer from the pool
+//   stage 2 (serial, in order)   HalftoneFeed::feed        (halftones slice z − 1, looking at
+//                                                          slice z) → a material buffer from
+//                                                          the pool
 //   stage 3 (parallel)           GcvfWriter::writeSlice    (resample, colour, PNG encode),
 //                                                           then the buffer goes back to the pool
 // The halftoner needs the next slice (its error may go there), so it runs one slice behind the
@@ -23,9 +24,11 @@
 #include <metamer/core/Progress.h>
 #include <metamer/core/RunReport.h>
 #include <metamer/export/MaterialStack.h>
+#include <metamer/halftone/HalftoneFeed.h>
 #include <metamer/io/TextureSampler.h>
 #include <metamer/slab/SliceStream.h>
 
+#include <fmt/format.h>
 #include <tbb/blocked_range.h>
 #include <tbb/concurrent_queue.h>
 #include <tbb/parallel_for.h>
@@ -80,20 +83,6 @@ VoxelizeSettings voxelizeSettings(const PrintSettings& settings) {
     // counts what the bands hold.
     s.memoryLimitBytes = UINT64_MAX;
     return s;
-}
-
-std::string bytesText(double b) {
-    char s[64];
-    if (b >= 1e9) std::snprintf(s, sizeof s, "%.2f GB", b / 1e9);
-    else std::snprintf(s, sizeof s, "%.0f MB", b / 1e6);
-    return s;
-}
-
-/// The material table of the output: the printer's materials in its order.
-std::vector<MaterialInfo> printerMaterials(const Printer& printer) {
-    std::vector<MaterialInfo> m;
-    for (const auto& p : printer.materials) m.push_back({p.name, p.rgba});
-    return m;
 }
 
 /// Tonal values per payload: raw tones the surface already carries (scene "cmykg") stay, every
@@ -207,56 +196,14 @@ void releaseGrids(SurfaceVolume& volume) {
 
 /// A voxel size `factor` times larger, as --voxel takes it.
 std::string voxelSuggestion(const glm::dvec3& voxel, double factor) {
-    char s[96];
-    std::snprintf(s, sizeof s, "%.3g,%.3g,%.3g", voxel.x * factor, voxel.y * factor,
-                  voxel.z * factor);
-    return s;
+    return fmt::format("{:.3g},{:.3g},{:.3g}", voxel.x * factor, voxel.y * factor,
+                       voxel.z * factor);
 }
 
-std::string formatShort(double v) {
-    char s[32];
-    std::snprintf(s, sizeof s, "%.4g", v);
-    return s;
-}
-
-MaterialVolumeInfo materialInfo(const Printer& printer, glm::ivec3 dims, glm::dvec3 voxel,
-                                glm::dvec3 origin, const nlohmann::json& metadata) {
-    MaterialVolumeInfo info;
-    info.dims = dims;
-    info.voxelSize = voxel;
-    info.originMm = origin;
-    info.materials = printerMaterials(printer);
-    info.metadata = metadata;
-    return info;
-}
-
-} // namespace
-
-std::string PrintPlan::summary() const {
-    char s[1024];
-    std::snprintf(s, sizeof s,
-                  "plan: %d × %d × %d voxels (%.3g in the bounding box), ~%.3g surface voxels\n"
-                  "      slices %d..%d of %d (computing from %d), %d printer layers of %d × %d\n"
-                  "      estimated %.0f s, peak memory %s, output %s\n",
-                  voxelize.dims.x, voxelize.dims.y, voxelize.dims.z, voxelize.boundingBoxVoxels,
-                  voxelize.estimatedSurfaceVoxels, zBegin, zEnd - 1, voxelize.dims.z,
-                  streamBegin, gcvf.layers, gcvf.width, gcvf.height, estimatedSeconds,
-                  bytesText(estimatedPeakBytes).c_str(), bytesText(estimatedOutputBytes).c_str());
-    return s;
-}
-
-PrintPlan planPrint(const std::vector<VoxelizeObject>& objects, const PrintSettings& settings) {
-    PrintPlan plan;
-    plan.voxelize = planVoxelization(objects, voxelizeSettings(settings));
-    const glm::ivec3 dims = plan.voxelize.dims;
-    if (settings.zBegin >= dims.z)
-        throw UsageError("--slices " + std::to_string(settings.zBegin) + ":…: the print has " +
-                         std::to_string(dims.z) + " slices (0.." + std::to_string(dims.z - 1) +
-                         ")");
-    plan.zBegin = settings.zBegin;
-    plan.zEnd = std::min(settings.zEnd, dims.z);
-    // Memory first: an impossible job is refused before anything of its size is made.
-    const double slice = double(dims.x) * dims.y;
+/// The peak memory of a print at settings' voxel, whose voxelization plan is `voxelize`.
+double peakBytes(const std::vector<VoxelizeObject>& objects, const PrintSettings& settings,
+                 const VoxelizePlan& voxelize) {
+    const double slice = double(voxelize.dims.x) * voxelize.dims.y;
     // The surface held at once: each object's share that one band's voxelization covers
     // and, for an object whose tones vary, its frontier (two surface voxels per column it
     // covers, at most) and what the frontier remembers between bands. The band's grids are
@@ -269,36 +216,84 @@ PrintPlan planPrint(const std::vector<VoxelizeObject>& objects, const PrintSetti
                                       settings.voxelize.voxelSize.z);
     double bandSurface = 0, frontierColumns = 0;
     for (size_t o = 0; o < objects.size(); ++o) {
-        const double s = plan.voxelize.objectSurfaceVoxels[o];
-        const auto [z0, z1] = plan.voxelize.objectSlices[o];
+        const double s = voxelize.objectSurfaceVoxels[o];
+        const auto [z0, z1] = voxelize.objectSlices[o];
         bandSurface += s * std::min(1.0, bandSpan / std::max(1.0, z1 - z0));
         if (toneKnown(objects[o])) continue;
-        frontierColumns += std::min({slice, plan.voxelize.objectColumns[o], s});
+        frontierColumns += std::min({slice, voxelize.objectColumns[o], s});
     }
-    plan.estimatedPeakBytes =
-        kProcessBytes + plan.voxelize.meshBytes + 64e6 +
-        (bandSurface + 2 * frontierColumns) *
-            (kVoxelizeBytesPerSurfaceVoxel + kBytesPerSurfaceVoxelAfterVoxelize +
-             kToneBytesPerSurfaceVoxel) +
-        frontierColumns * kFrontierBytesPerColumn +
-        slice * (kRing * kRingSliceBytesPerVoxel + kTokens * kMaterialBytesPerVoxel +
-                 kHalftonerBytesPerVoxel + kStreamBytesPerVoxel);
+    return kProcessBytes + voxelize.meshBytes + 64e6 +
+           (bandSurface + 2 * frontierColumns) *
+               (kVoxelizeBytesPerSurfaceVoxel + kBytesPerSurfaceVoxelAfterVoxelize +
+                kToneBytesPerSurfaceVoxel) +
+           frontierColumns * kFrontierBytesPerColumn +
+           slice * (kRing * kRingSliceBytesPerVoxel + kTokens * kMaterialBytesPerVoxel +
+                    kHalftonerBytesPerVoxel + kStreamBytesPerVoxel);
+}
+
+} // namespace
+
+std::string PrintPlan::summary() const {
+    return fmt::format(
+        "plan: {} × {} × {} voxels ({:.3g} in the bounding box), ~{:.3g} surface voxels\n"
+        "      slices {}..{} of {} (computing from {}), {} printer layers of {} × {}\n"
+        "      estimated {:.0f} s, peak memory {}, output {}\n",
+        voxelize.dims.x, voxelize.dims.y, voxelize.dims.z, voxelize.boundingBoxVoxels,
+        voxelize.estimatedSurfaceVoxels, zBegin, zEnd - 1, voxelize.dims.z, streamBegin,
+        gcvf.layers, gcvf.width, gcvf.height, estimatedSeconds, bytesText(estimatedPeakBytes),
+        bytesText(estimatedOutputBytes));
+}
+
+PrintPlan planPrint(const std::vector<VoxelizeObject>& objects, const PrintSettings& settings) {
+    PrintPlan plan;
+    plan.voxelize = planVoxelization(objects, voxelizeSettings(settings));
+    const glm::ivec3 dims = plan.voxelize.dims;
+    if (settings.zBegin >= dims.z)
+        throw UsageError("the slice range starts at slice " + std::to_string(settings.zBegin) +
+                         ", but the print has " + std::to_string(dims.z) + " slices (0.." +
+                         std::to_string(dims.z - 1) + ")");
+    plan.zBegin = settings.zBegin;
+    plan.zEnd = std::min(settings.zEnd, dims.z);
+    // Memory first: an impossible job is refused before anything of its size is made.
+    plan.estimatedPeakBytes = peakBytes(objects, settings, plan.voxelize);
     const uint64_t limit = settings.voxelize.memoryLimitBytes
                                ? settings.voxelize.memoryLimitBytes
                                : uint64_t(double(availableMemoryBytes()) * 0.8);
-    if (plan.estimatedPeakBytes > double(limit))
-        throw InputError("print: the job needs about " + bytesText(plan.estimatedPeakBytes) +
-                         " of memory but " + bytesText(double(limit)) +
-                         " is available; use a larger --voxel (about " +
-                         voxelSuggestion(settings.voxelize.voxelSize,
-                                         std::sqrt(plan.estimatedPeakBytes / double(limit)) * 1.1) +
-                         ") or a smaller --size");
+    if (plan.estimatedPeakBytes > double(limit)) {
+        // The voxel that would fit: the estimate at a larger voxel, grown until it fits (the
+        // fixed part does not shrink with the voxel, so no closed form holds).
+        const double fixed = kProcessBytes + plan.voxelize.meshBytes + 64e6;
+        std::string remedy = "; no voxel size fits: the process and the meshes alone need " +
+                             bytesText(fixed);
+        glm::dvec3 voxel(0.0);
+        if (fixed < 0.9 * double(limit)) {
+            double factor = std::sqrt((plan.estimatedPeakBytes - fixed) /
+                                      (0.9 * double(limit) - fixed));
+            for (int attempt = 0; attempt < 40; ++attempt, factor *= 1.1) {
+                PrintSettings larger = settings;
+                larger.voxelize.voxelSize = settings.voxelize.voxelSize * factor;
+                larger.voxelize.memoryLimitBytes = UINT64_MAX / 2;
+                if (peakBytes(objects, larger,
+                              planVoxelization(objects, voxelizeSettings(larger))) <=
+                    0.9 * double(limit)) {
+                    voxel = larger.voxelize.voxelSize;
+                    remedy = "; a voxel of about " + voxelSuggestion(voxel, 1.0) +
+                             " mm, or a smaller print, would fit";
+                    break;
+                }
+            }
+        }
+        throw MemoryLimitError("the job needs about " + bytesText(plan.estimatedPeakBytes) +
+                                   " of memory but " + bytesText(double(limit)) +
+                                   " is available" + remedy,
+                               voxel);
+    }
     LayeredHalftoner halftoner(settings.halftone, settings.printer, dims,
                                settings.voxelize.voxelSize);
     plan.streamBegin = halftoner.bandStart(plan.zBegin);
     const glm::ivec3 shard(dims.x, dims.y, plan.zEnd - plan.zBegin);
-    plan.gcvf = planGcvf(materialInfo(settings.printer, shard, settings.voxelize.voxelSize,
-                                      plan.voxelize.originMm, halftoner.metadata()),
+    plan.gcvf = planGcvf(halftoneOutputInfo(halftoner, settings.printer, shard,
+                                            settings.voxelize.voxelSize, plan.voxelize.originMm),
                          settings.gcvf);
     const double box = double(dims.x) * dims.y * (plan.zEnd - plan.streamBegin);
     const double cores = double(std::max(1u, std::thread::hardware_concurrency()));
@@ -312,6 +307,9 @@ PrintPlan planPrint(const std::vector<VoxelizeObject>& objects, const PrintSetti
         surface += plan.voxelize.objectSurfaceVoxels[o] *
                    std::clamp(inRange / std::max(1.0, z1 - z0), 0.0, 1.0);
     }
+    const double bandSpan =
+        kBandSlices + 2.0 * bandReach(distanceCap(settings.halftone.nearDepthMm),
+                                      settings.voxelize.voxelSize.z);
     surface *= bandSpan / kBandSlices;
     plan.estimatedSeconds = (surface * kSurfaceVoxelSeconds + box * kBoxVoxelSeconds) *
                             2.0 / std::min(cores, 8.0);
@@ -336,9 +334,9 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
                     [](const ObjectInfo& o) { return o.surfaceVoxels == 0; })) {
         std::string sources;
         for (const ObjectInfo& o : table) sources += (sources.empty() ? "" : ", ") + o.source;
-        throw InputError("print: nothing to print: no object (" + sources +
+        throw InputError("nothing to print: no object (" + sources +
                          ") encloses a voxel centre at this voxel size; a closed mesh with "
-                         "volume, a smaller --voxel or a larger --size is needed");
+                         "volume, a smaller voxel or a larger print is needed");
     }
     const glm::ivec3 dims = prelude->plan().dims;
     const glm::dvec3 voxelSize = settings.voxelize.voxelSize;
@@ -346,10 +344,10 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
     const size_t n = size_t(W) * size_t(H);
 
     LayeredHalftoner halftoner(settings.halftone, settings.printer, dims, voxelSize);
+    HalftoneFeed feed(halftoner, plan.zBegin, plan.zEnd, dims.z);
     const Separator separator(settings.profile);
     const double capMm = distanceCap(settings.halftone.nearDepthMm);
-    // The halftoner looks one slice ahead, so the stream runs one past the last slice.
-    const int32_t streamEnd = std::min(plan.zEnd + 1, dims.z);
+    const int32_t streamEnd = feed.end();
 
     // Every object is streamed in bands (docs/banded-stream.md). An object whose every surface
     // voxel has one tone known now needs its distances only within the cap, and its deep
@@ -432,9 +430,9 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
         for (size_t o = 0; o < objects.size(); ++o)
             if (include[o] && known[o] && table[o].surfaceVoxels > 0) {
                 if (tones.size() >= size_t(kNoPayload))
-                    throw InputError("print: slices " + std::to_string(b0) + ".." +
+                    throw InputError("slices " + std::to_string(b0) + ".." +
                                      std::to_string(b1 - 1) + " need more than 2^32 − 1 "
-                                     "payloads; use a larger --voxel");
+                                     "payloads; a larger voxel is needed");
                 cap[o + 1] = uint32_t(tones.size());
                 tones.push_back(*known[o]);
             }
@@ -446,13 +444,11 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
                " slices (voxelized " + std::to_string(reach) + " slices beyond each band), " +
                std::to_string(std::count(beyond.begin(), beyond.end(), 1)) +
                " of them with their nearest surface voxels beyond the band (their tones "
-               "vary); distances of the others exact up to " + formatShort(capMm) + " mm");
+               "vary); distances of the others exact up to " + fmt::format("{:.4g}", capMm) + " mm");
 
-    MaterialVolumeInfo info =
-        materialInfo(settings.printer, glm::ivec3(W, H, plan.zEnd - plan.zBegin),
-                     voxelSize,
-                     plan.voxelize.originMm + glm::dvec3(0.0, 0.0, plan.zBegin * voxelSize.z),
-                     halftoner.metadata());
+    const MaterialVolumeInfo info = halftoneOutputInfo(
+        halftoner, settings.printer, glm::ivec3(W, H, plan.zEnd - plan.zBegin), voxelSize,
+        plan.voxelize.originMm + glm::dvec3(0.0, 0.0, plan.zBegin * voxelSize.z));
     GcvfOptions gcvfOptions = settings.gcvf;
     gcvfOptions.commandLine = commandLine;
     gcvfOptions.job.inputSlices = dims.z;  // the writer places these slices' layers in the job
@@ -482,18 +478,8 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
         pool.push(b.get());
     }
     auto view = [&](int32_t z) {
-        const Slice& s = sliceOf(z);
         const SliceTones& t = ringTones[slotOf(z)];
-        const std::vector<ToneValues>& tones = *t.table;
-        HalftoneSlice h;
-        h.z = s.z;
-        h.object = s.object.data();
-        h.distance = s.distance.data();
-        h.payload = s.payload.data();
-        h.toneTable = tones.data();
-        h.toneTableSize = tones.size();
-        h.toneTableVersion = t.version;
-        return h;
+        return HalftoneSlice::fromStream(sliceOf(z), *t.table, t.version);
     };
 
     double distanceSeconds = 0, halftoneSeconds = 0;
@@ -514,7 +500,7 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
                     const Clock::time_point t0 = Clock::now();
                     Slice& slice = sliceOf(nextZ);
                     if (!bandStream->next(slice) || slice.z != nextZ)
-                        throw Error("print: the slice stream ended before slice " +
+                        throw Error("the slice stream ended before slice " +
                                     std::to_string(nextZ));
                     ringTones[slotOf(nextZ)] =
                         SliceTones{&bandBuffer->tones, uint64_t(bandIndex) + 1};
@@ -532,19 +518,14 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
             tbb::make_filter<int32_t, Material*>(
                 tbb::filter_mode::serial_in_order,
                 [&](int32_t z) -> Material* {
-                    // Slice z − 1 is halftoned now that slice z (its look-ahead) exists.
-                    const int32_t done = z - 1;
-                    if (done < plan.streamBegin || done >= plan.zEnd) return nullptr;
+                    // The feed halftones slice z − 1 now that slice z (its look-ahead) is
+                    // here; the flush token finishes it.
                     const Clock::time_point t0 = Clock::now();
                     Material* m = nullptr;
                     // Never empty: each live token holds at most one buffer.
-                    if (!pool.try_pop(m)) throw Error("print: no free material buffer");
-                    m->z = done >= plan.zBegin ? done : -1;
-                    const HalftoneSlice current = view(done);
-                    HalftoneSlice next;
-                    const bool hasNext = z < streamEnd;
-                    if (hasNext) next = view(z);
-                    halftoner.process(current, hasNext ? &next : nullptr, m->voxels.data());
+                    if (!pool.try_pop(m)) throw Error("no free material buffer");
+                    m->z = z < streamEnd ? feed.feed(view(z), m->voxels.data())
+                                         : feed.finish(m->voxels.data());
                     halftoneSeconds +=
                         std::chrono::duration<double>(Clock::now() - t0).count();
                     return m;

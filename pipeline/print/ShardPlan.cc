@@ -1,6 +1,9 @@
 // Shards for a scheduler: ranges at band multiples, planPrint per range, the sbatch script.
 #include <metamer/core/Error.h>
+#include <metamer/core/Memory.h>
 #include <metamer/print/ShardPlan.h>
+
+#include <fmt/format.h>
 
 #include <algorithm>
 #include <cmath>
@@ -10,29 +13,20 @@ namespace metamer {
 
 namespace {
 
-std::string bytes(double b) {
-    char s[64];
-    if (b >= 1e9)
-        std::snprintf(s, sizeof s, "%.2f GB", b / 1e9);
-    else
-        std::snprintf(s, sizeof s, "%.0f MB", std::max(1.0, std::ceil(b / 1e6)));
-    return s;
-}
-
 } // namespace
 
 std::vector<ShardPlan> planShards(const std::vector<VoxelizeObject>& objects,
                                   const PrintSettings& settings, int32_t shards) {
-    if (shards < 1) throw UsageError("--shards must be at least 1");
+    if (shards < 1) throw UsageError("a job has at least 1 shard");
     PrintSettings whole = settings;
     whole.zBegin = 0;
     whole.zEnd = INT32_MAX;
     const int32_t slices = planPrint(objects, whole).voxelize.dims.z;
     const int32_t band = settings.halftone.restartSlices;
-    if (band < 1) throw UsageError("print: the halftoner's restart band must be at least 1");
+    if (band < 1) throw UsageError("the halftoner's restart band must be at least 1");
     const int64_t bands = (int64_t(slices) + band - 1) / band;
     if (shards > bands)
-        throw UsageError("--shards " + std::to_string(shards) + ": the print has " +
+        throw UsageError(std::to_string(shards) + " shards: the print has " +
                          std::to_string(slices) + " slices, " + std::to_string(bands) +
                          " bands of " + std::to_string(band) +
                          " (the halftoner's restart band, where shards can start), so at most " +
@@ -48,7 +42,7 @@ std::vector<ShardPlan> planShards(const std::vector<VoxelizeObject>& objects,
         s.plan = planPrint(objects, part);
         // Independent: the shard computes from its own first slice, nothing of its neighbour.
         if (s.plan.streamBegin != s.zBegin)
-            throw Error("print: shard " + std::to_string(i) + " would start computing at slice " +
+            throw Error("shard " + std::to_string(i) + " would start computing at slice " +
                         std::to_string(s.plan.streamBegin) + ", not its first " +
                         std::to_string(s.zBegin));
         out.push_back(s);
@@ -57,28 +51,23 @@ std::vector<ShardPlan> planShards(const std::vector<VoxelizeObject>& objects,
 }
 
 std::string shardTable(const std::vector<ShardPlan>& shards) {
-    std::string s;
-    char line[256];
     const int32_t slices = shards.empty() ? 0 : shards.back().plan.voxelize.dims.z;
-    std::snprintf(line, sizeof line,
-                  "shards: %zu of %d slices, cut at the halftoner's restart bands\n"
-                  "  shard  slices         est. time  peak memory  output\n",
-                  shards.size(), slices);
-    s += line;
+    std::string s = fmt::format("shards: {} of {} slices, cut at the halftoner's restart bands\n"
+                                "  shard  slices         est. time  peak memory  output\n",
+                                shards.size(), slices);
     for (size_t i = 0; i < shards.size(); ++i) {
         const PrintPlan& p = shards[i].plan;
         const std::string range =
             std::to_string(shards[i].zBegin) + ":" + std::to_string(shards[i].zEnd);
-        std::snprintf(line, sizeof line, "  %-5zu  %-13s  %7.0f s  %11s  %s\n", i, range.c_str(),
-                      std::ceil(p.estimatedSeconds), bytes(p.estimatedPeakBytes).c_str(),
-                      bytes(p.estimatedOutputBytes).c_str());
-        s += line;
+        s += fmt::format("  {:<5}  {:<13}  {:7.0f} s  {:>11}  {}\n", i, range,
+                         std::ceil(p.estimatedSeconds), bytesText(p.estimatedPeakBytes),
+                         bytesText(p.estimatedOutputBytes));
     }
     return s;
 }
 
 std::string sbatchScript(const std::vector<ShardPlan>& shards, const SbatchJob& job) {
-    if (shards.empty()) throw UsageError("print: no shards to write an sbatch script for");
+    if (shards.empty()) throw UsageError("no shards to write an sbatch script for");
     double seconds = 0, peak = 0;
     for (const ShardPlan& s : shards) {
         seconds = std::max(seconds, s.plan.estimatedSeconds);

@@ -22,25 +22,25 @@ ProofView proofViewFromName(const std::string& name) {
     if (name == "side") return ProofView::Side;
     if (name == "top") return ProofView::Top;
     if (name == "iso") return ProofView::Iso;
-    throw UsageError("--view " + name + ": expected front, side, top or iso");
+    throw UsageError("unknown view '" + name + "': expected front, side, top or iso");
 }
 
 ProofLight proofLightFromName(const std::string& name) {
     if (name == "front") return ProofLight::Front;
     if (name == "back") return ProofLight::Back;
-    throw UsageError("--light " + name + ": expected front or back");
+    throw UsageError("unknown light '" + name + "': expected front or back");
 }
 
 void validateProofSettings(const ProofSettings& s) {
     if (s.width < 1 || s.height < 1 || s.width > 16384 || s.height > 16384 ||
         int64_t(s.width) * s.height > (int64_t(1) << 26))
-        throw UsageError("proof: the image must be 1..16384 pixels a side and at most 2^26 "
+        throw UsageError("the image must be 1..16384 pixels a side and at most 2^26 "
                          "pixels, not " +
                          std::to_string(s.width) + "x" + std::to_string(s.height));
     if (s.samplesPerPixel < 1 || s.samplesPerPixel > 65536)
-        throw UsageError("proof: samples per pixel must be 1..65536, not " +
+        throw UsageError("samples per pixel must be 1..65536, not " +
                          std::to_string(s.samplesPerPixel));
-    if (s.maxBounces < 1) throw UsageError("proof: at least one diffuse bounce is needed");
+    if (s.maxBounces < 1) throw UsageError("at least one diffuse bounce is needed");
 }
 
 namespace {
@@ -332,7 +332,7 @@ glm::dvec3 proofOfWhite(const ProofMedium& white, double refractiveIndex, double
 
 void makeRelative(ProofImage& image, const glm::dvec3& white) {
     if (!(white.x > 0 && white.y > 0 && white.z > 0))
-        throw Error("proof: the white to make the proof relative to has a channel <= 0");
+        throw Error("the white to make the proof relative to has a channel <= 0");
     for (size_t i = 0; i < image.linearRgb.size(); ++i)
         image.linearRgb[i] = float(double(image.linearRgb[i]) / white[i % 3]);
     const double y = proofcolor::linearSrgbToXyz(white).y;
@@ -384,12 +384,12 @@ OpticalVolume readOpticalVolume(const std::string& path, const Printer* given,
         const auto it = std::find_if(printer.materials.begin(), printer.materials.end(),
                                      [&](const PrinterMaterial& m) { return m.name == name; });
         if (it == printer.materials.end())
-            throw InputError("proof: " + path + ": material '" + name +
+            throw InputError(path + ": material '" + name +
                              "' is not in the printer description '" + printer.name +
-                             "' (give the printer it was made for with --printer)");
+                             "'; the input needs the printer it was made for");
         const int k = opticalIndex(it->role);
         if (k < 0)
-            throw InputError("proof: " + path + ": material '" + name +
+            throw InputError(path + ": material '" + name +
                              "' has no optical role (cyan, magenta, yellow, black, white or "
                              "clear) in the printer description '" +
                              printer.name + "'");
@@ -397,7 +397,7 @@ OpticalVolume readOpticalVolume(const std::string& path, const Printer* given,
     }
     const uint64_t count = uint64_t(info.dims.x) * uint64_t(info.dims.y) * uint64_t(info.dims.z);
     if (count > maxVoxels)
-        throw InputError("proof: " + path + ": " + std::to_string(count) +
+        throw InputError(path + ": " + std::to_string(count) +
                          " voxels; the proof holds the arrangement in memory, one byte a voxel, "
                          "and takes at most " +
                          std::to_string(maxVoxels));
@@ -433,10 +433,10 @@ void writeProofPng(const ProofImage& image, const std::string& path) {
     auto writer = OIIO::ImageOutput::create("png");
     OIIO::ImageSpec spec(image.width, image.height, 3, OIIO::TypeDesc::UINT8);
     if (!writer || !writer->open(out.tempPath(), spec))
-        throw Error("proof: cannot write " + path + ": " +
+        throw Error("cannot write " + path + ": " +
                     (writer ? writer->geterror() : OIIO::geterror()));
     if (!writer->write_image(OIIO::TypeDesc::UINT8, rgb.data()) || !writer->close())
-        throw Error("proof: cannot write " + path + ": " + writer->geterror());
+        throw Error("cannot write " + path + ": " + writer->geterror());
     out.commit();
 }
 

@@ -12,7 +12,7 @@ namespace metamer {
 ProofOptics proofOptics(const VirtualPrinterParams& printer, const ProofOpticsParams& params) {
     const double g = params.anisotropy;
     if (!(g > -1.0 && g < 1.0))
-        throw UsageError("proof: the phase function's anisotropy g must lie in (-1, 1), not " +
+        throw UsageError("the phase function's anisotropy g must lie in (-1, 1), not " +
                          std::to_string(g));
     ProofOptics o;
     o.printer = printer.name;

@@ -18,21 +18,21 @@ namespace metamer {
 
 void OpticalVolume::validate() const {
     if (dims.x <= 0 || dims.y <= 0 || dims.z <= 0)
-        throw UsageError("proof: the volume has no voxels");
+        throw UsageError("the volume has no voxels");
     if (!(voxelSize.x > 0 && voxelSize.y > 0 && voxelSize.z > 0))
-        throw UsageError("proof: voxel sizes must be > 0 mm");
+        throw UsageError("voxel sizes must be > 0 mm");
     const size_t n = size_t(dims.x) * size_t(dims.y) * size_t(dims.z);
     if (voxels.size() != n)
-        throw UsageError("proof: the volume holds " + std::to_string(voxels.size()) +
+        throw UsageError("the volume holds " + std::to_string(voxels.size()) +
                          " voxels, its size says " + std::to_string(n));
-    if (media.empty() || media.size() > 255) throw UsageError("proof: 1 to 255 media needed");
+    if (media.empty() || media.size() > 255) throw UsageError("1 to 255 media needed");
     for (const uint8_t m : voxels)
         if (m > media.size())
-            throw UsageError("proof: a voxel refers to medium " + std::to_string(m) + " of " +
+            throw UsageError("a voxel refers to medium " + std::to_string(m) + " of " +
                              std::to_string(media.size()));
     if (!(anisotropy > -1.0 && anisotropy < 1.0))
-        throw UsageError("proof: the anisotropy g must lie in (-1, 1)");
-    if (!(refractiveIndex >= 1.0)) throw UsageError("proof: the refractive index must be >= 1");
+        throw UsageError("the anisotropy g must lie in (-1, 1)");
+    if (!(refractiveIndex >= 1.0)) throw UsageError("the refractive index must be >= 1");
 }
 
 PathRng::PathRng(uint64_t seed, uint64_t stream, uint64_t index)

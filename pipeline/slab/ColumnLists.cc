@@ -121,7 +121,7 @@ void buildWith(const glm::ivec3& dims, const openvdb::BoolTree& surface, Owners&
         for (auto v = leaf->cbeginValueOn(); v; ++v) {
             const openvdb::Coord c = v.getCoord();
             if (c.x() < 0 || c.y() < 0 || c.z() < 0 || c.x() >= W || c.y() >= H || c.z() >= D)
-                throw InputError("distance: surface voxel " + coordText(c) +
+                throw InputError("surface voxel " + coordText(c) +
                                  " lies outside the print's " + std::to_string(W) + " × " +
                                  std::to_string(H) + " × " + std::to_string(D) + " bounding box");
         }
@@ -153,7 +153,7 @@ void buildWith(const glm::ivec3& dims, const openvdb::BoolTree& surface, Owners&
     std::partial_sum(planeBase.begin(), planeBase.end(), planeBase.begin());
     const uint64_t N = planeBase.back();
     if (N >= uint64_t(kNoPayload))
-        throw InputError("distance: the surface has " + std::to_string(N) +
+        throw InputError("the surface has " + std::to_string(N) +
                          " voxels, more than the 2^32 − 1 a payload index holds; use a larger "
                          "voxel or split the print");
 
@@ -168,7 +168,7 @@ void buildWith(const glm::ivec3& dims, const openvdb::BoolTree& surface, Owners&
         int32_t id = 0;
         const bool on = owners.at(leaf, c, id);
         if (!on || id <= 0 || size_t(id) >= slotOfId.size() || slotOfId[size_t(id)] < 0)
-            throw InputError("distance: surface voxel " + coordText(c) +
+            throw InputError("surface voxel " + coordText(c) +
                              (on && id != 0 ? " belongs to object " + std::to_string(id) +
                                                   ", which the object table lacks"
                                             : " is not owned by any object"));

@@ -356,7 +356,7 @@ void SliceStream::Impl::advancePlanes(Worker& w, int32_t zs) {
             const int32_t id = ownerEvents.value(e);
             const uint32_t c = ownerEvents.column(e);
             if (id < 0 || size_t(id) >= slotOfId.size() || (id != 0 && slotOfId[size_t(id)] < 0))
-                throw InputError("distance: voxel (" + std::to_string(c % uint32_t(width)) + ", " +
+                throw InputError("voxel (" + std::to_string(c % uint32_t(width)) + ", " +
                                  std::to_string(c / uint32_t(width)) + ", " + std::to_string(z) +
                                  ") has object ID " + std::to_string(id) +
                                  ", which the file's object table lacks");
@@ -766,23 +766,23 @@ void SliceStream::Impl::sharedTrack(Worker& w, size_t slot, int32_t zs, Slice& o
 void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& options,
                               const GridSource& source) {
     if (!v.object || !v.surface || !v.color || !v.alpha)
-        throw InputError("distance: the surface volume lacks one of its object, surface, color "
+        throw InputError("the surface volume lacks one of its object, surface, color "
                          "and alpha grids");
     if (v.ownerRuns && (v.ownerRuns->width != v.dims.x ||
                         v.ownerRuns->columnStart.size() !=
                             size_t(v.dims.x) * size_t(std::max(v.dims.y, 0)) + 1))
-        throw Error("distance: the owner runs do not match the volume's columns");
+        throw Error("the owner runs do not match the volume's columns");
     const glm::ivec3 dims = v.dims;
     if (dims.x <= 0 || dims.y <= 0 || dims.z <= 0)
-        throw InputError("distance: the surface volume's dimensions " + std::to_string(dims.x) +
+        throw InputError("the surface volume's dimensions " + std::to_string(dims.x) +
                          " × " + std::to_string(dims.y) + " × " + std::to_string(dims.z) +
                          " are not positive");
     if (!(v.voxelSize.x > 0 && v.voxelSize.y > 0 && v.voxelSize.z > 0) ||
         !std::isfinite(v.voxelSize.x + v.voxelSize.y + v.voxelSize.z))
-        throw InputError("distance: the voxel size must be positive and finite");
+        throw InputError("the voxel size must be positive and finite");
     if (options.zBegin < 0 || options.zBegin >= std::min(options.zEnd, dims.z))
         throw InputError(
-            "distance: slice range " + std::to_string(options.zBegin) + ":" +
+            "slice range " + std::to_string(options.zBegin) + ":" +
             (options.zEnd == INT32_MAX ? std::string() : std::to_string(options.zEnd)) +
             " selects no slice of the print's 0:" + std::to_string(dims.z));
     width = dims.x;
@@ -807,7 +807,7 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
     int32_t maxId = 0;
     for (const ObjectInfo& o : v.objects) {
         if (o.id <= 0 || o.id > (1 << 24))
-            throw InputError("distance: object ID " + std::to_string(o.id) + " (" + o.name +
+            throw InputError("object ID " + std::to_string(o.id) + " (" + o.name +
                              ") is outside 1.." + std::to_string(1 << 24));
         maxId = std::max(maxId, o.id);
     }
@@ -815,7 +815,7 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
     std::vector<openvdb::BoolGrid::Ptr> solidOf;
     for (const ObjectInfo& o : v.objects) {
         if (slotOfId[size_t(o.id)] >= 0)
-            throw InputError("distance: object ID " + std::to_string(o.id) +
+            throw InputError("object ID " + std::to_string(o.id) +
                              " appears twice in the object table");
         slotOfId[size_t(o.id)] = int32_t(tracks.size());
         Track t;
@@ -827,7 +827,7 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
             for (const auto& g : v.solids)
                 if (g && g->getName() == name) solid = g;
             if (!solid)
-                throw InputError("distance: object " + std::to_string(o.id) + " (" + o.name +
+                throw InputError("object " + std::to_string(o.id) + " (" + o.name +
                                  ") should have a " + name + " grid, but the volume lacks it");
             t.hasSolid = true;
         }
@@ -969,7 +969,7 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
                 t.rowStart[size_t(y) + 1] += t.rowStart[size_t(y)];
 
     if (payloads.size() >= uint64_t(kNoPayload))
-        throw InputError("distance: " + std::to_string(payloads.size()) +
+        throw InputError(std::to_string(payloads.size()) +
                          " surface voxels exceed the payload index range");
 
     // The workers: a second one only where there is a second thread and a second slice.
@@ -1094,15 +1094,15 @@ void SliceStream::Impl::compute(Worker& w, int32_t zs, Slice& out) {
 // What computing `ahead` throws is kept until that slice is asked for.
 void SliceStream::setDistanceCap(double capMm, const std::vector<uint32_t>& capPayloadOfId) {
     Impl& m = *mImpl;
-    if (m.started) throw Error("distance: the cap is set after the first slice");
-    if (!(capMm > 0)) throw UsageError("distance: the cap must be positive");
+    if (m.started) throw Error("the cap is set after the first slice");
+    if (!(capMm > 0)) throw UsageError("the cap must be positive");
     m.capMm = capMm;
     for (Track& t : m.tracks) {
         t.capPayload = size_t(t.id) < capPayloadOfId.size() ? capPayloadOfId[size_t(t.id)]
                                                             : kNoPayload;
         if (t.capPayload == kNoPayload) continue;
         if (t.capPayload < m.payloads.size() && m.payloads.object[t.capPayload] != t.id)
-            throw Error("distance: cap payload " + std::to_string(t.capPayload) +
+            throw Error("cap payload " + std::to_string(t.capPayload) +
                         " is not a surface voxel of object " + std::to_string(t.id));
     }
     for (const auto& w : m.workers) {

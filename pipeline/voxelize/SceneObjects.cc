@@ -161,7 +161,7 @@ LoadedScene loadScene(const Scene& scene, const SceneOverrides& overrides) {
             }
         const glm::dvec3 e = hi - lo;
         const double longest = std::max({e.x, e.y, e.z});
-        if (!(longest > 0)) throw InputError("the scene has no extent to scale to --size");
+        if (!(longest > 0)) throw InputError("the scene has no extent to scale to a size");
         const double f = sizeMm / longest;
         for (auto& o : out.objects)
             for (auto& v : o.mesh.positions) v = lo + (v - lo) * f;

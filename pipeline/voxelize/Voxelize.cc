@@ -15,6 +15,7 @@
 
 #include <glm/common.hpp>
 #include <glm/geometric.hpp>
+#include <fmt/format.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 
@@ -252,21 +253,14 @@ double boxVolume(const MeshPart& mesh) {
     return e.x * e.y * e.z;
 }
 
-std::string formatBytes(double bytes) {
-    char buf[64];
-    if (bytes >= 1e9) std::snprintf(buf, sizeof buf, "%.1f GB", bytes / 1e9);
-    else std::snprintf(buf, sizeof buf, "%.0f MB", bytes / 1e6);
-    return buf;
-}
-
 } // namespace
 
 VoxelizePlan planVoxelization(const std::vector<VoxelizeObject>& objects,
                               const VoxelizeSettings& settings) {
     const glm::dvec3 v = settings.voxelSize;
     if (!(v.x > 0 && v.y > 0 && v.z > 0) || !std::isfinite(v.x + v.y + v.z))
-        throw InputError("voxelize: the voxel size must be positive and finite");
-    if (objects.empty()) throw InputError("voxelize: nothing to voxelize (no objects)");
+        throw InputError("the voxel size must be positive and finite");
+    if (objects.empty()) throw InputError("nothing to voxelize (no objects)");
     glm::dvec3 lo(1e300), hi(-1e300);
     double surfaceEstimate = 0, meshBytes = 0;
     std::vector<double> objectSurface;
@@ -310,9 +304,9 @@ VoxelizePlan planVoxelization(const std::vector<VoxelizeObject>& objects,
     for (int a = 0; a < 3; ++a) {
         const double n = std::max(1.0, std::ceil(extent[a] - 1e-9));
         if (n > double(1 << 28))
-            throw InputError("voxelize: the print is " + std::to_string(hi[a] - lo[a]) +
-                             " mm along " + "xyz"[a] + ", more than 2^28 voxels; use a larger "
-                             "voxel or check --scale / --size");
+            throw InputError("the print is " + std::to_string(hi[a] - lo[a]) +
+                             " mm along " + "xyz"[a] + ", more than 2^28 voxels; a larger "
+                             "voxel, scale or size is needed");
         plan.dims[a] = int(n);
     }
     plan.boundingBoxVoxels = double(plan.dims.x) * plan.dims.y * plan.dims.z;
@@ -326,14 +320,22 @@ VoxelizePlan planVoxelization(const std::vector<VoxelizeObject>& objects,
                              ? double(settings.memoryLimitBytes)
                              : 0.8 * double(availableMemoryBytes());
     if (plan.estimatedBytes > limit) {
-        const double factor = std::sqrt(plan.estimatedBytes / limit) * 1.1;
-        char size[128];
-        std::snprintf(size, sizeof size, "%.4g,%.4g,%.4g", v.x * factor, v.y * factor,
-                      v.z * factor);
-        throw InputError("voxelize: the print needs about " + formatBytes(plan.estimatedBytes) +
-                         " (" + std::to_string(uint64_t(surfaceEstimate)) +
-                         " surface voxels), more than the " + formatBytes(limit) +
-                         " available; a voxel of about --voxel " + size + " would fit");
+        // The surface voxels fall with the square of the voxel's size; the rest does not.
+        const double fixed = meshBytes + 64e6;
+        std::string remedy = "; no voxel size fits: the meshes alone need " + bytesText(fixed);
+        glm::dvec3 voxel(0.0);
+        if (fixed < 0.9 * limit) {
+            const double factor =
+                std::sqrt((plan.estimatedBytes - fixed) / (0.9 * limit - fixed)) * 1.1;
+            voxel = v * factor;
+            remedy = fmt::format("; a voxel of about {:.4g},{:.4g},{:.4g} mm would fit", voxel.x,
+                                 voxel.y, voxel.z);
+        }
+        throw MemoryLimitError("the print needs about " + bytesText(plan.estimatedBytes) +
+                                   " (" + std::to_string(uint64_t(surfaceEstimate)) +
+                                   " surface voxels), more than the " + bytesText(limit) +
+                                   " available" + remedy,
+                               voxel);
     }
     return plan;
 }
@@ -378,13 +380,13 @@ struct ColumnWalk {
     Runs covered, next, owned, interior;
 
     template <typename Visit>
-    void operator()(const VoxelizePrelude::Impl& P, size_t b, int32_t i, int32_t j,
+    void operator()(const VoxelizePrelude::Impl& prepared, size_t b, int32_t i, int32_t j,
                     Visit&& visit) {
-        const auto [first, last] = P.objectsOf(b);
+        const auto [first, last] = prepared.objectsOf(b);
         covered.clear();
         for (const uint32_t* it = first; it != last; ++it) {
             const size_t o = *it;
-            const RunSpan s = P.columnRuns(o, i, j);
+            const RunSpan s = prepared.columnRuns(o, i, j);
             if (s.empty()) continue;
             subtract(s, covered, owned);
             bool ready = false;
@@ -393,7 +395,7 @@ struct ColumnWalk {
                     erodeZ(s, interior);
                     const int32_t di[4] = {-1, 1, 0, 0}, dj[4] = {0, 0, -1, 1};
                     for (int n4 = 0; n4 < 4 && !interior.empty(); ++n4) {
-                        intersect(interior, P.columnRuns(o, i + di[n4], j + dj[n4]), next);
+                        intersect(interior, prepared.columnRuns(o, i + di[n4], j + dj[n4]), next);
                         interior.swap(next);
                     }
                     ready = true;
@@ -454,16 +456,16 @@ std::unique_ptr<VoxelizePrelude> prepareVoxelization(std::vector<VoxelizeObject>
                                                      const VoxelizeSettings& settings,
                                                      TextureSampler& textures) {
     auto prelude = std::make_unique<VoxelizePrelude>();
-    VoxelizePrelude::Impl& P = *prelude->mImpl;
-    P.objects = &objects;
-    P.settings = settings;
-    P.plan = planVoxelization(objects, settings);
-    const VoxelizePlan& plan = P.plan;
-    P.grid = PrintGrid{plan.originMm, settings.voxelSize, plan.dims};
-    const PrintGrid& grid = P.grid;
+    VoxelizePrelude::Impl& prepared = *prelude->mImpl;
+    prepared.objects = &objects;
+    prepared.settings = settings;
+    prepared.plan = planVoxelization(objects, settings);
+    const VoxelizePlan& plan = prepared.plan;
+    prepared.grid = PrintGrid{plan.originMm, settings.voxelSize, plan.dims};
+    const PrintGrid& grid = prepared.grid;
     const size_t n = objects.size();
-    P.ctx.resize(n);
-    std::vector<ObjectContext>& ctx = P.ctx;
+    prepared.ctx.resize(n);
+    std::vector<ObjectContext>& ctx = prepared.ctx;
 
     {
         StageTimer timer("repair");
@@ -514,9 +516,9 @@ std::unique_ptr<VoxelizePrelude> prepareVoxelization(std::vector<VoxelizeObject>
         return volume[a] < volume[b];
     });
 
-    std::vector<uint64_t>& blocks = P.blocks;
-    std::vector<uint32_t>& blockStart = P.blockStart;
-    std::vector<uint32_t>& blockObjects = P.blockObjects;
+    std::vector<uint64_t>& blocks = prepared.blocks;
+    std::vector<uint32_t>& blockStart = prepared.blockStart;
+    std::vector<uint32_t>& blockObjects = prepared.blockObjects;
     {
         std::vector<uint32_t> rank(n);
         for (size_t r = 0; r < n; ++r) rank[order[r]] = uint32_t(r);
@@ -565,16 +567,16 @@ std::unique_ptr<VoxelizePrelude> prepareVoxelization(std::vector<VoxelizeObject>
             c.ownedZ.assign(n, {INT32_MAX, INT32_MIN});
             return c;
         });
-        P.blockZ.assign(blocks.size(), {INT32_MAX, INT32_MIN});
+        prepared.blockZ.assign(blocks.size(), {INT32_MAX, INT32_MIN});
         tbb::parallel_for(size_t(0), blocks.size(), [&](size_t b) {
             Counts& counts = local.local();
             ColumnWalk walk;
             Runs common, rest, boundary;
             const int32_t bi = int32_t(blocks[b] & 0xffffffffu), bj = int32_t(blocks[b] >> 32);
-            std::pair<int32_t, int32_t>& span = P.blockZ[b];
+            std::pair<int32_t, int32_t>& span = prepared.blockZ[b];
             for (int c = 0; c < kLeaf * kLeaf; ++c) {
                 const int32_t i = bi * kLeaf + (c >> 3), j = bj * kLeaf + (c & 7);
-                walk(P, b, i, j, [&](size_t o, RunSpan s, const Runs& covered, const Runs& owned,
+                walk(prepared, b, i, j, [&](size_t o, RunSpan s, const Runs& covered, const Runs& owned,
                                      auto&& interior) {
                     span.first = std::min(span.first, s.begin()->k0);
                     span.second = std::max(span.second, (s.end() - 1)->k1);
@@ -597,10 +599,10 @@ std::unique_ptr<VoxelizePrelude> prepareVoxelization(std::vector<VoxelizeObject>
                 });
             }
         });
-        P.info.resize(n);
-        P.ownedZ.assign(n, {INT32_MAX, INT32_MIN});
+        prepared.info.resize(n);
+        prepared.ownedZ.assign(n, {INT32_MAX, INT32_MIN});
         for (size_t o = 0; o < n; ++o) {
-            ObjectInfo& info = P.info[o];
+            ObjectInfo& info = prepared.info[o];
             info.id = int32_t(o + 1);
             info.name = objects[o].name;
             info.priority = objects[o].priority;
@@ -610,19 +612,19 @@ std::unique_ptr<VoxelizePrelude> prepareVoxelization(std::vector<VoxelizeObject>
         for (const Counts& c : local)
             for (size_t o = 0; o < n; ++o) {
                 overlapped[o] |= c.lost[o];
-                P.info[o].boundaryShared = P.info[o].boundaryShared || c.shared[o];
-                P.info[o].ownedVoxels += c.owned[o];
-                P.info[o].surfaceVoxels += c.surface[o];
-                P.ownedZ[o].first = std::min(P.ownedZ[o].first, c.ownedZ[o].first);
-                P.ownedZ[o].second = std::max(P.ownedZ[o].second, c.ownedZ[o].second);
+                prepared.info[o].boundaryShared = prepared.info[o].boundaryShared || c.shared[o];
+                prepared.info[o].ownedVoxels += c.owned[o];
+                prepared.info[o].surfaceVoxels += c.surface[o];
+                prepared.ownedZ[o].first = std::min(prepared.ownedZ[o].first, c.ownedZ[o].first);
+                prepared.ownedZ[o].second = std::max(prepared.ownedZ[o].second, c.ownedZ[o].second);
             }
         int slots = 0;
         for (size_t o = 0; o < n; ++o)
             if (overlapped[o]) {
                 ctx[o].solidSlot = slots++;
-                P.info[o].hasSolidGrid = true;
+                prepared.info[o].hasSolidGrid = true;
             }
-        P.solidSlots = slots;
+        prepared.solidSlots = slots;
     }
 
     {
@@ -633,393 +635,450 @@ std::unique_ptr<VoxelizePrelude> prepareVoxelization(std::vector<VoxelizeObject>
         }
     }
 
-    P.anyTone = std::any_of(objects.begin(), objects.end(),
+    prepared.anyTone = std::any_of(objects.begin(), objects.end(),
                             [](const VoxelizeObject& o) { return bool(o.cmykg); });
     return prelude;
 }
 
-SurfaceVolume voxelizeSlices(const VoxelizePrelude& prelude, int32_t z0, int32_t z1,
-                             const std::vector<char>& include, SliceFrontier* frontier) {
-    const VoxelizePrelude::Impl& P = *prelude.mImpl;
-    const std::vector<VoxelizeObject>& objects = *P.objects;
-    const VoxelizeSettings& settings = P.settings;
-    const VoxelizePlan& plan = P.plan;
-    const PrintGrid& grid = P.grid;
-    const std::vector<ObjectContext>& ctx = P.ctx;
-    const std::vector<uint64_t>& blocks = P.blocks;
-    const size_t n = objects.size();
-    if (!include.empty() && include.size() != n)
-        throw Error("voxelize: the object selection has " + std::to_string(include.size()) +
-                    " entries for " + std::to_string(n) + " objects");
-    z0 = std::max(z0, 0);
-    z1 = std::min(z1, plan.dims.z);
-    auto included = [&](size_t o) { return include.empty() || include[o] != 0; };
-    // The objects whose nearest surface voxels beyond the window are added, and what the
-    // frontier remembers of earlier windows.
-    static const std::vector<char> kNone;
-    const std::vector<char>& beyond = frontier ? frontier->objects() : kNone;
-    if (frontier) {
-        if (beyond.size() != n)
-            throw Error("voxelize: the frontier has " + std::to_string(beyond.size()) +
-                        " entries for " + std::to_string(n) + " objects");
-        for (size_t o = 0; o < n; ++o)
-            if (beyond[o] && !included(o))
-                throw Error("voxelize: the frontier covers object " + std::to_string(o + 1) +
-                            ", which the window leaves out");
-        frontier->memo().byBlock.resize(blocks.size());
+namespace {
+
+/// What every block of one voxelizeSlices call shares: the window [z0, z1), the objects it
+/// covers, the frontier's objects, and the print's geometry.
+struct SliceWindow {
+    const VoxelizePrelude::Impl& prepared;
+    const std::vector<char>& include; ///< empty: every object
+    const std::vector<char>& beyond;  ///< the frontier's objects; empty without a frontier
+    SliceFrontier* frontier;
+    int32_t z0, z1;
+    int32_t nextZ0;                   ///< the next window's start (the frontier remembers for it)
+    glm::dvec3 printLo, printSize;    ///< mm
+    double reach;                     ///< a surface voxel's nearest surface point is closer
+
+    bool included(size_t o) const { return include.empty() || include[o] != 0; }
+    bool isBeyond(size_t o) const { return !beyond.empty() && beyond[o] != 0; }
+    /// A run clipped to the window.
+    ZRun clipped(const ZRun& r) const { return ZRun{std::max(r.k0, z0), std::min(r.k1, z1)}; }
+};
+
+/// Work buffers a thread reuses from block to block.
+struct BlockScratch {
+    std::vector<uint32_t> candidates;
+    std::vector<double> candidateBoxes, gaps;
+    ColumnWalk walk;
+    Runs rest;
+    std::vector<ShadeSample> samples;
+    std::array<glm::vec4, 512> leafRgba; // with compact: one leaf's, by offset
+};
+
+/// What one block holds in the window, before it becomes grid pieces.
+struct BlockVoxels {
+    int32_t bi = 0, bj = 0; ///< the block's position in blocks of 8 × 8 columns
+    std::vector<ValueRun<int32_t>> ownerCols[kLeaf * kLeaf];
+    std::vector<std::vector<ValueRun<bool>>> solidCols; ///< per solid slot and column
+    std::vector<SurfaceVoxel> surfaceVoxels;
+    // The frontier's remembered voxels of this block (sorted), what it will remember after
+    // this window, and the remembered RGBA used now.
+    SliceFrontier::Memo::Block* memoBlock = nullptr;
+    const std::vector<SliceFrontier::Memo::Entry>* memo = nullptr;
+    std::vector<SliceFrontier::Memo::Entry> remember;
+    std::vector<glm::vec4> presetRgba;
+    int side = 0; ///< −1 / +1: the block lies wholly below / above the window, for the frontier
+};
+
+/// Phase 1 of a block: its columns' owner and solid runs in the window and its surface voxels
+/// there, plus each frontier object's nearest surface voxels beyond the window (or, for a block
+/// wholly on the side it was on before, its whole remembered frontier).
+void collectBlock(const SliceWindow& window, size_t b, BlockScratch& scratch, BlockVoxels& out) {
+    const VoxelizePrelude::Impl& prepared = window.prepared;
+    const PrintGrid& grid = prepared.grid;
+    const std::vector<ObjectContext>& ctx = prepared.ctx;
+    const int32_t z0 = window.z0, z1 = window.z1, nextZ0 = window.nextZ0;
+    auto included = [&](size_t o) { return window.included(o); };
+    auto isBeyond = [&](size_t o) { return window.isBeyond(o); };
+    auto clipped = [&](const ZRun& r) { return window.clipped(r); };
+    ColumnWalk& walk = scratch.walk;
+    Runs& rest = scratch.rest;
+    const int32_t bi = out.bi = int32_t(prepared.blocks[b] & 0xffffffffu);
+    const int32_t bj = out.bj = int32_t(prepared.blocks[b] >> 32);
+    auto& ownerCols = out.ownerCols;
+    auto& solidCols = out.solidCols;
+    solidCols.resize(size_t(prepared.solidSlots) * kLeaf * kLeaf);
+    std::vector<SurfaceVoxel>& surfaceVoxels = out.surfaceVoxels;
+    using MemoEntry = SliceFrontier::Memo::Entry;
+    SliceFrontier::Memo::Block* memoBlock = out.memoBlock =
+        window.frontier ? &window.frontier->memo().byBlock[b] : nullptr;
+    const std::vector<MemoEntry>* memo = out.memo = memoBlock ? &memoBlock->entries : nullptr;
+    std::vector<MemoEntry>& remember = out.remember;
+    std::vector<glm::vec4>& presetRgba = out.presetRgba;
+    int& side = out.side;
+    if (memoBlock) {
+        const auto [first, last] = prepared.blockZ[b];
+        side = last <= z0 && nextZ0 >= last ? -1 : first >= z1 && nextZ0 <= first ? 1 : 0;
     }
-    auto isBeyond = [&](size_t o) { return !beyond.empty() && beyond[o] != 0; };
-    const int32_t nextZ0 = frontier ? frontier->nextZ0 : INT32_MAX;
-    std::atomic<uint64_t> beyondVoxels{0}, beyondRemembered{0};
-    // Runs clipped to the slices asked for.
-    auto clipped = [&](const ZRun& r) { return ZRun{std::max(r.k0, z0), std::min(r.k1, z1)}; };
-    const bool anyTone = P.anyTone;
-    const glm::dvec3 vs = settings.voxelSize;
-    const double reach = std::max({vs.x, vs.y, vs.z}) * (1.0 + 1e-6);
-    const glm::dvec3 printLo = plan.originMm;
-    const glm::dvec3 printSize = glm::dvec3(plan.dims) * vs;
-    const int solidSlots = P.solidSlots;
-
-    // The blocks whose runs reach the slices asked for, ascending; results[r] is active[r]'s.
-    // With a frontier, also every block that holds an object it covers: the nearest surface
-    // voxel of a slice's voxel may lie in any column of its object.
-    std::vector<size_t> active;
-    for (size_t b = 0; b < blocks.size(); ++b) {
-        bool wanted = P.blockZ[b].second > z0 && P.blockZ[b].first < z1;
-        for (auto [it, end] = P.objectsOf(b); !wanted && !beyond.empty() && it != end; ++it)
-            wanted = isBeyond(*it);
-        if (wanted) active.push_back(b);
+    const bool reuse = side != 0 && memoBlock->side == side;
+    if (reuse) {
+        // The block's whole frontier, as remembered (see SliceFrontier::Memo::Block).
+        for (const MemoEntry& e : *memo) {
+            const int32_t i = bi * kLeaf + int32_t(e.column >> 3);
+            const int32_t j = bj * kLeaf + int32_t(e.column & 7);
+            SurfaceVoxel v{openvdb::Coord(i, j, e.z), int32_t(e.object)};
+            v.preset = uint32_t(presetRgba.size());
+            presetRgba.push_back(e.rgba);
+            surfaceVoxels.push_back(v);
+            ownerCols[e.column].push_back({e.z, e.z + 1, int32_t(e.object + 1)});
+        }
+        remember = *memo;
     }
-    std::vector<BlockResult> results(active.size());
-    {
-        StageTimer timer("surface");
-        Progress progress("voxelize", active.size());
-        tbb::parallel_for(tbb::blocked_range<size_t>(0, active.size(), 4),
-                          [&](const tbb::blocked_range<size_t>& range) {
-            std::vector<uint32_t> candidates;
-            std::vector<double> candidateBoxes, gaps;
-            ColumnWalk walk;
-            Runs rest;
-            std::vector<ShadeSample> samples;
-            std::array<glm::vec4, 512> leafRgba; // with compact: one leaf's, by offset
-            for (size_t r = range.begin(); r != range.end(); ++r) {
-                const size_t b = active[r];
-                BlockResult& res = results[r];
-                res.solids.resize(size_t(solidSlots));
-                const int32_t bi = int32_t(blocks[b] & 0xffffffffu);
-                const int32_t bj = int32_t(blocks[b] >> 32);
-
-                std::vector<ValueRun<int32_t>> ownerCols[kLeaf * kLeaf];
-                std::vector<std::vector<ValueRun<bool>>> solidCols(size_t(solidSlots) *
-                                                                   kLeaf * kLeaf);
-                std::vector<SurfaceVoxel> surfaceVoxels;
-                // The frontier's remembered voxels of this block (sorted), what it will
-                // remember after this window, and the remembered RGBA used now.
-                using MemoEntry = SliceFrontier::Memo::Entry;
-                SliceFrontier::Memo::Block* memoBlock =
-                    frontier ? &frontier->memo().byBlock[b] : nullptr;
-                const std::vector<MemoEntry>* memo = memoBlock ? &memoBlock->entries : nullptr;
-                std::vector<MemoEntry> remember;
-                std::vector<glm::vec4> presetRgba;
-                int side = 0;
-                if (memoBlock) {
-                    const auto [first, last] = P.blockZ[b];
-                    side = last <= z0 && nextZ0 >= last ? -1 : first >= z1 && nextZ0 <= first ? 1 : 0;
+    for (int c = 0; c < kLeaf * kLeaf && !reuse; ++c) {
+        const int32_t i = bi * kLeaf + (c >> 3), j = bj * kLeaf + (c & 7);
+        if (i >= grid.dims.x || j >= grid.dims.y) continue;
+        walk(prepared, b, i, j, [&](size_t o, RunSpan s, const Runs&, const Runs& owned,
+                             auto&& interior) {
+            if (!included(o)) return;
+            if (ctx[o].solidSlot >= 0)
+                for (const ZRun& r : s) {
+                    const ZRun w = clipped(r);
+                    if (w.k0 < w.k1)
+                        solidCols[size_t(ctx[o].solidSlot) * 64 + size_t(c)]
+                            .push_back({w.k0, w.k1, true});
                 }
-                const bool reuse = side != 0 && memoBlock->side == side;
-                if (reuse) {
-                    // The block's whole frontier, as remembered (see SliceFrontier::Memo::Block).
-                    for (const MemoEntry& e : *memo) {
-                        const int32_t i = bi * kLeaf + int32_t(e.column >> 3);
-                        const int32_t j = bj * kLeaf + int32_t(e.column & 7);
-                        SurfaceVoxel v{openvdb::Coord(i, j, e.z), int32_t(e.object)};
-                        v.preset = uint32_t(presetRgba.size());
-                        presetRgba.push_back(e.rgba);
-                        surfaceVoxels.push_back(v);
-                        ownerCols[e.column].push_back({e.z, e.z + 1, int32_t(e.object + 1)});
-                    }
-                    remember = *memo;
-                }
-                for (int c = 0; c < kLeaf * kLeaf && !reuse; ++c) {
-                    const int32_t i = bi * kLeaf + (c >> 3), j = bj * kLeaf + (c & 7);
-                    if (i >= grid.dims.x || j >= grid.dims.y) continue;
-                    walk(P, b, i, j, [&](size_t o, RunSpan s, const Runs&, const Runs& owned,
-                                         auto&& interior) {
-                        if (!included(o)) return;
-                        if (ctx[o].solidSlot >= 0)
-                            for (const ZRun& r : s) {
-                                const ZRun w = clipped(r);
-                                if (w.k0 < w.k1)
-                                    solidCols[size_t(ctx[o].solidSlot) * 64 + size_t(c)]
-                                        .push_back({w.k0, w.k1, true});
-                            }
-                        if (owned.empty()) return;
-                        for (const ZRun& r : owned) {
-                            const ZRun w = clipped(r);
-                            if (w.k0 < w.k1) ownerCols[c].push_back({w.k0, w.k1, int32_t(o + 1)});
-                        }
-                        subtract(owned, interior(), rest);
-                        // Beyond the window (a frontier's object): the column's nearest surface
-                        // voxel below z0 (zb) and at or above z1 (za), and its last below the
-                        // next window's start (zn), remembered with za when coloured now.
-                        int32_t zb = INT32_MIN, za = INT32_MAX, zn = INT32_MIN;
-                        const bool far = isBeyond(o);
-                        if (far)
-                            for (const ZRun& r : rest) {
-                                if (r.k0 < z0) zb = std::min(r.k1, z0) - 1;
-                                if (r.k0 < nextZ0) zn = std::min(r.k1, nextZ0) - 1;
-                                if (r.k1 > z1 && za == INT32_MAX) za = std::max(r.k0, z1);
-                            }
-                        auto rememberSlot = [&](int32_t z) {
-                            remember.push_back({z, uint32_t(o), uint32_t(c), glm::vec4(0.0f)});
-                            return uint32_t(remember.size() - 1);
-                        };
-                        auto addBeyond = [&](int32_t z) {
-                            SurfaceVoxel v{openvdb::Coord(i, j, z), int32_t(o)};
-                            const MemoEntry key{z, uint32_t(o), uint32_t(c), glm::vec4(0.0f)};
-                            const auto hit = std::lower_bound(memo->begin(), memo->end(), key);
-                            if (hit != memo->end() && !(key < *hit)) {
-                                v.preset = uint32_t(presetRgba.size());
-                                presetRgba.push_back(hit->rgba);
-                            }
-                            if (z == za || z == zn) v.memoSlot = rememberSlot(z);
-                            surfaceVoxels.push_back(v);
-                            ownerCols[c].push_back({z, z + 1, int32_t(o + 1)});
-                        };
-                        if (zb != INT32_MIN) addBeyond(zb);
-                        for (const ZRun& r : rest) {
-                            const ZRun w = clipped(r);
-                            for (int32_t z = w.k0; z < w.k1; ++z) {
-                                surfaceVoxels.push_back({openvdb::Coord(i, j, z), int32_t(o)});
-                                if (far && z == zn)
-                                    surfaceVoxels.back().memoSlot = rememberSlot(z);
-                            }
-                        }
-                        if (za != INT32_MAX) addBeyond(za);
-                    });
-                }
-                for (int c = 0; c < kLeaf * kLeaf; ++c)
-                    std::sort(ownerCols[c].begin(), ownerCols[c].end(),
-                              [](const auto& x, const auto& y) { return x.k0 < y.k0; });
-                if (settings.compact) {
-                    for (int c = 0; c < kLeaf * kLeaf; ++c) {
-                        for (const auto& r : ownerCols[c]) res.ownerRuns.push_back({r.k0, r.k1, r.value});
-                        res.ownerStart[size_t(c) + 1] = uint32_t(res.ownerRuns.size());
-                    }
-                } else {
-                    emitRuns(ownerCols, bi, bj, /*allowTiles=*/true, res.object);
-                }
-                for (int s = 0; s < solidSlots; ++s) {
-                    std::vector<ValueRun<bool>> cols[kLeaf * kLeaf];
-                    for (int c = 0; c < kLeaf * kLeaf; ++c)
-                        cols[c] = std::move(solidCols[size_t(s) * 64 + size_t(c)]);
-                    emitRuns(cols, bi, bj, /*allowTiles=*/true, res.solids[size_t(s)]);
-                }
-
-                // RGBA of the nearest surface point, per object and 8³ chunk: the candidate
-                // triangles of a chunk are few, and any closer than the reach bound can win.
-                // Voxels whose RGBA a frontier remembers form groups of their own.
-                auto known = [](const SurfaceVoxel& v) { return v.preset != UINT32_MAX; };
-                std::stable_sort(surfaceVoxels.begin(), surfaceVoxels.end(),
-                                 [&](const SurfaceVoxel& x, const SurfaceVoxel& y) {
-                                     if (x.object != y.object) return x.object < y.object;
-                                     if (known(x) != known(y)) return known(y);
-                                     return x.ijk.z() / kLeaf < y.ijk.z() / kLeaf;
-                                 });
-                std::vector<glm::vec4> rgba(surfaceVoxels.size());
-                for (size_t s = 0; s < surfaceVoxels.size();) {
-                    size_t e = s;
-                    const int32_t o = surfaceVoxels[s].object;
-                    const int32_t chunk = surfaceVoxels[s].ijk.z() / kLeaf;
-                    if (known(surfaceVoxels[s])) {
-                        for (; e < surfaceVoxels.size() && surfaceVoxels[e].object == o &&
-                               known(surfaceVoxels[e]);
-                             ++e)
-                            rgba[e] = presetRgba[surfaceVoxels[e].preset];
-                        s = e;
-                        continue;
-                    }
-                    detail::Box box;
-                    while (e < surfaceVoxels.size() && surfaceVoxels[e].object == o &&
-                           !known(surfaceVoxels[e]) &&
-                           surfaceVoxels[e].ijk.z() / kLeaf == chunk) {
-                        const openvdb::Coord& q = surfaceVoxels[e].ijk;
-                        box.extend(printLo + (glm::dvec3(q.x(), q.y(), q.z()) + 0.5) * vs);
-                        ++e;
-                    }
-                    box.lo -= glm::dvec3(reach);
-                    box.hi += glm::dvec3(reach);
-                    candidates.clear();
-                    ctx[size_t(o)].bvh->query(box, candidates);
-                    const MeshPart& mesh = objects[size_t(o)].mesh;
-                    // The candidates' boxes by coordinate (lo x, y, z, hi x, y, z; rows of an
-                    // even length Kp), so that a voxel's gaps to all of them are one
-                    // branch-free loop, two at a time.
-                    const size_t K = candidates.size(), Kp = (K + 1) & ~size_t(1);
-                    candidateBoxes.assign(6 * Kp, 1e300); // a padding box lies far off
-                    gaps.resize(Kp);
-                    for (size_t k = 0; k < K; ++k) {
-                        detail::Box tb;
-                        for (int corner = 0; corner < 3; ++corner)
-                            tb.extend(mesh.positions[mesh.triangles[candidates[k]][corner]]);
-                        for (int a = 0; a < 3; ++a) {
-                            candidateBoxes[size_t(a) * Kp + k] = tb.lo[a];
-                            candidateBoxes[size_t(3 + a) * Kp + k] = tb.hi[a];
-                        }
-                    }
-                    samples.resize(e - s);
-                    // Squared distance from p to candidate k's triangle, and its weights.
-                    auto toTriangle = [&](const glm::dvec3& p, size_t k, glm::dvec3& w) {
-                        const glm::uvec3 t = mesh.triangles[candidates[k]];
-                        const glm::dvec3& a = mesh.positions[t[0]];
-                        const glm::dvec3& bb = mesh.positions[t[1]];
-                        const glm::dvec3& cc = mesh.positions[t[2]];
-                        w = detail::closestPointBarycentric(p, a, bb, cc);
-                        const glm::dvec3 d = p - (w.x * a + w.y * bb + w.z * cc);
-                        return glm::dot(d, d);
-                    };
-                    // The previous voxel's nearest triangle (neighbouring voxels mostly share
-                    // it), as a candidate index: its distance to this voxel bounds the search
-                    // from the start. It is the distance of a candidate the loop reaches, so
-                    // every candidate that can attain the least distance is still examined, in
-                    // the same order, and the first of them wins as before.
-                    size_t previous = K;
-                    for (size_t v = s; v < e; ++v) {
-                        const openvdb::Coord& q = surfaceVoxels[v].ijk;
-                        const glm::dvec3 p =
-                            printLo + (glm::dvec3(q.x(), q.y(), q.z()) + 0.5) * vs;
-                        // Start from the bound: the surface crosses the segment to the outside
-                        // neighbour, so the nearest point is closer than one voxel step.
-                        double best = reach * reach;
-                        glm::dvec3 bestW(1, 0, 0);
-                        bool found = false;
-                        double bound = best, previousD2 = 0.0;
-                        glm::dvec3 previousW(1, 0, 0);
-                        if (previous < K) {
-                            previousD2 = toTriangle(p, previous, previousW);
-                            bound = std::min(bound, previousD2);
-                        }
-                        // Squared gaps from p to the candidates' boxes (the distance to a
-                        // triangle is at least its box's), in SSE2 without branches.
-                        const double* box = candidateBoxes.data();
-                        const __m128d zero = _mm_setzero_pd();
-                        auto axisGap = [&](size_t a, size_t k, __m128d pa) {
-                            const __m128d g = _mm_max_pd(
-                                _mm_sub_pd(_mm_loadu_pd(box + a * Kp + k), pa),
-                                _mm_sub_pd(pa, _mm_loadu_pd(box + (3 + a) * Kp + k)));
-                            const __m128d m = _mm_max_pd(g, zero);
-                            return _mm_mul_pd(m, m);
-                        };
-                        const __m128d px = _mm_set1_pd(p.x), py = _mm_set1_pd(p.y),
-                                      pz = _mm_set1_pd(p.z);
-                        for (size_t k = 0; k < Kp; k += 2)
-                            _mm_storeu_pd(gaps.data() + k,
-                                          _mm_add_pd(_mm_add_pd(axisGap(0, k, px),
-                                                                axisGap(1, k, py)),
-                                                     axisGap(2, k, pz)));
-                        size_t bestK = K;
-                        for (size_t k = 0; k < K; ++k) {
-                            glm::dvec3 w;
-                            double d2;
-                            if (k == previous) {
-                                d2 = previousD2, w = previousW;
-                            } else {
-                                if (gaps[k] > std::min(best, bound)) continue;
-                                d2 = toTriangle(p, k, w);
-                            }
-                            if (d2 < best || (d2 == best && !found)) {
-                                best = d2;
-                                bestW = w;
-                                bestK = k;
-                                found = true;
-                            }
-                        }
-                        previous = bestK;
-                        glm::vec4 c = found ? ctx[size_t(o)].color->at(candidates[bestK], bestW)
-                                            : glm::vec4(1.0f);
-                        samples[v - s] = {p, (p - printLo) / printSize,
-                                          withOverrides(objects[size_t(o)], c)};
-                    }
-                    if (objects[size_t(o)].shader)
-                        objects[size_t(o)].shader->shade(samples.data(), samples.size());
-                    for (size_t v = s; v < e; ++v) rgba[v] = clampRgba(samples[v - s].rgba);
-                    s = e;
-                }
-
-                if (memo) {
-                    uint64_t beyondCount = 0;
-                    for (size_t v = 0; v < surfaceVoxels.size(); ++v) {
-                        const SurfaceVoxel& sv = surfaceVoxels[v];
-                        if (sv.memoSlot != UINT32_MAX) remember[sv.memoSlot].rgba = rgba[v];
-                        const int32_t z = sv.ijk.z();
-                        if (z < z0 || z >= z1) ++beyondCount;
-                    }
-                    beyondVoxels += beyondCount;
-                    beyondRemembered += presetRgba.size();
-                    std::sort(remember.begin(), remember.end());
-                    memoBlock->entries = std::move(remember);
-                    memoBlock->side = side;
-                }
-
-                // Surface, colour and alpha leaves, one per 8³ chunk that holds surface voxels.
-                std::vector<std::pair<int32_t, size_t>> chunkOf; // (chunk z, voxel index)
-                chunkOf.reserve(surfaceVoxels.size());
-                for (size_t v = 0; v < surfaceVoxels.size(); ++v)
-                    chunkOf.emplace_back(surfaceVoxels[v].ijk.z() / kLeaf, v);
-                std::sort(chunkOf.begin(), chunkOf.end());
-                if (settings.compact) res.rgba.values.reserve(surfaceVoxels.size());
-                for (size_t s = 0; s < chunkOf.size();) {
-                    const size_t chunkBegin = s;
-                    const int32_t cz = chunkOf[s].first;
-                    const openvdb::Coord origin(bi * kLeaf, bj * kLeaf, cz * kLeaf);
-                    auto* sl = new openvdb::BoolTree::LeafNodeType(origin, false, false);
-                    if (settings.compact) {
-                        // The leaf's RGBA in offset order, as the grids would hold them.
-                        std::array<glm::vec4, 512>& byOffset = leafRgba;
-                        for (; s < chunkOf.size() && chunkOf[s].first == cz; ++s) {
-                            const size_t v = chunkOf[s].second;
-                            const openvdb::Index off = sl->coordToOffset(surfaceVoxels[v].ijk);
-                            sl->setValueOn(off, true);
-                            byOffset[off] = rgba[v];
-                        }
-                        std::array<uint64_t, 8> mask{};
-                        std::array<glm::vec4, 512> packed;
-                        size_t count = 0;
-                        for (auto it = sl->getValueMask().beginOn(); it; ++it) {
-                            const openvdb::Index off = it.pos();
-                            mask[off >> 6] |= uint64_t(1) << (off & 63);
-                            packed[count++] = byOffset[off];
-                        }
-                        res.rgba.add(origin, mask, packed.data(), count);
-                    } else {
-                        auto* cl = new openvdb::Vec3STree::LeafNodeType(
-                            origin, openvdb::Vec3s(0.0f), false);
-                        auto* al = new openvdb::FloatTree::LeafNodeType(origin, 0.0f, false);
-                        for (; s < chunkOf.size() && chunkOf[s].first == cz; ++s) {
-                            const size_t v = chunkOf[s].second;
-                            const openvdb::Coord& q = surfaceVoxels[v].ijk;
-                            const openvdb::Index off = sl->coordToOffset(q);
-                            sl->setValueOn(off, true);
-                            cl->setValueOn(off, openvdb::Vec3s(rgba[v].r, rgba[v].g, rgba[v].b));
-                            al->setValueOn(off, rgba[v].a);
-                        }
-                        res.color.leaves.push_back(cl);
-                        res.alpha.leaves.push_back(al);
-                    }
-                    res.surface.leaves.push_back(sl);
-                    if (anyTone) emitToneLeaves(objects, surfaceVoxels, chunkOf, chunkBegin, s,
-                                                origin, res.tone);
-                }
-                progress.advance();
+            if (owned.empty()) return;
+            for (const ZRun& r : owned) {
+                const ZRun w = clipped(r);
+                if (w.k0 < w.k1) ownerCols[c].push_back({w.k0, w.k1, int32_t(o + 1)});
             }
+            subtract(owned, interior(), rest);
+            // Beyond the window (a frontier's object): the column's nearest surface
+            // voxel below z0 (zb) and at or above z1 (za), and its last below the
+            // next window's start (zn), remembered with za when coloured now.
+            int32_t zb = INT32_MIN, za = INT32_MAX, zn = INT32_MIN;
+            const bool far = isBeyond(o);
+            if (far)
+                for (const ZRun& r : rest) {
+                    if (r.k0 < z0) zb = std::min(r.k1, z0) - 1;
+                    if (r.k0 < nextZ0) zn = std::min(r.k1, nextZ0) - 1;
+                    if (r.k1 > z1 && za == INT32_MAX) za = std::max(r.k0, z1);
+                }
+            auto rememberSlot = [&](int32_t z) {
+                remember.push_back({z, uint32_t(o), uint32_t(c), glm::vec4(0.0f)});
+                return uint32_t(remember.size() - 1);
+            };
+            auto addBeyond = [&](int32_t z) {
+                SurfaceVoxel v{openvdb::Coord(i, j, z), int32_t(o)};
+                const MemoEntry key{z, uint32_t(o), uint32_t(c), glm::vec4(0.0f)};
+                const auto hit = std::lower_bound(memo->begin(), memo->end(), key);
+                if (hit != memo->end() && !(key < *hit)) {
+                    v.preset = uint32_t(presetRgba.size());
+                    presetRgba.push_back(hit->rgba);
+                }
+                if (z == za || z == zn) v.memoSlot = rememberSlot(z);
+                surfaceVoxels.push_back(v);
+                ownerCols[c].push_back({z, z + 1, int32_t(o + 1)});
+            };
+            if (zb != INT32_MIN) addBeyond(zb);
+            for (const ZRun& r : rest) {
+                const ZRun w = clipped(r);
+                for (int32_t z = w.k0; z < w.k1; ++z) {
+                    surfaceVoxels.push_back({openvdb::Coord(i, j, z), int32_t(o)});
+                    if (far && z == zn)
+                        surfaceVoxels.back().memoSlot = rememberSlot(z);
+                }
+            }
+            if (za != INT32_MAX) addBeyond(za);
         });
     }
+}
 
-    if (frontier) {
-        frontier->lastVoxels = beyondVoxels.load();
-        frontier->lastRemembered = beyondRemembered.load();
+/// Phase 2: the block's owner runs (grid pieces, or runs per column with compact) and its solid
+/// grids' pieces.
+void emitOwnersAndSolids(const SliceWindow& window, BlockVoxels& voxels, BlockResult& res) {
+    const VoxelizeSettings& settings = window.prepared.settings;
+    const int solidSlots = window.prepared.solidSlots;
+    const int32_t bi = voxels.bi, bj = voxels.bj;
+    auto& ownerCols = voxels.ownerCols;
+    auto& solidCols = voxels.solidCols;
+    res.solids.resize(size_t(solidSlots));
+    for (int c = 0; c < kLeaf * kLeaf; ++c)
+        std::sort(ownerCols[c].begin(), ownerCols[c].end(),
+                  [](const auto& x, const auto& y) { return x.k0 < y.k0; });
+    if (settings.compact) {
+        for (int c = 0; c < kLeaf * kLeaf; ++c) {
+            for (const auto& r : ownerCols[c]) res.ownerRuns.push_back({r.k0, r.k1, r.value});
+            res.ownerStart[size_t(c) + 1] = uint32_t(res.ownerRuns.size());
+        }
+    } else {
+        emitRuns(ownerCols, bi, bj, /*allowTiles=*/true, res.object);
     }
+    for (int s = 0; s < solidSlots; ++s) {
+        std::vector<ValueRun<bool>> cols[kLeaf * kLeaf];
+        for (int c = 0; c < kLeaf * kLeaf; ++c)
+            cols[c] = std::move(solidCols[size_t(s) * 64 + size_t(c)]);
+        emitRuns(cols, bi, bj, /*allowTiles=*/true, res.solids[size_t(s)]);
+    }
+}
 
+/// The RGBA of the surface voxels [s, e) of one object in one 8³ chunk, e returned: each
+/// voxel's nearest point of its object's mesh (its colour, texture or vertex colours, then the
+/// overrides), as ShadeSamples in scratch.samples[0, e − s) for the object's shader. The
+/// candidate triangles of a chunk are few, and any closer than the reach bound can win.
+size_t nearestSurfaceRgba(const SliceWindow& window, const std::vector<SurfaceVoxel>& surfaceVoxels,
+                          size_t s, BlockScratch& scratch) {
+    const std::vector<ObjectContext>& ctx = window.prepared.ctx;
+    const std::vector<VoxelizeObject>& objects = *window.prepared.objects;
+    const glm::dvec3 vs = window.prepared.settings.voxelSize;
+    const glm::dvec3 printLo = window.printLo, printSize = window.printSize;
+    const double reach = window.reach;
+    auto known = [](const SurfaceVoxel& v) { return v.preset != UINT32_MAX; };
+    std::vector<uint32_t>& candidates = scratch.candidates;
+    std::vector<double>& candidateBoxes = scratch.candidateBoxes;
+    std::vector<double>& gaps = scratch.gaps;
+    std::vector<ShadeSample>& samples = scratch.samples;
+    size_t e = s;
+    const int32_t o = surfaceVoxels[s].object;
+    const int32_t chunk = surfaceVoxels[s].ijk.z() / kLeaf;
+    detail::Box box;
+    while (e < surfaceVoxels.size() && surfaceVoxels[e].object == o &&
+           !known(surfaceVoxels[e]) &&
+           surfaceVoxels[e].ijk.z() / kLeaf == chunk) {
+        const openvdb::Coord& q = surfaceVoxels[e].ijk;
+        box.extend(printLo + (glm::dvec3(q.x(), q.y(), q.z()) + 0.5) * vs);
+        ++e;
+    }
+    box.lo -= glm::dvec3(reach);
+    box.hi += glm::dvec3(reach);
+    candidates.clear();
+    ctx[size_t(o)].bvh->query(box, candidates);
+    const MeshPart& mesh = objects[size_t(o)].mesh;
+    // The candidates' boxes by coordinate (lo x, y, z, hi x, y, z; rows of an
+    // even length Kp), so that a voxel's gaps to all of them are one
+    // branch-free loop, two at a time.
+    const size_t K = candidates.size(), Kp = (K + 1) & ~size_t(1);
+    candidateBoxes.assign(6 * Kp, 1e300); // a padding box lies far off
+    gaps.resize(Kp);
+    for (size_t k = 0; k < K; ++k) {
+        detail::Box tb;
+        for (int corner = 0; corner < 3; ++corner)
+            tb.extend(mesh.positions[mesh.triangles[candidates[k]][corner]]);
+        for (int a = 0; a < 3; ++a) {
+            candidateBoxes[size_t(a) * Kp + k] = tb.lo[a];
+            candidateBoxes[size_t(3 + a) * Kp + k] = tb.hi[a];
+        }
+    }
+    samples.resize(e - s);
+    // Squared distance from p to candidate k's triangle, and its weights.
+    auto toTriangle = [&](const glm::dvec3& p, size_t k, glm::dvec3& w) {
+        const glm::uvec3 t = mesh.triangles[candidates[k]];
+        const glm::dvec3& a = mesh.positions[t[0]];
+        const glm::dvec3& bb = mesh.positions[t[1]];
+        const glm::dvec3& cc = mesh.positions[t[2]];
+        w = detail::closestPointBarycentric(p, a, bb, cc);
+        const glm::dvec3 d = p - (w.x * a + w.y * bb + w.z * cc);
+        return glm::dot(d, d);
+    };
+    // The previous voxel's nearest triangle (neighbouring voxels mostly share
+    // it), as a candidate index: its distance to this voxel bounds the search
+    // from the start. It is the distance of a candidate the loop reaches, so
+    // every candidate that can attain the least distance is still examined, in
+    // the same order, and the first of them wins as before.
+    size_t previous = K;
+    for (size_t v = s; v < e; ++v) {
+        const openvdb::Coord& q = surfaceVoxels[v].ijk;
+        const glm::dvec3 p =
+            printLo + (glm::dvec3(q.x(), q.y(), q.z()) + 0.5) * vs;
+        // Start from the bound: the surface crosses the segment to the outside
+        // neighbour, so the nearest point is closer than one voxel step.
+        double best = reach * reach;
+        glm::dvec3 bestW(1, 0, 0);
+        bool found = false;
+        double bound = best, previousD2 = 0.0;
+        glm::dvec3 previousW(1, 0, 0);
+        if (previous < K) {
+            previousD2 = toTriangle(p, previous, previousW);
+            bound = std::min(bound, previousD2);
+        }
+        // Squared gaps from p to the candidates' boxes (the distance to a
+        // triangle is at least its box's), in SSE2 without branches.
+        const double* box = candidateBoxes.data();
+        const __m128d zero = _mm_setzero_pd();
+        auto axisGap = [&](size_t a, size_t k, __m128d pa) {
+            const __m128d g = _mm_max_pd(
+                _mm_sub_pd(_mm_loadu_pd(box + a * Kp + k), pa),
+                _mm_sub_pd(pa, _mm_loadu_pd(box + (3 + a) * Kp + k)));
+            const __m128d m = _mm_max_pd(g, zero);
+            return _mm_mul_pd(m, m);
+        };
+        const __m128d px = _mm_set1_pd(p.x), py = _mm_set1_pd(p.y),
+                      pz = _mm_set1_pd(p.z);
+        for (size_t k = 0; k < Kp; k += 2)
+            _mm_storeu_pd(gaps.data() + k,
+                          _mm_add_pd(_mm_add_pd(axisGap(0, k, px),
+                                                axisGap(1, k, py)),
+                                     axisGap(2, k, pz)));
+        size_t bestK = K;
+        for (size_t k = 0; k < K; ++k) {
+            glm::dvec3 w;
+            double d2;
+            if (k == previous) {
+                d2 = previousD2, w = previousW;
+            } else {
+                if (gaps[k] > std::min(best, bound)) continue;
+                d2 = toTriangle(p, k, w);
+            }
+            if (d2 < best || (d2 == best && !found)) {
+                best = d2;
+                bestW = w;
+                bestK = k;
+                found = true;
+            }
+        }
+        previous = bestK;
+        glm::vec4 c = found ? ctx[size_t(o)].color->at(candidates[bestK], bestW)
+                            : glm::vec4(1.0f);
+        samples[v - s] = {p, (p - printLo) / printSize,
+                          withOverrides(objects[size_t(o)], c)};
+    }
+    return e;
+}
+
+/// Phase 3: the RGBA of every surface voxel of the block, in surfaceVoxels' order after it is
+/// sorted by object, then remembered RGBA last, then chunk. Voxels whose RGBA a frontier
+/// remembers take it.
+std::vector<glm::vec4> colourBlock(const SliceWindow& window, BlockVoxels& voxels,
+                                   BlockScratch& scratch) {
+    const std::vector<VoxelizeObject>& objects = *window.prepared.objects;
+    std::vector<SurfaceVoxel>& surfaceVoxels = voxels.surfaceVoxels;
+    const std::vector<glm::vec4>& presetRgba = voxels.presetRgba;
+    // Per object and 8³ chunk; voxels whose RGBA a frontier remembers form groups of their
+    // own.
+    auto known = [](const SurfaceVoxel& v) { return v.preset != UINT32_MAX; };
+    std::stable_sort(surfaceVoxels.begin(), surfaceVoxels.end(),
+                     [&](const SurfaceVoxel& x, const SurfaceVoxel& y) {
+                         if (x.object != y.object) return x.object < y.object;
+                         if (known(x) != known(y)) return known(y);
+                         return x.ijk.z() / kLeaf < y.ijk.z() / kLeaf;
+                     });
+    std::vector<glm::vec4> rgba(surfaceVoxels.size());
+    for (size_t s = 0; s < surfaceVoxels.size();) {
+        size_t e = s;
+        const int32_t o = surfaceVoxels[s].object;
+        if (known(surfaceVoxels[s])) {
+            for (; e < surfaceVoxels.size() && surfaceVoxels[e].object == o &&
+                   known(surfaceVoxels[e]);
+                 ++e)
+                rgba[e] = presetRgba[surfaceVoxels[e].preset];
+            s = e;
+            continue;
+        }
+        e = nearestSurfaceRgba(window, surfaceVoxels, s, scratch);
+        std::vector<ShadeSample>& samples = scratch.samples;
+        if (objects[size_t(o)].shader)
+            objects[size_t(o)].shader->shade(samples.data(), samples.size());
+        for (size_t v = s; v < e; ++v) rgba[v] = clampRgba(samples[v - s].rgba);
+        s = e;
+    }
+    return rgba;
+}
+
+/// Phase 4, with a frontier: what it remembers of the block for the next window. Returns the
+/// block's surface voxels beyond the window and how many of them took a remembered RGBA.
+std::pair<uint64_t, uint64_t> rememberFrontier(const SliceWindow& window, BlockVoxels& voxels,
+                                               const std::vector<glm::vec4>& rgba) {
+    const int32_t z0 = window.z0, z1 = window.z1;
+    const std::vector<SurfaceVoxel>& surfaceVoxels = voxels.surfaceVoxels;
+    auto& remember = voxels.remember;
+    const auto& presetRgba = voxels.presetRgba;
+    SliceFrontier::Memo::Block* memoBlock = voxels.memoBlock;
+    const int side = voxels.side;
+    const auto* memo = voxels.memo;
+    std::pair<uint64_t, uint64_t> counts{0, 0};
+    if (memo) {
+        uint64_t beyondCount = 0;
+        for (size_t v = 0; v < surfaceVoxels.size(); ++v) {
+            const SurfaceVoxel& sv = surfaceVoxels[v];
+            if (sv.memoSlot != UINT32_MAX) remember[sv.memoSlot].rgba = rgba[v];
+            const int32_t z = sv.ijk.z();
+            if (z < z0 || z >= z1) ++beyondCount;
+        }
+        counts = {beyondCount, uint64_t(presetRgba.size())};
+        std::sort(remember.begin(), remember.end());
+        memoBlock->entries = std::move(remember);
+        memoBlock->side = side;
+    }
+    return counts;
+}
+
+/// Phase 5: the surface, colour and alpha leaves (or the compact SurfaceRgba), one per 8³ chunk
+/// that holds surface voxels, and the raw tones' leaves.
+void emitSurfaceLeaves(const SliceWindow& window, const BlockVoxels& voxels,
+                       const std::vector<glm::vec4>& rgba, BlockScratch& scratch,
+                       BlockResult& res) {
+    const VoxelizeSettings& settings = window.prepared.settings;
+    const std::vector<VoxelizeObject>& objects = *window.prepared.objects;
+    const bool anyTone = window.prepared.anyTone;
+    const std::vector<SurfaceVoxel>& surfaceVoxels = voxels.surfaceVoxels;
+    const int32_t bi = voxels.bi, bj = voxels.bj;
+    std::array<glm::vec4, 512>& leafRgba = scratch.leafRgba;
+    std::vector<std::pair<int32_t, size_t>> chunkOf; // (chunk z, voxel index)
+    chunkOf.reserve(surfaceVoxels.size());
+    for (size_t v = 0; v < surfaceVoxels.size(); ++v)
+        chunkOf.emplace_back(surfaceVoxels[v].ijk.z() / kLeaf, v);
+    std::sort(chunkOf.begin(), chunkOf.end());
+    if (settings.compact) res.rgba.values.reserve(surfaceVoxels.size());
+    for (size_t s = 0; s < chunkOf.size();) {
+        const size_t chunkBegin = s;
+        const int32_t cz = chunkOf[s].first;
+        const openvdb::Coord origin(bi * kLeaf, bj * kLeaf, cz * kLeaf);
+        auto* sl = new openvdb::BoolTree::LeafNodeType(origin, false, false);
+        if (settings.compact) {
+            // The leaf's RGBA in offset order, as the grids would hold them.
+            std::array<glm::vec4, 512>& byOffset = leafRgba;
+            for (; s < chunkOf.size() && chunkOf[s].first == cz; ++s) {
+                const size_t v = chunkOf[s].second;
+                const openvdb::Index off = sl->coordToOffset(surfaceVoxels[v].ijk);
+                sl->setValueOn(off, true);
+                byOffset[off] = rgba[v];
+            }
+            std::array<uint64_t, 8> mask{};
+            std::array<glm::vec4, 512> packed;
+            size_t count = 0;
+            for (auto it = sl->getValueMask().beginOn(); it; ++it) {
+                const openvdb::Index off = it.pos();
+                mask[off >> 6] |= uint64_t(1) << (off & 63);
+                packed[count++] = byOffset[off];
+            }
+            res.rgba.add(origin, mask, packed.data(), count);
+        } else {
+            auto* cl = new openvdb::Vec3STree::LeafNodeType(
+                origin, openvdb::Vec3s(0.0f), false);
+            auto* al = new openvdb::FloatTree::LeafNodeType(origin, 0.0f, false);
+            for (; s < chunkOf.size() && chunkOf[s].first == cz; ++s) {
+                const size_t v = chunkOf[s].second;
+                const openvdb::Coord& q = surfaceVoxels[v].ijk;
+                const openvdb::Index off = sl->coordToOffset(q);
+                sl->setValueOn(off, true);
+                cl->setValueOn(off, openvdb::Vec3s(rgba[v].r, rgba[v].g, rgba[v].b));
+                al->setValueOn(off, rgba[v].a);
+            }
+            res.color.leaves.push_back(cl);
+            res.alpha.leaves.push_back(al);
+        }
+        res.surface.leaves.push_back(sl);
+        if (anyTone) emitToneLeaves(objects, surfaceVoxels, chunkOf, chunkBegin, s,
+                                    origin, res.tone);
+    }
+}
+
+/// Phase 6: the blocks' pieces, in block order, into the window's grids (in parallel, one task
+/// per grid).
+SurfaceVolume assembleVolume(const SliceWindow& window, std::vector<BlockResult>& results,
+                             const std::vector<size_t>& active) {
+    const VoxelizePrelude::Impl& prepared = window.prepared;
+    const VoxelizeSettings& settings = prepared.settings;
+    const VoxelizePlan& plan = prepared.plan;
+    const std::vector<ObjectContext>& ctx = prepared.ctx;
+    const std::vector<uint64_t>& blocks = prepared.blocks;
+    const bool anyTone = prepared.anyTone;
+    const size_t n = prepared.objects->size();
     SurfaceVolume out;
     out.voxelSize = settings.voxelSize;
     out.originMm = plan.originMm;
@@ -1050,7 +1109,7 @@ SurfaceVolume voxelizeSlices(const VoxelizePrelude& prelude, int32_t z0, int32_t
             g->setName("solid." + std::to_string(o + 1));
             out.solids.push_back(g);
         }
-        out.objects = P.info;
+        out.objects = prepared.info;
         // Each grid takes its pieces from every block in block order, the grids side by side.
         std::vector<std::function<void()>> grids;
         auto pieces = [&](auto member, auto& tree, bool prune) {
@@ -1134,6 +1193,88 @@ SurfaceVolume voxelizeSlices(const VoxelizePrelude& prelude, int32_t z0, int32_t
         }
     out.object->setGridClass(openvdb::GRID_UNKNOWN);
     return out;
+}
+
+} // namespace
+
+SurfaceVolume voxelizeSlices(const VoxelizePrelude& prelude, int32_t z0, int32_t z1,
+                             const std::vector<char>& include, SliceFrontier* frontier) {
+    const VoxelizePrelude::Impl& prepared = *prelude.mImpl;
+    const std::vector<VoxelizeObject>& objects = *prepared.objects;
+    const VoxelizeSettings& settings = prepared.settings;
+    const VoxelizePlan& plan = prepared.plan;
+    const std::vector<uint64_t>& blocks = prepared.blocks;
+    const size_t n = objects.size();
+    if (!include.empty() && include.size() != n)
+        throw Error("the object selection has " + std::to_string(include.size()) +
+                    " entries for " + std::to_string(n) + " objects");
+    z0 = std::max(z0, 0);
+    z1 = std::min(z1, plan.dims.z);
+    // The objects whose nearest surface voxels beyond the window are added, and what the
+    // frontier remembers of earlier windows.
+    static const std::vector<char> kNone;
+    const std::vector<char>& beyond = frontier ? frontier->objects() : kNone;
+    if (frontier) {
+        if (beyond.size() != n)
+            throw Error("the frontier has " + std::to_string(beyond.size()) +
+                        " entries for " + std::to_string(n) + " objects");
+        for (size_t o = 0; o < n; ++o)
+            if (beyond[o] && !(include.empty() || include[o]))
+                throw Error("the frontier covers object " + std::to_string(o + 1) +
+                            ", which the window leaves out");
+        frontier->memo().byBlock.resize(blocks.size());
+    }
+    const glm::dvec3 vs = settings.voxelSize;
+    const SliceWindow window{prepared,
+                             include,
+                             beyond,
+                             frontier,
+                             z0,
+                             z1,
+                             frontier ? frontier->nextZ0 : INT32_MAX,
+                             plan.originMm,
+                             glm::dvec3(plan.dims) * vs,
+                             std::max({vs.x, vs.y, vs.z}) * (1.0 + 1e-6)};
+    std::atomic<uint64_t> beyondVoxels{0}, beyondRemembered{0};
+
+    // The blocks whose runs reach the slices asked for, ascending; results[r] is active[r]'s.
+    // With a frontier, also every block that holds an object it covers: the nearest surface
+    // voxel of a slice's voxel may lie in any column of its object.
+    std::vector<size_t> active;
+    for (size_t b = 0; b < blocks.size(); ++b) {
+        bool wanted = prepared.blockZ[b].second > z0 && prepared.blockZ[b].first < z1;
+        for (auto [it, end] = prepared.objectsOf(b); !wanted && !beyond.empty() && it != end; ++it)
+            wanted = window.isBeyond(*it);
+        if (wanted) active.push_back(b);
+    }
+    std::vector<BlockResult> results(active.size());
+    {
+        StageTimer timer("surface");
+        Progress progress("voxelize", active.size());
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, active.size(), 4),
+                          [&](const tbb::blocked_range<size_t>& range) {
+            BlockScratch scratch;
+            for (size_t r = range.begin(); r != range.end(); ++r) {
+                BlockVoxels voxels;
+                collectBlock(window, active[r], scratch, voxels);
+                emitOwnersAndSolids(window, voxels, results[r]);
+                const std::vector<glm::vec4> rgba = colourBlock(window, voxels, scratch);
+                if (voxels.memo) {
+                    const auto [far, remembered] = rememberFrontier(window, voxels, rgba);
+                    beyondVoxels += far;
+                    beyondRemembered += remembered;
+                }
+                emitSurfaceLeaves(window, voxels, rgba, scratch, results[r]);
+                progress.advance();
+            }
+        });
+    }
+
+    if (frontier) {
+        frontier->lastVoxels = beyondVoxels.load();
+        frontier->lastRemembered = beyondRemembered.load();
+    }
+    return assembleVolume(window, results, active);
 }
 
 std::optional<glm::vec4> uniformSurfaceRgba(const VoxelizeObject& obj) {

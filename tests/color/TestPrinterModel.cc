@@ -101,7 +101,9 @@ TEST(ColorPrinterModel, ScatteredPatchesAreRefusedWithinSeconds) {
     EXPECT_LT(seconds, 5.0);
     EXPECT_NE(message.find("random.ti3"), std::string::npos) << message;
     EXPECT_NE(message.find("no complete grid"), std::string::npos) << message;
-    EXPECT_NE(message.find("metamer chart"), std::string::npos) << message;
+    // What it needs, in the library's terms (no tool or option named).
+    EXPECT_NE(message.find("grid chart"), std::string::npos) << message;
+    EXPECT_EQ(message.find("metamer "), std::string::npos) << message;
 }
 
 // Scattered patches added to the grid chart change nothing in the grid found (the same levels

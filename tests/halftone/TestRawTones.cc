@@ -92,7 +92,8 @@ TEST(RawTones, SurviveTheFileAndReachTheSliceStreamsPayloads) {
     ASSERT_TRUE(stream.next(a));
     ASSERT_TRUE(stream.next(b));
     std::vector<uint8_t> out(size_t(r.dims.x) * r.dims.y);
-    const HalftoneSlice ha = HalftoneSlice::fromStream(a, p), hb = HalftoneSlice::fromStream(b, p);
+    const HalftoneSlice ha = HalftoneSlice::fromStream(a, p.tone),
+                        hb = HalftoneSlice::fromStream(b, p.tone);
     EXPECT_THROW(ht.process(ha, &hb, out.data()), InputError);
 }
 

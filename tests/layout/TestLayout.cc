@@ -248,7 +248,7 @@ TEST_F(LayoutTest, RefusesWhatDoesNotFitSayingHowManyDo) {
         ADD_FAILURE() << "expected an InputError";
     } catch (const InputError& e) {
         EXPECT_CONTAINS(e.what(), "only 8 of the 9 parts fit on the 100 × 50 mm plate with a 5 mm "
-                                  "gap (give --copies 8");
+                                  "gap (8 copies or a larger plate would fit)");
     }
     settings.copies = 1;
     settings.plateWidth = 19;

@@ -277,8 +277,13 @@ TEST(Voxelize, RefusesWorkBeyondTheMemoryLimitAndSaysWhatWouldFit) {
     try {
         planVoxelization(objects, s);
         FAIL() << "expected a refusal";
-    } catch (const InputError& e) {
-        EXPECT_NE(std::string(e.what()).find("--voxel"), std::string::npos) << e.what();
+    } catch (const MemoryLimitError& e) {
+        // The library names no option; the voxel it offers does fit.
+        EXPECT_EQ(std::string(e.what()).find("--"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("would fit"), std::string::npos) << e.what();
+        VoxelizeSettings fits = s;
+        fits.voxelSize = e.voxel;
+        EXPECT_NO_THROW(planVoxelization(objects, fits));
     }
 }
 

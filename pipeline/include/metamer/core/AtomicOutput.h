@@ -9,6 +9,12 @@
 /// A process killed with SIGKILL cannot clean up; its temporary stays. The next AtomicOutput
 /// for the same final path removes every ".NAME.partial-PID" sibling whose PID is no running
 /// process on this host (see docs/reliability.md for folders shared between hosts).
+///
+/// Pipes: a file output named "-" is standard output. Its temporary lies in $TMPDIR (or
+/// /tmp), and commit() copies it to standard output and removes it, so a failed run writes
+/// nothing to the pipe. inputPath("-") is standard input, spooled once to a temporary file:
+/// OpenVDB's delayed loading and the size pre-scan of hostile files need a file they can seek
+/// in (OpenVDB's io::Stream would read every grid whole into memory).
 #pragma once
 
 #include <cstddef>
@@ -19,7 +25,8 @@ namespace metamer {
 
 class AtomicOutput {
 public:
-    /// Reserves a temporary for finalPath (a file or, with directory=true, a folder).
+    /// Reserves a temporary for finalPath (a file or, with directory=true, a folder); "-" is
+    /// standard output (a file only).
     explicit AtomicOutput(std::string finalPath, bool directory = false);
     ~AtomicOutput();
     AtomicOutput(const AtomicOutput&) = delete;
@@ -28,7 +35,8 @@ public:
     /// Where to write now.
     const std::string& tempPath() const { return mTemp; }
     const std::string& finalPath() const { return mFinal; }
-    /// Renames the temporary to the final path (replacing what was there).
+    /// Renames the temporary to the final path (replacing what was there), or copies it to
+    /// standard output.
     void commit();
 
 private:
@@ -37,6 +45,11 @@ private:
     bool mDirectory;
     bool mCommitted = false;
 };
+
+/// The file to open for an input path: path itself, or for "-" a temporary copy of standard
+/// input (made on the first call, removed at exit or interrupt). Throws InputError if standard
+/// input cannot be read or is empty.
+std::string inputPath(const std::string& path);
 
 /// Writes size bytes to path (created or truncated), checking every write and the close, and
 /// that the file then holds exactly size bytes; a full disk or a failing device is an InputError
@@ -52,6 +65,11 @@ void writeFileAtomically(const std::string& path, std::string_view bytes, const 
 /// as a library writing through its own stream, is checked this way before the rename).
 /// @throw InputError naming what otherwise.
 void requireFileSize(const std::string& path, unsigned long long size, const std::string& what);
+
+/// Whether an output path names a folder (a trailing '/' or an existing folder) or a file
+/// ending in fileExtension (e.g. ".vdb"); one rule for every tool.
+/// @throw UsageError for a path that is neither, naming it.
+bool isFolderOutput(const std::string& path, const std::string& fileExtension);
 
 /// Installs the SIGINT/SIGTERM/SIGHUP handlers that remove pending temporaries (the CLI calls
 /// this once at start).

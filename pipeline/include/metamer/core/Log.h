@@ -19,4 +19,7 @@ void logInfo(const std::string& message);
 /// Per-stage timings and details, only with -v.
 void logVerbose(const std::string& message);
 
+/// "1.23 s distance (4.56 ns per bounding-box voxel)": the timing line every stage reports.
+std::string stageTiming(const std::string& stage, double seconds, double boundingBoxVoxels);
+
 } // namespace metamer

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
 
 namespace metamer {
 
@@ -10,5 +11,8 @@ namespace metamer {
 uint64_t peakRssBytes();
 /// Physical memory of the machine that a run may use, in bytes (MemAvailable).
 uint64_t availableMemoryBytes();
+
+/// A byte count for messages: "1.23 GB", or "456 MB" below 1 GB (at least "1 MB").
+std::string bytesText(double bytes);
 
 } // namespace metamer

@@ -23,6 +23,9 @@
 /// A path ending in ".vdb" means material.vdb, anything else a slice-stack folder.
 #pragma once
 
+#include <metamer/halftone/LayeredHalftoner.h>
+#include <metamer/halftone/Printer.h>
+
 #include <glm/vec3.hpp>
 #include <nlohmann/json.hpp>
 
@@ -51,6 +54,13 @@ struct MaterialVolumeInfo {
     /// printer, …); must be a JSON object (or null = none).
     nlohmann::json metadata = nlohmann::json::object();
 };
+
+/// The header of a halftoner's output over `dims` from originMm: the printer's materials in
+/// its order and, as metadata, the halftoner's settings with the whole printer description
+/// under "printer" (what `metamer proof` reads back).
+MaterialVolumeInfo halftoneOutputInfo(const LayeredHalftoner& halftoner, const Printer& printer,
+                                      glm::ivec3 dims, glm::dvec3 voxelSize,
+                                      glm::dvec3 originMm);
 
 /// Checks an info before any work: dims > 0, voxel size > 0, 1..255 materials with unique,
 /// non-empty display RGBA and non-empty names. Throws UsageError naming `what` and the problem.

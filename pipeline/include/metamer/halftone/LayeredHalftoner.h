@@ -23,6 +23,7 @@
 /// tests each.
 #pragma once
 
+#include <metamer/core/Error.h>
 #include <metamer/halftone/Printer.h>
 
 #include <glm/vec3.hpp>
@@ -31,11 +32,18 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <vector>
 
 namespace metamer {
 
 struct Slice;
-struct PayloadTable;
+
+/// Tonal values are missing where the halftoner needs them (an input that was not separated,
+/// or an object without raw tones): an InputError that a tool completes with its remedy.
+class MissingTonesError : public InputError {
+public:
+    using InputError::InputError;
+};
 
 struct HalftoneOptions {
     /// d_near, mm: C, M, Y, K only up to this depth below the surface; deeper is white.
@@ -70,8 +78,11 @@ struct HalftoneSlice {
     uint64_t toneTableVersion = 0;
     std::array<const float*, 5> tonePlanes{}; ///< used when payload is null
 
-    /// A view of a slice-stream slice whose tones come from payloads.tone (which must be set).
-    static HalftoneSlice fromStream(const Slice& slice, const PayloadTable& payloads);
+    /// A view of a slice-stream slice whose payloads index `tones` (e.g. PayloadTable::tone),
+    /// with that table's version (see toneTableVersion).
+    static HalftoneSlice fromStream(const Slice& slice,
+                                    const std::vector<std::array<float, 5>>& tones,
+                                    uint64_t tableVersion = 0);
 };
 
 /// τ(γ, d) of paper eq. 3: the probability that a white voxel becomes clear.

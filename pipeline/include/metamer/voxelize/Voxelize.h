@@ -12,6 +12,8 @@
 /// surface voxels, and the interior as tiles — never to the bounding-box volume.
 #pragma once
 
+#include <metamer/core/Error.h>
+
 #include <metamer/io/Mesh.h>
 #include <metamer/io/SurfaceVolume.h>
 #include <metamer/io/SurfaceShader.h>
@@ -30,6 +32,15 @@ namespace metamer {
 
 class TextureSampler;
 class SliceFrontier;
+
+/// A job refused because it needs more memory than it may use: `voxel` is a voxel size (mm)
+/// at which it would fit, for the tool to offer as its remedy.
+class MemoryLimitError : public InputError {
+public:
+    MemoryLimitError(const std::string& message, glm::dvec3 voxel)
+        : InputError(message), voxel(voxel) {}
+    glm::dvec3 voxel;
+};
 
 /// One object to voxelize: a mesh in mm (world coordinates) and how to colour it.
 struct VoxelizeObject {
