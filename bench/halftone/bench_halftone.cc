@@ -1,5 +1,5 @@
-// Benchmark of the layered halftoner and of halftone + GrabCAD export (DESIGN §7, issue 5's
-// speed figure); not a test.
+// Benchmark of the layered halftoner and of halftone + GrabCAD export (docs/design.md
+// §"Performance model", issue 5's speed figure); not a test.
 //
 // Voxelizes an icosphere with raw "cmykg" tones at the J750 voxel (default diameter 21.3 mm,
 // about 10^8 bounding-box voxels: half of the box outside, 45 % deep inside, 7 % within the

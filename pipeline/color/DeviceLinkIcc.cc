@@ -1,8 +1,8 @@
-// The DeviceLink as an ICC v2 profile written and read with lcms2 (ALGORITHMS §6): lut16Type
-// (input curves: identity for L, a, b and the α curve that places the α nodes; one 16-bit CLUT
-// with the same grid size for all inputs; identity output curves), so ArgyllCMS 2.3, which
-// refuses v4, reads it too. The printer model rides along in a
-// private tag of ICC dataType (ASCII JSON); unknown tags are ignored by other CMMs.
+// The DeviceLink as an ICC v2 profile written and read with lcms2 (docs/design.md
+// §"The DeviceLink"): lut16Type (input curves: identity for L, a, b and the α curve that places the
+// α nodes; one 16-bit CLUT with the same grid size for all inputs; identity output curves), so
+// ArgyllCMS 2.3, which refuses v4, reads it too. The printer model rides along in a private tag of
+// ICC dataType (ASCII JSON); unknown tags are ignored by other CMMs.
 #include <metamer/color/Profile.h>
 
 #include <metamer/core/AtomicOutput.h>

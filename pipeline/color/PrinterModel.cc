@@ -1,4 +1,5 @@
-// Cellular Neugebauer printer model with Murray–Davies linearisation (ALGORITHMS §4).
+// Cellular Neugebauer printer model with Murray–Davies linearisation (docs/design.md
+// §"Printer model").
 //
 // The grid of levels is not assumed: it is the largest product of per-dimension levels that
 // the measurements cover completely (so the paper's 5^5 chart, FOGRA39's subsets and other
@@ -389,8 +390,8 @@ void PrinterModel::predict(const Tone& toneIn, glm::dvec3& xyz, double& alpha) c
             u[4] = clamp01(nominal);
             continue;
         }
-        // Cell coordinate in effective coverage (ALGORITHMS §4), so the ramps are reproduced.
-        // The γ rows found once for the three coverages.
+        // Cell coordinate in effective coverage (docs/design.md §"Printer model"), so the ramps are
+        // reproduced. The γ rows found once for the three coverages.
         const GammaRows rows = gammaRows(d, gamma);
         const double a0 = coverageBetweenRows(d, rows, L[k], int(k));
         const double a1 = coverageBetweenRows(d, rows, L[k + 1], int(k + 1));

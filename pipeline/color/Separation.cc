@@ -1,5 +1,5 @@
-// Inversion p of h over the DeviceLink grid (ALGORITHMS §4 "Separation and LUT"), colour first,
-// then α. For each Lab node:
+// Inversion p of h over the DeviceLink grid (docs/design.md §"Separation"), colour first, then α.
+// For each Lab node:
 //  1. gamut-map the colour into what the printer reaches at any γ (hue-preserving clip towards
 //     mid grey, bisecting on reachability);
 //  2. find the α range of the colour's fibre (the tones that give the colour: five tones, three

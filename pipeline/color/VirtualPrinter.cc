@@ -81,7 +81,8 @@ VirtualPrinterParams makePreset(const std::string& name, const PresetVariation& 
 double clamp01(double x) { return std::min(1.0, std::max(0.0, x)); }
 
 /// τ(γ, d) of the paper's eq. 3. The colour stage may not depend on the halftone stage
-/// (DESIGN §2), so this restates the halftoner's rule; a test checks that the two agree.
+/// (docs/design.md §"Layout and dependencies"), so this restates the halftoner's rule; a test
+/// checks that the two agree.
 double clearProbability(double gamma, bool nearSurface, double threshold) {
     const double g = clamp01(gamma), t = threshold;
     return nearSurface ? std::min(t, g) / t : std::max(0.0, g - t) / (1.0 - t);

@@ -761,7 +761,7 @@ LayeredHalftoner::LayeredHalftoner(const HalftoneOptions& options, const Printer
     I.D = dims.z;
     I.n = size_t(dims.x) * size_t(dims.y);
     // A layer at least one voxel step thick in every direction has no holes under 6-neighbour
-    // moves (ALGORITHMS §1).
+    // moves (docs/design.md §"Layers of equal distance").
     I.h = std::max({voxelSize.x, voxelSize.y, voxelSize.z});
     if (!(options.nearDepthMm > 0) || !std::isfinite(options.nearDepthMm))
         throw UsageError("halftone: --near-depth must be a positive number of mm");

@@ -7,8 +7,8 @@
 // what Mesh.h's colour model expects).
 //
 // Alpha: PNG stores unassociated alpha and OIIO by default premultiplies it on read; the
-// system's "unassociatedalpha" attribute keeps RGB as stored, because DESIGN §4 treats A as
-// translucency, independent of the colour.
+// system's "unassociatedalpha" attribute keeps RGB as stored, because docs/design.md §"Conventions"
+// treats A as translucency, independent of the colour.
 //
 // Coordinates: OIIO's t runs down from the image's top row; TextureRef::flipV false (OBJ, PLY:
 // v = 0 is the bottom row) samples at t = 1 - v, flipV true (glTF: v = 0 is the top) at t = v.

@@ -1,9 +1,9 @@
 /// @file LaneEnvelope.h
 /// @brief Eight independent 1D squared Euclidean distance transforms with a feature index at
-/// once (detail): Felzenszwalb & Huttenlocher's lower envelope of parabolas (ALGORITHMS.md §2)
-/// run in the eight lanes of an AVX-512 register, or of two AVX2 registers (as two independent
-/// groups of four lanes), with a scalar twin that gives the same bits; the vector version is
-/// chosen at run time from what the CPU has.
+/// once (detail): Felzenszwalb & Huttenlocher's lower envelope of parabolas (docs/design.md
+/// §"Lower envelope of parabolas") run in the eight lanes of an AVX-512 register, or of two AVX2
+/// registers (as two independent groups of four lanes), with a scalar twin that gives the same
+/// bits; the vector version is chosen at run time from what the CPU has.
 ///
 /// Input: positions i = lo..hi along the transform axis, eight lanes each, value f (mm², +∞ or
 /// NaN: no site) at f[i·stride + lane] and its feature at feature[i·stride + lane]. Output: for

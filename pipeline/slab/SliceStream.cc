@@ -3,26 +3,8 @@
 // along columns (y) first, then along rows (x), eight columns or rows at a time in the lanes
 // of one vector (LaneEnvelope.h).
 //
-// Exactness (DESIGN §5, ALGORITHMS.md §2). Let p be a voxel of object i in slice z_s and q a
-// nearest surface voxel of i. Pass 1 of track i gives, at a voxel r of column x, the minimum
-// over the column's sites (x, y') of (Δy(r.y − y'))² + f(x, y'), where f is the squared z
-// distance from z_s to the nearest surface voxel of i in column (x, y'); pass 2 gives at p
-// the minimum over the row's pass-1 values at r of (Δx(p.x − r.x))² + pass1(r). Every value
-// is thus the distance to some surface voxel of i (an upper bound), and it equals |pq| as
-// soon as the lattice points (q.x, q.y, z_s) (a site) and (q.x, p.y, z_s) (a pass-1 query
-// and a pass-2 site) are among those the passes cover.
-//  - Object whose solid boundary layer is all its own surface (ObjectInfo::boundaryShared
-//    false): domain = the solid S_i in the slice. Along the path p → (q.x, p.y, z_s) →
-//    (q.x, q.y, z_s) → q the distance to p grows strictly, so a first step out of S_i would
-//    leave from a boundary-layer voxel — a surface voxel of i closer than q. Hence the path,
-//    and both points, lie in S_i: sites in the domain and passes over the domain's extent
-//    are exact, at O(1) per voxel of the domain's row and column extents.
-//  - Object with a shared boundary (a higher-priority object owns part of its boundary
-//    layer): the ball around p may leave S_i through the other object, so the domain is
-//    widened until both points are always in it: sites are all columns of the object's
-//    footprint that hold its surface voxels, and both passes cover the rectangle of those
-//    columns and of the voxels i owns in this slice. This is the full 2D transform of f,
-//    exact without any assumption on the shape, at O(that rectangle) per slice.
+// Exactness, for objects whose boundary is all their own surface and for those with a shared
+// boundary: docs/design.md §"Exactness of the distance".
 #include <metamer/slab/SliceStream.h>
 
 #include "ColumnLists.h"
@@ -419,11 +401,8 @@ void SliceStream::Impl::readOwners(Worker& w, int32_t zs, Slice& out) {
 //     (LaneEnvelope.h), over the y extent of their domain; the plane passF / passFeature;
 //  3. along rows (x), eight rows at a time, over the x extent of their domain; the square root
 //     goes to the owned voxels.
-// Columns first, then rows: the argument of the file comment holds with x and y exchanged
-// (the path p → (q.x, p.y, z_s) → (q.x, q.y, z_s) → q). Step 3 takes every finite pass-1 value
-// in its range as a site, also outside the domain: each is the squared distance from its voxel
-// to a surface voxel of the object in the same slice column's plane, so it never undercuts the
-// true distance, and the two points the argument needs are among them.
+// Columns first, then rows; step 3 takes every finite pass-1 value in its range as a site, also
+// outside the domain: why both are exact is docs/design.md §"Exactness of the distance".
 void SliceStream::Impl::solidTrack(Worker& w, size_t slot, int32_t zs, Slice& out) {
     const Track& track = tracks[slot];
     const int32_t id = track.id;

@@ -182,7 +182,8 @@ TEST(ColorVirtualPrinter, WhiteAlphaAnchorsAndLightnessFallingWithGamma) {
 }
 
 TEST(ColorVirtualPrinter, EveryInkLowersTranslucency) {
-    // Higher α = more opaque (ALGORITHMS §5): an absorbing ink must raise α above the white's.
+    // Higher α = more opaque (docs/design.md §"The translucency scale"): an absorbing ink must
+    // raise α above the white's.
     for (int g = 0; g <= 4; ++g)
         for (size_t ink = 0; ink < 4; ++ink)
             for (int h = 1; h <= 4; ++h) {

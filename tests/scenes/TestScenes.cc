@@ -4,8 +4,8 @@
 // makes them translucent, opaque inner parts to look at.
 //
 // The oracles are independent of the voxelizer: object counts come from the data's own READMEs
-// (../shared/data/meshes/README.md: 24 named meshes in the HuBMAP kidney, 14 in the heart), the
-// α values are the numbers written in the scene files, and nesting is checked voxel by voxel
+// (the shared data set's meshes README: 24 named meshes in the HuBMAP kidney, 14 in the heart),
+// the α values are the numbers written in the scene files, and nesting is checked voxel by voxel
 // against the outer object's solid grid (a voxel centre inside the inner solid lies inside the
 // outer solid when the meshes nest, whatever the voxel size).
 #include "../cli/CliTestUtil.h"

@@ -27,8 +27,8 @@
 //
 // OBJ's texture convention is v = 0 at the bottom row of the image (TextureRef::flipV false).
 //
-// Why not OpenMesh's OBJ reader (probed on the files in /work/shared/data/meshes): it keeps one
-// material per face only as a quantised face colour plus a texture index, so several
+// Why not OpenMesh's OBJ reader (probed on the third-party meshes of the shared data set): it
+// keeps one material per face only as a quantised face colour plus a texture index, so several
 // untextured materials cannot be told apart and `d` is lost; it reads `d` and `Tr` into one
 // value; `map_Kd .\name.jpg` is kept verbatim; `v nan 0 0` drops the vertex, shifting every
 // later index; an index that overflows int silently drops the corner; faces with a repeated

@@ -2,8 +2,8 @@
 // (ASCII and binary), OFF and STL (ASCII and binary) — one MeshPart per file.
 //
 // The parsers are our own (ObjReader.cc, PlyReader.cc, OffReader.cc, StlReader.cc, each says
-// what it reads). OpenMesh 9's readers were probed first on every file in
-// /work/shared/data/meshes and on damaged files; they read the well-formed geometry and
+// what it reads). OpenMesh 9's readers were probed first on every third-party mesh
+// of the shared data set and on damaged files; they read the well-formed geometry and
 // colours right, but (details in each parser's comment):
 //  - they fail the features we need: fuze.ply's per-face texcoord lists, several materials
 //    per OBJ with their Kd and d, `map_Kd .\name.jpg`;

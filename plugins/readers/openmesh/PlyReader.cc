@@ -9,11 +9,11 @@
 // (cycloidal.ply has per-face RGBA and constant white vertex RGBA; Mesh.h multiplies them).
 // Other elements and properties are skipped. v = 0 is the image's bottom row, as in MeshLab.
 //
-// Why not OpenMesh's PLY reader (probed on the files in /work/shared/data/meshes): OpenMesh 9
-// does not know the per-face texcoord list, so fuze.ply is misread from its first face on;
-// on a truncated ASCII file it repeats the last face and reports success; float colours are
-// truncated to bytes; an out-of-range index is only a warning; and list lengths are not
-// checked against the file size (a hostile count makes it loop for minutes).
+// Why not OpenMesh's PLY reader (probed on the third-party meshes of the shared data set):
+// OpenMesh 9 does not know the per-face texcoord list, so fuze.ply is misread from its first
+// face on; on a truncated ASCII file it repeats the last face and reports success; float
+// colours are truncated to bytes; an out-of-range index is only a warning; and list lengths are
+// not checked against the file size (a hostile count makes it loop for minutes).
 #include "ReaderSupport.h"
 
 #include <metamer/core/Log.h>

@@ -1,6 +1,6 @@
 /// @file PrinterModel.h
-/// @brief The optical printer model f: CMYKγ → XYZα (paper §5.2, ALGORITHMS §4): a cellular
-/// Neugebauer model in XYZα on the grid of levels the measurements hold, with per-γ
+/// @brief The optical printer model f: CMYKγ → XYZα (paper §5.2, docs/design.md §"Printer model"):
+/// a cellular Neugebauer model in XYZα on the grid of levels the measurements hold, with per-γ
 /// Murray–Davies linearisation of each colorant and an optional Yule–Nielsen n.
 ///
 /// Tonal values are 0..1. Without a GAMMA column the model is an ordinary CMYK model (γ is

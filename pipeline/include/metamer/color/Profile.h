@@ -1,6 +1,6 @@
 /// @file Profile.h
 /// @brief From a printer model to the colour-and-translucency lookup table p: CIELABα → CMYKγ
-/// (paper §5.3–5.4, ALGORITHMS §4), stored as an ICC v2 DeviceLink.
+/// (paper §5.3–5.4, docs/design.md §"Separation"), stored as an ICC v2 DeviceLink.
 ///
 /// The characterisation h = q ∘ f maps tones to opaque-relative CIELAB (D50) and relative α:
 ///  - media-relative scaling: XYZ ⊙ XYZ_D50 / XYZ_white(γ = 0);

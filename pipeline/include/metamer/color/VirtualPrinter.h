@@ -2,18 +2,19 @@
 /// @brief A virtual CMYKWT PolyJet printer: a physically motivated forward model that "prints"
 /// and "measures" a 4 mm patch for any CMYKγ tonal value, giving XYZ (D50, 0/45), CIELAB and
 /// absolute translucency α. Measurements without a printer, so that profiling can be tested end
-/// to end and a default profile shipped (ALGORITHMS §4b).
+/// to end and a default profile shipped (docs/design.md §"Virtual printer",
+/// docs/virtual-printer.md).
 ///
 /// It is deliberately *not* a cellular Neugebauer model: every patch is simulated from material
-/// fractions per depth layer, exactly as the project's halftoner places materials (ALGORITHMS
-/// §1: coloured materials down to d_near, white→clear with τ(γ, d) of the paper's eq. 3), by
-/// spectral Kubelka–Munk layers (31 bands, 400–700 nm) with volume-fraction mixing of each
-/// material's absorption K and scattering S, stacked with the adding method between two
-/// Fresnel interfaces (Saunderson) over a black backing. α comes from a vertical measure
-/// (diffuse transmittance of the 4 mm slab) and a lateral one (diffusion-dipole edge loss,
-/// 2 mm detection under 2 mm and 8 mm illumination), mapped by one monotone function anchored
-/// to the paper's white extremes (0.786 at γ = 0, 0.201 at γ = 1). The material constants are
-/// synthetic (plausible, not measured); docs/virtual-printer.md lists them.
+/// fractions per depth layer, exactly as the project's halftoner places materials (docs/design.md
+/// §"Material probabilities": coloured materials down to d_near, white→clear with τ(γ, d) of the
+/// paper's eq. 3), by spectral Kubelka–Munk layers (31 bands, 400–700 nm) with volume-fraction
+/// mixing of each material's absorption K and scattering S, stacked with the adding method between
+/// two Fresnel interfaces (Saunderson) over a black backing. α comes from a vertical measure
+/// (diffuse transmittance of the 4 mm slab) and a lateral one (diffusion-dipole edge loss, 2 mm
+/// detection under 2 mm and 8 mm illumination), mapped by one monotone function anchored to the
+/// paper's white extremes (0.786 at γ = 0, 0.201 at γ = 1). The material constants are synthetic
+/// (plausible, not measured); docs/virtual-printer.md lists them.
 #pragma once
 
 #include <metamer/io/Cgats.h>
@@ -80,9 +81,9 @@ struct PatchOptics {
 };
 
 /// Material fractions of a voxel region at depth below the surface, as the halftoner produces
-/// them (ALGORITHMS §1): p = (c, m, y, k, w = 1 − s) if s = c + m + y + k ≤ 1, else
-/// (c, m, y, k)/s with w = 0, coloured only where depth < d_near; deeper everything is white;
-/// then white becomes clear with probability τ(γ, depth) (eq. 3).
+/// them (docs/design.md §"Material probabilities"): p = (c, m, y, k, w = 1 − s) if s = c + m + y +
+/// k ≤ 1, else (c, m, y, k)/s with w = 0, coloured only where depth < d_near; deeper everything is
+/// white; then white becomes clear with probability τ(γ, depth) (eq. 3).
 MaterialFractions patchMaterialFractions(const std::array<double, 5>& cmykg, bool nearSurface,
                                         double threshold);
 

@@ -1,5 +1,5 @@
 /// @file AtomicOutput.h
-/// @brief Outputs appear complete or not at all (DESIGN §4).
+/// @brief Outputs appear complete or not at all (docs/design.md §"Conventions").
 ///
 /// An AtomicOutput reserves a temporary sibling path ("NAME.partial-PID"); the writer fills it,
 /// then commit() renames it over the final path. If the object is destroyed without commit()

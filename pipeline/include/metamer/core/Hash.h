@@ -1,6 +1,6 @@
 /// @file Hash.h
 /// @brief Counter-based randomness: a value depends only on (x, y, z, seed), so results are the
-/// same for any thread count, chunking or shard split (DESIGN §4).
+/// same for any thread count, chunking or shard split (docs/design.md §"Determinism").
 #pragma once
 
 #include <cstdint>

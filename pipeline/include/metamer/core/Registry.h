@@ -1,5 +1,6 @@
 /// @file Registry.h
-/// @brief Extension points registered by name (DESIGN §6): mesh readers, surface shaders, ...
+/// @brief Extension points registered by name (docs/design.md §"Extension points"): mesh readers,
+/// surface shaders, ...
 ///
 /// Each kind of plugin is an interface; a Registry<Interface> maps names to factories. Built-in
 /// plugins register themselves from plugins/<kind>/<name>/ with a static Registrar.

@@ -1,6 +1,7 @@
 /// @file MaterialStack.h
-/// @brief Material volumes (DESIGN §3 "materials"): one material index per voxel, written and
-/// read slice by slice, as a material slice stack (a folder of RGBA PNGs) or a material.vdb.
+/// @brief Material volumes (docs/design.md §"Files between the stages"): one material index per
+/// voxel, written and read slice by slice, as a material slice stack (a folder of RGBA PNGs) or a
+/// material.vdb.
 ///
 /// A material index is 0 for empty, else i + 1 for materials[i] of the volume's material table
 /// (for the default J750 printer: 1 C, 2 M, 3 Y, 4 K, 5 W, 6 T). The table travels with the data

@@ -1,6 +1,6 @@
 /// @file LayeredHalftoner.h
-/// @brief Layered halftoning and translucency control (paper §4.2, DESIGN §5, ALGORITHMS §1):
-/// tonal values C, M, Y, K, γ per voxel → one material per voxel.
+/// @brief Layered halftoning and translucency control (paper §4.2, docs/design.md
+/// §"Layered halftoning"): tonal values C, M, Y, K, γ per voxel → one material per voxel.
 ///
 /// Voxels closer to their object's surface than the near depth d_near are halftoned by vector
 /// error diffusion over the material simplex (C, M, Y, K, white) within layers of equal
@@ -77,8 +77,8 @@ struct HalftoneSlice {
 /// τ(γ, d) of paper eq. 3: the probability that a white voxel becomes clear.
 double whiteToClearProbability(double gamma, bool nearSurface, double threshold);
 
-/// Material probabilities (c, m, y, k, w) of a tone (ALGORITHMS §1): (c, m, y, k, 1 − s) for
-/// s = c + m + y + k ≤ 1, else (c, m, y, k) / s and no white.
+/// Material probabilities (c, m, y, k, w) of a tone (docs/design.md §"Material probabilities"): (c,
+/// m, y, k, 1 − s) for s = c + m + y + k ≤ 1, else (c, m, y, k) / s and no white.
 std::array<float, 5> materialProbabilities(const std::array<float, 5>& tone);
 
 class LayeredHalftoner {

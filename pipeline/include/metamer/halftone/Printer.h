@@ -1,7 +1,8 @@
 /// @file Printer.h
 /// @brief A printer description: its materials (names, order, display colours, roles), its voxel
-/// and its layer modes (DESIGN §3 "materials"). The halftoner maps its five outputs (C, M, Y, K,
-/// white) and the white → clear step onto the materials that carry those roles.
+/// and its layer modes (docs/design.md §"Files between the stages"). The halftoner maps its five
+/// outputs (C, M, Y, K, white) and the white → clear step onto the materials that carry those
+/// roles.
 ///
 /// JSON form (`metamer halftone --printer FILE`; docs/halftone.md), strict: unknown keys, wrong
 /// types, duplicate names or colours and missing roles are errors naming the file and the key.

@@ -1,8 +1,8 @@
 /// @file SliceStackWriter.h
-/// @brief Writing a slice stack (DESIGN §3): a folder with manifest.json and one image per
-/// slice in ascending z — OpenEXR for numeric channels. The folder is assembled under a
-/// temporary name and renamed by finish(), so an interrupted run leaves nothing that looks
-/// complete.
+/// @brief Writing a slice stack (docs/design.md §"Files between the stages"): a folder with
+/// manifest.json and one image per slice in ascending z — OpenEXR for numeric channels. The folder
+/// is assembled under a temporary name and renamed by finish(), so an interrupted run leaves
+/// nothing that looks complete.
 #pragma once
 
 #include <metamer/core/AtomicOutput.h>

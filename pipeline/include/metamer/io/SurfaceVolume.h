@@ -1,5 +1,6 @@
 /// @file SurfaceVolume.h
-/// @brief surface.vdb: the voxelizer's output and the distance stage's input (DESIGN §3).
+/// @brief surface.vdb: the voxelizer's output and the distance stage's input (docs/design.md
+/// §"Files between the stages").
 ///
 /// Grids, all sharing one anisotropic linear transform (index (0,0,0) is the voxel at the print's
 /// minimum corner; world units are mm; a voxel's centre is origin + (i + 0.5) * voxelSize):
@@ -45,7 +46,8 @@ struct ObjectInfo {
     /// Part of the solid's boundary layer (its voxels with a face neighbour outside the solid)
     /// is owned by higher-priority objects, so that stretch of the boundary has no surface
     /// voxels of this object. Distances by tracks restricted to the solid are then not provably
-    /// exact (DESIGN §5's argument needs the boundary to be this object's surface).
+    /// exact (docs/design.md §"Exactness of the distance" needs the boundary to be this object's
+    /// surface).
     bool boundaryShared = false;
 };
 

@@ -2,9 +2,9 @@
 /// @brief Bilinear RGBA lookups in mesh textures through OpenImageIO's TextureSystem, which keeps
 /// huge textures in bounded memory (tiles cached on demand).
 ///
-/// Alpha is read unassociated (DESIGN §4: A is translucency, RGB is never premultiplied).
-/// 8/16-bit, palette, grey and grey+alpha images all come back as RGBA 0..1 (grey → R=G=B, no
-/// alpha channel → A = 1). Thread-safe: sample() may be called from many threads at once.
+/// Alpha is read unassociated (docs/design.md §"Conventions": A is translucency, RGB is never
+/// premultiplied). 8/16-bit, palette, grey and grey+alpha images all come back as RGBA 0..1 (grey →
+/// R=G=B, no alpha channel → A = 1). Thread-safe: sample() may be called from many threads at once.
 #pragma once
 
 #include <metamer/io/Mesh.h>

@@ -1,7 +1,7 @@
 /// @file Print.h
-/// @brief `metamer print`: the whole chain in one process (DESIGN §3) — voxelize → slice stream
-/// (distance and payload transfer) → separation of the surface payloads → layered halftoning →
-/// GrabCAD export, streamed slice by slice with the stages pipelined across threads.
+/// @brief `metamer print`: the whole chain in one process (docs/design.md §"Data flow") — voxelize
+/// → slice stream (distance and payload transfer) → separation of the surface payloads → layered
+/// halftoning → GrabCAD export, streamed slice by slice with the stages pipelined across threads.
 ///
 /// The same library calls as the separate tools, in the same order, so the layer images are
 /// byte-identical to `voxelize | separate | halftone | export` on the same input (only the

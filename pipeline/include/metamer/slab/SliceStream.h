@@ -1,6 +1,6 @@
 /// @file SliceStream.h
 /// @brief The spine of the toolkit: the streaming slab reader and the multi-track distance
-/// transform (paper §4.1, DESIGN §5 "Distance and RGBA transfer").
+/// transform (paper §4.1, docs/design.md §"Multi-track distance").
 ///
 /// From a surface volume, yields the print slice by slice in ascending z. For every owned voxel
 /// of a slice: its owner, the exact Euclidean distance in mm (anisotropic voxels) to the nearest

@@ -1,5 +1,5 @@
 /// @file Voxelize.h
-/// @brief Meshes with RGBA → a sparse surface volume (DESIGN §5 "Voxelize").
+/// @brief Meshes with RGBA → a sparse surface volume (docs/design.md §"Voxelization").
 ///
 /// For each object: inside/outside of every voxel centre by the nonzero winding rule along
 /// z-columns (exact integer point-in-triangle tests with a top-left rule, so no column is
@@ -48,7 +48,7 @@ struct VoxelizeObject {
 /// inactive): `metamer separate` fills exactly those voxels and keeps the active ones.
 inline constexpr float kNoTone = -1.0f;
 
-/// The J750's voxel: 600 × 300 dpi, 27 µm layers (DESIGN §4).
+/// The J750's voxel: 600 × 300 dpi, 27 µm layers (docs/design.md §"Conventions").
 inline constexpr double kJ750VoxelMm[3] = {0.0423, 0.0847, 0.027};
 
 struct VoxelizeSettings {
