@@ -135,7 +135,7 @@ int runProfile(const Args& args) {
     }
     RunReport::current().addOutput(output);
     // Neutrality of the opaque greys as the model predicts them (a printer's own tinge shows
-    // only in a print: docs/benchmarks.md measures it on the virtual printer).
+    // only in a print: docs/benchmarks-log.md measures it on the virtual printer).
     const glm::dvec3 white = model.xyz({0, 0, 0, 0, 0});
     const GreyRampNeutrality grey = greyRampNeutrality(Separator(link), [&](const Tone& t) {
         const glm::dvec3 lab = xyzToLab(model.xyz(t) * kD50White / white); // media-relative

@@ -394,7 +394,7 @@ bool reachable(const LabSolver& solver, const SeedLattice& opaqueSeeds, Tone& t,
 /// boundary, blended between bin maxima, lies outside G_0, or eq. 4 lifts a colour lighter
 /// than its γ's white past L* 100 — are mapped too: as targets they put neighbouring α = 1
 /// nodes on tones of γ = 0 and γ ≈ 0.5, and p gave colours up to 10 ΔE00 off between them
-/// (docs/benchmarks.md).
+/// (docs/benchmarks-log.md).
 glm::dvec3 gamutMap(const LabSolver& solver, const SeedLattice& opaqueSeeds,
                     const glm::dvec3& target, Tone& warm) {
     Tone t = warm;
@@ -695,7 +695,7 @@ bool meetsRole(const LabSolver& solver, const Tone& t, const glm::dvec3& target,
 /// coordinate descent on the squared differences between neighbours, anchored to the rule),
 /// when that is nearer the mean than its current tone. Gamut-mapped nodes stay out: they
 /// blend into the cells at the gamut's edge, where moving them made p less accurate
-/// (docs/benchmarks.md). Sweeps read the previous sweep's tones only, so the result does not
+/// (docs/benchmarks-log.md). Sweeps read the previous sweep's tones only, so the result does not
 /// depend on threads.
 void smoothAcrossNodes(const LabSolver& solver, int n, bool translucent,
                        const std::vector<glm::dvec3>& targets, const std::vector<NodeRole>& roles,

@@ -318,7 +318,7 @@ VoxelizePlan planVoxelization(const std::vector<VoxelizeObject>& objects,
     plan.boundingBoxVoxels = double(plan.dims.x) * plan.dims.y * plan.dims.z;
     plan.estimatedSurfaceVoxels = surfaceEstimate;
     // Per surface voxel: its share of dense leaves in five grids (~8 voxels per leaf column),
-    // crossings and working copies; calibrated on the bunny and armadillo (docs/benchmarks.md).
+    // crossings and working copies; calibrated on the bunny and armadillo (docs/benchmarks-log.md).
     // Without the colour and alpha grids (compact) about a third of that: calibrated on
     // metamer print of the default scene at 60 and 123 mm (35–48 B measured).
     plan.estimatedBytes = surfaceEstimate * (settings.compact ? 50.0 : 160.0) + meshBytes + 64e6;
