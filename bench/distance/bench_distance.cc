@@ -1,5 +1,4 @@
-// Benchmark of the slice stream (distance and payload transfer, docs/design.md
-// §"Multi-track distance", §"Performance model"); not a test.
+// Benchmark of the slice stream (distance and payload transfer, docs/design.md); not a test.
 //
 // Voxelizes a scene at the J750 voxel, writes surface.vdb to a temporary file, and runs again
 // as a fresh process on that file (so VmHWM counts only reading plus the distance stage), where
