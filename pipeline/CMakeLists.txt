@@ -1,6 +1,5 @@
 # metamer::pipeline — the library. One folder per stage; sources are picked up per folder so a
-# new file in a stage needs no edit here. Dependencies between stages run one way (docs/design.md
-# §"Layout and dependencies").
+# new file in a stage needs no edit here. Stages depend one way (docs/design.md, its layout).
 set(METAMER_STAGES core io voxelize layout slab color halftone export proof print)
 set(sources)
 foreach(stage IN LISTS METAMER_STAGES)
