@@ -192,10 +192,11 @@ TEST(DocLinks, EveryDesignCitationNamesAHeadingOfTheDesignPage) {
     std::set<std::string> headings;
     for (const std::string& line : proseLines(readFile(kRoot / "docs" / "design.md"), false)) {
         const size_t hashes = line.find_first_not_of('#');
-        if (hashes > 0 && hashes != std::string::npos && line[hashes] == ' ')
+        if (hashes > 0 && hashes != std::string::npos && line[hashes] == ' ') {
             EXPECT_TRUE(headings.insert(line.substr(hashes + 1)).second)
                 << "docs/design.md has two headings \"" << line.substr(hashes + 1)
                 << "\": citations would be ambiguous";
+        }
     }
     // docs/design.md §"Heading", the heading possibly on the comment's next line.
     const std::regex citation("docs/design\\.md\\s*(?:(?://+|#)\\s*)?§\"([^\"]+)\"");
