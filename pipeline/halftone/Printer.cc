@@ -94,6 +94,12 @@ uint8_t Printer::materialIndex(MaterialRole role) const {
     return 0;
 }
 
+const LayerMode* Printer::layerMode(double thicknessMm) const {
+    for (const LayerMode& m : layerModes)
+        if (std::abs(m.thicknessMm - thicknessMm) <= 1e-6 * m.thicknessMm) return &m;
+    return nullptr;
+}
+
 json Printer::toJson() const {
     json j;
     j["name"] = name;
@@ -114,13 +120,14 @@ Printer defaultPrinter() {
     p.name = "Stratasys J750";
     p.voxelSize = glm::dvec3(0.0423, 0.0847, 0.027);
     p.layerModes = {{"high-mix", 0.027}, {"high-quality", 0.014}};
-    // Display colours approximate the Vero resins; clear is shown faint (opacity 40/255).
-    p.materials = {{"VeroCyan-V", MaterialRole::Cyan, {0, 158, 224, 255}},
-                   {"VeroMagenta-V", MaterialRole::Magenta, {224, 0, 124, 255}},
-                   {"VeroYellow-V", MaterialRole::Yellow, {255, 230, 0, 255}},
-                   {"VeroBlackPlus", MaterialRole::Black, {30, 30, 30, 255}},
-                   {"VeroPureWhite", MaterialRole::White, {245, 245, 245, 255}},
-                   {"VeroClear", MaterialRole::Clear, {210, 230, 235, 40}}};
+    // Names and reference colours as Stratasys' "Guide to Voxel Printing" gives them (opaque:
+    // GrabCAD tells materials apart by these colours in the layer images).
+    p.materials = {{"VeroCY-V", MaterialRole::Cyan, {0, 137, 166, 255}},
+                   {"VeroMGT-V", MaterialRole::Magenta, {198, 0, 88, 255}},
+                   {"VeroYL-V", MaterialRole::Yellow, {240, 197, 0, 255}},
+                   {"VeroBlack", MaterialRole::Black, {26, 26, 29, 255}},
+                   {"VeroPureWht", MaterialRole::White, {240, 240, 240, 255}},
+                   {"VeroClear", MaterialRole::Clear, {227, 233, 253, 255}}};
     return p;
 }
 

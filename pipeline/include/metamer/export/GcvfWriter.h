@@ -22,6 +22,7 @@
 #pragma once
 
 #include <metamer/export/MaterialStack.h>
+#include <metamer/halftone/Printer.h>
 
 #include <array>
 #include <cstdint>
@@ -62,6 +63,13 @@ struct GcvfOptions {
     /// describes the whole job, with the part's voxel counts and its "job" record.
     GcvfJobPart job;
 };
+
+/// The job geometry a printer description gives: dpiX, dpiY = 25.4 / its voxel's x, y (mm),
+/// rounded (the J750's 0.0423 × 0.0847 mm: 600 × 300; the J5's 0.0847 mm: 300 × 300), and the
+/// layer thickness layerUm, which must be one of its layer modes (0: its first mode). The other
+/// options keep their defaults.
+/// @throw UsageError naming the printer and its modes if layerUm is none of them.
+GcvfOptions gcvfOptionsFor(const Printer& printer, double layerUm = 0);
 
 /// How a material volume maps onto printer layers (computed before any work).
 struct GcvfPlan {

@@ -9,8 +9,10 @@
 /// {"name": "Stratasys J750",
 ///  "voxel_mm": [0.0423, 0.0847, 0.027],
 ///  "layer_modes": [{"name": "high-mix", "thickness_mm": 0.027}, ...],
-///  "materials": [{"name": "VeroCyan-V", "role": "cyan", "rgba": [0, 158, 224, 255]}, ...]}
+///  "materials": [{"name": "VeroCY-V", "role": "cyan", "rgba": [0, 137, 166, 255]}, ...]}
 /// @endcode
+/// The repository's printers/ folder holds this default as j750.json and the J5 (300 × 300 dpi,
+/// 18.75 µm layers) as j5.json; both are installed under share/metamer/printers/.
 /// Material index i + 1 in voxels is materials[i] (0 is empty), so the order in the file is the
 /// order of the indices.
 #pragma once
@@ -33,12 +35,15 @@ enum class MaterialRole { None, Cyan, Magenta, Yellow, Black, White, Clear };
 const char* materialRoleName(MaterialRole role);
 
 struct PrinterMaterial {
-    std::string name;                ///< e.g. "VeroCyan-V"
+    std::string name;                ///< e.g. "VeroCY-V"; GrabCAD's name for the resin
     MaterialRole role = MaterialRole::None;
-    std::array<uint8_t, 4> rgba{};   ///< display colour, sRGB 0..255, and display opacity 0..255
+    /// The material's colour in GrabCAD jobs (layer pixels and ConfigFile.xml) and previews:
+    /// sRGB 0..255 and opacity 0..255.
+    std::array<uint8_t, 4> rgba{};
 };
 
-/// A layer thickness the printer can build (the J750: 27 µm "high mix", 14 µm "high quality").
+/// A layer thickness the printer can build (the J750: 27 µm "high mix", 14 µm "high quality";
+/// the J5: 18.75 µm).
 struct LayerMode {
     std::string name;
     double thicknessMm = 0;
@@ -52,13 +57,17 @@ struct Printer {
 
     /// The voxel index (1…) of the material with this role; 0 if none has it.
     uint8_t materialIndex(MaterialRole role) const;
+    /// The layer mode of this thickness (mm, equal within 1e-6 relative); nullptr if none is.
+    const LayerMode* layerMode(double thicknessMm) const;
     /// The JSON form above (round-trips through printerFromJson).
     nlohmann::json toJson() const;
 };
 
 /// The default: Stratasys J750, voxel 0.0423 × 0.0847 × 0.027 mm, layer modes 27 and 14 µm,
-/// materials 1 C (VeroCyan-V), 2 M (VeroMagenta-V), 3 Y (VeroYellow-V), 4 K (VeroBlackPlus),
-/// 5 W (VeroPureWhite), 6 T (VeroClear). The display colours are approximations for previews.
+/// materials 1 C (VeroCY-V), 2 M (VeroMGT-V), 3 Y (VeroYL-V), 4 K (VeroBlack), 5 W
+/// (VeroPureWht), 6 T (VeroClear), named and coloured as Stratasys' "Guide to Voxel Printing"
+/// gives them: (0, 137, 166), (198, 0, 88), (240, 197, 0), (26, 26, 29), (240, 240, 240),
+/// (227, 233, 253), all opaque (docs/export.md).
 Printer defaultPrinter();
 
 /// Parses the JSON form; `where` (a file name) prefixes every error. Requires the roles cyan,

@@ -1,0 +1,47 @@
+// `metamer print --printer printers/j5.json`: the J5's description alone gives a 300 × 300 dpi
+// job of 18.75 µm layers on its own voxel.
+//
+// DISABLED until the tools take the job geometry from the printer description: today
+// vdbtools/StageOptions.cc gcvfSettings() accepts only --layer 27 or 14 and keeps
+// GcvfOptions' 600 × 300 dpi, and the voxel defaults to the J750's whatever --printer says.
+// The library piece exists (export/GcvfWriter.h gcvfOptionsFor(printer, layerUm);
+// tests/export/TestPrinterJobs.cc checks it through print()). Enable this test with that change.
+#include "../cli/CliTestUtil.h"
+
+#include <gtest/gtest.h>
+
+#include <regex>
+
+namespace {
+
+using namespace metamer::test;
+
+std::string xmlValue(const std::string& xml, const std::string& tag) {
+    const std::regex re("<" + tag + ">([^<]*)</" + tag + ">");
+    std::smatch m;
+    return std::regex_search(xml, m, re) ? m[1].str() : std::string();
+}
+
+TEST(PrinterDescriptionCli, DISABLED_J5DescriptionGivesItsResolutionAndLayers) {
+    CliSandbox box;
+    // 2.54 × 1.27 × 0.75 mm: 30 × 15 pixels at 300 dpi, 40 layers of 18.75 µm.
+    box.write("box.obj", objText(boxMesh({0, 0, 0}, {2.54, 1.27, 0.75})));
+    const std::string j5 = std::string(METAMER_SOURCE_DIR) + "/printers/j5.json";
+    const CliResult r = box.run({"print", "box.obj", "--printer", j5, "-o", "job/"}, 120);
+    ASSERT_TRUE(r.exited && r.exitCode == 0) << r.describe();
+    const std::string xml = box.read("job/ConfigFile.xml");
+    EXPECT_EQ(xmlValue(xml, "XDpi"), "300");
+    EXPECT_EQ(xmlValue(xml, "YDpi"), "300");
+    EXPECT_EQ(xmlValue(xml, "SliceThicknessNanoMeter"), "18750");
+    EXPECT_EQ(xmlValue(xml, "SliceWidth"), "30");
+    EXPECT_EQ(xmlValue(xml, "SliceHeight"), "15");
+    EXPECT_EQ(xmlValue(xml, "NumberOfSlices"), "40");
+    // The J5 has one layer mode; the J750's are refused with the J5's named.
+    const CliResult bad =
+        box.run({"print", "box.obj", "--printer", j5, "--layer", "27", "-o", "bad/"});
+    EXPECT_TRUE(bad.exited && bad.exitCode == 2) << bad.describe();
+    EXPECT_NE(bad.err.find("18.75"), std::string::npos) << bad.describe();
+    EXPECT_FALSE(box.exists("bad"));
+}
+
+} // namespace
