@@ -44,6 +44,7 @@ target_compile_options(metamer_warnings INTERFACE -Wall -Wextra -Wno-deprecated-
 add_subdirectory(pipeline)
 add_subdirectory(plugins)
 add_subdirectory(vdbtools)
+include(cmake/MetamerInstall.cmake)
 if(METAMER_BENCHMARKS)
     add_subdirectory(bench/color)
     add_subdirectory(bench/distance)

@@ -12,7 +12,8 @@ configure_file(core/Version.h.in ${CMAKE_CURRENT_BINARY_DIR}/include/metamer/cor
 add_library(metamer_pipeline STATIC ${sources})
 add_library(metamer::pipeline ALIAS metamer_pipeline)
 target_include_directories(metamer_pipeline PUBLIC
-    ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_BINARY_DIR}/include)
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/include> $<INSTALL_INTERFACE:include>)
 target_link_libraries(metamer_pipeline
     PUBLIC OpenVDB::openvdb TBB::tbb glm::glm nlohmann_json::nlohmann_json
     PRIVATE OpenMeshCore PkgConfig::OIIO PkgConfig::LCMS2 PkgConfig::LIBZIP ${MINIZIP_LINK_LIBRARIES} ZLIB::ZLIB

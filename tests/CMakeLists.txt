@@ -22,6 +22,14 @@ foreach(flow slurm_array parallel_hosts)
                          RUN_SERIAL TRUE)
 endforeach()
 
+# The installed tree (docs/install.md): cmake --install into a prefix under the build folder, the
+# installed command run from there, tests/install/consumer built against it through
+# find_package(Metamer) and through pkg-config, and run.
+add_test(NAME install.consumer
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/run.sh ${CMAKE_BINARY_DIR}
+                 ${PROJECT_SOURCE_DIR})
+set_tests_properties(install.consumer PROPERTIES TIMEOUT 300)
+
 # libFuzzer harnesses (tests/fuzz): scripts/fuzz.sh --ci builds them with clang (ASan + UBSan),
 # replays the kept regressions and runs each a few seconds on its corpus (77 = no clang).
 add_test(NAME fuzz.short COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/fuzz.sh --ci)
