@@ -98,20 +98,25 @@ Printer printerSettings(const Args& args) {
 std::vector<OptionSpec> exportOptions() {
     return {
         {"layer", 0, "UM",
-         "Printer layer thickness in µm (default 27; 14 for the J750's high-quality mode); "
-         "slices are repeated or resampled to it."},
+         "Printer layer thickness in µm, one of the printer description's layer modes "
+         "(default its first: 27 on the J750, whose high-quality mode is 14); slices are "
+         "repeated or resampled to it."},
     };
 }
 
-GcvfOptions gcvfSettings(const Args& args, bool zip) {
-    GcvfOptions o;
-    o.zip = zip;
+GcvfOptions gcvfSettings(const Args& args, bool zip, const Printer& printer) {
+    double layerUm = 0; // the printer's first layer mode
     if (args.has("layer")) {
-        o.layerUm = args.number("layer");
-        if (!(o.layerUm > 0 && o.layerUm <= 1000))
-            throw UsageError("--layer " + args.get("layer") + ": expected a thickness in µm "
-                             "above 0 and up to 1000, e.g. 27 (high mix) or 14 (high quality)");
+        layerUm = args.number("layer");
+        if (!(layerUm > 0)) throw UsageError("--layer " + args.get("layer") + ": expected µm");
     }
+    GcvfOptions o;
+    try {
+        o = gcvfOptionsFor(printer, layerUm);
+    } catch (const UsageError& e) {
+        throw UsageError("--layer " + args.get("layer") + ": " + e.what());
+    }
+    o.zip = zip;
     return o;
 }
 

@@ -26,13 +26,14 @@ bool endsWith(const std::string& s, const std::string& suffix) {
                                                   suffix) == 0;
 }
 
-/// Phase 1: every option into GcvfOptions, before any file is opened.
-GcvfOptions optionsFrom(const Args& args, const std::string& output) {
+/// Every option into GcvfOptions; the job's geometry comes from the printer the materials were
+/// halftoned for (recorded in their metadata), else the default J750.
+GcvfOptions optionsFrom(const Args& args, const std::string& output, const Printer& printer) {
     std::string format = endsWith(output, ".gcvf") ? "gcvf" : "png";
     if (args.has("format")) format = args.get("format");
     if (format != "gcvf" && format != "png")
         throw UsageError("--format " + format + ": expected gcvf or png");
-    GcvfOptions o = gcvfSettings(args, format == "gcvf");
+    GcvfOptions o = gcvfSettings(args, format == "gcvf", printer);
     if (o.zip && (output.empty() || output.back() == '/'))
         throw UsageError("--format gcvf: -o " + output + " names a folder; give FILE.gcvf");
     if (args.has("dpi")) {
@@ -74,8 +75,6 @@ int runExport(const Args& args) {
     const std::string input = args.positional()[0];
     const std::string output = args.get("output");
     checkOutputPath(output, args.positional());
-    GcvfOptions options = optionsFrom(args, output);
-
     std::unique_ptr<MaterialSliceReader> reader;
     {
         StageTimer timer("read");
@@ -83,6 +82,11 @@ int runExport(const Args& args) {
     }
     RunReport::current().addInput(input);
     const MaterialVolumeInfo& info = reader->info();
+    const Printer printer = info.metadata.is_object() && info.metadata.contains("printer") &&
+                                    info.metadata["printer"].is_object()
+                                ? printerFromJson(info.metadata["printer"], input)
+                                : defaultPrinter();
+    GcvfOptions options = optionsFrom(args, output, printer);
     const GcvfPlan plan = planGcvf(info, options);
     if (plan.layers > plan.modelLayers)
         logInfo("export: the model has " + std::to_string(plan.modelLayers) +

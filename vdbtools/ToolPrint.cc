@@ -86,9 +86,9 @@ int runPrintJob(const Args& args) {
     const bool dryRun = args.has("dry-run");
     if (!dryRun) checkOutputPath(output, args.positional());
     PrintSettings settings;
-    settings.gcvf = gcvfSettings(args, !isFolderOutput(output, ".gcvf"));
-    settings.halftone = halftoneSettings(args);
     settings.printer = printerSettings(args);
+    settings.gcvf = gcvfSettings(args, !isFolderOutput(output, ".gcvf"), settings.printer);
+    settings.halftone = halftoneSettings(args);
     if (args.has("profile")) settings.profile = args.get("profile");
     if (args.has("slices"))
         std::tie(settings.zBegin, settings.zEnd) = parseSliceRange(args.get("slices"));
@@ -99,6 +99,8 @@ int runPrintJob(const Args& args) {
     if (args.has("sbatch")) checkOutputPath(args.get("sbatch"), args.positional(), "--sbatch");
     SceneOverrides overrides = sceneOverrides(args);
     const Scene scene = sceneFromInputs(args.positional());
+    // Without --voxel or a scene voxel, the printer's own.
+    if (!overrides.voxel && !scene.voxel) overrides.voxel = settings.printer.voxelSize;
     std::vector<std::string> inputs;
     for (const auto& o : scene.objects) inputs.push_back(o.mesh);
     if (!settings.profile.empty()) inputs.push_back(settings.profile);

@@ -60,9 +60,10 @@ double nearDepthSetting(const Args& args, double fallbackMm, double maxMm);
 std::vector<OptionSpec> halftoneOptions();
 HalftoneOptions halftoneSettings(const Args& args);
 Printer printerSettings(const Args& args);
-/// --layer (export and print): any thickness in (0, 1000] µm.
+/// --layer (export and print): one of the printer's layer modes; the job's dpi and layer come
+/// from the printer description (export/GcvfWriter.h gcvfOptionsFor).
 std::vector<OptionSpec> exportOptions();
-GcvfOptions gcvfSettings(const Args& args, bool zip);
+GcvfOptions gcvfSettings(const Args& args, bool zip, const Printer& printer);
 
 std::string planSummary(const VoxelizePlan& plan, const glm::dvec3& voxel);
 /// Objects, voxel counts, bounding box in mm and voxels (for voxelize and info).

@@ -1,11 +1,7 @@
 // `metamer print --printer printers/j5.json`: the J5's description alone gives a 300 × 300 dpi
 // job of 18.75 µm layers on its own voxel.
-//
-// DISABLED until the tools take the job geometry from the printer description: today
-// vdbtools/StageOptions.cc gcvfSettings() accepts only --layer 27 or 14 and keeps
-// GcvfOptions' 600 × 300 dpi, and the voxel defaults to the J750's whatever --printer says.
-// The library piece exists (export/GcvfWriter.h gcvfOptionsFor(printer, layerUm);
-// tests/export/TestPrinterJobs.cc checks it through print()). Enable this test with that change.
+// (export/GcvfWriter.h gcvfOptionsFor; tests/export/TestPrinterJobs.cc checks it through
+// print()).
 #include "../cli/CliTestUtil.h"
 
 #include <gtest/gtest.h>
@@ -22,7 +18,7 @@ std::string xmlValue(const std::string& xml, const std::string& tag) {
     return std::regex_search(xml, m, re) ? m[1].str() : std::string();
 }
 
-TEST(PrinterDescriptionCli, DISABLED_J5DescriptionGivesItsResolutionAndLayers) {
+TEST(PrinterDescriptionCli, J5DescriptionGivesItsResolutionAndLayers) {
     CliSandbox box;
     // 2.54 × 1.27 × 0.75 mm: 30 × 15 pixels at 300 dpi, 40 layers of 18.75 µm.
     box.write("box.obj", objText(boxMesh({0, 0, 0}, {2.54, 1.27, 0.75})));
