@@ -7,6 +7,7 @@
 #include <metamer/proof/Proof.h>
 
 #include <cstdio>
+#include <algorithm>
 #include <cstdlib>
 
 namespace metamer {
@@ -41,6 +42,31 @@ std::string opticsList() {
     return s;
 }
 
+/// The statistics of a turntable's frames as one image's: counts summed, means averaged,
+/// largest values the largest (the pixels of the first frame).
+ProofImage summarise(const std::vector<ProofImage>& frames) {
+    ProofImage all = frames.front();
+    for (size_t i = 1; i < frames.size(); ++i) {
+        const ProofImage& f = frames[i];
+        all.paths += f.paths;
+        all.collisions += f.collisions;
+        all.truncated += f.truncated;
+        all.meanStandardError += f.meanStandardError;
+        all.meanRelativeError += f.meanRelativeError;
+        all.meanSamplesPerPixel += f.meanSamplesPerPixel;
+        all.convergedFraction += f.convergedFraction;
+        all.maxStandardError = std::max(all.maxStandardError, f.maxStandardError);
+        all.maxRelativeError = std::max(all.maxRelativeError, f.maxRelativeError);
+        all.maxSamplesTaken = std::max(all.maxSamplesTaken, f.maxSamplesTaken);
+    }
+    const double n = double(frames.size());
+    all.meanStandardError /= n;
+    all.meanRelativeError /= n;
+    all.meanSamplesPerPixel /= n;
+    all.convergedFraction /= n;
+    return all;
+}
+
 int runProof(const Args& args) {
     // Phase 1: options and output path, before any work.
     const std::string input = args.positional()[0];
@@ -67,6 +93,31 @@ int runProof(const Args& args) {
         else
             throw UsageError("--finish " + f + ": expected matte or polished");
     }
+    int frames = 0; // a turntable's frames; 0: one view
+    std::vector<std::string> outputs = {output};
+    if (args.has("turntable")) {
+        frames = int(std::min<uint64_t>(parseUnsigned("turntable", args.get("turntable")), 1000));
+        outputs = turntablePaths(output, frames);
+        for (const auto& path : outputs)
+            checkOutputPath(path, args.positional());
+    }
+    if (args.has("noise")) {
+        settings.targetNoise = args.number("noise");
+        if (!(settings.targetNoise > 0 && settings.targetNoise < 1))
+            throw UsageError("--noise " + args.get("noise") +
+                             ": expected a relative noise in (0, 1), e.g. 0.02");
+        settings.maxSamplesPerPixel = 4096;
+    }
+    if (args.has("max-spp")) {
+        if (!args.has("noise")) throw UsageError("--max-spp needs --noise");
+        settings.maxSamplesPerPixel =
+            int(std::min<uint64_t>(parseUnsigned("max-spp", args.get("max-spp")), 1u << 20));
+    }
+    uint64_t maxVoxels = 1ull << 30;
+    if (args.has("max-voxels")) {
+        maxVoxels = parseUnsigned("max-voxels", args.get("max-voxels"));
+        if (maxVoxels < 1) throw UsageError("--max-voxels must be at least 1");
+    }
     validateProofSettings(settings);
     const bool relative = args.has("relative");
     if (relative && settings.light != ProofLight::Front)
@@ -81,19 +132,50 @@ int runProof(const Args& args) {
 
     // Phase 2: read, render, write.
     OpticalVolume volume;
+    OpticalReadInfo readInfo;
     {
         StageTimer timer("read");
-        volume = readOpticalVolume(input, printer ? &*printer : nullptr, optics);
+        volume = readOpticalVolume(input, printer ? &*printer : nullptr, optics, maxVoxels,
+                                   &readInfo);
     }
     RunReport::current().addInput(input);
+    if (readInfo.stride != glm::ivec3(1)) {
+        char line[256];
+        std::snprintf(line, sizeof line,
+                      "proof: %d x %d x %d voxels are over --max-voxels; rendering every "
+                      "%d, %d, %d-th voxel (%d x %d x %d)",
+                      readInfo.fineDims.x, readInfo.fineDims.y, readInfo.fineDims.z,
+                      readInfo.stride.x, readInfo.stride.y, readInfo.stride.z, volume.dims.x,
+                      volume.dims.y, volume.dims.z);
+        logWarning(line);
+    }
+    RunReport::current().setCount("read_stride_x", uint64_t(readInfo.stride.x));
+    RunReport::current().setCount("read_stride_y", uint64_t(readInfo.stride.y));
+    RunReport::current().setCount("read_stride_z", uint64_t(readInfo.stride.z));
     ProofImage image;
+    std::vector<ProofImage> turntable;
     double seconds = 0;
     {
         StageTimer timer("render");
-        image = renderProof(volume, settings);
+        if (frames > 0) {
+            turntable = renderTurntable(volume, settings, frames);
+            image = summarise(turntable);
+        } else {
+            image = renderProof(volume, settings);
+        }
         seconds = timer.elapsed();
     }
-    if (relative) {
+    if (relative && frames > 0) {
+        StageTimer timer("white");
+        const glm::dvec3 white = proofOfWhite(optics.media[kOpticalWhite], optics.refractiveIndex,
+                                              optics.anisotropy, settings);
+        for (ProofImage& frame : turntable)
+            makeRelative(frame, white);
+        image = summarise(turntable);
+        RunReport::current().setValue("relative_white_r", white.x);
+        RunReport::current().setValue("relative_white_g", white.y);
+        RunReport::current().setValue("relative_white_b", white.z);
+    } else if (relative) {
         StageTimer timer("white");
         // The print's white: the opaque white (γ = 0) of the same printer, front-lit.
         const glm::dvec3 white = proofOfWhite(optics.media[kOpticalWhite], optics.refractiveIndex,
@@ -103,12 +185,34 @@ int runProof(const Args& args) {
         RunReport::current().setValue("relative_white_g", white.y);
         RunReport::current().setValue("relative_white_b", white.z);
     }
-    {
+    if (frames > 0) {
+        // Every frame is rendered before the first is written: a failure leaves none.
+        StageTimer timer("write");
+        for (int i = 0; i < frames; ++i) {
+            writeProofPng(turntable[size_t(i)], outputs[size_t(i)]);
+            RunReport::current().addOutput(outputs[size_t(i)]);
+        }
+        RunReport::current().setCount("frames", uint64_t(frames));
+    } else {
         StageTimer timer("write");
         writeProofPng(image, output);
     }
     RunReport& report = RunReport::current();
-    report.addOutput(output);
+    if (frames == 0) report.addOutput(output);
+    report.setValue("samples_per_pixel_mean", image.meanSamplesPerPixel);
+    report.setCount("samples_per_pixel_max", uint64_t(image.maxSamplesTaken));
+    report.setValue("noise_max_relative_error", image.maxRelativeError);
+    if (settings.targetNoise > 0) {
+        report.setValue("noise_target", settings.targetNoise);
+        report.setValue("noise_converged_fraction", image.convergedFraction);
+        char line[200];
+        std::snprintf(line, sizeof line,
+                      "proof: refined to relative noise %.4f (mean; largest %.4f), %.1f samples "
+                      "per pixel on average; %.1f %% of pixels reached %.4f",
+                      image.meanRelativeError, image.maxRelativeError, image.meanSamplesPerPixel,
+                      100.0 * image.convergedFraction, settings.targetNoise);
+        logInfo(line);
+    }
     report.setCount("pixels", uint64_t(image.width) * uint64_t(image.height));
     report.setCount("paths", image.paths);
     report.setCount("collisions", image.collisions);
@@ -133,11 +237,12 @@ ToolSpec proofTool() {
     ToolSpec t;
     t.name = "proof";
     t.summary = "render a physically based soft proof (PNG) of a material arrangement";
-    t.synopsis = "[options] material.vdb|DIR/ -o proof.png";
+    t.synopsis = "[options] JOB.gcvf|JOBDIR/|material.vdb|DIR/ -o proof.png";
     t.description =
         "Renders what the print will look like by spectral volumetric path tracing of its "
         "material arrangement (a material.vdb or material slice stack, as metamer halftone "
-        "writes): every voxel's material absorbs and scatters light with coefficients derived "
+        "writes, or a finished GrabCAD job, .gcvf or job folder, read back through its "
+        "materials' colours at the job's voxel size): every voxel's material absorbs and scatters light with coefficients derived "
         "from the virtual printer's Kubelka-Munk constants (sigma_a = K/2, sigma_s' = 4S/3, "
         "Henyey-Greenstein phase function), and the print's surface is a dielectric boundary "
         "of index 1.5, matte (rough) or polished. Materials are matched by name to the printer "
@@ -176,6 +281,16 @@ ToolSpec proofTool() {
          "block, same light and finish), per channel, as media-relative "
          "colour: an opaque in-gamut patch then shows its input colour. "
          "Front light only."},
+        {"turntable", 0, "N",
+         "Render N views turned about the vertical axis by 360/N degrees each, all at one "
+         "scale, written as OUT-000.png, OUT-001.png, ... (1..360)."},
+        {"noise", 0, "X",
+         "Progressive: each pixel takes --spp samples at a time until the standard error of its "
+         "luminance over max(Y, 0.05) is at most X (e.g. 0.02), or it has --max-spp."},
+        {"max-spp", 0, "N", "With --noise: the most samples per pixel (default 4096)."},
+        {"max-voxels", 0, "N",
+         "Voxel budget: a larger input is point-sampled to fit, every k-th voxel per axis "
+         "(default 1073741824, one byte each)."},
         {"anisotropy", 0, "G",
          "Henyey-Greenstein g of every material, in (-1, 1) (default "
          "0); sigma_s' is kept, so sigma_s = (4S/3)/(1 - g)."},

@@ -5,6 +5,7 @@
 
 #include <metamer/core/AtomicOutput.h>
 #include <metamer/core/Error.h>
+#include <metamer/export/GcvfReader.h>
 #include <metamer/export/MaterialStack.h>
 
 #include <OpenImageIO/imageio.h>
@@ -14,6 +15,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
+#include <memory>
 
 namespace metamer {
 
@@ -41,6 +44,31 @@ void validateProofSettings(const ProofSettings& s) {
         throw UsageError("proof: samples per pixel must be 1..65536, not " +
                          std::to_string(s.samplesPerPixel));
     if (s.maxBounces < 1) throw UsageError("proof: at least one diffuse bounce is needed");
+    if (!std::isfinite(s.targetNoise) || s.targetNoise < 0)
+        throw UsageError("the target noise must be a finite number >= 0");
+    if (s.targetNoise > 0 &&
+        (s.maxSamplesPerPixel < s.samplesPerPixel || s.maxSamplesPerPixel > 65536))
+        throw UsageError("the most samples per pixel must be " +
+                         std::to_string(s.samplesPerPixel) + "..65536 (at least the " +
+                         "samples of one pass), not " + std::to_string(s.maxSamplesPerPixel));
+    if (!std::isfinite(s.azimuthDeg)) throw UsageError("the azimuth must be finite");
+}
+
+std::vector<std::string> turntablePaths(const std::string& output, int frames) {
+    if (frames < 1 || frames > 360)
+        throw UsageError("a turntable has 1..360 frames, not " + std::to_string(frames));
+    const size_t slash = output.find_last_of('/');
+    const size_t dot = output.find_last_of('.');
+    const bool hasExt = dot != std::string::npos && (slash == std::string::npos || dot > slash + 1);
+    const std::string stem = hasExt ? output.substr(0, dot) : output;
+    const std::string ext = hasExt ? output.substr(dot) : std::string();
+    std::vector<std::string> paths;
+    for (int i = 0; i < frames; ++i) {
+        char number[16];
+        std::snprintf(number, sizeof number, "-%03d", i);
+        paths.push_back(stem + number + ext);
+    }
+    return paths;
 }
 
 namespace {
@@ -82,18 +110,33 @@ Scene makeScene(const OpticalVolume& vol, const ProofSettings& s) {
         break;
     }
     }
+    if (s.azimuthDeg != 0.0) {
+        const double a = s.azimuthDeg * M_PI / 180.0, ca = std::cos(a), sa = std::sin(a);
+        auto turn = [&](const glm::dvec3& v) {
+            return glm::dvec3(ca * v.x - sa * v.y, sa * v.x + ca * v.y, v.z);
+        };
+        sc.forward = turn(sc.forward);
+        sc.up = turn(sc.up);
+    }
     const glm::dvec3 f = sc.forward, u = sc.up;
     sc.right = glm::dvec3(f.y * u.z - f.z * u.y, f.z * u.x - f.x * u.z, f.x * u.y - f.y * u.x);
     const glm::dvec3 lo = vol.minCorner(), hi = vol.maxCorner();
     sc.centre = 0.5 * (lo + hi);
     double extentR = 0, extentU = 0, extentF = 0;
-    for (int c = 0; c < 8; ++c) {
-        const glm::dvec3 corner((c & 1) ? hi.x : lo.x, (c & 2) ? hi.y : lo.y,
-                                (c & 4) ? hi.z : lo.z);
-        const glm::dvec3 r = corner - sc.centre;
-        extentR = std::max(extentR, std::fabs(glm::dot(r, sc.right)));
-        extentU = std::max(extentU, std::fabs(glm::dot(r, sc.up)));
-        extentF = std::max(extentF, std::fabs(glm::dot(r, sc.forward)));
+    // Turntable framing: the box's corners turned to 72 azimuths (every 5°; between them a
+    // corner's projection grows by at most 0.1 %, within the margin) as well as the view's own.
+    const int turns = s.turntableFraming ? 72 : 1;
+    for (int t = 0; t < turns; ++t) {
+        const double a = 2.0 * M_PI * t / turns, ca = std::cos(a), sa = std::sin(a);
+        for (int c = 0; c < 8; ++c) {
+            const glm::dvec3 corner((c & 1) ? hi.x : lo.x, (c & 2) ? hi.y : lo.y,
+                                    (c & 4) ? hi.z : lo.z);
+            const glm::dvec3 q = corner - sc.centre;
+            const glm::dvec3 r(ca * q.x - sa * q.y, sa * q.x + ca * q.y, q.z);
+            extentR = std::max(extentR, std::fabs(glm::dot(r, sc.right)));
+            extentU = std::max(extentU, std::fabs(glm::dot(r, sc.up)));
+            extentF = std::max(extentF, std::fabs(glm::dot(r, sc.forward)));
+        }
     }
     double hw = kMargin * extentR, hh = kMargin * extentU;
     const double aspect = double(s.width) / double(s.height);
@@ -247,7 +290,11 @@ ProofImage renderProof(const OpticalVolume& volume, const ProofSettings& setting
     img.linearRgb.assign(size_t(W) * size_t(H) * 3, 0.0f);
     img.standardError.assign(size_t(W) * size_t(H), 0.0f);
     std::vector<SampleStats> rowStats(static_cast<size_t>(H));
-    std::vector<double> rowRelative(size_t(H), 0.0);
+    std::vector<double> rowRelative(size_t(H), 0.0), rowMaxRelative(size_t(H), 0.0);
+    std::vector<uint64_t> rowSamples(size_t(H), 0), rowConverged(size_t(H), 0);
+    std::vector<int> rowMostSamples(size_t(H), 0);
+    const bool progressive = settings.targetNoise > 0.0;
+    const int most = progressive ? settings.maxSamplesPerPixel : N;
 
     tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rows) {
         for (int y = rows.begin(); y < rows.end(); ++y) {
@@ -256,34 +303,51 @@ ProofImage renderProof(const OpticalVolume& volume, const ProofSettings& setting
                 const uint64_t pixel = uint64_t(y) * uint64_t(W) + uint64_t(x);
                 glm::dvec3 xyz(0.0);
                 double sumY = 0.0, sumY2 = 0.0;
-                for (int s = 0; s < N; ++s) {
-                    PathRng rng(settings.seed, pixel, uint64_t(s));
-                    // Bands are stratified over the pixel's samples: sample s draws uniformly
-                    // from the s-th of N equal parts of the 31 bands (each band is still drawn
-                    // with probability 1/31), so a few samples already span the spectrum.
-                    const int band =
-                        std::min(kSpectralBands - 1,
-                                 int((s + rng.uniform()) * double(kSpectralBands) / double(N)));
-                    const double px = (x + rng.uniform()) / W * 2.0 - 1.0;
-                    const double py = 1.0 - (y + rng.uniform()) / H * 2.0;
-                    const glm::dvec3 origin = sc.centre - sc.forward * sc.cameraDistance +
-                                              sc.right * (px * sc.halfWidth) +
-                                              sc.up * (py * sc.halfHeight);
-                    const double L = tracePath(sc, tracer, settings, origin, band, rng, stats);
-                    const glm::dvec3 c = double(kSpectralBands) * L * weights[size_t(band)];
-                    xyz += c;
-                    sumY += c.y;
-                    sumY2 += c.y * c.y;
+                int taken = 0;
+                double se = 0.0, relative = 0.0, mean = 0.0;
+                // Passes of N samples (the last one cut to `most`); one pass unless progressive.
+                for (;;) {
+                    const int pass = std::min(N, most - taken);
+                    for (int j = 0; j < pass; ++j) {
+                        const int s = taken + j;
+                        PathRng rng(settings.seed, pixel, uint64_t(s));
+                        // Bands are stratified over a pass: its j-th sample draws uniformly
+                        // from the j-th of `pass` equal parts of the 31 bands (each band is
+                        // still drawn with probability 1/31), so a few samples already span
+                        // the spectrum.
+                        const int band = std::min(
+                            kSpectralBands - 1,
+                            int((j + rng.uniform()) * double(kSpectralBands) / double(pass)));
+                        const double px = (x + rng.uniform()) / W * 2.0 - 1.0;
+                        const double py = 1.0 - (y + rng.uniform()) / H * 2.0;
+                        const glm::dvec3 origin = sc.centre - sc.forward * sc.cameraDistance +
+                                                  sc.right * (px * sc.halfWidth) +
+                                                  sc.up * (py * sc.halfHeight);
+                        const double L = tracePath(sc, tracer, settings, origin, band, rng, stats);
+                        const glm::dvec3 c = double(kSpectralBands) * L * weights[size_t(band)];
+                        xyz += c;
+                        sumY += c.y;
+                        sumY2 += c.y * c.y;
+                    }
+                    taken += pass;
+                    mean = sumY / taken;
+                    const double var =
+                        taken > 1 ? std::max(0.0, (sumY2 - taken * mean * mean) / (taken - 1))
+                                  : 0.0;
+                    se = std::sqrt(var / taken);
+                    relative = se / std::max(mean, 0.05);
+                    if (!progressive || taken >= most || relative <= settings.targetNoise) break;
                 }
-                xyz /= double(N);
+                xyz /= double(taken);
                 const glm::dvec3 rgb = proofcolor::xyzToLinearSrgb(xyz);
                 for (int c = 0; c < 3; ++c)
                     img.linearRgb[3 * pixel + size_t(c)] = float(rgb[c]);
-                const double mean = sumY / N;
-                const double var = N > 1 ? std::max(0.0, (sumY2 - N * mean * mean) / (N - 1)) : 0.0;
-                const double se = std::sqrt(var / N);
                 img.standardError[pixel] = float(se);
-                rowRelative[size_t(y)] += se / std::max(mean, 0.05);
+                rowRelative[size_t(y)] += relative;
+                rowMaxRelative[size_t(y)] = std::max(rowMaxRelative[size_t(y)], relative);
+                rowSamples[size_t(y)] += uint64_t(taken);
+                rowMostSamples[size_t(y)] = std::max(rowMostSamples[size_t(y)], taken);
+                if (!progressive || relative <= settings.targetNoise) ++rowConverged[size_t(y)];
             }
         }
     });
@@ -292,8 +356,14 @@ ProofImage renderProof(const OpticalVolume& volume, const ProofSettings& setting
         sumSe += se;
         img.maxStandardError = std::max(img.maxStandardError, double(se));
     }
-    for (const double r : rowRelative)
-        sumRel += r;
+    uint64_t converged = 0;
+    for (int y = 0; y < H; ++y) {
+        sumRel += rowRelative[size_t(y)];
+        img.maxRelativeError = std::max(img.maxRelativeError, rowMaxRelative[size_t(y)]);
+        img.paths += rowSamples[size_t(y)];
+        img.maxSamplesTaken = std::max(img.maxSamplesTaken, rowMostSamples[size_t(y)]);
+        converged += rowConverged[size_t(y)];
+    }
     for (const auto& st : rowStats) {
         img.collisions += st.collisions;
         img.truncated += st.truncated;
@@ -301,8 +371,22 @@ ProofImage renderProof(const OpticalVolume& volume, const ProofSettings& setting
     const double pixels = double(W) * double(H);
     img.meanStandardError = sumSe / pixels;
     img.meanRelativeError = sumRel / pixels;
-    img.paths = uint64_t(W) * uint64_t(H) * uint64_t(N);
+    img.meanSamplesPerPixel = double(img.paths) / pixels;
+    img.convergedFraction = double(converged) / pixels;
     return img;
+}
+
+std::vector<ProofImage> renderTurntable(const OpticalVolume& volume, const ProofSettings& settings,
+                                        int frames) {
+    turntablePaths("x.png", frames); // validates the count
+    std::vector<ProofImage> images;
+    for (int i = 0; i < frames; ++i) {
+        ProofSettings s = settings;
+        s.azimuthDeg = settings.azimuthDeg + 360.0 * double(i) / double(frames);
+        s.turntableFraming = true;
+        images.push_back(renderProof(volume, s));
+    }
+    return images;
 }
 
 glm::dvec3 proofOfWhite(const ProofMedium& white, double refractiveIndex, double anisotropy,
@@ -320,6 +404,9 @@ glm::dvec3 proofOfWhite(const ProofMedium& white, double refractiveIndex, double
     ProofSettings s = settings;
     s.width = s.height = 4;
     s.samplesPerPixel = 31 * 128;
+    s.targetNoise = 0.0; // a fixed count: the white's noise is known (above)
+    s.azimuthDeg = 0.0;
+    s.turntableFraming = false;
     s.view = ProofView::Front;
     s.light = ProofLight::Front;
     const ProofImage img = renderProof(v, s);
@@ -366,10 +453,49 @@ int opticalIndex(MaterialRole role) {
 
 } // namespace
 
+namespace {
+
+/// The smallest sampling strides (per axis, ≥ 1) that bring the volume within maxVoxels:
+/// strides grow with a common target pitch p, stride = max(1, floor(p / voxel)), so the coarse
+/// voxels approach cubes and the finest axis is thinned first.
+glm::ivec3 samplingStrides(const glm::ivec3& dims, const glm::dvec3& voxel, uint64_t maxVoxels) {
+    auto count = [&](const glm::ivec3& s) {
+        uint64_t n = 1;
+        for (int a = 0; a < 3; ++a)
+            n *= uint64_t((dims[a] + s[a] - 1) / s[a]);
+        return n;
+    };
+    glm::ivec3 s(1);
+    double p = std::max({voxel.x, voxel.y, voxel.z});
+    while (count(s) > maxVoxels) {
+        p *= 1.05;
+        for (int a = 0; a < 3; ++a)
+            s[a] = std::min(dims[a], std::max(1, int(std::floor(p / voxel[a]))));
+    }
+    return s;
+}
+
+} // namespace
+
 OpticalVolume readOpticalVolume(const std::string& path, const Printer* given,
-                                const ProofOptics& optics, uint64_t maxVoxels) {
-    const MaterialSliceReader reader(path);
-    const MaterialVolumeInfo& info = reader.info();
+                                const ProofOptics& optics, uint64_t maxVoxels,
+                                OpticalReadInfo* readInfo) {
+    // Two sources of material slices: a finished job (.gcvf or job folder: its layers, read
+    // back through their colours) or a material volume (material.vdb or slice stack).
+    std::unique_ptr<GcvfReader> job;
+    std::unique_ptr<MaterialSliceReader> stack;
+    if (isGcvfJobPath(path))
+        job = std::make_unique<GcvfReader>(path);
+    else
+        stack = std::make_unique<MaterialSliceReader>(path);
+    const MaterialVolumeInfo& info = job ? job->info() : stack->info();
+    const int32_t zBegin = job ? 0 : stack->zBegin(), zEnd = job ? info.dims.z : stack->zEnd();
+    auto readSlice = [&](int32_t z, uint8_t* out) {
+        if (job)
+            job->readLayer(z, out);
+        else
+            stack->readSlice(z, out);
+    };
     Printer printer;
     if (given)
         printer = *given;
@@ -384,41 +510,59 @@ OpticalVolume readOpticalVolume(const std::string& path, const Printer* given,
         const auto it = std::find_if(printer.materials.begin(), printer.materials.end(),
                                      [&](const PrinterMaterial& m) { return m.name == name; });
         if (it == printer.materials.end())
-            throw InputError("proof: " + path + ": material '" + name +
+            throw InputError(path + ": material '" + name +
                              "' is not in the printer description '" + printer.name +
-                             "' (give the printer it was made for with --printer)");
+                             "'; the input needs the printer it was made for");
         const int k = opticalIndex(it->role);
         if (k < 0)
-            throw InputError("proof: " + path + ": material '" + name +
+            throw InputError(path + ": material '" + name +
                              "' has no optical role (cyan, magenta, yellow, black, white or "
                              "clear) in the printer description '" +
                              printer.name + "'");
         lut[i + 1] = uint8_t(k + 1);
     }
-    const uint64_t count = uint64_t(info.dims.x) * uint64_t(info.dims.y) * uint64_t(info.dims.z);
-    if (count > maxVoxels)
-        throw InputError("proof: " + path + ": " + std::to_string(count) +
-                         " voxels; the proof holds the arrangement in memory, one byte a voxel, "
-                         "and takes at most " +
-                         std::to_string(maxVoxels));
+    if (maxVoxels < 1) throw UsageError("the voxel budget must be at least 1");
+    // Over the budget, the arrangement is point-sampled: coarse voxel k of an axis takes the
+    // material of fine voxel k · stride + stride / 2, and only the slices sampled are read.
+    const glm::ivec3 stride = samplingStrides(info.dims, info.voxelSize, maxVoxels);
+    const glm::ivec3 dims = (info.dims + stride - glm::ivec3(1)) / stride;
+    if (readInfo) {
+        readInfo->fineDims = info.dims;
+        readInfo->fineVoxelSize = info.voxelSize;
+        readInfo->stride = stride;
+        readInfo->job = bool(job);
+    }
     OpticalVolume vol;
-    vol.dims = info.dims;
-    vol.voxelSize = info.voxelSize;
+    vol.dims = dims;
+    vol.voxelSize = info.voxelSize * glm::dvec3(stride);
     vol.originMm = info.originMm;
-    vol.voxels.assign(size_t(count), 0);
+    vol.voxels.assign(size_t(dims.x) * size_t(dims.y) * size_t(dims.z), 0);
     vol.media.assign(optics.media.begin(), optics.media.end());
     vol.anisotropy = optics.anisotropy;
     vol.refractiveIndex = optics.refractiveIndex;
-    const size_t plane = size_t(info.dims.x) * size_t(info.dims.y);
-    tbb::parallel_for(tbb::blocked_range<int32_t>(reader.zBegin(), reader.zEnd()),
-                      [&](const tbb::blocked_range<int32_t>& zs) {
-                          for (int32_t z = zs.begin(); z < zs.end(); ++z) {
-                              uint8_t* slice = vol.voxels.data() + size_t(z) * plane;
-                              reader.readSlice(z, slice);
-                              for (size_t i = 0; i < plane; ++i)
-                                  slice[i] = lut[slice[i]];
-                          }
-                      });
+    const size_t finePlane = size_t(info.dims.x) * size_t(info.dims.y);
+    const size_t plane = size_t(dims.x) * size_t(dims.y);
+    auto fine = [&](int a, int32_t k) { return std::min(info.dims[a] - 1, k * stride[a] + stride[a] / 2); };
+    tbb::parallel_for(tbb::blocked_range<int32_t>(0, dims.z), [&](const tbb::blocked_range<int32_t>& zs) {
+        std::vector<uint8_t> buffer(stride == glm::ivec3(1) ? 0 : finePlane);
+        for (int32_t z = zs.begin(); z < zs.end(); ++z) {
+            const int32_t fz = fine(2, z);
+            if (fz < zBegin || fz >= zEnd) continue; // a partial slice stack: empty there
+            uint8_t* slice = vol.voxels.data() + size_t(z) * plane;
+            if (buffer.empty()) {
+                readSlice(fz, slice);
+            } else {
+                readSlice(fz, buffer.data());
+                for (int32_t y = 0; y < dims.y; ++y) {
+                    const uint8_t* row = buffer.data() + size_t(fine(1, y)) * size_t(info.dims.x);
+                    for (int32_t x = 0; x < dims.x; ++x)
+                        slice[size_t(y) * size_t(dims.x) + size_t(x)] = row[fine(0, x)];
+                }
+            }
+            for (size_t i = 0; i < plane; ++i)
+                slice[i] = lut[slice[i]];
+        }
+    });
     return vol;
 }
 

@@ -47,10 +47,23 @@ struct ProofSettings {
     SurfaceFinish finish = SurfaceFinish::Matte;
     int maxBounces = 8;                ///< diffuse events per path (surface and backdrop)
     uint32_t maxCollisions = 1u << 20; ///< scattering events per kernel call before truncation
+    /// The camera and the front light turned about the vertical axis (+z) through the part's
+    /// centre, degrees, counter-clockwise seen from above (a turntable frame).
+    double azimuthDeg = 0.0;
+    /// Frame the part so that it fits at any azimuth (the same scale in every turntable frame)
+    /// rather than fitting this view's projection.
+    bool turntableFraming = false;
+    /// Progressive rendering when > 0: a pixel takes samplesPerPixel samples at a time until
+    /// its relative noise (the standard error of its luminance / max(Y, 0.05)) is at most
+    /// targetNoise, or it has maxSamplesPerPixel. The rule reads only the pixel's own samples,
+    /// so the image is the same for any thread count.
+    double targetNoise = 0.0;
+    int maxSamplesPerPixel = 4096;
 };
 
 /// Throws UsageError for sizes outside 1..16384 per side (and 2^26 pixels in all), sample
-/// counts outside 1..65536, or maxBounces < 1.
+/// counts outside 1..65536 (maxSamplesPerPixel too, and not below samplesPerPixel when
+/// progressive), a target noise that is negative or not finite, or maxBounces < 1.
 void validateProofSettings(const ProofSettings& settings);
 
 /// The rendered proof.
@@ -60,7 +73,12 @@ struct ProofImage {
     std::vector<float> standardError; ///< per pixel: standard error of its luminance Y
     /// Summary of standardError: mean, largest, and the mean relative error (SE / max(Y, 0.05)).
     double meanStandardError = 0, maxStandardError = 0, meanRelativeError = 0;
-    uint64_t paths = 0;      ///< samples traced (pixels × spp)
+    double maxRelativeError = 0;   ///< the largest SE / max(Y, 0.05)
+    double meanSamplesPerPixel = 0;
+    int maxSamplesTaken = 0;       ///< the most samples any pixel took
+    /// Progressive: the fraction of pixels that reached the target noise (1 otherwise).
+    double convergedFraction = 1.0;
+    uint64_t paths = 0;      ///< samples traced (all pixels)
     uint64_t collisions = 0; ///< scattering events in media, all paths
     uint64_t truncated = 0;  ///< paths cut at the collision limit
     /// sRGB-encoded 8-bit RGBA (alpha 255), row 0 at the top.
@@ -69,6 +87,16 @@ struct ProofImage {
 
 /// Renders the volume. Uses tbb's threads; the result does not depend on their number.
 ProofImage renderProof(const OpticalVolume& volume, const ProofSettings& settings);
+
+/// The output paths of a turntable of `frames` views: FILE.png → FILE-000.png, FILE-001.png,
+/// … (the stem, a dash, the frame number in at least three digits, the extension). Throws
+/// UsageError for frames outside 1..360.
+std::vector<std::string> turntablePaths(const std::string& output, int frames);
+
+/// A turntable: frame i is the settings' view turned by azimuthDeg + 360 · i / frames about
+/// the vertical axis, framed to fit at every azimuth; every frame with the settings' seed.
+std::vector<ProofImage> renderTurntable(const OpticalVolume& volume, const ProofSettings& settings,
+                                        int frames);
 
 /// The proof of the print's own white: a 40 × 40 × 4 mm block of `white` (index n,
 /// anisotropy g), rendered front-lit with the settings' finish and seed at 4 × 4 pixels and
@@ -82,15 +110,34 @@ glm::dvec3 proofOfWhite(const ProofMedium& white, double refractiveIndex, double
 /// errors are divided by the white's luminance. Throws Error for a white with a channel ≤ 0.
 void makeRelative(ProofImage& image, const glm::dvec3& white);
 
-/// Reads a material volume (material.vdb or slice-stack folder, export/MaterialStack.h) and
-/// turns it into an OpticalVolume: every material of its table is looked up by name in the
-/// printer description (halftone/Printer.h) and takes the optics of its role. The printer is
-/// `printer` if given, else the one the halftoner recorded in the volume's metadata
-/// ("printer"), else defaultPrinter(). InputError naming the file for an unreadable input, a
-/// material the printer does not know or one without an optical role (support), or a volume
-/// over `maxVoxels`.
+/// How readOpticalVolume read its input.
+struct OpticalReadInfo {
+    glm::ivec3 fineDims{0};       ///< the input's voxels
+    glm::dvec3 fineVoxelSize{0.0}; ///< mm
+    glm::ivec3 stride{1};         ///< point-sampling stride per axis (1: every voxel)
+    bool job = false;             ///< read from a GrabCAD job (.gcvf or job folder)
+};
+
+/// Reads a material arrangement and turns it into an OpticalVolume: a material volume
+/// (material.vdb or slice-stack folder, export/MaterialStack.h) or a finished GrabCAD job
+/// (`.gcvf` or job folder, export/GcvfReader.h: its layers read back through the materials'
+/// display colours, at the job's voxel size, 25.4/dpi × layer thickness, its padding layers
+/// left out). Every material of its table is looked up by name in the printer description
+/// (halftone/Printer.h) and takes the optics of its role. The printer is `printer` if given,
+/// else the one the halftoner recorded in the volume's (or job's) metadata ("printer"), else
+/// defaultPrinter().
+///
+/// Memory: one byte a voxel of the result, plus a slice per thread while reading. An input of
+/// more than `maxVoxels` voxels is point-sampled: each axis keeps every stride-th voxel (its
+/// middle one), strides chosen as the smallest that fit, by a common target pitch (so coarse
+/// voxels approach cubes); only the slices sampled are read. This keeps the materials'
+/// fractions in expectation but not the halftone's fine structure (docs/proof.md).
+///
+/// InputError naming the file for an unreadable input, a layer with an unknown colour, a
+/// material the printer does not know or one without an optical role (support).
 OpticalVolume readOpticalVolume(const std::string& path, const Printer* printer,
-                                const ProofOptics& optics, uint64_t maxVoxels = 4ull << 30);
+                                const ProofOptics& optics, uint64_t maxVoxels = 1ull << 30,
+                                OpticalReadInfo* readInfo = nullptr);
 
 /// Writes the image as an 8-bit RGBA PNG, atomically (no partial file on failure).
 void writeProofPng(const ProofImage& image, const std::string& path);
