@@ -83,7 +83,16 @@ int runProof(const Args& args) {
     }
     if (args.has("seed")) settings.seed = parseUnsigned("seed", args.get("seed"));
     if (args.has("view")) settings.view = proofViewFromName(args.get("view"));
-    if (args.has("light")) settings.light = proofLightFromName(args.get("light"));
+    if (args.has("light") && args.get("light").rfind("env:", 0) == 0) {
+        // An environment map, read now: an unreadable one fails before any work.
+        const std::string map = args.get("light").substr(4);
+        if (map.empty()) throw UsageError("--light env:FILE needs the map's file");
+        settings.light = ProofLight::Environment;
+        settings.environment = std::make_shared<EnvironmentMap>(readEnvironmentMap(map));
+        RunReport::current().addInput(map);
+    } else if (args.has("light")) {
+        settings.light = proofLightFromName(args.get("light"));
+    }
     if (args.has("finish")) {
         const std::string f = args.get("finish");
         if (f == "matte")
@@ -257,9 +266,11 @@ ToolSpec proofTool() {
         "seed give the same bytes for any --threads. See docs/proof.md.";
     t.options = {
         {"output", 'o', "FILE.png", "Where to write the proof (atomically)."},
-        {"light", 0, "front|back",
-         "Lighting: front (D65 disc light, white backdrop; default) "
-         "or back (checker light box behind the part)."},
+        {"light", 0, "front|back|env:FILE",
+         "Lighting: front (D65 disc light, white backdrop; default), "
+         "back (checker light box behind the part) or env:FILE, an "
+         "equirectangular HDR environment map (.hdr, .exr, anything OpenImageIO reads; linear "
+         "RGB, 1 = the radiance that lights a white diffuser to 1)."},
         {"view", 0, "front|side|top|iso",
          "Camera: front (looking along +y, default), side "
          "(along -x), top (down the build direction) or iso."},

@@ -34,7 +34,46 @@ ProofLight proofLightFromName(const std::string& name) {
     throw UsageError("--light " + name + ": expected front or back");
 }
 
+glm::dvec3 EnvironmentMap::at(const glm::dvec3& d) const {
+    const double u = 0.5 - std::atan2(d.y, d.x) / (2.0 * M_PI);
+    const double v = std::acos(std::clamp(d.z, -1.0, 1.0)) / M_PI;
+    const int x = int(std::floor(u * width)) % width; // u = 1 wraps to column 0
+    const int y = std::min(height - 1, std::max(0, int(std::floor(v * height))));
+    const size_t i = 3 * (size_t(y) * size_t(width) + size_t(x < 0 ? x + width : x));
+    return {rgb[i], rgb[i + 1], rgb[i + 2]};
+}
+
+EnvironmentMap readEnvironmentMap(const std::string& path) {
+    auto in = OIIO::ImageInput::open(path);
+    if (!in)
+        throw InputError(path + ": cannot read the environment map (" + OIIO::geterror() + ")");
+    const OIIO::ImageSpec spec = in->spec();
+    if (spec.nchannels < 3 || spec.width < 1 || spec.height < 1 ||
+        int64_t(spec.width) * spec.height > (int64_t(1) << 28)) {
+        in->close();
+        throw InputError(path + ": an environment map needs 3 channels (RGB) and at most 2^28 "
+                                "pixels; this one has " +
+                         std::to_string(spec.nchannels) + " channels, " +
+                         std::to_string(spec.width) + " x " + std::to_string(spec.height));
+    }
+    EnvironmentMap map;
+    map.path = path;
+    map.width = spec.width;
+    map.height = spec.height;
+    map.rgb.resize(size_t(spec.width) * size_t(spec.height) * 3);
+    const bool ok = in->read_image(0, 0, 0, 3, OIIO::TypeDesc::FLOAT, map.rgb.data());
+    const std::string error = ok ? std::string() : in->geterror();
+    in->close();
+    if (!ok) throw InputError(path + ": cannot decode the environment map (" + error + ")");
+    for (const float v : map.rgb)
+        if (!std::isfinite(v) || v < 0.0f)
+            throw InputError(path + ": the environment map holds a negative or non-finite value");
+    return map;
+}
+
 void validateProofSettings(const ProofSettings& s) {
+    if (s.light == ProofLight::Environment && !s.environment)
+        throw UsageError("the environment light needs a map");
     if (s.width < 1 || s.height < 1 || s.width > 16384 || s.height > 16384 ||
         int64_t(s.width) * s.height > (int64_t(1) << 26))
         throw UsageError("proof: the image must be 1..16384 pixels a side and at most 2^26 "
@@ -88,7 +127,52 @@ struct Scene {
     double cosLight = 1, solidAngle = 0, lightRadiance = 0;
     double checkerSize = 1;
     bool front = true;
+    const EnvironmentMap* environment = nullptr;
+    /// Spectral upsampling of the map's linear sRGB: band b's radiance factor of colour c is
+    /// min(c) + Σ_k (c_k − min(c)) basis[b][k] (see environmentBasis).
+    std::array<glm::dvec3, kSpectralBands> basis{};
 };
+
+/// The spectra that turn a linear sRGB colour into a radiance factor per band, so that the
+/// proof renders the colour back exactly. With A_b the linear sRGB of band b's weight
+/// (Σ_b A_b = (1, 1, 1), the white balance), basis_b = G⁻¹ A_b with G = Σ_b A_b A_bᵀ gives
+/// Σ_b A_b basis_b,k = e_k: the smallest spectra (least squares) that reproduce each primary.
+/// The grey part of a colour, min(r, g, b), is kept as a flat spectrum, so greys and white
+/// stay flat and only the chromatic rest uses these (which may dip below zero in some bands).
+std::array<glm::dvec3, kSpectralBands> environmentBasis() {
+    const auto& w = proofcolor::xyzWeightsD65();
+    std::array<glm::dvec3, kSpectralBands> a{};
+    double g[3][3] = {};
+    for (int b = 0; b < kSpectralBands; ++b) {
+        a[size_t(b)] = proofcolor::xyzToLinearSrgb(w[size_t(b)]);
+        for (int i = 0; i < 3; ++i)
+            for (int j = 0; j < 3; ++j)
+                g[i][j] += a[size_t(b)][i] * a[size_t(b)][j];
+    }
+    // The 3 × 3 inverse by cofactors (G is symmetric positive definite).
+    const double det = g[0][0] * (g[1][1] * g[2][2] - g[1][2] * g[2][1]) -
+                       g[0][1] * (g[1][0] * g[2][2] - g[1][2] * g[2][0]) +
+                       g[0][2] * (g[1][0] * g[2][1] - g[1][1] * g[2][0]);
+    double inv[3][3];
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) {
+            const int r0 = (j + 1) % 3, r1 = (j + 2) % 3, c0 = (i + 1) % 3, c1 = (i + 2) % 3;
+            inv[i][j] = (g[r0][c0] * g[r1][c1] - g[r0][c1] * g[r1][c0]) / det;
+        }
+    std::array<glm::dvec3, kSpectralBands> basis{};
+    for (int b = 0; b < kSpectralBands; ++b)
+        for (int k = 0; k < 3; ++k)
+            for (int j = 0; j < 3; ++j)
+                basis[size_t(b)][k] += inv[k][j] * a[size_t(b)][j];
+    return basis;
+}
+
+double environmentRadiance(const Scene& sc, const glm::dvec3& d, int band) {
+    const glm::dvec3 c = sc.environment->at(d);
+    const double grey = std::min({c.x, c.y, c.z});
+    const glm::dvec3& e = sc.basis[size_t(band)];
+    return grey + (c.x - grey) * e.x + (c.y - grey) * e.y + (c.z - grey) * e.z;
+}
 
 Scene makeScene(const OpticalVolume& vol, const ProofSettings& s) {
     Scene sc;
@@ -159,6 +243,10 @@ Scene makeScene(const OpticalVolume& vol, const ProofSettings& s) {
     sc.lightRadiance = 1.0 / (std::sin(rad) * std::sin(rad) * std::cos(elev));
     sc.checkerSize = 2.0 * std::max(extentR, extentU) / kCheckerDivisions;
     sc.front = s.light == ProofLight::Front;
+    if (s.light == ProofLight::Environment) {
+        sc.environment = s.environment.get();
+        sc.basis = environmentBasis();
+    }
     return sc;
 }
 
@@ -237,6 +325,10 @@ double tracePath(const Scene& sc, const VolumeTracer& tracer, const ProofSetting
         // Escaped from the volume's box: the backdrop (or light box), the light, or nothing.
         if (r.interacted) afterDiffuse = false;
         const glm::dvec3 o = r.state.position, d = r.state.direction;
+        if (sc.environment) {
+            radiance += environmentRadiance(sc, d, band);
+            break;
+        }
         const double towards = glm::dot(d, sc.forward);
         if (towards > 1e-12) {
             const double t = (sc.backdropDistance - glm::dot(o - sc.centre, sc.forward)) / towards;

@@ -193,11 +193,13 @@ TEST(ProofJob, CliProofsJobsAsTheirVolumeAndRefusesBadJobs) {
     };
     const auto good = box.runAll({cmd({"proof", "job.gcvf", "-o", "a.png", "--report", "r.json"}),
                                   cmd({"proof", "job", "-o", "b.png"}),
-                                  cmd({"proof", "job/", "-o", "c.png", "--threads", "1"})});
+                                  cmd({"proof", "job/", "-o", "c.png", "--threads", "1"}),
+                                  cmd({"proof", "m.vdb", "-o", "v.png"})});
     for (const auto& r : good)
         ASSERT_EQ(r.exitCode, 0) << r.describe();
     EXPECT_TRUE(box.read("a.png") == box.read("b.png")) << "the .gcvf and its folder differ";
     EXPECT_TRUE(box.read("a.png") == box.read("c.png")) << "--threads 1 differs";
+    EXPECT_TRUE(box.read("a.png") == box.read("v.png")) << "the job and its material.vdb differ";
     const auto report = nlohmann::json::parse(box.read("r.json"));
     EXPECT_EQ(report["counts"]["paths"].get<uint64_t>(), 12u * 10u * 6u);
 

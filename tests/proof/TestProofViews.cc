@@ -9,6 +9,7 @@
 #include <metamer/halftone/Printer.h>
 #include <metamer/proof/Proof.h>
 
+#include <OpenImageIO/imageio.h>
 #include <nlohmann/json.hpp>
 #include <tbb/global_control.h>
 
@@ -148,6 +149,77 @@ TEST(ProofProgressive, StopsEachPixelByItsOwnNoise) {
     EXPECT_THROW(renderProof(v, bad), UsageError);
 }
 
+/// Writes a float RGB image (an environment map) with OIIO; the format from the extension.
+void writeMap(const fs::path& path, int w, int h, const std::vector<float>& rgb) {
+    auto out = OIIO::ImageOutput::create(path.string());
+    ASSERT_TRUE(out);
+    ASSERT_TRUE(out->open(path.string(), OIIO::ImageSpec(w, h, 3, OIIO::TypeDesc::FLOAT)));
+    ASSERT_TRUE(out->write_image(OIIO::TypeDesc::FLOAT, rgb.data()));
+    ASSERT_TRUE(out->close());
+}
+
+TEST(ProofEnvironment, BackgroundShowsTheMapInTheViewsDirection) {
+    // 5 × 3 pixels, each its own colour: +y is column 1 (u = 0.25), −x column 0 (u = 0 or 1),
+    // the horizon row 1, the nadir row 2. (At the nadir every column is the same direction:
+    // the last row is one colour, as the pole of any real map is.)
+    CliSandbox box;
+    std::vector<float> rgb;
+    for (int i = 0; i < 15; ++i)
+        for (int c = 0; c < 3; ++c)
+            rgb.push_back(0.05f * float(i < 10 ? i : 12) + 0.3f * float(c) + 0.01f);
+    writeMap(box.path("sky.exr"), 5, 3, rgb);
+    ProofSettings s;
+    s.width = 8; // twice as wide as high: the corner pixels lie well outside the part
+    s.height = 4;
+    s.samplesPerPixel = 31; // one sample per band: a flat background is exact
+    s.light = ProofLight::Environment;
+    s.environment = std::make_shared<EnvironmentMap>(readEnvironmentMap(box.path("sky.exr").string()));
+    const OpticalVolume v = halfAndHalf();
+    const std::pair<ProofView, int> cases[] = {
+        {ProofView::Front, 1 * 5 + 1}, {ProofView::Side, 1 * 5 + 0}, {ProofView::Top, 2 * 5 + 2}};
+    for (const auto& [view, pixel] : cases) {
+        s.view = view;
+        const ProofImage img = renderProof(v, s);
+        // The top left pixel lies outside the part.
+        for (int c = 0; c < 3; ++c)
+            EXPECT_NEAR(img.linearRgb[size_t(c)], rgb[size_t(3 * pixel + c)], 1e-5)
+                << "view " << int(view) << " channel " << c;
+    }
+}
+
+TEST(ProofEnvironment, AWhiteFurnaceRendersOne) {
+    // A non-absorbing part in a uniform environment of radiance 1 is in equilibrium with it:
+    // every pixel is 1 (up to the paths cut at the bounce limit, set high here).
+    CliSandbox box;
+    writeMap(box.path("white.hdr"), 4, 2, std::vector<float>(24, 1.0f));
+    OpticalVolume v = halfAndHalf();
+    ProofMedium clearWhite;
+    clearWhite.name = "non-absorbing";
+    clearWhite.sigmaA.fill(0.0);
+    clearWhite.sigmaS.fill(3.0);
+    v.media = {clearWhite};
+    for (uint8_t& m : v.voxels)
+        m = 1;
+    ProofSettings s;
+    s.width = s.height = 6;
+    s.samplesPerPixel = 62;
+    s.maxBounces = 200;
+    s.view = ProofView::Iso;
+    s.light = ProofLight::Environment;
+    s.environment =
+        std::make_shared<EnvironmentMap>(readEnvironmentMap(box.path("white.hdr").string()));
+    const ProofImage img = renderProof(v, s);
+    double sum = 0.0;
+    for (const float c : img.linearRgb)
+        sum += c;
+    const double mean = sum / double(img.linearRgb.size());
+    EXPECT_NEAR(mean, 1.0, 0.01);
+    EXPECT_EQ(img.truncated, 0u);
+    EXPECT_THROW(readEnvironmentMap(box.path("missing.hdr").string()), InputError);
+    box.write("text.exr", "not an image");
+    EXPECT_THROW(readEnvironmentMap(box.path("text.exr").string()), InputError);
+}
+
 /// A 6 × 6 × 4 block of white in a material.vdb, 0.25 mm voxels.
 void writeBlock(const fs::path& path) {
     MaterialVolumeInfo info;
@@ -195,7 +267,19 @@ TEST(ProofCli, TurntableAndNoise) {
     EXPECT_LE(n["values"]["noise_converged_fraction"].get<double>(), 1.0);
     EXPECT_TRUE(contains(r[2].err, "refined to relative noise")) << r[2].err;
 
+    writeMap(box.path("sky.hdr"), 4, 2, std::vector<float>(24, 0.5f));
+    const auto env = box.run(cmd({"proof", "m.vdb", "-o", "e.png", "--light", "env:sky.hdr"}));
+    EXPECT_EQ(env.exitCode, 0) << env.describe();
+    box.write("text.hdr", "not an image");
     const auto before = box.files();
+    const auto badMaps =
+        box.runAll({cmd({"proof", "m.vdb", "-o", "b.png", "--light", "env:nothere.hdr"}),
+                    cmd({"proof", "m.vdb", "-o", "b.png", "--light", "env:text.hdr"})});
+    for (const auto& [result, file] :
+         {std::pair{badMaps[0], "nothere.hdr"}, std::pair{badMaps[1], "text.hdr"}}) {
+        EXPECT_EQ(result.exitCode, 1) << result.describe();
+        EXPECT_TRUE(contains(result.err, file)) << result.err;
+    }
     const auto bad = box.runAll({cmd({"proof", "m.vdb", "-o", "b.png", "--turntable", "0"}),
                                  cmd({"proof", "m.vdb", "-o", "b.png", "--noise", "0"}),
                                  cmd({"proof", "m.vdb", "-o", "b.png", "--max-spp", "9"}),

@@ -26,17 +26,36 @@
 #include <metamer/proof/Transport.h>
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
 namespace metamer {
 
 enum class ProofView { Front, Side, Top, Iso };
-enum class ProofLight { Front, Back };
+enum class ProofLight { Front, Back, Environment };
 
-/// "front", "side", "top", "iso" / "front", "back"; UsageError with the choices otherwise.
+/// "front", "side", "top", "iso" / "front", "back"; UsageError with the choices otherwise
+/// (an environment is named by its file, see readEnvironmentMap).
 ProofView proofViewFromName(const std::string& name);
 ProofLight proofLightFromName(const std::string& name);
+
+/// An equirectangular (latitude–longitude) environment of linear sRGB radiance. Direction d
+/// (z up) is looked up at column u = 0.5 − atan2(d.y, d.x) / 2π (the middle column is +x,
+/// u = 0.25 is +y: left to right turns clockwise seen from above, as a panorama does), row
+/// v = acos(d.z) / π (row 0 the zenith), nearest pixel. Values are radiance in the proof's
+/// units: a uniform map of 1 lights a white diffuser to exactly 1.0.
+struct EnvironmentMap {
+    std::string path;
+    int width = 0, height = 0;
+    std::vector<float> rgb; ///< 3 per pixel, row 0 at the top
+    glm::dvec3 at(const glm::dvec3& direction) const;
+};
+
+/// Reads an environment map (any format OpenImageIO reads: Radiance .hdr, OpenEXR, …; its
+/// first three channels as linear RGB). InputError naming the file if it cannot be read, has
+/// fewer than three channels, or holds a value that is negative or not finite.
+EnvironmentMap readEnvironmentMap(const std::string& path);
 
 struct ProofSettings {
     int width = 512, height = 512;
@@ -59,6 +78,9 @@ struct ProofSettings {
     /// so the image is the same for any thread count.
     double targetNoise = 0.0;
     int maxSamplesPerPixel = 4096;
+    /// The light when light == Environment: the map surrounds the scene at infinity, no
+    /// backdrop; paths count it where they leave (no direct sampling of the map).
+    std::shared_ptr<const EnvironmentMap> environment;
 };
 
 /// Throws UsageError for sizes outside 1..16384 per side (and 2^26 pixels in all), sample
