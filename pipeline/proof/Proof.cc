@@ -14,6 +14,7 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -656,6 +657,28 @@ OpticalVolume readOpticalVolume(const std::string& path, const Printer* given,
         }
     });
     return vol;
+}
+
+ProofFileResult proofToPng(const std::string& input, const std::string& output,
+                           const Printer* printer, const ProofOptics& optics,
+                           const ProofSettings& settings, bool relative, uint64_t maxVoxels) {
+    validateProofSettings(settings);
+    if (relative && settings.light != ProofLight::Front)
+        throw UsageError("a relative proof needs the front light: it divides by the proof of "
+                         "the print's white under the same light");
+    ProofFileResult result;
+    const OpticalVolume volume = readOpticalVolume(input, printer, optics, maxVoxels, &result.read);
+    const auto start = std::chrono::steady_clock::now();
+    result.image = renderProof(volume, settings);
+    result.renderSeconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (relative) {
+        result.white = proofOfWhite(optics.media[kOpticalWhite], optics.refractiveIndex,
+                                    optics.anisotropy, settings);
+        makeRelative(result.image, result.white);
+    }
+    writeProofPng(result.image, output);
+    return result;
 }
 
 void writeProofPng(const ProofImage& image, const std::string& path) {

@@ -202,6 +202,14 @@ TEST(ProofJob, CliProofsJobsAsTheirVolumeAndRefusesBadJobs) {
     EXPECT_TRUE(box.read("a.png") == box.read("v.png")) << "the job and its material.vdb differ";
     const auto report = nlohmann::json::parse(box.read("r.json"));
     EXPECT_EQ(report["counts"]["paths"].get<uint64_t>(), 12u * 10u * 6u);
+    // The library call a print makes on its finished job: the tool's bytes.
+    ProofSettings settings = tinySettings();
+    const ProofFileResult lib =
+        proofToPng(box.path("job.gcvf").string(), box.path("lib.png").string(), nullptr,
+                   proofOptics(virtualPrinterPreset("j750-synthetic")), settings);
+    EXPECT_TRUE(box.read("lib.png") == box.read("a.png"));
+    EXPECT_TRUE(lib.read.job);
+    EXPECT_EQ(lib.image.paths, 12u * 10u * 6u);
 
     struct Case {
         std::string input;

@@ -161,6 +161,24 @@ OpticalVolume readOpticalVolume(const std::string& path, const Printer* printer,
                                 const ProofOptics& optics, uint64_t maxVoxels = 1ull << 30,
                                 OpticalReadInfo* readInfo = nullptr);
 
+/// What proofToPng did.
+struct ProofFileResult {
+    ProofImage image;          ///< the proof (relative if asked)
+    OpticalReadInfo read;      ///< how the input was read (its stride over the budget)
+    glm::dvec3 white{1.0};     ///< the print's white it was made relative to (else 1)
+    double renderSeconds = 0;  ///< the path tracing alone
+};
+
+/// The whole proof of one input to one PNG: readOpticalVolume (a finished job, .gcvf or
+/// folder, a material.vdb or a slice stack), renderProof, with `relative` makeRelative by
+/// proofOfWhite of the optics' white, and writeProofPng (atomic: on any error no PNG). This is
+/// what `metamer print --proof FILE.png` calls on the job it has just written, with the
+/// printer it printed for.
+ProofFileResult proofToPng(const std::string& input, const std::string& output,
+                           const Printer* printer, const ProofOptics& optics,
+                           const ProofSettings& settings, bool relative = false,
+                           uint64_t maxVoxels = 1ull << 30);
+
 /// Writes the image as an 8-bit RGBA PNG, atomically (no partial file on failure).
 void writeProofPng(const ProofImage& image, const std::string& path);
 
