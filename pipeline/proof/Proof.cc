@@ -87,10 +87,11 @@ void validateProofSettings(const ProofSettings& s) {
     if (!std::isfinite(s.targetNoise) || s.targetNoise < 0)
         throw UsageError("the target noise must be a finite number >= 0");
     if (s.targetNoise > 0 &&
-        (s.maxSamplesPerPixel < s.samplesPerPixel || s.maxSamplesPerPixel > 65536))
+        (s.maxSamplesPerPixel < 2 * s.samplesPerPixel || s.maxSamplesPerPixel > 65536))
         throw UsageError("the most samples per pixel must be " +
-                         std::to_string(s.samplesPerPixel) + "..65536 (at least the " +
-                         "samples of one pass), not " + std::to_string(s.maxSamplesPerPixel));
+                         std::to_string(2 * s.samplesPerPixel) + "..65536 (at least two " +
+                         "passes of the samples per pixel), not " +
+                         std::to_string(s.maxSamplesPerPixel));
     if (!std::isfinite(s.azimuthDeg)) throw UsageError("the azimuth must be finite");
 }
 
@@ -387,7 +388,9 @@ ProofImage renderProof(const OpticalVolume& volume, const ProofSettings& setting
     std::vector<uint64_t> rowSamples(size_t(H), 0), rowConverged(size_t(H), 0);
     std::vector<int> rowMostSamples(size_t(H), 0);
     const bool progressive = settings.targetNoise > 0.0;
-    const int most = progressive ? settings.maxSamplesPerPixel : N;
+    // Progressive: whole passes of N samples, at least kMinPasses before a pixel may stop.
+    const int most = progressive ? settings.maxSamplesPerPixel / N * N : N;
+    constexpr int kMinPasses = 4;
 
     tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rows) {
         for (int y = rows.begin(); y < rows.end(); ++y) {
@@ -396,11 +399,13 @@ ProofImage renderProof(const OpticalVolume& volume, const ProofSettings& setting
                 const uint64_t pixel = uint64_t(y) * uint64_t(W) + uint64_t(x);
                 glm::dvec3 xyz(0.0);
                 double sumY = 0.0, sumY2 = 0.0;
-                int taken = 0;
+                double sumPass = 0.0, sumPass2 = 0.0; // of the passes' mean Y
+                int taken = 0, passes = 0;
                 double se = 0.0, relative = 0.0, mean = 0.0;
-                // Passes of N samples (the last one cut to `most`); one pass unless progressive.
+                // Passes of N samples; one pass unless progressive.
                 for (;;) {
-                    const int pass = std::min(N, most - taken);
+                    const int pass = N;
+                    const double passStartY = sumY;
                     for (int j = 0; j < pass; ++j) {
                         const int s = taken + j;
                         PathRng rng(settings.seed, pixel, uint64_t(s));
@@ -423,13 +428,31 @@ ProofImage renderProof(const OpticalVolume& volume, const ProofSettings& setting
                         sumY2 += c.y * c.y;
                     }
                     taken += pass;
+                    ++passes;
+                    const double passMean = (sumY - passStartY) / pass;
+                    sumPass += passMean;
+                    sumPass2 += passMean * passMean;
                     mean = sumY / taken;
-                    const double var =
-                        taken > 1 ? std::max(0.0, (sumY2 - taken * mean * mean) / (taken - 1))
-                                  : 0.0;
-                    se = std::sqrt(var / taken);
+                    if (!progressive) {
+                        // The samples taken as independent: with the bands stratified over
+                        // the pass this overstates the error (docs/proof.md).
+                        const double var =
+                            taken > 1 ? std::max(0.0, (sumY2 - taken * mean * mean) / (taken - 1))
+                                      : 0.0;
+                        se = std::sqrt(var / taken);
+                        relative = se / std::max(mean, 0.05);
+                        break;
+                    }
+                    // Progressive: the spread of the passes' means (each pass one stratified
+                    // estimate, independent of the others) gives an honest standard error.
+                    if (passes > 1) {
+                        const double var =
+                            std::max(0.0, (sumPass2 - passes * mean * mean) / (passes - 1));
+                        se = std::sqrt(var / passes);
+                    }
                     relative = se / std::max(mean, 0.05);
-                    if (!progressive || taken >= most || relative <= settings.targetNoise) break;
+                    if (taken >= most) break;
+                    if (passes >= kMinPasses && relative <= settings.targetNoise) break;
                 }
                 xyz /= double(taken);
                 const glm::dvec3 rgb = proofcolor::xyzToLinearSrgb(xyz);

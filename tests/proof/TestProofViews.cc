@@ -98,14 +98,17 @@ TEST(ProofProgressive, StopsEachPixelByItsOwnNoise) {
     s.samplesPerPixel = 16;
     s.view = ProofView::Iso;
     const ProofImage fixed = renderProof(v, s);
-    // A target every pixel meets after its first pass: the fixed-count image, byte for byte.
+    // A target every pixel meets at once: every pixel stops after the 4 passes it must take
+    // (and the most is rounded down to whole passes: 70 → 64).
     ProofSettings loose = s;
     loose.targetNoise = 1e6;
-    loose.maxSamplesPerPixel = 64;
+    loose.maxSamplesPerPixel = 70;
     const ProofImage same = renderProof(v, loose);
-    EXPECT_TRUE(same.rgba8() == fixed.rgba8());
-    EXPECT_EQ(same.paths, fixed.paths);
+    EXPECT_EQ(same.paths, 144u * 64u);
+    EXPECT_EQ(same.maxSamplesTaken, 64);
     EXPECT_DOUBLE_EQ(same.convergedFraction, 1.0);
+    loose.maxSamplesPerPixel = 32; // two passes: the most
+    EXPECT_EQ(renderProof(v, loose).paths, 144u * 32u);
 
     ProofSettings tight = s;
     tight.targetNoise = 0.05;
@@ -117,7 +120,7 @@ TEST(ProofProgressive, StopsEachPixelByItsOwnNoise) {
     }
     EXPECT_GT(refined.meanSamplesPerPixel, 16.0);
     EXPECT_LE(refined.maxSamplesTaken, 256);
-    EXPECT_LT(refined.meanRelativeError, fixed.meanRelativeError);
+    EXPECT_LT(refined.meanStandardError, fixed.meanStandardError);
     // Brute force over the pixels: one that reached the target is counted as converged, and
     // a pixel above the target must have taken the most samples (which only the count shows:
     // so the pixels above the target are at most those the fraction leaves).
@@ -142,7 +145,7 @@ TEST(ProofProgressive, StopsEachPixelByItsOwnNoise) {
     EXPECT_TRUE(again.rgba8() == refined.rgba8());
     EXPECT_EQ(again.paths, refined.paths);
     ProofSettings bad = tight;
-    bad.maxSamplesPerPixel = 8; // below one pass
+    bad.maxSamplesPerPixel = 31; // below two passes
     EXPECT_THROW(renderProof(v, bad), UsageError);
     bad = tight;
     bad.targetNoise = -1;
@@ -284,7 +287,7 @@ TEST(ProofCli, TurntableAndNoise) {
                                  cmd({"proof", "m.vdb", "-o", "b.png", "--noise", "0"}),
                                  cmd({"proof", "m.vdb", "-o", "b.png", "--max-spp", "9"}),
                                  cmd({"proof", "m.vdb", "-o", "b.png", "--noise", "0.1",
-                                      "--max-spp", "2"})});
+                                      "--max-spp", "7"})});
     const std::vector<std::string> words = {"turntable", "--noise", "--max-spp", "samples"};
     for (size_t i = 0; i < bad.size(); ++i) {
         EXPECT_EQ(bad[i].exitCode, 2) << bad[i].describe();

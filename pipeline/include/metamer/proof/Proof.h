@@ -72,10 +72,11 @@ struct ProofSettings {
     /// Frame the part so that it fits at any azimuth (the same scale in every turntable frame)
     /// rather than fitting this view's projection.
     bool turntableFraming = false;
-    /// Progressive rendering when > 0: a pixel takes samplesPerPixel samples at a time until
-    /// its relative noise (the standard error of its luminance / max(Y, 0.05)) is at most
-    /// targetNoise, or it has maxSamplesPerPixel. The rule reads only the pixel's own samples,
-    /// so the image is the same for any thread count.
+    /// Progressive rendering when > 0: a pixel takes passes of samplesPerPixel samples (at
+    /// least 4) until its relative noise (the standard error of its luminance, from the
+    /// spread of its passes' means, / max(Y, 0.05)) is at most targetNoise, or it has
+    /// maxSamplesPerPixel (rounded down to whole passes, at least 2). The rule reads only the
+    /// pixel's own samples, so the image is the same for any thread count.
     double targetNoise = 0.0;
     int maxSamplesPerPixel = 4096;
     /// The light when light == Environment: the map surrounds the scene at infinity, no
@@ -84,7 +85,7 @@ struct ProofSettings {
 };
 
 /// Throws UsageError for sizes outside 1..16384 per side (and 2^26 pixels in all), sample
-/// counts outside 1..65536 (maxSamplesPerPixel too, and not below samplesPerPixel when
+/// counts outside 1..65536 (maxSamplesPerPixel too, and at least two passes when
 /// progressive), a target noise that is negative or not finite, or maxBounces < 1.
 void validateProofSettings(const ProofSettings& settings);
 
