@@ -296,9 +296,12 @@ ToolSpec proofTool() {
          "Render N views turned about the vertical axis by 360/N degrees each, all at one "
          "scale, written as OUT-000.png, OUT-001.png, ... (1..360)."},
         {"noise", 0, "X",
-         "Progressive: each pixel takes --spp samples at a time until the standard error of its "
-         "luminance over max(Y, 0.05) is at most X (e.g. 0.02), or it has --max-spp."},
-        {"max-spp", 0, "N", "With --noise: the most samples per pixel (default 4096)."},
+         "Progressive: each pixel takes passes of --spp samples (at least 4) until the "
+         "standard error of its luminance (from its passes' means) over max(Y, 0.05) is at "
+         "most X (e.g. 0.02), or it has --max-spp. --spp 31 makes a pass one sample a band."},
+        {"max-spp", 0, "N",
+         "With --noise: the most samples per pixel, rounded down to whole passes, at least "
+         "two (default 4096)."},
         {"max-voxels", 0, "N",
          "Voxel budget: a larger input is point-sampled to fit, every k-th voxel per axis "
          "(default 1073741824, one byte each)."},

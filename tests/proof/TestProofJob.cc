@@ -119,6 +119,34 @@ TEST(ProofJob, AJobReadsBackAsItsVolumeAndProofsTheSame) {
     EXPECT_GT(pa.meanStandardError, 0.0);
 }
 
+TEST(ProofJob, AJobWithoutItsManifestIsReadFromConfigFileXml) {
+    // What another tool's job has: ConfigFile.xml and the layers. Its materials are the ones
+    // listed (those with voxels), its layers all of them, padding included.
+    CliSandbox box;
+    writeVolume(box.path("m.vdb"));
+    writeJob(box.path("m.vdb"), box.path("job"), false);
+    fs::remove(box.path("job") / "manifest.json");
+    ASSERT_TRUE(isGcvfJobPath(box.path("job").string()));
+    const GcvfReader job(box.path("job").string());
+    EXPECT_EQ(job.info().dims, glm::ivec3(kW, kH, 30));
+    EXPECT_EQ(job.info().voxelSize, glm::dvec3(25.4 / 600.0, 25.4 / 300.0, 0.027));
+    const auto all = j750Materials();
+    ASSERT_EQ(job.info().materials.size(), all.size()); // the pattern uses all six
+    for (size_t i = 0; i < all.size(); ++i) {
+        EXPECT_EQ(job.info().materials[i].name, all[i].name);
+        EXPECT_EQ(job.info().materials[i].rgba, all[i].rgba);
+    }
+    std::vector<uint8_t> layer(size_t(kW * kH));
+    int differences = 0;
+    for (int z = 0; z < 30; ++z) {
+        job.readLayer(z, layer.data());
+        for (int y = 0; y < kH; ++y)
+            for (int x = 0; x < kW; ++x)
+                differences += layer[size_t(y * kW + x)] != (z < kD ? testMaterial(x, y, z) : 0);
+    }
+    EXPECT_EQ(differences, 0);
+}
+
 TEST(ProofJob, OverTheBudgetTheVolumeIsPointSampled) {
     CliSandbox box;
     writeVolume(box.path("m.vdb"));
