@@ -6,8 +6,8 @@
 #include <metamer/core/RunReport.h>
 #include <metamer/proof/Proof.h>
 
-#include <cstdio>
 #include <algorithm>
+#include <cstdio>
 #include <cstdlib>
 
 namespace metamer {
@@ -144,8 +144,8 @@ int runProof(const Args& args) {
     OpticalReadInfo readInfo;
     {
         StageTimer timer("read");
-        volume = readOpticalVolume(input, printer ? &*printer : nullptr, optics, maxVoxels,
-                                   &readInfo);
+        volume =
+            readOpticalVolume(input, printer ? &*printer : nullptr, optics, maxVoxels, &readInfo);
     }
     RunReport::current().addInput(input);
     if (readInfo.stride != glm::ivec3(1)) {
@@ -251,7 +251,8 @@ ToolSpec proofTool() {
         "Renders what the print will look like by spectral volumetric path tracing of its "
         "material arrangement (a material.vdb or material slice stack, as metamer halftone "
         "writes, or a finished GrabCAD job, .gcvf or job folder, read back through its "
-        "materials' colours at the job's voxel size): every voxel's material absorbs and scatters light with coefficients derived "
+        "materials' colours at the job's voxel size): every voxel's material absorbs and scatters "
+        "light with coefficients derived "
         "from the virtual printer's Kubelka-Munk constants (sigma_a = K/2, sigma_s' = 4S/3, "
         "Henyey-Greenstein phase function), and the print's surface is a dielectric boundary "
         "of index 1.5, matte (rough) or polished. Materials are matched by name to the printer "

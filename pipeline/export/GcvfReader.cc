@@ -25,19 +25,18 @@ namespace {
 constexpr double kMmPerInch = 25.4;
 
 std::string rgbaText(const std::array<uint8_t, 4>& c) {
-    return "(" + std::to_string(c[0]) + ", " + std::to_string(c[1]) + ", " +
-           std::to_string(c[2]) + ", " + std::to_string(c[3]) + ")";
+    return "(" + std::to_string(c[0]) + ", " + std::to_string(c[1]) + ", " + std::to_string(c[2]) +
+           ", " + std::to_string(c[3]) + ")";
 }
 
 uint32_t pack(const uint8_t* p) {
-    return uint32_t(p[0]) | (uint32_t(p[1]) << 8) | (uint32_t(p[2]) << 16) |
-           (uint32_t(p[3]) << 24);
+    return uint32_t(p[0]) | (uint32_t(p[1]) << 8) | (uint32_t(p[2]) << 16) | (uint32_t(p[3]) << 24);
 }
 
 /// The text between the first <tag> and its </tag> at or after `from` (false if there is none);
 /// `end` gets the position after </tag>.
-bool xmlField(const std::string& xml, const std::string& tag, std::string& value,
-              size_t from = 0, size_t* end = nullptr) {
+bool xmlField(const std::string& xml, const std::string& tag, std::string& value, size_t from = 0,
+              size_t* end = nullptr) {
     const std::string open = "<" + tag + ">", close = "</" + tag + ">";
     const size_t a = xml.find(open, from);
     if (a == std::string::npos) return false;
@@ -92,9 +91,7 @@ struct GcvfReader::Impl {
         if (zip) zip_discard(zip); // opened read-only
     }
 
-    [[noreturn]] void fail(const std::string& what) const {
-        throw InputError(path + ": " + what);
-    }
+    [[noreturn]] void fail(const std::string& what) const { throw InputError(path + ": " + what); }
 
     bool has(const std::string& name) const {
         if (!zip) return fs::is_regular_file(fs::path(path) / name);
@@ -238,8 +235,7 @@ GcvfReader::GcvfReader(const std::string& path) : mImpl(std::make_unique<Impl>()
     }
     if (s.info.dims.x < 1 || s.info.dims.y < 1 || s.info.dims.z < 1 || s.layers < s.info.dims.z)
         s.fail("the job's size is impossible (" + std::to_string(s.info.dims.x) + " x " +
-               std::to_string(s.info.dims.y) + ", " + std::to_string(s.info.dims.z) +
-               " layers)");
+               std::to_string(s.info.dims.y) + ", " + std::to_string(s.info.dims.z) + " layers)");
     if (s.info.materials.empty() || s.info.materials.size() > 255)
         s.fail("the job lists " + std::to_string(s.info.materials.size()) +
                " materials; a job has 1 to 255");
@@ -254,9 +250,15 @@ GcvfReader::GcvfReader(const std::string& path) : mImpl(std::make_unique<Impl>()
 
 GcvfReader::~GcvfReader() = default;
 
-const MaterialVolumeInfo& GcvfReader::info() const { return mImpl->info; }
-int32_t GcvfReader::layerCount() const { return mImpl->layers; }
-const std::array<uint8_t, 4>& GcvfReader::background() const { return mImpl->background; }
+const MaterialVolumeInfo& GcvfReader::info() const {
+    return mImpl->info;
+}
+int32_t GcvfReader::layerCount() const {
+    return mImpl->layers;
+}
+const std::array<uint8_t, 4>& GcvfReader::background() const {
+    return mImpl->background;
+}
 
 void GcvfReader::readLayer(int32_t z, uint8_t* out) const {
     const Impl& s = *mImpl;
@@ -303,8 +305,7 @@ void GcvfReader::readLayer(int32_t z, uint8_t* out) const {
                 if (it == s.indexOf.end()) {
                     const uint8_t* p = row + 4 * size_t(c);
                     s.fail("layer " + name + ", pixel (" + std::to_string(c) + ", " +
-                           std::to_string(r) + "): colour " +
-                           rgbaText({p[0], p[1], p[2], p[3]}) +
+                           std::to_string(r) + "): colour " + rgbaText({p[0], p[1], p[2], p[3]}) +
                            " is neither the background nor a material of the job");
                 }
                 lastKey = key;

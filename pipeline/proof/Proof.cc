@@ -52,8 +52,9 @@ EnvironmentMap readEnvironmentMap(const std::string& path) {
     if (spec.nchannels < 3 || spec.width < 1 || spec.height < 1 ||
         int64_t(spec.width) * spec.height > (int64_t(1) << 28)) {
         in->close();
-        throw InputError(path + ": an environment map needs 3 channels (RGB) and at most 2^28 "
-                                "pixels; this one has " +
+        throw InputError(path +
+                         ": an environment map needs 3 channels (RGB) and at most 2^28 "
+                         "pixels; this one has " +
                          std::to_string(spec.nchannels) + " channels, " +
                          std::to_string(spec.width) + " x " + std::to_string(spec.height));
     }
@@ -658,27 +659,31 @@ OpticalVolume readOpticalVolume(const std::string& path, const Printer* given,
     vol.refractiveIndex = optics.refractiveIndex;
     const size_t finePlane = size_t(info.dims.x) * size_t(info.dims.y);
     const size_t plane = size_t(dims.x) * size_t(dims.y);
-    auto fine = [&](int a, int32_t k) { return std::min(info.dims[a] - 1, k * stride[a] + stride[a] / 2); };
-    tbb::parallel_for(tbb::blocked_range<int32_t>(0, dims.z), [&](const tbb::blocked_range<int32_t>& zs) {
-        std::vector<uint8_t> buffer(stride == glm::ivec3(1) ? 0 : finePlane);
-        for (int32_t z = zs.begin(); z < zs.end(); ++z) {
-            const int32_t fz = fine(2, z);
-            if (fz < zBegin || fz >= zEnd) continue; // a partial slice stack: empty there
-            uint8_t* slice = vol.voxels.data() + size_t(z) * plane;
-            if (buffer.empty()) {
-                readSlice(fz, slice);
-            } else {
-                readSlice(fz, buffer.data());
-                for (int32_t y = 0; y < dims.y; ++y) {
-                    const uint8_t* row = buffer.data() + size_t(fine(1, y)) * size_t(info.dims.x);
-                    for (int32_t x = 0; x < dims.x; ++x)
-                        slice[size_t(y) * size_t(dims.x) + size_t(x)] = row[fine(0, x)];
+    auto fine = [&](int a, int32_t k) {
+        return std::min(info.dims[a] - 1, k * stride[a] + stride[a] / 2);
+    };
+    tbb::parallel_for(
+        tbb::blocked_range<int32_t>(0, dims.z), [&](const tbb::blocked_range<int32_t>& zs) {
+            std::vector<uint8_t> buffer(stride == glm::ivec3(1) ? 0 : finePlane);
+            for (int32_t z = zs.begin(); z < zs.end(); ++z) {
+                const int32_t fz = fine(2, z);
+                if (fz < zBegin || fz >= zEnd) continue; // a partial slice stack: empty there
+                uint8_t* slice = vol.voxels.data() + size_t(z) * plane;
+                if (buffer.empty()) {
+                    readSlice(fz, slice);
+                } else {
+                    readSlice(fz, buffer.data());
+                    for (int32_t y = 0; y < dims.y; ++y) {
+                        const uint8_t* row =
+                            buffer.data() + size_t(fine(1, y)) * size_t(info.dims.x);
+                        for (int32_t x = 0; x < dims.x; ++x)
+                            slice[size_t(y) * size_t(dims.x) + size_t(x)] = row[fine(0, x)];
+                    }
                 }
+                for (size_t i = 0; i < plane; ++i)
+                    slice[i] = lut[slice[i]];
             }
-            for (size_t i = 0; i < plane; ++i)
-                slice[i] = lut[slice[i]];
-        }
-    });
+        });
     return vol;
 }
 

@@ -95,10 +95,10 @@ TEST(ProofJob, AJobReadsBackAsItsVolumeAndProofsTheSame) {
     }
     const ProofOptics optics = proofOptics(virtualPrinterPreset("j750-synthetic"));
     OpticalReadInfo vdbInfo, jobInfo;
-    const OpticalVolume a = readOpticalVolume(box.path("m.vdb").string(), nullptr, optics,
-                                              1ull << 30, &vdbInfo);
-    const OpticalVolume b = readOpticalVolume(box.path("job.gcvf").string(), nullptr, optics,
-                                              1ull << 30, &jobInfo);
+    const OpticalVolume a =
+        readOpticalVolume(box.path("m.vdb").string(), nullptr, optics, 1ull << 30, &vdbInfo);
+    const OpticalVolume b =
+        readOpticalVolume(box.path("job.gcvf").string(), nullptr, optics, 1ull << 30, &jobInfo);
     EXPECT_FALSE(vdbInfo.job);
     EXPECT_TRUE(jobInfo.job);
     EXPECT_EQ(jobInfo.stride, glm::ivec3(1));
@@ -169,9 +169,10 @@ TEST(ProofJob, OverTheBudgetTheVolumeIsPointSampled) {
     for (int z = 0; z < coarse.dims.z; ++z)
         for (int y = 0; y < coarse.dims.y; ++y)
             for (int x = 0; x < coarse.dims.x; ++x) {
-                const glm::ivec3 f(std::min(full.dims.x - 1, x * info.stride.x + info.stride.x / 2),
-                                   std::min(full.dims.y - 1, y * info.stride.y + info.stride.y / 2),
-                                   std::min(full.dims.z - 1, z * info.stride.z + info.stride.z / 2));
+                const glm::ivec3 f(
+                    std::min(full.dims.x - 1, x * info.stride.x + info.stride.x / 2),
+                    std::min(full.dims.y - 1, y * info.stride.y + info.stride.y / 2),
+                    std::min(full.dims.z - 1, z * info.stride.z + info.stride.z / 2));
                 differences += coarse.at({x, y, z}) != full.at(f);
             }
     EXPECT_EQ(differences, 0);
@@ -213,8 +214,8 @@ TEST(ProofJob, CliProofsJobsAsTheirVolumeAndRefusesBadJobs) {
     fs::create_directories(box.path("empty"));
     box.write("empty/ConfigFile.xml", "<GCVF></GCVF>\n");
 
-    const std::vector<std::string> common = {"--resolution", "12x10", "--spp", "6", "--view",
-                                             "iso"};
+    const std::vector<std::string> common = {"--resolution", "12x10", "--spp", "6",
+                                             "--view",       "iso"};
     auto cmd = [&](std::vector<std::string> head) {
         head.insert(head.end(), common.begin(), common.end());
         return head;

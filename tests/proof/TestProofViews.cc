@@ -126,11 +126,11 @@ TEST(ProofProgressive, StopsEachPixelByItsOwnNoise) {
     // so the pixels above the target are at most those the fraction leaves).
     int above = 0;
     for (int i = 0; i < 144; ++i) {
-        const double y = proofcolor::linearSrgbToXyz(
-                             glm::dvec3(refined.linearRgb[3 * size_t(i)],
-                                        refined.linearRgb[3 * size_t(i) + 1],
-                                        refined.linearRgb[3 * size_t(i) + 2]))
-                             .y;
+        const double y =
+            proofcolor::linearSrgbToXyz(glm::dvec3(refined.linearRgb[3 * size_t(i)],
+                                                   refined.linearRgb[3 * size_t(i) + 1],
+                                                   refined.linearRgb[3 * size_t(i) + 2]))
+                .y;
         // Y from the float image, so allow float rounding of the relative error.
         above += refined.standardError[size_t(i)] / std::max(y, 0.05) > 0.05 * (1 + 1e-4);
     }
@@ -176,7 +176,8 @@ TEST(ProofEnvironment, BackgroundShowsTheMapInTheViewsDirection) {
     s.height = 4;
     s.samplesPerPixel = 31; // one sample per band: a flat background is exact
     s.light = ProofLight::Environment;
-    s.environment = std::make_shared<EnvironmentMap>(readEnvironmentMap(box.path("sky.exr").string()));
+    s.environment =
+        std::make_shared<EnvironmentMap>(readEnvironmentMap(box.path("sky.exr").string()));
     const OpticalVolume v = halfAndHalf();
     const std::pair<ProofView, int> cases[] = {
         {ProofView::Front, 1 * 5 + 1}, {ProofView::Side, 1 * 5 + 0}, {ProofView::Top, 2 * 5 + 2}};
@@ -283,11 +284,11 @@ TEST(ProofCli, TurntableAndNoise) {
         EXPECT_EQ(result.exitCode, 1) << result.describe();
         EXPECT_TRUE(contains(result.err, file)) << result.err;
     }
-    const auto bad = box.runAll({cmd({"proof", "m.vdb", "-o", "b.png", "--turntable", "0"}),
-                                 cmd({"proof", "m.vdb", "-o", "b.png", "--noise", "0"}),
-                                 cmd({"proof", "m.vdb", "-o", "b.png", "--max-spp", "9"}),
-                                 cmd({"proof", "m.vdb", "-o", "b.png", "--noise", "0.1",
-                                      "--max-spp", "7"})});
+    const auto bad =
+        box.runAll({cmd({"proof", "m.vdb", "-o", "b.png", "--turntable", "0"}),
+                    cmd({"proof", "m.vdb", "-o", "b.png", "--noise", "0"}),
+                    cmd({"proof", "m.vdb", "-o", "b.png", "--max-spp", "9"}),
+                    cmd({"proof", "m.vdb", "-o", "b.png", "--noise", "0.1", "--max-spp", "7"})});
     const std::vector<std::string> words = {"turntable", "--noise", "--max-spp", "samples"};
     for (size_t i = 0; i < bad.size(); ++i) {
         EXPECT_EQ(bad[i].exitCode, 2) << bad[i].describe();

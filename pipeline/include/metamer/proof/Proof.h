@@ -96,9 +96,9 @@ struct ProofImage {
     std::vector<float> standardError; ///< per pixel: standard error of its luminance Y
     /// Summary of standardError: mean, largest, and the mean relative error (SE / max(Y, 0.05)).
     double meanStandardError = 0, maxStandardError = 0, meanRelativeError = 0;
-    double maxRelativeError = 0;   ///< the largest SE / max(Y, 0.05)
+    double maxRelativeError = 0; ///< the largest SE / max(Y, 0.05)
     double meanSamplesPerPixel = 0;
-    int maxSamplesTaken = 0;       ///< the most samples any pixel took
+    int maxSamplesTaken = 0; ///< the most samples any pixel took
     /// Progressive: the fraction of pixels that reached the target noise (1 otherwise).
     double convergedFraction = 1.0;
     uint64_t paths = 0;      ///< samples traced (all pixels)
@@ -135,10 +135,10 @@ void makeRelative(ProofImage& image, const glm::dvec3& white);
 
 /// How readOpticalVolume read its input.
 struct OpticalReadInfo {
-    glm::ivec3 fineDims{0};       ///< the input's voxels
+    glm::ivec3 fineDims{0};        ///< the input's voxels
     glm::dvec3 fineVoxelSize{0.0}; ///< mm
-    glm::ivec3 stride{1};         ///< point-sampling stride per axis (1: every voxel)
-    bool job = false;             ///< read from a GrabCAD job (.gcvf or job folder)
+    glm::ivec3 stride{1};          ///< point-sampling stride per axis (1: every voxel)
+    bool job = false;              ///< read from a GrabCAD job (.gcvf or job folder)
 };
 
 /// Reads a material arrangement and turns it into an OpticalVolume: a material volume
@@ -164,10 +164,10 @@ OpticalVolume readOpticalVolume(const std::string& path, const Printer* printer,
 
 /// What proofToPng did.
 struct ProofFileResult {
-    ProofImage image;          ///< the proof (relative if asked)
-    OpticalReadInfo read;      ///< how the input was read (its stride over the budget)
-    glm::dvec3 white{1.0};     ///< the print's white it was made relative to (else 1)
-    double renderSeconds = 0;  ///< the path tracing alone
+    ProofImage image;         ///< the proof (relative if asked)
+    OpticalReadInfo read;     ///< how the input was read (its stride over the budget)
+    glm::dvec3 white{1.0};    ///< the print's white it was made relative to (else 1)
+    double renderSeconds = 0; ///< the path tracing alone
 };
 
 /// The whole proof of one input to one PNG: readOpticalVolume (a finished job, .gcvf or
