@@ -5,6 +5,7 @@
 
 #include <metamer/core/AtomicOutput.h>
 #include <metamer/core/Error.h>
+#include <metamer/export/GcvfReader.h>
 #include <metamer/export/MaterialStack.h>
 
 #include <OpenImageIO/imageio.h>
@@ -13,7 +14,10 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <memory>
 
 namespace metamer {
 
@@ -31,7 +35,47 @@ ProofLight proofLightFromName(const std::string& name) {
     throw UsageError("unknown light '" + name + "': expected front or back");
 }
 
+glm::dvec3 EnvironmentMap::at(const glm::dvec3& d) const {
+    const double u = 0.5 - std::atan2(d.y, d.x) / (2.0 * M_PI);
+    const double v = std::acos(std::clamp(d.z, -1.0, 1.0)) / M_PI;
+    const int x = int(std::floor(u * width)) % width; // u = 1 wraps to column 0
+    const int y = std::min(height - 1, std::max(0, int(std::floor(v * height))));
+    const size_t i = 3 * (size_t(y) * size_t(width) + size_t(x < 0 ? x + width : x));
+    return {rgb[i], rgb[i + 1], rgb[i + 2]};
+}
+
+EnvironmentMap readEnvironmentMap(const std::string& path) {
+    auto in = OIIO::ImageInput::open(path);
+    if (!in)
+        throw InputError(path + ": cannot read the environment map (" + OIIO::geterror() + ")");
+    const OIIO::ImageSpec spec = in->spec();
+    if (spec.nchannels < 3 || spec.width < 1 || spec.height < 1 ||
+        int64_t(spec.width) * spec.height > (int64_t(1) << 28)) {
+        in->close();
+        throw InputError(path +
+                         ": an environment map needs 3 channels (RGB) and at most 2^28 "
+                         "pixels; this one has " +
+                         std::to_string(spec.nchannels) + " channels, " +
+                         std::to_string(spec.width) + " x " + std::to_string(spec.height));
+    }
+    EnvironmentMap map;
+    map.path = path;
+    map.width = spec.width;
+    map.height = spec.height;
+    map.rgb.resize(size_t(spec.width) * size_t(spec.height) * 3);
+    const bool ok = in->read_image(0, 0, 0, 3, OIIO::TypeDesc::FLOAT, map.rgb.data());
+    const std::string error = ok ? std::string() : in->geterror();
+    in->close();
+    if (!ok) throw InputError(path + ": cannot decode the environment map (" + error + ")");
+    for (const float v : map.rgb)
+        if (!std::isfinite(v) || v < 0.0f)
+            throw InputError(path + ": the environment map holds a negative or non-finite value");
+    return map;
+}
+
 void validateProofSettings(const ProofSettings& s) {
+    if (s.light == ProofLight::Environment && !s.environment)
+        throw UsageError("the environment light needs a map");
     if (s.width < 1 || s.height < 1 || s.width > 16384 || s.height > 16384 ||
         int64_t(s.width) * s.height > (int64_t(1) << 26))
         throw UsageError("the image must be 1..16384 pixels a side and at most 2^26 "
@@ -41,6 +85,32 @@ void validateProofSettings(const ProofSettings& s) {
         throw UsageError("samples per pixel must be 1..65536, not " +
                          std::to_string(s.samplesPerPixel));
     if (s.maxBounces < 1) throw UsageError("at least one diffuse bounce is needed");
+    if (!std::isfinite(s.targetNoise) || s.targetNoise < 0)
+        throw UsageError("the target noise must be a finite number >= 0");
+    if (s.targetNoise > 0 &&
+        (s.maxSamplesPerPixel < 2 * s.samplesPerPixel || s.maxSamplesPerPixel > 65536))
+        throw UsageError("the most samples per pixel must be " +
+                         std::to_string(2 * s.samplesPerPixel) + "..65536 (at least two " +
+                         "passes of the samples per pixel), not " +
+                         std::to_string(s.maxSamplesPerPixel));
+    if (!std::isfinite(s.azimuthDeg)) throw UsageError("the azimuth must be finite");
+}
+
+std::vector<std::string> turntablePaths(const std::string& output, int frames) {
+    if (frames < 1 || frames > 360)
+        throw UsageError("a turntable has 1..360 frames, not " + std::to_string(frames));
+    const size_t slash = output.find_last_of('/');
+    const size_t dot = output.find_last_of('.');
+    const bool hasExt = dot != std::string::npos && (slash == std::string::npos || dot > slash + 1);
+    const std::string stem = hasExt ? output.substr(0, dot) : output;
+    const std::string ext = hasExt ? output.substr(dot) : std::string();
+    std::vector<std::string> paths;
+    for (int i = 0; i < frames; ++i) {
+        char number[16];
+        std::snprintf(number, sizeof number, "-%03d", i);
+        paths.push_back(stem + number + ext);
+    }
+    return paths;
 }
 
 namespace {
@@ -60,7 +130,52 @@ struct Scene {
     double cosLight = 1, solidAngle = 0, lightRadiance = 0;
     double checkerSize = 1;
     bool front = true;
+    const EnvironmentMap* environment = nullptr;
+    /// Spectral upsampling of the map's linear sRGB: band b's radiance factor of colour c is
+    /// min(c) + Σ_k (c_k − min(c)) basis[b][k] (see environmentBasis).
+    std::array<glm::dvec3, kSpectralBands> basis{};
 };
+
+/// The spectra that turn a linear sRGB colour into a radiance factor per band, so that the
+/// proof renders the colour back exactly. With A_b the linear sRGB of band b's weight
+/// (Σ_b A_b = (1, 1, 1), the white balance), basis_b = G⁻¹ A_b with G = Σ_b A_b A_bᵀ gives
+/// Σ_b A_b basis_b,k = e_k: the smallest spectra (least squares) that reproduce each primary.
+/// The grey part of a colour, min(r, g, b), is kept as a flat spectrum, so greys and white
+/// stay flat and only the chromatic rest uses these (which may dip below zero in some bands).
+std::array<glm::dvec3, kSpectralBands> environmentBasis() {
+    const auto& w = proofcolor::xyzWeightsD65();
+    std::array<glm::dvec3, kSpectralBands> a{};
+    double g[3][3] = {};
+    for (int b = 0; b < kSpectralBands; ++b) {
+        a[size_t(b)] = proofcolor::xyzToLinearSrgb(w[size_t(b)]);
+        for (int i = 0; i < 3; ++i)
+            for (int j = 0; j < 3; ++j)
+                g[i][j] += a[size_t(b)][i] * a[size_t(b)][j];
+    }
+    // The 3 × 3 inverse by cofactors (G is symmetric positive definite).
+    const double det = g[0][0] * (g[1][1] * g[2][2] - g[1][2] * g[2][1]) -
+                       g[0][1] * (g[1][0] * g[2][2] - g[1][2] * g[2][0]) +
+                       g[0][2] * (g[1][0] * g[2][1] - g[1][1] * g[2][0]);
+    double inv[3][3];
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) {
+            const int r0 = (j + 1) % 3, r1 = (j + 2) % 3, c0 = (i + 1) % 3, c1 = (i + 2) % 3;
+            inv[i][j] = (g[r0][c0] * g[r1][c1] - g[r0][c1] * g[r1][c0]) / det;
+        }
+    std::array<glm::dvec3, kSpectralBands> basis{};
+    for (int b = 0; b < kSpectralBands; ++b)
+        for (int k = 0; k < 3; ++k)
+            for (int j = 0; j < 3; ++j)
+                basis[size_t(b)][k] += inv[k][j] * a[size_t(b)][j];
+    return basis;
+}
+
+double environmentRadiance(const Scene& sc, const glm::dvec3& d, int band) {
+    const glm::dvec3 c = sc.environment->at(d);
+    const double grey = std::min({c.x, c.y, c.z});
+    const glm::dvec3& e = sc.basis[size_t(band)];
+    return grey + (c.x - grey) * e.x + (c.y - grey) * e.y + (c.z - grey) * e.z;
+}
 
 Scene makeScene(const OpticalVolume& vol, const ProofSettings& s) {
     Scene sc;
@@ -82,18 +197,33 @@ Scene makeScene(const OpticalVolume& vol, const ProofSettings& s) {
         break;
     }
     }
+    if (s.azimuthDeg != 0.0) {
+        const double a = s.azimuthDeg * M_PI / 180.0, ca = std::cos(a), sa = std::sin(a);
+        auto turn = [&](const glm::dvec3& v) {
+            return glm::dvec3(ca * v.x - sa * v.y, sa * v.x + ca * v.y, v.z);
+        };
+        sc.forward = turn(sc.forward);
+        sc.up = turn(sc.up);
+    }
     const glm::dvec3 f = sc.forward, u = sc.up;
     sc.right = glm::dvec3(f.y * u.z - f.z * u.y, f.z * u.x - f.x * u.z, f.x * u.y - f.y * u.x);
     const glm::dvec3 lo = vol.minCorner(), hi = vol.maxCorner();
     sc.centre = 0.5 * (lo + hi);
     double extentR = 0, extentU = 0, extentF = 0;
-    for (int c = 0; c < 8; ++c) {
-        const glm::dvec3 corner((c & 1) ? hi.x : lo.x, (c & 2) ? hi.y : lo.y,
-                                (c & 4) ? hi.z : lo.z);
-        const glm::dvec3 r = corner - sc.centre;
-        extentR = std::max(extentR, std::fabs(glm::dot(r, sc.right)));
-        extentU = std::max(extentU, std::fabs(glm::dot(r, sc.up)));
-        extentF = std::max(extentF, std::fabs(glm::dot(r, sc.forward)));
+    // Turntable framing: the box's corners turned to 72 azimuths (every 5°; between them a
+    // corner's projection grows by at most 0.1 %, within the margin) as well as the view's own.
+    const int turns = s.turntableFraming ? 72 : 1;
+    for (int t = 0; t < turns; ++t) {
+        const double a = 2.0 * M_PI * t / turns, ca = std::cos(a), sa = std::sin(a);
+        for (int c = 0; c < 8; ++c) {
+            const glm::dvec3 corner((c & 1) ? hi.x : lo.x, (c & 2) ? hi.y : lo.y,
+                                    (c & 4) ? hi.z : lo.z);
+            const glm::dvec3 q = corner - sc.centre;
+            const glm::dvec3 r(ca * q.x - sa * q.y, sa * q.x + ca * q.y, q.z);
+            extentR = std::max(extentR, std::fabs(glm::dot(r, sc.right)));
+            extentU = std::max(extentU, std::fabs(glm::dot(r, sc.up)));
+            extentF = std::max(extentF, std::fabs(glm::dot(r, sc.forward)));
+        }
     }
     double hw = kMargin * extentR, hh = kMargin * extentU;
     const double aspect = double(s.width) / double(s.height);
@@ -116,6 +246,10 @@ Scene makeScene(const OpticalVolume& vol, const ProofSettings& s) {
     sc.lightRadiance = 1.0 / (std::sin(rad) * std::sin(rad) * std::cos(elev));
     sc.checkerSize = 2.0 * std::max(extentR, extentU) / kCheckerDivisions;
     sc.front = s.light == ProofLight::Front;
+    if (s.light == ProofLight::Environment) {
+        sc.environment = s.environment.get();
+        sc.basis = environmentBasis();
+    }
     return sc;
 }
 
@@ -194,6 +328,10 @@ double tracePath(const Scene& sc, const VolumeTracer& tracer, const ProofSetting
         // Escaped from the volume's box: the backdrop (or light box), the light, or nothing.
         if (r.interacted) afterDiffuse = false;
         const glm::dvec3 o = r.state.position, d = r.state.direction;
+        if (sc.environment) {
+            radiance += environmentRadiance(sc, d, band);
+            break;
+        }
         const double towards = glm::dot(d, sc.forward);
         if (towards > 1e-12) {
             const double t = (sc.backdropDistance - glm::dot(o - sc.centre, sc.forward)) / towards;
@@ -247,7 +385,13 @@ ProofImage renderProof(const OpticalVolume& volume, const ProofSettings& setting
     img.linearRgb.assign(size_t(W) * size_t(H) * 3, 0.0f);
     img.standardError.assign(size_t(W) * size_t(H), 0.0f);
     std::vector<SampleStats> rowStats(static_cast<size_t>(H));
-    std::vector<double> rowRelative(size_t(H), 0.0);
+    std::vector<double> rowRelative(size_t(H), 0.0), rowMaxRelative(size_t(H), 0.0);
+    std::vector<uint64_t> rowSamples(size_t(H), 0), rowConverged(size_t(H), 0);
+    std::vector<int> rowMostSamples(size_t(H), 0);
+    const bool progressive = settings.targetNoise > 0.0;
+    // Progressive: whole passes of N samples, at least kMinPasses before a pixel may stop.
+    const int most = progressive ? settings.maxSamplesPerPixel / N * N : N;
+    constexpr int kMinPasses = 4;
 
     tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rows) {
         for (int y = rows.begin(); y < rows.end(); ++y) {
@@ -256,34 +400,71 @@ ProofImage renderProof(const OpticalVolume& volume, const ProofSettings& setting
                 const uint64_t pixel = uint64_t(y) * uint64_t(W) + uint64_t(x);
                 glm::dvec3 xyz(0.0);
                 double sumY = 0.0, sumY2 = 0.0;
-                for (int s = 0; s < N; ++s) {
-                    PathRng rng(settings.seed, pixel, uint64_t(s));
-                    // Bands are stratified over the pixel's samples: sample s draws uniformly
-                    // from the s-th of N equal parts of the 31 bands (each band is still drawn
-                    // with probability 1/31), so a few samples already span the spectrum.
-                    const int band =
-                        std::min(kSpectralBands - 1,
-                                 int((s + rng.uniform()) * double(kSpectralBands) / double(N)));
-                    const double px = (x + rng.uniform()) / W * 2.0 - 1.0;
-                    const double py = 1.0 - (y + rng.uniform()) / H * 2.0;
-                    const glm::dvec3 origin = sc.centre - sc.forward * sc.cameraDistance +
-                                              sc.right * (px * sc.halfWidth) +
-                                              sc.up * (py * sc.halfHeight);
-                    const double L = tracePath(sc, tracer, settings, origin, band, rng, stats);
-                    const glm::dvec3 c = double(kSpectralBands) * L * weights[size_t(band)];
-                    xyz += c;
-                    sumY += c.y;
-                    sumY2 += c.y * c.y;
+                double sumPass = 0.0, sumPass2 = 0.0; // of the passes' mean Y
+                int taken = 0, passes = 0;
+                double se = 0.0, relative = 0.0, mean = 0.0;
+                // Passes of N samples; one pass unless progressive.
+                for (;;) {
+                    const int pass = N;
+                    const double passStartY = sumY;
+                    for (int j = 0; j < pass; ++j) {
+                        const int s = taken + j;
+                        PathRng rng(settings.seed, pixel, uint64_t(s));
+                        // Bands are stratified over a pass: its j-th sample draws uniformly
+                        // from the j-th of `pass` equal parts of the 31 bands (each band is
+                        // still drawn with probability 1/31), so a few samples already span
+                        // the spectrum.
+                        const int band = std::min(
+                            kSpectralBands - 1,
+                            int((j + rng.uniform()) * double(kSpectralBands) / double(pass)));
+                        const double px = (x + rng.uniform()) / W * 2.0 - 1.0;
+                        const double py = 1.0 - (y + rng.uniform()) / H * 2.0;
+                        const glm::dvec3 origin = sc.centre - sc.forward * sc.cameraDistance +
+                                                  sc.right * (px * sc.halfWidth) +
+                                                  sc.up * (py * sc.halfHeight);
+                        const double L = tracePath(sc, tracer, settings, origin, band, rng, stats);
+                        const glm::dvec3 c = double(kSpectralBands) * L * weights[size_t(band)];
+                        xyz += c;
+                        sumY += c.y;
+                        sumY2 += c.y * c.y;
+                    }
+                    taken += pass;
+                    ++passes;
+                    const double passMean = (sumY - passStartY) / pass;
+                    sumPass += passMean;
+                    sumPass2 += passMean * passMean;
+                    mean = sumY / taken;
+                    if (!progressive) {
+                        // The samples taken as independent: with the bands stratified over
+                        // the pass this overstates the error (docs/proof.md).
+                        const double var =
+                            taken > 1 ? std::max(0.0, (sumY2 - taken * mean * mean) / (taken - 1))
+                                      : 0.0;
+                        se = std::sqrt(var / taken);
+                        relative = se / std::max(mean, 0.05);
+                        break;
+                    }
+                    // Progressive: the spread of the passes' means (each pass one stratified
+                    // estimate, independent of the others) gives an honest standard error.
+                    if (passes > 1) {
+                        const double var =
+                            std::max(0.0, (sumPass2 - passes * mean * mean) / (passes - 1));
+                        se = std::sqrt(var / passes);
+                    }
+                    relative = se / std::max(mean, 0.05);
+                    if (taken >= most) break;
+                    if (passes >= kMinPasses && relative <= settings.targetNoise) break;
                 }
-                xyz /= double(N);
+                xyz /= double(taken);
                 const glm::dvec3 rgb = proofcolor::xyzToLinearSrgb(xyz);
                 for (int c = 0; c < 3; ++c)
                     img.linearRgb[3 * pixel + size_t(c)] = float(rgb[c]);
-                const double mean = sumY / N;
-                const double var = N > 1 ? std::max(0.0, (sumY2 - N * mean * mean) / (N - 1)) : 0.0;
-                const double se = std::sqrt(var / N);
                 img.standardError[pixel] = float(se);
-                rowRelative[size_t(y)] += se / std::max(mean, 0.05);
+                rowRelative[size_t(y)] += relative;
+                rowMaxRelative[size_t(y)] = std::max(rowMaxRelative[size_t(y)], relative);
+                rowSamples[size_t(y)] += uint64_t(taken);
+                rowMostSamples[size_t(y)] = std::max(rowMostSamples[size_t(y)], taken);
+                if (!progressive || relative <= settings.targetNoise) ++rowConverged[size_t(y)];
             }
         }
     });
@@ -292,8 +473,14 @@ ProofImage renderProof(const OpticalVolume& volume, const ProofSettings& setting
         sumSe += se;
         img.maxStandardError = std::max(img.maxStandardError, double(se));
     }
-    for (const double r : rowRelative)
-        sumRel += r;
+    uint64_t converged = 0;
+    for (int y = 0; y < H; ++y) {
+        sumRel += rowRelative[size_t(y)];
+        img.maxRelativeError = std::max(img.maxRelativeError, rowMaxRelative[size_t(y)]);
+        img.paths += rowSamples[size_t(y)];
+        img.maxSamplesTaken = std::max(img.maxSamplesTaken, rowMostSamples[size_t(y)]);
+        converged += rowConverged[size_t(y)];
+    }
     for (const auto& st : rowStats) {
         img.collisions += st.collisions;
         img.truncated += st.truncated;
@@ -301,8 +488,22 @@ ProofImage renderProof(const OpticalVolume& volume, const ProofSettings& setting
     const double pixels = double(W) * double(H);
     img.meanStandardError = sumSe / pixels;
     img.meanRelativeError = sumRel / pixels;
-    img.paths = uint64_t(W) * uint64_t(H) * uint64_t(N);
+    img.meanSamplesPerPixel = double(img.paths) / pixels;
+    img.convergedFraction = double(converged) / pixels;
     return img;
+}
+
+std::vector<ProofImage> renderTurntable(const OpticalVolume& volume, const ProofSettings& settings,
+                                        int frames) {
+    turntablePaths("x.png", frames); // validates the count
+    std::vector<ProofImage> images;
+    for (int i = 0; i < frames; ++i) {
+        ProofSettings s = settings;
+        s.azimuthDeg = settings.azimuthDeg + 360.0 * double(i) / double(frames);
+        s.turntableFraming = true;
+        images.push_back(renderProof(volume, s));
+    }
+    return images;
 }
 
 glm::dvec3 proofOfWhite(const ProofMedium& white, double refractiveIndex, double anisotropy,
@@ -320,6 +521,9 @@ glm::dvec3 proofOfWhite(const ProofMedium& white, double refractiveIndex, double
     ProofSettings s = settings;
     s.width = s.height = 4;
     s.samplesPerPixel = 31 * 128;
+    s.targetNoise = 0.0; // a fixed count: the white's noise is known (above)
+    s.azimuthDeg = 0.0;
+    s.turntableFraming = false;
     s.view = ProofView::Front;
     s.light = ProofLight::Front;
     const ProofImage img = renderProof(v, s);
@@ -366,10 +570,49 @@ int opticalIndex(MaterialRole role) {
 
 } // namespace
 
+namespace {
+
+/// The smallest sampling strides (per axis, ≥ 1) that bring the volume within maxVoxels:
+/// strides grow with a common target pitch p, stride = max(1, floor(p / voxel)), so the coarse
+/// voxels approach cubes and the finest axis is thinned first.
+glm::ivec3 samplingStrides(const glm::ivec3& dims, const glm::dvec3& voxel, uint64_t maxVoxels) {
+    auto count = [&](const glm::ivec3& s) {
+        uint64_t n = 1;
+        for (int a = 0; a < 3; ++a)
+            n *= uint64_t((dims[a] + s[a] - 1) / s[a]);
+        return n;
+    };
+    glm::ivec3 s(1);
+    double p = std::max({voxel.x, voxel.y, voxel.z});
+    while (count(s) > maxVoxels) {
+        p *= 1.05;
+        for (int a = 0; a < 3; ++a)
+            s[a] = std::min(dims[a], std::max(1, int(std::floor(p / voxel[a]))));
+    }
+    return s;
+}
+
+} // namespace
+
 OpticalVolume readOpticalVolume(const std::string& path, const Printer* given,
-                                const ProofOptics& optics, uint64_t maxVoxels) {
-    const MaterialSliceReader reader(path);
-    const MaterialVolumeInfo& info = reader.info();
+                                const ProofOptics& optics, uint64_t maxVoxels,
+                                OpticalReadInfo* readInfo) {
+    // Two sources of material slices: a finished job (.gcvf or job folder: its layers, read
+    // back through their colours) or a material volume (material.vdb or slice stack).
+    std::unique_ptr<GcvfReader> job;
+    std::unique_ptr<MaterialSliceReader> stack;
+    if (isGcvfJobPath(path))
+        job = std::make_unique<GcvfReader>(path);
+    else
+        stack = std::make_unique<MaterialSliceReader>(path);
+    const MaterialVolumeInfo& info = job ? job->info() : stack->info();
+    const int32_t zBegin = job ? 0 : stack->zBegin(), zEnd = job ? info.dims.z : stack->zEnd();
+    auto readSlice = [&](int32_t z, uint8_t* out) {
+        if (job)
+            job->readLayer(z, out);
+        else
+            stack->readSlice(z, out);
+    };
     Printer printer;
     if (given)
         printer = *given;
@@ -395,31 +638,75 @@ OpticalVolume readOpticalVolume(const std::string& path, const Printer* given,
                              printer.name + "'");
         lut[i + 1] = uint8_t(k + 1);
     }
-    const uint64_t count = uint64_t(info.dims.x) * uint64_t(info.dims.y) * uint64_t(info.dims.z);
-    if (count > maxVoxels)
-        throw InputError(path + ": " + std::to_string(count) +
-                         " voxels; the proof holds the arrangement in memory, one byte a voxel, "
-                         "and takes at most " +
-                         std::to_string(maxVoxels));
+    if (maxVoxels < 1) throw UsageError("the voxel budget must be at least 1");
+    // Over the budget, the arrangement is point-sampled: coarse voxel k of an axis takes the
+    // material of fine voxel k · stride + stride / 2, and only the slices sampled are read.
+    const glm::ivec3 stride = samplingStrides(info.dims, info.voxelSize, maxVoxels);
+    const glm::ivec3 dims = (info.dims + stride - glm::ivec3(1)) / stride;
+    if (readInfo) {
+        readInfo->fineDims = info.dims;
+        readInfo->fineVoxelSize = info.voxelSize;
+        readInfo->stride = stride;
+        readInfo->job = bool(job);
+    }
     OpticalVolume vol;
-    vol.dims = info.dims;
-    vol.voxelSize = info.voxelSize;
+    vol.dims = dims;
+    vol.voxelSize = info.voxelSize * glm::dvec3(stride);
     vol.originMm = info.originMm;
-    vol.voxels.assign(size_t(count), 0);
+    vol.voxels.assign(size_t(dims.x) * size_t(dims.y) * size_t(dims.z), 0);
     vol.media.assign(optics.media.begin(), optics.media.end());
     vol.anisotropy = optics.anisotropy;
     vol.refractiveIndex = optics.refractiveIndex;
-    const size_t plane = size_t(info.dims.x) * size_t(info.dims.y);
-    tbb::parallel_for(tbb::blocked_range<int32_t>(reader.zBegin(), reader.zEnd()),
-                      [&](const tbb::blocked_range<int32_t>& zs) {
-                          for (int32_t z = zs.begin(); z < zs.end(); ++z) {
-                              uint8_t* slice = vol.voxels.data() + size_t(z) * plane;
-                              reader.readSlice(z, slice);
-                              for (size_t i = 0; i < plane; ++i)
-                                  slice[i] = lut[slice[i]];
-                          }
-                      });
+    const size_t finePlane = size_t(info.dims.x) * size_t(info.dims.y);
+    const size_t plane = size_t(dims.x) * size_t(dims.y);
+    auto fine = [&](int a, int32_t k) {
+        return std::min(info.dims[a] - 1, k * stride[a] + stride[a] / 2);
+    };
+    tbb::parallel_for(
+        tbb::blocked_range<int32_t>(0, dims.z), [&](const tbb::blocked_range<int32_t>& zs) {
+            std::vector<uint8_t> buffer(stride == glm::ivec3(1) ? 0 : finePlane);
+            for (int32_t z = zs.begin(); z < zs.end(); ++z) {
+                const int32_t fz = fine(2, z);
+                if (fz < zBegin || fz >= zEnd) continue; // a partial slice stack: empty there
+                uint8_t* slice = vol.voxels.data() + size_t(z) * plane;
+                if (buffer.empty()) {
+                    readSlice(fz, slice);
+                } else {
+                    readSlice(fz, buffer.data());
+                    for (int32_t y = 0; y < dims.y; ++y) {
+                        const uint8_t* row =
+                            buffer.data() + size_t(fine(1, y)) * size_t(info.dims.x);
+                        for (int32_t x = 0; x < dims.x; ++x)
+                            slice[size_t(y) * size_t(dims.x) + size_t(x)] = row[fine(0, x)];
+                    }
+                }
+                for (size_t i = 0; i < plane; ++i)
+                    slice[i] = lut[slice[i]];
+            }
+        });
     return vol;
+}
+
+ProofFileResult proofToPng(const std::string& input, const std::string& output,
+                           const Printer* printer, const ProofOptics& optics,
+                           const ProofSettings& settings, bool relative, uint64_t maxVoxels) {
+    validateProofSettings(settings);
+    if (relative && settings.light != ProofLight::Front)
+        throw UsageError("a relative proof needs the front light: it divides by the proof of "
+                         "the print's white under the same light");
+    ProofFileResult result;
+    const OpticalVolume volume = readOpticalVolume(input, printer, optics, maxVoxels, &result.read);
+    const auto start = std::chrono::steady_clock::now();
+    result.image = renderProof(volume, settings);
+    result.renderSeconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (relative) {
+        result.white = proofOfWhite(optics.media[kOpticalWhite], optics.refractiveIndex,
+                                    optics.anisotropy, settings);
+        makeRelative(result.image, result.white);
+    }
+    writeProofPng(result.image, output);
+    return result;
 }
 
 void writeProofPng(const ProofImage& image, const std::string& path) {
