@@ -10,7 +10,6 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <set>
 
 namespace metamer {
@@ -141,10 +140,9 @@ std::string boxObj(double x0, double y0, double x1, double y1, double h) {
     return s;
 }
 
+// Every write, the close and the size checked (a full disk is an InputError with the reason).
 void writeText(const fs::path& path, const std::string& text) {
-    std::ofstream out(path, std::ios::binary);
-    out << text;
-    if (!out) throw InputError("chart layout: cannot write " + path.string());
+    writeFileChecked(path.string(), text.data(), text.size(), "write chart layout: " + path.string());
 }
 
 } // namespace

@@ -6,6 +6,7 @@
 #include <metamer/core/AtomicOutput.h>
 #include <metamer/core/Error.h>
 #include <metamer/io/SliceStackWriter.h>
+#include <metamer/io/VdbFile.h>
 
 #include <OpenImageIO/imageio.h>
 #include <nlohmann/json.hpp>
@@ -77,9 +78,12 @@ size_t separateVolumeFile(const std::string& input, const std::string& output,
     openvdb::initialize();
     openvdb::GridPtrVecPtr grids;
     openvdb::MetaMap::Ptr meta;
+    // OpenVDB trusts the sizes a file declares; the scan refuses a damaged file before the
+    // (delayed) load below allocates by them.
+    checkVdbFile(input, /*forDelayedLoading=*/true);
     try {
         openvdb::io::File file(input);
-        file.open();
+        file.open(/*delayLoad=*/true);
         grids = file.getGrids();
         meta = file.getMetadata();
         file.close();
@@ -118,14 +122,8 @@ size_t separateVolumeFile(const std::string& input, const std::string& output,
     meta->removeMeta("metamer:command_line");
     meta->insertMeta("metamer:command_line", openvdb::StringMetadata(commandLine));
     AtomicOutput atomic(output);
-    try {
-        openvdb::io::File file(atomic.tempPath());
-        file.write(out, *meta);
-        file.close();
-    } catch (const openvdb::Exception& e) {
-        throw InputError("separate: write " + output + ": " + e.what());
-    }
-    makeVdbUuidDeterministic(atomic.tempPath());
+    // Checks every write, the flush, the close and the size (a full disk is an InputError).
+    writeVdbFile(output, atomic.tempPath(), out, *meta);
     atomic.commit();
     return mapped;
 }

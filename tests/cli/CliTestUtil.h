@@ -69,6 +69,17 @@ inline void writeFileText(const fs::path& path, const std::string& text) {
     if (!out) throw std::runtime_error("cannot write " + path.string());
 }
 
+/// The metamer command the CLI tests run: METAMER_BINARY, or the one the environment variable
+/// METAMER_TEST_BINARY names (scripts/sanitize.sh --tests runs these tests on the sanitizer
+/// build's command).
+inline const std::string& metamerBinary() {
+    static const std::string path = [] {
+        const char* e = std::getenv("METAMER_TEST_BINARY");
+        return std::string(e && *e ? e : METAMER_BINARY);
+    }();
+    return path;
+}
+
 /// A child process of the binary, started in a folder, stdout and stderr going to files.
 class CliProcess {
 public:
@@ -77,7 +88,7 @@ public:
                const std::vector<std::string>& args)
         : mOutPath(captureStem + ".stdout"), mErrPath(captureStem + ".stderr") {
         std::vector<std::string> all;
-        all.push_back(METAMER_BINARY);
+        all.push_back(metamerBinary());
         all.insert(all.end(), args.begin(), args.end());
         std::vector<char*> argv;
         for (auto& a : all)
@@ -105,7 +116,7 @@ public:
         const int rc = posix_spawn(&mPid, argv[0], &actions, &attr, argv.data(), environ);
         posix_spawnattr_destroy(&attr);
         posix_spawn_file_actions_destroy(&actions);
-        if (rc != 0) throw std::runtime_error(std::string("cannot start ") + METAMER_BINARY);
+        if (rc != 0) throw std::runtime_error("cannot start " + metamerBinary());
     }
 
     ~CliProcess() {

@@ -1,6 +1,7 @@
 // Faults while writing (issue 22): a full disk for every output kind, a read-only or missing
 // output folder, one path given for two outputs, thread counts at the edges, temporaries of
-// killed runs, and damaged VDB inputs under a memory cap. Each run must end with a clear
+// killed runs, damaged VDB inputs under a memory cap, `kill -9` at random points of print and
+// merge, a print under an address-space cap, and inputs that change during a run. Each run must end with a clear
 // message and a non-zero status, or succeed, and never leave an output that looks complete.
 #include "../export/ExportTestUtil.h"
 #include "CliTestUtil.h"
@@ -88,6 +89,7 @@ TEST_F(FaultsCli, AFullDiskFailsEveryOutputKindAndLeavesNothing) {
     }
     ASSERT_EQ(box.run({"chart", "-q", "-o", "c.ti1"}).exitCode, 0);
     ASSERT_EQ(box.run({"simulate", "-q", "c.ti1", "-o", "m.ti3"}).exitCode, 0);
+    ASSERT_EQ(box.run({"distance", "-q", "surface.vdb", "-o", "volume.vdb"}).exitCode, 0);
 
     const uint64_t left = 16 * 1024;
     disk.fillLeaving(left);
@@ -104,6 +106,11 @@ TEST_F(FaultsCli, AFullDiskFailsEveryOutputKindAndLeavesNothing) {
         {"CGATS", {"simulate", "-q", "c.ti1", "-o", "full/m.ti3"}, "m.ti3", true},
         {"ICC", {"profile", "-q", "m.ti3", "--grid", "5", "-o", "full/p.icc"}, "p.icc", true},
         {"report", {"info", "surface.vdb", "--report", "full/r.json"}, "r.json", true},
+        // A volume.vdb through the profile (separateVolumeFile: writeVdbFile).
+        {"separated VDB", {"separate", "-q", "volume.vdb", "-o", "full/sep.vdb"}, "sep.vdb", true},
+        // The chart's printable layout: a folder of scene files and box meshes.
+        {"chart layout", {"chart", "-q", "-o", "c2.ti1", "--layout", "full/layout/"}, "layout",
+         true},
     };
     std::vector<std::vector<std::string>> commands;
     for (const auto& c : cases)
@@ -214,6 +221,23 @@ TEST_F(FaultsCli, ThreadCountsAtTheEdges) {
     EXPECT_GT(a.size(), 100u);
 }
 
+TEST_F(FaultsCli, SeparateRefusesADamagedVolumeBeforeLoadingIt) {
+    ASSERT_EQ(box.run({"distance", "-q", "surface.vdb", "-o", "volume.vdb"}).exitCode, 0);
+    const std::string good = box.read("volume.vdb");
+    // Cut in the middle of the grids: the header and descriptors read, the data does not.
+    box.write("cut.vdb", good.substr(0, good.size() * 2 / 3));
+    const CliResult r = box.run({"separate", "-q", "cut.vdb", "-o", "sep.vdb"});
+    expectRefused(r, 1, "cut.vdb");
+    EXPECT_TRUE(contains(r.err, "damaged or truncated")) << r.describe();
+    EXPECT_FALSE(box.exists("sep.vdb"));
+    // The intact one separates, and the output reads back with its tone grids.
+    const CliResult ok = box.run({"separate", "-q", "volume.vdb", "-o", "sep.vdb"});
+    ASSERT_TRUE(ok.exited && ok.exitCode == 0) << ok.describe();
+    const CliResult info = box.run({"info", "sep.vdb"});
+    ASSERT_EQ(info.exitCode, 0) << info.describe();
+    EXPECT_TRUE(contains(info.out, "tone_gamma")) << info.out;
+}
+
 /// A PID that ran and has ended (a child that exited at once).
 pid_t deadPid() {
     const pid_t pid = ::fork();
@@ -294,6 +318,161 @@ TEST_F(FaultsCli, DamagedVdbsAreRefusedWithinAMemoryCap) {
     const CliResult t = box.run({"info", "t.vdb"});
     expectRefused(t, 1, "t.vdb");
     EXPECT_LT(t.err.size(), 1000u);
+}
+
+
+/// Entries of the sandbox folder with ".partial-" in their name (temporaries of AtomicOutput).
+std::set<std::string> partialsIn(const CliSandbox& box) {
+    std::set<std::string> names;
+    for (const auto& e : fs::directory_iterator(box.dir()))
+        if (contains(e.path().filename().string(), ".partial-"))
+            names.insert(e.path().filename().string());
+    return names;
+}
+
+/// Kills `args` with SIGKILL at `kills` seeded random moments within `seconds` (the time an
+/// uninterrupted run took), then runs it to the end: the last run must succeed, write the bytes
+/// of `expected`, and leave no temporary of the dead runs. A killed run must leave no `output`
+/// that looks complete: either none, or (killed after it finished) the complete one.
+void killAtRandomPoints(CliSandbox& box, const std::vector<std::string>& args,
+                        const std::string& output, const std::string& expected, double seconds,
+                        int kills, unsigned seed) {
+    std::mt19937 rng(seed);
+    int killedWhileRunning = 0;
+    for (int k = 0; k < kills; ++k) {
+        const double at = seconds * double(rng() % 1000) / 1000.0;
+        SCOPED_TRACE("kill " + std::to_string(k) + " after " + std::to_string(at) + " s");
+        auto p = box.start(args);
+        while (!p->finished() && p->elapsed() < at)
+            std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        const bool running = !p->finished();
+        p->signal(SIGKILL);
+        const CliResult r = p->wait();
+        if (running && r.signal == SIGKILL) {
+            ++killedWhileRunning;
+            if (box.exists(output)) {
+                // Only a run that had already renamed its output into place leaves one.
+                EXPECT_TRUE(box.read(output) == expected) << output << " is not complete";
+            }
+        } else {
+            ASSERT_TRUE(r.exited && r.exitCode == 0) << r.describe();
+        }
+        if (box.exists(output)) fs::remove_all(box.path(output));
+    }
+    const CliResult r = box.run(args, 300);
+    ASSERT_TRUE(r.exited && r.exitCode == 0) << r.describe();
+    EXPECT_TRUE(box.read(output) == expected) << "the run after the kills wrote other bytes";
+    EXPECT_TRUE(partialsIn(box).empty()) << joinNames(partialsIn(box));
+    EXPECT_GE(killedWhileRunning, 1) << "every run finished before its kill";
+}
+
+TEST(FaultsKill, KillNineAtRandomPointsOfPrintAndMerge) {
+    CliSandbox box;
+    box.write("skin.obj", objText(icosphereMesh(3, 1.0)));
+    box.write("core.obj", objText(boxMesh({-0.35, -0.3, -0.4}, {0.3, 0.35, 0.4})));
+    box.write("scene.json", "{\"size\": 3, \"objects\": ["
+                            "{\"mesh\": \"skin.obj\", \"rgba\": [0.9, 0.75, 0.6, 0.3]},"
+                            "{\"mesh\": \"core.obj\", \"cmykg\": [0.1, 0.7, 0.6, 0.0, 0.2]}]}");
+    const std::vector<std::string> print = {"print", "-q", "scene.json", "--seed", "3", "-o",
+                                            "job.gcvf"};
+    // The reference run, timed; two shards for merge.
+    const CliResult ref = box.run(print, 300);
+    ASSERT_TRUE(ref.exited && ref.exitCode == 0) << ref.describe();
+    const std::string job = box.read("job.gcvf");
+    ASSERT_GT(job.size(), 1000u);
+    fs::remove(box.path("job.gcvf"));
+    for (const auto& r : box.runAll({{"print", "-q", "scene.json", "--seed", "3", "--slices",
+                                      "0:64", "-o", "p0.gcvf"},
+                                     {"print", "-q", "scene.json", "--seed", "3", "--slices",
+                                      "64:", "-o", "p1.gcvf"}},
+                                    300))
+        ASSERT_TRUE(r.exited && r.exitCode == 0) << r.describe();
+    const std::vector<std::string> merge = {"merge", "-q", "p0.gcvf", "p1.gcvf", "-o", "m.gcvf"};
+    const CliResult mref = box.run(merge, 300);
+    ASSERT_TRUE(mref.exited && mref.exitCode == 0) << mref.describe();
+    EXPECT_TRUE(box.read("m.gcvf") == job) << "the merged shards differ from the single run";
+    fs::remove(box.path("m.gcvf"));
+    {
+        SCOPED_TRACE("print");
+        killAtRandomPoints(box, print, "job.gcvf", job, ref.seconds, 5, 22);
+    }
+    {
+        SCOPED_TRACE("merge");
+        killAtRandomPoints(box, merge, "m.gcvf", job, mref.seconds, 4, 23);
+    }
+}
+
+// A print under an address-space cap (ulimit -v) a little above what it needs to start (the
+// shared libraries map about 350 MB) and near `--dry-run`'s peak estimate: it must refuse up
+// front or fail cleanly (exit 1 with a message), never die of a signal, and leave no output.
+// DISABLED: on today's code a 400 MB cap makes TBB fail to start its worker threads inside
+// LayeredHalftoner's constructor; the std::bad_alloc ends in std::terminate (exit 134). The fix
+// belongs to pipeline/print (count RLIMIT_AS in the up-front memory check) and the halftoner;
+// reported to the lead with this test as the reproducer.
+TEST(FaultsMemory, DISABLED_PrintUnderAnAddressSpaceCapFailsCleanly) {
+    CliSandbox box;
+    box.write("t.obj", "v 0 0 0\nv 2 0 0\nv 0 2 0\nv 0 0 2\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n");
+    const CliResult plan = box.run({"print", "t.obj", "--size", "10", "-o", "j.gcvf", "--dry-run"});
+    ASSERT_EQ(plan.exitCode, 0) << plan.describe();
+    ASSERT_TRUE(contains(plan.out + plan.err, "peak memory")) << plan.describe();
+    for (const int capMb : {400, 450, 500, 550}) {
+        SCOPED_TRACE("ulimit -v " + std::to_string(capMb) + " MB");
+        const std::string cmd = "cd '" + box.dir().string() + "' && ulimit -v " +
+                                std::to_string(capMb * 1024) + " && exec '" + metamerBinary() +
+                                "' print -q t.obj --size 10 -o j.gcvf >o.txt 2>e.txt";
+        const int status = std::system(cmd.c_str());
+        const std::string err = box.read("e.txt");
+        ASSERT_TRUE(WIFEXITED(status)) << "killed by signal " << WTERMSIG(status) << "\n" << err;
+        const int code = WEXITSTATUS(status);
+        EXPECT_TRUE(code == 0 || code == 1) << code << "\n" << err;
+        if (code != 0) {
+            EXPECT_FALSE(err.empty());
+            EXPECT_FALSE(box.exists("j.gcvf"));
+        }
+        EXPECT_TRUE(partialsIn(box).empty() || code == 0) << joinNames(partialsIn(box));
+        if (box.exists("j.gcvf")) fs::remove(box.path("j.gcvf"));
+    }
+}
+
+// An input that changes while a run reads it: the mesh is rewritten (truncated, then garbage)
+// while `voxelize` and `print` run. Each run must succeed with the old or the new content, or
+// fail with a message naming the file; never crash, and never leave a partial output.
+TEST(FaultsInputs, AnInputThatChangesDuringARunFailsCleanlyOrWins) {
+    CliSandbox box;
+    const std::string mesh = objText(icosphereMesh(4, 1.0));
+    box.write("ball.obj", mesh);
+    box.write("scene.json", "{\"size\": 12, \"objects\": [{\"mesh\": \"ball.obj\", "
+                            "\"rgba\": [0.8, 0.3, 0.2, 1]}]}");
+    const std::vector<std::vector<std::string>> commands = {
+        {"voxelize", "-q", "--voxel", "0.05,0.05,0.05", "ball.obj", "-o", "s.vdb"},
+        {"print", "-q", "scene.json", "-o", "j.gcvf"}};
+    const std::vector<std::string> outputs = {"s.vdb", "j.gcvf"};
+    std::mt19937 rng(7);
+    for (size_t c = 0; c < commands.size(); ++c) {
+        for (int round = 0; round < 3; ++round) {
+            SCOPED_TRACE(commands[c][0] + " round " + std::to_string(round));
+            box.write("ball.obj", mesh);
+            auto p = box.start(commands[c]);
+            std::this_thread::sleep_for(std::chrono::milliseconds(5 + rng() % 40));
+            // Truncate in place (the reader may hold the file open), then write garbage.
+            {
+                std::ofstream trunc(box.path("ball.obj"), std::ios::binary | std::ios::trunc);
+                trunc << mesh.substr(0, mesh.size() / 3);
+            }
+            std::this_thread::sleep_for(std::chrono::milliseconds(rng() % 20));
+            box.write("ball.obj", "v 1 2\nf 1 2 99999999999\n\xff\xfe garbage");
+            const CliResult r = p->wait(300);
+            ASSERT_TRUE(r.exited) << r.describe();
+            EXPECT_TRUE(r.exitCode == 0 || r.exitCode == 1) << r.describe();
+            if (r.exitCode == 1) {
+                EXPECT_TRUE(contains(r.err, "ball.obj")) << r.describe();
+                EXPECT_FALSE(box.exists(outputs[c])) << r.describe();
+            }
+            EXPECT_FALSE(contains(r.err, "internal error")) << r.describe();
+            EXPECT_TRUE(partialsIn(box).empty()) << joinNames(partialsIn(box));
+            if (box.exists(outputs[c])) fs::remove_all(box.path(outputs[c]));
+        }
+    }
 }
 
 } // namespace
