@@ -22,8 +22,27 @@ foreach(flow slurm_array parallel_hosts)
                          RUN_SERIAL TRUE)
 endforeach()
 
-# libFuzzer harnesses (tests/fuzz): scripts/fuzz.sh --ci builds them with clang (ASan + UBSan),
-# replays the kept regressions and runs each a few seconds on its corpus (77 = no clang).
-add_test(NAME fuzz.short COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/fuzz.sh --ci)
-set_tests_properties(fuzz.short PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600
-                     ENVIRONMENT "FUZZ_BUILD=${CMAKE_BINARY_DIR}/fuzz")
+# The sanitizer build (scripts/sanitize.sh): build-asan, a clang build of the library, the
+# metamer command and the libFuzzer harnesses with AddressSanitizer, UndefinedBehaviorSanitizer
+# and _GLIBCXX_ASSERTIONS. One CTest fixture builds it (exit 77 = no clang: every test below is
+# skipped); sanitize.cli runs a reduced CLI test set, one test or more per tool, on that
+# command; fuzz.short.NAME replays each harness's regressions and runs it from a fixed seed for
+# a fixed number of inputs (deterministic).
+option(METAMER_FUZZ "Build the libFuzzer harnesses of tests/fuzz (clang only)" OFF)
+if(METAMER_FUZZ)
+    add_subdirectory(fuzz)
+endif()
+set(sanitize_env "SANITIZE_BUILD=${CMAKE_BINARY_DIR}/asan")
+add_test(NAME sanitize.build COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/sanitize.sh --build)
+set_tests_properties(sanitize.build PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1500
+                     FIXTURES_SETUP asan ENVIRONMENT "${sanitize_env}")
+add_test(NAME sanitize.cli
+         COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/sanitize.sh --tests $<TARGET_FILE:metamer_tests>)
+set_tests_properties(sanitize.cli PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900
+                     FIXTURES_REQUIRED asan ENVIRONMENT "${sanitize_env}")
+foreach(harness vdb cgats obj ply off stl gltf wrl 3mf scene printer icc stack)
+    add_test(NAME fuzz.short.${harness}
+             COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/fuzz.sh --ci ${harness})
+    set_tests_properties(fuzz.short.${harness} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300
+                         FIXTURES_REQUIRED asan ENVIRONMENT "${sanitize_env}")
+endforeach()

@@ -10,7 +10,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     try {
         const metamer::CgatsTable t = metamer::readCgats(path);
         (void)t;
-    } catch (const metamer::Error&) {
+    } catch (const metamer::InputError&) {
+    } catch (const metamer::UsageError&) {
     }
     return 0;
 }

@@ -20,6 +20,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <limits>
 
@@ -27,6 +28,14 @@ namespace metamer {
 namespace detail {
 
 namespace {
+
+/// A value read from the file, for a message: integers as integers, anything else (1e255, nan)
+/// as %g.
+std::string numberText(double v) {
+    char text[32];
+    std::snprintf(text, sizeof text, "%.15g", v);
+    return text;
+}
 
 enum class PlyType { Int8, UInt8, Int16, UInt16, Int32, UInt32, Float32, Float64 };
 
@@ -416,7 +425,7 @@ void readBody(Source& src, std::vector<PlyElement>& elements, const std::string&
                 for (const auto& p : e.properties) {
                     if (p.isList) {
                         const double n = src.scalar(p.countType, context.c_str());
-                        if (n < 0 || n * double(Source::minBytes(p.type)) > double(src.remaining()))
+                        if (!(n >= 0) || n * double(Source::minBytes(p.type)) > double(src.remaining()))
                             failMesh(path, "vertex " + std::to_string(i) + ": list '" + p.name +
                                                "' is longer than the rest of the file");
                         for (uint64_t k = 0; k < uint64_t(n); ++k)
@@ -481,17 +490,18 @@ void readBody(Source& src, std::vector<PlyElement>& elements, const std::string&
                 for (const auto& p : e.properties) {
                     if (p.isList) {
                         const double n = src.scalar(p.countType, context.c_str());
-                        if (n < 0 || n * double(Source::minBytes(p.type)) > double(src.remaining()))
+                        if (!(n >= 0) || n * double(Source::minBytes(p.type)) > double(src.remaining()))
                             failMesh(path, "face " + std::to_string(f) + ": list '" + p.name +
                                                "' is longer than the rest of the file");
                         const uint64_t count = uint64_t(n);
                         if (p.role == Role::Indices) {
                             for (uint64_t k = 0; k < count; ++k) {
                                 const double v = src.scalar(p.type, context.c_str());
-                                if (v < 0 || v >= double(std::numeric_limits<uint32_t>::max()))
+                                // Negated so that NaN is refused; the value is printed as
+                                // a double (1e255 has no int64_t).
+                                if (!(v >= 0 && v < double(std::numeric_limits<uint32_t>::max())))
                                     failMesh(path, "face " + std::to_string(f) +
-                                                       " has vertex index " +
-                                                       std::to_string(int64_t(v)));
+                                                       " has vertex index " + numberText(v));
                                 corners.push_back(uint32_t(v));
                                 if (!anyIndex || uint64_t(v) > maxIndex) {
                                     maxIndex = uint64_t(v);
@@ -531,7 +541,7 @@ void readBody(Source& src, std::vector<PlyElement>& elements, const std::string&
                         c.a = float(v / plyColorScale(p.type));
                         break;
                     case Role::TexNumber:
-                        tex = v < 0 ? -1 : int32_t(std::min(v, 1e9));
+                        tex = v >= 0 ? int32_t(std::min(v, 1e9)) : -1; // NaN: none
                         break;
                     default:
                         break;
@@ -567,7 +577,7 @@ void readBody(Source& src, std::vector<PlyElement>& elements, const std::string&
                 for (const auto& p : e.properties) {
                     if (p.isList) {
                         const double n = src.scalar(p.countType, context.c_str());
-                        if (n < 0 || n * double(Source::minBytes(p.type)) > double(src.remaining()))
+                        if (!(n >= 0) || n * double(Source::minBytes(p.type)) > double(src.remaining()))
                             failMesh(path, e.name + " " + std::to_string(i) + ": list '" + p.name +
                                                "' is longer than the rest of the file");
                         for (uint64_t k = 0; k < uint64_t(n); ++k)
