@@ -3,10 +3,10 @@
 # sanitizer build (build-asan, or SANITIZE_BUILD): clang, ASan + UBSan, the whole library
 # instrumented.
 #   scripts/fuzz.sh                 each harness for 1 hour (FUZZ_SECONDS to change), one at a time
-#   scripts/fuzz.sh --ci [NAME…]    each harness (or those named) for FUZZ_RUNS inputs (default
-#                                   1000) from a fixed seed on its corpus, so that CI's run is
-#                                   the same every time (ctest fuzz.short.NAME, which needs the
-#                                   build: ctest sanitize.build)
+#   scripts/fuzz.sh --ci [NAME…]    each harness (or those named) for a fixed number of inputs
+#                                   (ciRuns below, or FUZZ_RUNS) from seed 1 on its corpus, so
+#                                   that CI's run is the same every time (ctest fuzz.short.NAME,
+#                                   which needs the build: ctest sanitize.build)
 #   scripts/fuzz.sh NAME [ARGS...]  one harness with libFuzzer's own arguments
 # Harnesses: vdb cgats obj ply off stl gltf wrl 3mf scene printer icc stack.
 # Corpora live in tests/fuzz/corpus/NAME (seeds from tests/data), dictionaries in
@@ -38,6 +38,17 @@ fi
 export ASAN_OPTIONS=detect_leaks=1:allocator_may_return_null=1:new_delete_type_mismatch=0:alloc_dealloc_mismatch=0
 export LSAN_OPTIONS=suppressions=$root/tests/fuzz/lsan.supp
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1:suppressions=$root/tests/fuzz/ubsan.supp
+
+# CI's inputs per harness: about 10 s each on the 2-core development machine (the slow readers,
+# VDB and 3MF at 100-150 exec/s, get fewer), 13 harnesses in about 2 minutes of CPU.
+ciRuns() {
+    case $1 in
+    vdb) echo 600 ;;
+    3mf) echo 1200 ;;
+    cgats) echo 5000 ;;
+    *) echo 20000 ;;
+    esac
+}
 
 run() {
     local name=$1 seconds=$2
@@ -73,7 +84,7 @@ for h in "${names[@]}"; do
     if [ $ci = 1 ]; then
         # A fresh corpus folder: what an earlier run found must not change this run's inputs.
         rm -rf "$out/fuzz-corpus/$h"
-        run "$h" 600 -seed=1 -runs="${FUZZ_RUNS:-1000}" || status=1
+        run "$h" 600 -seed=1 -runs="${FUZZ_RUNS:-$(ciRuns "$h")}" || status=1
     else
         run "$h" "${FUZZ_SECONDS:-3600}" || status=1
     fi
