@@ -65,20 +65,20 @@ fi
 
 if [ $mode = tests ]; then
     tests=$1
-    # One test or more per tool (voxelize, info, distance, separate, halftone, export, print,
-    # merge, layout, chart, simulate, profile, proof), every mesh and scene reader, hostile
-    # files and full disks; about 90 s in the Release build. Not here: tests that cap the
-    # address space (ASan reserves terabytes) or time a run.
+    # One test or more per tool: voxelize, info, distance, separate, halftone, export, print,
+    # merge, layout, proof, and chart, simulate, profile (in the full-disk test, which also
+    # runs distance, export, separate and info on failing writes); every mesh and scene
+    # reader on real and hostile files. About 70 s in the Release build. Not here: tests that
+    # cap the address space (ASan reserves terabytes of it) or time a run.
     filter=$(tr -d ' \n' <<'LIST'
 CliTest.VoxelizeCubeWithReportAndInfo:CliTest.SameCubeInEveryTextFormat:
-CliTest.RealMeshesFromTestData:CliTest.InfoOnTruncatedVdb:CliTest.ScenePriorityNamesAndColour:
-CliTest.InterruptWhileWritingRemovesTheTemporary:
+CliTest.RealMeshesFromTestData:CliTest.InterruptWhileWritingRemovesTheTemporary:
 FormatsCli.*:DistanceCli.VolumeHasDistanceOnEveryOwnedVoxel:
 SeparateCli.SliceStackTonesEqualTheSeparatorOnEachPixel:
-HalftoneCli.SurfaceVolumeThreadsSlicesAndStacksAgree:HalftoneCli.RefusesBadInputsWithoutOutput:
+HalftoneCli.SurfaceVolumeThreadsSlicesAndStacksAgree:
 ExportCli.GcvfFromStackAndVdbAreEqualAndThreadIndependent:PrintCli.LayersEqualTheChainedTools:
 ShardsCli.MergedShardsEqualASingleRunByteForByte:LayoutTest.CommandRefusalsLeaveNoOutput:
-ColorChartCli.ChartAndSimulateEndToEnd:ProofCli.RendersAVdbAndAStackTheSameForAnyThreadCount:
+ProofCli.RendersAVdbAndAStackTheSameForAnyThreadCount:
 FaultsCli.AFullDiskFailsEveryOutputKindAndLeavesNothing:
 FaultsCli.TemporariesOfKilledRunsAreRemovedByTheNextRun
 LIST

@@ -34,7 +34,8 @@ if(METAMER_FUZZ)
 endif()
 set(sanitize_env "SANITIZE_BUILD=${CMAKE_BINARY_DIR}/asan")
 add_test(NAME sanitize.build COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/sanitize.sh --build)
-set_tests_properties(sanitize.build PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1500
+# COST: CTest starts the longest test first, so the build overlaps the other tests.
+set_tests_properties(sanitize.build PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1500 COST 10000
                      FIXTURES_SETUP asan ENVIRONMENT "${sanitize_env}")
 add_test(NAME sanitize.cli
          COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/sanitize.sh --tests $<TARGET_FILE:metamer_tests>)
