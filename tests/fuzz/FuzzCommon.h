@@ -22,6 +22,13 @@ inline std::string inputPath(const char* extension) {
         const std::string base = std::filesystem::exists("/dev/shm") ? "/dev/shm" : "/tmp";
         std::string t = base + "/metamer-fuzz-XXXXXX";
         if (!::mkdtemp(t.data())) std::abort();
+        // Removed when libFuzzer exits normally (a crash leaves it, with the input in it).
+        static std::string removeAtExit;
+        removeAtExit = t;
+        std::atexit([] {
+            std::error_code ec;
+            std::filesystem::remove_all(removeAtExit, ec);
+        });
         return t;
     }();
     return dir + "/input" + extension;
