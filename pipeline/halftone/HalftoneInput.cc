@@ -5,6 +5,7 @@
 
 #include <metamer/core/AtomicOutput.h>
 #include <metamer/core/Error.h>
+#include <metamer/core/Memory.h>
 #include <metamer/io/SurfaceVolume.h>
 #include <metamer/io/VdbFile.h>
 #include <metamer/slab/SliceStream.h>
@@ -262,6 +263,13 @@ HalftoneInput::HalftoneInput(const std::string& path, int32_t zBegin, int32_t zE
         else if (format == "volume") impl.openVolume();
         else impl.fail("not a surface.vdb or volume.vdb (metamer:format is '" + format + "')");
     }
+    // Two slices of planes (object, distance, five tones: 28 B a voxel) before any slice is
+    // read: a header that declares more than the machine has is refused, not allocated.
+    const double planeBytes = 2.0 * 28.0 * double(impl.dims.x) * double(impl.dims.y);
+    if (planeBytes > 0.8 * double(availableMemoryBytes()))
+        impl.fail(fmt::format("slices of {} × {} voxels need {} of memory; {} is available",
+                              impl.dims.x, impl.dims.y, bytesText(planeBytes),
+                              bytesText(double(availableMemoryBytes()))));
     for (auto& p : impl.planar) p.resize(size_t(impl.dims.x) * size_t(impl.dims.y));
 }
 

@@ -409,13 +409,16 @@ TEST(FaultsKill, KillNineAtRandomPointsOfPrintAndMerge) {
 // LayeredHalftoner's constructor; the std::bad_alloc ends in std::terminate (exit 134). The fix
 // belongs to pipeline/print (count RLIMIT_AS in the up-front memory check) and the halftoner;
 // reported to the lead with this test as the reproducer.
-TEST(FaultsMemory, DISABLED_PrintUnderAnAddressSpaceCapFailsCleanly) {
+TEST(FaultsMemory, PrintUnderAnAddressSpaceCapFailsCleanly) {
     CliSandbox box;
     box.write("t.obj", "v 0 0 0\nv 2 0 0\nv 0 2 0\nv 0 0 2\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n");
     const CliResult plan = box.run({"print", "t.obj", "--size", "10", "-o", "j.gcvf", "--dry-run"});
     ASSERT_EQ(plan.exitCode, 0) << plan.describe();
     ASSERT_TRUE(contains(plan.out + plan.err, "peak memory")) << plan.describe();
-    for (const int capMb : {400, 450, 500, 550}) {
+    // Below about 430 MB the process does not reach main(): the shared libraries' static
+    // initialisers (OpenVDB's log4cplus starts a thread) fail first, which no code of ours runs
+    // to catch.
+    for (const int capMb : {450, 500, 550, 600}) {
         SCOPED_TRACE("ulimit -v " + std::to_string(capMb) + " MB");
         const std::string cmd = "cd '" + box.dir().string() + "' && ulimit -v " +
                                 std::to_string(capMb * 1024) + " && exec '" + metamerBinary() +

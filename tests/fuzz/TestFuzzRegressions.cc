@@ -5,6 +5,7 @@
 // sanitizers (scripts/fuzz.sh).
 #include <metamer/color/Profile.h>
 #include <metamer/core/Error.h>
+#include <metamer/halftone/HalftoneInput.h>
 #include <metamer/halftone/Printer.h>
 #include <metamer/io/Cgats.h>
 #include <metamer/io/MeshReader.h>
@@ -57,6 +58,14 @@ const std::map<std::string, Reader>& readers() {
         {"scene", [](const std::string& p) { (void)readScene(p); }},
         {"printer", [](const std::string& p) { (void)readPrinter(p); }},
         {"icc", [](const std::string& p) { (void)readDeviceLink(p); }},
+        // A slice-stack manifest: the file as the manifest.json of a folder named after it.
+        {"stack",
+         [](const std::string& p) {
+             const fs::path folder = p + ".stack";
+             fs::create_directories(folder);
+             fs::copy_file(p, folder / "manifest.json", fs::copy_options::overwrite_existing);
+             HalftoneInput in(folder.string(), 0, INT32_MAX);
+         }},
     };
     return r;
 }

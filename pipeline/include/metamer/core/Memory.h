@@ -9,7 +9,8 @@ namespace metamer {
 
 /// Peak resident set size of this process so far, in bytes (VmHWM).
 uint64_t peakRssBytes();
-/// Physical memory of the machine that a run may use, in bytes (MemAvailable).
+/// Memory a run may still use, in bytes: MemAvailable, within a cgroup v2 memory.max and an
+/// address-space cap (ulimit -v, less the thread pool's stacks), whichever is least.
 uint64_t availableMemoryBytes();
 
 /// A byte count for messages: "1.23 GB", or "456 MB" below 1 GB (at least "1 MB").
