@@ -10,7 +10,7 @@ packages=(
     libglm-dev liblcms2-dev libtinygltf-dev nlohmann-json3-dev libfmt-dev libgtest-dev
     libzip-dev libminizip-dev zlib1g-dev libexpat1-dev libjemalloc-dev libopenvdb-tools python3-numpy python3-scipy argyll icc-profiles-free
     nettle-dev slurm-wlm munge parallel
-    clang libclang-rt-14-dev
+    clang libclang-rt-14-dev clang-format
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -55,3 +55,8 @@ foreach(harness vdb cgats obj ply off stl gltf wrl 3mf scene printer icc stack)
     set_tests_properties(fuzz.short.${harness} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300
                          FIXTURES_REQUIRED asan ENVIRONMENT "${sanitize_env}")
 endforeach()
+
+# Formatting (.clang-format): every tracked C++ source as clang-format 14 writes it (77 = no
+# clang-format).
+add_test(NAME format.check COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check-format.sh)
+set_tests_properties(format.check PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)

@@ -21,13 +21,26 @@ const char* malloc_conf = "thp:always,metadata_thp:auto";
 // 184-byte implementation through the 1-byte interface type, and `metamer print` on a mesh
 // with five textures (textured/spider in the shared meshes) then crashed later, at random, in
 // unrelated code. free() looks the size up itself. The executable's definitions take the
-// place of jemalloc's for every library (the unsized ones too, so that every plain delete is the same free).
+// place of jemalloc's for every library (the unsized ones too, so that every plain delete is the
+// same free).
 #include <cstdlib>
 #include <new>
 
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+void operator delete(void* p) noexcept {
+    std::free(p);
+}
+void operator delete[](void* p) noexcept {
+    std::free(p);
+}
+void operator delete(void* p, std::size_t) noexcept {
+    std::free(p);
+}
+void operator delete[](void* p, std::size_t) noexcept {
+    std::free(p);
+}
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept {
+    std::free(p);
+}
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept {
+    std::free(p);
+}

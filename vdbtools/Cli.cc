@@ -17,10 +17,12 @@ const std::vector<OptionSpec>& commonOptions() {
     static const std::vector<OptionSpec> sCommon = {
         {"verbose", 'v', "", "Print per-stage timings and details."},
         {"quiet", 'q', "", "Print nothing but errors."},
-        {"threads", 0, "N", "Use at most N threads (default: all cores). Outputs are the same "
-                            "for any N."},
-        {"report", 0, "FILE.json", "Write a machine-readable run report: tool, version, command "
-                                   "line, inputs, outputs, counts, seconds per stage, peak RSS."},
+        {"threads", 0, "N",
+         "Use at most N threads (default: all cores). Outputs are the same "
+         "for any N."},
+        {"report", 0, "FILE.json",
+         "Write a machine-readable run report: tool, version, command "
+         "line, inputs, outputs, counts, seconds per stage, peak RSS."},
         {"help", 'h', "", "Show this help."},
     };
     return sCommon;
@@ -50,23 +52,25 @@ const OptionSpec* findShort(const ToolSpec& spec, char c) {
 
 std::vector<std::string> allNames(const ToolSpec& spec) {
     std::vector<std::string> names;
-    for (const auto& o : spec.options) names.push_back("--" + o.name);
-    for (const auto& o : commonOptions()) names.push_back("--" + o.name);
+    for (const auto& o : spec.options)
+        names.push_back("--" + o.name);
+    for (const auto& o : commonOptions())
+        names.push_back("--" + o.name);
     return names;
 }
 
 std::string quote(const std::string& s) {
     if (s.find_first_of(" \t'\"\\$") == std::string::npos && !s.empty()) return s;
     std::string out = "'";
-    for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+    for (char c : s)
+        out += c == '\'' ? std::string("'\\''") : std::string(1, c);
     return out + "'";
 }
 } // namespace
 
 const std::string& Args::get(const std::string& name) const {
     const auto it = mValues.find(name);
-    if (it == mValues.end() || it->second.empty())
-        throw UsageError("missing option --" + name);
+    if (it == mValues.end() || it->second.empty()) throw UsageError("missing option --" + name);
     return it->second.back();
 }
 
@@ -76,13 +80,14 @@ std::optional<std::string> Args::optional(const std::string& name) const {
     return it->second.back();
 }
 
-std::string Args::outputCommandLine() const { return outputCommandLine({}); }
+std::string Args::outputCommandLine() const {
+    return outputCommandLine({});
+}
 
 std::string Args::outputCommandLine(const std::vector<std::string>& without) const {
     std::string out = "metamer";
     for (const Token& t : mTokens)
-        if (t.affectsOutput &&
-            std::find(without.begin(), without.end(), t.option) == without.end())
+        if (t.affectsOutput && std::find(without.begin(), without.end(), t.option) == without.end())
             out += " " + quote(t.text);
     return out;
 }
@@ -120,7 +125,9 @@ std::vector<double> Args::numbers(const std::string& name, size_t count) const {
     return out;
 }
 
-double Args::number(const std::string& name) const { return numbers(name, 1)[0]; }
+double Args::number(const std::string& name) const {
+    return numbers(name, 1)[0];
+}
 
 int Args::integer(const std::string& name) const {
     const std::string& text = get(name);
@@ -177,29 +184,27 @@ Args parse(const ToolSpec& spec, const std::vector<std::string>& argv) {
             opt = findLong(spec, name);
             if (!opt)
                 throw UsageError(spec.name + ": unknown option --" + name +
-                                 didYouMean("--" + name, allNames(spec)) +
-                                 "; see 'metamer help " + spec.name + "'");
+                                 didYouMean("--" + name, allNames(spec)) + "; see 'metamer help " +
+                                 spec.name + "'");
         } else {
             if (token.size() != 2)
                 throw UsageError(spec.name + ": unknown option " + token +
                                  " (short options take one letter; long ones need --)");
             opt = findShort(spec, token[1]);
             if (!opt)
-                throw UsageError(spec.name + ": unknown option " + token +
-                                 "; see 'metamer help " + spec.name + "'");
+                throw UsageError(spec.name + ": unknown option " + token + "; see 'metamer help " +
+                                 spec.name + "'");
         }
         if (opt->argument.empty()) {
             if (hasInlineValue)
-                throw UsageError(spec.name + ": --" + opt->name +
-                                 " takes no value");
+                throw UsageError(spec.name + ": --" + opt->name + " takes no value");
             args.mValues[opt->name].push_back("");
             args.mTokens.push_back({token, affectsOutput(opt->name), opt->name});
             continue;
         }
         if (!hasInlineValue) {
             if (k + 1 >= argv.size())
-                throw UsageError(spec.name + ": --" + opt->name + " needs " +
-                                 opt->argument);
+                throw UsageError(spec.name + ": --" + opt->name + " needs " + opt->argument);
             value = argv[++k];
             args.mCommandLine.push_back(value);
         }
@@ -209,8 +214,8 @@ Args parse(const ToolSpec& spec, const std::vector<std::string>& argv) {
     }
     if (args.has("help")) return args;
     if (args.mPositional.size() < spec.minPositional)
-        throw UsageError(spec.name + ": missing input; usage: metamer " +
-                         spec.name + " " + spec.synopsis);
+        throw UsageError(spec.name + ": missing input; usage: metamer " + spec.name + " " +
+                         spec.synopsis);
     if (args.mPositional.size() > spec.maxPositional)
         throw UsageError(spec.name + ": too many inputs (" +
                          std::to_string(args.mPositional.size()) + "); usage: metamer " +
@@ -246,9 +251,12 @@ std::string wrap(const std::string& text, size_t indent, size_t width) {
 std::string roffEscape(const std::string& s) {
     std::string out;
     for (char c : s) {
-        if (c == '\\') out += "\\e";
-        else if (c == '-') out += "\\-";
-        else out += c;
+        if (c == '\\')
+            out += "\\e";
+        else if (c == '-')
+            out += "\\-";
+        else
+            out += c;
     }
     // A line starting with '.' or '\'' would be a roff request.
     if (!out.empty() && (out[0] == '.' || out[0] == '\'')) out = "\\&" + out;
@@ -261,30 +269,31 @@ std::string helpText(const ToolSpec& spec) {
                     spec.name + " " + spec.synopsis + "\n\n";
     std::stringstream paragraphs(spec.description);
     std::string para;
-    while (std::getline(paragraphs, para)) s += para.empty() ? "\n" : wrap(para, 0, 100);
+    while (std::getline(paragraphs, para))
+        s += para.empty() ? "\n" : wrap(para, 0, 100);
     s += "\nOptions:\n";
-    auto add = [&](const OptionSpec& o) {
-        s += optionLine(o) + "\n" + wrap(o.help, 8, 100);
-    };
-    for (const auto& o : spec.options) add(o);
+    auto add = [&](const OptionSpec& o) { s += optionLine(o) + "\n" + wrap(o.help, 8, 100); };
+    for (const auto& o : spec.options)
+        add(o);
     s += "\nCommon options:\n";
-    for (const auto& o : commonOptions()) add(o);
+    for (const auto& o : commonOptions())
+        add(o);
     s += "\nExit status: 0 success, 1 failure (the message names the file and the problem), "
          "2 usage error.\n";
     return s;
 }
 
 std::string manPage(const ToolSpec& spec) {
-    std::string s = ".TH METAMER-" + spec.name + " 1 \"\" \"Metamer " + kVersion +
-                    "\" \"Metamer Manual\"\n";
-    s += ".SH NAME\nmetamer\\-" + roffEscape(spec.name) + " \\- " + roffEscape(spec.summary) +
+    std::string s =
+        ".TH METAMER-" + spec.name + " 1 \"\" \"Metamer " + kVersion + "\" \"Metamer Manual\"\n";
+    s += ".SH NAME\nmetamer\\-" + roffEscape(spec.name) + " \\- " + roffEscape(spec.summary) + "\n";
+    s += ".SH SYNOPSIS\n.B metamer " + roffEscape(spec.name) + "\n" + roffEscape(spec.synopsis) +
          "\n";
-    s += ".SH SYNOPSIS\n.B metamer " + roffEscape(spec.name) + "\n" +
-         roffEscape(spec.synopsis) + "\n";
     s += ".SH DESCRIPTION\n";
     std::stringstream paragraphs(spec.description);
     std::string para;
-    while (std::getline(paragraphs, para)) s += para.empty() ? ".PP\n" : roffEscape(para) + "\n";
+    while (std::getline(paragraphs, para))
+        s += para.empty() ? ".PP\n" : roffEscape(para) + "\n";
     auto add = [&](const OptionSpec& o) {
         s += ".TP\n.B ";
         if (o.shortName) s += std::string("\\-") + o.shortName + ", ";
@@ -293,9 +302,11 @@ std::string manPage(const ToolSpec& spec) {
         s += "\n" + roffEscape(o.help) + "\n";
     };
     s += ".SH OPTIONS\n";
-    for (const auto& o : spec.options) add(o);
+    for (const auto& o : spec.options)
+        add(o);
     s += ".SH COMMON OPTIONS\n";
-    for (const auto& o : commonOptions()) add(o);
+    for (const auto& o : commonOptions())
+        add(o);
     s += ".SH EXIT STATUS\n0 on success, 1 on failure (with a message naming the file and the "
          "problem), 2 on a usage error.\n";
     s += ".SH SEE ALSO\nmetamer(1), vdb_print(1), vdb_view(1)\n";

@@ -14,22 +14,22 @@ namespace metamer {
 namespace cli {
 
 struct OptionSpec {
-    std::string name;      ///< long name without dashes, e.g. "voxel"
-    char shortName = 0;    ///< e.g. 'o', or 0
-    std::string argument;  ///< e.g. "X,Y,Z"; empty for a flag
-    std::string help;      ///< one or two sentences, with units and default
+    std::string name;     ///< long name without dashes, e.g. "voxel"
+    char shortName = 0;   ///< e.g. 'o', or 0
+    std::string argument; ///< e.g. "X,Y,Z"; empty for a flag
+    std::string help;     ///< one or two sentences, with units and default
 };
 
 class Args;
 
 struct ToolSpec {
     std::string name;
-    std::string summary;                ///< one line
-    std::string synopsis;               ///< e.g. "[options] MESH|SCENE... -o surface.vdb"
-    std::string description;            ///< paragraphs for help and the manual page
-    std::vector<OptionSpec> options;    ///< tool-specific; the common ones are added
+    std::string summary;             ///< one line
+    std::string synopsis;            ///< e.g. "[options] MESH|SCENE... -o surface.vdb"
+    std::string description;         ///< paragraphs for help and the manual page
+    std::vector<OptionSpec> options; ///< tool-specific; the common ones are added
     size_t minPositional = 0;
-    size_t maxPositional = 0;           ///< SIZE_MAX for any number
+    size_t maxPositional = 0; ///< SIZE_MAX for any number
     std::function<int(const Args&)> run;
 };
 
@@ -68,7 +68,7 @@ private:
     struct Token {
         std::string text;
         bool affectsOutput = true;
-        std::string option;  ///< the option's long name for it and its value; "" positional
+        std::string option;   ///< the option's long name for it and its value; "" positional
         bool isValue = false; ///< the value of the option before it
     };
     std::vector<Token> mTokens;

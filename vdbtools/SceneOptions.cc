@@ -14,15 +14,19 @@ namespace cli {
 
 std::vector<OptionSpec> sceneOptions() {
     return {
-        {"voxel", 0, "X,Y,Z", "Voxel size in mm (default 0.0423,0.0847,0.027: the J750's 600 × "
-                              "300 dpi and 27 µm layers). Overrides the scene file's."},
-        {"scale", 0, "S", "Mesh units → mm (default 1; glTF and VRML files are in metres, so "
-                          "they get 1000 × S; 3MF files give their unit)."},
+        {"voxel", 0, "X,Y,Z",
+         "Voxel size in mm (default 0.0423,0.0847,0.027: the J750's 600 × "
+         "300 dpi and 27 µm layers). Overrides the scene file's."},
+        {"scale", 0, "S",
+         "Mesh units → mm (default 1; glTF and VRML files are in metres, so "
+         "they get 1000 × S; 3MF files give their unit)."},
         {"size", 0, "MM", "Scale the whole print so its longest side is MM millimetres."},
-        {"merge-parts", 0, "", "Make each glTF, 3MF or VRML file one object instead of one "
-                               "object per mesh instance, build item or top-level shape."},
-        {"missing-texture", 0, "R,G,B,A", "Use this RGBA (0..1) where a texture is missing or "
-                                          "unreadable, instead of failing."},
+        {"merge-parts", 0, "",
+         "Make each glTF, 3MF or VRML file one object instead of one "
+         "object per mesh instance, build item or top-level shape."},
+        {"missing-texture", 0, "R,G,B,A",
+         "Use this RGBA (0..1) where a texture is missing or "
+         "unreadable, instead of failing."},
     };
 }
 
@@ -55,10 +59,10 @@ SceneOverrides sceneOverrides(const Args& args) {
 
 Scene sceneFromInputs(const std::vector<std::string>& inputs) {
     bool anyScene = false;
-    for (const auto& in : inputs) anyScene = anyScene || isSceneFile(in);
+    for (const auto& in : inputs)
+        anyScene = anyScene || isSceneFile(in);
     if (anyScene) {
-        if (inputs.size() != 1)
-            throw UsageError("give one scene file, or mesh files, not both");
+        if (inputs.size() != 1) throw UsageError("give one scene file, or mesh files, not both");
         RunReport::current().addInput(inputs[0]);
         return readScene(inputs[0]);
     }
@@ -77,8 +81,7 @@ void checkOutputPath(const std::string& output, const std::vector<std::string>& 
     const fs::path parent = p.has_parent_path() ? p.parent_path() : fs::path(".");
     std::error_code ec;
     if (!fs::is_directory(parent, ec))
-        throw InputError(option + " " + output + ": folder " + parent.string() +
-                         " does not exist");
+        throw InputError(option + " " + output + ": folder " + parent.string() + " does not exist");
     for (const auto& in : inputs)
         if (fs::exists(in, ec) && fs::exists(p, ec) && fs::equivalent(in, p, ec))
             throw UsageError(option + " " + output + ": is an input; refusing to overwrite it");

@@ -11,7 +11,9 @@
 namespace metamer {
 namespace cli {
 
-std::string formatNumber(double v) { return fmt::format("{:g}", v); }
+std::string formatNumber(double v) {
+    return fmt::format("{:g}", v);
+}
 
 std::pair<int32_t, int32_t> parseSliceRange(const std::string& text) {
     const size_t colon = text.find(':');
@@ -53,7 +55,8 @@ OptionSpec slicesOption() {
 OptionSpec nearDepthOption(double defaultMm) {
     return {"near-depth", 0, "MM",
             "Halftone C, M, Y, K only up to this depth below the surface; deeper voxels are "
-            "white (default " + formatNumber(defaultMm) + " mm)."};
+            "white (default " +
+                formatNumber(defaultMm) + " mm)."};
 }
 
 double nearDepthSetting(const Args& args, double fallbackMm, double maxMm) {
@@ -71,7 +74,8 @@ std::vector<OptionSpec> halftoneOptions() {
         nearDepthOption(d.nearDepthMm),
         {"threshold", 0, "T",
          "t of the paper's eq. 3, in (0, 1): translucency up to γ = t is made near the surface, "
-         "the rest deeper (default " + formatNumber(d.threshold) + ")."},
+         "the rest deeper (default " +
+             formatNumber(d.threshold) + ")."},
         {"seed", 0, "N", "Seed of the white → clear randomness (default 0)."},
         {"printer", 0, "FILE.json",
          "Printer description: materials, their order and display colours, voxel size, layer "

@@ -8,7 +8,6 @@
 #include <metamer/core/RunReport.h>
 #include <metamer/io/Cgats.h>
 
-
 namespace metamer {
 namespace cli {
 
@@ -24,13 +23,13 @@ int runChart(const Args& args) {
     }
     ChartLayoutOptions layout;
     if (args.has("patch-size")) layout.patchMm = args.number("patch-size");
-    if (args.has("seed") && !args.has("random"))
-        throw UsageError("--seed: only with --random");
+    if (args.has("seed") && !args.has("random")) throw UsageError("--seed: only with --random");
     const uint64_t seed = args.has("seed") ? args.unsignedInteger("seed") : 1;
     long long randomCount = -1;
     if (args.has("random")) {
         randomCount = args.integer("random");
-        if (randomCount < 1) throw UsageError("--random " + args.get("random") + ": expected N ≥ 1");
+        if (randomCount < 1)
+            throw UsageError("--random " + args.get("random") + ": expected N ≥ 1");
     }
     if (layoutDir && (!(layout.patchMm >= 8.0) || patchesPerPlate(layout) == 0))
         throw UsageError("--patch-size " + args.get("patch-size") +
@@ -91,8 +90,9 @@ ToolSpec chartTool() {
         {"random", 0, "N", "N random patches instead of the characterisation target."},
         {"seed", 0, "S", "Seed of --random (default 1)."},
         {"layout", 0, "DIR/", "Also write the printable layout (scene files and box meshes)."},
-        {"patch-size", 0, "MM", "Side of a layout patch in mm (default 12; at least 8, the "
-                                "alpha measurement's illuminated area)."},
+        {"patch-size", 0, "MM",
+         "Side of a layout patch in mm (default 12; at least 8, the "
+         "alpha measurement's illuminated area)."},
     };
     t.minPositional = 0;
     t.maxPositional = 0;

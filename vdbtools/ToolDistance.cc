@@ -44,8 +44,8 @@ int runDistance(const Args& args) {
     report.setCount("slice_stream_memory_bytes", r.streamMemoryBytes);
     if (!toStack) report.setCount("volume_vdb_memory_bytes", r.volumeMemoryBytes);
     logInfo("distance: " + std::to_string(r.zEnd - r.zBegin) + " slices, " +
-            std::to_string(r.ownedVoxels) + " owned voxels, " +
-            std::to_string(r.surfaceVoxels) + " surface voxels; " +
+            std::to_string(r.ownedVoxels) + " owned voxels, " + std::to_string(r.surfaceVoxels) +
+            " surface voxels; " +
             stageTiming("distance", r.distanceSeconds, r.boundingBoxVoxels()) + ", " +
             fmt::format("{:.2f} s output", r.outputSeconds));
     return 0;
@@ -71,8 +71,9 @@ ToolSpec distanceTool() {
         pipesParagraph();
     t.options = {
         {"output", 'o', "FILE.vdb|DIR/", "Where to write (atomically)."},
-        {"slices", 0, "A:B", "Only slices A to B-1 (either may be left out); the values equal "
-                             "those of the same slices of a full run."},
+        {"slices", 0, "A:B",
+         "Only slices A to B-1 (either may be left out); the values equal "
+         "those of the same slices of a full run."},
     };
     t.minPositional = 1;
     t.maxPositional = 1;

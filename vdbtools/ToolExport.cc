@@ -22,8 +22,8 @@ namespace {
 namespace fs = std::filesystem;
 
 bool endsWith(const std::string& s, const std::string& suffix) {
-    return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(),
-                                                  suffix) == 0;
+    return s.size() >= suffix.size() &&
+           s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
 /// Every option into GcvfOptions; the job's geometry comes from the printer the materials were
@@ -108,8 +108,7 @@ int runExport(const Args& args) {
     auto& report = RunReport::current();
     report.addStageSeconds("export", seconds);
     report.addOutput(output);
-    const uint64_t voxels =
-        uint64_t(info.dims.x) * uint64_t(info.dims.y) * uint64_t(info.dims.z);
+    const uint64_t voxels = uint64_t(info.dims.x) * uint64_t(info.dims.y) * uint64_t(info.dims.z);
     report.setCount("bounding_box_voxels", voxels);
     report.setCount("layers", uint64_t(plan.layers));
     report.setCount("layer_width", uint64_t(plan.width));
@@ -147,18 +146,24 @@ ToolSpec exportTool() {
         pipesParagraph();
     t.options = {
         {"output", 'o', "JOB.gcvf|DIR/", "Where to write (atomically)."},
-        {"format", 0, "gcvf|png", "A zipped .gcvf or a folder of PNG layers (default: gcvf if "
-                                  "the output ends in .gcvf, else png)."},
+        {"format", 0, "gcvf|png",
+         "A zipped .gcvf or a folder of PNG layers (default: gcvf if "
+         "the output ends in .gcvf, else png)."},
         {"dpi", 0, "X,Y", "Printer resolution in dots per inch (default 600,300)."},
-        {"background", 0, "R,G,B,A", "Colour of empty pixels, 0..255 (default 0,0,0,0); must "
-                                     "differ from every material's colour."},
-        {"min-slices", 0, "N", "Pad shorter jobs with empty layers on top (default 30, "
-                               "GrabCAD's minimum)."},
-        {"tolerance", 0, "T", "Relative voxel-size difference below which voxels map 1:1 "
-                              "instead of being resampled (default 0.005)."},
-        {"png-compression", 0, "N", "Layer PNG encoding: 1 (default) the fast run encoder; 0, 2..9 that zlib level."},
+        {"background", 0, "R,G,B,A",
+         "Colour of empty pixels, 0..255 (default 0,0,0,0); must "
+         "differ from every material's colour."},
+        {"min-slices", 0, "N",
+         "Pad shorter jobs with empty layers on top (default 30, "
+         "GrabCAD's minimum)."},
+        {"tolerance", 0, "T",
+         "Relative voxel-size difference below which voxels map 1:1 "
+         "instead of being resampled (default 0.005)."},
+        {"png-compression", 0, "N",
+         "Layer PNG encoding: 1 (default) the fast run encoder; 0, 2..9 that zlib level."},
     };
-    for (const auto& o : exportOptions()) t.options.push_back(o);
+    for (const auto& o : exportOptions())
+        t.options.push_back(o);
     t.minPositional = 1;
     t.maxPositional = 1;
     t.run = runExport;

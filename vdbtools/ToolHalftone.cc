@@ -51,7 +51,8 @@ int halftone(const Args& args) {
     last = std::min(last, dims.z);
     bool otherVoxel = false;
     for (int a = 0; a < 3; ++a)
-        otherVoxel |= std::abs(in->voxelSize()[a] - printer.voxelSize[a]) > 1e-6 * printer.voxelSize[a];
+        otherVoxel |=
+            std::abs(in->voxelSize()[a] - printer.voxelSize[a]) > 1e-6 * printer.voxelSize[a];
     if (otherVoxel)
         logWarning("halftone: " + input + " has voxels of " + std::to_string(in->voxelSize().x) +
                    " × " + std::to_string(in->voxelSize().y) + " × " +
@@ -79,8 +80,8 @@ int halftone(const Args& args) {
         const auto t1 = Clock::now();
         int32_t done = -1;
         try {
-            done = z < feed.end() ? feed.feed(slice, material.data())
-                                  : feed.finish(material.data());
+            done =
+                z < feed.end() ? feed.feed(slice, material.data()) : feed.finish(material.data());
         } catch (const MissingTonesError& e) {
             throw MissingTonesError(std::string(e.what()) + " (in " + input + ")");
         } catch (const InputError& e) {
@@ -151,10 +152,12 @@ ToolSpec halftoneTool() {
         pipesParagraph();
     t.options = {
         {"output", 'o', "FILE.vdb|DIR/", "Where to write (atomically)."},
-        {"preview-grids", 0, "", "Also write Float density and Vec3s color grids (material.vdb "
-                                 "only) that Blender and Houdini show without setup."},
+        {"preview-grids", 0, "",
+         "Also write Float density and Vec3s color grids (material.vdb "
+         "only) that Blender and Houdini show without setup."},
     };
-    for (const auto& o : halftoneOptions()) t.options.push_back(o);
+    for (const auto& o : halftoneOptions())
+        t.options.push_back(o);
     t.options.push_back(slicesOption());
     t.minPositional = 1;
     t.maxPositional = 1;

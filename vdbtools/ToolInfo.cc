@@ -21,7 +21,8 @@ namespace {
 
 int runInfo(const Args& args) {
     const std::string path = args.positional()[0];
-    if (path != "-" && !std::filesystem::exists(path)) throw InputError("info: " + path + ": no such file");
+    if (path != "-" && !std::filesystem::exists(path))
+        throw InputError("info: " + path + ": no such file");
     RunReport::current().addInput(path);
     if (hasMeshExtension(path)) {
         // A mesh: what the voxelizer would get from it.
@@ -40,8 +41,10 @@ int runInfo(const Args& args) {
         grids = file.getGrids();
         file.close();
     } catch (const openvdb::Exception& e) {
-        throw InputError("info: " + path + ": cannot read it as an OpenVDB file; it is damaged, "
-                         "truncated or not a VDB (OpenVDB: " + excerpt(e.what(), 300) + ")");
+        throw InputError("info: " + path +
+                         ": cannot read it as an OpenVDB file; it is damaged, "
+                         "truncated or not a VDB (OpenVDB: " +
+                         excerpt(e.what(), 300) + ")");
     }
     std::string out = path + "\n";
     const auto format = meta->getMetadata<openvdb::StringMetadata>("metamer:format");
@@ -60,13 +63,13 @@ int runInfo(const Args& args) {
         const openvdb::CoordBBox box = g->evalActiveVoxelBoundingBox();
         const openvdb::Vec3d lo = g->indexToWorld(box.min().asVec3d() - openvdb::Vec3d(0.5));
         const openvdb::Vec3d hi = g->indexToWorld(box.max().asVec3d() + openvdb::Vec3d(0.5));
-        out += fmt::format("  {:<12} {:<6} {:>14} active voxels  index [{},{},{}]..[{},{},{}]  "
-                           "world ({:.3f}, {:.3f}, {:.3f})..({:.3f}, {:.3f}, {:.3f}) mm  {:.1f} MB "
-                           "in memory\n",
-                           g->getName(), g->valueType(), g->activeVoxelCount(), box.min().x(),
-                           box.min().y(), box.min().z(), box.max().x(), box.max().y(),
-                           box.max().z(), lo.x(), lo.y(), lo.z(), hi.x(), hi.y(), hi.z(),
-                           g->memUsage() / 1e6);
+        out +=
+            fmt::format("  {:<12} {:<6} {:>14} active voxels  index [{},{},{}]..[{},{},{}]  "
+                        "world ({:.3f}, {:.3f}, {:.3f})..({:.3f}, {:.3f}, {:.3f}) mm  {:.1f} MB "
+                        "in memory\n",
+                        g->getName(), g->valueType(), g->activeVoxelCount(), box.min().x(),
+                        box.min().y(), box.min().z(), box.max().x(), box.max().y(), box.max().z(),
+                        lo.x(), lo.y(), lo.z(), hi.x(), hi.y(), hi.z(), g->memUsage() / 1e6);
         memory += g->memUsage();
     }
     out += fmt::format("memory: {:.1f} MB for all grids\n", memory / 1e6);

@@ -86,9 +86,9 @@ int runLayout(const Args& args) {
     if (verbosity() >= Verbosity::Normal) {
         std::fputs(fmt::format("layout: {} parts ({} scene objects) on the {:g} × {:g} mm plate, "
                                "using {:.1f} × {:.1f} mm{}{}\n",
-                               layout.items.size(), layout.tray.objects.size(),
-                               settings.plateWidth, settings.plateDepth, layout.used.x,
-                               layout.used.y, toFile ? " → " : "", output)
+                               layout.items.size(), layout.tray.objects.size(), settings.plateWidth,
+                               settings.plateDepth, layout.used.x, layout.used.y,
+                               toFile ? " → " : "", output)
                        .c_str(),
                    stderr);
     }

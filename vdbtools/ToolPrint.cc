@@ -28,14 +28,12 @@ namespace fs = std::filesystem;
 /// Options that say which part of the job to make or where to put it, not what the job is:
 /// left out of its identity and of the command line its manifest records, so that every
 /// shard and a single run record the same (docs/shards.md).
-const std::vector<std::string> kNotJobOptions = {"output", "slices", "dry-run", "shards",
-                                                 "sbatch"};
+const std::vector<std::string> kNotJobOptions = {"output", "slices", "dry-run", "shards", "sbatch"};
 
 /// The job's identity: its input files' bytes and the options that change the output.
 std::string identityOf(const Args& args, const Scene& scene, const LoadedScene& loaded) {
     std::vector<std::string> files = jobInputFiles(scene, loaded);
-    std::vector<std::pair<std::string, std::string>> options =
-        args.outputOptions(kNotJobOptions);
+    std::vector<std::pair<std::string, std::string>> options = args.outputOptions(kNotJobOptions);
     // File options count by content, not path.
     for (const char* name : {"profile", "printer"})
         for (auto& [option, value] : options)
@@ -102,7 +100,8 @@ int runPrintJob(const Args& args) {
     // Without --voxel or a scene voxel, the printer's own.
     if (!overrides.voxel && !scene.voxel) overrides.voxel = settings.printer.voxelSize;
     std::vector<std::string> inputs;
-    for (const auto& o : scene.objects) inputs.push_back(o.mesh);
+    for (const auto& o : scene.objects)
+        inputs.push_back(o.mesh);
     if (!settings.profile.empty()) inputs.push_back(settings.profile);
     if (!dryRun) checkOutputPath(output, inputs);
 
@@ -112,7 +111,8 @@ int runPrintJob(const Args& args) {
         StageTimer timer("read");
         loaded = loadScene(scene, overrides);
     }
-    for (const auto& in : loaded.inputs) RunReport::current().addInput(in);
+    for (const auto& in : loaded.inputs)
+        RunReport::current().addInput(in);
     settings.voxelize.voxelSize = loaded.voxel;
     if (dryRun && args.has("shards")) {
         planShardsForScheduler(args, loaded.objects, settings, output);
@@ -125,12 +125,11 @@ int runPrintJob(const Args& args) {
     }
     settings.gcvf.job.identity = identityOf(args, scene, loaded);
     TextureSampler textures;
-    const PrintResult result = print(loaded.objects, settings, textures, output,
-                                     args.outputCommandLine(kNotJobOptions));
+    const PrintResult result =
+        print(loaded.objects, settings, textures, output, args.outputCommandLine(kNotJobOptions));
     RunReport::current().addOutput(output);
     const PrintPlan& plan = result.plan;
-    RunReport::current().setCount("bounding_box_voxels",
-                                  uint64_t(plan.voxelize.boundingBoxVoxels));
+    RunReport::current().setCount("bounding_box_voxels", uint64_t(plan.voxelize.boundingBoxVoxels));
     RunReport::current().setCount("layers", uint64_t(plan.gcvf.layers));
     RunReport::current().setCount("objects", uint64_t(loaded.objects.size()));
     if (verbosity() >= Verbosity::Normal) {
@@ -191,9 +190,12 @@ ToolSpec printTool() {
          "(--requeue), each task's part as part-<task>.gcvf (or part-<task>/) beside the "
          "output."},
     };
-    for (const auto& o : sceneOptions()) t.options.push_back(o);
-    for (const auto& o : halftoneOptions()) t.options.push_back(o);
-    for (const auto& o : exportOptions()) t.options.push_back(o);
+    for (const auto& o : sceneOptions())
+        t.options.push_back(o);
+    for (const auto& o : halftoneOptions())
+        t.options.push_back(o);
+    for (const auto& o : exportOptions())
+        t.options.push_back(o);
     t.minPositional = 1;
     t.maxPositional = SIZE_MAX;
     t.run = runPrint;

@@ -13,8 +13,8 @@
 #include <nlohmann/json.hpp>
 
 #include <cstdio>
-#include <iostream>
 #include <fmt/format.h>
+#include <iostream>
 
 namespace metamer {
 namespace cli {
@@ -34,9 +34,12 @@ ProfileOptions profileOptions(const Args& args) {
     }
     if (args.has("black")) {
         const std::string b = args.get("black");
-        if (b == "min") o.blackGeneration = 0.0;
-        else if (b == "medium") o.blackGeneration = 0.5;
-        else if (b == "max") o.blackGeneration = 1.0;
+        if (b == "min")
+            o.blackGeneration = 0.0;
+        else if (b == "medium")
+            o.blackGeneration = 0.5;
+        else if (b == "max")
+            o.blackGeneration = 1.0;
         else {
             o.blackGeneration = args.number("black");
             if (o.blackGeneration < 0 || o.blackGeneration > 1)
@@ -75,8 +78,10 @@ int runCheck(const Args& args) {
     RunReport::current().addInput(measuredPath);
     const ModelCheck c = checkPrinterModel(link.printer, measured);
     if (args.has("json")) {
-        nlohmann::json j = {{"patches", c.patches},      {"dE00_mean", c.dE00Mean},
-                            {"dE00_median", c.dE00Median}, {"dE00_p95", c.dE00P95},
+        nlohmann::json j = {{"patches", c.patches},
+                            {"dE00_mean", c.dE00Mean},
+                            {"dE00_median", c.dE00Median},
+                            {"dE00_p95", c.dE00P95},
                             {"dE00_max", c.dE00Max}};
         j["dalpha_mean"] = c.hasAlpha ? nlohmann::json(c.dAlphaMean) : nlohmann::json();
         j["dalpha_max"] = c.hasAlpha ? nlohmann::json(c.dAlphaMax) : nlohmann::json();
@@ -127,7 +132,7 @@ int runProfile(const Args& args) {
         link = buildDeviceLink(model, options);
     }
     link.description = args.has("description") ? args.get("description")
-                                                : "Metamer Lab+alpha -> CMYK+gamma (" + input + ")";
+                                               : "Metamer Lab+alpha -> CMYK+gamma (" + input + ")";
     {
         StageTimer timer("write");
         writeDeviceLink(output, link);

@@ -14,8 +14,8 @@
 
 #include <cstdio>
 #include <filesystem>
-#include <iostream>
 #include <fmt/format.h>
+#include <iostream>
 
 namespace metamer {
 namespace cli {
@@ -40,8 +40,8 @@ std::string vdbFormat(const std::string& path) {
 }
 
 void printTone(const ToneValues& t) {
-    std::cout << fmt::format("C {:.6f} M {:.6f} Y {:.6f} K {:.6f} gamma {:.6f}", t[0], t[1],
-                             t[2], t[3], t[4])
+    std::cout << fmt::format("C {:.6f} M {:.6f} Y {:.6f} K {:.6f} gamma {:.6f}", t[0], t[1], t[2],
+                             t[3], t[4])
               << "\n";
 }
 
@@ -64,7 +64,8 @@ int runSeparate(const Args& args) {
     const std::string input = args.positional()[0];
     const std::string output = args.get("output");
     checkOutputPath(output, args.positional(), "--output", /*standardOutput=*/true);
-    if (input != "-" && !fs::exists(input)) throw InputError("separate: " + input + ": no such file or folder");
+    if (input != "-" && !fs::exists(input))
+        throw InputError("separate: " + input + ": no such file or folder");
     const bool stack = fs::is_directory(input);
     const std::string kind = stack ? "slice stack" : vdbFormat(input);
     if (!stack && kind != "surface" && kind != "volume")
@@ -99,7 +100,8 @@ ToolSpec separateTool() {
     ToolSpec t;
     t.name = "separate";
     t.summary = "RGBA → CMYKγ tonal values through a profile (surface, volume or slice stack)";
-    t.synopsis = "[options] surface.vdb|volume.vdb|STACK/|- -o OUT | --lab L,a,b,alpha | --rgba r,g,b,a";
+    t.synopsis =
+        "[options] surface.vdb|volume.vdb|STACK/|- -o OUT | --lab L,a,b,alpha | --rgba r,g,b,a";
     t.description =
         "Converts sRGB to CIELAB D50 with lcms2 and applies the profile's lookup table to "
         "CIELAB and relative α (the paper's §5.4), giving C, M, Y, K, γ in 0..1. On a "

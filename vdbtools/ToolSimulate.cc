@@ -7,7 +7,6 @@
 #include <metamer/core/RunReport.h>
 #include <metamer/io/Cgats.h>
 
-
 namespace metamer {
 namespace cli {
 
@@ -66,7 +65,8 @@ int runSimulate(const Args& args) {
 
 std::string printerList() {
     std::string s;
-    for (const auto& n : virtualPrinterNames()) s += (s.empty() ? "" : ", ") + n;
+    for (const auto& n : virtualPrinterNames())
+        s += (s.empty() ? "" : ", ") + n;
     return s;
 }
 
@@ -94,12 +94,14 @@ ToolSpec simulateTool() {
         "output is deterministic, with or without noise.";
     t.options = {
         {"output", 'o', "FILE.ti3", "Where to write the measurements (atomically)."},
-        {"printer", 0, "NAME", "Which virtual printer: " + printerList() +
-                                   " (default j750-synthetic)."},
-        {"near-depth", 0, "MM", "Depth in mm down to which colour is printed (default 0.5; "
-                                "match the halftoner's --near-depth)."},
-        {"noise", 0, "SIGMA", "Measurement noise: XYZ times (1 + SIGMA n), n standard normal "
-                              "(e.g. 0.002); alpha noise defaults to 2.5 SIGMA."},
+        {"printer", 0, "NAME",
+         "Which virtual printer: " + printerList() + " (default j750-synthetic)."},
+        {"near-depth", 0, "MM",
+         "Depth in mm down to which colour is printed (default 0.5; "
+         "match the halftoner's --near-depth)."},
+        {"noise", 0, "SIGMA",
+         "Measurement noise: XYZ times (1 + SIGMA n), n standard normal "
+         "(e.g. 0.002); alpha noise defaults to 2.5 SIGMA."},
         {"alpha-noise", 0, "SIGMA", "Absolute standard deviation of the alpha noise."},
         {"seed", 0, "N", "Seed of the noise (default 1)."},
     };

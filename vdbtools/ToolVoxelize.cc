@@ -22,7 +22,8 @@ int runVoxelizeJob(const Args& args) {
     SceneOverrides overrides = sceneOverrides(args);
     const Scene scene = sceneFromInputs(args.positional());
     std::vector<std::string> meshes;
-    for (const auto& o : scene.objects) meshes.push_back(o.mesh);
+    for (const auto& o : scene.objects)
+        meshes.push_back(o.mesh);
     checkOutputPath(output, meshes, "--output", /*standardOutput=*/true);
 
     // Phase 2: the work.
@@ -31,7 +32,8 @@ int runVoxelizeJob(const Args& args) {
         StageTimer timer("read");
         loaded = loadScene(scene, overrides);
     }
-    for (const auto& in : loaded.inputs) RunReport::current().addInput(in);
+    for (const auto& in : loaded.inputs)
+        RunReport::current().addInput(in);
     VoxelizeSettings settings;
     settings.voxelSize = loaded.voxel;
     const VoxelizePlan plan = planVoxelization(loaded.objects, settings);
@@ -76,7 +78,8 @@ ToolSpec voxelizeTool() {
     t.options = {
         {"output", 'o', "FILE.vdb", "The surface.vdb to write (written atomically)."},
     };
-    for (const auto& o : sceneOptions()) t.options.push_back(o);
+    for (const auto& o : sceneOptions())
+        t.options.push_back(o);
     t.minPositional = 1;
     t.maxPositional = SIZE_MAX;
     t.run = runVoxelize;

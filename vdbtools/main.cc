@@ -13,9 +13,9 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <fmt/format.h>
 #include <memory>
 #include <new>
-#include <fmt/format.h>
 
 namespace metamer {
 namespace cli {
@@ -37,7 +37,8 @@ const std::vector<ToolSpec>& tools() {
         std::stable_sort(regs.begin(), regs.end(),
                          [](const auto& a, const auto& b) { return a.first < b.first; });
         std::vector<ToolSpec> t;
-        for (const auto& r : regs) t.push_back(r.second());
+        for (const auto& r : regs)
+            t.push_back(r.second());
         return t;
     }();
     return sTools;
@@ -63,7 +64,8 @@ const ToolSpec* findTool(const std::string& name) {
 
 std::vector<std::string> toolNames() {
     std::vector<std::string> names;
-    for (const auto& t : tools()) names.push_back(t.name);
+    for (const auto& t : tools())
+        names.push_back(t.name);
     return names;
 }
 
@@ -164,4 +166,6 @@ int main(int argc, char** argv) {
 } // namespace cli
 } // namespace metamer
 
-int main(int argc, char** argv) { return metamer::cli::main(argc, argv); }
+int main(int argc, char** argv) {
+    return metamer::cli::main(argc, argv);
+}

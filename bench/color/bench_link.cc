@@ -43,9 +43,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <functional>
-#include <cstdlib>
 #include <random>
 #include <string>
 #include <vector>
@@ -74,12 +74,18 @@ int main(int argc, char** argv) {
     std::string opaqueIcc;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
-        if (a == "--threads" && i + 1 < argc) threads = std::atoi(argv[++i]);
-        else if (a == "--samples" && i + 1 < argc) samples = size_t(std::atoll(argv[++i]));
-        else if (a == "--values" && i + 1 < argc) values = size_t(std::atoll(argv[++i]));
-        else if (a == "--smooth") smooth = true;
-        else if (a == "--opaque-icc" && i + 1 < argc) opaqueIcc = argv[++i];
-        else if (a[0] != '-') path = a;
+        if (a == "--threads" && i + 1 < argc)
+            threads = std::atoi(argv[++i]);
+        else if (a == "--samples" && i + 1 < argc)
+            samples = size_t(std::atoll(argv[++i]));
+        else if (a == "--values" && i + 1 < argc)
+            values = size_t(std::atoll(argv[++i]));
+        else if (a == "--smooth")
+            smooth = true;
+        else if (a == "--opaque-icc" && i + 1 < argc)
+            opaqueIcc = argv[++i];
+        else if (a[0] != '-')
+            path = a;
         else {
             std::fprintf(stderr, "usage: bench_link [PROFILE.icc] [--threads N] [--samples N] "
                                  "[--values N] [--smooth] [--opaque-icc FILE]\n");
@@ -87,11 +93,11 @@ int main(int argc, char** argv) {
         }
     }
     tbb::global_control limit(tbb::global_control::max_allowed_parallelism, size_t(threads));
-    const DeviceLink link =
-        path.empty() ? readDeviceLink(std::vector<uint8_t>(defaultProfileBytes().begin(),
-                                                           defaultProfileBytes().end()),
-                                      "default profile")
-                     : readDeviceLink(path);
+    const DeviceLink link = path.empty()
+                                ? readDeviceLink(std::vector<uint8_t>(defaultProfileBytes().begin(),
+                                                                      defaultProfileBytes().end()),
+                                                 "default profile")
+                                : readDeviceLink(path);
     if (!hasPrinterModel(link)) {
         std::fprintf(stderr, "bench_link: %s carries no printer model\n", path.c_str());
         return 1;
@@ -151,9 +157,11 @@ int main(int argc, char** argv) {
     for (size_t i = 0; i < samples; ++i) {
         // Half uniform in the tone cube (mostly dark colours), half light (inks u³).
         Tone t;
-        for (double& x : t) x = u(rng);
+        for (double& x : t)
+            x = u(rng);
         if (i % 2)
-            for (size_t c = 0; c < 4; ++c) t[c] = t[c] * t[c] * t[c];
+            for (size_t c = 0; c < 4; ++c)
+                t[c] = t[c] * t[c] * t[c];
         if (!model.translucent()) t[4] = 0.0;
         glm::dvec3 lab;
         double alpha;
@@ -161,7 +169,8 @@ int main(int argc, char** argv) {
         const glm::vec4 in(float(lab.x), float(lab.y), float(lab.z), float(alpha));
         const ToneValues p = separator.labAlphaToTone(in);
         Tone back;
-        for (size_t c = 0; c < 5; ++c) back[c] = p[c];
+        for (size_t c = 0; c < 5; ++c)
+            back[c] = p[c];
         glm::dvec3 lab2;
         double alpha2;
         model.labAlpha(back, lab2, alpha2);
@@ -175,14 +184,16 @@ int main(int argc, char** argv) {
             base[k] = std::clamp(int(std::clamp(q[k], 0.0, 1.0) * (n - 1)), 0, n - 2);
         for (int corner = 0; corner < 16 && interior; ++corner) {
             int c[4];
-            for (int k = 0; k < 4; ++k) c[k] = base[k] + ((corner >> k) & 1);
+            for (int k = 0; k < 4; ++k)
+                c[k] = base[k] + ((corner >> k) & 1);
             interior = exact[nodeIndex(c)] != 0;
         }
         dE.push_back(deltaE2000(lab, lab2));
         dA.push_back(std::abs(alpha - alpha2));
         (interior ? dEInterior : dEEdge).push_back(dE.back());
     }
-    std::printf("between nodes, %zu forward samples h(t) through p and h: dE00 median %.3f p95 %.3f max %.3f; "
+    std::printf("between nodes, %zu forward samples h(t) through p and h: dE00 median %.3f p95 "
+                "%.3f max %.3f; "
                 "|dalpha| median %.4f p95 %.4f max %.4f\n",
                 samples, quantile(dE, 0.5), quantile(dE, 0.95), quantile(dE, 1.0),
                 quantile(dA, 0.5), quantile(dA, 0.95), quantile(dA, 1.0));
@@ -206,9 +217,9 @@ int main(int argc, char** argv) {
                 if (region && !(exact[i0] && exact[i1])) return;
                 double m = 0;
                 for (int o = 0; o < 5; ++o) {
-                    const double j = std::abs(double(link.table[i0 * 5 + o]) -
-                                              double(link.table[i1 * 5 + o])) /
-                                     65535.0;
+                    const double j =
+                        std::abs(double(link.table[i0 * 5 + o]) - double(link.table[i1 * 5 + o])) /
+                        65535.0;
                     worst[o] = std::max(worst[o], j);
                     m = std::max(m, j);
                 }
@@ -225,7 +236,8 @@ int main(int argc, char** argv) {
                 }
             });
             std::printf("  along %-5s:", inputs[axis]);
-            for (int o = 0; o < 5; ++o) std::printf(" %s %.3f", outputs[o], worst[o]);
+            for (int o = 0; o < 5; ++o)
+                std::printf(" %s %.3f", outputs[o], worst[o]);
             std::printf("  (p99 of the largest channel %.3f, %zu pairs)\n", quantile(all, 0.99),
                         all.size());
         }
@@ -241,28 +253,30 @@ int main(int argc, char** argv) {
         forEachNeighbourPair(axis, [&](const int* c, const int* d) {
             if (!(exact[nodeIndex(c)] && exact[nodeIndex(d)])) return;
             double q[4];
-            for (int k = 0; k < 3; ++k) q[k] = 0.5 * (c[k] + d[k]) / (n - 1);
+            for (int k = 0; k < 3; ++k)
+                q[k] = 0.5 * (c[k] + d[k]) / (n - 1);
             q[3] = 0.5 * (alphas[size_t(c[3])] + alphas[size_t(d[3])]);
             const glm::dvec3 want{100.0 * q[0], 255.0 * q[1] - 128.0, 255.0 * q[2] - 128.0};
             const ToneValues p = separator.labAlphaToTone(
                 glm::vec4(float(want.x), float(want.y), float(want.z), float(q[3])));
             Tone t;
-            for (size_t k = 0; k < 5; ++k) t[k] = p[k];
+            for (size_t k = 0; k < 5; ++k)
+                t[k] = p[k];
             glm::dvec3 lab;
             double alpha;
             model.labAlpha(t, lab, alpha);
             mE.push_back(deltaE2000(want, lab));
             mA.push_back(std::abs(alpha - q[3]));
             if (axis == 3 && d[3] == n - 1) topE.push_back(mE.back());
-            if (std::getenv("BENCH_LINK_LIST") && (mE.back() > 3 || mA.back() > 0.05))
-            {
+            if (std::getenv("BENCH_LINK_LIST") && (mE.back() > 3 || mA.back() > 0.05)) {
                 std::printf("    halfway along %s at (%.2f %.2f %.2f %.4f): dE00 %.2f "
                             "|dalpha| %.3f; tones",
                             inputs[axis], want.x, want.y, want.z, q[3], mE.back(), mA.back());
                 for (const int* e : {c, d}) {
                     std::printf(" (");
                     for (size_t o = 0; o < 5; ++o)
-                        std::printf("%s%.3f", o ? " " : "", link.table[nodeIndex(e) * 5 + o] / 65535.0);
+                        std::printf("%s%.3f", o ? " " : "",
+                                    link.table[nodeIndex(e) * 5 + o] / 65535.0);
                     std::printf(")");
                 }
                 std::printf("\n");
@@ -302,7 +316,8 @@ int main(int argc, char** argv) {
                     const ToneValues p = separator.labAlphaToTone(glm::vec4(
                         float(L), float(ab.first), float(ab.second), float(code / 255.0)));
                     Tone t;
-                    for (size_t k = 0; k < 5; ++k) t[k] = p[k];
+                    for (size_t k = 0; k < 5; ++k)
+                        t[k] = p[k];
                     glm::dvec3 lab;
                     double alpha;
                     model.labAlpha(t, lab, alpha);
@@ -310,13 +325,16 @@ int main(int argc, char** argv) {
                         const double e = deltaE2000(prevLab, lab), a = std::abs(alpha - prevAlpha);
                         if (e > stepE) stepE = e, stepAt = code;
                         if (a > stepA) stepA = a, stepAAt = code;
-                        if (code < 255) stepEBelow = std::max(stepEBelow, e);
-                        else lastStep = std::max(lastStep, e);
+                        if (code < 255)
+                            stepEBelow = std::max(stepEBelow, e);
+                        else
+                            lastStep = std::max(lastStep, e);
                     }
                     // Against the colour p gives at α = 1 (the gamut-mapped colour where the
                     // input lies outside the opaque gamut; every α shares it).
                     const double off = deltaE2000(opaqueLab, lab);
-                    if (code >= 239 && code <= 254) topAgainstOpaque = std::max(topAgainstOpaque, off);
+                    if (code >= 239 && code <= 254)
+                        topAgainstOpaque = std::max(topAgainstOpaque, off);
                     if (std::getenv("BENCH_LINK_LIST") && code >= 239 && off > 2)
                         std::printf("    alpha code %d at L %.0f a %.0f b %.0f: dE00 %.2f against "
                                     "alpha 1, gamma %.3f\n",
@@ -409,7 +427,8 @@ int main(int argc, char** argv) {
                         double out[4];
                         cmsDoTransform(toCmyk, in, out, 1);
                         Tone& t = o.tones[(size_t(c[0]) * n + size_t(c[1])) * n + size_t(c[2])];
-                        for (size_t k = 0; k < 4; ++k) t[k] = out[k] / 100.0;
+                        for (size_t k = 0; k < 4; ++k)
+                            t[k] = out[k] / 100.0;
                         t[4] = 0.0;
                     }
             slices.push_back(o);
@@ -442,13 +461,14 @@ int main(int argc, char** argv) {
                     if (c[3] != al) return;
                     const Tone &t0 = at(c), &t1 = at(d);
                     Tone mid;
-                    for (size_t k = 0; k < 5; ++k) mid[k] = 0.5 * (t0[k] + t1[k]);
+                    for (size_t k = 0; k < 5; ++k)
+                        mid[k] = 0.5 * (t0[k] + t1[k]);
                     const glm::dvec3 m = slice.forward(mid);
                     // Any colour a texture can hold, in the gamut or not: p's colour halfway
                     // against the mean of its colours at the two nodes.
                     if (inSrgb(labOf(c)) && inSrgb(labOf(d)))
-                        srgb.push_back(deltaE2000(
-                            0.5 * (slice.forward(t0) + slice.forward(t1)), m));
+                        srgb.push_back(
+                            deltaE2000(0.5 * (slice.forward(t0) + slice.forward(t1)), m));
                     if (!exact[nodeIndex(c)] || !exact[nodeIndex(d)]) return;
                     double largest = 0;
                     for (size_t k = 0; k < 5; ++k) {
@@ -458,8 +478,8 @@ int main(int argc, char** argv) {
                     jump.push_back(largest);
                     half.push_back(deltaE2000(0.5 * (labOf(c) + labOf(d)), m));
                 });
-                const size_t over3 = size_t(std::count_if(srgb.begin(), srgb.end(),
-                                                          [](double x) { return x > 3.0; }));
+                const size_t over3 = size_t(
+                    std::count_if(srgb.begin(), srgb.end(), [](double x) { return x > 3.0; }));
                 std::printf("  along %s: in-gamut pairs: largest jump C %.3f M %.3f Y %.3f K %.3f "
                             "gamma %.3f (p99 %.3f); halfway dE00 median %.3f p95 %.3f max %.3f "
                             "(%zu pairs)\n",
@@ -508,7 +528,8 @@ int main(int argc, char** argv) {
     std::vector<glm::vec4> in(values);
     std::uniform_real_distribution<float> uf(0.0f, 1.0f);
     std::mt19937 r32(5);
-    for (auto& v : in) v = {100.0f * uf(r32), 255.0f * uf(r32) - 128.0f, 255.0f * uf(r32) - 128.0f, uf(r32)};
+    for (auto& v : in)
+        v = {100.0f * uf(r32), 255.0f * uf(r32) - 128.0f, 255.0f * uf(r32) - 128.0f, uf(r32)};
     if (smooth) // an image-like field: neighbouring values share cells, as surface colours do
         for (size_t i = 0; i < values; ++i) {
             const float x = float(i % 4096) / 4096.0f, y = float(i / 4096 % 4096) / 4096.0f;
@@ -520,17 +541,18 @@ int main(int argc, char** argv) {
     separator.labAlphaToTone(in.data(), in.size(), out.data());
     const double dt = now() - t0;
     double checksum = 0;
-    for (const auto& o : out) checksum += o[0] + o[4];
+    for (const auto& o : out)
+        checksum += o[0] + o[4];
     uint64_t bits = 1469598103934665603ull; // FNV-1a over the output floats' bytes
     for (const auto& o : out) {
         unsigned char b[sizeof o];
         std::memcpy(b, o.data(), sizeof o);
-        for (unsigned char c : b) bits = (bits ^ c) * 1099511628211ull;
+        for (unsigned char c : b)
+            bits = (bits ^ c) * 1099511628211ull;
     }
     std::printf("LUT application (%s input): %zu values in %.3f s = %.1f M values/s on %d threads "
                 "(checksum %.3f, bytes %016llx); peak RSS %.0f MB\n",
-                smooth ? "smooth" : "random", values, dt, double(values) / dt / 1e6, threads, checksum,
-                (unsigned long long)bits,
-                double(peakRssBytes()) / 1e6);
+                smooth ? "smooth" : "random", values, dt, double(values) / dt / 1e6, threads,
+                checksum, (unsigned long long)bits, double(peakRssBytes()) / 1e6);
     return 0;
 }

@@ -40,7 +40,7 @@ void makeSlice(int32_t z, int W, int H, int D, std::vector<uint8_t>& out) {
                                        uint64_t(z) * 0x165667B19E3779F9ull;
                     m = uint8_t(1 + ((h ^ (h >> 29)) * 0xBF58476D1CE4E5B9ull >> 61) % 5);
                 } else {
-                    m = (x / 64 + y / 64) % 2 ? 5 : 6;  // white / clear core
+                    m = (x / 64 + y / 64) % 2 ? 5 : 6; // white / clear core
                 }
             }
             out[size_t(y) * size_t(W) + size_t(x)] = m;
@@ -61,11 +61,16 @@ int main(int argc, char** argv) {
     std::string format = "gcvf", out = "bench_export_out";
     for (int i = 1; i + 1 < argc; i += 2) {
         const std::string a = argv[i], v = argv[i + 1];
-        if (a == "--size") std::sscanf(v.c_str(), "%d,%d,%d", &W, &H, &D);
-        else if (a == "--threads") threads = std::atoi(v.c_str());
-        else if (a == "--format") format = v;
-        else if (a == "--out") out = v;
-        else if (a == "--png-compression") compression = std::atoi(v.c_str());
+        if (a == "--size")
+            std::sscanf(v.c_str(), "%d,%d,%d", &W, &H, &D);
+        else if (a == "--threads")
+            threads = std::atoi(v.c_str());
+        else if (a == "--format")
+            format = v;
+        else if (a == "--out")
+            out = v;
+        else if (a == "--png-compression")
+            compression = std::atoi(v.c_str());
         else {
             std::fprintf(stderr, "bench_export: unknown option %s\n", a.c_str());
             return 2;
@@ -75,8 +80,8 @@ int main(int argc, char** argv) {
     metamer::MaterialVolumeInfo info;
     info.dims = {W, H, D};
     info.voxelSize = {25.4 / 600, 25.4 / 300, 0.027};
-    info.materials = {{"C", {0, 255, 255, 255}}, {"M", {255, 0, 255, 255}},
-                      {"Y", {255, 255, 0, 255}}, {"K", {0, 0, 0, 255}},
+    info.materials = {{"C", {0, 255, 255, 255}},   {"M", {255, 0, 255, 255}},
+                      {"Y", {255, 255, 0, 255}},   {"K", {0, 0, 0, 255}},
                       {"W", {255, 255, 255, 255}}, {"T", {255, 255, 255, 64}}};
     const double voxels = double(W) * H * D;
 
@@ -112,8 +117,8 @@ int main(int argc, char** argv) {
         run(w);
     }
     const double total = std::chrono::duration<double>(Clock::now() - t0).count();
-    std::printf("bench_export: %s, %d x %d x %d = %.3g voxels, %d threads\n", format.c_str(), W,
-                H, D, voxels, threads);
+    std::printf("bench_export: %s, %d x %d x %d = %.3g voxels, %d threads\n", format.c_str(), W, H,
+                D, voxels, threads);
     std::printf("  generate %.3f s, generate+write %.3f s\n", generate, total);
     std::printf("  write: %.2f ns per bounding-box voxel (%.2f with generation)\n",
                 1e9 * (total - generate) / voxels, 1e9 * total / voxels);

@@ -82,8 +82,7 @@ struct Timing {
     double wall = 0, cpu = 0;
 };
 
-template <typename F>
-Timing timed(F&& f) {
+template <typename F> Timing timed(F&& f) {
     const double w0 = now(), c0 = cpuSeconds();
     f();
     return {now() - w0, cpuSeconds() - c0};
@@ -102,12 +101,18 @@ int main(int argc, char** argv) {
     std::string output, gcvf;
     for (int i = 1; i + 1 < argc; i += 2) {
         const std::string a = argv[i];
-        if (a == "--size") size = std::atof(argv[i + 1]);
-        else if (a == "--threads") threads = std::atoi(argv[i + 1]);
-        else if (a == "--gamma") gamma = std::atof(argv[i + 1]);
-        else if (a == "--output") output = argv[i + 1];
-        else if (a == "--gcvf") gcvf = argv[i + 1];
-        else if (a == "--repeat") repeat = std::max(1, std::atoi(argv[i + 1]));
+        if (a == "--size")
+            size = std::atof(argv[i + 1]);
+        else if (a == "--threads")
+            threads = std::atoi(argv[i + 1]);
+        else if (a == "--gamma")
+            gamma = std::atof(argv[i + 1]);
+        else if (a == "--output")
+            output = argv[i + 1];
+        else if (a == "--gcvf")
+            gcvf = argv[i + 1];
+        else if (a == "--repeat")
+            repeat = std::max(1, std::atoi(argv[i + 1]));
         else {
             std::fprintf(stderr, "unknown option %s\n", a.c_str());
             return 2;
@@ -138,20 +143,21 @@ int main(int argc, char** argv) {
         }
     const double prepare = now() - t0;
     const PayloadTable& payloads = stream.payloads();
-    auto view = [&](int32_t z) { return HalftoneSlice::fromStream(slices[size_t(z)], payloads.tone); };
+    auto view = [&](int32_t z) {
+        return HalftoneSlice::fromStream(slices[size_t(z)], payloads.tone);
+    };
     const double voxels = double(n) * dims.z;
     std::printf("bench_halftone: %d x %d x %d = %.3g bounding-box voxels, %zu surface voxels, "
                 "%d threads, gamma %.2f\n",
                 dims.x, dims.y, dims.z, voxels, payloads.size(), threads, gamma);
     const double keptRss = rssBytes();
-    std::printf("  voxelize + slice stream into memory %.2f s (not timed), RSS %.0f MB\n",
-                prepare, keptRss / 1e6);
+    std::printf("  voxelize + slice stream into memory %.2f s (not timed), RSS %.0f MB\n", prepare,
+                keptRss / 1e6);
 
     MaterialVolumeInfo info;
     {
         const LayeredHalftoner probe(HalftoneOptions{}, defaultPrinter(), dims, volume.voxelSize);
-        info = halftoneOutputInfo(probe, defaultPrinter(), dims, volume.voxelSize,
-                                  volume.originMm);
+        info = halftoneOutputInfo(probe, defaultPrinter(), dims, volume.voxelSize, volume.originMm);
     }
 
     std::vector<uint8_t> materials(n * size_t(dims.z));
@@ -168,7 +174,8 @@ int main(int argc, char** argv) {
         });
         // FNV-1a of every material byte: equal output of two builds is equal checksums.
         uint64_t checksum = 0xcbf29ce484222325ull;
-        for (uint8_t m : materials) checksum = (checksum ^ m) * 0x100000001b3ull;
+        for (uint8_t m : materials)
+            checksum = (checksum ^ m) * 0x100000001b3ull;
         std::printf(" run %d (materials checksum %016llx)\n", rep + 1,
                     static_cast<unsigned long long>(checksum));
         printPhase("halftone", halftone, voxels);

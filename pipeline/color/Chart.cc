@@ -21,7 +21,8 @@ namespace fs = std::filesystem;
 /// A tone as integers of 1e-4 % so that equal tones compare equal whatever their arithmetic.
 std::array<long long, 5> toneKey(const Tone& t) {
     std::array<long long, 5> k{};
-    for (size_t i = 0; i < 5; ++i) k[i] = std::llround(t[i] * 1e6);
+    for (size_t i = 0; i < 5; ++i)
+        k[i] = std::llround(t[i] * 1e6);
     return k;
 }
 
@@ -38,7 +39,8 @@ std::vector<Tone> characterizationTones() {
         for (double m : grid)
             for (double y : grid)
                 for (double k : grid)
-                    for (double g : grid) add({c, m, y, k, g});
+                    for (double g : grid)
+                        add({c, m, y, k, g});
     for (size_t colorant = 0; colorant < 4; ++colorant)
         for (int gi = 0; gi <= 10; ++gi)
             for (int hi = 0; hi <= 10; ++hi) {
@@ -64,7 +66,8 @@ std::string formatPercent(double percent) {
     char buf[64];
     std::snprintf(buf, sizeof buf, "%.4f", percent);
     std::string s = buf;
-    while (!s.empty() && s.back() == '0') s.pop_back();
+    while (!s.empty() && s.back() == '0')
+        s.pop_back();
     if (!s.empty() && s.back() == '.') s.pop_back();
     if (s == "-0") s = "0";
     return s;
@@ -73,14 +76,14 @@ std::string formatPercent(double percent) {
 CgatsTable chartTable(const std::vector<Tone>& tones, const std::string& descriptor) {
     CgatsTable t;
     t.sheetType = "CTI1";
-    t.properties = {{"DESCRIPTOR", descriptor},
-                    {"ORIGINATOR", "metamer chart"},
-                    {"COLOR_REP", "CMYK"}};
+    t.properties = {
+        {"DESCRIPTOR", descriptor}, {"ORIGINATOR", "metamer chart"}, {"COLOR_REP", "CMYK"}};
     t.fields = {"SAMPLE_ID", "CMYK_C", "CMYK_M", "CMYK_Y", "CMYK_K", "GAMMA"};
     t.rows.reserve(tones.size());
     for (size_t i = 0; i < tones.size(); ++i) {
         std::vector<std::string> row{std::to_string(i + 1)};
-        for (double v : tones[i]) row.push_back(formatPercent(100.0 * v));
+        for (double v : tones[i])
+            row.push_back(formatPercent(100.0 * v));
         t.rows.push_back(std::move(row));
     }
     return t;
@@ -100,9 +103,8 @@ std::vector<Tone> tonesFromTable(const CgatsTable& table) {
             if (c == 4 && !hasGamma) continue;
             const double v = table.number(r, kColumns[c]);
             if (!(v >= 0.0 && v <= 100.0)) {
-                const std::string id =
-                    hasId ? table.rows[r][size_t(table.column("SAMPLE_ID"))]
-                          : "row " + std::to_string(r + 1);
+                const std::string id = hasId ? table.rows[r][size_t(table.column("SAMPLE_ID"))]
+                                             : "row " + std::to_string(r + 1);
                 throw InputError(table.source + ": sample " + id + ": " + kColumns[c] + " = " +
                                  table.rows[r][size_t(table.column(kColumns[c]))] +
                                  " is outside 0..100");
@@ -126,15 +128,15 @@ std::string boxObj(double x0, double y0, double x1, double y1, double h) {
     std::string s = "# metamer chart patch (mm)\n";
     char line[128];
     for (int k = 0; k < 8; ++k) {
-        std::snprintf(line, sizeof line, "v %.4f %.4f %.4f\n", (k & 1) ? x1 : x0,
-                      (k & 2) ? y1 : y0, (k & 4) ? h : 0.0);
+        std::snprintf(line, sizeof line, "v %.4f %.4f %.4f\n", (k & 1) ? x1 : x0, (k & 2) ? y1 : y0,
+                      (k & 4) ? h : 0.0);
         s += line;
     }
     static const int quads[6][4] = {{1, 3, 4, 2}, {5, 6, 8, 7}, {1, 2, 6, 5},
                                     {3, 7, 8, 4}, {1, 5, 7, 3}, {2, 4, 8, 6}};
     for (const auto& q : quads) {
-        std::snprintf(line, sizeof line, "f %d %d %d\nf %d %d %d\n", q[0], q[1], q[2], q[0],
-                      q[2], q[3]);
+        std::snprintf(line, sizeof line, "f %d %d %d\nf %d %d %d\n", q[0], q[1], q[2], q[0], q[2],
+                      q[3]);
         s += line;
     }
     return s;
@@ -142,7 +144,8 @@ std::string boxObj(double x0, double y0, double x1, double y1, double h) {
 
 // Every write, the close and the size checked (a full disk is an InputError with the reason).
 void writeText(const fs::path& path, const std::string& text) {
-    writeFileChecked(path.string(), text.data(), text.size(), "write chart layout: " + path.string());
+    writeFileChecked(path.string(), text.data(), text.size(),
+                     "write chart layout: " + path.string());
 }
 
 } // namespace
@@ -159,7 +162,8 @@ size_t writeChartLayout(const std::string& dir, const std::vector<Tone>& tones,
     const size_t plates = (tones.size() + perPlate - 1) / perPlate;
 
     std::string folder = dir;
-    while (folder.size() > 1 && folder.back() == '/') folder.pop_back();
+    while (folder.size() > 1 && folder.back() == '/')
+        folder.pop_back();
     AtomicOutput out(folder, /*directory=*/true);
     const fs::path root = out.tempPath();
     fs::create_directories(root / "meshes");
@@ -170,15 +174,15 @@ size_t writeChartLayout(const std::string& dir, const std::vector<Tone>& tones,
     char name[64];
     for (size_t plate = 0; plate < plates; ++plate) {
         nlohmann::json scene = {{"scale", 1}, {"objects", nlohmann::json::array()}};
-        for (size_t i = plate * perPlate; i < std::min(tones.size(), (plate + 1) * perPlate);
-             ++i) {
+        for (size_t i = plate * perPlate; i < std::min(tones.size(), (plate + 1) * perPlate); ++i) {
             const size_t slot = i - plate * perPlate;
             const double x0 = double(slot % cols) * pitch, y0 = double(slot / cols) * pitch;
             std::snprintf(name, sizeof name, "patch-%04zu", i + 1);
             const std::string mesh = std::string("meshes/") + name + ".obj";
             writeText(root / mesh, boxObj(x0, y0, x0 + o.patchMm, y0 + o.patchMm, o.thicknessMm));
             nlohmann::json tone = nlohmann::json::array();
-            for (double v : tones[i]) tone.push_back(v);
+            for (double v : tones[i])
+                tone.push_back(v);
             scene["objects"].push_back({{"mesh", mesh}, {"name", name}, {"cmykg", tone}});
             layout["patches"].push_back({{"sample_id", i + 1},
                                          {"plate", plate + 1},

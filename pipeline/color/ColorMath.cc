@@ -10,23 +10,28 @@ namespace metamer {
 namespace {
 
 constexpr double kEpsilon = 216.0 / 24389.0; // (6/29)^3
-constexpr double kKappa = 24389.0 / 27.0;     // (29/3)^3
+constexpr double kKappa = 24389.0 / 27.0;    // (29/3)^3
 
-double labF(double t) { return t > kEpsilon ? std::cbrt(t) : (kKappa * t + 16.0) / 116.0; }
+double labF(double t) {
+    return t > kEpsilon ? std::cbrt(t) : (kKappa * t + 16.0) / 116.0;
+}
 double labFInverse(double f) {
     const double f3 = f * f * f;
     return f3 > kEpsilon ? f3 : (116.0 * f - 16.0) / kKappa;
 }
 
 constexpr double kPi = 3.14159265358979323846;
-double degrees(double radians) { return radians * 180.0 / kPi; }
-double radians(double degrees) { return degrees * kPi / 180.0; }
+double degrees(double radians) {
+    return radians * 180.0 / kPi;
+}
+double radians(double degrees) {
+    return degrees * kPi / 180.0;
+}
 
 } // namespace
 
 glm::dvec3 xyzToLab(const glm::dvec3& xyz, const glm::dvec3& white) {
-    const double fx = labF(xyz.x / white.x), fy = labF(xyz.y / white.y),
-                 fz = labF(xyz.z / white.z);
+    const double fx = labF(xyz.x / white.x), fy = labF(xyz.y / white.y), fz = labF(xyz.z / white.z);
     return {116.0 * fy - 16.0, 500.0 * (fx - fy), 200.0 * (fy - fz)};
 }
 
@@ -58,8 +63,10 @@ double deltaE2000(const glm::dvec3& lab1, const glm::dvec3& lab2) {
     double dhp = 0.0;
     if (C1p * C2p != 0.0) {
         dhp = h2p - h1p;
-        if (dhp > 180.0) dhp -= 360.0;
-        else if (dhp < -180.0) dhp += 360.0;
+        if (dhp > 180.0)
+            dhp -= 360.0;
+        else if (dhp < -180.0)
+            dhp += 360.0;
     }
     const double dHp = 2.0 * std::sqrt(C1p * C2p) * std::sin(radians(dhp / 2.0));
 
@@ -67,14 +74,16 @@ double deltaE2000(const glm::dvec3& lab1, const glm::dvec3& lab2) {
     const double Cbarp = 0.5 * (C1p + C2p);
     double hbarp = h1p + h2p;
     if (C1p * C2p != 0.0) {
-        if (std::abs(h1p - h2p) <= 180.0) hbarp = 0.5 * (h1p + h2p);
-        else if (h1p + h2p < 360.0) hbarp = 0.5 * (h1p + h2p + 360.0);
-        else hbarp = 0.5 * (h1p + h2p - 360.0);
+        if (std::abs(h1p - h2p) <= 180.0)
+            hbarp = 0.5 * (h1p + h2p);
+        else if (h1p + h2p < 360.0)
+            hbarp = 0.5 * (h1p + h2p + 360.0);
+        else
+            hbarp = 0.5 * (h1p + h2p - 360.0);
     }
-    const double T = 1.0 - 0.17 * std::cos(radians(hbarp - 30.0)) +
-                     0.24 * std::cos(radians(2.0 * hbarp)) +
-                     0.32 * std::cos(radians(3.0 * hbarp + 6.0)) -
-                     0.20 * std::cos(radians(4.0 * hbarp - 63.0));
+    const double T =
+        1.0 - 0.17 * std::cos(radians(hbarp - 30.0)) + 0.24 * std::cos(radians(2.0 * hbarp)) +
+        0.32 * std::cos(radians(3.0 * hbarp + 6.0)) - 0.20 * std::cos(radians(4.0 * hbarp - 63.0));
     const double dTheta = 30.0 * std::exp(-std::pow((hbarp - 275.0) / 25.0, 2.0));
     const double Cbarp7 = std::pow(Cbarp, 7.0);
     const double RC = 2.0 * std::sqrt(Cbarp7 / (Cbarp7 + std::pow(25.0, 7.0)));

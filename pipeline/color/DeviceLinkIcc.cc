@@ -46,7 +46,8 @@ struct ProfileCloser {
 using ProfileHandle = std::unique_ptr<void, ProfileCloser>;
 
 void putBigEndian32(std::vector<uint8_t>& out, uint32_t v) {
-    for (int s = 24; s >= 0; s -= 8) out.push_back(uint8_t(v >> s));
+    for (int s = 24; s >= 0; s -= 8)
+        out.push_back(uint8_t(v >> s));
 }
 
 nlohmann::json optionsJson(const ProfileOptions& o) {
@@ -68,7 +69,8 @@ int sampleTable(const cmsUInt16Number in[], cmsUInt16Number out[], void* cargo) 
         const size_t i = size_t(std::lround(double(in[d]) * (n - 1) / 65535.0));
         node = node * size_t(n) + i;
     }
-    for (size_t c = 0; c < 5; ++c) out[c] = link.table[node * 5 + c];
+    for (size_t c = 0; c < 5; ++c)
+        out[c] = link.table[node * 5 + c];
     return 1;
 }
 
@@ -129,12 +131,15 @@ void sampleNodes(const cmsPipeline* pipeline, DeviceLink& link) {
 
 } // namespace
 
-bool hasPrinterModel(const DeviceLink& link) { return !link.printer.levels(0).empty(); }
+bool hasPrinterModel(const DeviceLink& link) {
+    return !link.printer.levels(0).empty();
+}
 
 std::vector<double> topStepAlphaNodes(int n) {
     std::vector<double> nodes;
     if (n <= 2) {
-        for (int i = 0; i < n; ++i) nodes.push_back(n > 1 ? double(i) / (n - 1) : 0.0);
+        for (int i = 0; i < n; ++i)
+            nodes.push_back(n > 1 ? double(i) / (n - 1) : 0.0);
         return nodes;
     }
     for (int i = 0; i <= n - 2; ++i) {
@@ -153,7 +158,8 @@ std::vector<uint16_t> alphaCurveFor(const std::vector<double>& nodes) {
     size_t i = 0;
     for (int j = 0; j < kAlphaCurveEntries; ++j) {
         const double alpha = double(j) / (kAlphaCurveEntries - 1);
-        while (i + 2 < n && nodes[i + 1] <= alpha) ++i;
+        while (i + 2 < n && nodes[i + 1] <= alpha)
+            ++i;
         const double span = nodes[i + 1] - nodes[i];
         if (!(span > 0.0)) throw Error("alpha curve: the nodes must increase");
         const double x = double(i) + std::clamp((alpha - nodes[i]) / span, 0.0, 1.0);
@@ -177,7 +183,8 @@ std::vector<double> alphaNodes(const DeviceLink& link) {
         const double last = double(c.size() - 1);
         const auto exact = std::find(c.begin(), c.end(), uint16_t(std::lround(position)));
         double alpha = c.back() < position ? 1.0 : 0.0;
-        if (exact != c.end()) alpha = double(exact - c.begin()) / last;
+        if (exact != c.end())
+            alpha = double(exact - c.begin()) / last;
         else
             for (size_t j = 0; j + 1 < c.size(); ++j)
                 if (c[j] <= position && c[j + 1] > position) {
@@ -220,9 +227,9 @@ std::vector<uint8_t> deviceLinkBytes(const DeviceLink& link) {
             identity[j] = uint16_t(std::lround(double(j) * 65535.0 / double(identity.size() - 1)));
         cmsToneCurve* curves[4] = {};
         for (int d = 0; d < 4; ++d)
-            curves[d] = cmsBuildTabulatedToneCurve16(
-                c.ctx, cmsUInt32Number(kAlphaCurveEntries),
-                d == 3 ? link.alphaCurve.data() : identity.data());
+            curves[d] =
+                cmsBuildTabulatedToneCurve16(c.ctx, cmsUInt32Number(kAlphaCurveEntries),
+                                             d == 3 ? link.alphaCurve.data() : identity.data());
         cmsStage* stage = curves[0] && curves[1] && curves[2] && curves[3]
                               ? cmsStageAllocToneCurves(c.ctx, 4, curves)
                               : nullptr;
@@ -288,8 +295,9 @@ void writeDeviceLink(const std::string& path, const DeviceLink& link) {
 DeviceLink readDeviceLink(const std::vector<uint8_t>& bytes, const std::string& name) {
     Context c;
     ProfileHandle h(cmsOpenProfileFromMemTHR(c.ctx, bytes.data(), cmsUInt32Number(bytes.size())));
-    if (!h) throw InputError("read profile: " + name + ": not an ICC profile" +
-                             (c.message.empty() ? "" : " (" + c.message + ")"));
+    if (!h)
+        throw InputError("read profile: " + name + ": not an ICC profile" +
+                         (c.message.empty() ? "" : " (" + c.message + ")"));
     if (cmsGetDeviceClass(h.get()) != cmsSigLinkClass ||
         cmsGetColorSpace(h.get()) != cmsSig4colorData || cmsGetPCS(h.get()) != cmsSig5colorData)
         throw InputError("read profile: " + name +
@@ -322,11 +330,11 @@ DeviceLink readDeviceLink(const std::vector<uint8_t>& bytes, const std::string& 
         std::vector<uint8_t> raw(size);
         cmsReadRawTag(h.get(), kModelTag, raw.data(), size);
         std::string json(raw.begin() + 12, raw.end());
-        while (!json.empty() && json.back() == '\0') json.pop_back();
+        while (!json.empty() && json.back() == '\0')
+            json.pop_back();
         try {
             const auto j = nlohmann::json::parse(json);
-            if (j.at("format") != "metamer-printer-model")
-                throw InputError("unknown model format");
+            if (j.at("format") != "metamer-printer-model") throw InputError("unknown model format");
             link.printer = PrinterModel::fromJson(j.at("model"));
             const auto& o = j.at("options");
             link.options.gridSize = o.at("grid_size").get<int>();
@@ -334,8 +342,8 @@ DeviceLink readDeviceLink(const std::vector<uint8_t>& bytes, const std::string& 
             link.options.gammaSamples = o.at("gamma_samples").get<int>();
             link.options.yuleNielsen = o.at("yule_nielsen").get<double>();
         } catch (const nlohmann::json::exception& e) {
-            throw InputError("read profile: " + name + ": broken printer model tag (" +
-                             e.what() + ")");
+            throw InputError("read profile: " + name + ": broken printer model tag (" + e.what() +
+                             ")");
         } catch (const InputError& e) {
             throw InputError("read profile: " + name + ": " + e.what());
         }

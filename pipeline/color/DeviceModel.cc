@@ -18,10 +18,10 @@ namespace {
 
 constexpr int kHueBins = 48;
 constexpr int kElevationBins = 24;
-constexpr int kBoundaryLattice = 33;  // levels per free ink on each face of the tone cube
-constexpr double kLightInk = 0.2;     // the light colours' second face lattice: inks up to this
-constexpr int kBetweenSteps = 16;     // tones tried between two bins' farthest tones
-constexpr int kSearchSteps = 24;      // tries per step size in a bin's search for its maximum
+constexpr int kBoundaryLattice = 33; // levels per free ink on each face of the tone cube
+constexpr double kLightInk = 0.2;    // the light colours' second face lattice: inks up to this
+constexpr int kBetweenSteps = 16;    // tones tried between two bins' farthest tones
+constexpr int kSearchSteps = 24;     // tries per step size in a bin's search for its maximum
 constexpr int kBoundaryLevels = 21;  // γ levels with a boundary
 constexpr int kWhiteLevels = 101;    // γ levels of the white-point table
 constexpr double kPi = 3.14159265358979323846;
@@ -36,7 +36,9 @@ void binCoordinates(const glm::dvec3& d, double& hue, double& elevation) {
     elevation = (e / kPi + 0.5) * kElevationBins;
 }
 
-double lerp(double a, double b, double u) { return a + u * (b - a); }
+double lerp(double a, double b, double u) {
+    return a + u * (b - a);
+}
 
 } // namespace
 
@@ -80,7 +82,8 @@ void DeviceModel::Boundary::setPoles() {
     for (int p = 0; p < 2; ++p) {
         const int e = p ? kElevationBins - 1 : 0;
         double sum = 0;
-        for (int h = 0; h < kHueBins; ++h) sum += radius[size_t(h * kElevationBins + e)];
+        for (int h = 0; h < kHueBins; ++h)
+            sum += radius[size_t(h * kElevationBins + e)];
         pole[p] = sum / kHueBins;
     }
 }
@@ -110,8 +113,8 @@ DeviceModel::DeviceModel(PrinterModel printer) : mPrinter(std::move(printer)) {
         const double l0 = mWhiteLab.front().x, l1 = mWhiteLab.back().x;
         const bool lightnessFalls = l0 - l1 > 1e-6;
         for (int i = whiteLevels - 1; i >= 0; --i) {
-            const double from = std::clamp((whiteAlpha[size_t(i)] - mAlpha1) / (mAlpha0 - mAlpha1),
-                                           0.0, 1.0);
+            const double from =
+                std::clamp((whiteAlpha[size_t(i)] - mAlpha1) / (mAlpha0 - mAlpha1), 0.0, 1.0);
             const double to = lightnessFalls
                                   ? std::clamp((mWhiteLab[size_t(i)].x - l1) / (l0 - l1), 0.0, 1.0)
                                   : from;
@@ -119,7 +122,8 @@ DeviceModel::DeviceModel(PrinterModel printer) : mPrinter(std::move(printer)) {
             mPhiFrom.push_back(from);
             mPhiTo.push_back(std::max(to, mPhiTo.empty() ? 0.0 : mPhiTo.back()));
         }
-        if (mPhiFrom.front() > 0) mPhiFrom.insert(mPhiFrom.begin(), 0.0), mPhiTo.insert(mPhiTo.begin(), 0.0);
+        if (mPhiFrom.front() > 0)
+            mPhiFrom.insert(mPhiFrom.begin(), 0.0), mPhiTo.insert(mPhiTo.begin(), 0.0);
         if (mPhiFrom.back() < 1) mPhiFrom.push_back(1.0), mPhiTo.push_back(1.0);
     }
 
@@ -191,8 +195,7 @@ DeviceModel::Boundary DeviceModel::sampleBoundary(double g, uint64_t seed) const
             for (const auto& p : pairs) {
                 const int e0 = e - p[1], e1 = e + p[1];
                 if (std::min(e0, e1) < 0 || std::max(e0, e1) >= kElevationBins) continue;
-                const size_t a =
-                    size_t(((h - p[0] + kHueBins) % kHueBins) * kElevationBins + e0);
+                const size_t a = size_t(((h - p[0] + kHueBins) % kHueBins) * kElevationBins + e0);
                 const size_t c = size_t(((h + p[0]) % kHueBins) * kElevationBins + e1);
                 if (latticeRadius[a] <= 0 || latticeRadius[c] <= 0) continue;
                 for (int k = 1; k < kBetweenSteps; ++k) {
@@ -202,8 +205,7 @@ DeviceModel::Boundary DeviceModel::sampleBoundary(double g, uint64_t seed) const
                         t[q] = lattice[a][q] + w * (lattice[c][q] - lattice[a][q]);
                     int to;
                     const double r = place(t, to);
-                    if (size_t(to) == bin && r > b.radius[bin])
-                        b.radius[bin] = r, best[bin] = t;
+                    if (size_t(to) == bin && r > b.radius[bin]) b.radius[bin] = r, best[bin] = t;
                 }
             }
         }
@@ -230,8 +232,7 @@ DeviceModel::Boundary DeviceModel::sampleBoundary(double g, uint64_t seed) const
                     t[c] = std::clamp(t[c] + step * uniform() * std::max(t[c], 0.1), 0.0, 1.0);
                 int to;
                 const double r = place(t, to);
-                if (size_t(to) == bin && r > b.radius[bin])
-                    b.radius[bin] = r, best[bin] = t;
+                if (size_t(to) == bin && r > b.radius[bin]) b.radius[bin] = r, best[bin] = t;
             }
     }
     // Bins no sample fell into take the mean of their filled neighbours.
@@ -251,8 +252,10 @@ DeviceModel::Boundary DeviceModel::sampleBoundary(double g, uint64_t seed) const
                     const double r = b.radius[size_t(q[0] * kElevationBins + q[1])];
                     if (r > 0) sum += r, ++count;
                 }
-                if (count) next[size_t(h * kElevationBins + e)] = sum / count;
-                else empty = true;
+                if (count)
+                    next[size_t(h * kElevationBins + e)] = sum / count;
+                else
+                    empty = true;
             }
         b.radius.swap(next);
         if (!empty) break;
@@ -272,9 +275,9 @@ double DeviceModel::relativeAlpha(double absoluteAlpha) const {
     if (!translucent() || std::abs(mAlpha0 - mAlpha1) <= 1e-9) return 0.0;
     const double a = std::clamp((absoluteAlpha - mAlpha1) / (mAlpha0 - mAlpha1), 0.0, 1.0);
     if (mPhiFrom.empty()) return a;
-    const size_t k = std::min(size_t(std::upper_bound(mPhiFrom.begin(), mPhiFrom.end(), a) -
-                                     mPhiFrom.begin()),
-                              mPhiFrom.size() - 1);
+    const size_t k =
+        std::min(size_t(std::upper_bound(mPhiFrom.begin(), mPhiFrom.end(), a) - mPhiFrom.begin()),
+                 mPhiFrom.size() - 1);
     const size_t k0 = k == 0 ? 0 : k - 1;
     if (k0 == k) return mPhiTo[k];
     const double u = (a - mPhiFrom[k0]) / (mPhiFrom[k] - mPhiFrom[k0]);

@@ -16,17 +16,19 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <fmt/format.h>
 #include <map>
 #include <numeric>
 #include <unordered_map>
-#include <fmt/format.h>
 
 namespace metamer {
 
 namespace {
 
 /// Tones are compared on a 1e-4 grid (CGATS files carry 0..100 with a few decimals).
-int64_t quantise(double t) { return int64_t(std::llround(t * 10000.0)); }
+int64_t quantise(double t) {
+    return int64_t(std::llround(t * 10000.0));
+}
 
 /// A quantised tone (1e-4 units) as a percentage for messages: "0.17", "100".
 std::string percent(int64_t q) {
@@ -38,14 +40,16 @@ using Key = std::array<int64_t, 5>;
 struct KeyHash {
     size_t operator()(const Key& k) const {
         size_t h = 1469598103934665603ull;
-        for (int64_t v : k) h = (h ^ size_t(v)) * 1099511628211ull;
+        for (int64_t v : k)
+            h = (h ^ size_t(v)) * 1099511628211ull;
         return h;
     }
 };
 
 Key keyOf(const Tone& t, int dims) {
     Key k{};
-    for (int d = 0; d < dims; ++d) k[size_t(d)] = quantise(t[size_t(d)]);
+    for (int d = 0; d < dims; ++d)
+        k[size_t(d)] = quantise(t[size_t(d)]);
     return k;
 }
 
@@ -74,7 +78,8 @@ template <typename F>
 void forEachNode(const std::array<std::vector<double>, 5>& levels, int dims, F&& f) {
     std::array<int, 5> k{};
     size_t total = 1;
-    for (int d = 0; d < dims; ++d) total *= levels[size_t(d)].size();
+    for (int d = 0; d < dims; ++d)
+        total *= levels[size_t(d)].size();
     for (size_t n = 0; n < total; ++n) {
         size_t r = n;
         for (int d = dims - 1; d >= 0; --d) {
@@ -99,7 +104,8 @@ std::array<std::vector<double>, 5> detectLevels(const PatchSet& set, int dims,
     std::array<std::vector<int64_t>, 5> values; // candidate values per dimension, sorted
     for (int d = 0; d < dims; ++d) {
         std::vector<int64_t>& q = values[size_t(d)];
-        for (const Patch& p : set.patches) q.push_back(quantise(p.tone[size_t(d)]));
+        for (const Patch& p : set.patches)
+            q.push_back(quantise(p.tone[size_t(d)]));
         std::sort(q.begin(), q.end());
         q.erase(std::unique(q.begin(), q.end()), q.end());
     }
@@ -110,8 +116,8 @@ std::array<std::vector<double>, 5> detectLevels(const PatchSet& set, int dims,
         std::array<uint32_t, 5> t{};
         for (int d = 0; d < dims; ++d) {
             const auto& q = values[size_t(d)];
-            t[size_t(d)] = uint32_t(std::lower_bound(q.begin(), q.end(), entry.first[size_t(d)]) -
-                                    q.begin());
+            t[size_t(d)] =
+                uint32_t(std::lower_bound(q.begin(), q.end(), entry.first[size_t(d)]) - q.begin());
         }
         tones.push_back(t);
     }
@@ -132,15 +138,19 @@ std::array<std::vector<double>, 5> detectLevels(const PatchSet& set, int dims,
     for (;;) {
         // Node counts in double: the product of candidate levels can pass 2⁶⁴.
         double total = 1.0;
-        for (int d = 0; d < dims; ++d) total *= double(keptCount[size_t(d)]);
-        for (int d = 0; d < dims; ++d) present[size_t(d)].assign(values[size_t(d)].size(), 0);
+        for (int d = 0; d < dims; ++d)
+            total *= double(keptCount[size_t(d)]);
+        for (int d = 0; d < dims; ++d)
+            present[size_t(d)].assign(values[size_t(d)].size(), 0);
         size_t totalPresent = 0;
         for (const auto& t : tones) {
             bool node = true;
-            for (int d = 0; d < dims && node; ++d) node = kept[size_t(d)][t[size_t(d)]] != 0;
+            for (int d = 0; d < dims && node; ++d)
+                node = kept[size_t(d)][t[size_t(d)]] != 0;
             if (!node) continue;
             ++totalPresent;
-            for (int d = 0; d < dims; ++d) ++present[size_t(d)][t[size_t(d)]];
+            for (int d = 0; d < dims; ++d)
+                ++present[size_t(d)][t[size_t(d)]];
         }
         if (double(totalPresent) == total) break;
         int bestD = -1;
@@ -166,7 +176,8 @@ std::array<std::vector<double>, 5> detectLevels(const PatchSet& set, int dims,
                 corners + ") are not all measured (" + std::to_string(totalPresent) + " of " +
                 std::to_string(size_t(total)) +
                 "). The printer model needs measurements on a grid: every combination of a "
-                "few levels per colorant" + std::string(dims == 5 ? " and GAMMA" : "") +
+                "few levels per colorant" +
+                std::string(dims == 5 ? " and GAMMA" : "") +
                 ", at least 0 and 100 each, as the grid chart has (scattered patches, such as a "
                 "random chart's, can check a profile but cannot build one)");
         }
@@ -181,8 +192,9 @@ std::array<std::vector<double>, 5> detectLevels(const PatchSet& set, int dims,
     return levels;
 }
 
-double clamp01(double v) { return std::min(1.0, std::max(0.0, v)); }
-
+double clamp01(double v) {
+    return std::min(1.0, std::max(0.0, v));
+}
 
 glm::dvec3 powN(const glm::dvec3& v, double inv) {
     return {std::pow(std::max(0.0, v.x), inv), std::pow(std::max(0.0, v.y), inv),
@@ -202,13 +214,14 @@ PatchSet patchesFromCgats(const CgatsTable& table) {
     static const char* cmyk[] = {"CMYK_C", "CMYK_M", "CMYK_Y", "CMYK_K"};
     for (const char* f : cmyk)
         if (!table.has(f))
-            throw InputError(table.source + ": no " + f + " column (a CMYK characterisation "
+            throw InputError(table.source + ": no " + f +
+                             " column (a CMYK characterisation "
                              "needs CMYK_C CMYK_M CMYK_Y CMYK_K)");
     const bool hasXyz = table.has("XYZ_X") && table.has("XYZ_Y") && table.has("XYZ_Z");
     const bool hasLab = table.has("LAB_L") && table.has("LAB_A") && table.has("LAB_B");
     if (!hasXyz && !hasLab)
         throw InputError(table.source + ": no measurements (needs XYZ_X XYZ_Y XYZ_Z or "
-                         "LAB_L LAB_A LAB_B columns)");
+                                        "LAB_L LAB_A LAB_B columns)");
     PatchSet set;
     set.source = table.source;
     set.hasGamma = table.has("GAMMA");
@@ -221,15 +234,14 @@ PatchSet patchesFromCgats(const CgatsTable& table) {
             const double v = table.number(r, field);
             if (v < -1e-6 || v > 100.0 + 1e-6)
                 throw InputError(table.source + ": sample " + p.id + ", field " + field + ": " +
-                                 table.rows[r][size_t(table.column(field))] +
-                                 " is outside 0..100");
+                                 table.rows[r][size_t(table.column(field))] + " is outside 0..100");
             return clamp01(v / 100.0);
         };
-        for (int h = 0; h < 4; ++h) p.tone[size_t(h)] = tone(cmyk[h]);
+        for (int h = 0; h < 4; ++h)
+            p.tone[size_t(h)] = tone(cmyk[h]);
         if (set.hasGamma) p.tone[4] = tone("GAMMA");
         if (hasXyz)
-            p.xyz = {table.number(r, "XYZ_X"), table.number(r, "XYZ_Y"),
-                     table.number(r, "XYZ_Z")};
+            p.xyz = {table.number(r, "XYZ_X"), table.number(r, "XYZ_Y"), table.number(r, "XYZ_Z")};
         else
             p.xyz = labToXyz(
                 {table.number(r, "LAB_L"), table.number(r, "LAB_A"), table.number(r, "LAB_B")});
@@ -249,7 +261,8 @@ PatchSet patchesFromCgats(const CgatsTable& table) {
 
 size_t PrinterModel::nodeIndex(const std::array<int, 5>& k) const {
     size_t i = 0;
-    for (int d = 0; d < mDims; ++d) i += size_t(k[size_t(d)]) * mStride[size_t(d)];
+    for (int d = 0; d < mDims; ++d)
+        i += size_t(k[size_t(d)]) * mStride[size_t(d)];
     return i;
 }
 
@@ -313,7 +326,8 @@ void PrinterModel::cacheLevelCoverage() {
         mLevelCoverage[h].clear();
         for (const LinearisationRow& row : mLinearisation[h]) {
             std::vector<double> c;
-            for (double level : mLevels[h]) c.push_back(rowCoverage(row, level));
+            for (double level : mLevels[h])
+                c.push_back(rowCoverage(row, level));
             mLevelCoverage[h].push_back(std::move(c));
         }
     }
@@ -322,11 +336,15 @@ void PrinterModel::cacheLevelCoverage() {
 PrinterModel::GammaRows PrinterModel::gammaRows(int h, double gamma) const {
     const auto& rows = mLinearisation[size_t(h)];
     GammaRows r;
-    if (rows.empty()) r.mode = 0;
-    else if (rows.size() == 1 || gamma <= rows.front().gamma) r.mode = 1;
-    else if (gamma >= rows.back().gamma) r.mode = 1, r.k = rows.size() - 1;
+    if (rows.empty())
+        r.mode = 0;
+    else if (rows.size() == 1 || gamma <= rows.front().gamma)
+        r.mode = 1;
+    else if (gamma >= rows.back().gamma)
+        r.mode = 1, r.k = rows.size() - 1;
     else {
-        while (r.k + 2 < rows.size() && rows[r.k + 1].gamma <= gamma) ++r.k;
+        while (r.k + 2 < rows.size() && rows[r.k + 1].gamma <= gamma)
+            ++r.k;
         r.u = (gamma - rows[r.k].gamma) / (rows[r.k + 1].gamma - rows[r.k].gamma);
     }
     return r;
@@ -347,8 +365,8 @@ double PrinterModel::effectiveCoverage(int h, double t, double gamma) const {
 }
 
 PrinterModel PrinterModel::fitWithLevels(const PatchSet& set,
-                                         const std::array<std::vector<double>, 5>& levels,
-                                         int dims, double n) {
+                                         const std::array<std::vector<double>, 5>& levels, int dims,
+                                         double n) {
     PrinterModel m;
     m.mDims = dims;
     m.mHasAlpha = set.hasAlpha;
@@ -376,7 +394,8 @@ PrinterModel PrinterModel::fitWithLevels(const PatchSet& set,
 
 void PrinterModel::predict(const Tone& toneIn, glm::dvec3& xyz, double& alpha) const {
     Tone tone;
-    for (size_t d = 0; d < 5; ++d) tone[d] = clamp01(toneIn[d]);
+    for (size_t d = 0; d < 5; ++d)
+        tone[d] = clamp01(toneIn[d]);
     const double gamma = mDims == 5 ? tone[4] : 0.0;
     std::array<int, 5> base{};
     std::array<double, 5> u{};
@@ -418,7 +437,8 @@ void PrinterModel::predict(const Tone& toneIn, glm::dvec3& xyz, double& alpha) c
         const double w = weight[v];
         if (w == 0.0) continue;
         const auto& node = mNodes[baseIndex + offset[v]];
-        for (size_t c = 0; c < 4; ++c) acc[c] += w * node[c];
+        for (size_t c = 0; c < 4; ++c)
+            acc[c] += w * node[c];
     }
     xyz = {std::pow(std::max(0.0, acc[0]), mN), std::pow(std::max(0.0, acc[1]), mN),
            std::pow(std::max(0.0, acc[2]), mN)};
@@ -443,7 +463,8 @@ PrinterModel PrinterModel::fit(const PatchSet& set, const Options& options) {
     bool reduced = false;
     for (int d = 0; d < dims; ++d) {
         const auto& L = levels[size_t(d)];
-        for (size_t k = 0; k < L.size(); k += 2) coarse[size_t(d)].push_back(L[k]);
+        for (size_t k = 0; k < L.size(); k += 2)
+            coarse[size_t(d)].push_back(L[k]);
         if (coarse[size_t(d)].back() != L.back()) coarse[size_t(d)].push_back(L.back());
         reduced = reduced || coarse[size_t(d)].size() < L.size();
     }
@@ -454,15 +475,16 @@ PrinterModel PrinterModel::fit(const PatchSet& set, const Options& options) {
         for (int d = 0; d < dims; ++d) {
             const auto& C = coarse[size_t(d)];
             const int64_t q = quantise(p.tone[size_t(d)]);
-            onCoarse = onCoarse && std::any_of(C.begin(), C.end(),
-                                               [&](double c) { return quantise(c) == q; });
+            onCoarse = onCoarse &&
+                       std::any_of(C.begin(), C.end(), [&](double c) { return quantise(c) == q; });
         }
         if (!onCoarse) held.push_back(&p);
     }
     auto error = [&](double n) {
         const PrinterModel m = fitWithLevels(set, coarse, dims, n);
         double sum = 0.0;
-        for (const Patch* p : held) sum += deltaE2000(xyzToLab(m.xyz(p->tone)), xyzToLab(p->xyz));
+        for (const Patch* p : held)
+            sum += deltaE2000(xyzToLab(m.xyz(p->tone)), xyzToLab(p->xyz));
         return sum / double(held.size());
     };
     // Coarse scan, then golden-section refinement around the best (the error is smooth in n).
@@ -494,10 +516,12 @@ nlohmann::json PrinterModel::toJson() const {
     j["has_alpha"] = mHasAlpha;
     j["yule_nielsen"] = mN;
     j["levels"] = nlohmann::json::array();
-    for (int d = 0; d < mDims; ++d) j["levels"].push_back(mLevels[size_t(d)]);
+    for (int d = 0; d < mDims; ++d)
+        j["levels"].push_back(mLevels[size_t(d)]);
     std::vector<double> nodes;
     nodes.reserve(mNodes.size() * 4);
-    for (const auto& n : mNodes) nodes.insert(nodes.end(), n.begin(), n.end());
+    for (const auto& n : mNodes)
+        nodes.insert(nodes.end(), n.begin(), n.end());
     j["nodes"] = nodes;
     j["linearisation"] = nlohmann::json::array();
     for (const auto& rows : mLinearisation) {
@@ -528,7 +552,8 @@ PrinterModel PrinterModel::fromJson(const nlohmann::json& j) {
         if (nodes.size() != stride * 4) throw Error("node count does not match the levels");
         m.mNodes.resize(stride);
         for (size_t i = 0; i < stride; ++i)
-            for (size_t c = 0; c < 4; ++c) m.mNodes[i][c] = nodes[i * 4 + c];
+            for (size_t c = 0; c < 4; ++c)
+                m.mNodes[i][c] = nodes[i * 4 + c];
         for (size_t h = 0; h < 4; ++h)
             for (const auto& r : j.at("linearisation").at(h)) {
                 LinearisationRow row;

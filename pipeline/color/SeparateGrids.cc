@@ -48,7 +48,8 @@ size_t fillTones(const openvdb::Vec3SGrid& color, const openvdb::FloatGrid* alph
         if (!it.isVoxelValue())
             throw InputError("separate: the color grid has active tiles; expected voxels only");
         float t = 0.0f;
-        if (existing && toneAcc.probeValue(it.getCoord(), t) && !(t < 0.0f)) continue; // raw tones stay
+        if (existing && toneAcc.probeValue(it.getCoord(), t) && !(t < 0.0f))
+            continue; // raw tones stay
         const openvdb::Vec3s c = *it;
         coords.push_back(it.getCoord());
         rgba.emplace_back(c.x(), c.y(), c.z(), alphaAcc.getValue(it.getCoord()));
@@ -57,7 +58,8 @@ size_t fillTones(const openvdb::Vec3SGrid& color, const openvdb::FloatGrid* alph
     separator.rgbaToTone(rgba.data(), rgba.size(), values.data());
     for (size_t c = 0; c < 5; ++c) {
         auto acc = tone[c]->getAccessor();
-        for (size_t i = 0; i < coords.size(); ++i) acc.setValueOn(coords[i], values[i][c]);
+        for (size_t i = 0; i < coords.size(); ++i)
+            acc.setValueOn(coords[i], values[i][c]);
     }
     return coords.size();
 }
@@ -69,7 +71,8 @@ size_t separateSurface(SurfaceVolume& volume, const Separator& separator) {
     const bool fresh = !volume.hasTone();
     const size_t mapped = fillTones(*volume.color, volume.alpha.get(), volume.tone, separator);
     if (fresh)
-        for (auto& g : volume.tone) g->setTransform(volume.transform);
+        for (auto& g : volume.tone)
+            g->setTransform(volume.transform);
     return mapped;
 }
 
@@ -110,7 +113,8 @@ size_t separateVolumeFile(const std::string& input, const std::string& output,
         out.push_back(g);
     }
     if (!color) throw InputError("separate: " + input + ": no Vec3s grid named 'color'");
-    const int present = int(std::count_if(tone.begin(), tone.end(), [](auto& g) { return bool(g); }));
+    const int present =
+        int(std::count_if(tone.begin(), tone.end(), [](auto& g) { return bool(g); }));
     if (present != 0 && present != 5)
         throw InputError("separate: " + input + ": has " + std::to_string(present) +
                          " of the five tone grids (tone_c … tone_gamma); expected all or none");
@@ -236,7 +240,8 @@ size_t separateSliceStack(const std::string& input, const std::string& output,
                 std::memcpy(&data[size_t(toneIndex[c])][todo[j]], &tone[j][c], sizeof(float));
         mapped += todo.size();
         std::vector<const void*> ptrs;
-        for (const auto& d : data) ptrs.push_back(d.data());
+        for (const auto& d : data)
+            ptrs.push_back(d.data());
         writer.writeSlice(z, ptrs);
     }
     writer.finish();

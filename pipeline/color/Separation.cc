@@ -113,8 +113,7 @@ private:
                 if (!solveNormal(J, g, active, n, lambda, step)) break;
                 Tone s = t;
                 for (size_t i = 0; i < n; ++i)
-                    s[size_t(freeDims[i])] =
-                        std::clamp(s[size_t(freeDims[i])] + step[i], 0.0, 1.0);
+                    s[size_t(freeDims[i])] = std::clamp(s[size_t(freeDims[i])] + step[i], 0.0, 1.0);
                 const glm::dvec4 rs = residual(s, target, withAlpha);
                 const double es = glm::length(rs);
                 if (es < err) {
@@ -144,7 +143,8 @@ private:
         if (m == 0) return false;
         double A[5][6] = {};
         for (size_t i = 0; i < m; ++i) {
-            for (size_t j = 0; j < m; ++j) A[i][j] = glm::dot(J[idx[i]], J[idx[j]]);
+            for (size_t j = 0; j < m; ++j)
+                A[i][j] = glm::dot(J[idx[i]], J[idx[j]]);
             A[i][i] += lambda * (A[i][i] + 1e-3);
             A[i][m] = -g[idx[i]];
         }
@@ -153,15 +153,18 @@ private:
             for (size_t r = c + 1; r < m; ++r)
                 if (std::abs(A[r][c]) > std::abs(A[p][c])) p = r;
             if (std::abs(A[p][c]) < 1e-15) return false;
-            for (size_t k = 0; k <= m; ++k) std::swap(A[c][k], A[p][k]);
+            for (size_t k = 0; k <= m; ++k)
+                std::swap(A[c][k], A[p][k]);
             for (size_t r = 0; r < m; ++r) {
                 if (r == c) continue;
                 const double f = A[r][c] / A[c][c];
-                for (size_t k = c; k <= m; ++k) A[r][k] -= f * A[c][k];
+                for (size_t k = c; k <= m; ++k)
+                    A[r][k] -= f * A[c][k];
             }
         }
         step.fill(0.0);
-        for (size_t i = 0; i < m; ++i) step[idx[i]] = A[i][m] / A[i][i];
+        for (size_t i = 0; i < m; ++i)
+            step[idx[i]] = A[i][m] / A[i][i];
         return true;
     }
 
@@ -241,11 +244,14 @@ public:
                         }
         // Counting sort by cell (CSR), so a cell's samples are contiguous.
         mStart.assign(kCells + 1, 0);
-        for (const Sample& s : all) ++mStart[cellOf(s.lab) + 1];
-        for (size_t i = 0; i < kCells; ++i) mStart[i + 1] += mStart[i];
+        for (const Sample& s : all)
+            ++mStart[cellOf(s.lab) + 1];
+        for (size_t i = 0; i < kCells; ++i)
+            mStart[i + 1] += mStart[i];
         std::vector<uint32_t> fill(mStart.begin(), mStart.end() - 1);
         mSamples.resize(all.size());
-        for (const Sample& s : all) mSamples[fill[cellOf(s.lab)]++] = s;
+        for (const Sample& s : all)
+            mSamples[fill[cellOf(s.lab)]++] = s;
     }
 
     /// Up to k tones whose colour lies within `radius` of the target, nearest first by the
@@ -270,7 +276,8 @@ public:
         const size_t n = std::min(k, found.size());
         std::partial_sort(found.begin(), found.begin() + ptrdiff_t(n), found.end());
         std::vector<Tone> out;
-        for (size_t i = 0; i < n; ++i) out.push_back(mSamples[found[i].second].tone);
+        for (size_t i = 0; i < n; ++i)
+            out.push_back(mSamples[found[i].second].tone);
         return out;
     }
 
@@ -343,8 +350,10 @@ bool extremeBlack(const LabSolver& solver, const SeedLattice& seeds, const Tone&
         for (int i = 0; i < 7; ++i) {
             const double mid = 0.5 * (in + out_);
             Tone t = reached;
-            if (solveCmy(solver, seeds, t, target, mid) <= kReachable) in = mid, reached = t;
-            else out_ = mid;
+            if (solveCmy(solver, seeds, t, target, mid) <= kReachable)
+                in = mid, reached = t;
+            else
+                out_ = mid;
         }
     }
     out = reached;
@@ -368,8 +377,8 @@ Tone separate(const LabSolver& solver, const SeedLattice& seeds, const Tone& war
     // The rule's K, from the nearer end and then the other; the K that reach a colour need
     // not form one interval, so if neither solve reaches it, the least K (which does).
     const double k = low[3] + blackGeneration * (high[3] - low[3]);
-    for (const Tone& from : blackGeneration < 0.5 ? std::array<Tone, 2>{low, high}
-                                                   : std::array<Tone, 2>{high, low}) {
+    for (const Tone& from :
+         blackGeneration < 0.5 ? std::array<Tone, 2>{low, high} : std::array<Tone, 2>{high, low}) {
         Tone t = from;
         if (solveCmy(solver, seeds, t, target, k) <= kReachable) {
             err = glm::length(solver.lab(t) - target);
@@ -469,10 +478,12 @@ AlphaRange alphaRange(const LabSolver& solver, const std::vector<SeedLattice>& s
     // The colour's fibre can fall apart into pieces (e.g. CMY at low γ, K and little CMY at
     // high γ), so the slides start from the nearest lattice tone of every γ level too.
     std::vector<Tone> starts{opaque};
-    for (const SeedLattice& level : seeds) starts.push_back(level.nearest(target));
+    for (const SeedLattice& level : seeds)
+        starts.push_back(level.nearest(target));
     // Black with little CMY at the clearest γ levels: the least opaque piece of many fibres.
     for (size_t g = seeds.size() > 3 ? seeds.size() - 3 : 0; g < seeds.size(); ++g)
-        for (int k : {1, 2, 4}) starts.push_back(seeds[g].nearest(target, k));
+        for (int k : {1, 2, 4})
+            starts.push_back(seeds[g].nearest(target, k));
     // The forward samples nearest the colour at α = 0, 0.1, …, 1: every piece of the family
     // that the lattice comes near.
     std::vector<std::pair<double, Tone>> alphaSeeds;
@@ -571,8 +582,8 @@ bool solveOnFibre(const LabSolver& solver, Tone& t, const glm::dvec3& target, do
 
 /// From a tone that gives colour and α, the least (fromAbove: greatest) K on that curve of
 /// tones: K = 0 (1) if it reaches both, else bisection between it and the tone's K.
-Tone fibreBlack(const LabSolver& solver, const Tone& found, const glm::dvec3& target,
-                double alpha, bool fromAbove) {
+Tone fibreBlack(const LabSolver& solver, const Tone& found, const glm::dvec3& target, double alpha,
+                bool fromAbove) {
     Tone t = found;
     if (solveOnFibre(solver, t, target, alpha, fromAbove ? 1.0 : 0.0)) return t;
     Tone reached = found;
@@ -580,8 +591,10 @@ Tone fibreBlack(const LabSolver& solver, const Tone& found, const glm::dvec3& ta
     for (int i = 0; i < 7; ++i) {
         const double mid = 0.5 * (in + out);
         Tone s = reached;
-        if (solveOnFibre(solver, s, target, alpha, mid)) in = mid, reached = s;
-        else out = mid;
+        if (solveOnFibre(solver, s, target, alpha, mid))
+            in = mid, reached = s;
+        else
+            out = mid;
     }
     return reached;
 }
@@ -614,10 +627,12 @@ Tone separateColourAlpha(const LabSolver& solver, const ForwardIndex& index,
     // Starts: the tones found for the colour, nearest α first (the colour's fibre can fall
     // apart, and a start on the wrong piece does not reach the α).
     std::vector<std::pair<double, Tone>> starts;
-    for (const auto& p : range.points) starts.push_back({std::abs(p.first - alpha), p.second});
+    for (const auto& p : range.points)
+        starts.push_back({std::abs(p.first - alpha), p.second});
     std::stable_sort(starts.begin(), starts.end(),
                      [](const auto& x, const auto& y) { return x.first < y.first; });
-    for (size_t i = 0; i < std::min<size_t>(starts.size(), 5) && !ok; ++i) from(starts[i].second);
+    for (size_t i = 0; i < std::min<size_t>(starts.size(), 5) && !ok; ++i)
+        from(starts[i].second);
     // Then the forward samples nearest the colour and the α.
     if (!ok)
         for (const Tone& t : index.nearest(target, alpha, 4, kSeedRadius))
@@ -628,7 +643,8 @@ Tone separateColourAlpha(const LabSolver& solver, const ForwardIndex& index,
         Tone t = starts.front().second;
         double at = alphaOf(solver, t), step = 0.05;
         while (step >= 0.005 && !ok) {
-            const double to = std::abs(alpha - at) <= step ? alpha : at + std::copysign(step, alpha - at);
+            const double to =
+                std::abs(alpha - at) <= step ? alpha : at + std::copysign(step, alpha - at);
             Tone s = t;
             if (reaches(solver.solve(s, target, to, kAllTones))) {
                 t = s, at = to;
@@ -679,9 +695,12 @@ bool meetsRole(const LabSolver& solver, const Tone& t, const glm::dvec3& target,
     solver.labAlpha(t, lab, alpha);
     if (glm::length(lab - target) > kReachable) return false;
     switch (role.goal) {
-    case NodeRole::Colour: return true;
-    case NodeRole::Opaque: return t[4] == 0.0 && alpha >= 1.0 - kAlphaReached;
-    case NodeRole::ColourAlpha: return std::abs(alpha - role.alpha) <= kAlphaReached;
+    case NodeRole::Colour:
+        return true;
+    case NodeRole::Opaque:
+        return t[4] == 0.0 && alpha >= 1.0 - kAlphaReached;
+    case NodeRole::ColourAlpha:
+        return std::abs(alpha - role.alpha) <= kAlphaReached;
     }
     return false;
 }
@@ -726,14 +745,18 @@ void smoothAcrossNodes(const LabSolver& solver, int n, bool translucent,
                                 if (q[axis] < 0 || q[axis] >= n) continue;
                                 const size_t j = at(q[0], q[1], q[2], q[3]);
                                 if (roles[j].kind == NodeRole::Kept) continue;
-                                for (size_t k = 0; k < 5; ++k) mean[k] += tones[j][k];
+                                for (size_t k = 0; k < 5; ++k)
+                                    mean[k] += tones[j][k];
                                 count += 1.0;
                             }
-                        for (double& v : mean) v /= count;
+                        for (double& v : mean)
+                            v /= count;
                         Tone t = mean;
                         const glm::dvec3& target = targets[i / size_t(n)];
-                        if (opaque) t[4] = 0.0, solver.solve(t, target, kCmyk);
-                        else solver.solve(t, target, role.alpha, kAllTones);
+                        if (opaque)
+                            t[4] = 0.0, solver.solve(t, target, kCmyk);
+                        else
+                            solver.solve(t, target, role.alpha, kAllTones);
                         if (!meetsRole(solver, t, target, role)) continue;
                         double dNew = 0, dOld = 0;
                         for (size_t k = 0; k < 5; ++k) {
@@ -754,8 +777,7 @@ void smoothAcrossNodes(const LabSolver& solver, int n, bool translucent,
 
 DeviceLink buildDeviceLink(const PrinterModel& printer, const ProfileOptions& options) {
     if (options.gridSize < 2 || options.gridSize > 33)
-        throw InputError("grid size " + std::to_string(options.gridSize) +
-                         " is outside 2..33");
+        throw InputError("grid size " + std::to_string(options.gridSize) + " is outside 2..33");
     const DeviceModel model(printer);
     const LabSolver solver(model);
     const int n = options.gridSize;
@@ -775,7 +797,8 @@ DeviceLink buildDeviceLink(const PrinterModel& printer, const ProfileOptions& op
     // The α of each α node: the top cell one 8-bit step wide (topStepAlphaNodes), placed by
     // the lut16's α input curve. A model without α has no use for α nodes: uniform, no curve.
     std::vector<double> alphaAt(static_cast<size_t>(n));
-    for (int i = 0; i < n; ++i) alphaAt[size_t(i)] = double(i) / (n - 1);
+    for (int i = 0; i < n; ++i)
+        alphaAt[size_t(i)] = double(i) / (n - 1);
     if (model.translucent() && n > 2) {
         alphaAt = topStepAlphaNodes(n);
         link.alphaCurve = alphaCurveFor(alphaAt);
@@ -811,8 +834,8 @@ DeviceLink buildDeviceLink(const PrinterModel& printer, const ProfileOptions& op
                     std::vector<std::pair<double, Tone>> previous;
                     for (int alphaIndex = 0; alphaIndex < n; ++alphaIndex)
                         if (solved[size_t(alphaIndex)])
-                            previous.push_back({alphaAt[size_t(alphaIndex)],
-                                                column[size_t(alphaIndex)]});
+                            previous.push_back(
+                                {alphaAt[size_t(alphaIndex)], column[size_t(alphaIndex)]});
                     const AlphaRange range =
                         alphaRange(solver, seeds, index, target, opaque, previous);
                     const double opaqueAlpha = err <= kReachable ? alphaOf(solver, opaque) : -1.0;
@@ -884,7 +907,8 @@ ModelCheck checkPrinterModel(const PrinterModel& model, const PatchSet& measured
     }
     if (dE.empty()) return check;
     std::sort(dE.begin(), dE.end());
-    for (double d : dE) check.dE00Mean += d / double(dE.size());
+    for (double d : dE)
+        check.dE00Mean += d / double(dE.size());
     auto quantile = [&](double q) {
         const double pos = q * double(dE.size() - 1);
         const size_t k = size_t(pos);

@@ -1,9 +1,9 @@
 // The LUT applier. The DeviceLink's 16-bit nodes are kept as floats; each input is quantised
 // to 16 bits as lcms2 does (round half up, clamp), α put through the link's α input curve as
 // lcms2 evaluates it (a table made by lcms2), the cell and fraction found in lcms2's 16.16
-// fixed point, and the 4-D table interpolated like lcms2's Eval4Inputs: tetrahedral in the last three inputs
-// (a, b, α) on the two L slices, then linear in L. lcms2 rounds its intermediate results to
-// 16 bits; we do not, so the two differ by at most about one 16-bit step.
+// fixed point, and the 4-D table interpolated like lcms2's Eval4Inputs: tetrahedral in the last
+// three inputs (a, b, α) on the two L slices, then linear in L. lcms2 rounds its intermediate
+// results to 16 bits; we do not, so the two differ by at most about one 16-bit step.
 #include <metamer/color/Separator.h>
 
 #include <metamer/color/Profile.h>
@@ -13,8 +13,8 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
-#include <cstring>
 #include <cmath>
+#include <cstring>
 
 #if defined(__SSE2__)
 #include <immintrin.h>
@@ -50,15 +50,15 @@ struct Separator::Impl {
                         nodes[l * plane + r].v[s * 8 + o] =
                             float(link.table[((l + s) * plane + r) * 5 + o]) / 65535.0f;
         stride[3] = 1;
-        for (int d = 2; d >= 0; --d) stride[d] = stride[d + 1] * size_t(n);
+        for (int d = 2; d >= 0; --d)
+            stride[d] = stride[d + 1] * size_t(n);
         description = link.description;
         context = cmsCreateContext(nullptr, nullptr);
         cmsHPROFILE srgb = cmsCreate_sRGBProfileTHR(context);
         cmsHPROFILE lab = cmsCreateLab4ProfileTHR(context, nullptr);
         // NOCACHE: the transform is shared by threads.
         srgbToLab = cmsCreateTransformTHR(context, srgb, TYPE_RGBA_FLT, lab, TYPE_Lab_FLT,
-                                          INTENT_RELATIVE_COLORIMETRIC,
-                                          cmsFLAGS_NOCACHE);
+                                          INTENT_RELATIVE_COLORIMETRIC, cmsFLAGS_NOCACHE);
         cmsCloseProfile(srgb);
         cmsCloseProfile(lab);
         if (!srgbToLab) throw Error("lcms2 cannot build the sRGB → Lab transform");
@@ -97,7 +97,8 @@ struct Separator::Impl {
         int c[4];
         float f[4];
         bool top[4];
-        for (int d = 0; d < 4; ++d) locate(enc[d], c[d], f[d], top[d], d == 3);
+        for (int d = 0; d < 4; ++d)
+            locate(enc[d], c[d], f[d], top[d], d == 3);
         const size_t X0 = size_t(c[1]) * stride[1], X1 = X0 + (top[1] ? 0 : stride[1]);
         const size_t Y0 = size_t(c[2]) * stride[2], Y1 = Y0 + (top[2] ? 0 : stride[2]);
         const size_t Z0 = size_t(c[3]) * stride[3], Z1 = Z0 + (top[3] ? 0 : stride[3]);
@@ -161,15 +162,13 @@ namespace {
 
 constexpr size_t kChunk = 4096;
 
-template <typename F>
-void forChunks(size_t n, F&& f) {
+template <typename F> void forChunks(size_t n, F&& f) {
     if (n <= kChunk) {
         f(size_t(0), n);
         return;
     }
-    tbb::parallel_for(size_t(0), (n + kChunk - 1) / kChunk, [&](size_t c) {
-        f(c * kChunk, std::min(n, (c + 1) * kChunk));
-    });
+    tbb::parallel_for(size_t(0), (n + kChunk - 1) / kChunk,
+                      [&](size_t c) { f(c * kChunk, std::min(n, (c + 1) * kChunk)); });
 }
 
 } // namespace
@@ -196,7 +195,8 @@ Separator& Separator::operator=(Separator&&) noexcept = default;
 
 void Separator::labAlphaToTone(const glm::vec4* labAlpha, size_t n, ToneValues* tone) const {
     forChunks(n, [&](size_t b, size_t e) {
-        for (size_t i = b; i < e; ++i) mImpl->apply(labAlpha[i], tone[i]);
+        for (size_t i = b; i < e; ++i)
+            mImpl->apply(labAlpha[i], tone[i]);
     });
 }
 
@@ -230,7 +230,8 @@ void Separator::rgbaToTone(const glm::vec4* rgba, size_t n, ToneValues* tone) co
                               std::clamp(distinct[k].w, 0.0f, 1.0f)};
             mImpl->apply(l, tones[k]);
         }
-        for (size_t i = b; i < e; ++i) tone[i] = tones[of[i - b]];
+        for (size_t i = b; i < e; ++i)
+            tone[i] = tones[of[i - b]];
     });
 }
 
@@ -267,8 +268,14 @@ GreyRampNeutrality greyRampNeutrality(
     return g;
 }
 
-const std::string& Separator::source() const { return mImpl->source; }
-const std::string& Separator::description() const { return mImpl->description; }
-int Separator::gridSize() const { return mImpl->n; }
+const std::string& Separator::source() const {
+    return mImpl->source;
+}
+const std::string& Separator::description() const {
+    return mImpl->description;
+}
+int Separator::gridSize() const {
+    return mImpl->n;
+}
 
 } // namespace metamer

@@ -17,12 +17,15 @@ double gauss(double x, double mu, double sigma) {
     const double u = (x - mu) / sigma;
     return std::exp(-0.5 * u * u);
 }
-double logistic(double x) { return 1.0 / (1.0 + std::exp(-x)); }
+double logistic(double x) {
+    return 1.0 / (1.0 + std::exp(-x));
+}
 
 /// Spectrum from a function of wavelength (nm).
 template <class F> Spectrum spectrum(F f) {
     Spectrum s{};
-    for (int i = 0; i < kSpectralBands; ++i) s[size_t(i)] = f(bandWavelength(i));
+    for (int i = 0; i < kSpectralBands; ++i)
+        s[size_t(i)] = f(bandWavelength(i));
     return s;
 }
 
@@ -48,37 +51,34 @@ VirtualPrinterParams makePreset(const std::string& name, const PresetVariation& 
     };
     const double g = v.inkStrength;
     p.materials[kOpticalCyan] = {"cyan", spectrum([&](double l) {
-                              return 0.12 + g * (10.0 * gauss(l, v.cyanPeakNm, 40.0) +
-                                                 0.4 * gauss(l, 400.0, 20.0));
-                          }),
-                          inkScatter(4.0)};
+                                     return 0.12 + g * (10.0 * gauss(l, v.cyanPeakNm, 40.0) +
+                                                        0.4 * gauss(l, 400.0, 20.0));
+                                 }),
+                                 inkScatter(4.0)};
     p.materials[kOpticalMagenta] = {"magenta", spectrum([&](double l) {
-                                 return 0.12 + g * (10.0 * gauss(l, v.magentaPeakNm, 35.0) +
-                                                    0.5 * gauss(l, 420.0, 30.0));
-                             }),
-                             inkScatter(4.0)};
-    p.materials[kOpticalYellow] = {"yellow", spectrum([&](double l) {
-                                return 0.12 + g * 10.0 * logistic((v.yellowEdgeNm - l) / 10.0);
-                            }),
-                            inkScatter(4.0)};
-    p.materials[kOpticalBlack] = {"black", spectrum([&](double l) {
-                               return g * (5.0 + 0.5 * (700.0 - l) / 300.0);
-                           }),
-                           inkScatter(1.0)};
-    p.materials[kOpticalWhite] = {"white", spectrum([](double l) {
-                               return 0.012 + 0.05 * std::exp(-(l - 400.0) / 25.0);
-                           }),
-                           spectrum([&](double l) {
-                               return v.whiteScatter * std::sqrt(550.0 / l);
-                           })};
-    p.materials[kOpticalClear] = {"clear", spectrum([](double l) {
-                               return 0.008 + 0.03 * std::exp(-(l - 400.0) / 30.0);
-                           }),
-                           spectrum([&](double l) { return v.clearScatter * 550.0 / l; })};
+                                        return 0.12 + g * (10.0 * gauss(l, v.magentaPeakNm, 35.0) +
+                                                           0.5 * gauss(l, 420.0, 30.0));
+                                    }),
+                                    inkScatter(4.0)};
+    p.materials[kOpticalYellow] = {
+        "yellow",
+        spectrum([&](double l) { return 0.12 + g * 10.0 * logistic((v.yellowEdgeNm - l) / 10.0); }),
+        inkScatter(4.0)};
+    p.materials[kOpticalBlack] = {
+        "black", spectrum([&](double l) { return g * (5.0 + 0.5 * (700.0 - l) / 300.0); }),
+        inkScatter(1.0)};
+    p.materials[kOpticalWhite] = {
+        "white", spectrum([](double l) { return 0.012 + 0.05 * std::exp(-(l - 400.0) / 25.0); }),
+        spectrum([&](double l) { return v.whiteScatter * std::sqrt(550.0 / l); })};
+    p.materials[kOpticalClear] = {
+        "clear", spectrum([](double l) { return 0.008 + 0.03 * std::exp(-(l - 400.0) / 30.0); }),
+        spectrum([&](double l) { return v.clearScatter * 550.0 / l; })};
     return p;
 }
 
-double clamp01(double x) { return std::min(1.0, std::max(0.0, x)); }
+double clamp01(double x) {
+    return std::min(1.0, std::max(0.0, x));
+}
 
 /// τ(γ, d) of the paper's eq. 3. The colour stage may not depend on the halftone stage
 /// (docs/design.md §"Layout and dependencies"), so this restates the halftoner's rule; a test
@@ -181,7 +181,9 @@ std::pair<double, double> apertureReflectances(const Dipole& dipole) {
 
 } // namespace
 
-std::vector<std::string> virtualPrinterNames() { return {"j750-synthetic", "j750-synthetic-b"}; }
+std::vector<std::string> virtualPrinterNames() {
+    return {"j750-synthetic", "j750-synthetic-b"};
+}
 
 VirtualPrinterParams virtualPrinterPreset(const std::string& name) {
     if (name == "j750-synthetic") return makePreset(name, PresetVariation{});
@@ -198,19 +200,22 @@ VirtualPrinterParams virtualPrinterPreset(const std::string& name) {
         return makePreset(name, v);
     }
     std::string known;
-    for (const auto& n : virtualPrinterNames()) known += (known.empty() ? "" : ", ") + n;
+    for (const auto& n : virtualPrinterNames())
+        known += (known.empty() ? "" : ", ") + n;
     throw UsageError("virtual printer '" + name + "' is not known; known printers: " + known);
 }
 
 MaterialFractions patchMaterialFractions(const std::array<double, 5>& cmykg, bool nearSurface,
-                                    double threshold) {
+                                         double threshold) {
     MaterialFractions f{};
     double white = 1.0;
     if (nearSurface) {
         double s = 0;
-        for (int i = 0; i < 4; ++i) s += clamp01(cmykg[size_t(i)]);
+        for (int i = 0; i < 4; ++i)
+            s += clamp01(cmykg[size_t(i)]);
         const double scale = s > 1.0 ? 1.0 / s : 1.0;
-        for (int i = 0; i < 4; ++i) f[size_t(i)] = clamp01(cmykg[size_t(i)]) * scale;
+        for (int i = 0; i < 4; ++i)
+            f[size_t(i)] = clamp01(cmykg[size_t(i)]) * scale;
         white = s > 1.0 ? 0.0 : 1.0 - s;
     }
     const double tau = clearProbability(cmykg[4], nearSurface, threshold);
@@ -282,8 +287,8 @@ PatchOptics VirtualPrinter::optics(const std::array<double, 5>& cmykg) const {
 double VirtualPrinter::alphaFromOpacity(double opacityScore) const {
     // α = 1 − (1 − α1)·exp(−κ(s − s1)): monotone, α1 at the clear white, α0 at the opaque
     // white, approaching 1 (fully opaque) for strongly absorbing patches.
-    const double a = 1.0 - (1.0 - mParams.alphaWhiteClear) * std::exp(-mRate * (opacityScore -
-                                                                                 mScoreClear));
+    const double a =
+        1.0 - (1.0 - mParams.alphaWhiteClear) * std::exp(-mRate * (opacityScore - mScoreClear));
     return clamp01(a);
 }
 
@@ -312,7 +317,8 @@ PatchMeasurement addMeasurementNoise(const PatchMeasurement& m, double sigmaXyzR
                                      double sigmaAlpha, uint64_t sample, uint64_t seed) {
     PatchMeasurement n = m;
     for (size_t c = 0; c < 3; ++c)
-        n.xyz[c] = std::max(0.0, m.xyz[c] * (1.0 + sigmaXyzRelative * hashedNormal(sample, c, seed)));
+        n.xyz[c] =
+            std::max(0.0, m.xyz[c] * (1.0 + sigmaXyzRelative * hashedNormal(sample, c, seed)));
     n.lab = xyzToLabD50(n.xyz);
     n.alpha = clamp01(m.alpha + sigmaAlpha * hashedNormal(sample, 3, seed));
     return n;

@@ -64,9 +64,12 @@ CgatsTable simulateMeasurements(const CgatsTable& target, const VirtualPrinter& 
     out.rows.reserve(tones.size());
     for (size_t i = 0; i < tones.size(); ++i) {
         std::vector<std::string> row;
-        for (size_t f = 0; f < 6; ++f) row.push_back(cell(target, i, out.fields[f]));
-        for (double v : measured[i].xyz) row.push_back(fixed(v, 4));
-        for (double v : measured[i].lab) row.push_back(fixed(v, 4));
+        for (size_t f = 0; f < 6; ++f)
+            row.push_back(cell(target, i, out.fields[f]));
+        for (double v : measured[i].xyz)
+            row.push_back(fixed(v, 4));
+        for (double v : measured[i].lab)
+            row.push_back(fixed(v, 4));
         row.push_back(fixed(measured[i].alpha, 5));
         out.rows.push_back(std::move(row));
     }

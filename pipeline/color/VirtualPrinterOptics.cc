@@ -36,8 +36,8 @@ Slab stack(const Slab& top, const Slab& bottom) {
     // Light bouncing between the two: a geometric series 1/(1 − R_up(top)·R_down(bottom)).
     const double interreflection = 1.0 / (1.0 - top.reflectUp * bottom.reflectDown);
     Slab s;
-    s.reflectDown = top.reflectDown +
-                    top.transmitDown * top.transmitUp * bottom.reflectDown * interreflection;
+    s.reflectDown =
+        top.reflectDown + top.transmitDown * top.transmitUp * bottom.reflectDown * interreflection;
     s.transmitDown = top.transmitDown * bottom.transmitDown * interreflection;
     s.reflectUp = bottom.reflectUp +
                   bottom.transmitUp * bottom.transmitDown * top.reflectUp * interreflection;
@@ -75,7 +75,9 @@ double diffuseReflectance(double n1, double n2) {
     return sum / steps;
 }
 
-double internalDiffuseReflectance(double n) { return diffuseReflectance(n, 1.0); }
+double internalDiffuseReflectance(double n) {
+    return diffuseReflectance(n, 1.0);
+}
 
 Slab interfaceAirToMedium(double n) {
     Slab s;
@@ -111,39 +113,35 @@ namespace colorimetry {
 
 // CIE 1931 2° standard observer, 400–700 nm in 10 nm steps (CIE 15:2004, table T.4).
 const Spectrum& cmfX() {
-    static const Spectrum v = {0.014310, 0.043510, 0.134380, 0.283900, 0.348280, 0.336200,
-                               0.290800, 0.195360, 0.095640, 0.032010, 0.004900, 0.009300,
-                               0.063270, 0.165500, 0.290400, 0.433450, 0.594500, 0.762100,
-                               0.916300, 1.026300, 1.062200, 1.002600, 0.854450, 0.642400,
-                               0.447900, 0.283500, 0.164900, 0.087400, 0.046770, 0.022700,
-                               0.011359};
+    static const Spectrum v = {0.014310, 0.043510, 0.134380, 0.283900, 0.348280, 0.336200, 0.290800,
+                               0.195360, 0.095640, 0.032010, 0.004900, 0.009300, 0.063270, 0.165500,
+                               0.290400, 0.433450, 0.594500, 0.762100, 0.916300, 1.026300, 1.062200,
+                               1.002600, 0.854450, 0.642400, 0.447900, 0.283500, 0.164900, 0.087400,
+                               0.046770, 0.022700, 0.011359};
     return v;
 }
 const Spectrum& cmfY() {
-    static const Spectrum v = {0.000396, 0.001210, 0.004000, 0.011600, 0.023000, 0.038000,
-                               0.060000, 0.090980, 0.139020, 0.208020, 0.323000, 0.503000,
-                               0.710000, 0.862000, 0.954000, 0.994950, 0.995000, 0.952000,
-                               0.870000, 0.757000, 0.631000, 0.503000, 0.381000, 0.265000,
-                               0.175000, 0.107000, 0.061000, 0.032000, 0.017000, 0.008210,
-                               0.004102};
+    static const Spectrum v = {0.000396, 0.001210, 0.004000, 0.011600, 0.023000, 0.038000, 0.060000,
+                               0.090980, 0.139020, 0.208020, 0.323000, 0.503000, 0.710000, 0.862000,
+                               0.954000, 0.994950, 0.995000, 0.952000, 0.870000, 0.757000, 0.631000,
+                               0.503000, 0.381000, 0.265000, 0.175000, 0.107000, 0.061000, 0.032000,
+                               0.017000, 0.008210, 0.004102};
     return v;
 }
 const Spectrum& cmfZ() {
-    static const Spectrum v = {0.067850, 0.207400, 0.645600, 1.385600, 1.747060, 1.772110,
-                               1.669200, 1.287640, 0.812950, 0.465180, 0.272000, 0.158200,
-                               0.078250, 0.042160, 0.020300, 0.008750, 0.003900, 0.002100,
-                               0.001650, 0.001100, 0.000800, 0.000340, 0.000190, 0.000050,
-                               0.000020, 0.000000, 0.000000, 0.000000, 0.000000, 0.000000,
-                               0.000000};
+    static const Spectrum v = {0.067850, 0.207400, 0.645600, 1.385600, 1.747060, 1.772110, 1.669200,
+                               1.287640, 0.812950, 0.465180, 0.272000, 0.158200, 0.078250, 0.042160,
+                               0.020300, 0.008750, 0.003900, 0.002100, 0.001650, 0.001100, 0.000800,
+                               0.000340, 0.000190, 0.000050, 0.000020, 0.000000, 0.000000, 0.000000,
+                               0.000000, 0.000000, 0.000000};
     return v;
 }
 // CIE illuminant D50, relative spectral power, 400–700 nm in 10 nm steps (CIE 15:2004, T.1).
 const Spectrum& illuminantD50() {
-    static const Spectrum v = {49.308, 56.513, 60.034, 57.818, 74.825, 87.247, 90.612,
-                               91.368, 95.109, 91.963, 95.724, 96.613, 97.129, 102.099,
-                               100.755, 102.317, 100.000, 97.735, 98.918, 93.499, 97.688,
-                               99.269, 99.042, 95.722, 98.857, 95.667, 98.190, 103.003,
-                               99.133, 87.381, 91.604};
+    static const Spectrum v = {49.308,  56.513, 60.034, 57.818,  74.825, 87.247,  90.612,  91.368,
+                               95.109,  91.963, 95.724, 96.613,  97.129, 102.099, 100.755, 102.317,
+                               100.000, 97.735, 98.918, 93.499,  97.688, 99.269,  99.042,  95.722,
+                               98.857,  95.667, 98.190, 103.003, 99.133, 87.381,  91.604};
     return v;
 }
 
@@ -194,9 +192,13 @@ std::array<double, 3> reflectanceToXyz(const Spectrum& reflectance) {
     return xyz;
 }
 
-const Spectrum& luminousWeights() { return weights().luminous; }
+const Spectrum& luminousWeights() {
+    return weights().luminous;
+}
 
-std::array<double, 3> rawTableWhite() { return weights().raw; }
+std::array<double, 3> rawTableWhite() {
+    return weights().raw;
+}
 
 } // namespace colorimetry
 

@@ -4,8 +4,8 @@
 #include <algorithm>
 #include <cerrno>
 #include <csignal>
-#include <cstdlib>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
 #include <fcntl.h>
 #include <filesystem>
@@ -65,14 +65,15 @@ void removeStaleTemporaries(const fs::path& parent, const std::string& name) {
         const std::string f = it->path().filename().string();
         if (f.size() <= prefix.size() || f.compare(0, prefix.size(), prefix) != 0) continue;
         const std::string digits = f.substr(prefix.size());
-        if (digits.size() > 9 || !std::all_of(digits.begin(), digits.end(),
-                                              [](char c) { return c >= '0' && c <= '9'; }))
+        if (digits.size() > 9 ||
+            !std::all_of(digits.begin(), digits.end(), [](char c) { return c >= '0' && c <= '9'; }))
             continue;
         const pid_t pid = pid_t(std::stol(digits));
         if (pid <= 0 || pid == getpid()) continue;
         if (kill(pid, 0) == -1 && errno == ESRCH) stale.push_back(it->path());
     }
-    for (const fs::path& p : stale) fs::remove_all(p, ec);
+    for (const fs::path& p : stale)
+        fs::remove_all(p, ec);
 }
 
 [[noreturn]] void writeFailed(const std::string& what, const std::string& why, int err) {
@@ -136,8 +137,8 @@ AtomicOutput::AtomicOutput(std::string finalPath, bool directory)
     : mFinal(std::move(finalPath)), mDirectory(directory) {
     if (mFinal == "-") {
         if (mDirectory) throw InputError("write -: a folder output cannot go to standard output");
-        mTemp = (temporaryFolder() / (".metamer-stdout.partial-" + std::to_string(getpid())))
-                    .string();
+        mTemp =
+            (temporaryFolder() / (".metamer-stdout.partial-" + std::to_string(getpid()))).string();
         addPending(mTemp);
         return;
     }
@@ -204,8 +205,7 @@ void writeFileChecked(const std::string& path, const void* data, size_t size,
     requireFileSize(path, size, what);
 }
 
-void writeFileAtomically(const std::string& path, std::string_view bytes,
-                         const std::string& what) {
+void writeFileAtomically(const std::string& path, std::string_view bytes, const std::string& what) {
     AtomicOutput out(path);
     writeFileChecked(out.tempPath(), bytes.data(), bytes.size(), what);
     out.commit();
@@ -215,8 +215,9 @@ void requireFileSize(const std::string& path, unsigned long long size, const std
     struct stat st;
     if (::stat(path.c_str(), &st) != 0) writeFailed(what, "cannot check " + path, errno);
     if ((unsigned long long)(st.st_size) != size)
-        writeFailed(what, path + " holds " + std::to_string(st.st_size) + " of " +
-                              std::to_string(size) + " bytes (is the disk full?)",
+        writeFailed(what,
+                    path + " holds " + std::to_string(st.st_size) + " of " + std::to_string(size) +
+                        " bytes (is the disk full?)",
                     0);
 }
 
@@ -274,7 +275,8 @@ bool isFolderOutput(const std::string& path, const std::string& fileExtension) {
     if (path.size() > fileExtension.size() &&
         path.compare(path.size() - fileExtension.size(), fileExtension.size(), fileExtension) == 0)
         return false;
-    throw UsageError(path + ": give a FILE" + fileExtension + " or a folder DIR/ (a trailing "
+    throw UsageError(path + ": give a FILE" + fileExtension +
+                     " or a folder DIR/ (a trailing "
                      "slash or an existing folder)");
 }
 

@@ -19,8 +19,12 @@ void emit(const std::string& line) {
 }
 } // namespace
 
-void setVerbosity(Verbosity v) { sVerbosity = static_cast<int>(v); }
-Verbosity verbosity() { return static_cast<Verbosity>(sVerbosity.load()); }
+void setVerbosity(Verbosity v) {
+    sVerbosity = static_cast<int>(v);
+}
+Verbosity verbosity() {
+    return static_cast<Verbosity>(sVerbosity.load());
+}
 
 void logWarning(const std::string& message) {
     if (verbosity() >= Verbosity::Normal) emit("metamer: warning: " + message);

@@ -31,12 +31,15 @@ uint64_t readKb(const char* file, const std::string& key) {
 }
 } // namespace
 
-uint64_t peakRssBytes() { return readKb("/proc/self/status", "VmHWM:"); }
+uint64_t peakRssBytes() {
+    return readKb("/proc/self/status", "VmHWM:");
+}
 uint64_t availableMemoryBytes() {
     uint64_t bytes = readKb("/proc/meminfo", "MemAvailable:");
     // A cgroup's limit (cgroup v2, e.g. a Slurm task or a container).
     {
-        std::ifstream maxFile("/sys/fs/cgroup/memory.max"), currentFile("/sys/fs/cgroup/memory.current");
+        std::ifstream maxFile("/sys/fs/cgroup/memory.max"),
+            currentFile("/sys/fs/cgroup/memory.current");
         std::string max;
         uint64_t current = 0;
         if (maxFile >> max && max != "max" && currentFile >> current) {
@@ -49,15 +52,15 @@ uint64_t availableMemoryBytes() {
     struct rlimit as {};
     if (getrlimit(RLIMIT_AS, &as) == 0 && as.rlim_cur != RLIM_INFINITY) {
         struct rlimit stack {};
-        const uint64_t stackBytes = getrlimit(RLIMIT_STACK, &stack) == 0 &&
-                                            stack.rlim_cur != RLIM_INFINITY
-                                        ? uint64_t(stack.rlim_cur)
-                                        : uint64_t(8) << 20;
+        const uint64_t stackBytes =
+            getrlimit(RLIMIT_STACK, &stack) == 0 && stack.rlim_cur != RLIM_INFINITY
+                ? uint64_t(stack.rlim_cur)
+                : uint64_t(8) << 20;
         const uint64_t mapped = readKb("/proc/self/status", "VmSize:");
         const uint64_t threads = std::thread::hardware_concurrency() + 2;
         const uint64_t reserved = mapped + threads * stackBytes;
-        bytes = std::min(bytes, uint64_t(as.rlim_cur) > reserved ? uint64_t(as.rlim_cur) - reserved
-                                                                 : 0);
+        bytes = std::min(bytes,
+                         uint64_t(as.rlim_cur) > reserved ? uint64_t(as.rlim_cur) - reserved : 0);
     }
     return bytes;
 }

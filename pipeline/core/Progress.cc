@@ -10,7 +10,9 @@ Progress::Progress(std::string stage, uint64_t total)
     : mStage(std::move(stage)), mTotal(total), mStart(std::chrono::steady_clock::now()),
       mEnabled(isatty(STDERR_FILENO) && verbosity() >= Verbosity::Normal && total > 0) {}
 
-Progress::~Progress() { finish(); }
+Progress::~Progress() {
+    finish();
+}
 
 void Progress::advance(uint64_t units) {
     const uint64_t done = mDone.fetch_add(units) + units;

@@ -8,9 +8,9 @@
 #include <nlohmann/json.hpp>
 
 #include <cstdio>
+#include <fmt/format.h>
 #include <fstream>
 #include <mutex>
-#include <fmt/format.h>
 
 namespace metamer {
 
@@ -82,13 +82,16 @@ std::string RunReport::toJson() const {
     j["inputs"] = mInputs;
     j["outputs"] = mOutputs;
     nlohmann::ordered_json counts = nlohmann::ordered_json::object();
-    for (const auto& [k, v] : mCounts) counts[k] = v;
+    for (const auto& [k, v] : mCounts)
+        counts[k] = v;
     j["counts"] = counts;
     nlohmann::ordered_json values = nlohmann::ordered_json::object();
-    for (const auto& [k, v] : mValues) values[k] = v;
+    for (const auto& [k, v] : mValues)
+        values[k] = v;
     j["values"] = values;
     nlohmann::ordered_json stages = nlohmann::ordered_json::object();
-    for (const auto& [k, v] : mStages) stages[k] = v;
+    for (const auto& [k, v] : mStages)
+        stages[k] = v;
     j["stage_seconds"] = stages;
     j["total_seconds"] =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - mStart).count();

@@ -3,11 +3,11 @@
 // copied in order, ConfigFile.xml and manifest.json from the summed voxel counts.
 #include "GcvfZip.h"
 
-#include <zip.h>
 #include <metamer/core/AtomicOutput.h>
 #include <metamer/core/Error.h>
 #include <metamer/export/GcvfMerge.h>
 #include <metamer/export/GcvfWriter.h>
+#include <zip.h>
 
 #include <zip.h>
 
@@ -102,16 +102,15 @@ std::unique_ptr<Part> openPart(const std::string& path) {
     try {
         part->manifest = Json::parse(part->read("manifest.json"));
     } catch (const nlohmann::json::exception& e) {
-        throw InputError(path + ": manifest.json is not valid JSON (" +
-                         std::string(e.what()) + ")");
+        throw InputError(path + ": manifest.json is not valid JSON (" + std::string(e.what()) +
+                         ")");
     }
     const Json& m = part->manifest;
     if (!m.is_object() || m.value("format", "") != "metamer grabcad voxel print")
         throw InputError(path + " is not a metamer GrabCAD job");
     if (!m.contains("job"))
-        throw InputError(path +
-                         " has no part record (manifest.json \"job\"); only "
-                         "jobs written by metamer print can be merged");
+        throw InputError(path + " has no part record (manifest.json \"job\"); only "
+                                "jobs written by metamer print can be merged");
     try {
         const Json& j = m.at("job");
         part->identity = j.at("identity").get<std::string>();
@@ -212,24 +211,21 @@ GcvfMergeResult mergeGcvf(const std::vector<std::string>& paths, const std::stri
         checkSameJob(first, *p);
     const int32_t slices = first.inputSlices;
     if (first.sliceBegin != 0)
-        throw InputError("slices 0.." + std::to_string(first.sliceBegin - 1) +
-                         " of the job's " + std::to_string(slices) +
-                         " are missing: the first part given, " + first.named() +
-                         ", does not start the job");
+        throw InputError("slices 0.." + std::to_string(first.sliceBegin - 1) + " of the job's " +
+                         std::to_string(slices) + " are missing: the first part given, " +
+                         first.named() + ", does not start the job");
     for (size_t i = 1; i < parts.size(); ++i) {
         const Part& a = *parts[i - 1];
         const Part& b = *parts[i];
         if (b.sliceBegin < a.sliceEnd)
-            throw InputError(a.named() + " and " + b.named() +
-                             " overlap; give each slice once");
+            throw InputError(a.named() + " and " + b.named() + " overlap; give each slice once");
         if (b.sliceBegin > a.sliceEnd)
             throw InputError("slices " + std::to_string(a.sliceEnd) + ".." +
                              std::to_string(b.sliceBegin - 1) + " are missing between " +
                              a.named() + " and " + b.named());
         if (b.layerBegin != a.layerEnd)
-            throw InputError(a.named() + " ends at layer " +
-                             std::to_string(a.layerEnd) + " but " + b.named() +
-                             " starts at layer " + std::to_string(b.layerBegin) +
+            throw InputError(a.named() + " ends at layer " + std::to_string(a.layerEnd) + " but " +
+                             b.named() + " starts at layer " + std::to_string(b.layerBegin) +
                              "; the parts are inconsistent");
     }
     const Part& last = *parts.back();

@@ -10,10 +10,10 @@
 #include <metamer/core/Version.h>
 #include <metamer/export/GcvfWriter.h>
 
-#include <tbb/enumerable_thread_specific.h>
-#include <tbb/parallel_for.h>
 #include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <atomic>
@@ -39,7 +39,8 @@ bool planAxis(int32_t n, double input, double target, double tolerance,
               std::vector<int32_t>& source) {
     if (std::abs(input - target) <= tolerance * target) {
         source.resize(size_t(n));
-        for (int32_t k = 0; k < n; ++k) source[size_t(k)] = k;
+        for (int32_t k = 0; k < n; ++k)
+            source[size_t(k)] = k;
         return false;
     }
     const int64_t out = std::max<int64_t>(1, std::llround(double(n) * input / target));
@@ -48,8 +49,8 @@ bool planAxis(int32_t n, double input, double target, double tolerance,
                          " voxels on one axis is too large; check the voxel size");
     source.resize(size_t(out));
     for (int64_t k = 0; k < out; ++k)
-        source[size_t(k)] = int32_t(std::min<int64_t>(
-            n - 1, int64_t(std::floor((double(k) + 0.5) * target / input))));
+        source[size_t(k)] = int32_t(
+            std::min<int64_t>(n - 1, int64_t(std::floor((double(k) + 0.5) * target / input))));
     return true;
 }
 
@@ -62,11 +63,20 @@ std::string xmlEscape(const std::string& s) {
     std::string out;
     for (char c : s) {
         switch (c) {
-        case '&': out += "&amp;"; break;
-        case '<': out += "&lt;"; break;
-        case '>': out += "&gt;"; break;
-        case '"': out += "&quot;"; break;
-        default: out += c;
+        case '&':
+            out += "&amp;";
+            break;
+        case '<':
+            out += "&lt;";
+            break;
+        case '>':
+            out += "&gt;";
+            break;
+        case '"':
+            out += "&quot;";
+            break;
+        default:
+            out += c;
         }
     }
     return out;
@@ -78,7 +88,9 @@ void writeText(const fs::path& path, const std::string& text) {
 
 } // namespace
 
-std::string gcvfLayerFileName(int32_t n) { return "slice_" + std::to_string(n) + ".png"; }
+std::string gcvfLayerFileName(int32_t n) {
+    return "slice_" + std::to_string(n) + ".png";
+}
 
 GcvfPlan planGcvf(const MaterialVolumeInfo& info, const GcvfOptions& o) {
     validateMaterialVolumeInfo(info, "export");
@@ -103,12 +115,12 @@ GcvfPlan planGcvf(const MaterialVolumeInfo& info, const GcvfOptions& o) {
     p.inputDims = info.dims;
     p.targetVoxel = {kMmPerInch / o.dpiX, kMmPerInch / o.dpiY, o.layerUm / 1000.0};
     std::vector<int32_t> y;
-    p.resampled.x = planAxis(info.dims.x, info.voxelSize.x, p.targetVoxel.x, o.matchTolerance,
-                             p.sourceX);
+    p.resampled.x =
+        planAxis(info.dims.x, info.voxelSize.x, p.targetVoxel.x, o.matchTolerance, p.sourceX);
     p.resampled.y = planAxis(info.dims.y, info.voxelSize.y, p.targetVoxel.y, o.matchTolerance, y);
-    p.resampled.z = planAxis(info.dims.z, info.voxelSize.z, p.targetVoxel.z, o.matchTolerance,
-                             p.sourceZ);
-    p.sourceY.assign(y.rbegin(), y.rend());  // image row 0 = maximum y (a top view)
+    p.resampled.z =
+        planAxis(info.dims.z, info.voxelSize.z, p.targetVoxel.z, o.matchTolerance, p.sourceZ);
+    p.sourceY.assign(y.rbegin(), y.rend()); // image row 0 = maximum y (a top view)
     p.width = int32_t(p.sourceX.size());
     p.height = int32_t(p.sourceY.size());
     p.modelLayers = int32_t(p.sourceZ.size());
@@ -118,21 +130,21 @@ GcvfPlan planGcvf(const MaterialVolumeInfo& info, const GcvfOptions& o) {
 
 struct GcvfWriter::Impl {
     std::string path;
-    MaterialVolumeInfo info;     // the slices given to writeSlice
-    MaterialVolumeInfo jobInfo;  // the whole job's (info itself unless options.job says more)
+    MaterialVolumeInfo info;    // the slices given to writeSlice
+    MaterialVolumeInfo jobInfo; // the whole job's (info itself unless options.job says more)
     GcvfOptions options;
-    GcvfPlan plan;               // the whole job's layers
-    int32_t sliceBegin = 0;      // info's first slice within the job
-    int32_t layerBegin = 0, layerEnd = 0;  // the job's layers this writer writes
-    std::unique_ptr<AtomicOutput> staging;  // the folder form: the job's folder
-    std::unique_ptr<AtomicOutput> zipOut;   // the .gcvf form: the archive's file
-    std::vector<int32_t> firstLayer, layerCount;  // per input z of info (job layer indices)
-    std::vector<uint32_t> table;                  // RGBA per material index, 0 = background
+    GcvfPlan plan;                               // the whole job's layers
+    int32_t sliceBegin = 0;                      // info's first slice within the job
+    int32_t layerBegin = 0, layerEnd = 0;        // the job's layers this writer writes
+    std::unique_ptr<AtomicOutput> staging;       // the folder form: the job's folder
+    std::unique_ptr<AtomicOutput> zipOut;        // the .gcvf form: the archive's file
+    std::vector<int32_t> firstLayer, layerCount; // per input z of info (job layer indices)
+    std::vector<uint32_t> table;                 // RGBA per material index, 0 = background
     std::mutex mutex;
     std::vector<uint8_t> received;
     int64_t receivedCount = 0;
     bool finished = false;
-    std::vector<std::vector<uint64_t>> sliceCounts;  // per input z, per material index
+    std::vector<std::vector<uint64_t>> sliceCounts; // per input z, per material index
     std::vector<uint64_t> totals;
     // The .gcvf form writes each layer into the archive as soon as every layer before it is
     // in (so that the bytes do not depend on which thread finished first): an encoded layer
@@ -141,7 +153,7 @@ struct GcvfWriter::Impl {
     std::unique_ptr<detail::GcvfZip> zip;
     std::mutex zipMutex;
     std::map<int32_t, std::vector<uint8_t>> waiting;
-    int32_t nextLayer = 0;  // the next job layer the archive takes
+    int32_t nextLayer = 0; // the next job layer the archive takes
     // The PNG encoder's work buffers, one set per thread, reused for every layer.
     mutable tbb::enumerable_thread_specific<detail::IndexedPngEncoder::Scratch> pngScratch;
 
@@ -211,13 +223,13 @@ std::vector<uint8_t> GcvfWriter::Impl::encodeRgba(const LayerImage& image) const
     auto out = OIIO::ImageOutput::create("png");
     if (!out || !out->set_ioproxy(&proxy) || !out->open("layer.png", spec) ||
         !out->write_image(OIIO::TypeDesc::UINT8, image.rgba.data()) || !out->close())
-        throw Error(what + ": cannot encode a layer: " +
-                    (out ? out->geterror() : OIIO::geterror()));
+        throw Error(what +
+                    ": cannot encode a layer: " + (out ? out->geterror() : OIIO::geterror()));
     return std::vector<uint8_t>(bytes.begin(), bytes.end());
 }
 
-GcvfWriter::Impl::LayerImage GcvfWriter::Impl::encodeLayer(
-    const uint8_t* material, std::array<uint64_t, 256>& histogram) const {
+GcvfWriter::Impl::LayerImage
+GcvfWriter::Impl::encodeLayer(const uint8_t* material, std::array<uint64_t, 256>& histogram) const {
     const GcvfPlan& p = plan;
     const size_t W = size_t(info.dims.x);
     const std::vector<uint8_t> empty(material ? 0 : W, 0);
@@ -230,7 +242,8 @@ GcvfWriter::Impl::LayerImage GcvfWriter::Impl::encodeLayer(
         const uint8_t* row = material ? material + size_t(y) * W : empty.data();
         if (!p.resampled.x) return row;
         if (y != gatheredY || !material) {
-            for (int32_t c = 0; c < p.width; ++c) gathered[size_t(c)] = row[p.sourceX[size_t(c)]];
+            for (int32_t c = 0; c < p.width; ++c)
+                gathered[size_t(c)] = row[p.sourceX[size_t(c)]];
             gatheredY = y;
         }
         return gathered.data();
@@ -238,7 +251,8 @@ GcvfWriter::Impl::LayerImage GcvfWriter::Impl::encodeLayer(
     LayerImage image;
     if (options.pngCompression == 1) {
         detail::IndexedPngEncoder encoder(p.width, p.height, table, &pngScratch.local());
-        for (int32_t r = 0; r < p.height; ++r) encoder.addRow(rowOf(r));
+        for (int32_t r = 0; r < p.height; ++r)
+            encoder.addRow(rowOf(r));
         histogram = encoder.counts();
         image.png = encoder.finish();
         return image;
@@ -288,8 +302,7 @@ GcvfWriter::GcvfWriter(const std::string& path, const MaterialVolumeInfo& info,
     s.layerBegin = int32_t(std::lower_bound(source.begin(), source.end(), z0) - source.begin());
     s.layerEnd = z1 == s.jobInfo.dims.z
                      ? s.plan.layers
-                     : int32_t(std::lower_bound(source.begin(), source.end(), z1) -
-                               source.begin());
+                     : int32_t(std::lower_bound(source.begin(), source.end(), z1) - source.begin());
     s.firstLayer.assign(size_t(D), -1);
     s.layerCount.assign(size_t(D), 0);
     for (int32_t k = s.layerBegin; k < std::min(s.layerEnd, s.plan.modelLayers); ++k) {
@@ -310,8 +323,12 @@ GcvfWriter::GcvfWriter(const std::string& path, const MaterialVolumeInfo& info,
 
 GcvfWriter::~GcvfWriter() = default;
 
-const GcvfPlan& GcvfWriter::plan() const { return mImpl->plan; }
-const std::vector<uint64_t>& GcvfWriter::voxelCounts() const { return mImpl->totals; }
+const GcvfPlan& GcvfWriter::plan() const {
+    return mImpl->plan;
+}
+const std::vector<uint64_t>& GcvfWriter::voxelCounts() const {
+    return mImpl->totals;
+}
 
 void GcvfWriter::writeSlice(int32_t z, const uint8_t* material) {
     Impl& s = *mImpl;
@@ -344,12 +361,12 @@ void GcvfWriter::writeSlice(int32_t z, const uint8_t* material) {
             throw InputError(what + " (layer " + std::to_string(s.firstLayer[size_t(z)]) +
                              ") uses " + std::to_string(usedCount) + " materials (" + used +
                              "); GrabCAD Voxel Print takes at most " +
-                             std::to_string(s.options.maxMaterialsPerLayer) +
-                             " colours per layer");
+                             std::to_string(s.options.maxMaterialsPerLayer) + " colours per layer");
         std::copy(histogram.begin(), histogram.begin() + long(nMaterials), counts.begin());
         const int32_t first = s.firstLayer[size_t(z)];
         s.writeLayerImage(first, std::move(image));
-        for (int32_t k = 1; k < s.layerCount[size_t(z)]; ++k) s.copyLayer(first, first + k);
+        for (int32_t k = 1; k < s.layerCount[size_t(z)]; ++k)
+            s.copyLayer(first, first + k);
     }
     std::lock_guard<std::mutex> lock(s.mutex);
     s.sliceCounts[size_t(z)] = std::move(counts);
@@ -379,13 +396,13 @@ void GcvfWriter::finish() {
         // refuses jobs of fewer than 30 slices.
         std::array<uint64_t, 256> histogram{};
         s.writeLayerImage(p.modelLayers, s.encodeLayer(nullptr, histogram));
-        for (int32_t k = p.modelLayers + 1; k < p.layers; ++k) s.copyLayer(p.modelLayers, k);
+        for (int32_t k = p.modelLayers + 1; k < p.layers; ++k)
+            s.copyLayer(p.modelLayers, k);
         s.totals[0] += uint64_t(p.layers - p.modelLayers) * uint64_t(p.width) * uint64_t(p.height);
     }
     const nlohmann::ordered_json manifest = s.manifest();
-    const std::string config = detail::gcvfConfigXml(manifest, s.layerBegin,
-                                                     s.layerEnd - s.layerBegin,
-                                                     s.options.maxMaterialsPerLayer);
+    const std::string config = detail::gcvfConfigXml(
+        manifest, s.layerBegin, s.layerEnd - s.layerBegin, s.options.maxMaterialsPerLayer);
     if (s.options.zip) {
         // Every layer is in the archive now; ConfigFile.xml and manifest.json, which carry
         // the totals, come last.
@@ -435,7 +452,7 @@ std::string gcvfConfigXml(const nlohmann::ordered_json& m, int32_t start, int32_
       << "        <StartIndex>" << start << "</StartIndex>\n"
       << "        <NumberOfSlices>" << count << "</NumberOfSlices>\n"
       << "    </SliceRange>\n"
-      << "    <BitDepth>4</BitDepth>\n"  // bytes per pixel: 32-bit RGBA
+      << "    <BitDepth>4</BitDepth>\n" // bytes per pixel: 32-bit RGBA
       << "    <MaxNumberOfColors>" << maxColors << "</MaxNumberOfColors>\n"
       << "    <DataSemantics>Materials</DataSemantics>\n"
       << "    <CreationMode>MODEL_ONLY</CreationMode>\n"
@@ -445,7 +462,7 @@ std::string gcvfConfigXml(const nlohmann::ordered_json& m, int32_t start, int32_
       << "</BackGroundMaterialRGBA>\n";
     for (const auto& material : m.at("materials")) {
         const uint64_t voxels = material.at("voxel_count").get<uint64_t>();
-        if (!voxels) continue;  // list what the printer must load
+        if (!voxels) continue; // list what the printer must load
         x << "        <Material>\n"
           << "            <Name>" << xmlEscape(material.at("name").get<std::string>())
           << "</Name>\n"
@@ -478,11 +495,11 @@ nlohmann::ordered_json GcvfWriter::Impl::manifest() const {
     m["orientation"] = {{"slice_0", "first printed layer (build plate side), input z = 0"},
                         {"columns", "+x, column 0 = minimum x"},
                         {"rows", "row 0 = maximum y (image = top view, +y up)"}};
-    m["input"] = {{"size", {jobInfo.dims.x, jobInfo.dims.y, jobInfo.dims.z}},
-                  {"voxel_size_mm", {jobInfo.voxelSize.x, jobInfo.voxelSize.y, jobInfo.voxelSize.z}},
-                  {"resampled", {bool(plan.resampled.x), bool(plan.resampled.y),
-                                 bool(plan.resampled.z)}},
-                  {"metadata", jobInfo.metadata.is_null() ? nlohmann::json::object() : jobInfo.metadata}};
+    m["input"] = {
+        {"size", {jobInfo.dims.x, jobInfo.dims.y, jobInfo.dims.z}},
+        {"voxel_size_mm", {jobInfo.voxelSize.x, jobInfo.voxelSize.y, jobInfo.voxelSize.z}},
+        {"resampled", {bool(plan.resampled.x), bool(plan.resampled.y), bool(plan.resampled.z)}},
+        {"metadata", jobInfo.metadata.is_null() ? nlohmann::json::object() : jobInfo.metadata}};
     m["background_rgba"] = {options.background[0], options.background[1], options.background[2],
                             options.background[3]};
     m["background_voxels"] = totals[0];
@@ -506,16 +523,14 @@ nlohmann::ordered_json GcvfWriter::Impl::manifest() const {
     return m;
 }
 
-namespace detail {
-
-} // namespace detail
+namespace detail {} // namespace detail
 
 void exportGcvf(const MaterialSliceReader& input, const std::string& output,
                 const GcvfOptions& options) {
     const MaterialVolumeInfo& info = input.info();
     if (input.zBegin() != 0 || input.zEnd() != info.dims.z)
-        throw InputError("the input holds slices " + std::to_string(input.zBegin()) +
-                         ".." + std::to_string(input.zEnd() - 1) + " of 0.." +
+        throw InputError("the input holds slices " + std::to_string(input.zBegin()) + ".." +
+                         std::to_string(input.zEnd() - 1) + " of 0.." +
                          std::to_string(info.dims.z - 1) + "; a printer job needs them all");
     GcvfWriter writer(output, info, options);
     const size_t n = size_t(info.dims.x) * size_t(info.dims.y);

@@ -20,13 +20,14 @@ namespace {
 static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "little-endian byte order assumed");
 
 constexpr uint64_t kAdlerMod = 65521;
-constexpr int64_t kWindow = 32768;  // deflate's largest match distance
+constexpr int64_t kWindow = 32768; // deflate's largest match distance
 
 /// A Huffman code as deflate writes it: bit-reversed, since the bit stream is LSB-first but
 /// codes are defined MSB-first (RFC 1951 §3.1.1).
 uint32_t reversed(uint32_t code, int length) {
     uint32_t r = 0;
-    for (int i = 0; i < length; ++i) r |= ((code >> i) & 1u) << (length - 1 - i);
+    for (int i = 0; i < length; ++i)
+        r |= ((code >> i) & 1u) << (length - 1 - i);
     return r;
 }
 
@@ -34,18 +35,18 @@ uint32_t reversed(uint32_t code, int length) {
 /// that the histogram and the writer need no look-ups by length or distance: the
 /// literal/length symbol in bits 0..8, the distance symbol in bits 9..13 (kNoDistance for a
 /// literal), the length's extra bits in bits 14..18 and the distance's in bits 19..31.
-constexpr uint32_t kNoDistance = 30;  // a literal's "distance symbol": a code of no bits
+constexpr uint32_t kNoDistance = 30; // a literal's "distance symbol": a code of no bits
 constexpr int kDistanceShift = 9, kLengthExtraShift = 14, kDistanceExtraShift = 19;
 
 /// Extra bits of every length and distance symbol, and the length fields of a token for every
 /// match length (3..258), RFC 1951 §3.2.5.
 struct DeflateTables {
     uint8_t lengthExtraBits[286] = {};  // by literal/length symbol (0 for literals)
-    uint8_t distanceExtraBits[31] = {};  // by distance symbol
+    uint8_t distanceExtraBits[31] = {}; // by distance symbol
     uint32_t lengthField[259] = {};
     DeflateTables() {
-        static const int lengthBase[29] = {3,  4,  5,  6,  7,  8,  9,  10, 11,  13,
-                                           15, 17, 19, 23, 27, 31, 35, 43, 51,  59,
+        static const int lengthBase[29] = {3,  4,  5,  6,   7,   8,   9,   10,  11, 13,
+                                           15, 17, 19, 23,  27,  31,  35,  43,  51, 59,
                                            67, 83, 99, 115, 131, 163, 195, 227, 258};
         static const int lengthExtraCount[29] = {0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2,
                                                  2, 3, 3, 3, 3, 4, 4, 4, 4, 5, 5, 5, 5, 0};
@@ -53,21 +54,22 @@ struct DeflateTables {
             lengthExtraBits[257 + c] = uint8_t(lengthExtraCount[c]);
             const int end = c == 28 ? 259 : lengthBase[c + 1];
             for (int len = lengthBase[c]; len < end && len <= 258; ++len)
-                lengthField[len] =
-                    uint32_t(257 + c) | uint32_t(len - lengthBase[c]) << kLengthExtraShift;
+                lengthField[len] = uint32_t(257 + c) | uint32_t(len - lengthBase[c])
+                                                           << kLengthExtraShift;
         }
-        for (int c = 4; c < 30; ++c) distanceExtraBits[c] = uint8_t(c / 2 - 1);
+        for (int c = 4; c < 30; ++c)
+            distanceExtraBits[c] = uint8_t(c / 2 - 1);
     }
 };
 
-const DeflateTables gTables;  // built at load time: no guard on the per-token path
+const DeflateTables gTables; // built at load time: no guard on the per-token path
 
 /// The distance fields of a token for a distance of 3..32768 bytes (never 1 or 2 here: pixels
 /// are 4 bytes apart). Symbol 2j + h covers [2^j + 1 + h 2^(j−1), …) with j − 1 extra bits
 /// (RFC 1951 §3.2.5), i.e. j = ⌊log2(d − 1)⌋ and h the bit below it, so no table is needed.
 inline uint32_t distanceFields(uint32_t distance) {
     const uint32_t v = distance - 1;
-    const int j = 31 - __builtin_clz(v);  // ≥ 1
+    const int j = 31 - __builtin_clz(v); // ≥ 1
     const uint32_t symbol = 2 * uint32_t(j) + ((v >> (j - 1)) & 1);
     const uint32_t extra = v & ((1u << (j - 1)) - 1);
     return symbol << kDistanceShift | extra << kDistanceExtraShift;
@@ -106,7 +108,8 @@ std::vector<uint8_t> huffmanLengths(std::vector<uint64_t> freq, int limit) {
         for (int i = 0; i < n; ++i) {
             int d = 0;
             if (freq[size_t(i)])
-                for (int p = parent[size_t(i)]; p >= 0; p = parent[size_t(p)]) ++d;
+                for (int p = parent[size_t(i)]; p >= 0; p = parent[size_t(p)])
+                    ++d;
             lengths[size_t(i)] = uint8_t(d);
             deepest = std::max(deepest, d);
         }
@@ -119,7 +122,8 @@ std::vector<uint8_t> huffmanLengths(std::vector<uint64_t> freq, int limit) {
 /// Canonical codes (RFC 1951 §3.2.2) for the lengths, bit-reversed for the LSB-first stream.
 std::vector<uint32_t> canonicalCodes(const std::vector<uint8_t>& lengths) {
     int count[16] = {}, nextCode[16] = {};
-    for (uint8_t l : lengths) ++count[l];
+    for (uint8_t l : lengths)
+        ++count[l];
     count[0] = 0;
     for (int bits = 1, code = 0; bits < 16; ++bits) {
         code = (code + count[bits - 1]) << 1;
@@ -143,7 +147,7 @@ inline int runEnd(const uint8_t* row, int x, int width, uint8_t m) {
     for (int i = x + 1; i < width; i += 8) {
         uint64_t v;
         std::memcpy(&v, row + i, 8);
-        v ^= pattern;  // little-endian: the lowest set byte is the first differing index
+        v ^= pattern; // little-endian: the lowest set byte is the first differing index
         if (v) return std::min(width, i + __builtin_ctzll(v) / 8);
     }
     return width;
@@ -160,7 +164,7 @@ constexpr int kLongRun = 16;
 /// leaves the short one and the ring in the L1 cache (measured with 12 bits: halftone noise
 /// ~10 % slower, two-colour noise ~5 % faster).
 constexpr int kLongPattern = 8, kShortPattern = 4;
-constexpr int kLongBits = 10, kShortBits = 12;  // log2 of the entries of each hash table
+constexpr int kLongBits = 10, kShortBits = 12; // log2 of the entries of each hash table
 /// A deflate match is ≤ 258 bytes: at most 64 pixels.
 constexpr int kMatchPixels = 64;
 
@@ -174,8 +178,7 @@ inline uint64_t load64(const uint8_t* p) {
 }
 
 /// Fibonacci hashing: the high bits of the product depend on every byte of the key.
-template <int Bits>
-inline uint32_t patternHash(uint64_t key) {
+template <int Bits> inline uint32_t patternHash(uint64_t key) {
     return uint32_t((key * 0x9e3779b97f4a7c15ull) >> (64 - Bits));
 }
 
@@ -197,14 +200,14 @@ struct TokenSink {
     void run(uint64_t length) {
         while (length > 0) {
             uint64_t c = std::min<uint64_t>(length, 258);
-            if (length - c == 1 || length - c == 2) c = length - 3;  // a match is ≥ 3 bytes
+            if (length - c == 1 || length - c == 2) c = length - 3; // a match is ≥ 3 bytes
             match(uint32_t(c), 4);
             length -= c;
         }
     }
 };
 
-constexpr size_t kIdatStart = 8 + 25;  // signature + IHDR chunk
+constexpr size_t kIdatStart = 8 + 25; // signature + IHDR chunk
 
 } // namespace
 
@@ -212,7 +215,8 @@ IndexedPngEncoder::IndexedPngEncoder(int width, int height, const std::vector<ui
                                      Scratch* scratch)
     : mWidth(width), mHeight(height), mTokens(scratch ? scratch->tokens : mOwn.tokens),
       mOut(scratch ? scratch->out : mOwn.out) {
-    for (size_t i = 0; i < table.size() && i < 256; ++i) mRgba[i] = table[i];
+    for (size_t i = 0; i < table.size() && i < 256; ++i)
+        mRgba[i] = table[i];
     for (int i = 0; i < 256; ++i) {
         const uint32_t c = mRgba[size_t(i)];
         const uint32_t p[4] = {c & 0xff, (c >> 8) & 0xff, (c >> 16) & 0xff, c >> 24};
@@ -229,9 +233,11 @@ IndexedPngEncoder::IndexedPngEncoder(int width, int height, const std::vector<ui
     // kRowPadding bytes for the words read past its end.
     mStride = 1 + 4 * int64_t(width);
     mRowShift = 3;
-    while ((int64_t(1) << mRowShift) < int64_t(width) + kRowPadding) ++mRowShift;
+    while ((int64_t(1) << mRowShift) < int64_t(width) + kRowPadding)
+        ++mRowShift;
     mRingRows = 1;
-    while (mRingRows < (kWindow + 4 * int64_t(width)) / mStride + 2) mRingRows *= 2;
+    while (mRingRows < (kWindow + 4 * int64_t(width)) / mStride + 2)
+        mRingRows *= 2;
     std::vector<uint8_t>& ring = scratch ? scratch->rows : mOwn.rows;
     const size_t ringBytes = size_t(mRingRows) << mRowShift;
     if (ring.size() < ringBytes) ring.resize(ringBytes);
@@ -261,8 +267,8 @@ IndexedPngEncoder::IndexedPngEncoder(int width, int height, const std::vector<ui
     const uint8_t fields[5] = {8, 6, 0, 0, 0};
     append(fields, 5);
     appendBe32(crc32(mOut.data() + ihdr, mPos - ihdr));
-    appendBe32(0);  // IDAT length, set by finish()
-    const uint8_t idat[6] = {'I', 'D', 'A', 'T', 0x78, 0x01};  // + zlib header: 32K, fastest
+    appendBe32(0);                                            // IDAT length, set by finish()
+    const uint8_t idat[6] = {'I', 'D', 'A', 'T', 0x78, 0x01}; // + zlib header: 32K, fastest
     append(idat, 6);
     // A row adds at most 5 tokens per pixel (a literal pixel and a run match) and the filter.
     const size_t tokenRoom = kBlockTokens + 5 * size_t(width) + 8;
@@ -275,7 +281,7 @@ void IndexedPngEncoder::reserveOut(size_t bytes) {
 }
 
 void IndexedPngEncoder::append(const uint8_t* bytes, size_t count) {
-    reserveOut(mPos + count + 8);  // + 8: put() stores whole words past mPos
+    reserveOut(mPos + count + 8); // + 8: put() stores whole words past mPos
     std::memcpy(mOut.data() + mPos, bytes, count);
     mPos += count;
 }
@@ -293,7 +299,7 @@ inline void IndexedPngEncoder::put(uint64_t bits, int count) {
     std::memcpy(mOut.data() + mPos, &mBits, 8);
     const int bytes = mBitCount >> 3;
     mPos += size_t(bytes);
-    mBits >>= 8 * bytes;  // bytes ≤ 5: a defined shift
+    mBits >>= 8 * bytes; // bytes ≤ 5: a defined shift
     mBitCount &= 7;
 }
 
@@ -301,7 +307,7 @@ void IndexedPngEncoder::writeBlock(bool final) {
     const DeflateTables& t = gTables;
     std::vector<uint64_t> litFreq(mLitFreq.begin(), mLitFreq.end());
     std::vector<uint64_t> distFreq(mDistFreq.begin(), mDistFreq.begin() + 30);
-    litFreq[256] = 1;  // end of block
+    litFreq[256] = 1; // end of block
     // At least two codes per alphabet, so every code is complete (some decoders insist).
     if (std::count_if(distFreq.begin(), distFreq.end(), [](uint64_t f) { return f; }) < 2)
         distFreq[0] |= 1, distFreq[1] |= 1;
@@ -309,18 +315,22 @@ void IndexedPngEncoder::writeBlock(bool final) {
         litFreq[0] |= 1;
     const std::vector<uint8_t> litLen = huffmanLengths(litFreq, 15);
     const std::vector<uint8_t> distLen = huffmanLengths(distFreq, 15);
-    const std::vector<uint32_t> litCode = canonicalCodes(litLen), distCode = canonicalCodes(distLen);
+    const std::vector<uint32_t> litCode = canonicalCodes(litLen),
+                                distCode = canonicalCodes(distLen);
     int hlit = 286, hdist = 30;
-    while (hlit > 257 && !litLen[size_t(hlit - 1)]) --hlit;
-    while (hdist > 1 && !distLen[size_t(hdist - 1)]) --hdist;
+    while (hlit > 257 && !litLen[size_t(hlit - 1)])
+        --hlit;
+    while (hdist > 1 && !distLen[size_t(hdist - 1)])
+        --hdist;
 
     // The code lengths, run-length coded: 17 (3..10 zeros), 18 (11..138 zeros), else 0..15.
     std::vector<uint8_t> all(litLen.begin(), litLen.begin() + hlit);
     all.insert(all.end(), distLen.begin(), distLen.begin() + hdist);
-    std::vector<std::pair<uint8_t, uint8_t>> cl;  // symbol, extra value
+    std::vector<std::pair<uint8_t, uint8_t>> cl; // symbol, extra value
     for (size_t i = 0; i < all.size();) {
         size_t z = i;
-        while (z < all.size() && all[z] == 0 && z - i < 138) ++z;
+        while (z < all.size() && all[z] == 0 && z - i < 138)
+            ++z;
         const size_t zeros = z - i;
         if (zeros >= 11) {
             cl.push_back({18, uint8_t(zeros - 11)});
@@ -334,23 +344,27 @@ void IndexedPngEncoder::writeBlock(bool final) {
         }
     }
     std::vector<uint64_t> clFreq(19, 0);
-    for (const auto& c : cl) ++clFreq[c.first];
+    for (const auto& c : cl)
+        ++clFreq[c.first];
     if (std::count_if(clFreq.begin(), clFreq.end(), [](uint64_t f) { return f; }) < 2)
         clFreq[0] |= 1, clFreq[1] |= 1;
     const std::vector<uint8_t> clLen = huffmanLengths(clFreq, 7);
     const std::vector<uint32_t> clCode = canonicalCodes(clLen);
-    static const int kClOrder[19] = {16, 17, 18, 0, 8, 7, 9, 6, 10, 5, 11, 4, 12, 3, 13, 2, 14, 1, 15};
+    static const int kClOrder[19] = {16, 17, 18, 0, 8,  7, 9,  6, 10, 5,
+                                     11, 4,  12, 3, 13, 2, 14, 1, 15};
     int hclen = 19;
-    while (hclen > 4 && !clLen[size_t(kClOrder[hclen - 1])]) --hclen;
+    while (hclen > 4 && !clLen[size_t(kClOrder[hclen - 1])])
+        --hclen;
 
     // Room: the header (< 400 bytes) and ≤ 48 bits per token.
     reserveOut(mPos + 6 * mTokenCount + 512);
     put(final ? 1 : 0, 1);
-    put(2, 2);  // BTYPE = 10: dynamic Huffman codes
+    put(2, 2); // BTYPE = 10: dynamic Huffman codes
     put(uint64_t(hlit - 257), 5);
     put(uint64_t(hdist - 1), 5);
     put(uint64_t(hclen - 4), 4);
-    for (int i = 0; i < hclen; ++i) put(clLen[size_t(kClOrder[i])], 3);
+    for (int i = 0; i < hclen; ++i)
+        put(clLen[size_t(kClOrder[i])], 3);
     for (const auto& c : cl) {
         put(clCode[c.first], clLen[c.first]);
         if (c.first == 17) put(c.second, 3);
@@ -374,8 +388,8 @@ void IndexedPngEncoder::writeBlock(bool final) {
     for (size_t i = 0; i < mTokenCount; ++i) {
         const uint32_t k = mTokens[i];
         const uint32_t l = litEntry[k & 0x1ff], d = distEntry[(k >> kDistanceShift) & 0x1f];
-        uint64_t bits =
-            (l & 0xffff) | uint64_t((k >> kLengthExtraShift) & 0x1f) << ((l >> 16) & 0xff);
+        uint64_t bits = (l & 0xffff) | uint64_t((k >> kLengthExtraShift) & 0x1f)
+                                           << ((l >> 16) & 0xff);
         const int n = int(l >> 24);
         bits |= (uint64_t(d & 0xffff) | uint64_t(k >> kDistanceExtraShift) << ((d >> 16) & 0xff))
                 << n;
@@ -459,11 +473,11 @@ void IndexedPngEncoder::sumPixels(const uint8_t* row, int begin, int end) {
 
 void IndexedPngEncoder::addRow(const uint8_t* index) {
     if (mRows >= mHeight) throw Error("png: more rows than the image height");
-    if (mTokenCount >= kBlockTokens) writeBlock(false);  // bounded memory, adaptive codes
+    if (mTokenCount >= kBlockTokens) writeBlock(false); // bounded memory, adaptive codes
     const int width = mWidth;
     const int shift = mRowShift;
     const uint32_t columnMask = (uint32_t(1) << shift) - 1, slotMask = uint32_t(mRingRows - 1);
-    const uint32_t slot = uint32_t(mRows) & slotMask;  // this row's in the ring
+    const uint32_t slot = uint32_t(mRows) & slotMask; // this row's in the ring
     const uint32_t rowStart = slot << shift;
     const int64_t stride = mStride;
     uint8_t* const ring = mRing;
@@ -476,9 +490,9 @@ void IndexedPngEncoder::addRow(const uint8_t* index) {
     uint32_t* const longPatterns = mPatterns;
     uint32_t* const shortPatterns = mPatterns ? mPatterns + (size_t(1) << kLongBits) : nullptr;
     TokenSink out{mTokens.data() + mTokenCount, mLitFreq.data(), mDistFreq.data()};
-    out.literal(0);  // filter type 0
+    out.literal(0); // filter type 0
     mB += mA;
-    int64_t offset = mOffset + 1;  // of pixel x in the stream
+    int64_t offset = mOffset + 1; // of pixel x in the stream
 
     // A run's first pixel: a 4-byte match to the last pixel of its colour, or 4 literals.
     auto firstPixel = [&](uint8_t m) {
@@ -493,7 +507,7 @@ void IndexedPngEncoder::addRow(const uint8_t* index) {
             out.literal(uint8_t(c >> 24));
         }
     };
-    int pending = 0;  // pixels [pending, x) are not yet in the Adler-32 sums and counts
+    int pending = 0; // pixels [pending, x) are not yet in the Adler-32 sums and counts
     for (int x = 0; x < width;) {
         const uint64_t indices = load64(row + x);
         const uint8_t m = uint8_t(indices);
@@ -585,7 +599,7 @@ const std::array<uint64_t, 256>& IndexedPngEncoder::counts() const {
 std::vector<uint8_t> IndexedPngEncoder::finish() {
     if (mRows != mHeight) throw Error("png: fewer rows than the image height");
     writeBlock(true);
-    while (mBitCount > 0) {  // the last partial byte
+    while (mBitCount > 0) { // the last partial byte
         const uint8_t last = uint8_t(mBits);
         append(&last, 1);
         mBits >>= 8;
@@ -597,7 +611,8 @@ std::vector<uint8_t> IndexedPngEncoder::finish() {
     appendBe32(uint32_t((mB << 16) | mA));
     const size_t dataStart = kIdatStart + 8;
     const uint32_t length = uint32_t(mPos - dataStart);
-    for (int i = 0; i < 4; ++i) mOut[kIdatStart + size_t(i)] = uint8_t(length >> (24 - 8 * i));
+    for (int i = 0; i < 4; ++i)
+        mOut[kIdatStart + size_t(i)] = uint8_t(length >> (24 - 8 * i));
     appendBe32(crc32(mOut.data() + kIdatStart + 4, mPos - kIdatStart - 4));
     static const uint8_t kEnd[12] = {0, 0, 0, 0, 'I', 'E', 'N', 'D', 0xae, 0x42, 0x60, 0x82};
     append(kEnd, 12);

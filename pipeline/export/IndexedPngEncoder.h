@@ -40,15 +40,15 @@ public:
     struct Scratch {
         std::vector<uint8_t> out;
         std::vector<uint32_t> tokens;
-        std::vector<uint8_t> rows;        ///< the indices of the rows within the window (a ring)
-        std::vector<uint32_t> patterns;   ///< hash tables: where a pixel pattern last began
+        std::vector<uint8_t> rows;      ///< the indices of the rows within the window (a ring)
+        std::vector<uint32_t> patterns; ///< hash tables: where a pixel pattern last began
     };
     /// table[i]: RGBA of index i, packed as packRgba (r in the low byte); indices beyond the
     /// table's size are counted but encoded as RGBA 0. scratch: borrowed buffers (one encoder
     /// at a time), or none.
     IndexedPngEncoder(int width, int height, const std::vector<uint32_t>& table,
                       Scratch* scratch = nullptr);
-    IndexedPngEncoder(const IndexedPngEncoder&) = delete;  // holds references to its buffers
+    IndexedPngEncoder(const IndexedPngEncoder&) = delete; // holds references to its buffers
     IndexedPngEncoder& operator=(const IndexedPngEncoder&) = delete;
     /// Appends the next image row (row 0 first): width indices.
     void addRow(const uint8_t* index);
@@ -62,38 +62,38 @@ private:
     void adlerRun(uint8_t m, uint64_t k);
     void sumPixels(const uint8_t* row, int begin, int end);
     void writeBlock(bool final);
-    void reserveOut(size_t bytes);  // mOut.size() ≥ bytes, never shrinking
+    void reserveOut(size_t bytes); // mOut.size() ≥ bytes, never shrinking
     void append(const uint8_t* bytes, size_t count);
     void appendBe32(uint32_t v);
 
-    static constexpr size_t kBlockTokens = size_t(1) << 16;  // tokens per deflate block
+    static constexpr size_t kBlockTokens = size_t(1) << 16; // tokens per deflate block
 
     int mWidth, mHeight, mRows = 0;
-    int64_t mStride;                              // bytes per row in the stream: 1 + 4·width
-    int mRowShift;                                // log2 of the ring's bytes per row (≥ width + 8)
-    int mRingRows;                                // rows in the ring (a power of two)
+    int64_t mStride; // bytes per row in the stream: 1 + 4·width
+    int mRowShift;   // log2 of the ring's bytes per row (≥ width + 8)
+    int mRingRows;   // rows in the ring (a power of two)
     std::array<uint32_t, 256> mRgba{};
-    std::array<uint32_t, 256> mSum{}, mWeight{};  // Σ bytes, Σ c·byte_c (c = 0..3)
-    std::array<uint64_t, 256> mAdlerTerms{};      // Σ bytes | (4 Σ bytes − Σ c·byte_c) << 32
-    Scratch mOwn;                                 // the buffers when none are borrowed
-    std::vector<uint32_t>& mTokens;               // literals and matches of the open block
-    uint8_t* mRing;                               // Scratch::rows
-    uint32_t* mPatterns;                          // Scratch::patterns, or none
-    size_t mTokenCount = 0;                       // tokens of the open block
-    std::array<uint32_t, 286> mLitFreq{};         // the open block's histograms
-    std::array<uint32_t, 31> mDistFreq{};         // [30]: literals (no distance)
-    std::array<int64_t, 256> mLast{};             // stream offset of each colour's last pixel
+    std::array<uint32_t, 256> mSum{}, mWeight{}; // Σ bytes, Σ c·byte_c (c = 0..3)
+    std::array<uint64_t, 256> mAdlerTerms{};     // Σ bytes | (4 Σ bytes − Σ c·byte_c) << 32
+    Scratch mOwn;                                // the buffers when none are borrowed
+    std::vector<uint32_t>& mTokens;              // literals and matches of the open block
+    uint8_t* mRing;                              // Scratch::rows
+    uint32_t* mPatterns;                         // Scratch::patterns, or none
+    size_t mTokenCount = 0;                      // tokens of the open block
+    std::array<uint32_t, 286> mLitFreq{};        // the open block's histograms
+    std::array<uint32_t, 31> mDistFreq{};        // [30]: literals (no distance)
+    std::array<int64_t, 256> mLast{};            // stream offset of each colour's last pixel
     // Pixels per index, counted in 4 lanes by column so that a run of one index does not wait
     // on the store of its last increment; summed into mCounts by counts().
     std::array<std::array<uint64_t, 256>, 4> mLaneCounts{};
     mutable std::array<uint64_t, 256> mCounts{};
-    std::vector<uint8_t>& mOut;                   // the PNG so far in [0, mPos), then room
-    size_t mPos = 0;                              // bytes of mOut in use (the rest: room)
+    std::vector<uint8_t>& mOut; // the PNG so far in [0, mPos), then room
+    size_t mPos = 0;            // bytes of mOut in use (the rest: room)
     uint64_t mBits = 0;
     int mBitCount = 0;
-    int64_t mOffset = 0;                          // uncompressed stream offset
-    uint64_t mA = 1, mB = 0;                      // Adler-32, reduced lazily
-    uint64_t mPending = 0;                        // pixels added since the last reduction
+    int64_t mOffset = 0;     // uncompressed stream offset
+    uint64_t mA = 1, mB = 0; // Adler-32, reduced lazily
+    uint64_t mPending = 0;   // pixels added since the last reduction
 };
 
 } // namespace detail

@@ -17,8 +17,7 @@ public:
     virtual void finish() = 0;
 };
 
-std::unique_ptr<MaterialSink> makeStackSink(const std::string& path,
-                                            const MaterialVolumeInfo& info,
+std::unique_ptr<MaterialSink> makeStackSink(const std::string& path, const MaterialVolumeInfo& info,
                                             const std::string& commandLine, int32_t zBegin,
                                             int32_t zEnd);
 std::unique_ptr<MaterialSink> makeVdbSink(const std::string& path, const MaterialVolumeInfo& info,

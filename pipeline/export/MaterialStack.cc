@@ -10,9 +10,9 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <fmt/format.h>
 #include <fstream>
 #include <mutex>
-#include <fmt/format.h>
 
 namespace metamer {
 
@@ -24,8 +24,8 @@ constexpr const char* kStackFormat = "metamer material slices";
 constexpr const char* kSlicePattern = "slice_%06d.png";
 
 std::string rgbaText(const std::array<uint8_t, 4>& c) {
-    return "(" + std::to_string(c[0]) + ", " + std::to_string(c[1]) + ", " +
-           std::to_string(c[2]) + ", " + std::to_string(c[3]) + ")";
+    return "(" + std::to_string(c[0]) + ", " + std::to_string(c[1]) + ", " + std::to_string(c[2]) +
+           ", " + std::to_string(c[3]) + ")";
 }
 
 } // namespace
@@ -41,13 +41,13 @@ bool isMaterialVdbPath(const std::string& path) {
 }
 
 MaterialVolumeInfo halftoneOutputInfo(const LayeredHalftoner& halftoner, const Printer& printer,
-                                      glm::ivec3 dims, glm::dvec3 voxelSize,
-                                      glm::dvec3 originMm) {
+                                      glm::ivec3 dims, glm::dvec3 voxelSize, glm::dvec3 originMm) {
     MaterialVolumeInfo info;
     info.dims = dims;
     info.voxelSize = voxelSize;
     info.originMm = originMm;
-    for (const auto& m : printer.materials) info.materials.push_back({m.name, m.rgba});
+    for (const auto& m : printer.materials)
+        info.materials.push_back({m.name, m.rgba});
     info.metadata = halftoner.metadata();
     info.metadata["printer"] = printer.toJson();
     return info;
@@ -74,8 +74,8 @@ void validateMaterialVolumeInfo(const MaterialVolumeInfo& info, const std::strin
                              " has display RGBA (0, 0, 0, 0), which means empty");
         for (size_t j = 0; j < i; ++j)
             if (info.materials[j].rgba == m.rgba)
-                throw UsageError(what + ": materials " + info.materials[j].name + " and " +
-                                 m.name + " share the display RGBA " + rgbaText(m.rgba) +
+                throw UsageError(what + ": materials " + info.materials[j].name + " and " + m.name +
+                                 " share the display RGBA " + rgbaText(m.rgba) +
                                  "; slice images could not tell them apart");
     }
 }
@@ -85,8 +85,9 @@ nlohmann::json materialsToJson(const std::vector<MaterialInfo>& materials) {
     for (size_t i = 0; i < materials.size(); ++i)
         a.push_back({{"index", i + 1},
                      {"name", materials[i].name},
-                     {"rgba", {materials[i].rgba[0], materials[i].rgba[1], materials[i].rgba[2],
-                               materials[i].rgba[3]}}});
+                     {"rgba",
+                      {materials[i].rgba[0], materials[i].rgba[1], materials[i].rgba[2],
+                       materials[i].rgba[3]}}});
     return a;
 }
 
@@ -145,7 +146,8 @@ public:
     void write(int32_t z, const uint8_t* material) override {
         const size_t n = size_t(mInfo.dims.x) * size_t(mInfo.dims.y);
         std::vector<uint32_t> rgba(n);
-        for (size_t p = 0; p < n; ++p) rgba[p] = mTable[material[p]];  // little-endian bytes
+        for (size_t p = 0; p < n; ++p)
+            rgba[p] = mTable[material[p]]; // little-endian bytes
         const std::string file = (fs::path(mOutput.tempPath()) / materialSliceFileName(z)).string();
         writeRgbaPng(file, mInfo.dims.x, mInfo.dims.y,
                      reinterpret_cast<const uint8_t*>(rgba.data()), /*compressionLevel=*/1,
@@ -273,8 +275,7 @@ private:
 
 } // namespace
 
-std::unique_ptr<MaterialSink> makeStackSink(const std::string& path,
-                                            const MaterialVolumeInfo& info,
+std::unique_ptr<MaterialSink> makeStackSink(const std::string& path, const MaterialVolumeInfo& info,
                                             const std::string& commandLine, int32_t zBegin,
                                             int32_t zEnd) {
     return std::make_unique<StackSink>(path, info, commandLine, zBegin, zEnd);
@@ -294,7 +295,7 @@ struct MaterialSliceWriter::Impl {
     int32_t zBegin = 0, zEnd = 0;
     std::unique_ptr<detail::MaterialSink> sink;
     std::mutex mutex;
-    std::vector<uint8_t> received;  // per z in [zBegin, zEnd)
+    std::vector<uint8_t> received; // per z in [zBegin, zEnd)
     int64_t receivedCount = 0;
     bool finished = false;
 };
@@ -321,7 +322,9 @@ MaterialSliceWriter::MaterialSliceWriter(const std::string& path, const Material
 
 MaterialSliceWriter::~MaterialSliceWriter() = default;
 
-const MaterialVolumeInfo& MaterialSliceWriter::info() const { return mImpl->info; }
+const MaterialVolumeInfo& MaterialSliceWriter::info() const {
+    return mImpl->info;
+}
 
 void MaterialSliceWriter::writeSlice(int32_t z, const uint8_t* material) {
     Impl& s = *mImpl;
@@ -373,15 +376,21 @@ MaterialSliceReader::MaterialSliceReader(const std::string& path)
     : mImpl(std::make_unique<Impl>()) {
     if (path != "-" && !fs::exists(path))
         throw InputError("read materials: " + path + " does not exist");
-    mImpl->source = isMaterialVdbPath(path) ? detail::openVdbSource(path)
-                                            : detail::openStackSource(path);
+    mImpl->source =
+        isMaterialVdbPath(path) ? detail::openVdbSource(path) : detail::openStackSource(path);
 }
 
 MaterialSliceReader::~MaterialSliceReader() = default;
 
-const MaterialVolumeInfo& MaterialSliceReader::info() const { return mImpl->source->info; }
-int32_t MaterialSliceReader::zBegin() const { return mImpl->source->zBegin; }
-int32_t MaterialSliceReader::zEnd() const { return mImpl->source->zEnd; }
+const MaterialVolumeInfo& MaterialSliceReader::info() const {
+    return mImpl->source->info;
+}
+int32_t MaterialSliceReader::zBegin() const {
+    return mImpl->source->zBegin;
+}
+int32_t MaterialSliceReader::zEnd() const {
+    return mImpl->source->zEnd;
+}
 const std::string& MaterialSliceReader::commandLine() const {
     return mImpl->source->commandLine;
 }

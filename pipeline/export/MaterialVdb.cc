@@ -22,7 +22,7 @@ namespace detail {
 
 namespace {
 
-constexpr int kLeaf = 8;  // OpenVDB leaf edge
+constexpr int kLeaf = 8; // OpenVDB leaf edge
 
 /// sRGB 0..255 → linear 0..1 (Blender and Houdini treat grid colours as scene-linear).
 float srgbToLinear(uint8_t v) {
@@ -32,17 +32,17 @@ float srgbToLinear(uint8_t v) {
 
 /// One 8-slice layer of leaves, filled by concurrent writeSlice calls.
 struct Block {
-    std::vector<uint8_t> voxels;  // 8 slices of W*H, slice dz at dz*W*H
-    int32_t expected = 0;         // slices of this block inside [zBegin, zEnd)
+    std::vector<uint8_t> voxels; // 8 slices of W*H, slice dz at dz*W*H
+    int32_t expected = 0;        // slices of this block inside [zBegin, zEnd)
     int32_t filled = 0;
 };
 
 class VdbSink final : public MaterialSink {
 public:
-    VdbSink(const std::string& path, const MaterialVolumeInfo& info,
-            const std::string& commandLine, bool preview, int32_t zBegin, int32_t zEnd)
-        : mOutput(path), mInfo(info), mCommandLine(commandLine), mPreview(preview),
-          mZBegin(zBegin), mZEnd(zEnd) {
+    VdbSink(const std::string& path, const MaterialVolumeInfo& info, const std::string& commandLine,
+            bool preview, int32_t zBegin, int32_t zEnd)
+        : mOutput(path), mInfo(info), mCommandLine(commandLine), mPreview(preview), mZBegin(zBegin),
+          mZEnd(zEnd) {
         openvdb::initialize();
         mMaterial = openvdb::Int32Grid::create(0);
         if (mPreview) {
@@ -114,21 +114,20 @@ public:
         meta.insertMeta("metamer:command_line", openvdb::StringMetadata(mCommandLine));
         meta.insertMeta("metamer:units", openvdb::StringMetadata("mm"));
         meta.insertMeta("metamer:voxel_size_mm",
-                        openvdb::Vec3DMetadata(openvdb::Vec3d(
-                            mInfo.voxelSize.x, mInfo.voxelSize.y, mInfo.voxelSize.z)));
+                        openvdb::Vec3DMetadata(openvdb::Vec3d(mInfo.voxelSize.x, mInfo.voxelSize.y,
+                                                              mInfo.voxelSize.z)));
         meta.insertMeta("metamer:origin_mm",
-                        openvdb::Vec3DMetadata(openvdb::Vec3d(mInfo.originMm.x, mInfo.originMm.y,
-                                                              mInfo.originMm.z)));
+                        openvdb::Vec3DMetadata(
+                            openvdb::Vec3d(mInfo.originMm.x, mInfo.originMm.y, mInfo.originMm.z)));
         meta.insertMeta("metamer:dims", openvdb::Vec3IMetadata(openvdb::Vec3i(
                                             mInfo.dims.x, mInfo.dims.y, mInfo.dims.z)));
-        meta.insertMeta("metamer:z_range",
-                        openvdb::Vec2IMetadata(openvdb::Vec2i(mZBegin, mZEnd)));
+        meta.insertMeta("metamer:z_range", openvdb::Vec2IMetadata(openvdb::Vec2i(mZBegin, mZEnd)));
         meta.insertMeta("metamer:materials",
                         openvdb::StringMetadata(materialsToJson(mInfo.materials).dump()));
-        meta.insertMeta("metamer:metadata",
-                        openvdb::StringMetadata(
-                            (mInfo.metadata.is_null() ? nlohmann::json::object() : mInfo.metadata)
-                                .dump()));
+        meta.insertMeta(
+            "metamer:metadata",
+            openvdb::StringMetadata(
+                (mInfo.metadata.is_null() ? nlohmann::json::object() : mInfo.metadata).dump()));
         writeVdbFile(mOutput.finalPath(), mOutput.tempPath(), grids, meta);
         mOutput.commit();
     }
@@ -138,7 +137,7 @@ private:
         openvdb::Int32Tree::LeafNodeType* material = nullptr;
         openvdb::FloatTree::LeafNodeType* density = nullptr;
         openvdb::Vec3STree::LeafNodeType* color = nullptr;
-        uint8_t tile = 0;  // uniform non-empty leaf: its material (no nodes)
+        uint8_t tile = 0; // uniform non-empty leaf: its material (no nodes)
     };
 
     /// Turns one complete 8-slice layer into leaves (or leaf-sized tiles where uniform).
@@ -149,7 +148,7 @@ private:
         std::vector<Nodes> nodes(size_t(bw) * size_t(bh));
         tbb::parallel_for(0, bw * bh, [&](int i) {
             const int32_t bx = i % bw, by = i / bw;
-            uint8_t v[kLeaf * kLeaf * kLeaf];  // VDB leaf order: x, then y, then z fastest
+            uint8_t v[kLeaf * kLeaf * kLeaf]; // VDB leaf order: x, then y, then z fastest
             for (int x = 0; x < kLeaf; ++x)
                 for (int y = 0; y < kLeaf; ++y)
                     for (int dz = 0; dz < kLeaf; ++dz) {
@@ -216,8 +215,7 @@ private:
 };
 
 template <typename MetaT>
-auto requireMeta(const openvdb::MetaMap& meta, const std::string& key,
-                                      const std::string& where) {
+auto requireMeta(const openvdb::MetaMap& meta, const std::string& key, const std::string& where) {
     const auto typed = meta.getMetadata<MetaT>(key);
     if (!typed) throw InputError(where + ": metadata " + key + " is missing or has the wrong type");
     return typed->value();
@@ -239,8 +237,7 @@ public:
             if (!format || format->value() != "materials")
                 throw InputError(where + ": not a material.vdb (metamer:format is not "
                                          "\"materials\")");
-            if (!file.hasGrid("material"))
-                throw InputError(where + ": it has no 'material' grid");
+            if (!file.hasGrid("material")) throw InputError(where + ": it has no 'material' grid");
             auto base = file.readGrid("material");
             mGrid = openvdb::gridPtrCast<openvdb::Int32Grid>(base);
             if (!mGrid)
@@ -250,23 +247,23 @@ public:
         } catch (const openvdb::Exception& e) {
             throw InputError(where + ": " + excerpt(e.what(), 300));
         }
-        const openvdb::Vec3d vs = requireMeta<openvdb::Vec3DMetadata>(*meta,
-                                                                      "metamer:voxel_size_mm", where);
-        const openvdb::Vec3d o = requireMeta<openvdb::Vec3DMetadata>(*meta, "metamer:origin_mm",
-                                                                     where);
+        const openvdb::Vec3d vs =
+            requireMeta<openvdb::Vec3DMetadata>(*meta, "metamer:voxel_size_mm", where);
+        const openvdb::Vec3d o =
+            requireMeta<openvdb::Vec3DMetadata>(*meta, "metamer:origin_mm", where);
         const openvdb::Vec3i d = requireMeta<openvdb::Vec3IMetadata>(*meta, "metamer:dims", where);
-        const openvdb::Vec2i zr = requireMeta<openvdb::Vec2IMetadata>(*meta, "metamer:z_range",
-                                                                      where);
+        const openvdb::Vec2i zr =
+            requireMeta<openvdb::Vec2IMetadata>(*meta, "metamer:z_range", where);
         info.voxelSize = {vs.x(), vs.y(), vs.z()};
         info.originMm = {o.x(), o.y(), o.z()};
         info.dims = {d.x(), d.y(), d.z()};
         zBegin = zr.x();
         zEnd = zr.y();
         try {
-            info.materials = materialsFromJson(
-                nlohmann::json::parse(
-                    requireMeta<openvdb::StringMetadata>(*meta, "metamer:materials", where)),
-                where);
+            info.materials =
+                materialsFromJson(nlohmann::json::parse(requireMeta<openvdb::StringMetadata>(
+                                      *meta, "metamer:materials", where)),
+                                  where);
             info.metadata = nlohmann::json::parse(
                 requireMeta<openvdb::StringMetadata>(*meta, "metamer:metadata", where));
         } catch (const nlohmann::json::exception& e) {
@@ -287,8 +284,7 @@ public:
         const openvdb::CoordBBox box = mGrid->evalActiveVoxelBoundingBox();
         if (!box.empty() &&
             (box.min().x() < 0 || box.min().y() < 0 || box.min().z() < zBegin ||
-             box.max().x() >= info.dims.x || box.max().y() >= info.dims.y ||
-             box.max().z() >= zEnd))
+             box.max().x() >= info.dims.x || box.max().y() >= info.dims.y || box.max().z() >= zEnd))
             throw InputError(where + ": grid 'material' has voxels outside the " +
                              std::to_string(info.dims.x) + " x " + std::to_string(info.dims.y) +
                              " x slices " + std::to_string(zBegin) + ".." +
@@ -308,7 +304,8 @@ public:
         // LayoutXYZ: x varies fastest, the slice order the rest of the pipeline uses.
         openvdb::tools::Dense<int32_t, openvdb::tools::LayoutXYZ> dense(box, values.data());
         openvdb::tools::copyToDense(*mGrid, dense, /*serial=*/true);
-        for (size_t p = 0; p < values.size(); ++p) out[p] = uint8_t(values[p]);
+        for (size_t p = 0; p < values.size(); ++p)
+            out[p] = uint8_t(values[p]);
     }
 
 private:

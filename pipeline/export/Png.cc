@@ -43,14 +43,14 @@ PngHeader readPngHeader(const std::string& path, const std::string& what) {
     unsigned char b[29] = {};
     f.read(reinterpret_cast<char*>(b), sizeof b);
     static const unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-    if (f.gcount() != sizeof b || std::char_traits<char>::compare(
-                                      reinterpret_cast<const char*>(b),
-                                      reinterpret_cast<const char*>(kSignature), 8) != 0 ||
+    if (f.gcount() != sizeof b ||
+        std::char_traits<char>::compare(reinterpret_cast<const char*>(b),
+                                        reinterpret_cast<const char*>(kSignature), 8) != 0 ||
         std::char_traits<char>::compare(reinterpret_cast<const char*>(b + 12), "IHDR", 4) != 0)
         throw InputError(what + ": " + path + " is not a PNG file");
     auto be32 = [&](int o) {
-        return int((uint32_t(b[o]) << 24) | (uint32_t(b[o + 1]) << 16) |
-                   (uint32_t(b[o + 2]) << 8) | uint32_t(b[o + 3]));
+        return int((uint32_t(b[o]) << 24) | (uint32_t(b[o + 1]) << 16) | (uint32_t(b[o + 2]) << 8) |
+                   uint32_t(b[o + 3]));
     };
     PngHeader h;
     h.width = be32(16);
@@ -65,8 +65,8 @@ void readRgbaPng(const std::string& path, int width, int height, uint8_t* rgba,
     const PngHeader h = readPngHeader(path, what);
     if (h.width != width || h.height != height)
         throw InputError(what + ": " + path + " is " + std::to_string(h.width) + " x " +
-                         std::to_string(h.height) + " pixels, expected " +
-                         std::to_string(width) + " x " + std::to_string(height));
+                         std::to_string(h.height) + " pixels, expected " + std::to_string(width) +
+                         " x " + std::to_string(height));
     if (h.bitDepth != 8 || h.colorType != 6)
         throw InputError(what + ": " + path + " is not an 8-bit RGBA PNG (bit depth " +
                          std::to_string(h.bitDepth) + ", colour type " +

@@ -26,7 +26,7 @@ void writeRgbaPng(const std::string& path, int width, int height, const uint8_t*
 struct PngHeader {
     int width = 0, height = 0;
     int bitDepth = 0;
-    int colorType = 0;  ///< 6 = RGBA, 3 = palette, 2 = RGB, ...
+    int colorType = 0; ///< 6 = RGBA, 3 = palette, 2 = RGB, ...
 };
 /// Throws InputError naming `what` if path is missing or not a PNG.
 PngHeader readPngHeader(const std::string& path, const std::string& what);
@@ -42,8 +42,7 @@ void writeFileBytes(const std::string& path, const std::vector<uint8_t>& bytes,
 
 /// Packs RGBA bytes into one 32-bit key (r in the low byte), as used by the colour tables.
 inline uint32_t packRgba(const uint8_t* p) {
-    return uint32_t(p[0]) | (uint32_t(p[1]) << 8) | (uint32_t(p[2]) << 16) |
-           (uint32_t(p[3]) << 24);
+    return uint32_t(p[0]) | (uint32_t(p[1]) << 8) | (uint32_t(p[2]) << 16) | (uint32_t(p[3]) << 24);
 }
 
 } // namespace detail

@@ -18,10 +18,9 @@ namespace metamer {
 namespace detail {
 
 bool cpuHasAvx512() {
-    static const bool yes = __builtin_cpu_supports("avx512f") &&
-                            __builtin_cpu_supports("avx512dq") &&
-                            __builtin_cpu_supports("avx512vl") &&
-                            __builtin_cpu_supports("avx512bw");
+    static const bool yes =
+        __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
+        __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512bw");
     return yes;
 }
 
@@ -63,17 +62,16 @@ void scalarFrom(const DeepRow& r, int32_t k) {
 /// a · c mod 2^64 per 64-bit lane from 32-bit products (AVX2 has no 64-bit multiply); cHi =
 /// c >> 32.
 __attribute__((target("avx2"), always_inline)) inline __m256i mulLo64(__m256i a, __m256i c,
-                                                                       __m256i cHi) {
+                                                                      __m256i cHi) {
     const __m256i lo = _mm256_mul_epu32(a, c);
-    const __m256i cross = _mm256_add_epi64(_mm256_mul_epu32(_mm256_srli_epi64(a, 32), c),
-                                           _mm256_mul_epu32(a, cHi));
+    const __m256i cross =
+        _mm256_add_epi64(_mm256_mul_epu32(_mm256_srli_epi64(a, 32), c), _mm256_mul_epu32(a, cHi));
     return _mm256_add_epi64(lo, _mm256_slli_epi64(cross, 32));
 }
 
 } // namespace
 
-__attribute__((target("avx2")))
-bool deepRowAvx2(const DeepRow& r) {
+__attribute__((target("avx2"))) bool deepRowAvx2(const DeepRow& r) {
     if (!cpuHasAvx2()) return false;
     const __m256i c0 = _mm256_set1_epi64x(int64_t(0x9e3779b97f4a7c15ull));
     const __m256i c1 = _mm256_set1_epi64x(int64_t(0xbf58476d1ce4e5b9ull));
@@ -85,8 +83,8 @@ bool deepRowAvx2(const DeepRow& r) {
     const __m128i notNear = _mm_set1_epi32(kNotNear), none = _mm_set1_epi32(-1);
     const __m128i zero = _mm_setzero_si128();
     const __m128i whiteV = _mm_set1_epi32(r.white), clearV = _mm_set1_epi32(r.clear);
-    const __m128i packBytes = _mm_setr_epi8(0, 4, 8, 12, -1, -1, -1, -1, -1, -1, -1, -1, -1,
-                                            -1, -1, -1);
+    const __m128i packBytes =
+        _mm_setr_epi8(0, 4, 8, 12, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1);
     const __m256i lowHalves = _mm256_setr_epi32(0, 2, 4, 6, 0, 2, 4, 6);
     int32_t k = 0;
     for (; k + 4 <= r.n; k += 4) {
@@ -105,11 +103,11 @@ bool deepRowAvx2(const DeepRow& r) {
         if (_mm_movemask_epi8(deep)) {
             const __m256i deep64 = _mm256_cvtepi32_epi64(deep);
             const __m256i t =
-                r.threshold ? uniform
-                          : _mm256_mask_i32gather_epi64(_mm256_setzero_si256(),
-                                                        reinterpret_cast<const long long*>(
-                                                            r.payloadThreshold),
-                                                        p, deep64, 8);
+                r.threshold
+                    ? uniform
+                    : _mm256_mask_i32gather_epi64(
+                          _mm256_setzero_si256(),
+                          reinterpret_cast<const long long*>(r.payloadThreshold), p, deep64, 8);
             __m256i v = _mm256_xor_si256(
                 _mm256_loadu_si256(reinterpret_cast<const __m256i*>(r.plane + k)), zv);
             v = _mm256_add_epi64(v, c0);
@@ -118,8 +116,8 @@ bool deepRowAvx2(const DeepRow& r) {
             v = _mm256_srli_epi64(_mm256_xor_si256(v, _mm256_srli_epi64(v, 31)), 11);
             // Both below 2^63, so the signed compare is exact.
             const __m256i below = _mm256_and_si256(_mm256_cmpgt_epi64(t, v), deep64);
-            const __m128i below32 = _mm256_castsi256_si128(
-                _mm256_permutevar8x32_epi32(below, lowHalves));
+            const __m128i below32 =
+                _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(below, lowHalves));
             mat = _mm_blendv_epi8(mat, clearV, below32);
         }
         const int32_t bytes = _mm_cvtsi128_si32(_mm_shuffle_epi8(mat, packBytes));
@@ -129,8 +127,7 @@ bool deepRowAvx2(const DeepRow& r) {
     return true;
 }
 
-__attribute__((target("avx512f,avx512dq,avx512vl,avx512bw")))
-bool deepRowAvx512(const DeepRow& r) {
+__attribute__((target("avx512f,avx512dq,avx512vl,avx512bw"))) bool deepRowAvx512(const DeepRow& r) {
     if (!cpuHasAvx512()) return false;
     const __m512i c0 = _mm512_set1_epi64(int64_t(0x9e3779b97f4a7c15ull));
     const __m512i c1 = _mm512_set1_epi64(int64_t(0xbf58476d1ce4e5b9ull));
@@ -145,19 +142,19 @@ bool deepRowAvx512(const DeepRow& r) {
         const __m256i obj = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(r.object + k));
         const __m256 d = _mm256_loadu_ps(r.distance + k);
         const __m256i p = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(r.payload + k));
-        const __m256i lay = _mm256_cvtepu8_epi32(
-            _mm_loadl_epi64(reinterpret_cast<const __m128i*>(r.layer + k)));
+        const __m256i lay =
+            _mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(r.layer + k)));
         const __mmask8 solid = _mm256_cmpneq_epi32_mask(obj, zero);
-        const __mmask8 deep = solid & _mm256_cmpeq_epi32_mask(lay, notNear) &
-                              _mm256_cmp_ps_mask(_mm256_sub_ps(d, d), _mm256_setzero_ps(),
-                                                 _CMP_EQ_OQ) &
-                              _mm256_cmpneq_epi32_mask(p, none);
+        const __mmask8 deep =
+            solid & _mm256_cmpeq_epi32_mask(lay, notNear) &
+            _mm256_cmp_ps_mask(_mm256_sub_ps(d, d), _mm256_setzero_ps(), _CMP_EQ_OQ) &
+            _mm256_cmpneq_epi32_mask(p, none);
         __m256i mat = _mm256_maskz_mov_epi32(solid, whiteV);
         if (deep) {
-            const __m512i t =
-                r.threshold ? uniform
-                          : _mm512_mask_i32gather_epi64(_mm512_setzero_si512(), deep, p,
-                                                        r.payloadThreshold, 8);
+            const __m512i t = r.threshold
+                                  ? uniform
+                                  : _mm512_mask_i32gather_epi64(_mm512_setzero_si512(), deep, p,
+                                                                r.payloadThreshold, 8);
             __m512i v = _mm512_xor_si512(_mm512_loadu_si512(r.plane + k), zv);
             v = _mm512_add_epi64(v, c0);
             v = _mm512_mullo_epi64(_mm512_xor_si512(v, _mm512_srli_epi64(v, 30)), c1);

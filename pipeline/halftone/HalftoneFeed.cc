@@ -7,13 +7,11 @@
 
 namespace metamer {
 
-HalftoneFeed::HalftoneFeed(LayeredHalftoner& halftoner, int32_t first, int32_t last,
-                           int32_t slices)
+HalftoneFeed::HalftoneFeed(LayeredHalftoner& halftoner, int32_t first, int32_t last, int32_t slices)
     : mHalftoner(halftoner), mFirst(first), mLast(last) {
     if (first < 0 || last <= first || last > slices)
-        throw UsageError("slices " + std::to_string(first) + ".." +
-                         std::to_string(last - 1) + " are not within the input's 0.." +
-                         std::to_string(slices - 1));
+        throw UsageError("slices " + std::to_string(first) + ".." + std::to_string(last - 1) +
+                         " are not within the input's 0.." + std::to_string(slices - 1));
     mBegin = halftoner.bandStart(first);
     mEnd = last < slices ? last + 1 : slices;
     mNext = mBegin;
@@ -22,8 +20,7 @@ HalftoneFeed::HalftoneFeed(LayeredHalftoner& halftoner, int32_t first, int32_t l
 int32_t HalftoneFeed::feed(const HalftoneSlice& slice, uint8_t* material) {
     if (mNext >= mEnd || slice.z != mNext)
         throw Error("HalftoneFeed: fed slice " + std::to_string(slice.z) + " where slice " +
-                    (mNext < mEnd ? std::to_string(mNext) : std::string("none")) +
-                    " was due");
+                    (mNext < mEnd ? std::to_string(mNext) : std::string("none")) + " was due");
     const bool havePrevious = mNext > mBegin;
     const HalftoneSlice previous = mPrevious;
     mPrevious = slice;

@@ -18,8 +18,8 @@
 #include <array>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <fmt/format.h>
+#include <fstream>
 
 namespace metamer {
 
@@ -27,7 +27,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const std::array<const char*, 5>& toneNames() { return kToneGridNames; }
+const std::array<const char*, 5>& toneNames() {
+    return kToneGridNames;
+}
 
 /// Planar buffers of one slice.
 struct PlanarSlice {
@@ -38,14 +40,16 @@ struct PlanarSlice {
     void resize(size_t n) {
         object.resize(n);
         distance.resize(n);
-        for (auto& t : tone) t.resize(n);
+        for (auto& t : tone)
+            t.resize(n);
     }
     HalftoneSlice view(int32_t z) const {
         HalftoneSlice s;
         s.z = z;
         s.object = object.data();
         s.distance = distance.data();
-        for (size_t c = 0; c < 5; ++c) s.tonePlanes[c] = tone[c].data();
+        for (size_t c = 0; c < 5; ++c)
+            s.tonePlanes[c] = tone[c].data();
         return s;
     }
 };
@@ -61,8 +65,8 @@ std::string vdbFormat(const std::string& path) {
         const auto format = meta->getMetadata<openvdb::StringMetadata>("metamer:format");
         return format ? format->value() : "";
     } catch (const openvdb::Exception& e) {
-        throw InputError(path + ": cannot read it as an OpenVDB file (OpenVDB: " +
-                         excerpt(e.what(), 300) + ")");
+        throw InputError(
+            path + ": cannot read it as an OpenVDB file (OpenVDB: " + excerpt(e.what(), 300) + ")");
     }
 }
 
@@ -84,9 +88,7 @@ struct HalftoneInput::Impl {
     int32_t firstSlice = 0, lastSlice = -1;
     PlanarSlice planar[2];
 
-    [[noreturn]] void fail(const std::string& what) const {
-        throw InputError(path + ": " + what);
-    }
+    [[noreturn]] void fail(const std::string& what) const { throw InputError(path + ": " + what); }
     [[noreturn]] void failNoTones(const std::string& what) const {
         throw MissingTonesError(path + ": " + what);
     }
@@ -94,8 +96,7 @@ struct HalftoneInput::Impl {
     void openSurface() {
         kind = "surface";
         const SurfaceVolume v = readSurfaceVolume(path);
-        if (!v.hasTone())
-            failNoTones("the surface has no tone grids (tone_c … tone_gamma)");
+        if (!v.hasTone()) failNoTones("the surface has no tone grids (tone_c … tone_gamma)");
         dims = v.dims;
         voxel = v.voxelSize;
         origin = v.originMm;
@@ -151,8 +152,8 @@ struct HalftoneInput::Impl {
             }
             file.close();
         } catch (const openvdb::Exception& e) {
-            fail(std::string("cannot read it as an OpenVDB file (OpenVDB: ") + excerpt(e.what(), 300) +
-                 ")");
+            fail(std::string("cannot read it as an OpenVDB file (OpenVDB: ") +
+                 excerpt(e.what(), 300) + ")");
         }
         if (!(dims.x > 0 && dims.y > 0 && dims.z > 0)) fail("metamer:dims is not positive");
         clampRange();
@@ -173,16 +174,18 @@ struct HalftoneInput::Impl {
             const auto& v = m.at("voxel_size_mm");
             voxel = glm::dvec3(v.at(0).get<double>(), v.at(1).get<double>(), v.at(2).get<double>());
             const auto& o = m.at("origin_mm");
-            origin = glm::dvec3(o.at(0).get<double>(), o.at(1).get<double>(), o.at(2).get<double>());
+            origin =
+                glm::dvec3(o.at(0).get<double>(), o.at(1).get<double>(), o.at(2).get<double>());
             firstSlice = m.at("first_slice").get<int32_t>();
             lastSlice = m.at("last_slice").get<int32_t>();
             std::vector<std::string> channels;
-            for (const auto& c : m.at("channels")) channels.push_back(c.at("name").get<std::string>());
+            for (const auto& c : m.at("channels"))
+                channels.push_back(c.at("name").get<std::string>());
             std::vector<std::string> needed = {"object", "distance"};
-            for (const char* t : toneNames()) needed.push_back(t);
+            for (const char* t : toneNames())
+                needed.push_back(t);
             for (const auto& n : needed)
-                if (std::find(channels.begin(), channels.end(), n) == channels.end())
-                {
+                if (std::find(channels.begin(), channels.end(), n) == channels.end()) {
                     const std::string what = "manifest.json: the stack has no channel '" + n + "'";
                     if (n.rfind("tone_", 0) == 0) failNoTones(what + " (no tonal values)");
                     fail(what);
@@ -230,20 +233,20 @@ struct HalftoneInput::Impl {
         if (!in) throw InputError(file + ": cannot open: " + OIIO::geterror());
         const OIIO::ImageSpec& spec = in->spec();
         if (spec.width != dims.x || spec.height != dims.y)
-            throw InputError(file + ": the slice is " + std::to_string(spec.width) +
-                             " × " + std::to_string(spec.height) + ", the manifest says " +
+            throw InputError(file + ": the slice is " + std::to_string(spec.width) + " × " +
+                             std::to_string(spec.height) + ", the manifest says " +
                              std::to_string(dims.x) + " × " + std::to_string(dims.y));
         auto channel = [&](const std::string& n, OIIO::TypeDesc type, void* data) {
             const auto it = std::find(spec.channelnames.begin(), spec.channelnames.end(), n);
-            if (it == spec.channelnames.end())
-                throw InputError(file + ": no channel '" + n + "'");
+            if (it == spec.channelnames.end()) throw InputError(file + ": no channel '" + n + "'");
             const int c = int(it - spec.channelnames.begin());
             if (!in->read_image(0, 0, c, c + 1, type, data))
                 throw InputError(file + ": " + in->geterror());
         };
         channel("object", OIIO::TypeDesc::UINT32, s.object.data());
         channel("distance", OIIO::TypeDesc::FLOAT, s.distance.data());
-        for (size_t c = 0; c < 5; ++c) channel(toneNames()[c], OIIO::TypeDesc::FLOAT, s.tone[c].data());
+        for (size_t c = 0; c < 5; ++c)
+            channel(toneNames()[c], OIIO::TypeDesc::FLOAT, s.tone[c].data());
     }
 };
 
@@ -259,9 +262,12 @@ HalftoneInput::HalftoneInput(const std::string& path, int32_t zBegin, int32_t zE
     } else {
         if (path != "-" && !fs::exists(path, ec)) impl.fail("no such file or folder");
         const std::string format = vdbFormat(path);
-        if (format == "surface") impl.openSurface();
-        else if (format == "volume") impl.openVolume();
-        else impl.fail("not a surface.vdb or volume.vdb (metamer:format is '" + format + "')");
+        if (format == "surface")
+            impl.openSurface();
+        else if (format == "volume")
+            impl.openVolume();
+        else
+            impl.fail("not a surface.vdb or volume.vdb (metamer:format is '" + format + "')");
     }
     // Two slices of planes (object, distance, five tones: 28 B a voxel) before any slice is
     // read: a header that declares more than the machine has is refused, not allocated.
@@ -270,15 +276,24 @@ HalftoneInput::HalftoneInput(const std::string& path, int32_t zBegin, int32_t zE
         impl.fail(fmt::format("slices of {} × {} voxels need {} of memory; {} is available",
                               impl.dims.x, impl.dims.y, bytesText(planeBytes),
                               bytesText(double(availableMemoryBytes()))));
-    for (auto& p : impl.planar) p.resize(size_t(impl.dims.x) * size_t(impl.dims.y));
+    for (auto& p : impl.planar)
+        p.resize(size_t(impl.dims.x) * size_t(impl.dims.y));
 }
 
 HalftoneInput::~HalftoneInput() = default;
 
-const std::string& HalftoneInput::kind() const { return mImpl->kind; }
-glm::ivec3 HalftoneInput::dims() const { return mImpl->dims; }
-glm::dvec3 HalftoneInput::voxelSize() const { return mImpl->voxel; }
-glm::dvec3 HalftoneInput::originMm() const { return mImpl->origin; }
+const std::string& HalftoneInput::kind() const {
+    return mImpl->kind;
+}
+glm::ivec3 HalftoneInput::dims() const {
+    return mImpl->dims;
+}
+glm::dvec3 HalftoneInput::voxelSize() const {
+    return mImpl->voxel;
+}
+glm::dvec3 HalftoneInput::originMm() const {
+    return mImpl->origin;
+}
 
 HalftoneSlice HalftoneInput::read(int32_t z, int slot) {
     Impl& impl = *mImpl;
@@ -290,8 +305,10 @@ HalftoneSlice HalftoneInput::read(int32_t z, int slot) {
         return HalftoneSlice::fromStream(s, impl.stream->payloads().tone);
     }
     PlanarSlice& s = impl.planar[slot];
-    if (impl.kind == "volume") impl.readVolumeSlice(z, s);
-    else impl.readStackSlice(z, s);
+    if (impl.kind == "volume")
+        impl.readVolumeSlice(z, s);
+    else
+        impl.readStackSlice(z, s);
     return s.view(z);
 }
 

@@ -55,7 +55,9 @@ struct PlanarTones {
     }
 };
 
-bool inUnit(float v) { return v >= 0.0f && v <= 1.0f; } // false for NaN too
+bool inUnit(float v) {
+    return v >= 0.0f && v <= 1.0f;
+} // false for NaN too
 
 /// A maximal run of voxels of one layer in a row, x0 … x1 inclusive.
 struct Run {
@@ -77,37 +79,38 @@ struct LayerMap {
     // so a layer's traversal does not scan the other layers' runs.
     std::vector<std::vector<Run>> runs;
     std::vector<uint32_t> first;
-    std::vector<int32_t> objLo, objHi;  // [y]; objLo > objHi: an empty row
+    std::vector<int32_t> objLo, objHi; // [y]; objLo > objHi: an empty row
 };
 
 /// For every i < n with threshold[i] ≠ 0: out[i] = clear if mix64(plane[i] ^ z) >> 11 <
 /// threshold[i], else white; other out[i] stay. plane[i] = mix64(mix64(mix64(seed) ^ x) ^ y)
 /// of the row's voxels, so the expression is hashVoxel(x, y, z, seed) (core/Hash.h).
 /// Branch-free, so it vectorises.
-#define METAMER_SELECT_CLEAR_BODY                                                          \
-    for (int32_t i = 0; i < n; ++i) {                                                        \
-        const uint64_t k = mix64(plane[i] ^ z) >> 11;                                        \
-        const uint8_t mat = k < threshold[i] ? clear : white;                                \
-        out[i] = threshold[i] ? mat : out[i];                                                \
+#define METAMER_SELECT_CLEAR_BODY                                                                  \
+    for (int32_t i = 0; i < n; ++i) {                                                              \
+        const uint64_t k = mix64(plane[i] ^ z) >> 11;                                              \
+        const uint8_t mat = k < threshold[i] ? clear : white;                                      \
+        out[i] = threshold[i] ? mat : out[i];                                                      \
     }
 
-void selectClearGeneric(const uint64_t* plane, const uint64_t* threshold, int32_t n,
-                        uint32_t z, uint8_t white, uint8_t clear, uint8_t* out) {
+void selectClearGeneric(const uint64_t* plane, const uint64_t* threshold, int32_t n, uint32_t z,
+                        uint8_t white, uint8_t clear, uint8_t* out) {
     METAMER_SELECT_CLEAR_BODY
 }
 
 // AVX-512 has a 64-bit vector multiply (vpmullq), so eight hashes run at once: the deep
 // interior of a translucent object (γ > t) needs one hash per voxel. AVX2 builds it from
 // 32-bit products, four at once.
-__attribute__((target("avx512f,avx512dq,avx512vl,avx512bw")))
-void selectClearAvx512(const uint64_t* plane, const uint64_t* threshold, int32_t n,
-                       uint32_t z, uint8_t white, uint8_t clear, uint8_t* out) {
+__attribute__((target("avx512f,avx512dq,avx512vl,avx512bw"))) void
+selectClearAvx512(const uint64_t* plane, const uint64_t* threshold, int32_t n, uint32_t z,
+                  uint8_t white, uint8_t clear, uint8_t* out) {
     METAMER_SELECT_CLEAR_BODY
 }
 
-__attribute__((target("avx2")))
-void selectClearAvx2(const uint64_t* plane, const uint64_t* threshold, int32_t n,
-                     uint32_t z, uint8_t white, uint8_t clear, uint8_t* out) {
+__attribute__((target("avx2"))) void selectClearAvx2(const uint64_t* plane,
+                                                     const uint64_t* threshold, int32_t n,
+                                                     uint32_t z, uint8_t white, uint8_t clear,
+                                                     uint8_t* out) {
     METAMER_SELECT_CLEAR_BODY
 }
 
@@ -131,20 +134,20 @@ void selectClear(const uint64_t* plane, const uint64_t* threshold, int32_t n, ui
 /// key[x] = object[x] · 256 + layer[x], so the error filter's taps test layer and object with
 /// one load. Returns the OR of the objects' top 8 bits (nonzero: an ID the key cannot hold).
 /// Branch-free, so it vectorises: the layer map touches every voxel of the object's row span.
-#define METAMER_LAYER_ROW_BODY                                                              \
-    uint32_t high = 0;                                                                       \
-    for (int32_t x = 0; x < n; ++x) {                                                        \
-        const double d = distance[x];                                                        \
-        /* ≥ 0 and NaN-free after the max; the min keeps the conversion in range (d may be  \
-           infinite); a d < d_near gives at most L after truncation, clamped to L − 1 as    \
-           the min does before it. */                                                        \
-        const double c = std::min(std::max(0.0, d) * invH, maxLayer);                        \
-        const uint8_t l = uint8_t(int32_t(c));                                               \
-        const uint8_t v = (object[x] != 0) & (d < dNear) ? l : kNotNear;                     \
-        layer[x] = v;                                                                        \
-        key[x] = uint32_t(object[x]) << 8 | v;                                               \
-        high |= uint32_t(object[x]) >> 24;                                                   \
-    }                                                                                        \
+#define METAMER_LAYER_ROW_BODY                                                                     \
+    uint32_t high = 0;                                                                             \
+    for (int32_t x = 0; x < n; ++x) {                                                              \
+        const double d = distance[x];                                                              \
+        /* ≥ 0 and NaN-free after the max; the min keeps the conversion in range (d may be       \
+           infinite); a d < d_near gives at most L after truncation, clamped to L − 1 as         \
+           the min does before it. */                                                              \
+        const double c = std::min(std::max(0.0, d) * invH, maxLayer);                              \
+        const uint8_t l = uint8_t(int32_t(c));                                                     \
+        const uint8_t v = (object[x] != 0) & (d < dNear) ? l : kNotNear;                           \
+        layer[x] = v;                                                                              \
+        key[x] = uint32_t(object[x]) << 8 | v;                                                     \
+        high |= uint32_t(object[x]) >> 24;                                                         \
+    }                                                                                              \
     return high;
 
 uint32_t layerRowGeneric(const int32_t* object, const float* distance, int32_t n, double invH,
@@ -152,17 +155,15 @@ uint32_t layerRowGeneric(const int32_t* object, const float* distance, int32_t n
     METAMER_LAYER_ROW_BODY
 }
 
-__attribute__((target("avx512f,avx512dq,avx512vl,avx512bw")))
-uint32_t layerRowAvx512(const int32_t* object, const float* distance, int32_t n, double invH,
-                        double dNear, double maxLayer, uint8_t* layer, uint32_t* key) {
+__attribute__((target("avx512f,avx512dq,avx512vl,avx512bw"))) uint32_t
+layerRowAvx512(const int32_t* object, const float* distance, int32_t n, double invH, double dNear,
+               double maxLayer, uint8_t* layer, uint32_t* key) {
     METAMER_LAYER_ROW_BODY
 }
 
-__attribute__((target("avx2")))
-uint32_t layerRowAvx2(const int32_t* object, const float* distance, int32_t n, double invH,
-                      double dNear, double maxLayer, uint8_t* layer, uint32_t* key) {
-    METAMER_LAYER_ROW_BODY
-}
+__attribute__((target("avx2"))) uint32_t
+layerRowAvx2(const int32_t* object, const float* distance, int32_t n, double invH, double dNear,
+             double maxLayer, uint8_t* layer, uint32_t* key){METAMER_LAYER_ROW_BODY}
 
 #undef METAMER_LAYER_ROW_BODY
 
@@ -170,8 +171,7 @@ uint32_t layerRow(const int32_t* object, const float* distance, int32_t n, doubl
                   double dNear, double maxLayer, uint8_t* layer, uint32_t* key) {
     if (cpuHasAvx512())
         return layerRowAvx512(object, distance, n, invH, dNear, maxLayer, layer, key);
-    if (cpuHasAvx2())
-        return layerRowAvx2(object, distance, n, invH, dNear, maxLayer, layer, key);
+    if (cpuHasAvx2()) return layerRowAvx2(object, distance, n, invH, dNear, maxLayer, layer, key);
     return layerRowGeneric(object, distance, n, invH, dNear, maxLayer, layer, key);
 }
 
@@ -180,10 +180,11 @@ inline int32_t nextNear(const uint8_t* layer, int32_t x, int32_t end) {
     for (; x + 8 <= end; x += 8) {
         uint64_t v;
         std::memcpy(&v, layer + x, 8);
-        v = ~v;  // little-endian: the lowest nonzero byte is the first near voxel
+        v = ~v; // little-endian: the lowest nonzero byte is the first near voxel
         if (v) return x + __builtin_ctzll(v) / 8;
     }
-    while (x < end && layer[x] == kNotNear) ++x;
+    while (x < end && layer[x] == kNotNear)
+        ++x;
     return x;
 }
 
@@ -197,7 +198,8 @@ inline int32_t runEnd(const uint8_t* layer, int32_t x, int32_t end) {
         v ^= l; // little-endian: the lowest nonzero byte is the first other layer
         if (v) return x + __builtin_ctzll(v) / 8;
     }
-    while (x < end && layer[x] == uint8_t(l)) ++x;
+    while (x < end && layer[x] == uint8_t(l))
+        ++x;
     return x;
 }
 
@@ -205,34 +207,34 @@ inline int32_t runEnd(const uint8_t* layer, int32_t x, int32_t end) {
 /// out[k] = 0 if empty, else white (near voxels too; the layers overwrite them later), and
 /// threshold[k] = the deep threshold of the voxel's payload if it is deep (not near, finite
 /// distance, a payload), else 0. Returns whether any threshold is nonzero.
-#define METAMER_DEEP_ROW_BODY                                                                     \
-    uint64_t any = 0;                                                                             \
-    for (int32_t k = 0; k < n; ++k) {                                                             \
-        const float d = distance[k];                                                              \
-        const uint32_t p = payload[k];                                                            \
-        /* Masks, not short-circuits: deep voxels and the others alternate at the near shell. */  \
-        const uint32_t solid = 0u - uint32_t(object[k] != 0);                                     \
-        const uint32_t deep = solid & (0u - uint32_t(layer[k] == kNotNear)) &                     \
-                              (0u - uint32_t(d - d == 0.0f)) /* finite */ &                       \
-                              (0u - uint32_t(p != kNoPayload));                                   \
-        /* An unconditional load (entry 0 exists) of the threshold, then masked. */               \
-        const uint64_t t = payloadThreshold[p & deep] & (uint64_t(0) - (deep & 1u));              \
-        threshold[k] = t;                                                                         \
-        any |= t;                                                                                 \
-        out[k] = uint8_t(white & solid);                                                          \
-    }                                                                                             \
+#define METAMER_DEEP_ROW_BODY                                                                      \
+    uint64_t any = 0;                                                                              \
+    for (int32_t k = 0; k < n; ++k) {                                                              \
+        const float d = distance[k];                                                               \
+        const uint32_t p = payload[k];                                                             \
+        /* Masks, not short-circuits: deep voxels and the others alternate at the near shell. */   \
+        const uint32_t solid = 0u - uint32_t(object[k] != 0);                                      \
+        const uint32_t deep = solid & (0u - uint32_t(layer[k] == kNotNear)) &                      \
+                              (0u - uint32_t(d - d == 0.0f)) /* finite */ &                        \
+                              (0u - uint32_t(p != kNoPayload));                                    \
+        /* An unconditional load (entry 0 exists) of the threshold, then masked. */                \
+        const uint64_t t = payloadThreshold[p & deep] & (uint64_t(0) - (deep & 1u));               \
+        threshold[k] = t;                                                                          \
+        any |= t;                                                                                  \
+        out[k] = uint8_t(white & solid);                                                           \
+    }                                                                                              \
     return any != 0;
 
 bool deepRowThresholdsGeneric(const uint8_t* layer, const int32_t* object, const float* distance,
-                              const uint32_t* payload, const uint64_t* payloadThreshold,
-                              int32_t n, uint8_t white, uint64_t* threshold, uint8_t* out) {
+                              const uint32_t* payload, const uint64_t* payloadThreshold, int32_t n,
+                              uint8_t white, uint64_t* threshold, uint8_t* out) {
     METAMER_DEEP_ROW_BODY
 }
 
-__attribute__((target("avx2")))
-bool deepRowThresholdsAvx2(const uint8_t* layer, const int32_t* object, const float* distance,
-                           const uint32_t* payload, const uint64_t* payloadThreshold,
-                           int32_t n, uint8_t white, uint64_t* threshold, uint8_t* out) {
+__attribute__((target("avx2"))) bool
+deepRowThresholdsAvx2(const uint8_t* layer, const int32_t* object, const float* distance,
+                      const uint32_t* payload, const uint64_t* payloadThreshold, int32_t n,
+                      uint8_t white, uint64_t* threshold, uint8_t* out) {
     METAMER_DEEP_ROW_BODY
 }
 
@@ -242,12 +244,11 @@ bool deepRowThresholds(const uint8_t* layer, const int32_t* object, const float*
                        const uint32_t* payload, const uint64_t* payloadThreshold, int32_t n,
                        uint8_t white, uint64_t* threshold, uint8_t* out) {
     if (cpuHasAvx2())
-        return deepRowThresholdsAvx2(layer, object, distance, payload, payloadThreshold, n,
-                                     white, threshold, out);
-    return deepRowThresholdsGeneric(layer, object, distance, payload, payloadThreshold, n,
-                                    white, threshold, out);
+        return deepRowThresholdsAvx2(layer, object, distance, payload, payloadThreshold, n, white,
+                                     threshold, out);
+    return deepRowThresholdsGeneric(layer, object, distance, payload, payloadThreshold, n, white,
+                                    threshold, out);
 }
-
 
 /// The white → clear threshold of the last γ seen near the surface (see clearAt).
 struct NearClear {
@@ -293,17 +294,17 @@ struct LayeredHalftoner::Impl {
     std::string printerName;
     int32_t width, height, depth;
     size_t sliceVoxels;
-    double layerMm;      // layer thickness, mm
-    int layerCount;         // layers
+    double layerMm;   // layer thickness, mm
+    int layerCount;   // layers
     uint8_t index[5]; // C, M, Y, K, W material indices
     uint8_t clear;
     // Filter: in-slice taps relative to the traversal direction (dx is multiplied by it) and
     // next-slice taps; weights already scaled by physical offset and the β split.
     std::array<Tap, 4> inSlice;
     std::array<Tap, 9> nextSlice;
-    ptrdiff_t inOffset[2][4];  // inSlice as index offsets, for dir = +1 and −1
-    ptrdiff_t nextOffset[9];   // nextSlice as index offsets
-    float crossShare; // β
+    ptrdiff_t inOffset[2][4]; // inSlice as index offsets, for dir = +1 and −1
+    ptrdiff_t nextOffset[9];  // nextSlice as index offsets
+    float crossShare;         // β
     // mix64(mix64(mix64(seed) ^ x) ^ y) at y·W + x: core/Hash.h's first three steps, so a
     // voxel's hash is one mix64 away (8 B per column, W·H·8 in all).
     std::vector<uint64_t> hashPlane;
@@ -323,15 +324,14 @@ struct LayeredHalftoner::Impl {
 
     void preparePayloadThresholds(const std::array<float, 5>* table, size_t size,
                                   uint64_t version) {
-        if (table == thresholdTable && size == thresholdSize && version == thresholdVersion)
-            return;
+        if (table == thresholdTable && size == thresholdSize && version == thresholdVersion) return;
         payloadThreshold.resize(size);
         const double t = opt.threshold;
         float lastGamma = -1.0f;
         uint64_t threshold = 0;
         for (size_t k = 0; k < size; ++k) {
             const float g = table[k][4];
-            if (g != lastGamma) {  // as fillDeep computes it, once per run of equal γ
+            if (g != lastGamma) { // as fillDeep computes it, once per run of equal γ
                 lastGamma = g;
                 threshold = g > t ? deepThreshold(g) : 0;
             }
@@ -355,8 +355,9 @@ struct LayeredHalftoner::Impl {
         return (v >> 11) < threshold;
     }
     static uint64_t threshold53(double tau) {
-        return tau >= 1.0 ? uint64_t(1) << 53
-                          : tau <= 0.0 ? 0 : uint64_t(std::ceil(tau * 9007199254740992.0));
+        return tau >= 1.0   ? uint64_t(1) << 53
+               : tau <= 0.0 ? 0
+                            : uint64_t(std::ceil(tau * 9007199254740992.0));
     }
 
     /// ⌈τ(γ, deep) 2^53⌉ (2^53 when τ ≥ 1: always clear).
@@ -387,7 +388,8 @@ struct LayeredHalftoner::Impl {
     /// runs found by skipping 8 non-near voxels per step (the deep core of an object), then
     /// grouped by layer (a counting sort, stable in x).
     void buildMapRows(const HalftoneSlice& s, LayerMap& m, int32_t y0, int32_t y1) const {
-        const double invH = 1.0 / layerMm, dNear = opt.nearDepthMm, maxLayer = double(layerCount - 1);
+        const double invH = 1.0 / layerMm, dNear = opt.nearDepthMm,
+                     maxLayer = double(layerCount - 1);
         std::vector<Run> found;
         std::vector<uint32_t> count(size_t(layerCount) + 1);
         for (int32_t y = y0; y < y1; ++y) {
@@ -404,7 +406,8 @@ struct LayeredHalftoner::Impl {
             while (lo + 4 <= width &&
                    (object[lo] | object[lo + 1] | object[lo + 2] | object[lo + 3]) == 0)
                 lo += 4;
-            while (lo < width && object[lo] == 0) ++lo;
+            while (lo < width && object[lo] == 0)
+                ++lo;
             if (lo == width) {
                 std::memset(layer, kNotNear, size_t(width));
                 std::memset(key, 0, size_t(width) * sizeof *key);
@@ -415,7 +418,8 @@ struct LayeredHalftoner::Impl {
             while (hi >= lo + 3 &&
                    (object[hi] | object[hi - 1] | object[hi - 2] | object[hi - 3]) == 0)
                 hi -= 4;
-            while (object[hi] == 0) --hi;
+            while (object[hi] == 0)
+                --hi;
             std::memset(layer, kNotNear, size_t(lo));
             std::memset(layer + hi + 1, kNotNear, size_t(width - 1 - hi));
             std::memset(key, 0, size_t(lo) * sizeof *key);
@@ -433,10 +437,12 @@ struct LayeredHalftoner::Impl {
                 found.push_back({x0, x - 1, l});
                 ++count[l];
             }
-            for (int l = 0; l < layerCount; ++l) first[l + 1] = first[l] + count[size_t(l)];
+            for (int l = 0; l < layerCount; ++l)
+                first[l + 1] = first[l] + count[size_t(l)];
             runs.resize(found.size());
             std::copy(first, first + layerCount, count.begin()); // next free place per layer
-            for (const Run& r : found) runs[count[r.layer]++] = r;
+            for (const Run& r : found)
+                runs[count[r.layer]++] = r;
             m.objLo[size_t(y)] = lo;
             m.objHi[size_t(y)] = hi;
         }
@@ -487,8 +493,8 @@ struct LayeredHalftoner::Impl {
                     r.out = out + at;
                     if (detail::deepRowVector(r)) continue;
                 }
-                if (deepRowThresholds(m.layer.data() + row + size_t(lo), s.object + row + size_t(lo),
-                                      s.distance + row + size_t(lo),
+                if (deepRowThresholds(m.layer.data() + row + size_t(lo),
+                                      s.object + row + size_t(lo), s.distance + row + size_t(lo),
                                       tones.payload + row + size_t(lo), payloadThreshold.data(),
                                       hi - lo + 1, index[4], rowThreshold.data() + lo,
                                       out + row + size_t(lo)))
@@ -578,8 +584,7 @@ struct LayeredHalftoner::Impl {
     /// surface voxel, larger than the caches): fetch the tone of the voxel kToneAhead further
     /// along the row early (a voxel of the row, maybe not of the layer; a hint only).
     static constexpr int32_t kToneAhead = 8;
-    template <typename Tones>
-    void prefetchTone(const Tones& tones, int32_t y, int32_t x) const {
+    template <typename Tones> void prefetchTone(const Tones& tones, int32_t y, int32_t x) const {
         if constexpr (std::is_same_v<Tones, PayloadTones>) {
             // Without branches (conditional moves): the row ends and the voxels without a
             // payload come and go along the row. A clamped x or payload 0 is a harmless hint.
@@ -604,7 +609,8 @@ struct LayeredHalftoner::Impl {
                 const uint32_t key = m.key[i];
                 const std::array<float, 5> tone = tones.tone(i);
                 if (!Tones::kPrechecked)
-                    for (float v : tone) good &= inUnit(v);
+                    for (float v : tone)
+                        good &= inUnit(v);
                 const std::array<float, 5> p = probabilities(tone);
                 float* e = &errCur[4 * i];
                 float a[5] = {p[0] + e[0], p[1] + e[1], p[2] + e[2], p[3] + e[3],
@@ -619,7 +625,7 @@ struct LayeredHalftoner::Impl {
                 for (int k = 1; k < 5; ++k) {
                     const int larger = -int(a[k] > bestA); // all ones or zero
                     best ^= (best ^ k) & larger;
-                    bestA = a[k] > bestA ? a[k] : bestA;   // maxss
+                    bestA = a[k] > bestA ? a[k] : bestA; // maxss
                 }
                 uint8_t mat = index[best];
                 if (best == 4 && tone[4] > 0.0f) {
@@ -627,7 +633,8 @@ struct LayeredHalftoner::Impl {
                         near.gamma = tone[4];
                         near.threshold = threshold53(whiteToClearProbability(tone[4], true, t));
                     }
-                    if (near.threshold > (uint64_t(1) << 53) - 1 || clearAt(x, y, s.z, near.threshold))
+                    if (near.threshold > (uint64_t(1) << 53) - 1 ||
+                        clearAt(x, y, s.z, near.threshold))
                         mat = clear;
                 }
                 out[i] = mat;
@@ -650,7 +657,8 @@ struct LayeredHalftoner::Impl {
                 float totalIn = 0.0f, totalUp = 0.0f;
                 // Away from the slice border (almost every voxel) the taps need no bounds
                 // test: precomputed index offsets, in the same tap order as the border path.
-                const bool interior = innerRun || (x > 0 && x < width - 1 && y > 0 && y < height - 1);
+                const bool interior =
+                    innerRun || (x > 0 && x < width - 1 && y > 0 && y < height - 1);
                 if (interior) {
                     const ptrdiff_t* off = inOffset[dir > 0 ? 0 : 1];
                     for (int k = 0; k < 4; ++k) {
@@ -693,8 +701,8 @@ struct LayeredHalftoner::Impl {
                 }
                 // Four components at once (the same single-precision product and sum per
                 // component as one at a time, so the bytes do not change).
-                auto spread = [](float* const* target, const float* weight, int count,
-                                 float scale, const float* e) {
+                auto spread = [](float* const* target, const float* weight, int count, float scale,
+                                 const float* e) {
                     Vec4 ev;
                     std::memcpy(&ev, e, sizeof ev);
                     for (int k = 0; k < count; ++k) {
@@ -732,16 +740,16 @@ struct LayeredHalftoner::Impl {
         std::vector<char> ok(size_t(layerCount + blocks), 1);
         tbb::parallel_for(0, mapTasks + blocks, [&](int task) {
             const int block = task < mapTasks ? task : task - mapTasks;
-            const int32_t y0 = int32_t(block) * kRowsPerTask, y1 = std::min(height, y0 + kRowsPerTask);
+            const int32_t y0 = int32_t(block) * kRowsPerTask,
+                          y1 = std::min(height, y0 + kRowsPerTask);
             if (task < mapTasks)
                 buildMapRows(*next, *nextMap, y0, y1);
             else
                 ok[size_t(layerCount + block)] = fillDeep(s, m, tones, y0, y1, out);
         });
         const LayerMap* nm = nextMap;
-        tbb::parallel_for(0, layerCount, [&](int l) {
-            ok[size_t(l)] = diffuseLayer(l, s, m, tones, nm, out);
-        });
+        tbb::parallel_for(0, layerCount,
+                          [&](int l) { ok[size_t(l)] = diffuseLayer(l, s, m, tones, nm, out); });
         if (std::find(ok.begin(), ok.end(), 0) != ok.end())
             throw InputError("slice " + std::to_string(s.z) +
                              " has a tonal value outside [0, 1] (−1 marks a surface voxel "
@@ -755,8 +763,7 @@ LayeredHalftoner::LayeredHalftoner(const HalftoneOptions& options, const Printer
     Impl& impl = *mImpl;
     impl.opt = options;
     impl.printerName = printer.name;
-    if (!(dims.x > 0 && dims.y > 0 && dims.z > 0))
-        throw UsageError("the volume has no voxels");
+    if (!(dims.x > 0 && dims.y > 0 && dims.z > 0)) throw UsageError("the volume has no voxels");
     if (!(voxelSize.x > 0 && voxelSize.y > 0 && voxelSize.z > 0))
         throw UsageError("the voxel size must be positive");
     impl.width = dims.x;
@@ -771,19 +778,22 @@ LayeredHalftoner::LayeredHalftoner(const HalftoneOptions& options, const Printer
     const double layers = std::ceil(options.nearDepthMm / impl.layerMm - 1e-9);
     if (layers > 254)
         throw UsageError("a near depth of " + std::to_string(options.nearDepthMm) +
-                         " mm makes more than 254 layers of " + std::to_string(impl.layerMm) + " mm");
+                         " mm makes more than 254 layers of " + std::to_string(impl.layerMm) +
+                         " mm");
     impl.layerCount = std::max(1, int(layers));
     if (!(options.threshold > 0 && options.threshold < 1))
         throw UsageError("the threshold must lie strictly between 0 and 1");
     if (options.restartSlices < 1) throw UsageError("restartSlices must be ≥ 1");
     if (!(options.crossSliceShare >= 0 && options.crossSliceShare < 1))
         throw UsageError("the cross-slice share must lie in [0, 1)");
-    const MaterialRole roles[5] = {MaterialRole::Cyan, MaterialRole::Magenta,
-                                   MaterialRole::Yellow, MaterialRole::Black, MaterialRole::White};
-    for (int k = 0; k < 5; ++k) impl.index[k] = printer.materialIndex(roles[k]);
+    const MaterialRole roles[5] = {MaterialRole::Cyan, MaterialRole::Magenta, MaterialRole::Yellow,
+                                   MaterialRole::Black, MaterialRole::White};
+    for (int k = 0; k < 5; ++k)
+        impl.index[k] = printer.materialIndex(roles[k]);
     impl.clear = printer.materialIndex(MaterialRole::Clear);
     if (std::find(impl.index, impl.index + 5, 0) != impl.index + 5 || impl.clear == 0)
-        throw UsageError("printer '" + printer.name + "' lacks one of the roles cyan, "
+        throw UsageError("printer '" + printer.name +
+                         "' lacks one of the roles cyan, "
                          "magenta, yellow, black, white, clear");
 
     // Floyd–Steinberg in the slice (7 ahead; 3, 5, 1 on the next row, behind to ahead) and a
@@ -798,20 +808,20 @@ LayeredHalftoner::LayeredHalftoner(const HalftoneOptions& options, const Printer
     auto binom = [](int dx, int dy) { return double((2 - std::abs(dx)) * (2 - std::abs(dy))); };
     const int fs[4][3] = {{1, 0, 7}, {-1, 1, 3}, {0, 1, 5}, {1, 1, 1}};
     double sumIn = 0, sumNext = 0;
-    for (int k = 0; k < 4; ++k) sumIn += fs[k][2] * scale(fs[k][0], fs[k][1], 0);
+    for (int k = 0; k < 4; ++k)
+        sumIn += fs[k][2] * scale(fs[k][0], fs[k][1], 0);
     for (int dy = -1; dy <= 1; ++dy)
         for (int dx = -1; dx <= 1; ++dx)
             sumNext += binom(dx, dy) * scale(dx, dy, 1);
     const double beta = options.crossSliceShare;
     for (int k = 0; k < 4; ++k)
         impl.inSlice[size_t(k)] = {fs[k][0], fs[k][1],
-                                float(fs[k][2] * scale(fs[k][0], fs[k][1], 0) / sumIn)};
+                                   float(fs[k][2] * scale(fs[k][0], fs[k][1], 0) / sumIn)};
     int t = 0;
     for (int dy = -1; dy <= 1; ++dy)
         for (int dx = -1; dx <= 1; ++dx)
-            impl.nextSlice[size_t(t++)] = {
-                dx, dy,
-                float(binom(dx, dy) * scale(dx, dy, 1) / sumNext)};
+            impl.nextSlice[size_t(t++)] = {dx, dy,
+                                           float(binom(dx, dy) * scale(dx, dy, 1) / sumNext)};
     impl.crossShare = float(beta);
     for (int k = 0; k < 4; ++k) {
         const Tap& tap = impl.inSlice[size_t(k)];
@@ -819,18 +829,20 @@ LayeredHalftoner::LayeredHalftoner(const HalftoneOptions& options, const Printer
         impl.inOffset[1][k] = ptrdiff_t(tap.dy) * impl.width - tap.dx;
     }
     for (int k = 0; k < 9; ++k)
-        impl.nextOffset[k] = ptrdiff_t(impl.nextSlice[size_t(k)].dy) * impl.width + impl.nextSlice[size_t(k)].dx;
+        impl.nextOffset[k] =
+            ptrdiff_t(impl.nextSlice[size_t(k)].dy) * impl.width + impl.nextSlice[size_t(k)].dx;
 
     std::vector<uint64_t> prefix(size_t(impl.width));
-    for (int32_t x = 0; x < impl.width; ++x) prefix[size_t(x)] = mix64(mix64(options.seed) ^ uint32_t(x));
+    for (int32_t x = 0; x < impl.width; ++x)
+        prefix[size_t(x)] = mix64(mix64(options.seed) ^ uint32_t(x));
     impl.hashPlane.resize(impl.sliceVoxels);
     tbb::parallel_for(int32_t(0), impl.height, [&](int32_t y) {
         uint64_t* row = impl.hashPlane.data() + size_t(y) * size_t(impl.width);
-        for (int32_t x = 0; x < impl.width; ++x) row[x] = mix64(prefix[size_t(x)] ^ uint32_t(y));
+        for (int32_t x = 0; x < impl.width; ++x)
+            row[x] = mix64(prefix[size_t(x)] ^ uint32_t(y));
     });
     impl.errCur.assign(4 * impl.sliceVoxels, 0.0f);
     impl.errNext.assign(4 * impl.sliceVoxels, 0.0f);
-
 }
 
 LayeredHalftoner::~LayeredHalftoner() = default;
@@ -839,23 +851,27 @@ int32_t LayeredHalftoner::bandStart(int32_t z) const {
     return z - z % mImpl->opt.restartSlices;
 }
 
-double LayeredHalftoner::layerThicknessMm() const { return mImpl->layerMm; }
-int LayeredHalftoner::layerCount() const { return mImpl->layerCount; }
+double LayeredHalftoner::layerThicknessMm() const {
+    return mImpl->layerMm;
+}
+int LayeredHalftoner::layerCount() const {
+    return mImpl->layerCount;
+}
 
 void LayeredHalftoner::process(const HalftoneSlice& current, const HalftoneSlice* next,
                                uint8_t* material) {
     Impl& impl = *mImpl;
     const int32_t z = current.z, R = impl.opt.restartSlices;
-    if (z < 0 || z >= impl.depth) throw Error("slice " + std::to_string(z) + " is outside the volume");
+    if (z < 0 || z >= impl.depth)
+        throw Error("slice " + std::to_string(z) + " is outside the volume");
     const bool restart = z % R == 0;
     if (!restart && z != impl.lastZ + 1)
-        throw Error("slice " + std::to_string(z) + " must follow slice " +
-                    std::to_string(z - 1) + " or start a band (a multiple of " +
-                    std::to_string(R) + ")");
+        throw Error("slice " + std::to_string(z) + " must follow slice " + std::to_string(z - 1) +
+                    " or start a band (a multiple of " + std::to_string(R) + ")");
     const bool wantNext = z + 1 < impl.depth && (z + 1) % R != 0;
     if (wantNext && (!next || next->z != z + 1))
-        throw Error("slice " + std::to_string(z) + " needs slice " +
-                    std::to_string(z + 1) + " as its next slice");
+        throw Error("slice " + std::to_string(z) + " needs slice " + std::to_string(z + 1) +
+                    " as its next slice");
     for (const HalftoneSlice* s : {&current, wantNext ? next : nullptr}) {
         if (!s) continue;
         if (s->payload) {
@@ -868,8 +884,8 @@ void LayeredHalftoner::process(const HalftoneSlice& current, const HalftoneSlice
                     for (float v : s->toneTable[k])
                         if (!inUnit(v))
                             throw InputError(
-                                "surface voxel " + std::to_string(k) +
-                                " has a tonal value " + std::to_string(v) +
+                                "surface voxel " + std::to_string(k) + " has a tonal value " +
+                                std::to_string(v) +
                                 " outside [0, 1] (−1 marks one without tones: run metamer "
                                 "separate first)");
                 impl.checkedTable = s->toneTable;
@@ -899,12 +915,12 @@ void LayeredHalftoner::process(const HalftoneSlice& current, const HalftoneSlice
 
     if (current.payload) {
         impl.preparePayloadThresholds(current.toneTable, current.toneTableSize,
-                                   current.toneTableVersion);
+                                      current.toneTableVersion);
         impl.run(current, *cur, PayloadTones{current.payload, current.toneTable},
-              wantNext ? next : nullptr, nm, material);
+                 wantNext ? next : nullptr, nm, material);
     } else {
         impl.run(current, *cur, PlanarTones{current.tonePlanes}, wantNext ? next : nullptr, nm,
-              material);
+                 material);
     }
     std::swap(impl.errCur, impl.errNext);
     impl.lastZ = z;

@@ -65,8 +65,8 @@ PrinterMaterial readMaterial(const json& m, const std::string& where, const std:
         if (it == sRoleNames.end())
             fail(where, path + ".role",
                  "expected one of none, cyan, magenta, yellow, black, white, clear" +
-                     (role.empty() ? std::string() : ", not '" + role + "'" +
-                                                          didYouMean(role, sRoleNames)));
+                     (role.empty() ? std::string()
+                                   : ", not '" + role + "'" + didYouMean(role, sRoleNames)));
         out.role = MaterialRole(it - sRoleNames.begin());
     }
     const json& c = require(m, "rgba", where, path);
@@ -132,15 +132,18 @@ Printer defaultPrinter() {
 }
 
 Printer printerFromJson(const json& j, const std::string& where) {
-    if (!j.is_object()) fail(where, "", "expected a JSON object with name, voxel_mm, layer_modes, "
-                                        "materials");
+    if (!j.is_object())
+        fail(where, "",
+             "expected a JSON object with name, voxel_mm, layer_modes, "
+             "materials");
     checkKeys(j, sTopKeys, where, "");
     Printer p;
     p.name = requireString(j, "name", where, "");
 
     const json& v = require(j, "voxel_mm", where, "");
     if (!v.is_array() || v.size() != 3) fail(where, "voxel_mm", "expected 3 positive numbers (mm)");
-    for (int a = 0; a < 3; ++a) p.voxelSize[a] = positive(v[size_t(a)], where, "voxel_mm");
+    for (int a = 0; a < 3; ++a)
+        p.voxelSize[a] = positive(v[size_t(a)], where, "voxel_mm");
 
     const json& modes = require(j, "layer_modes", where, "");
     if (!modes.is_array() || modes.empty())
@@ -151,8 +154,8 @@ Printer printerFromJson(const json& j, const std::string& where) {
         checkKeys(modes[i], sModeKeys, where, path);
         LayerMode m;
         m.name = requireString(modes[i], "name", where, path);
-        m.thicknessMm = positive(require(modes[i], "thickness_mm", where, path), where,
-                                 path + ".thickness_mm");
+        m.thicknessMm =
+            positive(require(modes[i], "thickness_mm", where, path), where, path + ".thickness_mm");
         p.layerModes.push_back(m);
     }
 
@@ -164,10 +167,12 @@ Printer printerFromJson(const json& j, const std::string& where) {
     for (size_t i = 0; i < mats.size(); ++i) {
         const std::string path = "materials[" + std::to_string(i) + "]";
         PrinterMaterial m = readMaterial(mats[i], where, path);
-        if (!names.insert(m.name).second) fail(where, path + ".name", "'" + m.name + "' is listed twice");
+        if (!names.insert(m.name).second)
+            fail(where, path + ".name", "'" + m.name + "' is listed twice");
         if (!colours.insert(m.rgba).second)
-            fail(where, path + ".rgba", "the same display colour as an earlier material; slices "
-                                        "could not tell them apart");
+            fail(where, path + ".rgba",
+                 "the same display colour as an earlier material; slices "
+                 "could not tell them apart");
         if (m.role != MaterialRole::None && p.materialIndex(m.role))
             fail(where, path + ".role",
                  std::string("a second material with role ") + materialRoleName(m.role));

@@ -58,7 +58,9 @@ int CgatsTable::column(const std::string& field) const {
     return -1;
 }
 
-bool CgatsTable::has(const std::string& field) const { return column(field) >= 0; }
+bool CgatsTable::has(const std::string& field) const {
+    return column(field) >= 0;
+}
 
 double CgatsTable::number(size_t row, const std::string& field) const {
     const int c = column(field);
@@ -116,7 +118,8 @@ CgatsTable readCgats(const std::string& path) {
         throw InputError("read CGATS: " + path + ": no DATA_FORMAT section");
     for (int i = 0; i < nFields; ++i) {
         if (!samples[i])
-            throw InputError("read CGATS: " + path + ": DATA_FORMAT names fewer fields than "
+            throw InputError("read CGATS: " + path +
+                             ": DATA_FORMAT names fewer fields than "
                              "NUMBER_OF_FIELDS says");
         table.fields.emplace_back(samples[i]);
     }
@@ -167,7 +170,8 @@ void writeCgats(const std::string& path, const CgatsTable& table) {
     if (!cmsIT8SaveToMem(it8.get(), nullptr, &bytes)) fail("cannot serialise the table");
     std::string text(bytes, '\0');
     if (!cmsIT8SaveToMem(it8.get(), text.data(), &bytes)) fail("cannot serialise the table");
-    while (!text.empty() && text.back() == '\0') text.pop_back();
+    while (!text.empty() && text.back() == '\0')
+        text.pop_back();
 
     writeFileAtomically(path, text, "write CGATS: " + path);
 }

@@ -48,15 +48,17 @@ std::vector<MeshPart> readMesh(const std::string& path, const MeshReadOptions& o
             std::vector<MeshPart> parts = reader->read(path, options);
             if (parts.empty())
                 throw InputError("read mesh: " + path + ": the file holds no triangles");
-            for (const auto& part : parts) validateMesh(part);
+            for (const auto& part : parts)
+                validateMesh(part);
             return parts;
         }
     }
     std::sort(known.begin(), known.end());
     std::string list;
-    for (const auto& k : known) list += (list.empty() ? "." : ", .") + k;
-    throw InputError("read mesh: " + path + ": unknown extension '" + ext +
-                     "'; Metamer reads " + list);
+    for (const auto& k : known)
+        list += (list.empty() ? "." : ", .") + k;
+    throw InputError("read mesh: " + path + ": unknown extension '" + ext + "'; Metamer reads " +
+                     list);
 }
 
 bool hasMeshExtension(const std::string& path) {

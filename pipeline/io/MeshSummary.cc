@@ -4,8 +4,8 @@
 #include <array>
 #include <cstdio>
 #include <cstring>
-#include <set>
 #include <fmt/format.h>
+#include <set>
 
 namespace metamer {
 
@@ -83,8 +83,8 @@ std::string formatMeshSummary(const std::string& path, const std::vector<MeshBod
         for (const auto& t : b.textures)
             out += "    texture " + t + "\n";
     }
-    out += fmt::format("bodies: {}\ntriangles: {} ({} textured)\ntextures: {}\n",
-                       bodies.size(), triangles, textured, textures.size());
+    out += fmt::format("bodies: {}\ntriangles: {} ({} textured)\ntextures: {}\n", bodies.size(),
+                       triangles, textured, textures.size());
     return out;
 }
 

@@ -365,7 +365,8 @@ SceneObject readObject(const json& v, const std::string& jsonPath, const fs::pat
             errors.fail(join(jsonPath, "cmykg"),
                         "expected an array of 5 numbers in [0, 1] (C, M, Y, K, gamma)");
         std::array<float, 5> tone;
-        for (size_t k = 0; k < 5; ++k) tone[k] = a[k].get<float>();
+        for (size_t k = 0; k < 5; ++k)
+            tone[k] = a[k].get<float>();
         object.cmykg = tone;
     }
     if (v.contains("shader"))

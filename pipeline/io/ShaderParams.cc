@@ -10,7 +10,8 @@ ShaderParams::ShaderParams(const nlohmann::json& params, std::string where,
     if (!mParams.is_object()) throw InputError(mWhere + ": expected an object");
     for (auto it = mParams.begin(); it != mParams.end(); ++it) {
         bool ok = false;
-        for (const auto& k : known) ok = ok || k == it.key();
+        for (const auto& k : known)
+            ok = ok || k == it.key();
         if (!ok)
             throw InputError(mWhere + ": unknown key '" + it.key() + "'" +
                              didYouMean(it.key(), known));

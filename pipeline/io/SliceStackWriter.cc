@@ -18,9 +18,8 @@ std::string sliceFileName(int32_t z) {
     return name;
 }
 
-SliceStackWriter::SliceStackWriter(const std::string& folder, glm::ivec3 dims,
-                                   glm::dvec3 voxelSize, glm::dvec3 originMm,
-                                   std::vector<SliceChannel> channels,
+SliceStackWriter::SliceStackWriter(const std::string& folder, glm::ivec3 dims, glm::dvec3 voxelSize,
+                                   glm::dvec3 originMm, std::vector<SliceChannel> channels,
                                    const std::string& producer, nlohmann::json extra)
     : mOutput((fs::path(folder).has_filename() ? fs::path(folder) : fs::path(folder).parent_path())
                   .string(),
@@ -33,15 +32,15 @@ SliceStackWriter::SliceStackWriter(const std::string& folder, glm::ivec3 dims,
 }
 
 void SliceStackWriter::writeSlice(int32_t z, const std::vector<const void*>& channels) {
-    if (channels.size() != mChannels.size())
-        throw Error("write slice stack: wrong channel count");
+    if (channels.size() != mChannels.size()) throw Error("write slice stack: wrong channel count");
     const size_t n = size_t(mDims.x) * size_t(mDims.y);
     const size_t nc = mChannels.size();
     // Interleave into one 32-bit buffer; EXR stores each channel in its own type.
     std::vector<uint32_t> pixels(n * nc);
     for (size_t c = 0; c < nc; ++c) {
         const uint32_t* src = static_cast<const uint32_t*>(channels[c]);
-        for (size_t p = 0; p < n; ++p) pixels[p * nc + c] = src[p];
+        for (size_t p = 0; p < n; ++p)
+            pixels[p * nc + c] = src[p];
     }
     OIIO::ImageSpec spec(mDims.x, mDims.y, int(nc), OIIO::TypeDesc::FLOAT);
     spec.channelnames.clear();
@@ -85,7 +84,8 @@ void SliceStackWriter::finish() {
     m["first_slice"] = mCount ? mFirst : 0;
     m["last_slice"] = mCount ? mLast : -1;
     m["slice_file_pattern"] = "slice_%06d.exr";
-    for (auto it = mExtra.begin(); it != mExtra.end(); ++it) m[it.key()] = it.value();
+    for (auto it = mExtra.begin(); it != mExtra.end(); ++it)
+        m[it.key()] = it.value();
     const std::string text = m.dump(2) + "\n";
     writeFileChecked((fs::path(mOutput.tempPath()) / "manifest.json").string(), text.data(),
                      text.size(), "write slice stack");

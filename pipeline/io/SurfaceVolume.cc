@@ -32,7 +32,8 @@ constexpr std::streamoff kUuidOffset = 21;
 constexpr size_t kUuidLength = 36;
 
 uint64_t fnv1a(std::string_view bytes, uint64_t h) {
-    for (unsigned char c : bytes) h = (h ^ c) * 0x100000001b3ull;
+    for (unsigned char c : bytes)
+        h = (h ^ c) * 0x100000001b3ull;
     return h;
 }
 
@@ -77,8 +78,9 @@ void makeVdbUuidDeterministic(const std::string& path) {
     f.seekp(kUuidOffset);
     f.write(uuid, kUuidLength);
     f.flush();
-    if (!f) throw InputError("write " + path + ": cannot finish the file header: " +
-                             std::strerror(errno));
+    if (!f)
+        throw InputError("write " + path +
+                         ": cannot finish the file header: " + std::strerror(errno));
     f.close();
     if (f.fail()) throw InputError("write " + path + ": cannot finish it: " + std::strerror(errno));
 }
@@ -118,12 +120,13 @@ const glm::vec4* SurfaceRgba::find(const openvdb::Coord& ijk, size_t& hint) cons
         hint = size_t(it - leaves.begin());
     }
     const Leaf& leaf = leaves[hint];
-    const unsigned offset = unsigned(ijk.x() & 7) << 6 | unsigned(ijk.y() & 7) << 3 |
-                            unsigned(ijk.z() & 7);
+    const unsigned offset =
+        unsigned(ijk.x() & 7) << 6 | unsigned(ijk.y() & 7) << 3 | unsigned(ijk.z() & 7);
     const unsigned word = offset >> 6, bit = offset & 63;
     if (!(leaf.mask[word] >> bit & 1)) return nullptr;
     uint64_t rank = leaf.first;
-    for (unsigned w = 0; w < word; ++w) rank += uint64_t(__builtin_popcountll(leaf.mask[w]));
+    for (unsigned w = 0; w < word; ++w)
+        rank += uint64_t(__builtin_popcountll(leaf.mask[w]));
     rank += uint64_t(__builtin_popcountll(leaf.mask[word] & ((uint64_t(1) << bit) - 1)));
     return &values[rank];
 }
@@ -139,10 +142,12 @@ void writeSurfaceVolume(const std::string& path, const SurfaceVolume& volume,
                         const std::string& commandLine) {
     initVdb();
     if (volume.surfaceRgba)
-        throw Error("write " + path + ": this surface volume keeps its RGBA outside the color "
+        throw Error("write " + path +
+                    ": this surface volume keeps its RGBA outside the color "
                     "and alpha grids (voxelized for a print in one process) and cannot be written");
     openvdb::GridPtrVec grids{volume.object, volume.surface, volume.color, volume.alpha};
-    for (const auto& g : volume.solids) grids.push_back(g);
+    for (const auto& g : volume.solids)
+        grids.push_back(g);
     for (size_t c = 0; c < 5; ++c)
         if (volume.tone[c]) {
             volume.tone[c]->setName(kToneGridNames[c]);
@@ -158,8 +163,8 @@ void writeSurfaceVolume(const std::string& path, const SurfaceVolume& volume,
                     openvdb::Vec3DMetadata(openvdb::Vec3d(volume.voxelSize.x, volume.voxelSize.y,
                                                           volume.voxelSize.z)));
     meta.insertMeta("metamer:origin_mm",
-                    openvdb::Vec3DMetadata(openvdb::Vec3d(volume.originMm.x, volume.originMm.y,
-                                                          volume.originMm.z)));
+                    openvdb::Vec3DMetadata(
+                        openvdb::Vec3d(volume.originMm.x, volume.originMm.y, volume.originMm.z)));
     meta.insertMeta("metamer:dims", openvdb::Vec3IMetadata(openvdb::Vec3i(
                                         volume.dims.x, volume.dims.y, volume.dims.z)));
     nlohmann::ordered_json objects = nlohmann::ordered_json::array();
@@ -205,7 +210,8 @@ SurfaceVolume readSurfaceVolumeAs(const std::string& path, bool layoutOnly) {
         const openvdb::MetaMap::Ptr meta = file.getMetadata();
         const auto format = meta->getMetadata<openvdb::StringMetadata>("metamer:format");
         if (!format || format->value() != "surface")
-            throw InputError("read " + path + ": not a Metamer surface.vdb (no "
+            throw InputError("read " + path +
+                             ": not a Metamer surface.vdb (no "
                              "metamer:format = surface metadata)");
         const auto voxel = meta->getMetadata<openvdb::Vec3DMetadata>("metamer:voxel_size_mm");
         const auto origin = meta->getMetadata<openvdb::Vec3DMetadata>("metamer:origin_mm");
@@ -236,8 +242,8 @@ SurfaceVolume readSurfaceVolumeAs(const std::string& path, bool layoutOnly) {
                 v.objects.push_back(info);
             }
         } catch (const nlohmann::json::exception& e) {
-            throw InputError("read " + path + ": metamer:objects metadata is malformed: " +
-                             excerpt(e.what(), 300));
+            throw InputError("read " + path +
+                             ": metamer:objects metadata is malformed: " + excerpt(e.what(), 300));
         }
         v.object = requireGrid<openvdb::Int32Grid>(file, path, "object", "int32", layoutOnly);
         v.surface = requireGrid<openvdb::BoolGrid>(file, path, "surface", "bool", layoutOnly);
@@ -250,8 +256,8 @@ SurfaceVolume readSurfaceVolumeAs(const std::string& path, bool layoutOnly) {
         int tones = 0;
         for (size_t c = 0; c < 5; ++c)
             if (file.hasGrid(kToneGridNames[c])) {
-                v.tone[c] = requireGrid<openvdb::FloatGrid>(file, path, kToneGridNames[c],
-                                                            "float", layoutOnly);
+                v.tone[c] = requireGrid<openvdb::FloatGrid>(file, path, kToneGridNames[c], "float",
+                                                            layoutOnly);
                 ++tones;
             }
         if (tones != 0 && tones != 5)
@@ -260,8 +266,10 @@ SurfaceVolume readSurfaceVolumeAs(const std::string& path, bool layoutOnly) {
                              "tone_gamma); give all five or none");
         file.close();
     } catch (const openvdb::Exception& e) {
-        throw InputError("read " + path + ": cannot read it as an OpenVDB file; it is damaged, "
-                         "truncated or not a VDB (OpenVDB: " + excerpt(e.what(), 300) + ")");
+        throw InputError("read " + path +
+                         ": cannot read it as an OpenVDB file; it is damaged, "
+                         "truncated or not a VDB (OpenVDB: " +
+                         excerpt(e.what(), 300) + ")");
     }
     v.transform = printTransform(v.voxelSize, v.originMm);
     std::vector<openvdb::GridBase::Ptr> all{v.object, v.surface, v.color, v.alpha};

@@ -14,8 +14,8 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <numeric>
 #include <fmt/format.h>
+#include <numeric>
 
 namespace metamer {
 
@@ -23,7 +23,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string mm(double v) { return fmt::format("{:.4g}", v); }
+std::string mm(double v) {
+    return fmt::format("{:.4g}", v);
+}
 
 std::string inputName(const Scene& scene) {
     return scene.path.empty() ? scene.objects.front().mesh : scene.path;
@@ -135,9 +137,9 @@ LayoutResult layoutScenes(const std::vector<Scene>& inputs, const LayoutSettings
         g.loaded.objects = {}; // only the box, scale and offset are needed from here on
         const glm::dvec3 e = g.hi - g.lo;
         if (e.x > settings.plateWidth || e.y > settings.plateDepth)
-            throw InputError(inputName(scene) + ": its footprint, " + mm(e.x) + " × " +
-                             mm(e.y) + " mm, is larger than the " + mm(settings.plateWidth) +
-                             " × " + mm(settings.plateDepth) + " mm plate");
+            throw InputError(inputName(scene) + ": its footprint, " + mm(e.x) + " × " + mm(e.y) +
+                             " mm, is larger than the " + mm(settings.plateWidth) + " × " +
+                             mm(settings.plateDepth) + " mm plate");
         if (settings.plateHeight && e.z > *settings.plateHeight)
             throw InputError(inputName(scene) + ": it is " + mm(e.z) +
                              " mm tall, more than the plate's " + mm(*settings.plateHeight) +
@@ -157,12 +159,13 @@ LayoutResult layoutScenes(const std::vector<Scene>& inputs, const LayoutSettings
     const size_t fit =
         size_t(std::count_if(at.begin(), at.end(), [](const auto& a) { return bool(a); }));
     if (fit < at.size())
-        throw InputError(
-            "only " + std::to_string(fit) + " of the " + std::to_string(at.size()) +
-            " parts fit on the " + mm(settings.plateWidth) + " × " + mm(settings.plateDepth) +
-            " mm plate with a " + mm(settings.gap) + " mm gap" +
-            (inputs.size() == 1 ? " (" + std::to_string(fit) + " copies or a larger plate would fit)"
-                                : ""));
+        throw InputError("only " + std::to_string(fit) + " of the " + std::to_string(at.size()) +
+                         " parts fit on the " + mm(settings.plateWidth) + " × " +
+                         mm(settings.plateDepth) + " mm plate with a " + mm(settings.gap) +
+                         " mm gap" +
+                         (inputs.size() == 1
+                              ? " (" + std::to_string(fit) + " copies or a larger plate would fit)"
+                              : ""));
 
     result.tray.voxel = voxel;
     for (size_t n = 0; n < result.items.size(); ++n) {

@@ -47,8 +47,7 @@ std::string jobIdentity(const std::vector<std::string>& files,
             sha256_update(&ctx, size_t(in.gcount()),
                           reinterpret_cast<const uint8_t*>(buffer.data()));
         }
-        if (in.bad())
-            throw InputError("cannot read " + path + " (hashing the job's inputs)");
+        if (in.bad()) throw InputError("cannot read " + path + " (hashing the job's inputs)");
     }
     uint8_t digest[SHA256_DIGEST_SIZE];
     sha256_digest(&ctx, SHA256_DIGEST_SIZE, digest);

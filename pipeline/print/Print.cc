@@ -51,8 +51,9 @@ using Clock = std::chrono::steady_clock;
 
 // Measured costs on the reference machine (2 shared cores, docs/benchmarks.md), used only for
 // the plan's time estimate.
-constexpr double kSurfaceVoxelSeconds = 400e-9;  // voxelize, per surface voxel
-constexpr double kBoxVoxelSeconds = 15e-9;       // distance + halftone + export, per bbox voxel (measured 13-15 ns)
+constexpr double kSurfaceVoxelSeconds = 400e-9; // voxelize, per surface voxel
+constexpr double kBoxVoxelSeconds =
+    15e-9; // distance + halftone + export, per bbox voxel (measured 13-15 ns)
 // Bytes per voxel of a slice: a stream ring slot (object, distance, payload), a material
 // buffer, and the halftoner's own slices (two error slices 32 B, two layer maps of a layer byte
 // and a 4-byte key 10 B, the hash plane 8 B), held once.
@@ -64,12 +65,12 @@ constexpr double kHalftonerBytesPerVoxel = 50.0;
 constexpr double kStreamBytesPerVoxel = 2 * 28.0 + 12.0;
 // The executable with its libraries before any work (`metamer --version`: 136 MB).
 constexpr double kProcessBytes = 140e6;
-constexpr double kBytesPerSurfaceVoxelAfterVoxelize = 64.0;  // column lists + payload table
+constexpr double kBytesPerSurfaceVoxelAfterVoxelize = 64.0; // column lists + payload table
 constexpr double kVoxelizeBytesPerSurfaceVoxel = 50.0;      // planVoxelization's, compact
-constexpr double kToneBytesPerSurfaceVoxel = 20.0;  // the payloads' separated tones
+constexpr double kToneBytesPerSurfaceVoxel = 20.0;          // the payloads' separated tones
 // A frontier's memory between bands: two remembered voxels of 28 B per column it covers.
 constexpr double kFrontierBytesPerColumn = 2 * 28.0;
-constexpr double kLayerPngBytesPerPixel = 0.08;  // the run encoder's layers (measured: 0.079)
+constexpr double kLayerPngBytesPerPixel = 0.08; // the run encoder's layers (measured: 0.079)
 
 constexpr int kTokens = 4;
 constexpr int kRing = kTokens + 3;
@@ -98,8 +99,10 @@ std::vector<ToneValues> separatePayloads(const Separator& separator, const Paylo
         const size_t b = block * kBlock, e = std::min(n, b + kBlock);
         std::vector<size_t> missing;
         for (size_t i = b; i < e; ++i) {
-            if (payloads.tone.empty() || payloads.tone[i][0] < 0.0f) missing.push_back(i);
-            else tones[i] = payloads.tone[i];
+            if (payloads.tone.empty() || payloads.tone[i][0] < 0.0f)
+                missing.push_back(i);
+            else
+                tones[i] = payloads.tone[i];
         }
         std::vector<glm::vec4> rgba(missing.size());
         size_t hint = 0;
@@ -107,7 +110,8 @@ std::vector<ToneValues> separatePayloads(const Separator& separator, const Paylo
             rgba[j] = surfaceRgba.at(payloads.voxel[missing[j]], hint);
         std::vector<ToneValues> separated(missing.size());
         separator.rgbaToTone(rgba.data(), rgba.size(), separated.data());
-        for (size_t j = 0; j < missing.size(); ++j) tones[missing[j]] = separated[j];
+        for (size_t j = 0; j < missing.size(); ++j)
+            tones[missing[j]] = separated[j];
     });
     return tones;
 }
@@ -128,7 +132,8 @@ std::vector<uint32_t> capPayloads(const PayloadTable& payloads,
                                   const std::vector<ToneValues>& tones, double threshold) {
     auto deepTau = [&](size_t i) { return whiteToClearProbability(tones[i][4], false, threshold); };
     int32_t maxId = 0;
-    for (int32_t id : payloads.object) maxId = std::max(maxId, id);
+    for (int32_t id : payloads.object)
+        maxId = std::max(maxId, id);
     std::vector<uint32_t> first(size_t(maxId) + 1, kNoPayload);
     std::vector<char> uniform(size_t(maxId) + 1, 1);
     for (size_t i = 0; i < payloads.size(); ++i) {
@@ -187,11 +192,13 @@ std::vector<std::optional<ToneValues>> knownTones(const std::vector<VoxelizeObje
 void releaseGrids(SurfaceVolume& volume) {
     volume.object.reset();
     volume.ownerRuns.reset();
-    for (auto& g : volume.solids) g.reset();
+    for (auto& g : volume.solids)
+        g.reset();
     volume.surface.reset();
     volume.color.reset();
     volume.alpha.reset();
-    for (auto& t : volume.tone) t.reset();
+    for (auto& t : volume.tone)
+        t.reset();
 }
 
 /// A voxel size `factor` times larger, as --voxel takes it.
@@ -212,8 +219,8 @@ double peakBytes(const std::vector<VoxelizeObject>& objects, const PrintSettings
     // this said; the default scene at 60 mm 0.98 against 1.11 GB, at 20 mm 0.26 against
     // 0.31 GB).
     const double bandSpan =
-        kBandSlices + 2.0 * bandReach(distanceCap(settings.halftone.nearDepthMm),
-                                      settings.voxelize.voxelSize.z);
+        kBandSlices +
+        2.0 * bandReach(distanceCap(settings.halftone.nearDepthMm), settings.voxelize.voxelSize.z);
     double bandSurface = 0, frontierColumns = 0;
     for (size_t o = 0; o < objects.size(); ++o) {
         const double s = voxelize.objectSurfaceVoxels[o];
@@ -263,12 +270,12 @@ PrintPlan planPrint(const std::vector<VoxelizeObject>& objects, const PrintSetti
         // The voxel that would fit: the estimate at a larger voxel, grown until it fits (the
         // fixed part does not shrink with the voxel, so no closed form holds).
         const double fixed = kProcessBytes + plan.voxelize.meshBytes + 64e6;
-        std::string remedy = "; no voxel size fits: the process and the meshes alone need " +
-                             bytesText(fixed);
+        std::string remedy =
+            "; no voxel size fits: the process and the meshes alone need " + bytesText(fixed);
         glm::dvec3 voxel(0.0);
         if (fixed < 0.9 * double(limit)) {
-            double factor = std::sqrt((plan.estimatedPeakBytes - fixed) /
-                                      (0.9 * double(limit) - fixed));
+            double factor =
+                std::sqrt((plan.estimatedPeakBytes - fixed) / (0.9 * double(limit) - fixed));
             for (int attempt = 0; attempt < 40; ++attempt, factor *= 1.1) {
                 PrintSettings larger = settings;
                 larger.voxelize.voxelSize = settings.voxelize.voxelSize * factor;
@@ -284,8 +291,8 @@ PrintPlan planPrint(const std::vector<VoxelizeObject>& objects, const PrintSetti
             }
         }
         throw MemoryLimitError("the job needs about " + bytesText(plan.estimatedPeakBytes) +
-                                   " of memory but " + bytesText(double(limit)) +
-                                   " is available" + remedy,
+                                   " of memory but " + bytesText(double(limit)) + " is available" +
+                                   remedy,
                                voxel);
     }
     LayeredHalftoner halftoner(settings.halftone, settings.printer, dims,
@@ -302,17 +309,17 @@ PrintPlan planPrint(const std::vector<VoxelizeObject>& objects, const PrintSetti
     double surface = 0;
     for (size_t o = 0; o < objects.size(); ++o) {
         const auto [z0, z1] = plan.voxelize.objectSlices[o];
-        const double inRange = std::min<double>(z1, plan.zEnd) -
-                               std::max<double>(z0, plan.streamBegin);
+        const double inRange =
+            std::min<double>(z1, plan.zEnd) - std::max<double>(z0, plan.streamBegin);
         surface += plan.voxelize.objectSurfaceVoxels[o] *
                    std::clamp(inRange / std::max(1.0, z1 - z0), 0.0, 1.0);
     }
     const double bandSpan =
-        kBandSlices + 2.0 * bandReach(distanceCap(settings.halftone.nearDepthMm),
-                                      settings.voxelize.voxelSize.z);
+        kBandSlices +
+        2.0 * bandReach(distanceCap(settings.halftone.nearDepthMm), settings.voxelize.voxelSize.z);
     surface *= bandSpan / kBandSlices;
-    plan.estimatedSeconds = (surface * kSurfaceVoxelSeconds + box * kBoxVoxelSeconds) *
-                            2.0 / std::min(cores, 8.0);
+    plan.estimatedSeconds =
+        (surface * kSurfaceVoxelSeconds + box * kBoxVoxelSeconds) * 2.0 / std::min(cores, 8.0);
     plan.estimatedOutputBytes =
         double(plan.gcvf.width) * plan.gcvf.height * plan.gcvf.layers * kLayerPngBytesPerPixel;
     return plan;
@@ -333,7 +340,8 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
     if (std::all_of(table.begin(), table.end(),
                     [](const ObjectInfo& o) { return o.surfaceVoxels == 0; })) {
         std::string sources;
-        for (const ObjectInfo& o : table) sources += (sources.empty() ? "" : ", ") + o.source;
+        for (const ObjectInfo& o : table)
+            sources += (sources.empty() ? "" : ", ") + o.source;
         throw InputError("nothing to print: no object (" + sources +
                          ") encloses a voxel centre at this voxel size; a closed mesh with "
                          "volume, a smaller voxel or a larger print is needed");
@@ -431,7 +439,8 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
             if (include[o] && known[o] && table[o].surfaceVoxels > 0) {
                 if (tones.size() >= size_t(kNoPayload))
                     throw InputError("slices " + std::to_string(b0) + ".." +
-                                     std::to_string(b1 - 1) + " need more than 2^32 − 1 "
+                                     std::to_string(b1 - 1) +
+                                     " need more than 2^32 − 1 "
                                      "payloads; a larger voxel is needed");
                 cap[o + 1] = uint32_t(tones.size());
                 tones.push_back(*known[o]);
@@ -444,14 +453,15 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
                " slices (voxelized " + std::to_string(reach) + " slices beyond each band), " +
                std::to_string(std::count(beyond.begin(), beyond.end(), 1)) +
                " of them with their nearest surface voxels beyond the band (their tones "
-               "vary); distances of the others exact up to " + fmt::format("{:.4g}", capMm) + " mm");
+               "vary); distances of the others exact up to " +
+               fmt::format("{:.4g}", capMm) + " mm");
 
     const MaterialVolumeInfo info = halftoneOutputInfo(
         halftoner, settings.printer, glm::ivec3(W, H, plan.zEnd - plan.zBegin), voxelSize,
         plan.voxelize.originMm + glm::dvec3(0.0, 0.0, plan.zBegin * voxelSize.z));
     GcvfOptions gcvfOptions = settings.gcvf;
     gcvfOptions.commandLine = commandLine;
-    gcvfOptions.job.inputSlices = dims.z;  // the writer places these slices' layers in the job
+    gcvfOptions.job.inputSlices = dims.z; // the writer places these slices' layers in the job
     gcvfOptions.job.sliceBegin = plan.zBegin;
     gcvfOptions.job.originMm = plan.voxelize.originMm;
     GcvfWriter writer(output, info, gcvfOptions);
@@ -500,12 +510,10 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
                     const Clock::time_point t0 = Clock::now();
                     Slice& slice = sliceOf(nextZ);
                     if (!bandStream->next(slice) || slice.z != nextZ)
-                        throw Error("the slice stream ended before slice " +
-                                    std::to_string(nextZ));
+                        throw Error("the slice stream ended before slice " + std::to_string(nextZ));
                     ringTones[slotOf(nextZ)] =
                         SliceTones{&bandBuffer->tones, uint64_t(bandIndex) + 1};
-                    distanceSeconds +=
-                        std::chrono::duration<double>(Clock::now() - t0).count();
+                    distanceSeconds += std::chrono::duration<double>(Clock::now() - t0).count();
                     return nextZ++;
                 }
                 if (!flushed) {
@@ -526,32 +534,30 @@ PrintResult print(std::vector<VoxelizeObject>& objects, const PrintSettings& set
                     if (!pool.try_pop(m)) throw Error("no free material buffer");
                     m->z = z < streamEnd ? feed.feed(view(z), m->voxels.data())
                                          : feed.finish(m->voxels.data());
-                    halftoneSeconds +=
-                        std::chrono::duration<double>(Clock::now() - t0).count();
+                    halftoneSeconds += std::chrono::duration<double>(Clock::now() - t0).count();
                     return m;
                 }) &
-            tbb::make_filter<Material*, void>(
-                tbb::filter_mode::parallel, [&](Material* m) {
-                    if (!m) return;
-                    struct Release {
-                        tbb::concurrent_queue<Material*>& pool;
-                        Material* m;
-                        ~Release() { pool.push(m); }
-                    } release{pool, m};
-                    const int32_t z = m->z;
-                    if (z < 0) return;
-                    const Clock::time_point t0 = Clock::now();
-                    writer.writeSlice(z - plan.zBegin, m->voxels.data());
-                    std::call_once(firstSlice, [&] {
-                        result.secondsToFirstSlice =
-                            std::chrono::duration<double>(Clock::now() - start).count();
-                    });
-                    const double dt = std::chrono::duration<double>(Clock::now() - t0).count();
-                    double old = exportSeconds.load();
-                    while (!exportSeconds.compare_exchange_weak(old, old + dt)) {
-                    }
-                    progress.advance();
-                }));
+            tbb::make_filter<Material*, void>(tbb::filter_mode::parallel, [&](Material* m) {
+                if (!m) return;
+                struct Release {
+                    tbb::concurrent_queue<Material*>& pool;
+                    Material* m;
+                    ~Release() { pool.push(m); }
+                } release{pool, m};
+                const int32_t z = m->z;
+                if (z < 0) return;
+                const Clock::time_point t0 = Clock::now();
+                writer.writeSlice(z - plan.zBegin, m->voxels.data());
+                std::call_once(firstSlice, [&] {
+                    result.secondsToFirstSlice =
+                        std::chrono::duration<double>(Clock::now() - start).count();
+                });
+                const double dt = std::chrono::duration<double>(Clock::now() - t0).count();
+                double old = exportSeconds.load();
+                while (!exportSeconds.compare_exchange_weak(old, old + dt)) {
+                }
+                progress.advance();
+            }));
     progress.finish();
     {
         StageTimer timer("finish");

@@ -11,9 +11,7 @@
 
 namespace metamer {
 
-namespace {
-
-} // namespace
+namespace {} // namespace
 
 std::vector<ShardPlan> planShards(const std::vector<VoxelizeObject>& objects,
                                   const PrintSettings& settings, int32_t shards) {

@@ -17,8 +17,7 @@
 namespace metamer {
 
 void OpticalVolume::validate() const {
-    if (dims.x <= 0 || dims.y <= 0 || dims.z <= 0)
-        throw UsageError("the volume has no voxels");
+    if (dims.x <= 0 || dims.y <= 0 || dims.z <= 0) throw UsageError("the volume has no voxels");
     if (!(voxelSize.x > 0 && voxelSize.y > 0 && voxelSize.z > 0))
         throw UsageError("voxel sizes must be > 0 mm");
     const size_t n = size_t(dims.x) * size_t(dims.y) * size_t(dims.z);

@@ -121,9 +121,9 @@ void buildWith(const glm::ivec3& dims, const openvdb::BoolTree& surface, Owners&
         for (auto v = leaf->cbeginValueOn(); v; ++v) {
             const openvdb::Coord c = v.getCoord();
             if (c.x() < 0 || c.y() < 0 || c.z() < 0 || c.x() >= W || c.y() >= H || c.z() >= D)
-                throw InputError("surface voxel " + coordText(c) +
-                                 " lies outside the print's " + std::to_string(W) + " × " +
-                                 std::to_string(H) + " × " + std::to_string(D) + " bounding box");
+                throw InputError("surface voxel " + coordText(c) + " lies outside the print's " +
+                                 std::to_string(W) + " × " + std::to_string(H) + " × " +
+                                 std::to_string(D) + " bounding box");
         }
     }
     const size_t L = leaves.size();

@@ -38,7 +38,8 @@ public:
         mColor = openvdb::Vec3SGrid::create(openvdb::Vec3s(0.0f));
         mAlpha = openvdb::FloatGrid::create(0.0f);
         if (!payloads.tone.empty())
-            for (auto& g : mTone) g = openvdb::FloatGrid::create(0.0f);
+            for (auto& g : mTone)
+                g = openvdb::FloatGrid::create(0.0f);
     }
 
     void add(const Slice& s) {
@@ -75,40 +76,42 @@ public:
         const bool tones = mTone[0] != nullptr;
         std::vector<Leaves> leaves(size_t(bw) * size_t(bh));
         // Low priority: the pool's threads take these tasks only when the stream has none.
-        mArena.execute([&] { tbb::parallel_for(0, bw * bh, [&](int b) {
-            const int32_t bx = b % bw, by = b / bw;
-            const openvdb::Coord origin(bx * 8, by * 8, mSlabZ0);
-            Leaves& l = leaves[size_t(b)];
-            for (int dz = 0; dz < 8; ++dz) {
-                const Slice& s = mSlab[size_t(dz)];
-                if (s.object.empty() || s.z != mSlabZ0 + dz) continue;
-                for (int y = by * 8; y < std::min(H, by * 8 + 8); ++y)
-                    for (int x = bx * 8; x < std::min(W, bx * 8 + 8); ++x) {
-                        const size_t p = size_t(y) * size_t(W) + size_t(x);
-                        if (!s.object[p]) continue;
-                        if (!l.object) {
-                            l.distance = new openvdb::FloatTree::LeafNodeType(origin, 0.0f);
-                            l.object = new openvdb::Int32Tree::LeafNodeType(origin, 0);
-                            l.color = new openvdb::Vec3STree::LeafNodeType(
-                                origin, openvdb::Vec3s(0.0f));
-                            l.alpha = new openvdb::FloatTree::LeafNodeType(origin, 0.0f);
+        mArena.execute([&] {
+            tbb::parallel_for(0, bw * bh, [&](int b) {
+                const int32_t bx = b % bw, by = b / bw;
+                const openvdb::Coord origin(bx * 8, by * 8, mSlabZ0);
+                Leaves& l = leaves[size_t(b)];
+                for (int dz = 0; dz < 8; ++dz) {
+                    const Slice& s = mSlab[size_t(dz)];
+                    if (s.object.empty() || s.z != mSlabZ0 + dz) continue;
+                    for (int y = by * 8; y < std::min(H, by * 8 + 8); ++y)
+                        for (int x = bx * 8; x < std::min(W, bx * 8 + 8); ++x) {
+                            const size_t p = size_t(y) * size_t(W) + size_t(x);
+                            if (!s.object[p]) continue;
+                            if (!l.object) {
+                                l.distance = new openvdb::FloatTree::LeafNodeType(origin, 0.0f);
+                                l.object = new openvdb::Int32Tree::LeafNodeType(origin, 0);
+                                l.color = new openvdb::Vec3STree::LeafNodeType(
+                                    origin, openvdb::Vec3s(0.0f));
+                                l.alpha = new openvdb::FloatTree::LeafNodeType(origin, 0.0f);
+                                if (tones)
+                                    for (auto& t : l.tone)
+                                        t = new openvdb::FloatTree::LeafNodeType(origin, 0.0f);
+                            }
+                            const openvdb::Index off =
+                                openvdb::Index(((x & 7) << 6) | ((y & 7) << 3) | dz);
+                            const glm::vec4& c = mPayloads.rgba[s.payload[p]];
+                            l.distance->setValueOn(off, s.distance[p]);
+                            l.object->setValueOn(off, s.object[p]);
+                            l.color->setValueOn(off, openvdb::Vec3s(c.r, c.g, c.b));
+                            l.alpha->setValueOn(off, c.a);
                             if (tones)
-                                for (auto& t : l.tone)
-                                    t = new openvdb::FloatTree::LeafNodeType(origin, 0.0f);
+                                for (size_t t = 0; t < 5; ++t)
+                                    l.tone[t]->setValueOn(off, mPayloads.tone[s.payload[p]][t]);
                         }
-                        const openvdb::Index off =
-                            openvdb::Index(((x & 7) << 6) | ((y & 7) << 3) | dz);
-                        const glm::vec4& c = mPayloads.rgba[s.payload[p]];
-                        l.distance->setValueOn(off, s.distance[p]);
-                        l.object->setValueOn(off, s.object[p]);
-                        l.color->setValueOn(off, openvdb::Vec3s(c.r, c.g, c.b));
-                        l.alpha->setValueOn(off, c.a);
-                        if (tones)
-                            for (size_t t = 0; t < 5; ++t)
-                                l.tone[t]->setValueOn(off, mPayloads.tone[s.payload[p]][t]);
-                    }
-            }
-        }); });
+                }
+            });
+        });
         for (Leaves& l : leaves) {
             if (!l.object) continue;
             mDistance->tree().addLeaf(l.distance);
@@ -116,9 +119,11 @@ public:
             mColor->tree().addLeaf(l.color);
             mAlpha->tree().addLeaf(l.alpha);
             if (tones)
-                for (size_t t = 0; t < 5; ++t) mTone[t]->tree().addLeaf(l.tone[t]);
+                for (size_t t = 0; t < 5; ++t)
+                    mTone[t]->tree().addLeaf(l.tone[t]);
         }
-        for (Slice& s : mSlab) s.object.clear();
+        for (Slice& s : mSlab)
+            s.object.clear();
         mFilled = false;
         mSlabZ0 += 8;
     }
@@ -143,13 +148,11 @@ public:
         meta.insertMeta("metamer:format", openvdb::StringMetadata("volume"));
         meta.insertMeta("metamer:command_line", openvdb::StringMetadata(commandLine));
         meta.insertMeta("metamer:voxel_size_mm",
-                        openvdb::Vec3DMetadata(openvdb::Vec3d(mVolume.voxelSize.x,
-                                                              mVolume.voxelSize.y,
-                                                              mVolume.voxelSize.z)));
+                        openvdb::Vec3DMetadata(openvdb::Vec3d(
+                            mVolume.voxelSize.x, mVolume.voxelSize.y, mVolume.voxelSize.z)));
         meta.insertMeta("metamer:origin_mm",
-                        openvdb::Vec3DMetadata(openvdb::Vec3d(mVolume.originMm.x,
-                                                              mVolume.originMm.y,
-                                                              mVolume.originMm.z)));
+                        openvdb::Vec3DMetadata(openvdb::Vec3d(
+                            mVolume.originMm.x, mVolume.originMm.y, mVolume.originMm.z)));
         meta.insertMeta("metamer:dims", openvdb::Vec3IMetadata(openvdb::Vec3i(
                                             mVolume.dims.x, mVolume.dims.y, mVolume.dims.z)));
         AtomicOutput out(path);
@@ -186,7 +189,8 @@ class SlicePipeline {
 public:
     SlicePipeline(std::function<void(const Slice&)> consume, size_t depth)
         : mConsume(std::move(consume)), mBuffers(depth + 1) {
-        for (Slice& s : mBuffers) mFree.push_back(&s);
+        for (Slice& s : mBuffers)
+            mFree.push_back(&s);
         mThread = std::thread([this] { work(); });
     }
     ~SlicePipeline() {
@@ -323,7 +327,8 @@ DistanceOutputResult writeDistances(const std::string& input, const std::string&
         std::vector<SliceChannel> channels{{"object", true}, {"distance", false}, {"R", false},
                                            {"G", false},     {"B", false},        {"A", false}};
         if (tones)
-            for (const char* name : kToneGridNames) channels.push_back({name, false});
+            for (const char* name : kToneGridNames)
+                channels.push_back({name, false});
         stack = std::make_unique<SliceStackWriter>(output, volume.dims, volume.voxelSize,
                                                    volume.originMm, channels, commandLine);
     } else {
@@ -336,12 +341,14 @@ DistanceOutputResult writeDistances(const std::string& input, const std::string&
     std::vector<std::vector<float>> channels(tones ? 9 : 4);
     auto consume = [&](const Slice& slice) {
         const size_t n = size_t(slice.width) * size_t(slice.height);
-        for (size_t p = 0; p < n; ++p) owned += slice.object[p] != 0;
+        for (size_t p = 0; p < n; ++p)
+            owned += slice.object[p] != 0;
         if (!stack) {
             builder->add(slice);
             return;
         }
-        for (auto& c : channels) c.assign(n, 0.0f);
+        for (auto& c : channels)
+            c.assign(n, 0.0f);
         for (size_t p = 0; p < n; ++p) {
             const uint32_t i = slice.payload[p];
             if (i == kNoPayload) continue;
@@ -351,10 +358,12 @@ DistanceOutputResult writeDistances(const std::string& input, const std::string&
             channels[2][p] = c.b;
             channels[3][p] = c.a;
             if (tones)
-                for (size_t t = 0; t < 5; ++t) channels[4 + t][p] = payloads.tone[i][t];
+                for (size_t t = 0; t < 5; ++t)
+                    channels[4 + t][p] = payloads.tone[i][t];
         }
         std::vector<const void*> planes{slice.object.data(), slice.distance.data()};
-        for (const auto& c : channels) planes.push_back(c.data());
+        for (const auto& c : channels)
+            planes.push_back(c.data());
         stack->writeSlice(slice.z, planes);
     };
     SlicePipeline pipeline(consume, /*depth=*/2);

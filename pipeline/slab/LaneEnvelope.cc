@@ -293,8 +293,8 @@ METAMER_AVX512VL inline void transpose8(__m256i r[8]) {
         t[i + 1] = _mm256_unpackhi_epi32(r[i], r[i + 1]);
     }
     for (int i = 0; i < 8; i += 4) {
-        u[i] = _mm256_unpacklo_epi64(t[i], t[i + 2]);     // column 0 | 4 of rows i..i+3
-        u[i + 1] = _mm256_unpackhi_epi64(t[i], t[i + 2]); // 1 | 5
+        u[i] = _mm256_unpacklo_epi64(t[i], t[i + 2]);         // column 0 | 4 of rows i..i+3
+        u[i + 1] = _mm256_unpackhi_epi64(t[i], t[i + 2]);     // 1 | 5
         u[i + 2] = _mm256_unpacklo_epi64(t[i + 1], t[i + 3]); // 2 | 6
         u[i + 3] = _mm256_unpackhi_epi64(t[i + 1], t[i + 3]); // 3 | 7
     }
@@ -313,8 +313,9 @@ METAMER_AVX512VL void rowsToLanesAvx512(const RowsToLanes& j) {
         for (int r = 0; r < kLanes; ++r) {
             const size_t at = size_t(r) * j.stride + size_t(x);
             v[r] = r < j.count ? _mm512_loadu_pd(j.values + at) : inf;
-            f[r] = r < j.count ? _mm256_loadu_si256(reinterpret_cast<const __m256i*>(j.features + at))
-                               : none;
+            f[r] = r < j.count
+                       ? _mm256_loadu_si256(reinterpret_cast<const __m256i*>(j.features + at))
+                       : none;
         }
         transpose8(v);
         transpose8(f);
@@ -537,13 +538,17 @@ bool hasAvx512Tiles() {
 } // namespace
 
 void rowsToLanes(const RowsToLanes& j) {
-    if (hasAvx512Tiles()) rowsToLanesAvx512(j);
-    else rowsToLanesScalar(j);
+    if (hasAvx512Tiles())
+        rowsToLanesAvx512(j);
+    else
+        rowsToLanesScalar(j);
 }
 
 void lanesToRows(const LanesToRows& j) {
-    if (hasAvx512Tiles()) lanesToRowsAvx512(j);
-    else lanesToRowsScalar(j);
+    if (hasAvx512Tiles())
+        lanesToRowsAvx512(j);
+    else
+        lanesToRowsScalar(j);
 }
 
 #else

@@ -70,7 +70,8 @@ public:
         for (int32_t z = z0; z <= z1; ++z) {
             const bool whole = z == z0 || (z & 7) == 0;
             reader.collect(tree, z, box);
-            for (auto& f : found) f.clear();
+            for (auto& f : found)
+                f.clear();
             T* cur = mCurrent.data();
             if (whole) {
                 T* p = plane.data();
@@ -91,7 +92,8 @@ public:
                 });
                 tbb::parallel_for(box.y0, box.y1 + 1, [&](int32_t y) {
                     auto& local = found.local();
-                    for (size_t c = size_t(y) * W + size_t(box.x0), e = size_t(y) * W + size_t(box.x1);
+                    for (size_t c = size_t(y) * W + size_t(box.x0),
+                                e = size_t(y) * W + size_t(box.x1);
                          c <= e; ++c)
                         if (p[c] != cur[c]) local.emplace_back(uint32_t(c), p[c]);
                 });
@@ -111,7 +113,8 @@ public:
             // One event per changed column; sorted by column so the record does not depend
             // on the threads' order.
             std::vector<std::pair<uint32_t, T>> all;
-            for (auto& f : found) all.insert(all.end(), f.begin(), f.end());
+            for (auto& f : found)
+                all.insert(all.end(), f.begin(), f.end());
             std::sort(all.begin(), all.end(),
                       [](const auto& a, const auto& b) { return a.first < b.first; });
             for (const auto& [c, v] : all) {
@@ -142,14 +145,16 @@ public:
                     const int32_t z0 = std::max(runs[r].z0, 0), z1 = std::min(runs[r].z1, depth);
                     if (z0 >= z1) continue;
                     if (current != T(0) && z0 > end) emit(end, c, T(0)), current = T(0);
-                    if (T(runs[r].id) != current) emit(z0, c, T(runs[r].id)), current = T(runs[r].id);
+                    if (T(runs[r].id) != current)
+                        emit(z0, c, T(runs[r].id)), current = T(runs[r].id);
                     end = z1;
                 }
                 if (current != T(0) && end < depth) emit(end, c, T(0));
             }
         };
         changes([&](int32_t z, size_t, T) { ++mSliceStart[size_t(z) + 1]; });
-        for (size_t z = 0; z + 1 < mSliceStart.size(); ++z) mSliceStart[z + 1] += mSliceStart[z];
+        for (size_t z = 0; z + 1 < mSliceStart.size(); ++z)
+            mSliceStart[z + 1] += mSliceStart[z];
         mColumn.resize(mSliceStart.back());
         mValue.resize(mSliceStart.back());
         std::vector<uint32_t> next(mSliceStart.begin(), mSliceStart.end() - 1);

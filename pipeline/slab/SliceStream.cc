@@ -58,11 +58,11 @@ inline int32_t reach(double capMm, double spacing) {
 }
 
 /// The stretches of positions lo..hi within `r` positions of one where below(i) (a value
-/// below cap² in some lane), merged where they touch, into `out` in ascending order. Outside them the full transform's values are at the cap or above, and
-/// the sites outside them are parabolas at the cap or above everywhere: transforming each
-/// stretch alone gives the same value and feature, bit for bit, wherever the full
-/// transform's value is below the cap (that site, and every site tying with it, lies in the
-/// stretch; the envelope's segments there are the same ones).
+/// below cap² in some lane), merged where they touch, into `out` in ascending order. Outside them
+/// the full transform's values are at the cap or above, and the sites outside them are parabolas at
+/// the cap or above everywhere: transforming each stretch alone gives the same value and feature,
+/// bit for bit, wherever the full transform's value is below the cap (that site, and every site
+/// tying with it, lies in the stretch; the envelope's segments there are the same ones).
 template <typename Below>
 void capSegments(Below below, int32_t lo, int32_t hi, int32_t r,
                  std::vector<std::pair<int32_t, int32_t>>& out) {
@@ -91,7 +91,8 @@ inline uint32_t groupOf(const detail::ColumnLists::Group* groups, const uint32_t
 /// Whether any of the eight values at v is below cap2.
 inline bool anyBelow(const double* v, double cap2) {
     bool below = false;
-    for (int k = 0; k < detail::kLanes; ++k) below |= v[k] < cap2;
+    for (int k = 0; k < detail::kLanes; ++k)
+        below |= v[k] < cap2;
     return below;
 }
 
@@ -184,7 +185,7 @@ struct Worker {
     // be below the cap; until then buildSites skips the block's sites (they are at the cap or
     // above, and such sites change no value below it). Empty for other tracks.
     std::vector<std::vector<int32_t>> wake;
-    std::vector<Rect> owned;                        // per track: the voxels it owns in the slice
+    std::vector<Rect> owned; // per track: the voxels it owns in the slice
     tbb::enumerable_thread_specific<std::vector<Rect>> ownedLocal;
 
     size_t memoryBytes() const {
@@ -193,8 +194,10 @@ struct Worker {
                        (siteFeature.capacity() + passFeature.capacity()) * 4 +
                        cursors.groups.capacity() * sizeof(detail::ColumnLists::Group) +
                        cursors.groupCursor.capacity() * 4;
-        for (const auto& p : solidPlane) bytes += p.capacity();
-        for (const auto& v : wake) bytes += v.capacity() * 4;
+        for (const auto& p : solidPlane)
+            bytes += p.capacity();
+        for (const auto& v : wake)
+            bytes += v.capacity() * 4;
         return bytes;
     }
 };
@@ -253,7 +256,8 @@ struct GridSource {
         // Leaf origins by layer (origin z), ascending.
         std::vector<openvdb::Coord> origins;
         origins.reserve(tree.leafCount());
-        for (auto leaf = tree.cbeginLeaf(); leaf; ++leaf) origins.push_back(leaf->origin());
+        for (auto leaf = tree.cbeginLeaf(); leaf; ++leaf)
+            origins.push_back(leaf->origin());
         std::sort(origins.begin(), origins.end(),
                   [](const openvdb::Coord& a, const openvdb::Coord& b) { return a.z() < b.z(); });
         size_t next = 0;
@@ -288,8 +292,8 @@ struct SliceStream::Impl {
     // the one after it at the same time, into `ahead`, which the next call hands out.
     std::vector<std::unique_ptr<Worker>> workers;
     Slice ahead;
-    int32_t aheadZ = -1;            // the slice `ahead` holds, or −1
-    std::exception_ptr aheadError;  // what computing it threw
+    int32_t aheadZ = -1;           // the slice `ahead` holds, or −1
+    std::exception_ptr aheadError; // what computing it threw
     tbb::enumerable_thread_specific<Scratch> scratch;
 
     Scratch& localScratch() {
@@ -300,7 +304,7 @@ struct SliceStream::Impl {
 
     SurfaceVolume info; // the volume's layout: metadata and objects, no grids held
     double readSeconds = 0;
-    double capMm = kInf; // setDistanceCap: exact only below capMm, for the capped tracks
+    double capMm = kInf;  // setDistanceCap: exact only below capMm, for the capped tracks
     bool started = false; // next() was called
 
     void build(const SurfaceVolume& v, const SliceStreamOptions& options, const GridSource& source);
@@ -422,8 +426,8 @@ void SliceStream::Impl::solidTrack(Worker& w, size_t slot, int32_t zs, Slice& ou
 }
 
 // Step 1 of solidTrack, one row per iteration; also the domain's extent in each row.
-void SliceStream::Impl::buildSites(Worker& w, size_t slot, const Rect& box, int32_t xa,
-                                   int32_t xe, int32_t zs, const Slice& out) {
+void SliceStream::Impl::buildSites(Worker& w, size_t slot, const Rect& box, int32_t xa, int32_t xe,
+                                   int32_t zs, const Slice& out) {
     const Track& track = tracks[slot];
     const int32_t id = track.id;
     const size_t W = size_t(width), Wp = size_t(paddedWidth);
@@ -495,8 +499,10 @@ void SliceStream::Impl::buildCappedSites(Worker& w, size_t slot, const Rect& box
                 // its extent in the row from both ends.
                 const auto inDomain = [&](int32_t x) { return owner[x] == id || solid.has(x); };
                 int32_t first = box.x0, last = box.x1;
-                while (first <= box.x1 && !inDomain(first)) ++first;
-                while (last >= first && !inDomain(last)) --last;
+                while (first <= box.x1 && !inDomain(first))
+                    ++first;
+                while (last >= first && !inDomain(last))
+                    --last;
                 if (first > last) {
                     first = INT32_MAX;
                     last = INT32_MIN;
@@ -520,11 +526,10 @@ void SliceStream::Impl::buildCappedSites(Worker& w, size_t slot, const Rect& box
                         // Entries at or below zs only move away; the first one above comes
                         // within the cap no earlier than capSlices before it.
                         const int32_t above = nearest.z > zs ? nearest.z : nearest.zNext;
-                        blockWake = std::min(
-                            blockWake, std::abs(nearest.z - zs) < capSlices ||
-                                               above - zs < capSlices
-                                           ? zs + 1
-                                           : above - capSlices);
+                        blockWake = std::min(blockWake, std::abs(nearest.z - zs) < capSlices ||
+                                                                above - zs < capSlices
+                                                            ? zs + 1
+                                                            : above - capSlices);
                     }
                     wake[b - track.blockX0] = blockWake;
                     flags[b] = anyBelow(f + x0, capMm * capMm);
@@ -593,8 +598,8 @@ void SliceStream::Impl::columnsFirstPass(Worker& w, const Rect& box, int32_t xa,
                 }
                 const uint8_t* flags = w.nearBlock.data() + size_t(x0 / detail::kLanes);
                 const size_t blocksPerRow = Wp / detail::kLanes;
-                capSegments([&](int32_t y) { return flags[size_t(y) * blocksPerRow] != 0; }, ya,
-                            yb, reach(capMm, voxel.y), s.segments);
+                capSegments([&](int32_t y) { return flags[size_t(y) * blocksPerRow] != 0; }, ya, yb,
+                            reach(capMm, voxel.y), s.segments);
                 int32_t gap = ya; // first row not yet written
                 for (const std::pair<int32_t, int32_t>& seg : s.segments) {
                     none(gap, seg.first - 1);
@@ -612,8 +617,8 @@ void SliceStream::Impl::columnsFirstPass(Worker& w, const Rect& box, int32_t xa,
 // capped track transforms only the stretches within reach of a pass-1 value below the cap;
 // every value at the cap or above (and every position between the stretches) becomes the cap
 // with the track's cap payload.
-void SliceStream::Impl::rowsSecondPass(Worker& w, const Rect& box, int32_t id,
-                                       uint32_t capPayload, Slice& out) {
+void SliceStream::Impl::rowsSecondPass(Worker& w, const Rect& box, int32_t id, uint32_t capPayload,
+                                       Slice& out) {
     const size_t W = size_t(width), Wp = size_t(paddedWidth);
     const int32_t blocks = (box.y1 - box.y0 + detail::kLanes) / detail::kLanes;
     const int32_t* ids = out.object.data();
@@ -659,8 +664,9 @@ void SliceStream::Impl::rowsSecondPass(Worker& w, const Rect& box, int32_t id,
                     detail::laneTransform(p, s.lanes);
                 } else {
                     const double cap2 = capMm * capMm;
-                    capSegments([&](int32_t x) { return anyBelow(inF + size_t(x) * detail::kLanes, cap2); },
-                                xr0, xr1, reach(capMm, voxel.x), s.segments);
+                    capSegments(
+                        [&](int32_t x) { return anyBelow(inF + size_t(x) * detail::kLanes, cap2); },
+                        xr0, xr1, reach(capMm, voxel.x), s.segments);
                     for (const std::pair<int32_t, int32_t>& seg : s.segments) {
                         p.lo = seg.first;
                         p.hi = seg.second;
@@ -747,14 +753,14 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
     if (!v.object || !v.surface || !v.color || !v.alpha)
         throw InputError("the surface volume lacks one of its object, surface, color "
                          "and alpha grids");
-    if (v.ownerRuns && (v.ownerRuns->width != v.dims.x ||
-                        v.ownerRuns->columnStart.size() !=
-                            size_t(v.dims.x) * size_t(std::max(v.dims.y, 0)) + 1))
+    if (v.ownerRuns &&
+        (v.ownerRuns->width != v.dims.x ||
+         v.ownerRuns->columnStart.size() != size_t(v.dims.x) * size_t(std::max(v.dims.y, 0)) + 1))
         throw Error("the owner runs do not match the volume's columns");
     const glm::ivec3 dims = v.dims;
     if (dims.x <= 0 || dims.y <= 0 || dims.z <= 0)
-        throw InputError("the surface volume's dimensions " + std::to_string(dims.x) +
-                         " × " + std::to_string(dims.y) + " × " + std::to_string(dims.z) +
+        throw InputError("the surface volume's dimensions " + std::to_string(dims.x) + " × " +
+                         std::to_string(dims.y) + " × " + std::to_string(dims.z) +
                          " are not positive");
     if (!(v.voxelSize.x > 0 && v.voxelSize.y > 0 && v.voxelSize.z > 0) ||
         !std::isfinite(v.voxelSize.x + v.voxelSize.y + v.voxelSize.z))
@@ -872,8 +878,8 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
                     detail::buildColumnLists(dims, v.surface->tree(), *v.ownerRuns, slotOfId,
                                              payloads, lists);
                 else
-                    detail::buildColumnLists(dims, v.surface->tree(), v.object->tree(),
-                                             slotOfId, payloads, lists);
+                    detail::buildColumnLists(dims, v.surface->tree(), v.object->tree(), slotOfId,
+                                             payloads, lists);
                 fillRgba();
             },
             [&] { ownerPlanes(v.object->tree()); },
@@ -893,7 +899,8 @@ void SliceStream::Impl::build(const SurfaceVolume& v, const SliceStreamOptions& 
                                      lists);
             ownerPlanes(object->tree());
         }
-        for (size_t slot = 0; slot < tracks.size(); ++slot) solidPlanes(slot);
+        for (size_t slot = 0; slot < tracks.size(); ++slot)
+            solidPlanes(slot);
         fillRgba();
     }
     // The payloads' tones, where the volume has them: one grid (and, from a file, one leaf
@@ -1023,15 +1030,16 @@ size_t SliceStream::memoryBytes() const {
     size_t bytes = m.ownerEvents.memoryBytes() +
                    (m.ahead.object.capacity() + m.ahead.payload.capacity()) * 4 +
                    m.ahead.distance.capacity() * 4;
-    for (const auto& w : m.workers) bytes += w->memoryBytes();
+    for (const auto& w : m.workers)
+        bytes += w->memoryBytes();
     for (const Track& t : m.tracks)
         bytes += t.solidEvents.memoryBytes() + t.siteX.capacity() * 8 + t.rowStart.capacity() * 4;
     const PayloadTable& p = m.payloads;
     bytes += p.voxel.capacity() * sizeof(openvdb::Coord) + p.object.capacity() * 4 +
              p.rgba.capacity() * 16 + p.tone.capacity() * 20;
     const detail::ColumnLists& l = m.lists;
-    bytes += l.columnGroups.capacity() * 4 + l.groupBegin.capacity() * 4 +
-             l.entryZ.capacity() * 4 + l.entryPayload.capacity() * 4;
+    bytes += l.columnGroups.capacity() * 4 + l.groupBegin.capacity() * 4 + l.entryZ.capacity() * 4 +
+             l.entryPayload.capacity() * 4;
     return bytes;
 }
 
@@ -1077,8 +1085,8 @@ void SliceStream::setDistanceCap(double capMm, const std::vector<uint32_t>& capP
     if (!(capMm > 0)) throw UsageError("the cap must be positive");
     m.capMm = capMm;
     for (Track& t : m.tracks) {
-        t.capPayload = size_t(t.id) < capPayloadOfId.size() ? capPayloadOfId[size_t(t.id)]
-                                                            : kNoPayload;
+        t.capPayload =
+            size_t(t.id) < capPayloadOfId.size() ? capPayloadOfId[size_t(t.id)] : kNoPayload;
         if (t.capPayload == kNoPayload) continue;
         if (t.capPayload < m.payloads.size() && m.payloads.object[t.capPayload] != t.id)
             throw Error("cap payload " + std::to_string(t.capPayload) +

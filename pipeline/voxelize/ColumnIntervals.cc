@@ -20,9 +20,9 @@ constexpr int kLatticeBits = 20;
 constexpr int64_t kHalfVoxel = int64_t(1) << (kLatticeBits - 1);
 
 struct Crossing {
-    uint64_t column;   // j * W + i
-    int32_t boundary;  // first voxel k whose centre lies strictly above the crossing, in [0, D]
-    int32_t delta;     // winding change going up: +1 entering (n_z < 0), -1 leaving
+    uint64_t column;  // j * W + i
+    int32_t boundary; // first voxel k whose centre lies strictly above the crossing, in [0, D]
+    int32_t delta;    // winding change going up: +1 entering (n_z < 0), -1 leaving
     bool operator<(const Crossing& o) const {
         if (column != o.column) return column < o.column;
         if (boundary != o.boundary) return boundary < o.boundary;
@@ -112,13 +112,15 @@ std::pair<const ZRun*, const ZRun*> ColumnIntervals::column(int32_t i, int32_t j
     const int32_t* end = mI.data() + mRowOffset[size_t(r) + 1];
     const int32_t* first = std::lower_bound(begin, end, i);
     const int32_t* last = first;
-    while (last != end && *last == i) ++last;
+    while (last != end && *last == i)
+        ++last;
     return {mZ.data() + (first - mI.data()), mZ.data() + (last - mI.data())};
 }
 
 uint64_t ColumnIntervals::insideVoxels() const {
     uint64_t n = 0;
-    for (const ZRun& r : mZ) n += uint64_t(r.k1 - r.k0);
+    for (const ZRun& r : mZ)
+        n += uint64_t(r.k1 - r.k0);
     return n;
 }
 
@@ -143,7 +145,8 @@ ColumnIntervals classifyColumns(const MeshPart& mesh, const PrintGrid& grid, boo
                       });
     std::vector<Crossing> crossings;
     size_t total = 0;
-    for (const auto& v : local) total += v.size();
+    for (const auto& v : local)
+        total += v.size();
     crossings.reserve(total);
     for (auto& v : local) {
         crossings.insert(crossings.end(), v.begin(), v.end());
@@ -156,7 +159,8 @@ ColumnIntervals classifyColumns(const MeshPart& mesh, const PrintGrid& grid, boo
     const uint64_t W = uint64_t(grid.dims.x);
     for (size_t s = 0; s < crossings.size();) {
         size_t e = s;
-        while (e < crossings.size() && crossings[e].column == crossings[s].column) ++e;
+        while (e < crossings.size() && crossings[e].column == crossings[s].column)
+            ++e;
         const int32_t i = int32_t(crossings[s].column % W);
         const int32_t j = int32_t(crossings[s].column / W);
         int winding = 0;
@@ -186,7 +190,8 @@ ColumnIntervals classifyColumns(const MeshPart& mesh, const PrintGrid& grid, boo
         result.mRowOffset.assign(size_t(rowEnd - result.mRowBegin + 1), 0);
         size_t r = 0;
         for (int32_t j = result.mRowBegin; j <= rowEnd; ++j) {
-            while (r < runs.size() && runs[r].j < j) ++r;
+            while (r < runs.size() && runs[r].j < j)
+                ++r;
             result.mRowOffset[size_t(j - result.mRowBegin)] = uint32_t(r);
         }
         result.mZ.reserve(runs.size());

@@ -38,23 +38,22 @@ public:
     uint64_t insideVoxels() const;
     bool empty() const { return mZ.empty(); }
     /// Calls f(i, j) for the column of every run, in (j, i) order.
-    template <typename F>
-    void forEachRunColumn(F&& f) const {
+    template <typename F> void forEachRunColumn(F&& f) const {
         for (size_t r = 0; r + 1 < mRowOffset.size(); ++r)
             for (uint32_t k = mRowOffset[r]; k < mRowOffset[r + 1]; ++k)
                 f(mI[k], mRowBegin + int32_t(r));
     }
 
-    std::vector<ZRun> mZ;              ///< sorted by (j, i, k0), disjoint, non-adjacent
-    std::vector<int32_t> mI;           ///< column i of each run
-    int32_t mRowBegin = 0;             ///< first row j with runs
-    std::vector<uint32_t> mRowOffset;  ///< runs of row j start at mRowOffset[j - mRowBegin]
+    std::vector<ZRun> mZ;             ///< sorted by (j, i, k0), disjoint, non-adjacent
+    std::vector<int32_t> mI;          ///< column i of each run
+    int32_t mRowBegin = 0;            ///< first row j with runs
+    std::vector<uint32_t> mRowOffset; ///< runs of row j start at mRowOffset[j - mRowBegin]
 };
 
 /// Statistics of the classification, for messages.
 struct ClassificationStats {
     uint64_t crossings = 0;
-    uint64_t leakingColumns = 0;       ///< columns whose winding does not return to 0
+    uint64_t leakingColumns = 0; ///< columns whose winding does not return to 0
 };
 
 /// Classifies voxel centres against the mesh by the winding of z-rays: nonzero rule when

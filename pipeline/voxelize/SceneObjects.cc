@@ -71,8 +71,10 @@ void transformMesh(MeshPart& part, const glm::dmat4& m) {
 
 LoadedScene loadScene(const Scene& scene, const SceneOverrides& overrides) {
     LoadedScene out;
-    if (overrides.voxel) out.voxel = *overrides.voxel;
-    else if (scene.voxel) out.voxel = *scene.voxel;
+    if (overrides.voxel)
+        out.voxel = *overrides.voxel;
+    else if (scene.voxel)
+        out.voxel = *scene.voxel;
     const std::optional<double> scale = overrides.scale ? overrides.scale : scene.scale;
     const std::optional<double> size =
         overrides.size ? overrides.size : (overrides.scale ? std::nullopt : scene.size);
@@ -123,14 +125,13 @@ LoadedScene loadScene(const Scene& scene, const SceneOverrides& overrides) {
         if (shader && so.shaderBox)
             boxed.push_back({out.objects.size(), parts.size(), (*so.shaderBox)[0] * out.scale,
                              (*so.shaderBox)[1] * out.scale});
-        const std::string baseName =
-            so.name.empty() ? fs::path(so.mesh).stem().string() : so.name;
+        const std::string baseName = so.name.empty() ? fs::path(so.mesh).stem().string() : so.name;
         for (size_t p = 0; p < parts.size(); ++p) {
             VoxelizeObject obj;
-            obj.name = parts.size() == 1
-                           ? baseName
-                           : baseName + "/" +
-                                 (parts[p].name.empty() ? std::to_string(p) : parts[p].name);
+            obj.name =
+                parts.size() == 1
+                    ? baseName
+                    : baseName + "/" + (parts[p].name.empty() ? std::to_string(p) : parts[p].name);
             obj.source = so.mesh + (parts.size() == 1 ? "" : " (" + obj.name + ")");
             obj.priority = so.priority.value_or(0);
             obj.rgba = so.rgba;
@@ -164,7 +165,8 @@ LoadedScene loadScene(const Scene& scene, const SceneOverrides& overrides) {
         if (!(longest > 0)) throw InputError("the scene has no extent to scale to a size");
         const double f = sizeMm / longest;
         for (auto& o : out.objects)
-            for (auto& v : o.mesh.positions) v = lo + (v - lo) * f;
+            for (auto& v : o.mesh.positions)
+                v = lo + (v - lo) * f;
         out.scale *= f;
         out.offset = lo * (1.0 - f);
         for (auto& b : boxed) {

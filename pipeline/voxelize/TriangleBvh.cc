@@ -13,7 +13,8 @@ TriangleBvh::TriangleBvh(const MeshPart& mesh) {
     std::vector<Box> boxes(n);
     std::vector<glm::dvec3> centres(n);
     for (size_t f = 0; f < n; ++f) {
-        for (int k = 0; k < 3; ++k) boxes[f].extend(mesh.positions[mesh.triangles[f][k]]);
+        for (int k = 0; k < 3; ++k)
+            boxes[f].extend(mesh.positions[mesh.triangles[f][k]]);
         centres[f] = 0.5 * (boxes[f].lo + boxes[f].hi);
     }
     mOrder.resize(n);
@@ -36,7 +37,8 @@ uint32_t TriangleBvh::build(uint32_t first, uint32_t count, std::vector<Box>& bo
         return index;
     }
     const glm::dvec3 extent = centreBox.hi - centreBox.lo;
-    const int axis = extent.x >= extent.y && extent.x >= extent.z ? 0 : (extent.y >= extent.z ? 1 : 2);
+    const int axis =
+        extent.x >= extent.y && extent.x >= extent.z ? 0 : (extent.y >= extent.z ? 1 : 2);
     const uint32_t mid = first + count / 2;
     // Median split with the triangle index as tie-break: the tree, and so every query's result
     // order, is deterministic.
@@ -61,7 +63,8 @@ void TriangleBvh::query(const Box& box, std::vector<uint32_t>& out) const {
         const Node& node = mNodes[stack[--top]];
         if (!node.box.overlaps(box)) continue;
         if (node.count) {
-            for (uint32_t k = node.first; k < node.first + node.count; ++k) out.push_back(mOrder[k]);
+            for (uint32_t k = node.first; k < node.first + node.count; ++k)
+                out.push_back(mOrder[k]);
         } else {
             stack[top++] = node.left;
             stack[top++] = node.right;

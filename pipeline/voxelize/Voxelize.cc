@@ -13,19 +13,19 @@
 
 #include <openvdb/tools/Prune.h>
 
+#include <fmt/format.h>
 #include <glm/common.hpp>
 #include <glm/geometric.hpp>
-#include <fmt/format.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <functional>
 #include <numeric>
 #include <tuple>
-#include <atomic>
 
 #include <emmintrin.h> // SSE2, part of x86-64
 
@@ -62,7 +62,10 @@ void intersect(RunSpan a, RunSpan c, Runs& out) {
     while (p != a.e && q != c.e) {
         const int32_t lo = std::max(p->k0, q->k0), hi = std::min(p->k1, q->k1);
         if (lo < hi) out.push_back({lo, hi});
-        if (p->k1 < q->k1) ++p; else ++q;
+        if (p->k1 < q->k1)
+            ++p;
+        else
+            ++q;
     }
 }
 
@@ -71,7 +74,8 @@ void subtract(RunSpan a, RunSpan c, Runs& out) {
     const ZRun* q = c.b;
     for (const ZRun& r : a) {
         int32_t start = r.k0;
-        while (q != c.e && q->k1 <= start) ++q;
+        while (q != c.e && q->k1 <= start)
+            ++q;
         for (const ZRun* t = q; t != c.e && t->k0 < r.k1; ++t) {
             if (t->k0 > start) out.push_back({start, t->k0});
             start = std::max(start, t->k1);
@@ -85,8 +89,10 @@ void unite(RunSpan a, RunSpan c, Runs& out) {
     const ZRun *p = a.b, *q = c.b;
     while (p != a.e || q != c.e) {
         const ZRun& r = (q == c.e || (p != a.e && p->k0 <= q->k0)) ? *p++ : *q++;
-        if (!out.empty() && r.k0 <= out.back().k1) out.back().k1 = std::max(out.back().k1, r.k1);
-        else out.push_back(r);
+        if (!out.empty() && r.k0 <= out.back().k1)
+            out.back().k1 = std::max(out.back().k1, r.k1);
+        else
+            out.push_back(r);
     }
 }
 
@@ -99,27 +105,28 @@ void erodeZ(RunSpan s, Runs& out) {
 
 // ---- per-block output ------------------------------------------------------------------------
 
-template <typename ValueT>
-struct ValueRun {
+template <typename ValueT> struct ValueRun {
     int32_t k0, k1;
     ValueT value;
 };
 
-template <typename TreeT>
-struct TreePieces {
+template <typename TreeT> struct TreePieces {
     using LeafT = typename TreeT::LeafNodeType;
     using ValueT = typename TreeT::ValueType;
     std::vector<LeafT*> leaves;
     std::vector<std::pair<openvdb::Coord, ValueT>> tiles; // leaf-sized tiles
 
     void insertInto(TreeT& tree) {
-        for (auto& [xyz, value] : tiles) tree.addTile(/*level=*/1, xyz, value, /*active=*/true);
-        for (LeafT* leaf : leaves) tree.addLeaf(leaf);
+        for (auto& [xyz, value] : tiles)
+            tree.addTile(/*level=*/1, xyz, value, /*active=*/true);
+        for (LeafT* leaf : leaves)
+            tree.addLeaf(leaf);
         leaves.clear();
         tiles.clear();
     }
     ~TreePieces() {
-        for (LeafT* leaf : leaves) delete leaf;
+        for (LeafT* leaf : leaves)
+            delete leaf;
     }
 };
 
@@ -149,12 +156,16 @@ void emitRuns(const std::vector<ValueRun<typename TreeT::ValueType>> (&columns)[
         for (int c = 0; c < kLeaf * kLeaf; ++c) {
             const auto& col = columns[c];
             size_t& p = cursor[c];
-            while (p < col.size() && col[p].k1 <= z0) ++p;
+            while (p < col.size() && col[p].k1 <= z0)
+                ++p;
             if (p < col.size() && col[p].k0 < z1) any = true;
             if (uniform) {
-                if (p >= col.size() || col[p].k0 > z0 || col[p].k1 < z1) uniform = false;
-                else if (c == 0) tileValue = col[p].value;
-                else if (!(col[p].value == tileValue)) uniform = false;
+                if (p >= col.size() || col[p].k0 > z0 || col[p].k1 < z1)
+                    uniform = false;
+                else if (c == 0)
+                    tileValue = col[p].value;
+                else if (!(col[p].value == tileValue))
+                    uniform = false;
             }
         }
         if (!any) continue;
@@ -223,12 +234,15 @@ void emitToneLeaves(const std::vector<VoxelizeObject>& objects,
         const auto& tone = objects[size_t(v.object)].cmykg;
         if (!tone) continue;
         if (!leaves[0])
-            for (auto& l : leaves) l = new LeafT(origin, kNoTone, /*active=*/false);
+            for (auto& l : leaves)
+                l = new LeafT(origin, kNoTone, /*active=*/false);
         const openvdb::Index off = LeafT::coordToOffset(v.ijk);
-        for (size_t c = 0; c < 5; ++c) leaves[c]->setValueOn(off, (*tone)[c]);
+        for (size_t c = 0; c < 5; ++c)
+            leaves[c]->setValueOn(off, (*tone)[c]);
     }
     if (leaves[0])
-        for (size_t c = 0; c < 5; ++c) out[c].leaves.push_back(leaves[c]);
+        for (size_t c = 0; c < 5; ++c)
+            out[c].leaves.push_back(leaves[c]);
 }
 
 /// A surface point's RGBA after the object's overrides (rgba replaces it, then alpha A).
@@ -277,10 +291,9 @@ VoxelizePlan planVoxelization(const std::vector<VoxelizeObject>& objects,
         lo = glm::min(lo, olo);
         hi = glm::max(hi, ohi);
         objectZ.emplace_back(olo.z, ohi.z);
-        objectColumns.push_back(m.positions.empty()
-                                    ? 0.0
-                                    : (std::ceil((ohi.x - olo.x) / v.x) + 1) *
-                                          (std::ceil((ohi.y - olo.y) / v.y) + 1));
+        objectColumns.push_back(m.positions.empty() ? 0.0
+                                                    : (std::ceil((ohi.x - olo.x) / v.x) + 1) *
+                                                          (std::ceil((ohi.y - olo.y) / v.y) + 1));
         for (const auto& t : m.triangles) {
             // Area projected on each axis over the voxel face it pierces: about the number of
             // surface voxels this triangle makes.
@@ -304,8 +317,9 @@ VoxelizePlan planVoxelization(const std::vector<VoxelizeObject>& objects,
     for (int a = 0; a < 3; ++a) {
         const double n = std::max(1.0, std::ceil(extent[a] - 1e-9));
         if (n > double(1 << 28))
-            throw InputError("the print is " + std::to_string(hi[a] - lo[a]) +
-                             " mm along " + "xyz"[a] + ", more than 2^28 voxels; a larger "
+            throw InputError("the print is " + std::to_string(hi[a] - lo[a]) + " mm along " +
+                             "xyz"[a] +
+                             ", more than 2^28 voxels; a larger "
                              "voxel, scale or size is needed");
         plan.dims[a] = int(n);
     }
@@ -316,9 +330,8 @@ VoxelizePlan planVoxelization(const std::vector<VoxelizeObject>& objects,
     // Without the colour and alpha grids (compact) about a third of that: calibrated on
     // metamer print of the default scene at 60 and 123 mm (35–48 B measured).
     plan.estimatedBytes = surfaceEstimate * (settings.compact ? 50.0 : 160.0) + meshBytes + 64e6;
-    const double limit = settings.memoryLimitBytes
-                             ? double(settings.memoryLimitBytes)
-                             : 0.8 * double(availableMemoryBytes());
+    const double limit = settings.memoryLimitBytes ? double(settings.memoryLimitBytes)
+                                                   : 0.8 * double(availableMemoryBytes());
     if (plan.estimatedBytes > limit) {
         // The surface voxels fall with the square of the voxel's size; the rest does not.
         const double fixed = meshBytes + 64e6;
@@ -331,8 +344,8 @@ VoxelizePlan planVoxelization(const std::vector<VoxelizeObject>& objects,
             remedy = fmt::format("; a voxel of about {:.4g},{:.4g},{:.4g} mm would fit", voxel.x,
                                  voxel.y, voxel.z);
         }
-        throw MemoryLimitError("the print needs about " + bytesText(plan.estimatedBytes) +
-                                   " (" + std::to_string(uint64_t(surfaceEstimate)) +
+        throw MemoryLimitError("the print needs about " + bytesText(plan.estimatedBytes) + " (" +
+                                   std::to_string(uint64_t(surfaceEstimate)) +
                                    " surface voxels), more than the " + bytesText(limit) +
                                    " available" + remedy,
                                voxel);
@@ -477,10 +490,10 @@ std::unique_ptr<VoxelizePrelude> prepareVoxelization(std::vector<VoxelizeObject>
                 logWarning(obj.source + ": repaired: " + std::to_string(r.trianglesFlipped) +
                            " faces flipped, " + std::to_string(r.componentsInverted) +
                            " shells turned outward, " + std::to_string(r.holesClosed) +
-                           " holes closed (" + std::to_string(r.boundaryEdges) +
-                           " open edges)");
+                           " holes closed (" + std::to_string(r.boundaryEdges) + " open edges)");
             if (!r.closedAndOriented)
-                logWarning(obj.source + ": not a closed, consistently oriented surface even "
+                logWarning(obj.source +
+                           ": not a closed, consistently oriented surface even "
                            "after repair; classifying inside/outside by the even-odd rule");
             ctx[o].solidSlot = r.closedAndOriented ? -1 : -2; // -2: remember even-odd
         }
@@ -499,7 +512,7 @@ std::unique_ptr<VoxelizePrelude> prepareVoxelization(std::vector<VoxelizeObject>
                            "mesh is not closed there and those columns may be wrong");
             if (ctx[o].inside.empty())
                 logWarning(objects[o].source + ": encloses no voxel centre at this voxel size "
-                           "(open or thinner than a voxel); it is left out");
+                                               "(open or thinner than a voxel); it is left out");
             progress.advance();
         }
     }
@@ -509,7 +522,8 @@ std::unique_ptr<VoxelizePrelude> prepareVoxelization(std::vector<VoxelizeObject>
     std::vector<size_t> order(n);
     std::iota(order.begin(), order.end(), size_t(0));
     std::vector<double> volume(n);
-    for (size_t o = 0; o < n; ++o) volume[o] = boxVolume(objects[o].mesh);
+    for (size_t o = 0; o < n; ++o)
+        volume[o] = boxVolume(objects[o].mesh);
     std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
         if (objects[a].priority != objects[b].priority)
             return objects[a].priority > objects[b].priority;
@@ -521,7 +535,8 @@ std::unique_ptr<VoxelizePrelude> prepareVoxelization(std::vector<VoxelizeObject>
     std::vector<uint32_t>& blockObjects = prepared.blockObjects;
     {
         std::vector<uint32_t> rank(n);
-        for (size_t r = 0; r < n; ++r) rank[order[r]] = uint32_t(r);
+        for (size_t r = 0; r < n; ++r)
+            rank[order[r]] = uint32_t(r);
         std::vector<std::pair<uint64_t, uint32_t>> pairs; // (block, rank)
         std::vector<uint64_t> own;
         for (size_t o = 0; o < n; ++o) {
@@ -532,7 +547,8 @@ std::unique_ptr<VoxelizePrelude> prepareVoxelization(std::vector<VoxelizeObject>
             });
             std::sort(own.begin(), own.end());
             own.erase(std::unique(own.begin(), own.end()), own.end());
-            for (const uint64_t key : own) pairs.emplace_back(key, rank[o]);
+            for (const uint64_t key : own)
+                pairs.emplace_back(key, rank[o]);
         }
         std::sort(pairs.begin(), pairs.end());
         blockObjects.reserve(pairs.size());
@@ -576,27 +592,32 @@ std::unique_ptr<VoxelizePrelude> prepareVoxelization(std::vector<VoxelizeObject>
             std::pair<int32_t, int32_t>& span = prepared.blockZ[b];
             for (int c = 0; c < kLeaf * kLeaf; ++c) {
                 const int32_t i = bi * kLeaf + (c >> 3), j = bj * kLeaf + (c & 7);
-                walk(prepared, b, i, j, [&](size_t o, RunSpan s, const Runs& covered, const Runs& owned,
-                                     auto&& interior) {
-                    span.first = std::min(span.first, s.begin()->k0);
-                    span.second = std::max(span.second, (s.end() - 1)->k1);
-                    if (!counts.lost[o]) {
-                        intersect(s, covered, common);
-                        if (!common.empty()) counts.lost[o] = 1;
-                    }
-                    if (!counts.shared[o]) {
-                        // The solid's boundary layer minus what o owns: owned by others.
-                        subtract(s, interior(), rest);
-                        subtract(rest, owned, boundary);
-                        if (!boundary.empty()) counts.shared[o] = 1;
-                    }
-                    if (owned.empty()) return;
-                    for (const ZRun& r : owned) counts.owned[o] += uint64_t(r.k1 - r.k0);
-                    counts.ownedZ[o].first = std::min(counts.ownedZ[o].first, owned.front().k0);
-                    counts.ownedZ[o].second = std::max(counts.ownedZ[o].second, owned.back().k1);
-                    subtract(owned, interior(), rest);
-                    for (const ZRun& r : rest) counts.surface[o] += uint64_t(r.k1 - r.k0);
-                });
+                walk(prepared, b, i, j,
+                     [&](size_t o, RunSpan s, const Runs& covered, const Runs& owned,
+                         auto&& interior) {
+                         span.first = std::min(span.first, s.begin()->k0);
+                         span.second = std::max(span.second, (s.end() - 1)->k1);
+                         if (!counts.lost[o]) {
+                             intersect(s, covered, common);
+                             if (!common.empty()) counts.lost[o] = 1;
+                         }
+                         if (!counts.shared[o]) {
+                             // The solid's boundary layer minus what o owns: owned by others.
+                             subtract(s, interior(), rest);
+                             subtract(rest, owned, boundary);
+                             if (!boundary.empty()) counts.shared[o] = 1;
+                         }
+                         if (owned.empty()) return;
+                         for (const ZRun& r : owned)
+                             counts.owned[o] += uint64_t(r.k1 - r.k0);
+                         counts.ownedZ[o].first =
+                             std::min(counts.ownedZ[o].first, owned.front().k0);
+                         counts.ownedZ[o].second =
+                             std::max(counts.ownedZ[o].second, owned.back().k1);
+                         subtract(owned, interior(), rest);
+                         for (const ZRun& r : rest)
+                             counts.surface[o] += uint64_t(r.k1 - r.k0);
+                     });
             }
         });
         prepared.info.resize(n);
@@ -636,7 +657,7 @@ std::unique_ptr<VoxelizePrelude> prepareVoxelization(std::vector<VoxelizeObject>
     }
 
     prepared.anyTone = std::any_of(objects.begin(), objects.end(),
-                            [](const VoxelizeObject& o) { return bool(o.cmykg); });
+                                   [](const VoxelizeObject& o) { return bool(o.cmykg); });
     return prelude;
 }
 
@@ -650,9 +671,9 @@ struct SliceWindow {
     const std::vector<char>& beyond;  ///< the frontier's objects; empty without a frontier
     SliceFrontier* frontier;
     int32_t z0, z1;
-    int32_t nextZ0;                   ///< the next window's start (the frontier remembers for it)
-    glm::dvec3 printLo, printSize;    ///< mm
-    double reach;                     ///< a surface voxel's nearest surface point is closer
+    int32_t nextZ0;                ///< the next window's start (the frontier remembers for it)
+    glm::dvec3 printLo, printSize; ///< mm
+    double reach;                  ///< a surface voxel's nearest surface point is closer
 
     bool included(size_t o) const { return include.empty() || include[o] != 0; }
     bool isBeyond(size_t o) const { return !beyond.empty() && beyond[o] != 0; }
@@ -732,60 +753,59 @@ void collectBlock(const SliceWindow& window, size_t b, BlockScratch& scratch, Bl
     for (int c = 0; c < kLeaf * kLeaf && !reuse; ++c) {
         const int32_t i = bi * kLeaf + (c >> 3), j = bj * kLeaf + (c & 7);
         if (i >= grid.dims.x || j >= grid.dims.y) continue;
-        walk(prepared, b, i, j, [&](size_t o, RunSpan s, const Runs&, const Runs& owned,
-                             auto&& interior) {
-            if (!included(o)) return;
-            if (ctx[o].solidSlot >= 0)
-                for (const ZRun& r : s) {
-                    const ZRun w = clipped(r);
-                    if (w.k0 < w.k1)
-                        solidCols[size_t(ctx[o].solidSlot) * 64 + size_t(c)]
-                            .push_back({w.k0, w.k1, true});
-                }
-            if (owned.empty()) return;
-            for (const ZRun& r : owned) {
-                const ZRun w = clipped(r);
-                if (w.k0 < w.k1) ownerCols[c].push_back({w.k0, w.k1, int32_t(o + 1)});
-            }
-            subtract(owned, interior(), rest);
-            // Beyond the window (a frontier's object): the column's nearest surface
-            // voxel below z0 (zb) and at or above z1 (za), and its last below the
-            // next window's start (zn), remembered with za when coloured now.
-            int32_t zb = INT32_MIN, za = INT32_MAX, zn = INT32_MIN;
-            const bool far = isBeyond(o);
-            if (far)
-                for (const ZRun& r : rest) {
-                    if (r.k0 < z0) zb = std::min(r.k1, z0) - 1;
-                    if (r.k0 < nextZ0) zn = std::min(r.k1, nextZ0) - 1;
-                    if (r.k1 > z1 && za == INT32_MAX) za = std::max(r.k0, z1);
-                }
-            auto rememberSlot = [&](int32_t z) {
-                remember.push_back({z, uint32_t(o), uint32_t(c), glm::vec4(0.0f)});
-                return uint32_t(remember.size() - 1);
-            };
-            auto addBeyond = [&](int32_t z) {
-                SurfaceVoxel v{openvdb::Coord(i, j, z), int32_t(o)};
-                const MemoEntry key{z, uint32_t(o), uint32_t(c), glm::vec4(0.0f)};
-                const auto hit = std::lower_bound(memo->begin(), memo->end(), key);
-                if (hit != memo->end() && !(key < *hit)) {
-                    v.preset = uint32_t(presetRgba.size());
-                    presetRgba.push_back(hit->rgba);
-                }
-                if (z == za || z == zn) v.memoSlot = rememberSlot(z);
-                surfaceVoxels.push_back(v);
-                ownerCols[c].push_back({z, z + 1, int32_t(o + 1)});
-            };
-            if (zb != INT32_MIN) addBeyond(zb);
-            for (const ZRun& r : rest) {
-                const ZRun w = clipped(r);
-                for (int32_t z = w.k0; z < w.k1; ++z) {
-                    surfaceVoxels.push_back({openvdb::Coord(i, j, z), int32_t(o)});
-                    if (far && z == zn)
-                        surfaceVoxels.back().memoSlot = rememberSlot(z);
-                }
-            }
-            if (za != INT32_MAX) addBeyond(za);
-        });
+        walk(prepared, b, i, j,
+             [&](size_t o, RunSpan s, const Runs&, const Runs& owned, auto&& interior) {
+                 if (!included(o)) return;
+                 if (ctx[o].solidSlot >= 0)
+                     for (const ZRun& r : s) {
+                         const ZRun w = clipped(r);
+                         if (w.k0 < w.k1)
+                             solidCols[size_t(ctx[o].solidSlot) * 64 + size_t(c)].push_back(
+                                 {w.k0, w.k1, true});
+                     }
+                 if (owned.empty()) return;
+                 for (const ZRun& r : owned) {
+                     const ZRun w = clipped(r);
+                     if (w.k0 < w.k1) ownerCols[c].push_back({w.k0, w.k1, int32_t(o + 1)});
+                 }
+                 subtract(owned, interior(), rest);
+                 // Beyond the window (a frontier's object): the column's nearest surface
+                 // voxel below z0 (zb) and at or above z1 (za), and its last below the
+                 // next window's start (zn), remembered with za when coloured now.
+                 int32_t zb = INT32_MIN, za = INT32_MAX, zn = INT32_MIN;
+                 const bool far = isBeyond(o);
+                 if (far)
+                     for (const ZRun& r : rest) {
+                         if (r.k0 < z0) zb = std::min(r.k1, z0) - 1;
+                         if (r.k0 < nextZ0) zn = std::min(r.k1, nextZ0) - 1;
+                         if (r.k1 > z1 && za == INT32_MAX) za = std::max(r.k0, z1);
+                     }
+                 auto rememberSlot = [&](int32_t z) {
+                     remember.push_back({z, uint32_t(o), uint32_t(c), glm::vec4(0.0f)});
+                     return uint32_t(remember.size() - 1);
+                 };
+                 auto addBeyond = [&](int32_t z) {
+                     SurfaceVoxel v{openvdb::Coord(i, j, z), int32_t(o)};
+                     const MemoEntry key{z, uint32_t(o), uint32_t(c), glm::vec4(0.0f)};
+                     const auto hit = std::lower_bound(memo->begin(), memo->end(), key);
+                     if (hit != memo->end() && !(key < *hit)) {
+                         v.preset = uint32_t(presetRgba.size());
+                         presetRgba.push_back(hit->rgba);
+                     }
+                     if (z == za || z == zn) v.memoSlot = rememberSlot(z);
+                     surfaceVoxels.push_back(v);
+                     ownerCols[c].push_back({z, z + 1, int32_t(o + 1)});
+                 };
+                 if (zb != INT32_MIN) addBeyond(zb);
+                 for (const ZRun& r : rest) {
+                     const ZRun w = clipped(r);
+                     for (int32_t z = w.k0; z < w.k1; ++z) {
+                         surfaceVoxels.push_back({openvdb::Coord(i, j, z), int32_t(o)});
+                         if (far && z == zn) surfaceVoxels.back().memoSlot = rememberSlot(z);
+                     }
+                 }
+                 if (za != INT32_MAX) addBeyond(za);
+             });
     }
 }
 
@@ -803,7 +823,8 @@ void emitOwnersAndSolids(const SliceWindow& window, BlockVoxels& voxels, BlockRe
                   [](const auto& x, const auto& y) { return x.k0 < y.k0; });
     if (settings.compact) {
         for (int c = 0; c < kLeaf * kLeaf; ++c) {
-            for (const auto& r : ownerCols[c]) res.ownerRuns.push_back({r.k0, r.k1, r.value});
+            for (const auto& r : ownerCols[c])
+                res.ownerRuns.push_back({r.k0, r.k1, r.value});
             res.ownerStart[size_t(c) + 1] = uint32_t(res.ownerRuns.size());
         }
     } else {
@@ -837,8 +858,7 @@ size_t nearestSurfaceRgba(const SliceWindow& window, const std::vector<SurfaceVo
     const int32_t o = surfaceVoxels[s].object;
     const int32_t chunk = surfaceVoxels[s].ijk.z() / kLeaf;
     detail::Box box;
-    while (e < surfaceVoxels.size() && surfaceVoxels[e].object == o &&
-           !known(surfaceVoxels[e]) &&
+    while (e < surfaceVoxels.size() && surfaceVoxels[e].object == o && !known(surfaceVoxels[e]) &&
            surfaceVoxels[e].ijk.z() / kLeaf == chunk) {
         const openvdb::Coord& q = surfaceVoxels[e].ijk;
         box.extend(printLo + (glm::dvec3(q.x(), q.y(), q.z()) + 0.5) * vs);
@@ -883,8 +903,7 @@ size_t nearestSurfaceRgba(const SliceWindow& window, const std::vector<SurfaceVo
     size_t previous = K;
     for (size_t v = s; v < e; ++v) {
         const openvdb::Coord& q = surfaceVoxels[v].ijk;
-        const glm::dvec3 p =
-            printLo + (glm::dvec3(q.x(), q.y(), q.z()) + 0.5) * vs;
+        const glm::dvec3 p = printLo + (glm::dvec3(q.x(), q.y(), q.z()) + 0.5) * vs;
         // Start from the bound: the surface crosses the segment to the outside
         // neighbour, so the nearest point is closer than one voxel step.
         double best = reach * reach;
@@ -901,19 +920,16 @@ size_t nearestSurfaceRgba(const SliceWindow& window, const std::vector<SurfaceVo
         const double* box = candidateBoxes.data();
         const __m128d zero = _mm_setzero_pd();
         auto axisGap = [&](size_t a, size_t k, __m128d pa) {
-            const __m128d g = _mm_max_pd(
-                _mm_sub_pd(_mm_loadu_pd(box + a * Kp + k), pa),
-                _mm_sub_pd(pa, _mm_loadu_pd(box + (3 + a) * Kp + k)));
+            const __m128d g = _mm_max_pd(_mm_sub_pd(_mm_loadu_pd(box + a * Kp + k), pa),
+                                         _mm_sub_pd(pa, _mm_loadu_pd(box + (3 + a) * Kp + k)));
             const __m128d m = _mm_max_pd(g, zero);
             return _mm_mul_pd(m, m);
         };
-        const __m128d px = _mm_set1_pd(p.x), py = _mm_set1_pd(p.y),
-                      pz = _mm_set1_pd(p.z);
+        const __m128d px = _mm_set1_pd(p.x), py = _mm_set1_pd(p.y), pz = _mm_set1_pd(p.z);
         for (size_t k = 0; k < Kp; k += 2)
-            _mm_storeu_pd(gaps.data() + k,
-                          _mm_add_pd(_mm_add_pd(axisGap(0, k, px),
-                                                axisGap(1, k, py)),
-                                     axisGap(2, k, pz)));
+            _mm_storeu_pd(
+                gaps.data() + k,
+                _mm_add_pd(_mm_add_pd(axisGap(0, k, px), axisGap(1, k, py)), axisGap(2, k, pz)));
         size_t bestK = K;
         for (size_t k = 0; k < K; ++k) {
             glm::dvec3 w;
@@ -932,10 +948,8 @@ size_t nearestSurfaceRgba(const SliceWindow& window, const std::vector<SurfaceVo
             }
         }
         previous = bestK;
-        glm::vec4 c = found ? ctx[size_t(o)].color->at(candidates[bestK], bestW)
-                            : glm::vec4(1.0f);
-        samples[v - s] = {p, (p - printLo) / printSize,
-                          withOverrides(objects[size_t(o)], c)};
+        glm::vec4 c = found ? ctx[size_t(o)].color->at(candidates[bestK], bestW) : glm::vec4(1.0f);
+        samples[v - s] = {p, (p - printLo) / printSize, withOverrides(objects[size_t(o)], c)};
     }
     return e;
 }
@@ -973,7 +987,8 @@ std::vector<glm::vec4> colourBlock(const SliceWindow& window, BlockVoxels& voxel
         std::vector<ShadeSample>& samples = scratch.samples;
         if (objects[size_t(o)].shader)
             objects[size_t(o)].shader->shade(samples.data(), samples.size());
-        for (size_t v = s; v < e; ++v) rgba[v] = clampRgba(samples[v - s].rgba);
+        for (size_t v = s; v < e; ++v)
+            rgba[v] = clampRgba(samples[v - s].rgba);
         s = e;
     }
     return rgba;
@@ -1048,8 +1063,7 @@ void emitSurfaceLeaves(const SliceWindow& window, const BlockVoxels& voxels,
             }
             res.rgba.add(origin, mask, packed.data(), count);
         } else {
-            auto* cl = new openvdb::Vec3STree::LeafNodeType(
-                origin, openvdb::Vec3s(0.0f), false);
+            auto* cl = new openvdb::Vec3STree::LeafNodeType(origin, openvdb::Vec3s(0.0f), false);
             auto* al = new openvdb::FloatTree::LeafNodeType(origin, 0.0f, false);
             for (; s < chunkOf.size() && chunkOf[s].first == cz; ++s) {
                 const size_t v = chunkOf[s].second;
@@ -1063,8 +1077,8 @@ void emitSurfaceLeaves(const SliceWindow& window, const BlockVoxels& voxels,
             res.alpha.leaves.push_back(al);
         }
         res.surface.leaves.push_back(sl);
-        if (anyTone) emitToneLeaves(objects, surfaceVoxels, chunkOf, chunkBegin, s,
-                                    origin, res.tone);
+        if (anyTone)
+            emitToneLeaves(objects, surfaceVoxels, chunkOf, chunkBegin, s, origin, res.tone);
     }
 }
 
@@ -1100,7 +1114,8 @@ SurfaceVolume assembleVolume(const SliceWindow& window, std::vector<BlockResult>
         out.ownerRuns = std::make_shared<OwnerRuns>();
     }
     if (anyTone)
-        for (auto& g : out.tone) g = openvdb::FloatGrid::create(kNoTone);
+        for (auto& g : out.tone)
+            g = openvdb::FloatGrid::create(kNoTone);
     {
         StageTimer timer("assemble");
         for (size_t o = 0; o < n; ++o) {
@@ -1114,21 +1129,27 @@ SurfaceVolume assembleVolume(const SliceWindow& window, std::vector<BlockResult>
         std::vector<std::function<void()>> grids;
         auto pieces = [&](auto member, auto& tree, bool prune) {
             grids.push_back([&, member, prune] {
-                for (BlockResult& r : results) member(r).insertInto(tree);
+                for (BlockResult& r : results)
+                    member(r).insertInto(tree);
                 if (prune) openvdb::tools::prune(tree);
             });
         };
-        pieces([](BlockResult& r) -> auto& { return r.object; }, out.object->tree(), true);
-        pieces([](BlockResult& r) -> auto& { return r.surface; }, out.surface->tree(), false);
-        pieces([](BlockResult& r) -> auto& { return r.color; }, out.color->tree(), false);
-        pieces([](BlockResult& r) -> auto& { return r.alpha; }, out.alpha->tree(), false);
+        pieces(
+            [](BlockResult & r) -> auto& { return r.object; }, out.object->tree(), true);
+        pieces(
+            [](BlockResult & r) -> auto& { return r.surface; }, out.surface->tree(), false);
+        pieces(
+            [](BlockResult & r) -> auto& { return r.color; }, out.color->tree(), false);
+        pieces(
+            [](BlockResult & r) -> auto& { return r.alpha; }, out.alpha->tree(), false);
         if (anyTone)
             for (size_t c = 0; c < 5; ++c)
-                pieces([c](BlockResult& r) -> auto& { return r.tone[c]; }, out.tone[c]->tree(),
-                       false);
+                pieces(
+                    [c](BlockResult & r) -> auto& { return r.tone[c]; }, out.tone[c]->tree(),
+                    false);
         for (size_t g = 0; g < out.solids.size(); ++g)
-            pieces([g](BlockResult& r) -> auto& { return r.solids[g]; }, out.solids[g]->tree(),
-                   true);
+            pieces(
+                [g](BlockResult & r) -> auto& { return r.solids[g]; }, out.solids[g]->tree(), true);
         if (out.ownerRuns)
             grids.push_back([&] {
                 // Blocks cover disjoint columns: count each column's runs, then place them.
@@ -1146,10 +1167,11 @@ SurfaceVolume assembleVolume(const SliceWindow& window, std::vector<BlockResult>
                     for (int c = 0; c < kLeaf * kLeaf; ++c) {
                         const size_t col = columnOf(b, c);
                         if (col != SIZE_MAX)
-                            owners.columnStart[col + 1] =
-                                results[b].ownerStart[size_t(c) + 1] - results[b].ownerStart[size_t(c)];
+                            owners.columnStart[col + 1] = results[b].ownerStart[size_t(c) + 1] -
+                                                          results[b].ownerStart[size_t(c)];
                     }
-                for (size_t c = 0; c < W * H; ++c) owners.columnStart[c + 1] += owners.columnStart[c];
+                for (size_t c = 0; c < W * H; ++c)
+                    owners.columnStart[c + 1] += owners.columnStart[c];
                 owners.runs.resize(owners.columnStart.back());
                 for (size_t b = 0; b < results.size(); ++b) {
                     BlockResult& r = results[b];
@@ -1181,11 +1203,11 @@ SurfaceVolume assembleVolume(const SliceWindow& window, std::vector<BlockResult>
     out.surface->setName("surface");
     out.color->setName("color");
     out.alpha->setName("alpha");
-    for (openvdb::GridBase::Ptr g :
-         std::initializer_list<openvdb::GridBase::Ptr>{out.object, out.surface, out.color,
-                                                       out.alpha})
+    for (openvdb::GridBase::Ptr g : std::initializer_list<openvdb::GridBase::Ptr>{
+             out.object, out.surface, out.color, out.alpha})
         g->setTransform(out.transform);
-    for (auto& g : out.solids) g->setTransform(out.transform);
+    for (auto& g : out.solids)
+        g->setTransform(out.transform);
     for (size_t c = 0; c < 5; ++c)
         if (out.tone[c]) {
             out.tone[c]->setName(kToneGridNames[c]);
@@ -1206,8 +1228,8 @@ SurfaceVolume voxelizeSlices(const VoxelizePrelude& prelude, int32_t z0, int32_t
     const std::vector<uint64_t>& blocks = prepared.blocks;
     const size_t n = objects.size();
     if (!include.empty() && include.size() != n)
-        throw Error("the object selection has " + std::to_string(include.size()) +
-                    " entries for " + std::to_string(n) + " objects");
+        throw Error("the object selection has " + std::to_string(include.size()) + " entries for " +
+                    std::to_string(n) + " objects");
     z0 = std::max(z0, 0);
     z1 = std::min(z1, plan.dims.z);
     // The objects whose nearest surface voxels beyond the window are added, and what the
@@ -1216,8 +1238,8 @@ SurfaceVolume voxelizeSlices(const VoxelizePrelude& prelude, int32_t z0, int32_t
     const std::vector<char>& beyond = frontier ? frontier->objects() : kNone;
     if (frontier) {
         if (beyond.size() != n)
-            throw Error("the frontier has " + std::to_string(beyond.size()) +
-                        " entries for " + std::to_string(n) + " objects");
+            throw Error("the frontier has " + std::to_string(beyond.size()) + " entries for " +
+                        std::to_string(n) + " objects");
         for (size_t o = 0; o < n; ++o)
             if (beyond[o] && !(include.empty() || include[o]))
                 throw Error("the frontier covers object " + std::to_string(o + 1) +
@@ -1253,21 +1275,23 @@ SurfaceVolume voxelizeSlices(const VoxelizePrelude& prelude, int32_t z0, int32_t
         Progress progress("voxelize", active.size());
         tbb::parallel_for(tbb::blocked_range<size_t>(0, active.size(), 4),
                           [&](const tbb::blocked_range<size_t>& range) {
-            BlockScratch scratch;
-            for (size_t r = range.begin(); r != range.end(); ++r) {
-                BlockVoxels voxels;
-                collectBlock(window, active[r], scratch, voxels);
-                emitOwnersAndSolids(window, voxels, results[r]);
-                const std::vector<glm::vec4> rgba = colourBlock(window, voxels, scratch);
-                if (voxels.memo) {
-                    const auto [far, remembered] = rememberFrontier(window, voxels, rgba);
-                    beyondVoxels += far;
-                    beyondRemembered += remembered;
-                }
-                emitSurfaceLeaves(window, voxels, rgba, scratch, results[r]);
-                progress.advance();
-            }
-        });
+                              BlockScratch scratch;
+                              for (size_t r = range.begin(); r != range.end(); ++r) {
+                                  BlockVoxels voxels;
+                                  collectBlock(window, active[r], scratch, voxels);
+                                  emitOwnersAndSolids(window, voxels, results[r]);
+                                  const std::vector<glm::vec4> rgba =
+                                      colourBlock(window, voxels, scratch);
+                                  if (voxels.memo) {
+                                      const auto [far, remembered] =
+                                          rememberFrontier(window, voxels, rgba);
+                                      beyondVoxels += far;
+                                      beyondRemembered += remembered;
+                                  }
+                                  emitSurfaceLeaves(window, voxels, rgba, scratch, results[r]);
+                                  progress.advance();
+                              }
+                          });
     }
 
     if (frontier) {

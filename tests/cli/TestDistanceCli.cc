@@ -41,8 +41,7 @@ TEST_F(DistanceCli, VolumeHasDistanceOnEveryOwnedVoxel) {
     const auto surface = openvdb::gridPtrCast<openvdb::BoolGrid>(surfaceFile.readGrid("surface"));
     openvdb::io::File volumeFile(sandbox.path("volume.vdb").string());
     volumeFile.open();
-    const auto distance =
-        openvdb::gridPtrCast<openvdb::FloatGrid>(volumeFile.readGrid("distance"));
+    const auto distance = openvdb::gridPtrCast<openvdb::FloatGrid>(volumeFile.readGrid("distance"));
     const auto vobject = openvdb::gridPtrCast<openvdb::Int32Grid>(volumeFile.readGrid("object"));
     ASSERT_TRUE(object && surface && distance && vobject);
     EXPECT_EQ(distance->activeVoxelCount(), object->activeVoxelCount());
@@ -115,7 +114,8 @@ TEST_F(DistanceCli, TonesAreTransferredWithTheirPayload) {
             const openvdb::Vec3s rgb = v.color->tree().getValue(q);
             const float a = v.alpha->tree().getValue(q);
             const float values[5] = {rgb.x(), rgb.y(), rgb.z(), 1.0f - rgb.x(), a};
-            for (size_t c = 0; c < 5; ++c) v.tone[c]->tree().setValueOn(q, values[c]);
+            for (size_t c = 0; c < 5; ++c)
+                v.tone[c]->tree().setValueOn(q, values[c]);
         }
         metamer::writeSurfaceVolume(sandbox.path("toned.vdb").string(), v, "test");
     }
@@ -128,8 +128,8 @@ TEST_F(DistanceCli, TonesAreTransferredWithTheirPayload) {
     const auto object = openvdb::gridPtrCast<openvdb::Int32Grid>(file.readGrid("object"));
     std::array<openvdb::FloatGrid::Ptr, 5> tone;
     for (size_t c = 0; c < 5; ++c) {
-        tone[c] = openvdb::gridPtrCast<openvdb::FloatGrid>(
-            file.readGrid(metamer::kToneGridNames[c]));
+        tone[c] =
+            openvdb::gridPtrCast<openvdb::FloatGrid>(file.readGrid(metamer::kToneGridNames[c]));
         ASSERT_TRUE(tone[c]) << metamer::kToneGridNames[c];
         EXPECT_EQ(tone[c]->activeVoxelCount(), object->activeVoxelCount());
     }
@@ -161,7 +161,8 @@ TEST_F(DistanceCli, TonesAreTransferredWithTheirPayload) {
     };
     const size_t R = channel("R"), G = channel("G"), B = channel("B"), A = channel("A");
     size_t t[5];
-    for (size_t c = 0; c < 5; ++c) t[c] = channel(metamer::kToneGridNames[c]);
+    for (size_t c = 0; c < 5; ++c)
+        t[c] = channel(metamer::kToneGridNames[c]);
     int owned = 0;
     for (size_t p = 0; p < pixels.size() / 11; ++p) {
         const float* px = &pixels[p * 11];

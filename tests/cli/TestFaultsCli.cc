@@ -1,8 +1,9 @@
 // Faults while writing (issue 22): a full disk for every output kind, a read-only or missing
 // output folder, one path given for two outputs, thread counts at the edges, temporaries of
 // killed runs, damaged VDB inputs under a memory cap, `kill -9` at random points of print and
-// merge, a print under an address-space cap, and inputs that change during a run. Each run must end with a clear
-// message and a non-zero status, or succeed, and never leave an output that looks complete.
+// merge, a print under an address-space cap, and inputs that change during a run. Each run must end
+// with a clear message and a non-zero status, or succeed, and never leave an output that looks
+// complete.
 #include "../export/ExportTestUtil.h"
 #include "CliTestUtil.h"
 
@@ -109,7 +110,9 @@ TEST_F(FaultsCli, AFullDiskFailsEveryOutputKindAndLeavesNothing) {
         // A volume.vdb through the profile (separateVolumeFile: writeVdbFile).
         {"separated VDB", {"separate", "-q", "volume.vdb", "-o", "full/sep.vdb"}, "sep.vdb", true},
         // The chart's printable layout: a folder of scene files and box meshes.
-        {"chart layout", {"chart", "-q", "-o", "c2.ti1", "--layout", "full/layout/"}, "layout",
+        {"chart layout",
+         {"chart", "-q", "-o", "c2.ti1", "--layout", "full/layout/"},
+         "layout",
          true},
     };
     std::vector<std::vector<std::string>> commands;
@@ -320,7 +323,6 @@ TEST_F(FaultsCli, DamagedVdbsAreRefusedWithinAMemoryCap) {
     EXPECT_LT(t.err.size(), 1000u);
 }
 
-
 /// Entries of the sandbox folder with ".partial-" in their name (temporaries of AtomicOutput).
 std::set<std::string> partialsIn(const CliSandbox& box) {
     std::set<std::string> names;
@@ -373,19 +375,18 @@ TEST(FaultsKill, KillNineAtRandomPointsOfPrintAndMerge) {
     box.write("scene.json", "{\"size\": 3, \"objects\": ["
                             "{\"mesh\": \"skin.obj\", \"rgba\": [0.9, 0.75, 0.6, 0.3]},"
                             "{\"mesh\": \"core.obj\", \"cmykg\": [0.1, 0.7, 0.6, 0.0, 0.2]}]}");
-    const std::vector<std::string> print = {"print", "-q", "scene.json", "--seed", "3", "-o",
-                                            "job.gcvf"};
+    const std::vector<std::string> print = {"print", "-q", "scene.json", "--seed",
+                                            "3",     "-o", "job.gcvf"};
     // The reference run, timed; two shards for merge.
     const CliResult ref = box.run(print, 300);
     ASSERT_TRUE(ref.exited && ref.exitCode == 0) << ref.describe();
     const std::string job = box.read("job.gcvf");
     ASSERT_GT(job.size(), 1000u);
     fs::remove(box.path("job.gcvf"));
-    for (const auto& r : box.runAll({{"print", "-q", "scene.json", "--seed", "3", "--slices",
-                                      "0:64", "-o", "p0.gcvf"},
-                                     {"print", "-q", "scene.json", "--seed", "3", "--slices",
-                                      "64:", "-o", "p1.gcvf"}},
-                                    300))
+    for (const auto& r : box.runAll(
+             {{"print", "-q", "scene.json", "--seed", "3", "--slices", "0:64", "-o", "p0.gcvf"},
+              {"print", "-q", "scene.json", "--seed", "3", "--slices", "64:", "-o", "p1.gcvf"}},
+             300))
         ASSERT_TRUE(r.exited && r.exitCode == 0) << r.describe();
     const std::vector<std::string> merge = {"merge", "-q", "p0.gcvf", "p1.gcvf", "-o", "m.gcvf"};
     const CliResult mref = box.run(merge, 300);

@@ -12,8 +12,8 @@ namespace {
 
 /// Runs a shell command line in the sandbox's folder; its exit status.
 int shell(const CliSandbox& sandbox, const std::string& line) {
-    const std::string command = "cd '" + sandbox.dir().string() +
-                                "' && bash -o pipefail -c '" + line + "' 2> pipe.err";
+    const std::string command =
+        "cd '" + sandbox.dir().string() + "' && bash -o pipefail -c '" + line + "' 2> pipe.err";
     const int status = std::system(command.c_str());
     return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
@@ -22,7 +22,8 @@ int shell(const CliSandbox& sandbox, const std::string& line) {
 std::map<std::string, std::string> slices(const CliSandbox& sandbox, const std::string& folder) {
     std::map<std::string, std::string> out;
     for (const auto& e : fs::directory_iterator(sandbox.path(folder)))
-        if (e.path().extension() == ".png") out[e.path().filename().string()] = readFileText(e.path());
+        if (e.path().extension() == ".png")
+            out[e.path().filename().string()] = readFileText(e.path());
     return out;
 }
 

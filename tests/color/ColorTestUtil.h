@@ -12,7 +12,9 @@ namespace metamer::test {
 
 inline const char* kFogra39 = "/usr/share/color/icc/FOGRA39L.ti3";
 
-inline bool fogra39Available() { return std::filesystem::exists(kFogra39); }
+inline bool fogra39Available() {
+    return std::filesystem::exists(kFogra39);
+}
 
 /// True for a FOGRA39 training patch: all of C, M, Y, K in {0, 40, 100}, or at most one
 /// colorant non-zero (a ramp).
@@ -33,7 +35,8 @@ inline void splitFogra39(PatchSet& fit, PatchSet& check) {
     fit = check = all;
     fit.patches.clear();
     check.patches.clear();
-    for (const Patch& p : all.patches) (isFograTrainingPatch(p) ? fit : check).patches.push_back(p);
+    for (const Patch& p : all.patches)
+        (isFograTrainingPatch(p) ? fit : check).patches.push_back(p);
 }
 
 } // namespace metamer::test

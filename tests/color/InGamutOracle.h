@@ -41,15 +41,17 @@ inline std::array<double, 4> evaluate(const DeviceModel& model, const Tone& t) {
 /// h(t) with α unscaled, t updated. With opaque, on (L, a, b) over C, M, Y, K at γ = 0 (t[4]
 /// is set to 0).
 inline std::array<double, 4> gaussNewton(const DeviceModel& model, Tone& t,
-                                  const std::array<double, 4>& want, bool opaque = false) {
+                                         const std::array<double, 4>& want, bool opaque = false) {
     const int dims = opaque ? 3 : 4, tones = opaque ? 4 : 5;
     if (opaque) t[4] = 0.0;
     const std::array<double, 4> w{want[0], want[1], want[2], 100.0 * want[3]};
     auto residual = [&](const Tone& x, std::array<double, 4>& r) {
         const std::array<double, 4> v = evaluate(model, x);
         double e = 0;
-        for (int d = 0; d < 4; ++d) r[size_t(d)] = d < dims ? v[size_t(d)] - w[size_t(d)] : 0.0;
-        for (int d = 0; d < dims; ++d) e += r[size_t(d)] * r[size_t(d)];
+        for (int d = 0; d < 4; ++d)
+            r[size_t(d)] = d < dims ? v[size_t(d)] - w[size_t(d)] : 0.0;
+        for (int d = 0; d < dims; ++d)
+            e += r[size_t(d)] * r[size_t(d)];
         return e;
     };
     std::array<double, 4> r;
@@ -63,7 +65,8 @@ inline std::array<double, 4> gaussNewton(const DeviceModel& model, Tone& t,
             s[size_t(j)] += h;
             std::array<double, 4> rs;
             residual(s, rs);
-            for (int d = 0; d < dims; ++d) J[d][j] = (rs[size_t(d)] - r[size_t(d)]) / h;
+            for (int d = 0; d < dims; ++d)
+                J[d][j] = (rs[size_t(d)] - r[size_t(d)]) / h;
         }
         bool improved = false;
         for (int attempt = 0; attempt < 10 && !improved; ++attempt) {
@@ -72,7 +75,8 @@ inline std::array<double, 4> gaussNewton(const DeviceModel& model, Tone& t,
             for (int a = 0; a < dims; ++a) {
                 for (int b = 0; b < dims; ++b) {
                     A[a][b] = 0;
-                    for (int j = 0; j < tones; ++j) A[a][b] += J[a][j] * J[b][j];
+                    for (int j = 0; j < tones; ++j)
+                        A[a][b] += J[a][j] * J[b][j];
                 }
                 A[a][a] += lambda * (A[a][a] + 1e-6);
                 A[a][4] = -r[size_t(a)];
@@ -81,20 +85,24 @@ inline std::array<double, 4> gaussNewton(const DeviceModel& model, Tone& t,
                 int p = col;
                 for (int row = col + 1; row < dims; ++row)
                     if (std::abs(A[row][col]) > std::abs(A[p][col])) p = row;
-                for (int k = 0; k < 5; ++k) std::swap(A[col][k], A[p][k]);
+                for (int k = 0; k < 5; ++k)
+                    std::swap(A[col][k], A[p][k]);
                 if (std::abs(A[col][col]) < 1e-300) break;
                 for (int row = 0; row < dims; ++row) {
                     if (row == col) continue;
                     const double f = A[row][col] / A[col][col];
-                    for (int k = col; k < 5; ++k) A[row][k] -= f * A[col][k];
+                    for (int k = col; k < 5; ++k)
+                        A[row][k] -= f * A[col][k];
                 }
             }
             double y[4] = {};
-            for (int a = 0; a < dims; ++a) y[a] = std::abs(A[a][a]) > 1e-300 ? A[a][4] / A[a][a] : 0.0;
+            for (int a = 0; a < dims; ++a)
+                y[a] = std::abs(A[a][a]) > 1e-300 ? A[a][4] / A[a][a] : 0.0;
             Tone s = t;
             for (int j = 0; j < tones; ++j) {
                 double step = 0;
-                for (int a = 0; a < dims; ++a) step += J[a][j] * y[a];
+                for (int a = 0; a < dims; ++a)
+                    step += J[a][j] * y[a];
                 s[size_t(j)] = std::clamp(s[size_t(j)] + step, 0.0, 1.0);
             }
             std::array<double, 4> rs;
@@ -129,7 +137,8 @@ inline std::vector<InGamutNode> inGamutNodes(const DeviceModel& model, int n, in
                                              size_t* candidates = nullptr,
                                              std::vector<double> alphas = {}) {
     if (alphas.empty())
-        for (int i = 0; i < n; ++i) alphas.push_back(double(i) / (n - 1));
+        for (int i = 0; i < n; ++i)
+            alphas.push_back(double(i) / (n - 1));
     // The α node nearest an α.
     auto alphaNode = [&](double alpha) {
         const auto it = std::lower_bound(alphas.begin(), alphas.end(), alpha);
@@ -144,11 +153,13 @@ inline std::vector<InGamutNode> inGamutNodes(const DeviceModel& model, int n, in
     std::vector<std::pair<Tone, std::array<double, 4>>> lattice;
     std::vector<std::vector<uint32_t>> cells(size_t(n) * n * n * n);
     int total = 1;
-    for (int d = 0; d < 5; ++d) total *= q;
+    for (int d = 0; d < 5; ++d)
+        total *= q;
     for (int i = 0; i < total; ++i) {
         Tone t;
         int r = i;
-        for (double& x : t) x = double(r % q) / (q - 1), r /= q;
+        for (double& x : t)
+            x = double(r % q) / (q - 1), r /= q;
         if (!model.translucent() && t[4] > 0) continue;
         glm::dvec3 lab;
         double alpha;
@@ -176,7 +187,8 @@ inline std::vector<InGamutNode> inGamutNodes(const DeviceModel& model, int n, in
         for (size_t s : opaqueLattice) {
             const auto& v = lattice[s].second;
             double d = 0;
-            for (int k = 0; k < 3; ++k) d += (v[size_t(k)] - want[size_t(k)]) * (v[size_t(k)] - want[size_t(k)]);
+            for (int k = 0; k < 3; ++k)
+                d += (v[size_t(k)] - want[size_t(k)]) * (v[size_t(k)] - want[size_t(k)]);
             close.push_back({d, s});
         }
         const size_t m = std::min<size_t>(4, close.size());
@@ -195,10 +207,9 @@ inline std::vector<InGamutNode> inGamutNodes(const DeviceModel& model, int n, in
         for (c[1] = 0; c[1] < n; ++c[1])
             for (c[2] = 0; c[2] < n; ++c[2])
                 for (c[3] = 0; c[3] < n; ++c[3]) {
-                    const std::array<double, 4> want{100.0 * c[0] / (n - 1),
-                                                     255.0 * c[1] / (n - 1) - 128.0,
-                                                     255.0 * c[2] / (n - 1) - 128.0,
-                                                     alphas[size_t(c[3])]};
+                    const std::array<double, 4> want{
+                        100.0 * c[0] / (n - 1), 255.0 * c[1] / (n - 1) - 128.0,
+                        255.0 * c[2] / (n - 1) - 128.0, alphas[size_t(c[3])]};
                     std::vector<std::pair<double, uint32_t>> close;
                     for (int k = 0; k < 81; ++k) {
                         int d[4];
@@ -234,15 +245,16 @@ inline std::vector<InGamutNode> inGamutNodes(const DeviceModel& model, int n, in
 
 /// A node's round trip: its table value through the model, against the node.
 struct NodeRoundTrip {
-    Tone tone{};        ///< the table's value at the node
-    double dE00 = 0.0;  ///< CIELAB ΔE00 between h(tone) and the node
+    Tone tone{};         ///< the table's value at the node
+    double dE00 = 0.0;   ///< CIELAB ΔE00 between h(tone) and the node
     double dAlpha = 0.0; ///< |α(tone) − the node's α|
 };
 
 inline NodeRoundTrip roundTrip(const DeviceModel& model, const DeviceLink& link,
                                const InGamutNode& node) {
     NodeRoundTrip r;
-    for (size_t o = 0; o < 5; ++o) r.tone[o] = link.table[node.index * 5 + o] / 65535.0;
+    for (size_t o = 0; o < 5; ++o)
+        r.tone[o] = link.table[node.index * 5 + o] / 65535.0;
     glm::dvec3 lab;
     double alpha;
     model.labAlpha(r.tone, lab, alpha);

@@ -3,8 +3,8 @@
 #include "../cli/CliTestUtil.h"
 
 #include <metamer/color/Chart.h>
-#include <metamer/core/Error.h>
 #include <metamer/color/VirtualPrinter.h>
+#include <metamer/core/Error.h>
 #include <metamer/io/Cgats.h>
 #include <metamer/io/Scene.h>
 
@@ -23,7 +23,8 @@ std::set<std::array<long long, 5>> keys(const std::vector<Tone>& tones) {
     std::set<std::array<long long, 5>> s;
     for (const Tone& t : tones) {
         std::array<long long, 5> k;
-        for (size_t i = 0; i < 5; ++i) k[i] = std::llround(t[i] * 1000.0);
+        for (size_t i = 0; i < 5; ++i)
+            k[i] = std::llround(t[i] * 1000.0);
         s.insert(k);
     }
     return s;
@@ -78,7 +79,8 @@ TEST(ColorChart, RoundTripsThroughCgats) {
         const std::vector<Tone> read = tonesFromTable(back);
         for (size_t i = 0; i < tones.size(); ++i) {
             ASSERT_EQ(back.number(i, "SAMPLE_ID"), double(i + 1));
-            for (size_t c = 0; c < 5; ++c) ASSERT_NEAR(read[i][c], tones[i][c], 1e-12) << i;
+            for (size_t c = 0; c < 5; ++c)
+                ASSERT_NEAR(read[i][c], tones[i][c], 1e-12) << i;
         }
     }
 }
@@ -89,7 +91,8 @@ TEST(ColorChart, RandomTonesAreUniformReproducibleAndExactInText) {
     EXPECT_NE(a, c);
     for (size_t ch = 0; ch < 5; ++ch) {
         double sum = 0;
-        for (const Tone& t : a) sum += t[ch];
+        for (const Tone& t : a)
+            sum += t[ch];
         EXPECT_NEAR(sum / 4000.0, 0.5, 0.015); // σ of the mean ≈ 0.0046
     }
     EXPECT_EQ(formatPercent(12.5), "12.5");
@@ -114,7 +117,8 @@ TEST(ColorChart, LayoutIsOneFourMillimetreBoxPerPatch) {
         for (const auto& o : scene["objects"]) {
             const size_t id = objects++;
             ASSERT_EQ(o["cmykg"].size(), 5u);
-            for (size_t c = 0; c < 5; ++c) ASSERT_DOUBLE_EQ(o["cmykg"][c].get<double>(), tones[id][c]);
+            for (size_t c = 0; c < 5; ++c)
+                ASSERT_DOUBLE_EQ(o["cmykg"][c].get<double>(), tones[id][c]);
             // The box: 8 vertices spanning 12 × 12 × 4 mm inside the tray.
             std::istringstream obj(sandbox.read("layout/" + o["mesh"].get<std::string>()));
             std::string tag;
@@ -150,7 +154,8 @@ TEST(ColorChart, LayoutIsOneFourMillimetreBoxPerPatch) {
     ASSERT_EQ(first.objects.size(), perPlate);
     for (size_t i = 0; i < perPlate; i += 37) {
         ASSERT_TRUE(first.objects[i].cmykg.has_value());
-        for (size_t c = 0; c < 5; ++c) EXPECT_FLOAT_EQ((*first.objects[i].cmykg)[c], float(tones[i][c]));
+        for (size_t c = 0; c < 5; ++c)
+            EXPECT_FLOAT_EQ((*first.objects[i].cmykg)[c], float(tones[i][c]));
     }
     const auto layout = nlohmann::json::parse(sandbox.read("layout/layout.json"));
     EXPECT_EQ(layout["patches"].size(), tones.size());
@@ -217,7 +222,8 @@ TEST(ColorChartCli, BadInputsFailCleanly) {
     EXPECT_TRUE(u.exited && u.exitCode == 2) << u.describe();
     const CliResult s = sandbox.run({"chart", "-o", "c.ti1", "--seed", "3"});
     EXPECT_TRUE(s.exited && s.exitCode == 2) << s.describe();
-    const CliResult p = sandbox.run({"chart", "-o", "c.ti1", "--layout", "l/", "--patch-size", "5"});
+    const CliResult p =
+        sandbox.run({"chart", "-o", "c.ti1", "--layout", "l/", "--patch-size", "5"});
     EXPECT_TRUE(p.exited && p.exitCode == 2) << p.describe();
 }
 

@@ -79,8 +79,8 @@ protected:
             const bool isRaw = rawTones && out.object->tree().getValue(q) == ballId;
             const ToneValues expected =
                 isRaw ? ToneValues(kRawTones)
-                      : separator.rgbaToTone(glm::vec4(c.x(), c.y(), c.z(),
-                                                       out.alpha->tree().getValue(q)));
+                      : separator.rgbaToTone(
+                            glm::vec4(c.x(), c.y(), c.z(), out.alpha->tree().getValue(q)));
             for (size_t k = 0; k < 5; ++k) {
                 EXPECT_TRUE(out.tone[k]->tree().isValueOn(q)) << q << " " << kToneNames[k];
                 const float v = out.tone[k]->tree().getValue(q);
@@ -157,8 +157,10 @@ TEST_F(SeparateCli, SliceStackTonesEqualTheSeparatorOnEachPixel) {
     ok({"separate", "stack/", "-o", "sep/"});
     const auto manifest = nlohmann::json::parse(sandbox.read("sep/manifest.json"));
     std::set<std::string> names;
-    for (const auto& c : manifest.at("channels")) names.insert(c.at("name").get<std::string>());
-    for (const char* t : kToneNames) EXPECT_EQ(names.count(t), 1u) << t;
+    for (const auto& c : manifest.at("channels"))
+        names.insert(c.at("name").get<std::string>());
+    for (const char* t : kToneNames)
+        EXPECT_EQ(names.count(t), 1u) << t;
     const Separator separator("");
     size_t raw = 0, separated = 0;
     for (const auto& e : fs::directory_iterator(sandbox.path("sep"))) {
@@ -177,13 +179,14 @@ TEST_F(SeparateCli, SliceStackTonesEqualTheSeparatorOnEachPixel) {
         const auto R = channel("R", OIIO::TypeDesc::FLOAT), G = channel("G", OIIO::TypeDesc::FLOAT),
                    B = channel("B", OIIO::TypeDesc::FLOAT), A = channel("A", OIIO::TypeDesc::FLOAT);
         std::array<std::vector<float>, 5> tone;
-        for (size_t k = 0; k < 5; ++k) tone[k] = channel(kToneNames[k], OIIO::TypeDesc::FLOAT);
+        for (size_t k = 0; k < 5; ++k)
+            tone[k] = channel(kToneNames[k], OIIO::TypeDesc::FLOAT);
         for (size_t p = 0; p < object.size(); ++p) {
             uint32_t id;
             std::memcpy(&id, &object[p], sizeof id);
             if (id == 0) continue;
-            const ToneValues expected = id == 2 ? ToneValues(kRawTones)
-                                                : separator.rgbaToTone({R[p], G[p], B[p], A[p]});
+            const ToneValues expected =
+                id == 2 ? ToneValues(kRawTones) : separator.rgbaToTone({R[p], G[p], B[p], A[p]});
             for (size_t k = 0; k < 5; ++k)
                 ASSERT_EQ(tone[k][p], expected[k]) << e.path() << " pixel " << p << " " << id;
             (id == 2 ? raw : separated) += 1;
@@ -198,8 +201,8 @@ TEST_F(SeparateCli, OneColourPrintsTheSeparatorsTones) {
     const CliResult lab = ok({"separate", "--lab", "50,20,-30,0.5"});
     const ToneValues t = separator.labAlphaToTone({50.0f, 20.0f, -30.0f, 0.5f});
     char expected[160];
-    std::snprintf(expected, sizeof expected, "C %.6f M %.6f Y %.6f K %.6f gamma %.6f\n", t[0],
-                  t[1], t[2], t[3], t[4]);
+    std::snprintf(expected, sizeof expected, "C %.6f M %.6f Y %.6f K %.6f gamma %.6f\n", t[0], t[1],
+                  t[2], t[3], t[4]);
     EXPECT_EQ(lab.out, expected);
     const CliResult rgba = ok({"separate", "--rgba", "1,1,1,1"});
     // Opaque paper white: (almost) no ink and γ = 0 (most opaque).

@@ -62,7 +62,8 @@ std::vector<std::array<uint16_t, 4>> randomInputs(size_t n) {
     std::uniform_int_distribution<int> u(0, 65535);
     std::vector<std::array<uint16_t, 4>> v(n);
     for (auto& x : v)
-        for (auto& c : x) c = uint16_t(u(rng));
+        for (auto& c : x)
+            c = uint16_t(u(rng));
     // The corners and exact nodes too.
     v.push_back({0, 0, 0, 0});
     v.push_back({65535, 65535, 65535, 65535});
@@ -145,10 +146,11 @@ TEST(ColorDeviceLink, BulkRgbaEqualsOneAtATime) {
     while (rgba.size() < 30000) {
         glm::vec4 v(u(rng), u(rng), u(rng), u(rng));
         const unsigned kind = rng() % 4;
-        if (kind == 0 && !rgba.empty()) v = rgba.back(), v.w = u(rng);           // α differs
+        if (kind == 0 && !rgba.empty()) v = rgba.back(), v.w = u(rng); // α differs
         if (kind == 1 && !rgba.empty()) v = rgba.back(), v.x = std::nextafter(v.x, 2.0f);
         const size_t run = 1 + rng() % 40;
-        for (size_t k = 0; k < run; ++k) rgba.push_back(v);
+        for (size_t k = 0; k < run; ++k)
+            rgba.push_back(v);
     }
     std::vector<ToneValues> bulk(rgba.size());
     separator.rgbaToTone(rgba.data(), rgba.size(), bulk.data());
@@ -207,7 +209,8 @@ TEST(ColorDeviceLink, ArgyllXiccluAgreesWithTheSeparator) {
         }
         inputs.push_back(q);
     }
-    for (const auto& q : randomInputs(1000)) inputs.push_back(q);
+    for (const auto& q : randomInputs(1000))
+        inputs.push_back(q);
     {
         std::ofstream in(base + "/in.txt");
         char line[128];
@@ -217,8 +220,8 @@ TEST(ColorDeviceLink, ArgyllXiccluAgreesWithTheSeparator) {
             in << line;
         }
     }
-    const std::string cmd = "xicclu -ff -v0 " + base + "/link.icc < " + base + "/in.txt > " +
-                            base + "/out.txt 2> " + base + "/err.txt";
+    const std::string cmd = "xicclu -ff -v0 " + base + "/link.icc < " + base + "/in.txt > " + base +
+                            "/out.txt 2> " + base + "/err.txt";
     ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
     std::ifstream out(base + "/out.txt");
     const Separator separator(link);
@@ -228,11 +231,13 @@ TEST(ColorDeviceLink, ArgyllXiccluAgreesWithTheSeparator) {
     while (std::getline(out, line) && n < inputs.size()) {
         std::istringstream s(line);
         double v[5];
-        for (double& x : v) s >> x;
+        for (double& x : v)
+            s >> x;
         ASSERT_TRUE(s) << "xicclu printed: " << line;
         const ToneValues ours = separator.labAlphaToTone(decode(inputs[n]));
         double& w = n < checked ? worst : worstInterior;
-        for (size_t c = 0; c < 5; ++c) w = std::max(w, std::abs(v[c] - ours[c]) * 65535.0);
+        for (size_t c = 0; c < 5; ++c)
+            w = std::max(w, std::abs(v[c] - ours[c]) * 65535.0);
         ++n;
     }
     std::filesystem::remove_all(base);
@@ -298,14 +303,18 @@ TEST(ColorDeviceModel, ContinuousInTheTone) {
     double worstStep = 0, worstShare = 0, worstSub = 0;
     for (int segment = 0; segment < 300; ++segment) {
         Tone t, d;
-        for (size_t c = 0; c < 4; ++c) t[c] = 0.4 * u(rng) * u(rng);
+        for (size_t c = 0; c < 4; ++c)
+            t[c] = 0.4 * u(rng) * u(rng);
         t[4] = 0.5 + 0.5 * u(rng);
         double norm = 0;
-        for (double& x : d) x = u(rng) - 0.5, norm += x * x;
-        for (double& x : d) x /= std::sqrt(norm);
+        for (double& x : d)
+            x = u(rng) - 0.5, norm += x * x;
+        for (double& x : d)
+            x /= std::sqrt(norm);
         auto at = [&](double s) {
             Tone p;
-            for (size_t c = 0; c < 5; ++c) p[c] = std::clamp(t[c] + s * d[c], 0.0, 1.0);
+            for (size_t c = 0; c < 5; ++c)
+                p[c] = std::clamp(t[c] + s * d[c], 0.0, 1.0);
             return p;
         };
         glm::dvec3 prev = lab(at(0.0));
@@ -392,7 +401,8 @@ TEST(ColorDeviceLink, OpaqueInputGetsOpaqueSeparations) {
         for (size_t colour = 0; colour < n * n * n; ++colour) {
             const size_t node = colour * n + n - 1;
             Tone t;
-            for (size_t o = 0; o < 5; ++o) t[o] = link->table[node * 5 + o] / 65535.0;
+            for (size_t o = 0; o < 5; ++o)
+                t[o] = link->table[node * 5 + o] / 65535.0;
             glm::dvec3 lab;
             double alpha;
             model.labAlpha(t, lab, alpha);
@@ -437,7 +447,8 @@ TEST(ColorDeviceLink, OnlyTheLastAlphaCodeSwitchesToTheOpaqueSeparation) {
         EXPECT_EQ(alphas[size_t(n - 2)], 254 / 255.0);
         // The last α node at or below the code 239.
         int first = 0;
-        while (first + 1 < n && alphas[size_t(first + 1)] <= 239 / 255.0 + 1e-12) ++first;
+        while (first + 1 < n && alphas[size_t(first + 1)] <= 239 / 255.0 + 1e-12)
+            ++first;
         size_t opaqueColours = 0, colours = 0;
         double worstStep = 0, worstStepAlpha = 0, worstAgainstOpaque = 0;
         for (size_t colour = 0; colour < size_t(n) * n * n; ++colour) {
@@ -452,8 +463,7 @@ TEST(ColorDeviceLink, OnlyTheLastAlphaCodeSwitchesToTheOpaqueSeparation) {
                 return t;
             };
             auto tone = [&](int code) {
-                const ToneValues p =
-                    separator.labAlphaToTone(glm::vec4(node, float(code / 255.0)));
+                const ToneValues p = separator.labAlphaToTone(glm::vec4(node, float(code / 255.0)));
                 return Tone{p[0], p[1], p[2], p[3], p[4]};
             };
             // Code 255 is the α = 1 node (the opaque separation wherever it reaches the

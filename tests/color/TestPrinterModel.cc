@@ -37,7 +37,8 @@ TEST(ColorPrinterModel, Fogra39HeldOutAccuracy) {
         dE.push_back(deltaE2000(xyzToLab(model.xyz(p.tone)), xyzToLab(p.xyz)));
     std::sort(dE.begin(), dE.end());
     double mean = 0;
-    for (double d : dE) mean += d / double(dE.size());
+    for (double d : dE)
+        mean += d / double(dE.size());
     std::printf("FOGRA39 held-out: n %.3f, mean %.3f median %.3f p95 %.3f max %.3f dE00\n",
                 model.yuleNielsen(), mean, dE[dE.size() / 2], dE[size_t(0.95 * double(dE.size()))],
                 dE.back());
@@ -70,8 +71,7 @@ PatchSet measuredOnTheVirtualPrinter(const std::vector<Tone>& tones, const std::
 /// ran past the limit. A fit that spins (issue 22: grid detection walked the N⁵ candidate
 /// nodes of scattered data) fails the test at the limit instead of hanging it. f must own
 /// what it uses (capture by value): a stuck thread is left to the process's exit.
-template <typename F>
-auto within(std::chrono::seconds limit, F f) -> std::optional<decltype(f())> {
+template <typename F> auto within(std::chrono::seconds limit, F f) -> std::optional<decltype(f())> {
     auto task = std::make_shared<std::packaged_task<decltype(f())()>>(std::move(f));
     auto done = task->get_future();
     std::thread([task] { (*task)(); }).detach();
@@ -118,7 +118,8 @@ TEST(ColorPrinterModel, ScatteredPatchesBesideTheChartLeaveItsGrid) {
     const auto start = std::chrono::steady_clock::now();
     const auto fitted =
         within(std::chrono::seconds(30), [both, o] { return PrinterModel::fit(both, o); });
-    ASSERT_TRUE(fitted) << "PrinterModel::fit on the chart plus 300 scattered patches ran past 30 s";
+    ASSERT_TRUE(fitted)
+        << "PrinterModel::fit on the chart plus 300 scattered patches ran past 30 s";
     const PrinterModel& model = *fitted;
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -126,7 +127,8 @@ TEST(ColorPrinterModel, ScatteredPatchesBesideTheChartLeaveItsGrid) {
     ASSERT_TRUE(model.hasGamma());
     for (int d = 0; d < 5; ++d) {
         ASSERT_EQ(model.levels(d).size(), 5u) << "dimension " << d;
-        for (size_t k = 0; k < 5; ++k) EXPECT_NEAR(model.levels(d)[k], 0.25 * double(k), 1e-12);
+        for (size_t k = 0; k < 5; ++k)
+            EXPECT_NEAR(model.levels(d)[k], 0.25 * double(k), 1e-12);
     }
 }
 
@@ -136,7 +138,8 @@ TEST(ColorPrinterModel, OneLevelOfAColorantIsRefused) {
     for (double c : {0.0, 1.0})
         for (double m : {0.0, 1.0})
             for (double y : {0.0, 1.0})
-                for (double k : {0.0, 1.0}) tones.push_back({c, m, y, k, 0.0});
+                for (double k : {0.0, 1.0})
+                    tones.push_back({c, m, y, k, 0.0});
     const PatchSet set = measuredOnTheVirtualPrinter(tones, "opaque-only.ti3");
     try {
         PrinterModel::fit(set);

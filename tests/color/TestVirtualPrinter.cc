@@ -48,9 +48,11 @@ TEST(ColorKubelkaMunk, ThickLayerIsTheClosedFormInfiniteReflectance) {
 }
 
 TEST(ColorKubelkaMunk, TwoIdenticalLayersEqualOneOfDoubleThickness) {
-    for (const auto& [K, S, d] :
-         {std::tuple{0.5, 3.0, 0.25}, {0.01, 20.0, 0.5}, {7.0, 1.0, 0.1}, {0.0, 4.0, 1.0},
-          {2.0, 0.0, 0.3}}) {
+    for (const auto& [K, S, d] : {std::tuple{0.5, 3.0, 0.25},
+                                  {0.01, 20.0, 0.5},
+                                  {7.0, 1.0, 0.1},
+                                  {0.0, 4.0, 1.0},
+                                  {2.0, 0.0, 0.3}}) {
         const km::Slab one = km::layer(K, S, d);
         const km::Slab two = km::stack(one, one);
         const km::Slab dbl = km::layer(K, S, 2.0 * d);
@@ -67,8 +69,7 @@ TEST(ColorKubelkaMunk, LayerOverBackingMatchesKubelkasHyperbolicFormula) {
         const double a = 1.0 + K / S, b = std::sqrt(a * a - 1.0);
         const double coth = 1.0 / std::tanh(b * S * d);
         const double expected = (1.0 - Rg * (a - b * coth)) / (a - Rg + b * coth);
-        EXPECT_NEAR(km::stack(km::layer(K, S, d), km::backing(Rg)).reflectDown, expected,
-                    1e-12);
+        EXPECT_NEAR(km::stack(km::layer(K, S, d), km::backing(Rg)).reflectDown, expected, 1e-12);
     }
 }
 
@@ -124,8 +125,10 @@ TEST(ColorVirtualPrinterColorimetry, TypedTablesGiveTheD50WhitePoint) {
 
 TEST(ColorVirtualPrinterColorimetry, LabMatchesLcms) {
     const cmsCIEXYZ white{0.96422, 1.0, 0.82521};
-    for (const auto& xyz : {std::array<double, 3>{84.3, 87.7, 71.3}, {20.0, 30.6, 54.0},
-                            {3.2, 3.35, 2.9}, {0.3, 0.2, 0.5}}) {
+    for (const auto& xyz : {std::array<double, 3>{84.3, 87.7, 71.3},
+                            {20.0, 30.6, 54.0},
+                            {3.2, 3.35, 2.9},
+                            {0.3, 0.2, 0.5}}) {
         const cmsCIEXYZ x{xyz[0] / 100, xyz[1] / 100, xyz[2] / 100};
         cmsCIELab lab;
         cmsXYZ2Lab(&white, &lab, &x);
@@ -149,7 +152,8 @@ TEST(ColorVirtualPrinter, FractionsAreTheHalftonersProbabilities) {
             std::array<float, 5> p = materialProbabilities(tone);
             if (!nearSurface) p = {0, 0, 0, 0, 1};
             const double tau = whiteToClearProbability(t[4], nearSurface, 0.5);
-            for (size_t i = 0; i < 4; ++i) EXPECT_NEAR(f[i], p[i], 1e-6);
+            for (size_t i = 0; i < 4; ++i)
+                EXPECT_NEAR(f[i], p[i], 1e-6);
             EXPECT_NEAR(f[kOpticalWhite], p[4] * (1.0 - tau), 1e-6);
             EXPECT_NEAR(f[kOpticalClear], p[4] * tau, 1e-6);
             EXPECT_NEAR(std::accumulate(f.begin(), f.end(), 0.0), 1.0, 1e-12);
@@ -300,7 +304,8 @@ TEST(ColorVirtualPrinter, NoiseHasTheRequestedStatistics) {
     for (int i = 0; i < n; ++i) {
         const PatchMeasurement e = addMeasurementNoise(m, sx, sa, uint64_t(i), 42);
         std::array<double, 4> d;
-        for (size_t c = 0; c < 3; ++c) d[c] = (e.xyz[c] / m.xyz[c] - 1.0) / sx;
+        for (size_t c = 0; c < 3; ++c)
+            d[c] = (e.xyz[c] / m.xyz[c] - 1.0) / sx;
         d[3] = (e.alpha - m.alpha) / sa;
         for (size_t c = 0; c < 4; ++c) {
             sum[c] += d[c];
@@ -349,7 +354,8 @@ TEST(ColorVirtualPrinter, IsNotACellularNeugebauerModel) {
                 w *= up ? u[d] : 1.0 - u[d];
                 index = index * 5 + cell[d] + (up ? 1 : 0);
             }
-            for (size_t c = 0; c < 3; ++c) xyz[c] += w * grid[index][c];
+            for (size_t c = 0; c < 3; ++c)
+                xyz[c] += w * grid[index][c];
         }
         return xyz;
     };
@@ -387,8 +393,7 @@ TEST(ColorVirtualPrinter, SimulatesATableAndRejectsBadTones) {
         simulateMeasurements(cmyk, printer(), {});
         FAIL() << "a tone of 120 % was accepted";
     } catch (const InputError& e) {
-        EXPECT_NE(std::string(e.what()).find("cmyk.ti1: sample 2: CMYK_M = 120"),
-                  std::string::npos)
+        EXPECT_NE(std::string(e.what()).find("cmyk.ti1: sample 2: CMYK_M = 120"), std::string::npos)
             << e.what();
     }
 }

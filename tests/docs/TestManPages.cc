@@ -16,7 +16,8 @@ std::string run(const std::string& command) {
     std::string out;
     std::array<char, 4096> buf{};
     size_t n;
-    while ((n = fread(buf.data(), 1, buf.size(), pipe.get())) > 0) out.append(buf.data(), n);
+    while ((n = fread(buf.data(), 1, buf.size(), pipe.get())) > 0)
+        out.append(buf.data(), n);
     return out;
 }
 
@@ -33,8 +34,10 @@ TEST(ManPages, EveryToolHasACurrentManualPage) {
         std::string tool;
         if (!(words >> tool)) continue;
         ++tools;
-        const std::string page = std::string(METAMER_SOURCE_DIR) + "/docs/man/metamer-" + tool + ".1";
-        ASSERT_TRUE(std::filesystem::exists(page)) << page << " is missing: run scripts/update-man.sh";
+        const std::string page =
+            std::string(METAMER_SOURCE_DIR) + "/docs/man/metamer-" + tool + ".1";
+        ASSERT_TRUE(std::filesystem::exists(page))
+            << page << " is missing: run scripts/update-man.sh";
         std::ifstream in(page);
         const std::string committed((std::istreambuf_iterator<char>(in)),
                                     std::istreambuf_iterator<char>());

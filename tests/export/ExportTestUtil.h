@@ -4,17 +4,17 @@
 
 #include <metamer/export/MaterialStack.h>
 
-#include <gtest/gtest.h>
 #include <OpenImageIO/imageio.h>
+#include <gtest/gtest.h>
 #include <zip.h>
 
 #include <algorithm>
 #include <array>
 #include <cstdint>
-#include <functional>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <random>
 #include <sstream>
@@ -28,8 +28,8 @@ namespace efs = std::filesystem;
 
 /// C, M, Y, K, W, T with a translucent clear (alpha < 255 must survive the PNG round trip).
 inline std::vector<MaterialInfo> j750Materials() {
-    return {{"VeroCyan-V", {0, 160, 230, 255}},    {"VeroMagenta-V", {230, 0, 126, 255}},
-            {"VeroYellow-V", {255, 230, 0, 255}},  {"VeroBlack", {20, 20, 20, 255}},
+    return {{"VeroCyan-V", {0, 160, 230, 255}},      {"VeroMagenta-V", {230, 0, 126, 255}},
+            {"VeroYellow-V", {255, 230, 0, 255}},    {"VeroBlack", {20, 20, 20, 255}},
             {"VeroPureWhite", {250, 250, 250, 255}}, {"VeroClear", {220, 235, 240, 40}}};
 }
 
@@ -63,11 +63,13 @@ inline DenseMaterials randomMaterials(glm::ivec3 dims, glm::dvec3 voxel, uint32_
         for (int32_t y = 0; y < dims.y; ++y)
             for (int32_t x = 0; x < dims.x; ++x) {
                 uint8_t m;
-                if (x >= 8 && x < 24 && y >= 8 && y < 24 && z < 16) m = 5;  // white core
-                else if (x < 3) m = 0;                                        // empty band
-                else m = uint8_t(pick(rng));
-                d.voxels[(size_t(z) * size_t(dims.y) + size_t(y)) * size_t(dims.x) +
-                         size_t(x)] = m;
+                if (x >= 8 && x < 24 && y >= 8 && y < 24 && z < 16)
+                    m = 5; // white core
+                else if (x < 3)
+                    m = 0; // empty band
+                else
+                    m = uint8_t(pick(rng));
+                d.voxels[(size_t(z) * size_t(dims.y) + size_t(y)) * size_t(dims.x) + size_t(x)] = m;
             }
     return d;
 }
@@ -148,7 +150,7 @@ inline std::vector<ZipEntry> readZip(const efs::path& path) {
 struct RgbaImage {
     int width = 0, height = 0, channels = 0;
     OIIO::TypeDesc format;
-    std::vector<uint8_t> pixels;  // 4 bytes per pixel
+    std::vector<uint8_t> pixels; // 4 bytes per pixel
     std::array<uint8_t, 4> at(int c, int r) const {
         const size_t o = (size_t(r) * size_t(width) + size_t(c)) * 4;
         return {pixels[o], pixels[o + 1], pixels[o + 2], pixels[o + 3]};

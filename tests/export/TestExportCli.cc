@@ -11,7 +11,8 @@ namespace {
 
 void writeInput(const DenseMaterials& d, const fs::path& path) {
     MaterialSliceWriter w(path.string(), d.info, "test");
-    for (int32_t z = 0; z < d.info.dims.z; ++z) w.writeSlice(z, d.slice(z));
+    for (int32_t z = 0; z < d.info.dims.z; ++z)
+        w.writeSlice(z, d.slice(z));
     w.finish();
 }
 
@@ -27,12 +28,14 @@ TEST(ExportCli, GcvfFromStackAndVdbAreEqualAndThreadIndependent) {
     const auto r = box.runAll({{"export", "stack", "-o", "a.gcvf", "--threads", "2"},
                                {"export", "m.vdb", "--format", "gcvf", "-o", "c.gcvf"},
                                {"export", "m.vdb", "-o", "layers/", "--layer", "14"}});
-    for (const auto& x : r) ASSERT_EQ(x.exitCode, 0) << x.describe();
+    for (const auto& x : r)
+        ASSERT_EQ(x.exitCode, 0) << x.describe();
     EXPECT_TRUE(box.read("a.gcvf") == box.read("one.gcvf")) << "--threads 1 and 2 differ";
     // The manifests differ only in the recorded command line; the layers are identical.
     const auto a = readZip(box.path("a.gcvf")), c = readZip(box.path("c.gcvf"));
     ASSERT_EQ(a.size(), c.size());
-    for (size_t i = 0; i + 1 < a.size(); ++i) EXPECT_TRUE(a[i].bytes == c[i].bytes) << a[i].name;
+    for (size_t i = 0; i + 1 < a.size(); ++i)
+        EXPECT_TRUE(a[i].bytes == c[i].bytes) << a[i].name;
     EXPECT_TRUE(box.exists("layers/slice_0.png"));
     EXPECT_TRUE(box.exists("layers/ConfigFile.xml"));
     EXPECT_TRUE(contains(one.err, "export: 33 layers of 40 x 22 pixels (gcvf)")) << one.err;

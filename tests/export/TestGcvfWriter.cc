@@ -31,7 +31,8 @@ void exportVolume(const DenseMaterials& d, const TempDir& tmp, const std::string
     const std::string stack = (tmp / "in").string();
     if (!efs::exists(stack)) {
         MaterialSliceWriter w(stack, d.info, "test");
-        for (int32_t z = 0; z < d.info.dims.z; ++z) w.writeSlice(z, d.slice(z));
+        for (int32_t z = 0; z < d.info.dims.z; ++z)
+            w.writeSlice(z, d.slice(z));
         w.finish();
     }
     tbb::task_arena arena(threads);
@@ -67,7 +68,8 @@ TEST(GcvfWriter, ZippedJobHasConfigPngsAndCountsOfTheInput) {
     const std::vector<ZipEntry> entries = readZip(tmp / "job.gcvf");
     // The layers in order, as they were written, then the files that carry the totals.
     ASSERT_EQ(entries.size(), 34u + 2u);
-    for (int32_t k = 0; k < 34; ++k) EXPECT_EQ(entries[size_t(k)].name, gcvfLayerFileName(k));
+    for (int32_t k = 0; k < 34; ++k)
+        EXPECT_EQ(entries[size_t(k)].name, gcvfLayerFileName(k));
     EXPECT_EQ(entries[34].name, "ConfigFile.xml");
     EXPECT_EQ(entries.back().name, "manifest.json");
     const std::string& xml = entries[34].bytes;
@@ -83,7 +85,8 @@ TEST(GcvfWriter, ZippedJobHasConfigPngsAndCountsOfTheInput) {
 
     // Brute-force counts per material over the input volume (1:1 here).
     std::vector<uint64_t> counts(7, 0);
-    for (uint8_t m : d.voxels) ++counts[m];
+    for (uint8_t m : d.voxels)
+        ++counts[m];
     const nlohmann::json manifest = nlohmann::json::parse(entries.back().bytes);
     EXPECT_EQ(manifest["format"], "metamer grabcad voxel print");
     EXPECT_EQ(manifest["background_voxels"].get<uint64_t>(), counts[0]);
@@ -117,7 +120,8 @@ TEST(GcvfWriter, ZippedJobHasConfigPngsAndCountsOfTheInput) {
                 const auto px = img.at(c, r);
                 ASSERT_EQ(px, colourOf(d, d.at(c, 22 - r, k), o.background))
                     << "layer " << k << " pixel " << c << "," << r;
-                if (px != o.background) colours.insert(px[0] | px[1] << 8 | px[2] << 16 | px[3] << 24);
+                if (px != o.background)
+                    colours.insert(px[0] | px[1] << 8 | px[2] << 16 | px[3] << 24);
             }
         EXPECT_LE(colours.size(), 6u);
     }
@@ -131,17 +135,21 @@ TEST(GcvfWriter, LShapeKeepsItsHandednessAndBuildPlateAtLayerZero) {
     d.info.voxelSize = kJ750Voxel;
     d.info.materials = j750Materials();
     d.voxels.assign(20 * 12 * 3, 0);
-    for (int x = 0; x < 20; ++x) d.voxels[size_t(x)] = 4;             // foot: y = 0
-    for (int y = 0; y < 12; ++y) d.voxels[size_t(y) * 20] = 4;        // stem: x = 0
-    d.voxels[20 * 12 + 11 * 20 + 19] = 1;                             // z = 1, max x, max y
+    for (int x = 0; x < 20; ++x)
+        d.voxels[size_t(x)] = 4; // foot: y = 0
+    for (int y = 0; y < 12; ++y)
+        d.voxels[size_t(y) * 20] = 4;     // stem: x = 0
+    d.voxels[20 * 12 + 11 * 20 + 19] = 1; // z = 1, max x, max y
     TempDir tmp;
     GcvfOptions o;
     o.zip = false;
     exportVolume(d, tmp, "job", o);
     const RgbaImage l0 = readImage(tmp / "job/slice_0.png");
     const auto black = d.info.materials[3].rgba;
-    for (int c = 0; c < 20; ++c) EXPECT_EQ(l0.at(c, 11), black) << "bottom row = min y";
-    for (int r = 0; r < 12; ++r) EXPECT_EQ(l0.at(0, r), black) << "left column = min x";
+    for (int c = 0; c < 20; ++c)
+        EXPECT_EQ(l0.at(c, 11), black) << "bottom row = min y";
+    for (int r = 0; r < 12; ++r)
+        EXPECT_EQ(l0.at(0, r), black) << "left column = min x";
     EXPECT_EQ(l0.at(19, 0), o.background);
     const RgbaImage l1 = readImage(tmp / "job/slice_1.png");
     EXPECT_EQ(l1.at(19, 0), d.info.materials[0].rgba) << "top right = max x, max y";
@@ -149,7 +157,8 @@ TEST(GcvfWriter, LShapeKeepsItsHandednessAndBuildPlateAtLayerZero) {
     for (int k = 3; k < 30; ++k) {
         const RgbaImage e = readImage(tmp / ("job/slice_" + std::to_string(k) + ".png"));
         for (int r = 0; r < 12; ++r)
-            for (int c = 0; c < 20; ++c) ASSERT_EQ(e.at(c, r), o.background);
+            for (int c = 0; c < 20; ++c)
+                ASSERT_EQ(e.at(c, r), o.background);
     }
     EXPECT_FALSE(efs::exists(tmp / "job/slice_30.png"));
     EXPECT_EQ(xmlValue(fileBytes(tmp / "job/ConfigFile.xml"), "NumberOfSlices"), "30");
@@ -178,8 +187,8 @@ TEST(GcvfWriter, ResamplesOtherVoxelSizesByNearestNeighbour) {
         ASSERT_EQ(img.height, H);
         for (int r = 0; r < H; ++r)
             for (int c = 0; c < W; ++c) {
-                const uint8_t m = d.at(nearestSource(c, tx, 0.1, 13),
-                                       nearestSource(H - 1 - r, ty, 0.05, 31), sz);
+                const uint8_t m =
+                    d.at(nearestSource(c, tx, 0.1, 13), nearestSource(H - 1 - r, ty, 0.05, 31), sz);
                 ++counts[m];
                 ASSERT_EQ(img.at(c, r), colourOf(d, m, o.background))
                     << "layer " << k << " pixel " << c << "," << r;
@@ -198,7 +207,7 @@ TEST(GcvfWriter, FourteenMicronLayersRepeatEachSliceByItsThickness) {
     o.layerUm = 14;
     exportVolume(d, tmp, "job.gcvf", o);
     const std::vector<ZipEntry> e = readZip(tmp / "job.gcvf");
-    const int L = int(std::lround(40 * 27.0 / 14.0));  // 77 layers
+    const int L = int(std::lround(40 * 27.0 / 14.0)); // 77 layers
     ASSERT_EQ(e.size(), size_t(L) + 2);
     ASSERT_EQ(e[size_t(L)].name, "ConfigFile.xml");
     EXPECT_EQ(xmlValue(e[size_t(L)].bytes, "SliceThicknessNanoMeter"), "14000");
@@ -216,7 +225,8 @@ TEST(GcvfWriter, FourteenMicronLayersRepeatEachSliceByItsThickness) {
                 ASSERT_EQ(img.at(c, r), colourOf(d, d.at(c, 6 - r, z), o.background))
                     << "layer " << k << " = slice " << z;
     }
-    for (int z = 0; z < 40; ++z) EXPECT_TRUE(repeats[size_t(z)] == 1 || repeats[size_t(z)] == 2);
+    for (int z = 0; z < 40; ++z)
+        EXPECT_TRUE(repeats[size_t(z)] == 1 || repeats[size_t(z)] == 2);
     EXPECT_GT(std::count(repeats.begin(), repeats.end(), 2), 30);
 }
 
@@ -236,7 +246,8 @@ TEST(GcvfWriter, SameBytesForOneAndTwoThreads) {
 TEST(GcvfWriter, TooManyMaterialsInALayerLeavesNoOutput) {
     DenseMaterials d = randomMaterials({16, 16, 31}, kJ750Voxel, 15);
     d.info.materials.push_back({"Support", {128, 128, 128, 255}});
-    for (size_t p = 0; p < 7; ++p) d.voxels[20 * 256 + p] = uint8_t(p + 1);  // 7 in slice 20
+    for (size_t p = 0; p < 7; ++p)
+        d.voxels[20 * 256 + p] = uint8_t(p + 1); // 7 in slice 20
     TempDir tmp;
     for (const bool zip : {true, false}) {
         GcvfOptions o;
@@ -246,7 +257,8 @@ TEST(GcvfWriter, TooManyMaterialsInALayerLeavesNoOutput) {
             ADD_FAILURE() << "export succeeded";
         } catch (const InputError& e) {
             EXPECT_NE(std::string(e.what()).find("input slice 20 (layer 20) uses 7 materials"),
-                      std::string::npos) << e.what();
+                      std::string::npos)
+                << e.what();
         }
         EXPECT_EQ(tmp.list(), std::vector<std::string>{"in"});
     }
@@ -257,7 +269,8 @@ TEST(GcvfWriter, StreamedSlicesMustAllArrive) {
     TempDir tmp;
     {
         GcvfWriter w((tmp / "job.gcvf").string(), d.info, GcvfOptions());
-        for (int32_t z = 0; z < 30; ++z) w.writeSlice(z, d.slice(z));
+        for (int32_t z = 0; z < 30; ++z)
+            w.writeSlice(z, d.slice(z));
         EXPECT_THROW(w.writeSlice(3, d.slice(3)), Error);
         EXPECT_THROW(w.finish(), Error);
     }
@@ -273,14 +286,15 @@ TEST(GcvfWriter, ArchiveIsWrittenAsTheSlicesComeInLayerOrder) {
     const DenseMaterials d = randomMaterials({21, 13, 12}, kJ750Voxel, 23, /*maxMaterial=*/6);
     TempDir tmp;
     GcvfOptions o;
-    o.layerUm = 14.0;  // 23 layers from 12 slices, padded to 30
+    o.layerUm = 14.0; // 23 layers from 12 slices, padded to 30
     GcvfOptions folder = o;
     folder.zip = false;
     exportVolume(d, tmp, "folder", folder);
     exportVolume(d, tmp, "job.gcvf", o);
     const std::vector<ZipEntry> entries = readZip(tmp / "job.gcvf");
     ASSERT_EQ(entries.size(), 30u + 2u);
-    for (size_t k = 0; k < 30; ++k) EXPECT_EQ(entries[k].name, gcvfLayerFileName(int32_t(k)));
+    for (size_t k = 0; k < 30; ++k)
+        EXPECT_EQ(entries[k].name, gcvfLayerFileName(int32_t(k)));
     EXPECT_EQ(entries[30].name, "ConfigFile.xml");
     EXPECT_EQ(entries[31].name, "manifest.json");
     for (const ZipEntry& e : entries) {
@@ -297,8 +311,10 @@ TEST(GcvfWriter, ArchiveIsWrittenAsTheSlicesComeInLayerOrder) {
         for (const auto& e : efs::directory_iterator(tmp.path()))
             if (e.path().filename().string().find("reversed.gcvf") != std::string::npos) {
                 ++files;
-                if (e.is_regular_file()) bytes += uint64_t(e.file_size());
-                else ADD_FAILURE() << "a folder beside the output: " << e.path();
+                if (e.is_regular_file())
+                    bytes += uint64_t(e.file_size());
+                else
+                    ADD_FAILURE() << "a folder beside the output: " << e.path();
             }
         EXPECT_EQ(files, 1) << "one temporary archive and nothing else";
         return bytes;
@@ -306,12 +322,14 @@ TEST(GcvfWriter, ArchiveIsWrittenAsTheSlicesComeInLayerOrder) {
     {
         GcvfWriter w((tmp / "reversed.gcvf").string(), d.info, o);
         uint64_t before = partial();
-        for (int32_t z = d.info.dims.z - 1; z >= 1; --z) w.writeSlice(z, d.slice(z));
+        for (int32_t z = d.info.dims.z - 1; z >= 1; --z)
+            w.writeSlice(z, d.slice(z));
         EXPECT_EQ(partial(), before) << "a layer was written before the layers under it";
         w.writeSlice(0, d.slice(0));
         const uint64_t written = partial();
         uint64_t layerBytes = 0;
-        for (size_t k = 0; k < 23; ++k) layerBytes += entries[k].bytes.size();
+        for (size_t k = 0; k < 23; ++k)
+            layerBytes += entries[k].bytes.size();
         EXPECT_GE(written, before + layerBytes) << "the model layers are not in the archive yet";
         w.finish();
     }

@@ -50,7 +50,8 @@ void expectSameVolume(const DenseMaterials& d, const MaterialSliceReader& r) {
     size_t mismatches = 0;
     for (int32_t z = 0; z < d.info.dims.z; ++z) {
         r.readSlice(z, got.data());
-        for (size_t p = 0; p < n; ++p) mismatches += got[p] != d.slice(z)[p];
+        for (size_t p = 0; p < n; ++p)
+            mismatches += got[p] != d.slice(z)[p];
     }
     EXPECT_EQ(mismatches, 0u);
 }
@@ -102,7 +103,7 @@ TEST(MaterialStack, VdbRoundTripsEveryVoxelAndKeepsUniformRegionsAsTiles) {
     const auto meta = file.getMetadata();
     EXPECT_EQ((*meta)["metamer:format"]->str(), "materials");
     file.close();
-    EXPECT_GT(material->tree().activeTileCount(), 0u);  // the white core
+    EXPECT_GT(material->tree().activeTileCount(), 0u); // the white core
     const auto acc = material->getConstAccessor();
     const auto dacc = density->getConstAccessor();
     const auto cacc = color->getConstAccessor();
@@ -118,7 +119,8 @@ TEST(MaterialStack, VdbRoundTripsEveryVoxelAndKeepsUniformRegionsAsTiles) {
                 if (m) {
                     // sRGB → linear, by the textbook formula.
                     const double s = d.info.materials[m - 1].rgba[0] / 255.0;
-                    const double lin = s <= 0.04045 ? s / 12.92 : std::pow((s + 0.055) / 1.055, 2.4);
+                    const double lin =
+                        s <= 0.04045 ? s / 12.92 : std::pow((s + 0.055) / 1.055, 2.4);
                     ASSERT_NEAR(cacc.getValue(c).x(), lin, 1e-6);
                 }
             }
@@ -159,7 +161,8 @@ TEST(MaterialStack, PartialSliceRangeRoundTrips) {
     TempDir tmp;
     for (const std::string name : {"part.vdb", "part"}) {
         MaterialSliceWriter w((tmp / name).string(), d.info, "x", false, 5, 19);
-        for (int32_t z = 5; z < 19; ++z) w.writeSlice(z, d.slice(z));
+        for (int32_t z = 5; z < 19; ++z)
+            w.writeSlice(z, d.slice(z));
         w.finish();
         MaterialSliceReader r((tmp / name).string());
         EXPECT_EQ(r.zBegin(), 5);
@@ -179,13 +182,15 @@ TEST(MaterialStack, NothingAppearsWithoutFinishOrWithMissingSlices) {
     for (const std::string name : {"s", "m.vdb"}) {
         {
             MaterialSliceWriter w((tmp / name).string(), d.info, "x");
-            for (int32_t z = 0; z < 9; ++z) w.writeSlice(z, d.slice(z));
+            for (int32_t z = 0; z < 9; ++z)
+                w.writeSlice(z, d.slice(z));
             try {
                 w.finish();
                 ADD_FAILURE() << "finish with a missing slice succeeded";
             } catch (const Error& e) {
                 EXPECT_NE(std::string(e.what()).find("slice 9 was never written"),
-                          std::string::npos) << e.what();
+                          std::string::npos)
+                    << e.what();
             }
         }
         EXPECT_TRUE(tmp.list().empty()) << name << ": left " << tmp.list().front();
@@ -197,11 +202,11 @@ TEST(MaterialStack, WriterRejectsBadSlicesAndTables) {
     TempDir tmp;
     {
         MaterialSliceWriter w((tmp / "s").string(), d.info, "x");
-        std::vector<uint8_t> bad(64, 7);  // the table has 6 materials
+        std::vector<uint8_t> bad(64, 7); // the table has 6 materials
         EXPECT_THROW(w.writeSlice(0, bad.data()), Error);
         w.writeSlice(1, d.slice(1));
-        EXPECT_THROW(w.writeSlice(1, d.slice(1)), Error);  // twice
-        EXPECT_THROW(w.writeSlice(4, d.slice(1)), Error);  // outside
+        EXPECT_THROW(w.writeSlice(1, d.slice(1)), Error); // twice
+        EXPECT_THROW(w.writeSlice(4, d.slice(1)), Error); // outside
     }
     d.info.materials[5].rgba = d.info.materials[4].rgba;
     EXPECT_THROW(MaterialSliceWriter((tmp / "t").string(), d.info, "x"), UsageError);
@@ -233,7 +238,7 @@ void writeRawPng(const efs::path& path, int w, int h, int channels, uint8_t valu
     std::vector<uint8_t> px(size_t(w) * size_t(h) * size_t(channels), value);
     auto out = OIIO::ImageOutput::create(path.string());
     OIIO::ImageSpec spec(w, h, channels, OIIO::TypeDesc::UINT8);
-    spec.attribute("oiio:UnassociatedAlpha", 1);  // keep the bytes as given
+    spec.attribute("oiio:UnassociatedAlpha", 1); // keep the bytes as given
     ASSERT_TRUE(out && out->open(path.string(), spec));
     out->write_image(OIIO::TypeDesc::UINT8, px.data());
     out->close();
@@ -249,9 +254,7 @@ TEST(MaterialStack, ReaderNamesTheProblemOfBrokenStacks) {
     expectReadError([](const efs::path& s) { writeRawPng(s / "slice_000001.png", 12, 9, 4, 77); },
                     "has colour (77, 77, 77, 77), which is no material");
     expectReadError(
-        [](const efs::path& s) {
-            std::ofstream(s / "slice_000001.png") << "not a png";
-        },
+        [](const efs::path& s) { std::ofstream(s / "slice_000001.png") << "not a png"; },
         "is not a PNG file");
     expectReadError([](const efs::path& s) { std::ofstream(s / "manifest.json") << "{\"format\""; },
                     "not valid JSON", true);

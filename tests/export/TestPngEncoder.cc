@@ -1,6 +1,6 @@
-// The fast indexed PNG encoder of export (pipeline/export/IndexedPngEncoder.h): every image it writes must
-// decode, through OpenImageIO's libpng/zlib (an independent decoder that checks the zlib
-// Adler-32 and the chunk CRCs), to exactly the table colours of its indices.
+// The fast indexed PNG encoder of export (pipeline/export/IndexedPngEncoder.h): every image it
+// writes must decode, through OpenImageIO's libpng/zlib (an independent decoder that checks the
+// zlib Adler-32 and the chunk CRCs), to exactly the table colours of its indices.
 #include "../../pipeline/export/Png.h"
 
 #include "ExportTestUtil.h"
@@ -20,7 +20,8 @@ std::vector<uint32_t> table() {
                                 {255, 230, 0, 255}, {30, 30, 30, 255},  {245, 245, 245, 255},
                                 {210, 230, 235, 40}};
     std::vector<uint32_t> t;
-    for (const auto& c : rgba) t.push_back(detail::packRgba(c));
+    for (const auto& c : rgba)
+        t.push_back(detail::packRgba(c));
     return t;
 }
 
@@ -32,9 +33,11 @@ std::vector<uint8_t> roundTrip(int width, int height, const std::vector<uint8_t>
                                detail::IndexedPngEncoder::Scratch* scratch = nullptr) {
     const std::vector<uint32_t> colours = table();
     detail::IndexedPngEncoder encoder(width, height, colours, scratch);
-    for (int y = 0; y < height; ++y) encoder.addRow(index.data() + size_t(y) * size_t(width));
+    for (int y = 0; y < height; ++y)
+        encoder.addRow(index.data() + size_t(y) * size_t(width));
     std::array<uint64_t, 256> expectedCounts{};
-    for (uint8_t m : index) ++expectedCounts[m];
+    for (uint8_t m : index)
+        ++expectedCounts[m];
     EXPECT_EQ(encoder.counts(), expectedCounts) << what;
     const std::vector<uint8_t> png = encoder.finish();
 
@@ -42,7 +45,7 @@ std::vector<uint8_t> roundTrip(int width, int height, const std::vector<uint8_t>
     const std::string file = (dir / "layer.png").string();
     detail::writeFileBytes(file, png, "test");
     const detail::PngHeader h = detail::readPngHeader(file, "test");
-    EXPECT_EQ(h.colorType, 6) << what;  // RGBA, never a palette
+    EXPECT_EQ(h.colorType, 6) << what; // RGBA, never a palette
     EXPECT_EQ(h.bitDepth, 8) << what;
     std::vector<uint32_t> decoded(size_t(width) * size_t(height));
     detail::readRgbaPng(file, width, height, reinterpret_cast<uint8_t*>(decoded.data()), "test");
@@ -59,7 +62,8 @@ TEST(PngEncoder, NoiseRunsAndEdgeCasesDecodeExactly) {
     {
         const int w = 257, h = 31;
         std::vector<uint8_t> idx(size_t(w) * h);
-        for (auto& v : idx) v = uint8_t(rng() % 7);
+        for (auto& v : idx)
+            v = uint8_t(rng() % 7);
         roundTrip(w, h, idx, "noise");
     }
     // Runs of every length 1..600 (match lengths around the 258-byte limit and remainders of
@@ -71,7 +75,8 @@ TEST(PngEncoder, NoiseRunsAndEdgeCasesDecodeExactly) {
         int len = 1;
         uint8_t m = 0;
         while (i < idx.size()) {
-            for (int k = 0; k < len && i < idx.size(); ++k) idx[i++] = m;
+            for (int k = 0; k < len && i < idx.size(); ++k)
+                idx[i++] = m;
             m = uint8_t((m + 1 + rng() % 3) % 7);
             len = len % 600 + 1;
         }
@@ -114,7 +119,8 @@ TEST(PngEncoder, PatternMatchesDecodeExactly) {
         for (int colours : {2, 6}) {
             const int h = std::max(3, 40000 / w);
             std::vector<uint8_t> idx(size_t(w) * size_t(h));
-            for (auto& v : idx) v = uint8_t(colours == 2 ? 5 + rng() % 2 : 1 + rng() % 6);
+            for (auto& v : idx)
+                v = uint8_t(colours == 2 ? 5 + rng() % 2 : 1 + rng() % 6);
             roundTrip(w, h, idx, "noise w=" + std::to_string(w) + " c=" + std::to_string(colours));
         }
     }
@@ -123,7 +129,8 @@ TEST(PngEncoder, PatternMatchesDecodeExactly) {
     for (int period : {3, 5, 8, 13, 64, 70}) {
         const int w = 1000, h = 20;
         std::vector<uint8_t> tile(static_cast<size_t>(period));
-        for (auto& v : tile) v = uint8_t(rng() % 7);
+        for (auto& v : tile)
+            v = uint8_t(rng() % 7);
         std::vector<uint8_t> idx(size_t(w) * h);
         for (int y = 0; y < h; ++y)
             for (int x = 0; x < w; ++x)
@@ -144,7 +151,8 @@ TEST(PngEncoder, PatternMatchesDecodeExactly) {
             for (int x = 0; x < w;) {
                 const int len = rng() % 4 ? 1 : 1 + int(rng() % 40);
                 const uint8_t m = uint8_t(rng() % 3 ? rng() % 2 : 2 + rng() % 5);
-                for (int k = 0; k < len && x < w; ++k) row[x++] = m;
+                for (int k = 0; k < len && x < w; ++k)
+                    row[x++] = m;
             }
         }
         roundTrip(w, h, idx, "noise and runs");
@@ -157,7 +165,8 @@ TEST(PngEncoder, TwoColourNoiseUsesPatternMatches) {
     std::mt19937 rng(3);
     const int w = 504, h = 252;
     std::vector<uint8_t> idx(size_t(w) * h);
-    for (auto& v : idx) v = uint8_t(5 + rng() % 2);
+    for (auto& v : idx)
+        v = uint8_t(5 + rng() % 2);
     const std::vector<uint8_t> png = roundTrip(w, h, idx, "two-colour noise");
     EXPECT_LT(8.0 * double(png.size()) / double(idx.size()), 2.6);
 }
@@ -169,7 +178,8 @@ TEST(PngEncoder, ReusedScratchGivesTheSameBytes) {
     std::mt19937 rng(9);
     auto noise = [&](int w, int h, int colours) {
         std::vector<uint8_t> idx(size_t(w) * size_t(h));
-        for (auto& v : idx) v = uint8_t(rng() % unsigned(colours));
+        for (auto& v : idx)
+            v = uint8_t(rng() % unsigned(colours));
         return idx;
     };
     struct Image {
@@ -183,7 +193,7 @@ TEST(PngEncoder, ReusedScratchGivesTheSameBytes) {
             if (int(i % size_t(w)) >= w - 9) idx[i] = 0;
         return idx;
     };
-    const std::vector<Image> images = {{600, 300, noise(600, 300, 7)},  // several blocks
+    const std::vector<Image> images = {{600, 300, noise(600, 300, 7)}, // several blocks
                                        {57, 13, noise(57, 13, 3)},
                                        {1, 1, {4}},
                                        {800, 200, noise(800, 200, 2)},

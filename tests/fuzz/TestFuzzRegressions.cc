@@ -72,8 +72,8 @@ const std::map<std::string, Reader>& readers() {
 
 TEST(FuzzRegressions, EachIsRefusedWithTheFileNamed) {
     const fs::path root = fs::path(METAMER_SOURCE_DIR) / "tests/fuzz/regressions";
-    const fs::path work = fs::temp_directory_path() / ("metamer-fuzz-regressions-" +
-                                                       std::to_string(::getpid()));
+    const fs::path work =
+        fs::temp_directory_path() / ("metamer-fuzz-regressions-" + std::to_string(::getpid()));
     fs::create_directories(work);
     int n = 0;
     for (const auto& [name, read] : readers()) {
@@ -86,7 +86,8 @@ TEST(FuzzRegressions, EachIsRefusedWithTheFileNamed) {
             fs::path path = work / e.path().filename();
             if (name == "obj") {
                 const size_t cut = bytes.find("\n@@mtl\n");
-                writeBytes(work / "input.mtl", cut == std::string::npos ? "" : bytes.substr(cut + 7));
+                writeBytes(work / "input.mtl",
+                           cut == std::string::npos ? "" : bytes.substr(cut + 7));
                 if (cut != std::string::npos) bytes.resize(cut);
             }
             writeBytes(path, bytes);

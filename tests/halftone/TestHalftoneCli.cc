@@ -40,7 +40,8 @@ void writeVolume(const SurfaceVolume& surface, const std::string& path) {
     auto distance = openvdb::FloatGrid::create(0.0f);
     auto object = openvdb::Int32Grid::create(0);
     std::array<openvdb::FloatGrid::Ptr, 5> tone;
-    for (auto& g : tone) g = openvdb::FloatGrid::create(-1.0f);
+    for (auto& g : tone)
+        g = openvdb::FloatGrid::create(-1.0f);
     Slice s;
     while (stream.next(s))
         for (int y = 0; y < s.height; ++y)
@@ -50,7 +51,8 @@ void writeVolume(const SurfaceVolume& surface, const std::string& path) {
                 const openvdb::Coord q(x, y, s.z);
                 distance->tree().setValue(q, s.distance[i]);
                 object->tree().setValue(q, s.object[i]);
-                for (size_t c = 0; c < 5; ++c) tone[c]->tree().setValue(q, p.tone[s.payload[i]][c]);
+                for (size_t c = 0; c < 5; ++c)
+                    tone[c]->tree().setValue(q, p.tone[s.payload[i]][c]);
             }
     openvdb::GridPtrVec grids{distance, object};
     distance->setName("distance");
@@ -59,7 +61,8 @@ void writeVolume(const SurfaceVolume& surface, const std::string& path) {
         tone[c]->setName(kToneGridNames[c]);
         grids.push_back(tone[c]);
     }
-    for (auto& g : grids) g->setTransform(surface.transform);
+    for (auto& g : grids)
+        g->setTransform(surface.transform);
     openvdb::MetaMap meta;
     meta.insertMeta("metamer:format", openvdb::StringMetadata("volume"));
     const auto& v = surface.voxelSize;
@@ -77,7 +80,8 @@ std::vector<uint8_t> readMaterials(const std::string& path, int32_t z0, int32_t 
     MaterialSliceReader r(path);
     const size_t n = size_t(r.info().dims.x) * r.info().dims.y;
     std::vector<uint8_t> out(n * size_t(z1 - z0));
-    for (int32_t z = z0; z < z1; ++z) r.readSlice(z, out.data() + size_t(z - z0) * n);
+    for (int32_t z = z0; z < z1; ++z)
+        r.readSlice(z, out.data() + size_t(z - z0) * n);
     return out;
 }
 
@@ -88,7 +92,8 @@ TEST(HalftoneCli, SurfaceVolumeThreadsSlicesAndStacksAgree) {
     writeVolume(surface, box.path("volume.vdb").string());
     const int32_t D = surface.dims.z;
     // 1 and 2 threads into the same name (the command line is recorded): the same bytes.
-    const auto two = box.run({"halftone", "surface.vdb", "-o", "a.vdb", "--threads", "2", "--seed", "3"});
+    const auto two =
+        box.run({"halftone", "surface.vdb", "-o", "a.vdb", "--threads", "2", "--seed", "3"});
     ASSERT_TRUE(two.exited && two.exitCode == 0) << two.describe();
     const std::string twoBytes = box.read("a.vdb");
     const auto results = box.runAll({
@@ -97,7 +102,8 @@ TEST(HalftoneCli, SurfaceVolumeThreadsSlicesAndStacksAgree) {
         {"halftone", "surface.vdb", "-o", "part.vdb", "--seed", "3", "--slices", "37:50"},
         {"halftone", "surface.vdb", "-o", "stack/", "--seed", "3"},
     });
-    for (const auto& r : results) ASSERT_TRUE(r.exited && r.exitCode == 0) << r.describe();
+    for (const auto& r : results)
+        ASSERT_TRUE(r.exited && r.exitCode == 0) << r.describe();
     EXPECT_TRUE(box.read("a.vdb") == twoBytes) << "1 and 2 threads differ";
     const auto full = readMaterials(box.path("a.vdb").string(), 0, D);
     EXPECT_EQ(readMaterials(box.path("c.vdb").string(), 0, D), full); // volume = surface path
@@ -106,8 +112,10 @@ TEST(HalftoneCli, SurfaceVolumeThreadsSlicesAndStacksAgree) {
     const std::vector<uint8_t> expected(full.begin() + long(37 * n), full.begin() + long(50 * n));
     EXPECT_EQ(readMaterials(box.path("part.vdb").string(), 37, 50), expected);
     size_t counts[7] = {};
-    for (uint8_t m : full) counts[m]++;
-    for (int m = 1; m <= 6; ++m) EXPECT_GT(counts[m], 0u) << "material " << m;
+    for (uint8_t m : full)
+        counts[m]++;
+    for (int m = 1; m <= 6; ++m)
+        EXPECT_GT(counts[m], 0u) << "material " << m;
     MaterialSliceReader r(box.path("a.vdb").string());
     EXPECT_EQ(r.info().metadata.at("near_depth_mm").get<double>(), 0.5);
     EXPECT_EQ(r.info().metadata.at("seed").get<uint64_t>(), 3u);
@@ -131,7 +139,8 @@ TEST(HalftoneCli, RefusesBadInputsWithoutOutput) {
     EXPECT_EQ(results[2].exitCode, 1) << results[2].describe();
     EXPECT_TRUE(contains(results[2].err, "missing.vdb")) << results[2].err;
     EXPECT_EQ(results[3].exitCode, 2) << results[3].describe();
-    for (const char* out : {"x.vdb", "y.vdb", "z.vdb", "w.vdb"}) EXPECT_FALSE(box.exists(out)) << out;
+    for (const char* out : {"x.vdb", "y.vdb", "z.vdb", "w.vdb"})
+        EXPECT_FALSE(box.exists(out)) << out;
     EXPECT_EQ(box.files(), (std::set<std::string>{"junk.vdb", "partial.vdb"}));
 }
 

@@ -7,9 +7,9 @@
 #include <metamer/core/Hash.h>
 #include <metamer/slab/SliceStream.h>
 
+#include <glm/vec2.hpp>
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
-#include <glm/vec2.hpp>
 
 #include <cstdio>
 
@@ -42,7 +42,8 @@ TEST(LayeredHalftoner, ToneFidelityOnFlatSlab) {
         const auto nearCount = counts(v, mat, [&](float d) { return d < opt.nearDepthMm; });
         const auto deepCount = counts(v, mat, [&](float d) { return d >= opt.nearDepthMm; });
         double nearTotal = 0;
-        for (double c : nearCount) nearTotal += c;
+        for (double c : nearCount)
+            nearTotal += c;
         ASSERT_GE(nearTotal, 1e4);
         const std::array<float, 5> p = materialProbabilities(tone);
         for (int k = 0; k < 5; ++k)
@@ -50,7 +51,8 @@ TEST(LayeredHalftoner, ToneFidelityOnFlatSlab) {
                 << "material " << k + 1 << " for tone " << tone[0] << "," << tone[1] << ","
                 << tone[2] << "," << tone[3];
         EXPECT_EQ(nearCount[T], 0); // γ = 0: no clear
-        for (uint8_t m : {C, M, Y, K}) EXPECT_EQ(deepCount[m], 0) << "coloured voxel too deep";
+        for (uint8_t m : {C, M, Y, K})
+            EXPECT_EQ(deepCount[m], 0) << "coloured voxel too deep";
         EXPECT_GT(deepCount[W], 0);
     }
 }
@@ -132,7 +134,8 @@ double dotSpacingRatio(glm::dvec3 voxel) {
         std::vector<glm::dvec2> dots;
         for (int y = 0; y < v.dims.y; ++y)
             for (int x = 0; x < v.dims.x; ++x)
-                if (mat[v.at(x, y, z)] == C) dots.push_back({(x + 0.5) * voxel.x, (y + 0.5) * voxel.y});
+                if (mat[v.at(x, y, z)] == C)
+                    dots.push_back({(x + 0.5) * voxel.x, (y + 0.5) * voxel.y});
         const glm::dvec2 size(v.dims.x * voxel.x, v.dims.y * voxel.y);
         const double density = double(dots.size()) / (size.x * size.y);
         const double hexagonal = std::sqrt(2.0 / (std::sqrt(3.0) * density));
@@ -154,7 +157,8 @@ TEST(LayeredHalftoner, DotsAreEvenlySpread) {
     const double j750 = dotSpacingRatio({0.0423, 0.0847, 0.027});
     const double cubic = dotSpacingRatio({0.05, 0.05, 0.05});
     std::printf("halftone quality: mean nearest-neighbour distance / hexagonal = %.3f (J750 "
-                "voxels), %.3f (cubic voxels)\n", j750, cubic);
+                "voxels), %.3f (cubic voxels)\n",
+                j750, cubic);
     EXPECT_GE(j750, 0.8);
     EXPECT_GE(cubic, 0.8);
 }
@@ -166,12 +170,14 @@ DenseVolume twoObjects() {
     const size_t n = size_t(v.dims.x) * v.dims.y * v.dims.z;
     v.object.assign(n, 0);
     v.distance.assign(n, 0.0f);
-    for (auto& t : v.tone) t.assign(n, 0.0f);
+    for (auto& t : v.tone)
+        t.assign(n, 0.0f);
     const glm::dvec3 c(32 * v.voxel.x, 20 * v.voxel.y, 45 * v.voxel.z);
     for (int z = 0; z < v.dims.z; ++z)
         for (int y = 0; y < v.dims.y; ++y)
             for (int x = 0; x < v.dims.x; ++x) {
-                const glm::dvec3 p((x + 0.5) * v.voxel.x, (y + 0.5) * v.voxel.y, (z + 0.5) * v.voxel.z);
+                const glm::dvec3 p((x + 0.5) * v.voxel.x, (y + 0.5) * v.voxel.y,
+                                   (z + 0.5) * v.voxel.z);
                 const double r = std::sqrt((p.x - c.x) * (p.x - c.x) + (p.y - c.y) * (p.y - c.y) +
                                            (p.z - c.z) * (p.z - c.z));
                 const size_t i = v.at(x, y, z);
@@ -203,7 +209,8 @@ TEST(LayeredHalftoner, SameBytesForOneAndTwoThreads) {
     }
     EXPECT_EQ(one, two);
     size_t coloured = 0;
-    for (uint8_t m : one) coloured += m >= C && m <= K;
+    for (uint8_t m : one)
+        coloured += m >= C && m <= K;
     EXPECT_GT(coloured, 1000u); // the test is not vacuous
 }
 
@@ -211,7 +218,8 @@ TEST(LayeredHalftoner, SliceRangeEqualsFullRun) {
     const DenseVolume v = twoObjects();
     const HalftoneOptions opt;
     const auto full = halftoneRange(v, opt, defaultPrinter(), 0, v.dims.z);
-    for (const auto& [a, b] : std::vector<std::pair<int, int>>{{0, 10}, {37, 70}, {64, 65}, {50, 90}}) {
+    for (const auto& [a, b] :
+         std::vector<std::pair<int, int>>{{0, 10}, {37, 70}, {64, 65}, {50, 90}}) {
         const auto part = halftoneRange(v, opt, defaultPrinter(), a, b);
         const std::vector<uint8_t> expected(full.begin() + long(a * v.sliceSize()),
                                             full.begin() + long(b * v.sliceSize()));
@@ -250,7 +258,8 @@ TEST(LayeredHalftoner, PayloadTonesEqualPlanarTones) {
     const HalftoneOptions opt;
     const auto planar = halftoneRange(v, opt, defaultPrinter(), 0, v.dims.z);
     std::vector<uint32_t> payload(v.object.size());
-    for (size_t i = 0; i < payload.size(); ++i) payload[i] = v.object[i] ? 0u : kNoPayload;
+    for (size_t i = 0; i < payload.size(); ++i)
+        payload[i] = v.object[i] ? 0u : kNoPayload;
     const std::array<float, 5> table[1] = {tone};
     LayeredHalftoner ht(opt, defaultPrinter(), v.dims, v.voxel);
     std::vector<uint8_t> out(v.object.size());
@@ -274,13 +283,11 @@ TEST(LayeredHalftoner, PayloadTonesEqualPlanarTones) {
 // infinite distance (white, no hash) cover each case of that pass.
 TEST(LayeredHalftoner, PayloadDeepPassEqualsPlanarOnMixedTones) {
     const glm::ivec3 dims{61, 37, 60};
-    DenseVolume v = flatSlab(dims, 2, 58, {0, 0, 0, 0, 0});  // deep from 0.5 mm: z 21..38
-    const std::array<float, 5> table[6] = {{0.3f, 0.2f, 0.1f, 0.0f, 0.2f},
-                                           {0.1f, 0.4f, 0.0f, 0.2f, 0.5f},
-                                           {0.0f, 0.0f, 0.5f, 0.1f, 0.6f},
-                                           {0.2f, 0.2f, 0.2f, 0.2f, 0.75f},
-                                           {0.6f, 0.5f, 0.0f, 0.0f, 0.9f},
-                                           {0.0f, 0.1f, 0.1f, 0.0f, 1.0f}};
+    DenseVolume v = flatSlab(dims, 2, 58, {0, 0, 0, 0, 0}); // deep from 0.5 mm: z 21..38
+    const std::array<float, 5> table[6] = {
+        {0.3f, 0.2f, 0.1f, 0.0f, 0.2f}, {0.1f, 0.4f, 0.0f, 0.2f, 0.5f},
+        {0.0f, 0.0f, 0.5f, 0.1f, 0.6f}, {0.2f, 0.2f, 0.2f, 0.2f, 0.75f},
+        {0.6f, 0.5f, 0.0f, 0.0f, 0.9f}, {0.0f, 0.1f, 0.1f, 0.0f, 1.0f}};
     std::vector<uint32_t> payload(v.object.size(), kNoPayload);
     size_t infinite = 0, deep = 0;
     for (int z = 0; z < dims.z; ++z)
@@ -295,7 +302,8 @@ TEST(LayeredHalftoner, PayloadDeepPassEqualsPlanarOnMixedTones) {
                 v.object[i] = x < 28 ? 1 : 2;
                 const uint32_t p = uint32_t((x * 7 + y * 3 + z * 5) % 6);
                 payload[i] = p;
-                for (int c = 0; c < 5; ++c) v.tone[size_t(c)][i] = table[p][size_t(c)];
+                for (int c = 0; c < 5; ++c)
+                    v.tone[size_t(c)][i] = table[p][size_t(c)];
                 if (v.distance[i] > 0.5f && (x + y + z) % 17 == 0) {
                     v.distance[i] = std::numeric_limits<float>::infinity();
                     ++infinite;
@@ -330,9 +338,9 @@ TEST(LayeredHalftoner, RejectsBadUse) {
     std::vector<uint8_t> out(v.sliceSize());
     LayeredHalftoner ht(HalftoneOptions{}, defaultPrinter(), v.dims, v.voxel);
     const HalftoneSlice s5 = v.slice(5), s1 = v.slice(1);
-    EXPECT_THROW(ht.process(s5, nullptr, out.data()), Error);   // not a band start
+    EXPECT_THROW(ht.process(s5, nullptr, out.data()), Error); // not a band start
     const HalftoneSlice s0 = v.slice(0);
-    EXPECT_THROW(ht.process(s0, nullptr, out.data()), Error);   // next slice missing
+    EXPECT_THROW(ht.process(s0, nullptr, out.data()), Error); // next slice missing
     ht.process(s0, &s1, out.data());
     // A surface voxel without tones (−1, as voxelize leaves non-cmykg objects).
     DenseVolume bad = v;

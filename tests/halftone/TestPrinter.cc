@@ -26,7 +26,8 @@ TEST(Printer, DefaultIsTheJ750Set) {
     ASSERT_EQ(p.materials.size(), 6u);
     const MaterialRole order[6] = {MaterialRole::Cyan,  MaterialRole::Magenta, MaterialRole::Yellow,
                                    MaterialRole::Black, MaterialRole::White,   MaterialRole::Clear};
-    for (int i = 0; i < 6; ++i) EXPECT_EQ(p.materialIndex(order[i]), i + 1);
+    for (int i = 0; i < 6; ++i)
+        EXPECT_EQ(p.materialIndex(order[i]), i + 1);
     EXPECT_EQ(p.materialIndex(MaterialRole::None), 0);
     EXPECT_DOUBLE_EQ(p.voxelSize.z, 0.027);
     ASSERT_EQ(p.layerModes.size(), 2u);

@@ -60,7 +60,8 @@ TEST(RawTones, WrittenOnExactlyTheSurfaceVoxelsOfObjectsThatGiveThem) {
 }
 
 TEST(RawTones, NoToneGridsWithoutCmykgAndAllActiveWhenEveryObjectHasThem) {
-    std::vector<VoxelizeObject> objects = {makeObject("box", test::makeBox({0, 0, 0}, {0.5, 0.4, 0.3}))};
+    std::vector<VoxelizeObject> objects = {
+        makeObject("box", test::makeBox({0, 0, 0}, {0.5, 0.4, 0.3}))};
     VoxelizeSettings s;
     s.voxelSize = glm::dvec3(0.03, 0.04, 0.025);
     TextureSampler textures;

@@ -45,7 +45,6 @@ glm::dvec3 srgbToLab(const glm::dvec3& rgb) {
     return xyzToLab(xyz * 100.0);
 }
 
-
 struct Image {
     int width = 0, height = 0, channels = 0;
     std::vector<float> pixels;

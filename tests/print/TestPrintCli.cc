@@ -16,11 +16,10 @@ using namespace metamer::test;
 void writeNestedScene(const CliSandbox& box, double size = 3.0) {
     box.write("skin.obj", objText(icosphereMesh(3, 1.0)));
     box.write("core.obj", objText(boxMesh({-0.35, -0.3, -0.4}, {0.3, 0.35, 0.4})));
-    box.write("scene.json",
-              "{\"size\": " + formatNumber(size) +
-                  ", \"objects\": ["
-                  "{\"mesh\": \"skin.obj\", \"rgba\": [0.9, 0.75, 0.6, 0.3]},"
-                  "{\"mesh\": \"core.obj\", \"cmykg\": [0.1, 0.7, 0.6, 0.0, 0.2]}]}");
+    box.write("scene.json", "{\"size\": " + formatNumber(size) +
+                                ", \"objects\": ["
+                                "{\"mesh\": \"skin.obj\", \"rgba\": [0.9, 0.75, 0.6, 0.3]},"
+                                "{\"mesh\": \"core.obj\", \"cmykg\": [0.1, 0.7, 0.6, 0.0, 0.2]}]}");
 }
 
 /// Files of a job folder (name → bytes), without the manifest, which records the command line.
@@ -47,12 +46,11 @@ TEST(PrintCli, LayersEqualTheChainedTools) {
 TEST(PrintCli, LayersEqualTheChainedToolsWhereAlphaVaries) {
     CliSandbox box;
     writeNestedScene(box);
-    box.write("scene.json",
-              "{\"size\": 3, \"objects\": ["
-              "{\"mesh\": \"skin.obj\", \"rgba\": [0.9, 0.75, 0.6, 0.3], \"shader\": "
-              "{\"type\": \"gradient\", \"axis\": \"z\", \"from\": 0.2, \"to\": 0.8, "
-              "\"alpha_from\": 1, \"alpha_to\": 0}},"
-              "{\"mesh\": \"core.obj\", \"cmykg\": [0.1, 0.7, 0.6, 0.0, 0.2]}]}");
+    box.write("scene.json", "{\"size\": 3, \"objects\": ["
+                            "{\"mesh\": \"skin.obj\", \"rgba\": [0.9, 0.75, 0.6, 0.3], \"shader\": "
+                            "{\"type\": \"gradient\", \"axis\": \"z\", \"from\": 0.2, \"to\": 0.8, "
+                            "\"alpha_from\": 1, \"alpha_to\": 0}},"
+                            "{\"mesh\": \"core.obj\", \"cmykg\": [0.1, 0.7, 0.6, 0.0, 0.2]}]}");
     expectPrintEqualsTheChain(box);
 }
 
@@ -70,7 +68,7 @@ void expectPrintEqualsTheChain(const CliSandbox& box) {
     const CliResult p = box.run({"print", "scene.json", "--seed", "7", "-o", "print/"}, 300);
     ASSERT_TRUE(p.exited && p.exitCode == 0) << p.describe();
     const auto a = jobFiles(box, "chain"), b = jobFiles(box, "print");
-    ASSERT_GE(a.size(), 31u);  // ≥ 30 layers and ConfigFile.xml
+    ASSERT_GE(a.size(), 31u); // ≥ 30 layers and ConfigFile.xml
     ASSERT_EQ(a.size(), b.size());
     for (const auto& [name, bytes] : a) {
         ASSERT_TRUE(b.count(name)) << name << " missing from the print job";
@@ -95,7 +93,8 @@ TextMesh tubeMesh(double a, double b, double z0, double z1) {
     const double xs[4] = {-1, 1, 1, -1}, ys[4] = {-1, -1, 1, 1}; // counter-clockwise from +z
     for (const double r : {a, b})
         for (const double z : {z0, z1})
-            for (int k = 0; k < 4; ++k) m.positions.push_back({r * xs[k], r * ys[k], z});
+            for (int k = 0; k < 4; ++k)
+                m.positions.push_back({r * xs[k], r * ys[k], z});
     // Vertex of ring (outer 0 / inner 1), end (z0 0 / z1 1), corner k.
     auto v = [](unsigned ring, unsigned end, unsigned k) { return ring * 8 + end * 4 + k % 4; };
     auto quad = [&](unsigned p, unsigned q, unsigned r, unsigned s) {
@@ -136,15 +135,19 @@ TEST(PrintCli, AnObjectWithoutSurfaceVoxelsKeepsItsVoxels) {
     box.write("tube.obj", objText(tubeMesh(1.3, 0.8, -4, 4)));
     box.write("top.obj", objText(boxMesh({-1.3, -1.3, 2.8}, {1.3, 1.3, 3.3})));
     box.write("bottom.obj", objText(boxMesh({-1.3, -1.3, -3.3}, {1.3, 1.3, -2.8})));
-    for (const std::string core : {"\"cmykg\": [0.1, 0.2, 0.3, 0.0, 0.9]",
-                                   "\"shader\": {\"type\": \"gradient\", \"axis\": \"z\", "
-                                   "\"from\": 0.2, \"to\": 0.8, \"alpha_from\": 1, \"alpha_to\": 0}"}) {
-        box.write("scene.json",
-                  "{\"size\": 8, \"objects\": ["
-                  "{\"mesh\": \"core.obj\", \"priority\": 0, " + core + "},"
-                  "{\"mesh\": \"tube.obj\", \"priority\": 1, \"rgba\": [0.2, 0.5, 0.8, 0.6]},"
-                  "{\"mesh\": \"top.obj\", \"priority\": 1, \"rgba\": [0.8, 0.5, 0.2, 1]},"
-                  "{\"mesh\": \"bottom.obj\", \"priority\": 1, \"rgba\": [0.8, 0.5, 0.2, 1]}]}");
+    for (const std::string core :
+         {"\"cmykg\": [0.1, 0.2, 0.3, 0.0, 0.9]",
+          "\"shader\": {\"type\": \"gradient\", \"axis\": \"z\", "
+          "\"from\": 0.2, \"to\": 0.8, \"alpha_from\": 1, \"alpha_to\": 0}"}) {
+        box.write(
+            "scene.json",
+            "{\"size\": 8, \"objects\": ["
+            "{\"mesh\": \"core.obj\", \"priority\": 0, " +
+                core +
+                "},"
+                "{\"mesh\": \"tube.obj\", \"priority\": 1, \"rgba\": [0.2, 0.5, 0.8, 0.6]},"
+                "{\"mesh\": \"top.obj\", \"priority\": 1, \"rgba\": [0.8, 0.5, 0.2, 1]},"
+                "{\"mesh\": \"bottom.obj\", \"priority\": 1, \"rgba\": [0.8, 0.5, 0.2, 1]}]}");
         fs::remove_all(box.path("chain"));
         fs::remove_all(box.path("print"));
         fs::remove_all(box.path("materials"));
@@ -190,11 +193,10 @@ TEST(PrintCli, LayersEqualTheChainedToolsWhereAVaryingObjectStartsAndEnds) {
 TEST(PrintCli, LayersEqualTheChainedToolsWhereTheNearestSurfaceIsBeyondTheBand) {
     CliSandbox box;
     box.write("slab.obj", objText(boxMesh({-6, -6, -4}, {6, 6, 4})));
-    box.write("scene.json",
-              "{\"size\": 12, \"objects\": ["
-              "{\"mesh\": \"slab.obj\", \"rgba\": [0.3, 0.6, 0.8, 1], "
-              "\"shader\": {\"type\": \"gradient\", \"axis\": \"z\", \"from\": 0, "
-              "\"to\": 1, \"alpha_from\": 1, \"alpha_to\": 0}}]}");
+    box.write("scene.json", "{\"size\": 12, \"objects\": ["
+                            "{\"mesh\": \"slab.obj\", \"rgba\": [0.3, 0.6, 0.8, 1], "
+                            "\"shader\": {\"type\": \"gradient\", \"axis\": \"z\", \"from\": 0, "
+                            "\"to\": 1, \"alpha_from\": 1, \"alpha_to\": 0}}]}");
     expectPrintEqualsTheChain(box);
     const CliResult shard =
         box.run({"print", "scene.json", "--seed", "7", "--slices", "140:160", "-o", "shard/"}, 300);
@@ -210,12 +212,15 @@ TEST(PrintCli, LayersEqualTheChainedToolsWhereTheNearestSurfaceIsBeyondTheBand) 
 TEST(PrintCli, ShardsAndThreadCountsGiveTheSameLayers) {
     CliSandbox box;
     writeNestedScene(box);
-    const auto results = box.runAll({
-        {"print", "scene.json", "-o", "full/"},
-        {"print", "scene.json", "--threads", "1", "-o", "one/"},
-        {"print", "scene.json", "--slices", "40:70", "-o", "shard/"},
-    }, 300);
-    for (const auto& r : results) ASSERT_TRUE(r.exited && r.exitCode == 0) << r.describe();
+    const auto results = box.runAll(
+        {
+            {"print", "scene.json", "-o", "full/"},
+            {"print", "scene.json", "--threads", "1", "-o", "one/"},
+            {"print", "scene.json", "--slices", "40:70", "-o", "shard/"},
+        },
+        300);
+    for (const auto& r : results)
+        ASSERT_TRUE(r.exited && r.exitCode == 0) << r.describe();
     const auto full = jobFiles(box, "full"), one = jobFiles(box, "one");
     EXPECT_TRUE(full == one) << "--threads 1 changed the job";
     // A shard holds the job's own layers under their names in the job (docs/shards.md).
@@ -239,8 +244,8 @@ TEST(PrintCli, DryRunPrintsThePlanAndWritesNothing) {
     EXPECT_TRUE(contains(r.out, "estimated")) << r.out;
     EXPECT_TRUE(box.files() == before) << joinNames(newFiles(before, box.files()));
 
-    const CliResult big = box.run({"print", "scene.json", "--dry-run", "--size", "2000",
-                                   "--voxel", "0.002,0.002,0.002", "-o", "job.gcvf"});
+    const CliResult big = box.run({"print", "scene.json", "--dry-run", "--size", "2000", "--voxel",
+                                   "0.002,0.002,0.002", "-o", "job.gcvf"});
     ASSERT_TRUE(big.exited) << big.describe();
     EXPECT_EQ(big.exitCode, 1) << big.describe();
     EXPECT_TRUE(contains(big.err, "available") && contains(big.err, "--voxel")) << big.err;
@@ -277,8 +282,10 @@ TEST(PrintCli, FiveTexturesPrintAndRepeat) {
         ASSERT_TRUE(r.exited && r.exitCode == 0) << r.describe();
         const std::string bytes = readFileText(box.path("job.gcvf"));
         ASSERT_GT(bytes.size(), 100000u);
-        if (run == 0) first = bytes;
-        else EXPECT_TRUE(bytes == first);
+        if (run == 0)
+            first = bytes;
+        else
+            EXPECT_TRUE(bytes == first);
     }
 }
 

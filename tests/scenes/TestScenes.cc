@@ -75,7 +75,8 @@ const std::map<std::string, SceneExpectation>& expectations() {
         {"plane-cut",
          {1 + kHeartParts + kKidneyParts,
           {{"skin", "heart/"}, {"skin", "kidney/"}},
-          {{"skin", 0.0f, 0.0f, 1.0f, 1.0f}, constantAlpha("heart", 1.0f),
+          {{"skin", 0.0f, 0.0f, 1.0f, 1.0f},
+           constantAlpha("heart", 1.0f),
            constantAlpha("kidney", 1.0f)}}},
         {"noise", {1, {}, {constantAlpha("blub", 0.35f)}}},
         {"anatomy",
@@ -161,8 +162,8 @@ void expectNested(const std::string& scene, const SurfaceVolume& v, const Nestin
             if (!n.boxOnly && !inside.isValueOn(c)) ++outside;
         });
         innerVoxels += voxels;
-        EXPECT_EQ(outside, 0u) << scene << ": " << outside << " of the " << voxels
-                               << " voxels of " << o.name << " lie outside " << n.outer;
+        EXPECT_EQ(outside, 0u) << scene << ": " << outside << " of the " << voxels << " voxels of "
+                               << o.name << " lie outside " << n.outer;
         if (voxels > 0) {
             EXPECT_TRUE(outerBox.isInside(box))
                 << scene << ": the bounding box of " << o.name << " " << box
@@ -241,8 +242,8 @@ TEST(Scenes, EveryBundledSceneVoxelizesWithItsObjectsNestedAndTranslucent) {
     CliSandbox box;
     std::vector<std::vector<std::string>> commands;
     for (const auto& name : names)
-        commands.push_back({"voxelize", (scenesDir() / name / "scene.json").string(), "--size",
-                            "8", "-o", name + ".vdb", "-q", "--threads", "1"});
+        commands.push_back({"voxelize", (scenesDir() / name / "scene.json").string(), "--size", "8",
+                            "-o", name + ".vdb", "-q", "--threads", "1"});
     const std::vector<CliResult> results = box.runAll(commands, /*timeoutSeconds=*/120.0);
 
     for (size_t k = 0; k < names.size(); ++k) {

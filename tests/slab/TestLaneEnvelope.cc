@@ -210,8 +210,8 @@ TEST(LaneEnvelope, RowsToLanesGivesEachRowsValues) {
             for (int r = 0; r < kLanes; ++r) {
                 const size_t k = size_t(x) * kLanes + size_t(r);
                 const double v = r < count ? rows[size_t(r) * padded + size_t(x)] : kInf;
-                const uint32_t f = r < count ? rowFeatures[size_t(r) * padded + size_t(x)]
-                                             : kNoFeature;
+                const uint32_t f =
+                    r < count ? rowFeatures[size_t(r) * padded + size_t(x)] : kNoFeature;
                 ASSERT_EQ(lanes[k], v) << "trial " << trial << " x " << x << " row " << r;
                 ASSERT_EQ(laneFeatures[k], f) << "trial " << trial << " x " << x << " row " << r;
             }

@@ -23,8 +23,8 @@ void expectReplayMatches(const TreeT& tree, const metamer::detail::PlaneEvents<T
             for (int32_t x = 0; x < W; ++x) {
                 const T expected = T(acc.getValue(openvdb::Coord(x, y, z)));
                 if (plane[size_t(y) * size_t(W) + size_t(x)] != expected && bad++ < 10)
-                    ADD_FAILURE() << "(" << x << ", " << y << ", " << z << "): "
-                                  << int64_t(plane[size_t(y) * size_t(W) + size_t(x)])
+                    ADD_FAILURE() << "(" << x << ", " << y << ", " << z
+                                  << "): " << int64_t(plane[size_t(y) * size_t(W) + size_t(x)])
                                   << " instead of " << int64_t(expected);
             }
     }
@@ -143,10 +143,12 @@ TEST(PlaneEvents, RunsMakeTheRecordOfTheTreeHoldingThem) {
     fromTree.append(tree, 0, D - 1);
     fromTree.finish();
     expectReplayMatches(tree, fromRuns, W, H, D);
-    for (int32_t z = 0; z <= D; ++z) ASSERT_EQ(fromRuns.begin(z), fromTree.begin(z)) << z;
+    for (int32_t z = 0; z <= D; ++z)
+        ASSERT_EQ(fromRuns.begin(z), fromTree.begin(z)) << z;
     for (uint32_t e = 0; e < fromTree.end(D - 1); ++e) {
         ASSERT_EQ(fromRuns.column(e), fromTree.column(e)) << e;
         ASSERT_EQ(fromRuns.value(e), fromTree.value(e)) << e;
     }
-    for (int k = 0; k < 4; ++k) EXPECT_EQ(fromRuns.nonzeroColumns()[k], fromTree.nonzeroColumns()[k]);
+    for (int k = 0; k < 4; ++k)
+        EXPECT_EQ(fromRuns.nonzeroColumns()[k], fromTree.nonzeroColumns()[k]);
 }

@@ -16,14 +16,14 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
-#include <filesystem>
-#include <unistd.h>
 #include <cmath>
-#include <functional>
 #include <cstring>
+#include <filesystem>
+#include <functional>
 #include <map>
 #include <memory>
 #include <random>
+#include <unistd.h>
 
 using namespace metamer;
 using namespace metamer::test;
@@ -345,13 +345,15 @@ TEST(SliceStream, CappedTracksKeepEveryDistanceBelowTheCap) {
             const PayloadTable& t = stream.payloads();
             // Every object but the second of each scene, at its first payload.
             int32_t maxId = 0;
-            for (const ObjectInfo& o : v.objects) maxId = std::max(maxId, o.id);
+            for (const ObjectInfo& o : v.objects)
+                maxId = std::max(maxId, o.id);
             capPayload.assign(size_t(maxId) + 1, kNoPayload);
             for (size_t i = t.size(); i-- > 0;)
                 if (t.object[i] != v.objects[1].id) capPayload[size_t(t.object[i])] = uint32_t(i);
             stream.setDistanceCap(cap, capPayload);
             Slice s;
-            while (stream.next(s)) capped[size_t(threads - 1)].push_back(s);
+            while (stream.next(s))
+                capped[size_t(threads - 1)].push_back(s);
             EXPECT_THROW(stream.setDistanceCap(cap, capPayload), Error);
         }
         ASSERT_EQ(capped[0].size(), exact.size());
@@ -383,9 +385,9 @@ TEST(SliceStream, CappedTracksKeepEveryDistanceBelowTheCap) {
                 }
                 if (!ok && failures++ < 10)
                     ADD_FAILURE() << "slice " << z << " voxel " << i << " of object " << id
-                                  << ": exact " << e.distance[i] << " mm, payload "
-                                  << e.payload[i] << "; capped " << c.distance[i]
-                                  << " mm, payload " << c.payload[i];
+                                  << ": exact " << e.distance[i] << " mm, payload " << e.payload[i]
+                                  << "; capped " << c.distance[i] << " mm, payload "
+                                  << c.payload[i];
             }
         }
         EXPECT_EQ(failures, 0u);
@@ -691,7 +693,8 @@ void addTones(SurfaceVolume& v) {
         const openvdb::Vec3s rgb = v.color->tree().getValue(q);
         const float a = v.alpha->tree().getValue(q);
         const float values[5] = {rgb.x(), rgb.y(), rgb.z(), 1.0f - rgb.x(), a};
-        for (size_t c = 0; c < 5; ++c) v.tone[c]->tree().setValueOn(q, values[c]);
+        for (size_t c = 0; c < 5; ++c)
+            v.tone[c]->tree().setValueOn(q, values[c]);
     }
 }
 
@@ -752,9 +755,10 @@ TEST(SliceStream, HoldsNoGridAndLessThanTheGrids) {
     // The stream's own memory follows the surface: far less than the grids it was built from.
     const SurfaceVolume v = run(randomScene(6));
     SliceStream stream(v);
-    uint64_t grids = v.object->memUsage() + v.surface->memUsage() + v.color->memUsage() +
-                     v.alpha->memUsage();
-    for (const auto& g : v.solids) grids += g->memUsage();
+    uint64_t grids =
+        v.object->memUsage() + v.surface->memUsage() + v.color->memUsage() + v.alpha->memUsage();
+    for (const auto& g : v.solids)
+        grids += g->memUsage();
     EXPECT_GT(stream.memoryBytes(), 0u);
     EXPECT_LT(stream.memoryBytes(), grids);
     EXPECT_EQ(stream.volume().object->activeVoxelCount(), 0u);
@@ -774,7 +778,8 @@ TEST(SliceStream, CompactVolumeGivesTheGridsValues) {
         for (VoxelizeObject& o : objects) {
             o.rgba.reset();
             o.mesh.vertexColors.resize(o.mesh.positions.size());
-            for (glm::vec4& c : o.mesh.vertexColors) c = {u(rng), u(rng), u(rng), u(rng)};
+            for (glm::vec4& c : o.mesh.vertexColors)
+                c = {u(rng), u(rng), u(rng), u(rng)};
         }
         VoxelizeSettings settings;
         settings.voxelSize = kVoxel;
@@ -805,8 +810,8 @@ TEST(SliceStream, CompactVolumeGivesTheGridsValues) {
                     if (!v) continue;
                     ++found;
                     const openvdb::Vec3s rgb = grids.color->tree().getValue(c);
-                    ASSERT_EQ(*v, glm::vec4(rgb.x(), rgb.y(), rgb.z(),
-                                            grids.alpha->tree().getValue(c)))
+                    ASSERT_EQ(*v,
+                              glm::vec4(rgb.x(), rgb.y(), rgb.z(), grids.alpha->tree().getValue(c)))
                         << c;
                 }
         EXPECT_EQ(found, compact.surfaceRgba->values.size());
@@ -817,7 +822,8 @@ TEST(SliceStream, CompactVolumeGivesTheGridsValues) {
         EXPECT_EQ(a.payloads().rgba, b.payloads().rgba);
         const std::vector<Slice> sa = streamAll(grids), sb = streamAll(compact);
         ASSERT_EQ(sa.size(), sb.size());
-        for (size_t z = 0; z < sa.size(); ++z) EXPECT_TRUE(sameBytes(sa[z], sb[z])) << z;
+        for (size_t z = 0; z < sa.size(); ++z)
+            EXPECT_TRUE(sameBytes(sa[z], sb[z])) << z;
         // Such a volume has no colour grid to write.
         EXPECT_THROW(writeSurfaceVolume(tempVdb("compact"), compact, "test"), Error);
         EXPECT_FALSE(std::filesystem::exists(tempVdb("compact")));
@@ -839,13 +845,16 @@ TEST(SliceStream, AWindowWithItsFrontierGivesTheWholeStreamsSlices) {
         const SurfaceVolume whole = voxelize(copy, settings, textures);
         SliceStream full(whole);
         std::vector<Slice> expected;
-        for (Slice s; full.next(s);) expected.push_back(s);
+        for (Slice s; full.next(s);)
+            expected.push_back(s);
         const auto prelude = prepareVoxelization(objects, settings, textures);
         const int32_t D = whole.dims.z;
         SliceFrontier frontier(std::vector<char>(objects.size(), 1));
         uint64_t beyond = 0;
         for (const auto& [z0, z1] : {std::pair<int32_t, int32_t>{0, D / 4},
-                                     {D / 4, D / 2}, {D / 2, D / 2 + 3}, {D / 2 + 3, D}}) {
+                                     {D / 4, D / 2},
+                                     {D / 2, D / 2 + 3},
+                                     {D / 2 + 3, D}}) {
             frontier.nextZ0 = z1;
             const SurfaceVolume part = voxelizeSlices(*prelude, z0, z1, {}, &frontier);
             beyond += frontier.lastVoxels;

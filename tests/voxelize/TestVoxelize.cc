@@ -57,8 +57,16 @@ glm::dvec3 nearestPointOnBox(const glm::dvec3& p, const glm::dvec3& lo, const gl
     int axis = 0;
     bool high = false;
     for (int a = 0; a < 3; ++a) {
-        if (p[a] - lo[a] < best) { best = p[a] - lo[a]; axis = a; high = false; }
-        if (hi[a] - p[a] < best) { best = hi[a] - p[a]; axis = a; high = true; }
+        if (p[a] - lo[a] < best) {
+            best = p[a] - lo[a];
+            axis = a;
+            high = false;
+        }
+        if (hi[a] - p[a] < best) {
+            best = hi[a] - p[a];
+            axis = a;
+            high = true;
+        }
     }
     q[axis] = high ? hi[axis] : lo[axis];
     return q;
@@ -74,7 +82,8 @@ std::pair<uint64_t, uint64_t> agreementWithMeshToVolume(const MeshPart& m, const
         points.emplace_back(float(q.x), float(q.y), float(q.z));
     }
     std::vector<openvdb::Vec3I> tris;
-    for (const auto& t : m.triangles) tris.emplace_back(t[0], t[1], t[2]);
+    for (const auto& t : m.triangles)
+        tris.emplace_back(t[0], t[1], t[2]);
     const auto xform = openvdb::math::Transform::createLinearTransform(1.0);
     const auto sdf = openvdb::tools::meshToSignedDistanceField<openvdb::FloatGrid>(
         *xform, points, tris, {}, /*exBandWidth=*/3.0f, /*inBandWidth=*/3.0f);
@@ -101,9 +110,8 @@ void colourAlong(VoxelizeObject& o, glm::vec4 base, int axis, int channel) {
 
 /// A box shell of one colour with a sphere inside whose colour varies along z.
 std::vector<VoxelizeObject> shellAndCore() {
-    std::vector<VoxelizeObject> objects = {
-        object("shell", makeBox({0, 0, 0}, {1, 1, 1})),
-        object("core", makeSphere({0.5, 0.45, 0.55}, 0.3, 3))};
+    std::vector<VoxelizeObject> objects = {object("shell", makeBox({0, 0, 0}, {1, 1, 1})),
+                                           object("core", makeSphere({0.5, 0.45, 0.55}, 0.3, 3))};
     objects[0].rgba = glm::vec4(0.2f, 0.4f, 0.6f, 0.5f);
     colourAlong(objects[1], glm::vec4(0.9f, 0.1f, 0.3f, 1), 2, 1);
     return objects;
@@ -133,8 +141,7 @@ TEST(Voxelize, BoxOwnsExactlyTheVoxelCentresInside) {
 }
 
 TEST(Voxelize, SurfaceIsOwnedVoxelsWithAFaceNeighbourOutside) {
-    const SurfaceVolume v =
-        run({object("sphere", makeSphere({1, 1, 1}, 0.8, 4))}, kVoxel);
+    const SurfaceVolume v = run({object("sphere", makeSphere({1, 1, 1}, 0.8, 4))}, kVoxel);
     const auto& obj = v.object->tree();
     uint64_t expected = 0;
     for (auto it = v.object->cbeginValueOn(); it; ++it) {
@@ -184,7 +191,8 @@ TEST(Voxelize, AgreesWithOpenVdbMeshToVolumeSign) {
     MeshPart s = makeSphere({1.5, 1.2, 1.4}, 0.4, 4);
     const unsigned base = unsigned(m.positions.size());
     m.positions.insert(m.positions.end(), s.positions.begin(), s.positions.end());
-    for (auto t : s.triangles) m.triangles.push_back(t + glm::uvec3(base));
+    for (auto t : s.triangles)
+        m.triangles.push_back(t + glm::uvec3(base));
     const glm::dvec3 voxel(0.02, 0.03, 0.015);
     const SurfaceVolume v = run({object("lumpy", m)}, voxel);
 
@@ -199,11 +207,12 @@ TEST(Voxelize, NestedObjectWinsByDefaultAndTheShellKeepsItsSolid) {
         run({object("shell", makeBox(lo, hi)), object("core", makeSphere({0.5, 0.5, 0.5}, 0.3, 4))},
             glm::dvec3(0.02, 0.025, 0.015));
     ASSERT_EQ(v.objects.size(), 2u);
-    EXPECT_TRUE(v.objects[0].hasSolidGrid);  // the shell loses voxels to the core
+    EXPECT_TRUE(v.objects[0].hasSolidGrid); // the shell loses voxels to the core
     EXPECT_FALSE(v.objects[1].hasSolidGrid);
     ASSERT_EQ(v.solids.size(), 1u);
     EXPECT_EQ(v.solids[0]->getName(), "solid.1");
-    const openvdb::Coord middle = v.transform->worldToIndexCellCentered(openvdb::Vec3d(0.5, 0.5, 0.5));
+    const openvdb::Coord middle =
+        v.transform->worldToIndexCellCentered(openvdb::Vec3d(0.5, 0.5, 0.5));
     EXPECT_EQ(v.object->tree().getValue(middle), 2);
     EXPECT_TRUE(v.solids[0]->tree().getValue(middle));
     // The shell's surface is its outside only: no shell surface voxel touches the core.
@@ -234,7 +243,8 @@ TEST(Voxelize, VertexColoursAreThoseOfTheNearestSurfacePoint) {
     auto f = [&](const glm::dvec3& p) {
         return glm::vec4(glm::vec3((p - lo) / (hi - lo)), float(0.2 + 0.5 * (p.x - lo.x)));
     };
-    for (const auto& p : box.positions) box.vertexColors.push_back(f(p));
+    for (const auto& p : box.positions)
+        box.vertexColors.push_back(f(p));
     const SurfaceVolume v = run({object("box", box)}, kVoxel);
     ASSERT_GT(v.surface->activeVoxelCount(), 1000u);
     for (auto it = v.color->cbeginValueOn(); it; ++it) {
@@ -294,9 +304,10 @@ TEST(Voxelize, SameBytesForOneAndTwoThreads) {
     for (int t = 1; t <= 2; ++t) {
         const tbb::global_control limit(tbb::global_control::max_allowed_parallelism, size_t(t));
         MeshPart m = makeSphere({0.5, 0.5, 0.5}, 0.45, 4);
-        for (const auto& p : m.positions) m.vertexColors.push_back(glm::vec4(glm::vec3(p), 1.0f));
-        const SurfaceVolume v = run({object("a", m), object("b", makeBox({0.2, 0.2, 0.2}, {0.4, 0.4, 0.9}))},
-                                    kVoxel);
+        for (const auto& p : m.positions)
+            m.vertexColors.push_back(glm::vec4(glm::vec3(p), 1.0f));
+        const SurfaceVolume v =
+            run({object("a", m), object("b", makeBox({0.2, 0.2, 0.2}, {0.4, 0.4, 0.9}))}, kVoxel);
         const std::string path = (dir / ("t" + std::to_string(t) + ".vdb")).string();
         writeSurfaceVolume(path, v, "test");
         std::ifstream in(path, std::ios::binary);
@@ -394,7 +405,8 @@ TEST(Voxelize, TextureColoursAreThoseOfTheNearestSurfacePoint) {
                           0.1 + 0.8 * (p.y - lo.y) / (hi.y - lo.y));
     };
     for (const auto& t : box.triangles)
-        for (int k = 0; k < 3; ++k) box.cornerTexcoords.push_back(glm::vec2(uvOf(box.positions[t[k]])));
+        for (int k = 0; k < 3; ++k)
+            box.cornerTexcoords.push_back(glm::vec2(uvOf(box.positions[t[k]])));
     box.materials.push_back({"linear", glm::vec4(1.0f), /*texture=*/0});
     box.textures.push_back({png, TextureWrap::ClampToEdge, TextureWrap::ClampToEdge, false});
     box.faceMaterial.assign(box.triangles.size(), 0);
@@ -408,7 +420,8 @@ TEST(Voxelize, TextureColoursAreThoseOfTheNearestSurfacePoint) {
         const double expected[4] = {uv.x, 1.0 - uv.y, 0.5, 0.2 + 0.6 * uv.x};
         const openvdb::Vec3s c = *it;
         const double got[4] = {c.x(), c.y(), c.z(), v.alpha->tree().getValue(it.getCoord())};
-        for (int k = 0; k < 4; ++k) worst = std::max(worst, std::abs(got[k] - expected[k]));
+        for (int k = 0; k < 4; ++k)
+            worst = std::max(worst, std::abs(got[k] - expected[k]));
     }
     // 16-bit texels: the only error is quantisation (and float arithmetic).
     EXPECT_LT(worst, 2e-4);
@@ -416,13 +429,16 @@ TEST(Voxelize, TextureColoursAreThoseOfTheNearestSurfacePoint) {
 }
 
 TEST(Voxelize, AgreesWithMeshToVolumeOnARealClosedMesh) {
-    // Keenan Crane's Spot (public domain, tests/data/meshes/textured/spot): a real, closed, textured mesh.
-    const std::string path = std::string(METAMER_TEST_DATA) + "/meshes/textured/spot/spot_triangulated.obj";
+    // Keenan Crane's Spot (public domain, tests/data/meshes/textured/spot): a real, closed,
+    // textured mesh.
+    const std::string path =
+        std::string(METAMER_TEST_DATA) + "/meshes/textured/spot/spot_triangulated.obj";
     if (!std::filesystem::exists(path)) GTEST_SKIP() << path;
     std::vector<MeshPart> parts = readMesh(path);
     ASSERT_EQ(parts.size(), 1u);
     MeshPart m = parts[0];
-    for (auto& p : m.positions) p *= 20.0; // about 20 mm long
+    for (auto& p : m.positions)
+        p *= 20.0; // about 20 mm long
     const glm::dvec3 voxel(0.05, 0.08, 0.04);
     const SurfaceVolume v = run({object("spot", m)}, voxel);
     const auto [compared, agree] = agreementWithMeshToVolume(m, v);
@@ -452,8 +468,8 @@ TEST(Voxelize, SlicesOfAVoxelizationAreTheWholeOneClipped) {
     const struct {
         int32_t z0, z1;
         std::vector<char> include;
-    } windows[] = {{0, D, {}}, {-5, 17, {}}, {20, 41, {1, 1}}, {23, 47, {0, 1}},
-                   {31, D + 9, {1, 0}}, {D / 2, D / 2 + 1, {}}};
+    } windows[] = {{0, D, {}},       {-5, 17, {}},        {20, 41, {1, 1}},
+                   {23, 47, {0, 1}}, {31, D + 9, {1, 0}}, {D / 2, D / 2 + 1, {}}};
     for (const auto& w : windows) {
         const SurfaceVolume part = voxelizeSlices(*prelude, w.z0, w.z1, w.include);
         auto wanted = [&](const openvdb::Coord& q, int32_t id) {
@@ -516,15 +532,16 @@ void expectFrontierMatchesBruteForce(std::vector<VoxelizeObject> objects) {
         const openvdb::Coord q = it.getCoord();
         columns[{q.x(), q.y(), whole.object->tree().getValue(q)}].push_back(q.z());
     }
-    for (auto& [key, zs] : columns) std::sort(zs.begin(), zs.end());
+    for (auto& [key, zs] : columns)
+        std::sort(zs.begin(), zs.end());
     const std::vector<char> include = {1, 1};
     for (const std::vector<char>& covered : {std::vector<char>{0, 1}, std::vector<char>{1, 1}}) {
         SliceFrontier frontier(covered);
         uint64_t remembered = 0;
         // Windows moving up the print as print's bands do (overlapping by 2 × 4 slices), and
         // one that jumps back, which what is remembered must not spoil.
-        const std::pair<int32_t, int32_t> windows[] = {
-            {0, 14}, {6, 26}, {18, 38}, {30, 50}, {42, D}, {10, 20}};
+        const std::pair<int32_t, int32_t> windows[] = {{0, 14},  {6, 26}, {18, 38},
+                                                       {30, 50}, {42, D}, {10, 20}};
         for (size_t k = 0; k < std::size(windows); ++k) {
             const auto [z0, z1] = windows[k];
             frontier.nextZ0 = k + 1 < std::size(windows) ? windows[k + 1].first : INT32_MAX;

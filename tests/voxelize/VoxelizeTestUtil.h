@@ -16,7 +16,8 @@ inline MeshPart makeBox(const glm::dvec3& lo, const glm::dvec3& hi) {
     MeshPart m;
     m.sourceFile = "box";
     for (int k = 0; k < 8; ++k)
-        m.positions.push_back({(k & 1) ? hi.x : lo.x, (k & 2) ? hi.y : lo.y, (k & 4) ? hi.z : lo.z});
+        m.positions.push_back(
+            {(k & 1) ? hi.x : lo.x, (k & 2) ? hi.y : lo.y, (k & 4) ? hi.z : lo.z});
     const unsigned quads[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
                                   {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
     for (const auto& q : quads) {
@@ -34,7 +35,8 @@ inline MeshPart makeSphere(const glm::dvec3& centre, double radius, int level) {
     std::vector<glm::dvec3> v = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0},
                                  {0, -1, t}, {0, 1, t}, {0, -1, -t}, {0, 1, -t},
                                  {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
-    for (auto& p : v) p = glm::normalize(p);
+    for (auto& p : v)
+        p = glm::normalize(p);
     std::vector<glm::uvec3> f = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11},
                                  {1, 5, 9},  {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
                                  {3, 9, 4},  {3, 4, 2},  {3, 2, 6},   {3, 6, 8},  {3, 8, 9},
@@ -59,7 +61,8 @@ inline MeshPart makeSphere(const glm::dvec3& centre, double radius, int level) {
         }
         f = g;
     }
-    for (auto& p : v) m.positions.push_back(centre + radius * p);
+    for (auto& p : v)
+        m.positions.push_back(centre + radius * p);
     m.triangles = f;
     return m;
 }

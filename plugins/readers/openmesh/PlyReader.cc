@@ -425,7 +425,8 @@ void readBody(Source& src, std::vector<PlyElement>& elements, const std::string&
                 for (const auto& p : e.properties) {
                     if (p.isList) {
                         const double n = src.scalar(p.countType, context.c_str());
-                        if (!(n >= 0) || n * double(Source::minBytes(p.type)) > double(src.remaining()))
+                        if (!(n >= 0) ||
+                            n * double(Source::minBytes(p.type)) > double(src.remaining()))
                             failMesh(path, "vertex " + std::to_string(i) + ": list '" + p.name +
                                                "' is longer than the rest of the file");
                         for (uint64_t k = 0; k < uint64_t(n); ++k)
@@ -490,7 +491,8 @@ void readBody(Source& src, std::vector<PlyElement>& elements, const std::string&
                 for (const auto& p : e.properties) {
                     if (p.isList) {
                         const double n = src.scalar(p.countType, context.c_str());
-                        if (!(n >= 0) || n * double(Source::minBytes(p.type)) > double(src.remaining()))
+                        if (!(n >= 0) ||
+                            n * double(Source::minBytes(p.type)) > double(src.remaining()))
                             failMesh(path, "face " + std::to_string(f) + ": list '" + p.name +
                                                "' is longer than the rest of the file");
                         const uint64_t count = uint64_t(n);
@@ -577,7 +579,8 @@ void readBody(Source& src, std::vector<PlyElement>& elements, const std::string&
                 for (const auto& p : e.properties) {
                     if (p.isList) {
                         const double n = src.scalar(p.countType, context.c_str());
-                        if (!(n >= 0) || n * double(Source::minBytes(p.type)) > double(src.remaining()))
+                        if (!(n >= 0) ||
+                            n * double(Source::minBytes(p.type)) > double(src.remaining()))
                             failMesh(path, e.name + " " + std::to_string(i) + ": list '" + p.name +
                                                "' is longer than the rest of the file");
                         for (uint64_t k = 0; k < uint64_t(n); ++k)

@@ -3,8 +3,8 @@
 //   {"type": "constant", "rgba": [r, g, b, a]}    replaces all four channels
 //   {"type": "constant", "rgb": [r, g, b]}        replaces the colour, keeps the mesh's A
 //   {"type": "constant", "alpha": a}              replaces A, keeps the mesh's colour
-#include <metamer/io/SurfaceShader.h>
 #include <metamer/io/ShaderParams.h>
+#include <metamer/io/SurfaceShader.h>
 
 namespace metamer {
 namespace {
@@ -44,10 +44,10 @@ private:
     bool mSetRgb = false, mSetAlpha = false;
 };
 
-const Registrar<SurfaceShaderRegistry> sRegister(
-    "constant", [](const nlohmann::json& params, const std::string& where) {
-        return std::make_unique<ConstantShader>(params, where);
-    });
+const Registrar<SurfaceShaderRegistry> sRegister("constant", [](const nlohmann::json& params,
+                                                                const std::string& where) {
+    return std::make_unique<ConstantShader>(params, where);
+});
 
 } // namespace
 } // namespace metamer

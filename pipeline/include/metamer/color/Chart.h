@@ -41,11 +41,11 @@ std::string formatPercent(double percent);
 
 /// The printable layout of a target.
 struct ChartLayoutOptions {
-    double patchMm = 12.0;     ///< patch side (≥ 8 mm: the α measurement illuminates 8 mm)
-    double gapMm = 2.0;        ///< between patches
-    double thicknessMm = 4.0;  ///< patch thickness (the α measurement needs 4 mm)
-    double trayXMm = 490.0;    ///< J750 tray, x
-    double trayYMm = 390.0;    ///< J750 tray, y
+    double patchMm = 12.0;    ///< patch side (≥ 8 mm: the α measurement illuminates 8 mm)
+    double gapMm = 2.0;       ///< between patches
+    double thicknessMm = 4.0; ///< patch thickness (the α measurement needs 4 mm)
+    double trayXMm = 490.0;   ///< J750 tray, x
+    double trayYMm = 390.0;   ///< J750 tray, y
 };
 
 /// Patches per plate for these options (columns × rows that fit on the tray).

@@ -25,10 +25,10 @@ using Tone = std::array<double, 5>;
 
 /// One measured patch.
 struct Patch {
-    Tone tone{};           ///< 0..1; tone[4] = γ (0 without a GAMMA column)
-    glm::dvec3 xyz{0.0};   ///< absolute XYZ, D50, white Y ≈ 100
-    double alpha = 0.0;    ///< absolute α (when the set has it)
-    std::string id;        ///< SAMPLE_ID or row number, for messages
+    Tone tone{};         ///< 0..1; tone[4] = γ (0 without a GAMMA column)
+    glm::dvec3 xyz{0.0}; ///< absolute XYZ, D50, white Y ≈ 100
+    double alpha = 0.0;  ///< absolute α (when the set has it)
+    std::string id;      ///< SAMPLE_ID or row number, for messages
 };
 
 struct PatchSet {
@@ -79,15 +79,15 @@ private:
     };
 
     static PrinterModel fitWithLevels(const PatchSet& patches,
-                                      const std::array<std::vector<double>, 5>& levels,
-                                      int dims, double n);
+                                      const std::array<std::vector<double>, 5>& levels, int dims,
+                                      double n);
     void buildLinearisation(const PatchSet& patches);
     double rowCoverage(const LinearisationRow& row, double t) const;
     /// The linearisation rows of colorant h that effectiveCoverage blends at γ.
     struct GammaRows {
-        size_t k = 0;  ///< the (first) row
-        double u = 0;  ///< weight of row k + 1
-        int mode = 2;  ///< 0: no rows (nominal tone), 1: row k alone, 2: rows k and k + 1
+        size_t k = 0; ///< the (first) row
+        double u = 0; ///< weight of row k + 1
+        int mode = 2; ///< 0: no rows (nominal tone), 1: row k alone, 2: rows k and k + 1
     };
     GammaRows gammaRows(int h, double gamma) const;
     /// effectiveCoverage of colorant h at tone t with its rows found; level ≥ 0: t is grid

@@ -85,11 +85,11 @@ private:
     double boundaryRadius(double hue, double elevation, double gamma) const;
 
     PrinterModel mPrinter;
-    glm::dvec3 mWhite0{0.0};                       ///< absolute XYZ of the white at γ = 0
+    glm::dvec3 mWhite0{0.0}; ///< absolute XYZ of the white at γ = 0
     double mAlpha0 = 1.0, mAlpha1 = 0.0;
-    std::vector<double> mPhiFrom, mPhiTo;          ///< φ: α′ → relative α (increasing)
-    std::vector<glm::dvec3> mWhiteLab;             ///< media-relative Lab of white(γ_i)
-    std::vector<Boundary> mBoundaries;             ///< G′_γ at γ_i = i / (n − 1)
+    std::vector<double> mPhiFrom, mPhiTo; ///< φ: α′ → relative α (increasing)
+    std::vector<glm::dvec3> mWhiteLab;    ///< media-relative Lab of white(γ_i)
+    std::vector<Boundary> mBoundaries;    ///< G′_γ at γ_i = i / (n − 1)
 };
 
 /// A built lookup table and what it was built from.

@@ -62,7 +62,7 @@ struct GreyRampNeutrality {
     int steps = 0;
     double meanAbsA = 0, meanAbsB = 0; ///< mean |a*|, |b*| over the ramp
     double maxAbsA = 0, maxAbsB = 0;
-    double meanK = 0;                  ///< mean K of the ramp's tones
+    double meanK = 0; ///< mean K of the ramp's tones
 };
 GreyRampNeutrality greyRampNeutrality(
     const Separator& separator,

@@ -31,10 +31,20 @@ constexpr int kSpectralBands = 31;
 using Spectrum = std::array<double, kSpectralBands>;
 
 /// Wavelength of band i in nm.
-inline double bandWavelength(int i) { return 400.0 + 10.0 * i; }
+inline double bandWavelength(int i) {
+    return 400.0 + 10.0 * i;
+}
 
 /// The printer's materials, in the order of the fraction vectors below.
-enum OpticalMaterialIndex { kOpticalCyan = 0, kOpticalMagenta, kOpticalYellow, kOpticalBlack, kOpticalWhite, kOpticalClear, kOpticalMaterials };
+enum OpticalMaterialIndex {
+    kOpticalCyan = 0,
+    kOpticalMagenta,
+    kOpticalYellow,
+    kOpticalBlack,
+    kOpticalWhite,
+    kOpticalClear,
+    kOpticalMaterials
+};
 
 /// One printing material: Kubelka–Munk absorption K and scattering S per band, in 1/mm.
 struct OpticalMaterial {
@@ -48,7 +58,7 @@ using MaterialFractions = std::array<double, kOpticalMaterials>;
 
 /// Everything that defines one virtual printer and its measuring set-up.
 struct VirtualPrinterParams {
-    std::string name;                         ///< preset name
+    std::string name; ///< preset name
     std::array<OpticalMaterial, kOpticalMaterials> materials;
     double nearDepthMm = 0.5;         ///< d_near: colour only this deep (matches --near-depth)
     double threshold = 0.5;           ///< t of eq. 3
@@ -67,17 +77,17 @@ VirtualPrinterParams virtualPrinterPreset(const std::string& name);
 
 /// What the virtual instrument reports for one patch.
 struct PatchMeasurement {
-    std::array<double, 3> xyz{};  ///< CIE XYZ, D50, 2°, perfect diffuser Y = 100
-    std::array<double, 3> lab{};  ///< CIELAB from xyz, D50 white (96.422, 100, 82.521)
-    double alpha = 0;             ///< absolute translucency α (higher = more opaque)
+    std::array<double, 3> xyz{}; ///< CIE XYZ, D50, 2°, perfect diffuser Y = 100
+    std::array<double, 3> lab{}; ///< CIELAB from xyz, D50 white (96.422, 100, 82.521)
+    double alpha = 0;            ///< absolute translucency α (higher = more opaque)
 };
 
 /// The intermediate quantities of one simulated patch (for tests and documentation).
 struct PatchOptics {
-    Spectrum reflectance{};        ///< 0/45 reflectance factor over the backing, 0..1
-    double transmittance = 0;      ///< luminous diffuse transmittance of the slab, 0..1
-    double edgeLoss = 0;           ///< relative edge-loss difference (R8 − R2)/R8, 0..1
-    double opacityScore = 0;       ///< −log10(transmittance) + (1 − edgeLoss)
+    Spectrum reflectance{};   ///< 0/45 reflectance factor over the backing, 0..1
+    double transmittance = 0; ///< luminous diffuse transmittance of the slab, 0..1
+    double edgeLoss = 0;      ///< relative edge-loss difference (R8 − R2)/R8, 0..1
+    double opacityScore = 0;  ///< −log10(transmittance) + (1 − edgeLoss)
 };
 
 /// Material fractions of a voxel region at depth below the surface, as the halftoner produces
@@ -85,7 +95,7 @@ struct PatchOptics {
 /// k ≤ 1, else (c, m, y, k)/s with w = 0, coloured only where depth < d_near; deeper everything is
 /// white; then white becomes clear with probability τ(γ, depth) (eq. 3).
 MaterialFractions patchMaterialFractions(const std::array<double, 5>& cmykg, bool nearSurface,
-                                        double threshold);
+                                         double threshold);
 
 namespace km {
 
@@ -165,7 +175,6 @@ CgatsTable simulateMeasurements(const CgatsTable& target, const VirtualPrinter& 
 
 /// CIE XYZ (Y = 100 scale) → CIELAB with the D50 white used by the virtual printer.
 std::array<double, 3> xyzToLabD50(const std::array<double, 3>& xyz);
-
 
 namespace colorimetry {
 

@@ -21,8 +21,7 @@ size_t editDistance(const std::string& a, const std::string& b);
 /// " (did you mean 'x'?)" for the closest candidate within a small distance, else "".
 std::string didYouMean(const std::string& given, const std::vector<std::string>& candidates);
 
-template <typename Interface, typename... Args>
-class Registry {
+template <typename Interface, typename... Args> class Registry {
 public:
     using Factory = std::function<std::unique_ptr<Interface>(Args...)>;
 
@@ -37,7 +36,8 @@ public:
 
     std::vector<std::string> names() const {
         std::vector<std::string> out;
-        for (const auto& kv : mFactories) out.push_back(kv.first);
+        for (const auto& kv : mFactories)
+            out.push_back(kv.first);
         return out;
     }
 
@@ -47,7 +47,8 @@ public:
         const auto it = mFactories.find(name);
         if (it == mFactories.end()) {
             std::string known;
-            for (const auto& n : names()) known += (known.empty() ? "" : ", ") + n;
+            for (const auto& n : names())
+                known += (known.empty() ? "" : ", ") + n;
             throw InputError("unknown " + kind + " '" + name + "'" + didYouMean(name, names()) +
                              "; known: " + known);
         }
@@ -59,8 +60,7 @@ private:
 };
 
 /// Registers a factory at static-initialisation time.
-template <typename RegistryT>
-struct Registrar {
+template <typename RegistryT> struct Registrar {
     Registrar(const std::string& name, typename RegistryT::Factory factory) {
         RegistryT::instance().add(name, std::move(factory));
     }

@@ -35,27 +35,27 @@ namespace metamer {
 /// Where the written slices lie in a whole job, so that parts written apart (`metamer print
 /// --slices`, docs/shards.md) hold exactly the job's layers and can be merged (GcvfMerge.h).
 struct GcvfJobPart {
-    int32_t inputSlices = 0;    ///< the whole job's input slices; 0: the volume is the whole job
-    int32_t sliceBegin = 0;     ///< the volume's first slice within the job
-    glm::dvec3 originMm{0.0};   ///< the whole job's origin (used when inputSlices > 0)
+    int32_t inputSlices = 0;  ///< the whole job's input slices; 0: the volume is the whole job
+    int32_t sliceBegin = 0;   ///< the volume's first slice within the job
+    glm::dvec3 originMm{0.0}; ///< the whole job's origin (used when inputSlices > 0)
     /// Hash of the job's inputs and settings (print/JobIdentity.h), recorded with the part's
     /// range in manifest.json's "job" record; empty: no record (a job that cannot be merged).
     std::string identity;
 };
 
 struct GcvfOptions {
-    bool zip = true;            ///< true: one .gcvf file; false: a folder with the same files
-    int dpiX = 600;             ///< printer x resolution, dots per inch
-    int dpiY = 300;             ///< printer y resolution, dots per inch
-    double layerUm = 27.0;      ///< layer thickness, µm (J750: 27 high mix, 14 high quality)
-    double matchTolerance = 0.005;  ///< relative voxel-size difference taken as equal
-    int32_t minSlices = 30;     ///< GrabCAD's minimum; shorter jobs get empty layers on top
-    int maxMaterialsPerLayer = 6;   ///< GrabCAD's limit of colours per image
-    std::array<uint8_t, 4> background{0, 0, 0, 0};  ///< RGBA of empty pixels
-    int pngCompression = 1;     ///< 1: the fast run encoder (detail::IndexedPngEncoder,
-                                ///< docs/export.md); 0, 2..9: that zlib level (smaller files
-                                ///< for noisy layers, several times slower)
-    std::string commandLine;    ///< recorded in manifest.json
+    bool zip = true;               ///< true: one .gcvf file; false: a folder with the same files
+    int dpiX = 600;                ///< printer x resolution, dots per inch
+    int dpiY = 300;                ///< printer y resolution, dots per inch
+    double layerUm = 27.0;         ///< layer thickness, µm (J750: 27 high mix, 14 high quality)
+    double matchTolerance = 0.005; ///< relative voxel-size difference taken as equal
+    int32_t minSlices = 30;        ///< GrabCAD's minimum; shorter jobs get empty layers on top
+    int maxMaterialsPerLayer = 6;  ///< GrabCAD's limit of colours per image
+    std::array<uint8_t, 4> background{0, 0, 0, 0}; ///< RGBA of empty pixels
+    int pngCompression = 1;  ///< 1: the fast run encoder (detail::IndexedPngEncoder,
+                             ///< docs/export.md); 0, 2..9: that zlib level (smaller files
+                             ///< for noisy layers, several times slower)
+    std::string commandLine; ///< recorded in manifest.json
     /// The job these slices belong to. The writer plans the whole job's layers (resampling in
     /// z included) and writes those whose input slice is one of its own, under their job names
     /// slice_<k>.png; the part holding the job's last slice also writes the padding layers.
@@ -74,14 +74,14 @@ GcvfOptions gcvfOptionsFor(const Printer& printer, double layerUm = 0);
 /// How a material volume maps onto printer layers (computed before any work).
 struct GcvfPlan {
     glm::ivec3 inputDims{0};
-    int32_t width = 0, height = 0;  ///< layer image size, pixels
-    int32_t modelLayers = 0;        ///< layers that carry the volume
-    int32_t layers = 0;             ///< modelLayers + empty padding layers
-    glm::dvec3 targetVoxel{0.0};    ///< mm: 25.4/dpiX, 25.4/dpiY, layerUm/1000
-    glm::bvec3 resampled{false};    ///< per axis: nearest-neighbour resampling applied
-    std::vector<int32_t> sourceX;   ///< per image column: input x
-    std::vector<int32_t> sourceY;   ///< per image row: input y (row 0 = max y)
-    std::vector<int32_t> sourceZ;   ///< per model layer: input z
+    int32_t width = 0, height = 0; ///< layer image size, pixels
+    int32_t modelLayers = 0;       ///< layers that carry the volume
+    int32_t layers = 0;            ///< modelLayers + empty padding layers
+    glm::dvec3 targetVoxel{0.0};   ///< mm: 25.4/dpiX, 25.4/dpiY, layerUm/1000
+    glm::bvec3 resampled{false};   ///< per axis: nearest-neighbour resampling applied
+    std::vector<int32_t> sourceX;  ///< per image column: input x
+    std::vector<int32_t> sourceY;  ///< per image row: input y (row 0 = max y)
+    std::vector<int32_t> sourceZ;  ///< per model layer: input z
 };
 
 /// Plans the export; throws UsageError for impossible options (dpi, layer, tolerance, more
@@ -101,8 +101,7 @@ GcvfPlan planGcvf(const MaterialVolumeInfo& info, const GcvfOptions& options);
 /// returns.
 class GcvfWriter {
 public:
-    GcvfWriter(const std::string& path, const MaterialVolumeInfo& info,
-               const GcvfOptions& options);
+    GcvfWriter(const std::string& path, const MaterialVolumeInfo& info, const GcvfOptions& options);
     ~GcvfWriter();
     GcvfWriter(const GcvfWriter&) = delete;
     GcvfWriter& operator=(const GcvfWriter&) = delete;

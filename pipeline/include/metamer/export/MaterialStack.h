@@ -12,7 +12,8 @@
 ///    size, voxel_size_mm, origin_mm, materials [{index, name, rgba}], first_slice, last_slice,
 ///    slice_count, slice_file_pattern "slice_%06d.png", command_line, metadata) and one 8-bit
 ///    4-channel (RGBA, never palette) PNG per slice whose pixel (x, y) is the display RGBA of
-///    voxel (x, y, z)'s material; empty is (0, 0, 0, 0). No time stamps: equal bytes for equal data.
+///    voxel (x, y, z)'s material; empty is (0, 0, 0, 0). No time stamps: equal bytes for equal
+///    data.
 ///  - **material.vdb**: an Int32 grid `material` (background 0 = empty, inactive; uniform
 ///    regions as tiles), on the print transform (io/SurfaceVolume.h printTransform), file
 ///    metadata metamer:format "materials", metamer:materials (JSON array as in the manifest),
@@ -40,17 +41,17 @@ namespace metamer {
 
 /// One material of a volume's table; its index in voxels is its position in the table + 1.
 struct MaterialInfo {
-    std::string name;             ///< e.g. "VeroCyan-V" or "C"
-    std::array<uint8_t, 4> rgba;  ///< display colour, sRGB 0..255 and alpha (must be unique and
-                                  ///< not (0,0,0,0), which means empty in a slice stack)
+    std::string name;            ///< e.g. "VeroCyan-V" or "C"
+    std::array<uint8_t, 4> rgba; ///< display colour, sRGB 0..255 and alpha (must be unique and
+                                 ///< not (0,0,0,0), which means empty in a slice stack)
 };
 
 /// What a material volume is: its bounding box, transform and material table.
 struct MaterialVolumeInfo {
-    glm::ivec3 dims{0};           ///< W, H, D voxels of the print's bounding box
-    glm::dvec3 voxelSize{0.0};    ///< mm
-    glm::dvec3 originMm{0.0};     ///< minimum corner of voxel (0, 0, 0), mm
-    std::vector<MaterialInfo> materials;  ///< index i + 1 in voxels; at most 255 entries
+    glm::ivec3 dims{0};                  ///< W, H, D voxels of the print's bounding box
+    glm::dvec3 voxelSize{0.0};           ///< mm
+    glm::dvec3 originMm{0.0};            ///< minimum corner of voxel (0, 0, 0), mm
+    std::vector<MaterialInfo> materials; ///< index i + 1 in voxels; at most 255 entries
     /// Free-form producer settings recorded with the data (near_depth_mm, threshold, seed,
     /// printer, …); must be a JSON object (or null = none).
     nlohmann::json metadata = nlohmann::json::object();
@@ -60,8 +61,7 @@ struct MaterialVolumeInfo {
 /// its order and, as metadata, the halftoner's settings with the whole printer description
 /// under "printer" (what `metamer proof` reads back).
 MaterialVolumeInfo halftoneOutputInfo(const LayeredHalftoner& halftoner, const Printer& printer,
-                                      glm::ivec3 dims, glm::dvec3 voxelSize,
-                                      glm::dvec3 originMm);
+                                      glm::ivec3 dims, glm::dvec3 voxelSize, glm::dvec3 originMm);
 
 /// Checks an info before any work: dims > 0, voxel size > 0, 1..255 materials with unique,
 /// non-empty display RGBA and non-empty names. Throws UsageError naming `what` and the problem.

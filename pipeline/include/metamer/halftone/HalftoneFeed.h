@@ -43,8 +43,8 @@ public:
 private:
     LayeredHalftoner& mHalftoner;
     int32_t mFirst, mLast, mBegin, mEnd;
-    int32_t mNext;            ///< the slice feed() expects
-    HalftoneSlice mPrevious;  ///< the slice fed last, not yet halftoned
+    int32_t mNext;           ///< the slice feed() expects
+    HalftoneSlice mPrevious; ///< the slice fed last, not yet halftoned
 };
 
 } // namespace metamer

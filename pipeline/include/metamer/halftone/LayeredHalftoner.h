@@ -66,9 +66,9 @@ struct HalftoneOptions {
 /// PayloadTable::tone; kNoPayload = none) or as five planar arrays C, M, Y, K, γ.
 struct HalftoneSlice {
     int32_t z = 0;
-    const int32_t* object = nullptr;    ///< owner ID, 0 = empty
-    const float* distance = nullptr;    ///< mm to the owner's surface (∞: no surface, white)
-    const uint32_t* payload = nullptr;  ///< with toneTable
+    const int32_t* object = nullptr;   ///< owner ID, 0 = empty
+    const float* distance = nullptr;   ///< mm to the owner's surface (∞: no surface, white)
+    const uint32_t* payload = nullptr; ///< with toneTable
     const std::array<float, 5>* toneTable = nullptr;
     size_t toneTableSize = 0;
     /// Tells tables apart that share an address and a size: the halftoner keeps what it

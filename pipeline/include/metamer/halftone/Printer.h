@@ -36,7 +36,7 @@ enum class MaterialRole { None, Cyan, Magenta, Yellow, Black, White, Clear };
 const char* materialRoleName(MaterialRole role);
 
 struct PrinterMaterial {
-    std::string name;                ///< e.g. "VeroCY-V"; GrabCAD's name for the resin
+    std::string name; ///< e.g. "VeroCY-V"; GrabCAD's name for the resin
     MaterialRole role = MaterialRole::None;
     /// The material's colour in GrabCAD jobs (layer pixels and ConfigFile.xml) and previews:
     /// sRGB 0..255 and opacity 0..255.
@@ -52,7 +52,7 @@ struct LayerMode {
 
 struct Printer {
     std::string name;
-    glm::dvec3 voxelSize{0.0};           ///< mm (x, y, z)
+    glm::dvec3 voxelSize{0.0}; ///< mm (x, y, z)
     std::vector<LayerMode> layerModes;
     std::vector<PrinterMaterial> materials; ///< voxel index i + 1 is materials[i]
 

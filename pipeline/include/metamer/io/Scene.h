@@ -37,7 +37,7 @@ namespace metamer {
 struct ShaderSpec {
     std::string type;
     nlohmann::json params = nlohmann::json::object(); ///< every key but "type"
-    std::string where;                                 ///< "scene.json: objects[1].shader"
+    std::string where;                                ///< "scene.json: objects[1].shader"
 };
 
 /// Where one scene object goes: an affine map from the mesh's coordinates (glTF metres already
@@ -61,12 +61,12 @@ struct ObjectTransform {
 glm::dmat4 transformMatrix(const ObjectTransform& transform);
 
 struct SceneObject {
-    std::string mesh;                  ///< path to the mesh file (resolved against the scene)
-    std::string name;                  ///< object name; empty = derived from the mesh
-    std::optional<int> priority;       ///< higher wins where objects overlap
-    std::optional<glm::vec4> rgba;     ///< constant RGBA replacing the mesh's colours
-    std::optional<float> alpha;        ///< constant A replacing the mesh's (after rgba)
-    std::optional<ShaderSpec> shader;  ///< applied last
+    std::string mesh;                 ///< path to the mesh file (resolved against the scene)
+    std::string name;                 ///< object name; empty = derived from the mesh
+    std::optional<int> priority;      ///< higher wins where objects overlap
+    std::optional<glm::vec4> rgba;    ///< constant RGBA replacing the mesh's colours
+    std::optional<float> alpha;       ///< constant A replacing the mesh's (after rgba)
+    std::optional<ShaderSpec> shader; ///< applied last
     /// Raw tonal values C, M, Y, K, γ (0..1) for every surface voxel, bypassing the profile.
     std::optional<std::array<float, 5>> cmykg;
     std::optional<ObjectTransform> transform; ///< placement in scene units (before scale/size)
@@ -77,10 +77,10 @@ struct SceneObject {
 };
 
 struct Scene {
-    std::string path;                  ///< the scene file, empty when built from mesh files
-    std::optional<glm::dvec3> voxel;   ///< voxel size in mm
-    std::optional<double> scale;       ///< mesh units → mm
-    std::optional<double> size;        ///< longest side of the print in mm
+    std::string path;                ///< the scene file, empty when built from mesh files
+    std::optional<glm::dvec3> voxel; ///< voxel size in mm
+    std::optional<double> scale;     ///< mesh units → mm
+    std::optional<double> size;      ///< longest side of the print in mm
     std::vector<SceneObject> objects;
 };
 

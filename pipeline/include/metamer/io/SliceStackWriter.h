@@ -18,8 +18,8 @@ namespace metamer {
 
 /// One channel of a slice image.
 struct SliceChannel {
-    std::string name;           ///< e.g. "distance"
-    bool integer = false;       ///< stored as 32-bit unsigned integers, else 32-bit float
+    std::string name;     ///< e.g. "distance"
+    bool integer = false; ///< stored as 32-bit unsigned integers, else 32-bit float
 };
 
 class SliceStackWriter {

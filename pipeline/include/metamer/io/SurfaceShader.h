@@ -22,10 +22,10 @@ namespace metamer {
 
 /// One surface voxel as a shader sees it.
 struct ShadeSample {
-    glm::dvec3 positionMm;   ///< voxel centre in mm (world)
-    glm::dvec3 printCoord;   ///< voxel centre in normalised print coordinates: 0..1 over the
-                             ///< print's bounding box on each axis
-    glm::vec4 rgba;          ///< in: the mesh's RGBA at the nearest surface point; out: shaded
+    glm::dvec3 positionMm; ///< voxel centre in mm (world)
+    glm::dvec3 printCoord; ///< voxel centre in normalised print coordinates: 0..1 over the
+                           ///< print's bounding box on each axis
+    glm::vec4 rgba;        ///< in: the mesh's RGBA at the nearest surface point; out: shaded
 };
 
 class SurfaceShader {
@@ -38,7 +38,6 @@ public:
 /// Factories take the shader's parameters (the scene's shader object without "type") and a
 /// location string for messages ("scene.json: objects[0].shader"); they throw InputError for
 /// unknown or ill-typed parameters.
-using SurfaceShaderRegistry =
-    Registry<SurfaceShader, const nlohmann::json&, const std::string&>;
+using SurfaceShaderRegistry = Registry<SurfaceShader, const nlohmann::json&, const std::string&>;
 
 } // namespace metamer

@@ -36,13 +36,13 @@ namespace metamer {
 
 /// One printed object.
 struct ObjectInfo {
-    int32_t id = 0;               ///< 1, 2, ... (0 is empty)
+    int32_t id = 0; ///< 1, 2, ... (0 is empty)
     std::string name;
-    int priority = 0;             ///< higher wins where solids overlap
-    std::string source;           ///< mesh file (and part)
+    int priority = 0;   ///< higher wins where solids overlap
+    std::string source; ///< mesh file (and part)
     uint64_t ownedVoxels = 0;
     uint64_t surfaceVoxels = 0;
-    bool hasSolidGrid = false;    ///< whether a solid.<id> grid is stored
+    bool hasSolidGrid = false; ///< whether a solid.<id> grid is stored
     /// Part of the solid's boundary layer (its voxels with a face neighbour outside the solid)
     /// is owned by higher-priority objects, so that stretch of the boundary has no surface
     /// voxels of this object. Distances by tracks restricted to the solid are then not provably
@@ -58,12 +58,13 @@ struct ObjectInfo {
 /// reads the payloads' RGBA from it. The values are the floats the grids would hold.
 struct SurfaceRgba {
     struct Leaf {
-        openvdb::Coord origin;             ///< multiple of 8 in x, y, z
-        std::array<uint64_t, 8> mask{};    ///< surface voxels by leaf offset (x·64 + y·8 + z)
-        uint64_t first = 0;                ///< index of the leaf's first value in `values`
+        openvdb::Coord origin;          ///< multiple of 8 in x, y, z
+        std::array<uint64_t, 8> mask{}; ///< surface voxels by leaf offset (x·64 + y·8 + z)
+        uint64_t first = 0;             ///< index of the leaf's first value in `values`
         size_t count() const {
             size_t n = 0;
-            for (uint64_t w : mask) n += size_t(__builtin_popcountll(w));
+            for (uint64_t w : mask)
+                n += size_t(__builtin_popcountll(w));
             return n;
         }
     };
@@ -103,17 +104,19 @@ struct OwnerRuns {
         const Run* hi = runs.data() + columnStart[c + 1];
         while (lo < hi) { // the first run ending after z
             const Run* mid = lo + (hi - lo) / 2;
-            if (mid->z1 <= z) lo = mid + 1;
-            else hi = mid;
+            if (mid->z1 <= z)
+                lo = mid + 1;
+            else
+                hi = mid;
         }
         return lo != runs.data() + columnStart[c + 1] && lo->z0 <= z ? lo->id : 0;
     }
 };
 
 struct SurfaceVolume {
-    glm::dvec3 voxelSize{0.0};    ///< mm
-    glm::dvec3 originMm{0.0};     ///< minimum corner of voxel (0,0,0), mm
-    glm::ivec3 dims{0};           ///< W, H, D voxels of the print's bounding box
+    glm::dvec3 voxelSize{0.0}; ///< mm
+    glm::dvec3 originMm{0.0};  ///< minimum corner of voxel (0,0,0), mm
+    glm::ivec3 dims{0};        ///< W, H, D voxels of the print's bounding box
     std::vector<ObjectInfo> objects;
 
     openvdb::math::Transform::Ptr transform;

@@ -25,21 +25,21 @@ class TextureSampler;
 
 struct PrintSettings {
     VoxelizeSettings voxelize;
-    std::string profile;        ///< ICC DeviceLink; empty = the built-in default profile
+    std::string profile; ///< ICC DeviceLink; empty = the built-in default profile
     HalftoneOptions halftone;
     Printer printer = defaultPrinter();
-    GcvfOptions gcvf;           ///< zip: a .gcvf file, else a folder of layer PNGs
-    int32_t zBegin = 0;         ///< first slice of the job to produce (--slices A:B)
-    int32_t zEnd = INT32_MAX;   ///< one past the last
+    GcvfOptions gcvf;         ///< zip: a .gcvf file, else a folder of layer PNGs
+    int32_t zBegin = 0;       ///< first slice of the job to produce (--slices A:B)
+    int32_t zEnd = INT32_MAX; ///< one past the last
 };
 
 /// What a print will do and cost, known before any voxel is touched (--dry-run).
 struct PrintPlan {
     VoxelizePlan voxelize;
-    int32_t zBegin = 0, zEnd = 0;       ///< slices produced
-    int32_t streamBegin = 0;            ///< first slice computed (the halftoner's band start)
+    int32_t zBegin = 0, zEnd = 0; ///< slices produced
+    int32_t streamBegin = 0;      ///< first slice computed (the halftoner's band start)
     GcvfPlan gcvf;
-    double estimatedSeconds = 0;        ///< on this machine's cores, from measured per-voxel costs
+    double estimatedSeconds = 0; ///< on this machine's cores, from measured per-voxel costs
     double estimatedPeakBytes = 0;
     double estimatedOutputBytes = 0;
     /// Human-readable plan: voxel counts, slices, time, memory, output size.
@@ -52,7 +52,7 @@ PrintPlan planPrint(const std::vector<VoxelizeObject>& objects, const PrintSetti
 
 struct PrintResult {
     PrintPlan plan;
-    double secondsToFirstSlice = 0;     ///< from the start of print() to the first layer written
+    double secondsToFirstSlice = 0;       ///< from the start of print() to the first layer written
     std::vector<uint64_t> materialVoxels; ///< per material index (0 = empty), after export
 };
 

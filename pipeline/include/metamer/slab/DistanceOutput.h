@@ -17,15 +17,15 @@
 namespace metamer {
 
 struct DistanceOutputResult {
-    int32_t zBegin = 0, zEnd = 0;       ///< the slices computed
-    glm::ivec3 dims{0};                 ///< the surface's W, H, D
-    uint64_t ownedVoxels = 0;           ///< owned voxels in those slices
-    uint64_t surfaceVoxels = 0;         ///< entries of the payload table
-    uint64_t streamMemoryBytes = 0;     ///< SliceStream::memoryBytes
-    uint64_t volumeMemoryBytes = 0;     ///< the volume.vdb's grids before writing (0: a stack)
-    double readSeconds = 0;             ///< reading the surface's grids
-    double distanceSeconds = 0;         ///< the surface pass and the slices, without reading
-    double outputSeconds = 0;           ///< the consumer's busy time and the final write
+    int32_t zBegin = 0, zEnd = 0;   ///< the slices computed
+    glm::ivec3 dims{0};             ///< the surface's W, H, D
+    uint64_t ownedVoxels = 0;       ///< owned voxels in those slices
+    uint64_t surfaceVoxels = 0;     ///< entries of the payload table
+    uint64_t streamMemoryBytes = 0; ///< SliceStream::memoryBytes
+    uint64_t volumeMemoryBytes = 0; ///< the volume.vdb's grids before writing (0: a stack)
+    double readSeconds = 0;         ///< reading the surface's grids
+    double distanceSeconds = 0;     ///< the surface pass and the slices, without reading
+    double outputSeconds = 0;       ///< the consumer's busy time and the final write
 
     /// W · H · slices.
     uint64_t boundingBoxVoxels() const {

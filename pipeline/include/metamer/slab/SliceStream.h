@@ -53,9 +53,9 @@ struct PayloadTable {
 struct Slice {
     int32_t z = 0;
     int32_t width = 0, height = 0;
-    std::vector<int32_t> object;    ///< owner ID, 0 = empty
-    std::vector<float> distance;    ///< mm to the nearest surface voxel of the owner; 0 if empty
-    std::vector<uint32_t> payload;  ///< index into the PayloadTable; kNoPayload if empty
+    std::vector<int32_t> object;   ///< owner ID, 0 = empty
+    std::vector<float> distance;   ///< mm to the nearest surface voxel of the owner; 0 if empty
+    std::vector<uint32_t> payload; ///< index into the PayloadTable; kNoPayload if empty
 };
 
 /// A finished stream's per-slice working memory (its workers' planes), which a later stream of
@@ -64,8 +64,8 @@ struct Slice {
 struct SliceStreamBuffers;
 
 struct SliceStreamOptions {
-    int32_t zBegin = 0;                 ///< first slice
-    int32_t zEnd = INT32_MAX;           ///< one past the last slice (clamped to the depth)
+    int32_t zBegin = 0;       ///< first slice
+    int32_t zEnd = INT32_MAX; ///< one past the last slice (clamped to the depth)
     /// Fill the payload table's RGBA. metamer print turns a compact volume's SurfaceRgba into
     /// tones itself and keeps no RGBA column (16 B per surface voxel).
     bool payloadRgba = true;

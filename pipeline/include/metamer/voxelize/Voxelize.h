@@ -15,8 +15,8 @@
 #include <metamer/core/Error.h>
 
 #include <metamer/io/Mesh.h>
-#include <metamer/io/SurfaceVolume.h>
 #include <metamer/io/SurfaceShader.h>
+#include <metamer/io/SurfaceVolume.h>
 
 #include <glm/vec3.hpp>
 #include <glm/vec4.hpp>
@@ -45,11 +45,11 @@ public:
 /// One object to voxelize: a mesh in mm (world coordinates) and how to colour it.
 struct VoxelizeObject {
     std::string name;
-    std::string source;                       ///< file (and part) it came from, for messages
-    int priority = 0;                         ///< higher wins where solids overlap
-    MeshPart mesh;                            ///< positions in mm
-    std::optional<glm::vec4> rgba;            ///< replaces the mesh's colours
-    std::optional<float> alpha;               ///< replaces A (after rgba)
+    std::string source;                          ///< file (and part) it came from, for messages
+    int priority = 0;                            ///< higher wins where solids overlap
+    MeshPart mesh;                               ///< positions in mm
+    std::optional<glm::vec4> rgba;               ///< replaces the mesh's colours
+    std::optional<float> alpha;                  ///< replaces A (after rgba)
     std::shared_ptr<const SurfaceShader> shader; ///< applied last, may be null
     /// Raw tonal values C, M, Y, K, γ (0..1) for every surface voxel (scene key "cmykg").
     std::optional<std::array<float, 5>> cmykg;
@@ -120,9 +120,8 @@ public:
 
 private:
     std::unique_ptr<Impl> mImpl;
-    friend std::unique_ptr<VoxelizePrelude> prepareVoxelization(std::vector<VoxelizeObject>&,
-                                                                const VoxelizeSettings&,
-                                                                TextureSampler&);
+    friend std::unique_ptr<VoxelizePrelude>
+    prepareVoxelization(std::vector<VoxelizeObject>&, const VoxelizeSettings&, TextureSampler&);
     friend SurfaceVolume voxelizeSlices(const VoxelizePrelude&, int32_t, int32_t,
                                         const std::vector<char>&, SliceFrontier*);
 };
