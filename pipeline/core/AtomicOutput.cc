@@ -85,29 +85,36 @@ fs::path temporaryFolder() {
     return fs::path(t && *t ? t : "/tmp");
 }
 
+/// Copies everything readable from `from` to `to`; the bytes copied. On a failure, throws as
+/// writeFailed(what, readWhy or writeWhy, errno); the descriptors stay open.
+uint64_t copyAll(int from, int to, const std::string& what, const std::string& readWhy,
+                 const std::string& writeWhy) {
+    std::vector<char> buffer(size_t(1) << 20);
+    uint64_t total = 0;
+    while (true) {
+        const ssize_t n = ::read(from, buffer.data(), buffer.size());
+        if (n < 0 && errno == EINTR) continue;
+        if (n < 0) writeFailed(what, readWhy, errno);
+        if (n == 0) return total;
+        for (ssize_t done = 0; done < n;) {
+            const ssize_t w = ::write(to, buffer.data() + done, size_t(n - done));
+            if (w < 0 && errno == EINTR) continue;
+            if (w <= 0) writeFailed(what, writeWhy, w < 0 ? errno : ENOSPC);
+            done += w;
+        }
+        total += uint64_t(n);
+    }
+}
+
 void copyToStandardOutput(const std::string& path) {
     const int in = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
     if (in < 0) writeFailed("write standard output", "cannot reopen " + path, errno);
-    std::vector<char> buffer(size_t(1) << 20);
-    while (true) {
-        const ssize_t n = ::read(in, buffer.data(), buffer.size());
-        if (n < 0 && errno == EINTR) continue;
-        if (n < 0) {
-            const int err = errno;
-            ::close(in);
-            writeFailed("write standard output", "cannot read " + path, err);
-        }
-        if (n == 0) break;
-        for (ssize_t done = 0; done < n;) {
-            const ssize_t w = ::write(STDOUT_FILENO, buffer.data() + done, size_t(n - done));
-            if (w < 0 && errno == EINTR) continue;
-            if (w <= 0) {
-                const int err = w < 0 ? errno : EIO;
-                ::close(in);
-                writeFailed("write standard output", "the pipe or file took no more", err);
-            }
-            done += w;
-        }
+    try {
+        copyAll(in, STDOUT_FILENO, "write standard output", "cannot read " + path,
+                "the pipe or file took no more");
+    } catch (...) {
+        ::close(in);
+        throw;
     }
     ::close(in);
 }
@@ -236,30 +243,15 @@ std::string inputPath(const std::string& path) {
     addPending(copy);
     const int out = ::open(copy.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
     if (out < 0) writeFailed("read standard input", "cannot create " + copy, errno);
-    std::vector<char> buffer(size_t(1) << 20);
     uint64_t total = 0;
-    while (true) {
-        const ssize_t n = ::read(STDIN_FILENO, buffer.data(), buffer.size());
-        if (n < 0 && errno == EINTR) continue;
-        if (n < 0) {
-            const int err = errno;
-            ::close(out);
-            fs::remove(copy);
-            writeFailed("read standard input", "cannot read", err);
-        }
-        if (n == 0) break;
-        for (ssize_t done = 0; done < n;) {
-            const ssize_t w = ::write(out, buffer.data() + done, size_t(n - done));
-            if (w < 0 && errno == EINTR) continue;
-            if (w <= 0) {
-                const int err = w < 0 ? errno : ENOSPC;
-                ::close(out);
-                fs::remove(copy);
-                writeFailed("read standard input", "cannot copy it to " + copy, err);
-            }
-            done += w;
-        }
-        total += uint64_t(n);
+    try {
+        total = copyAll(STDIN_FILENO, out, "read standard input", "cannot read",
+                        "cannot copy it to " + copy);
+    } catch (...) {
+        ::close(out);
+        std::error_code ec;
+        fs::remove(copy, ec);
+        throw;
     }
     if (::close(out) != 0) writeFailed("read standard input", "cannot close " + copy, errno);
     sStandardInput.path = copy;

@@ -2,6 +2,7 @@
 // against the input (orientation included), voxel counts against a brute-force count,
 // nearest-neighbour resampling against a brute-force oracle, 14 µm repetition, padding,
 // determinism, atomicity and errors.
+#include "ConfigXml.h"
 #include "ExportTestUtil.h"
 
 #include <metamer/core/Error.h>
@@ -17,13 +18,6 @@ namespace test {
 namespace {
 
 const glm::dvec3 kJ750Voxel{0.0423, 0.0847, 0.027};
-
-/// The text of <tag>…</tag> (the first), or "" if absent.
-std::string xmlValue(const std::string& xml, const std::string& tag) {
-    const std::regex re("<" + tag + ">([^<]*)</" + tag + ">");
-    std::smatch m;
-    return std::regex_search(xml, m, re) ? m[1].str() : std::string();
-}
 
 /// Writes a material stack of d and exports it.
 void exportVolume(const DenseMaterials& d, const TempDir& tmp, const std::string& out,
@@ -73,12 +67,13 @@ TEST(GcvfWriter, ZippedJobHasConfigPngsAndCountsOfTheInput) {
     EXPECT_EQ(entries[34].name, "ConfigFile.xml");
     EXPECT_EQ(entries.back().name, "manifest.json");
     const std::string& xml = entries[34].bytes;
-    EXPECT_EQ(xmlValue(xml, "XDpi"), "600");
-    EXPECT_EQ(xmlValue(xml, "YDpi"), "300");
-    EXPECT_EQ(xmlValue(xml, "SliceThicknessNanoMeter"), "27000");
-    EXPECT_EQ(xmlValue(xml, "SliceWidth"), "45");
-    EXPECT_EQ(xmlValue(xml, "SliceHeight"), "23");
-    EXPECT_EQ(xmlValue(xml, "NumberOfSlices"), "34");
+    EXPECT_EQ(configGeometry(xml),
+              (std::map<std::string, std::string>{{"XDpi", "600"},
+                                                  {"YDpi", "300"},
+                                                  {"SliceThicknessNanoMeter", "27000"},
+                                                  {"SliceWidth", "45"},
+                                                  {"SliceHeight", "23"},
+                                                  {"NumberOfSlices", "34"}}));
     EXPECT_EQ(xmlValue(xml, "StartIndex"), "0");
     EXPECT_EQ(xmlValue(xml, "ImageFilePrefix"), "slice_");
     EXPECT_EQ(xmlValue(xml, "BackGroundMaterialRGBA"), "0 0 0 0");

@@ -2,6 +2,7 @@
 // "Guide to Voxel Printing"; printers/*.json are valid (j750.json is the built-in default);
 // ConfigFile.xml and manifest.json take names and colours from the description; the J5's
 // description gives 300 × 300 dpi layers of 18.75 µm through the library's print().
+#include "ConfigXml.h"
 #include "ExportTestUtil.h"
 
 #include <metamer/core/Error.h>
@@ -21,21 +22,6 @@ namespace test {
 namespace {
 
 const std::string kPrinters = std::string(METAMER_SOURCE_DIR) + "/printers/";
-
-/// Every <tag>…</tag> text, in order.
-std::vector<std::string> xmlValues(const std::string& xml, const std::string& tag) {
-    const std::regex re("<" + tag + ">([^<]*)</" + tag + ">");
-    std::vector<std::string> out;
-    for (auto it = std::sregex_iterator(xml.begin(), xml.end(), re); it != std::sregex_iterator();
-         ++it)
-        out.push_back((*it)[1].str());
-    return out;
-}
-
-std::string xmlValue(const std::string& xml, const std::string& tag) {
-    const auto v = xmlValues(xml, tag);
-    return v.empty() ? std::string() : v.front();
-}
 
 TEST(PrinterJobs, DefaultNamesAndColoursAreTheVoxelPrintingGuides) {
     // Stratasys, "Guide to Voxel Printing": material names and reference RGB.
@@ -117,12 +103,13 @@ TEST(PrinterJobs, TheJ5DescriptionGives300DpiLayersOf18_75Microns) {
     TempDir tmp;
     printBox(tmp, readPrinter(kPrinters + "j5.json"));
     const std::string xml = fileBytes(tmp / "job/ConfigFile.xml");
-    EXPECT_EQ(xmlValue(xml, "XDpi"), "300");
-    EXPECT_EQ(xmlValue(xml, "YDpi"), "300");
-    EXPECT_EQ(xmlValue(xml, "SliceThicknessNanoMeter"), "18750");
-    EXPECT_EQ(xmlValue(xml, "SliceWidth"), "30");
-    EXPECT_EQ(xmlValue(xml, "SliceHeight"), "15");
-    EXPECT_EQ(xmlValue(xml, "NumberOfSlices"), "40");
+    EXPECT_EQ(configGeometry(xml),
+              (std::map<std::string, std::string>{{"XDpi", "300"},
+                                                  {"YDpi", "300"},
+                                                  {"SliceThicknessNanoMeter", "18750"},
+                                                  {"SliceWidth", "30"},
+                                                  {"SliceHeight", "15"},
+                                                  {"NumberOfSlices", "40"}}));
     const RgbaImage first = readImage(tmp / "job/slice_0.png");
     EXPECT_EQ(first.width, 30);
     EXPECT_EQ(first.height, 15);

@@ -3,6 +3,7 @@
 // (export/GcvfWriter.h gcvfOptionsFor; tests/export/TestPrinterJobs.cc checks it through
 // print()).
 #include "../cli/CliTestUtil.h"
+#include "../export/ConfigXml.h"
 
 #include <gtest/gtest.h>
 
@@ -12,12 +13,6 @@ namespace {
 
 using namespace metamer::test;
 
-std::string xmlValue(const std::string& xml, const std::string& tag) {
-    const std::regex re("<" + tag + ">([^<]*)</" + tag + ">");
-    std::smatch m;
-    return std::regex_search(xml, m, re) ? m[1].str() : std::string();
-}
-
 TEST(PrinterDescriptionCli, J5DescriptionGivesItsResolutionAndLayers) {
     CliSandbox box;
     // 2.54 × 1.27 × 0.75 mm: 30 × 15 pixels at 300 dpi, 40 layers of 18.75 µm.
@@ -26,12 +21,13 @@ TEST(PrinterDescriptionCli, J5DescriptionGivesItsResolutionAndLayers) {
     const CliResult r = box.run({"print", "box.obj", "--printer", j5, "-o", "job/"}, 120);
     ASSERT_TRUE(r.exited && r.exitCode == 0) << r.describe();
     const std::string xml = box.read("job/ConfigFile.xml");
-    EXPECT_EQ(xmlValue(xml, "XDpi"), "300");
-    EXPECT_EQ(xmlValue(xml, "YDpi"), "300");
-    EXPECT_EQ(xmlValue(xml, "SliceThicknessNanoMeter"), "18750");
-    EXPECT_EQ(xmlValue(xml, "SliceWidth"), "30");
-    EXPECT_EQ(xmlValue(xml, "SliceHeight"), "15");
-    EXPECT_EQ(xmlValue(xml, "NumberOfSlices"), "40");
+    EXPECT_EQ(configGeometry(xml),
+              (std::map<std::string, std::string>{{"XDpi", "300"},
+                                                  {"YDpi", "300"},
+                                                  {"SliceThicknessNanoMeter", "18750"},
+                                                  {"SliceWidth", "30"},
+                                                  {"SliceHeight", "15"},
+                                                  {"NumberOfSlices", "40"}}));
     // The J5 has one layer mode; the J750's are refused with the J5's named.
     const CliResult bad =
         box.run({"print", "box.obj", "--printer", j5, "--layer", "27", "-o", "bad/"});
