@@ -283,6 +283,30 @@ inline std::string joinNames(const std::set<std::string>& names) {
     return s.empty() ? "(none)" : s;
 }
 
+/// A command that must be refused: its arguments, its exit status and the words its message
+/// must hold (the file, the option, the problem).
+struct Refusal {
+    std::vector<std::string> args;
+    int exit;
+    std::vector<std::string> words;
+};
+
+/// Runs the refusals side by side and checks each one's exit status and message, and that
+/// none of them left a file behind.
+inline void expectRefusals(const CliSandbox& box, const std::vector<Refusal>& cases) {
+    const std::set<std::string> before = box.files();
+    std::vector<std::vector<std::string>> commands;
+    for (const Refusal& c : cases)
+        commands.push_back(c.args);
+    const std::vector<CliResult> results = box.runAll(commands);
+    for (size_t i = 0; i < cases.size(); ++i) {
+        EXPECT_EQ(results[i].exitCode, cases[i].exit) << results[i].describe();
+        for (const std::string& w : cases[i].words)
+            EXPECT_TRUE(contains(results[i].err, w)) << w << " missing in " << results[i].err;
+    }
+    EXPECT_EQ(joinNames(newFiles(before, box.files())), "(none)");
+}
+
 // ---- Meshes as text ----
 
 struct TextMesh {

@@ -34,5 +34,12 @@ inline std::map<std::string, std::string> configGeometry(const std::string& xml)
     return out;
 }
 
+/// What configGeometry gives for the J5 test job: a 2.54 × 1.27 × 0.75 mm box on
+/// printers/j5.json is 30 × 15 pixels at 300 × 300 dpi, 40 layers of 18.75 µm.
+inline std::map<std::string, std::string> j5BoxGeometry() {
+    return {{"XDpi", "300"},      {"YDpi", "300"},       {"SliceThicknessNanoMeter", "18750"},
+            {"SliceWidth", "30"}, {"SliceHeight", "15"}, {"NumberOfSlices", "40"}};
+}
+
 } // namespace test
 } // namespace metamer

@@ -103,13 +103,7 @@ TEST(PrinterJobs, TheJ5DescriptionGives300DpiLayersOf18_75Microns) {
     TempDir tmp;
     printBox(tmp, readPrinter(kPrinters + "j5.json"));
     const std::string xml = fileBytes(tmp / "job/ConfigFile.xml");
-    EXPECT_EQ(configGeometry(xml),
-              (std::map<std::string, std::string>{{"XDpi", "300"},
-                                                  {"YDpi", "300"},
-                                                  {"SliceThicknessNanoMeter", "18750"},
-                                                  {"SliceWidth", "30"},
-                                                  {"SliceHeight", "15"},
-                                                  {"NumberOfSlices", "40"}}));
+    EXPECT_EQ(configGeometry(xml), j5BoxGeometry());
     const RgbaImage first = readImage(tmp / "job/slice_0.png");
     EXPECT_EQ(first.width, 30);
     EXPECT_EQ(first.height, 15);

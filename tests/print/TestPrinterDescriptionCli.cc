@@ -21,13 +21,7 @@ TEST(PrinterDescriptionCli, J5DescriptionGivesItsResolutionAndLayers) {
     const CliResult r = box.run({"print", "box.obj", "--printer", j5, "-o", "job/"}, 120);
     ASSERT_TRUE(r.exited && r.exitCode == 0) << r.describe();
     const std::string xml = box.read("job/ConfigFile.xml");
-    EXPECT_EQ(configGeometry(xml),
-              (std::map<std::string, std::string>{{"XDpi", "300"},
-                                                  {"YDpi", "300"},
-                                                  {"SliceThicknessNanoMeter", "18750"},
-                                                  {"SliceWidth", "30"},
-                                                  {"SliceHeight", "15"},
-                                                  {"NumberOfSlices", "40"}}));
+    EXPECT_EQ(configGeometry(xml), j5BoxGeometry());
     // The J5 has one layer mode; the J750's are refused with the J5's named.
     const CliResult bad =
         box.run({"print", "box.obj", "--printer", j5, "--layer", "27", "-o", "bad/"});

@@ -240,29 +240,20 @@ TEST(ProofJob, CliProofsJobsAsTheirVolumeAndRefusesBadJobs) {
     EXPECT_TRUE(lib.read.job);
     EXPECT_EQ(lib.image.paths, 12u * 10u * 6u);
 
-    struct Case {
-        std::string input;
-        std::vector<std::string> words;
-    };
-    const std::vector<Case> cases = {
-        {"truncated.gcvf", {"truncated.gcvf", "truncated"}},
-        {"text.gcvf", {"text.gcvf", "not a readable .gcvf"}},
-        {"missing.gcvf", {"missing.gcvf"}},
-        {"empty", {"empty", "ConfigFile.xml"}},
-        {"strange", {"strange", "slice_3.png", "(1, 2, 3, 255)"}},
-        {"renamed", {"renamed", "VeroMystery"}},
-    };
-    const auto before = box.files();
-    std::vector<std::vector<std::string>> commands;
-    for (const auto& c : cases)
-        commands.push_back(cmd({"proof", c.input, "-o", "bad.png"}));
-    const auto results = box.runAll(commands);
-    for (size_t i = 0; i < cases.size(); ++i) {
-        EXPECT_EQ(results[i].exitCode, 1) << results[i].describe();
-        for (const auto& w : cases[i].words)
-            EXPECT_TRUE(contains(results[i].err, w)) << w << " missing in " << results[i].err;
-    }
-    EXPECT_EQ(joinNames(newFiles(before, box.files())), "(none)");
+    expectRefusals(
+        box,
+        {
+            {cmd({"proof", "truncated.gcvf", "-o", "bad.png"}), 1, {"truncated.gcvf", "truncated"}},
+            {cmd({"proof", "text.gcvf", "-o", "bad.png"}),
+             1,
+             {"text.gcvf", "not a readable .gcvf"}},
+            {cmd({"proof", "missing.gcvf", "-o", "bad.png"}), 1, {"missing.gcvf"}},
+            {cmd({"proof", "empty", "-o", "bad.png"}), 1, {"empty", "ConfigFile.xml"}},
+            {cmd({"proof", "strange", "-o", "bad.png"}),
+             1,
+             {"strange", "slice_3.png", "(1, 2, 3, 255)"}},
+            {cmd({"proof", "renamed", "-o", "bad.png"}), 1, {"renamed", "VeroMystery"}},
+        });
 }
 
 } // namespace
