@@ -169,15 +169,24 @@ struct HalftoneInput::Impl {
             m = nlohmann::json::parse(in);
             if (m.value("format", "") != "metamer slice stack")
                 fail("manifest.json: format is not \"metamer slice stack\"");
+            // Whole numbers in range only: nlohmann converts a float such as 1e300 to int by a
+            // cast, which is undefined (found by fuzz_stack).
+            auto whole = [&](const nlohmann::json& j, const char* what) {
+                if (!j.is_number_integer() || j.get<int64_t>() < INT32_MIN ||
+                    j.get<int64_t>() > INT32_MAX)
+                    fail(std::string("manifest.json: ") + what + " is not a whole number");
+                return int32_t(j.get<int64_t>());
+            };
             const auto& s = m.at("size");
-            dims = glm::ivec3(s.at(0).get<int>(), s.at(1).get<int>(), s.at(2).get<int>());
+            dims =
+                glm::ivec3(whole(s.at(0), "size"), whole(s.at(1), "size"), whole(s.at(2), "size"));
             const auto& v = m.at("voxel_size_mm");
             voxel = glm::dvec3(v.at(0).get<double>(), v.at(1).get<double>(), v.at(2).get<double>());
             const auto& o = m.at("origin_mm");
             origin =
                 glm::dvec3(o.at(0).get<double>(), o.at(1).get<double>(), o.at(2).get<double>());
-            firstSlice = m.at("first_slice").get<int32_t>();
-            lastSlice = m.at("last_slice").get<int32_t>();
+            firstSlice = whole(m.at("first_slice"), "first_slice");
+            lastSlice = whole(m.at("last_slice"), "last_slice");
             std::vector<std::string> channels;
             for (const auto& c : m.at("channels"))
                 channels.push_back(c.at("name").get<std::string>());
