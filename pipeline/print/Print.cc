@@ -207,6 +207,17 @@ std::string voxelSuggestion(const glm::dvec3& voxel, double factor) {
                        voxel.z * factor);
 }
 
+/// The slices one band's voxelization covers: the band and the cap's reach on both sides.
+double bandSpanSlices(const PrintSettings& settings) {
+    return kBandSlices + 2.0 * bandReach(distanceCap(settings.halftone.nearDepthMm),
+                                         settings.voxelize.voxelSize.z);
+}
+
+/// The part of the peak memory that does not shrink with a larger voxel.
+double fixedBytes(const VoxelizePlan& voxelize) {
+    return kProcessBytes + voxelize.meshBytes + 64e6;
+}
+
 /// The peak memory of a print at settings' voxel, whose voxelization plan is `voxelize`.
 double peakBytes(const std::vector<VoxelizeObject>& objects, const PrintSettings& settings,
                  const VoxelizePlan& voxelize) {
@@ -218,9 +229,7 @@ double peakBytes(const std::vector<VoxelizeObject>& objects, const PrintSettings
     // two add up (before the bands, a 1.04e10-voxel job peaked at 3.19 GB against the 4.00 GB
     // this said; the default scene at 60 mm 0.98 against 1.11 GB, at 20 mm 0.26 against
     // 0.31 GB).
-    const double bandSpan =
-        kBandSlices +
-        2.0 * bandReach(distanceCap(settings.halftone.nearDepthMm), settings.voxelize.voxelSize.z);
+    const double bandSpan = bandSpanSlices(settings);
     double bandSurface = 0, frontierColumns = 0;
     for (size_t o = 0; o < objects.size(); ++o) {
         const double s = voxelize.objectSurfaceVoxels[o];
@@ -229,7 +238,7 @@ double peakBytes(const std::vector<VoxelizeObject>& objects, const PrintSettings
         if (toneKnown(objects[o])) continue;
         frontierColumns += std::min({slice, voxelize.objectColumns[o], s});
     }
-    return kProcessBytes + voxelize.meshBytes + 64e6 +
+    return fixedBytes(voxelize) +
            (bandSurface + 2 * frontierColumns) *
                (kVoxelizeBytesPerSurfaceVoxel + kBytesPerSurfaceVoxelAfterVoxelize +
                 kToneBytesPerSurfaceVoxel) +
@@ -269,7 +278,7 @@ PrintPlan planPrint(const std::vector<VoxelizeObject>& objects, const PrintSetti
     if (plan.estimatedPeakBytes > double(limit)) {
         // The voxel that would fit: the estimate at a larger voxel, grown until it fits (the
         // fixed part does not shrink with the voxel, so no closed form holds).
-        const double fixed = kProcessBytes + plan.voxelize.meshBytes + 64e6;
+        const double fixed = fixedBytes(plan.voxelize);
         std::string remedy =
             "; no voxel size fits: the process and the meshes alone need " + bytesText(fixed);
         glm::dvec3 voxel(0.0);
@@ -314,9 +323,7 @@ PrintPlan planPrint(const std::vector<VoxelizeObject>& objects, const PrintSetti
         surface += plan.voxelize.objectSurfaceVoxels[o] *
                    std::clamp(inRange / std::max(1.0, z1 - z0), 0.0, 1.0);
     }
-    const double bandSpan =
-        kBandSlices +
-        2.0 * bandReach(distanceCap(settings.halftone.nearDepthMm), settings.voxelize.voxelSize.z);
+    const double bandSpan = bandSpanSlices(settings);
     surface *= bandSpan / kBandSlices;
     plan.estimatedSeconds =
         (surface * kSurfaceVoxelSeconds + box * kBoxVoxelSeconds) * 2.0 / std::min(cores, 8.0);
